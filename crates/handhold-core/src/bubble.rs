@@ -1,0 +1,434 @@
+//! Bubbles: the intersection of a ball with the surface, restricted to the connected
+//! component that contains the seed, and the closed polylines ("loops") that bound it.
+//!
+//! The component is grown from the seed vertices over edges whose both ends lie inside
+//! the ball (an edge with both ends inside lies inside, the ball being convex). Its
+//! boundary crosses exactly the edges from a component vertex to a vertex outside the
+//! ball; each crossing is the exact edge–sphere intersection. Each face with a vertex on
+//! either side holds exactly two crossings, which chains the crossings into loops.
+//! Counting loops of this component alone, and not of everything inside the ball, is
+//! what keeps thin-walled objects (a cup) from looking tubular everywhere
+//! (see `reference/plumber-notes.md` §1.3).
+//!
+//! The same tracer extracts level sets of any vertex predicate ([`trace_loops`]); the
+//! medial loop of [`crate::plumber`] uses it.
+
+use crate::error::{CoreError, Result};
+use crate::geom::{add, dist, dot, lerp, normalize, scale, sub, V3};
+use crate::mesh::{face_of, next_he, prev_he, Mesh, NONE};
+
+/// One boundary curve of a bubble.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Loop {
+    /// Crossing points, in order along the loop, `(k, 3)`.
+    pub points: Vec<V3>,
+    /// For each point, the half-edge it lies on, oriented from inside to outside.
+    pub half_edges: Vec<u32>,
+    /// The face between point `i` and point `i + 1`.
+    pub faces: Vec<u32>,
+    /// Polyline length (closing segment included when closed).
+    pub length: f64,
+    /// Length-weighted barycentre of the segments.
+    pub barycentre: V3,
+    /// Length-weighted mean of the crossed faces' unit normals (not normalised).
+    pub mean_normal: V3,
+    /// Length-weighted mean distance from the points to the barycentre.
+    pub radius: f64,
+    /// Mean of `n · (p - barycentre) / |p - barycentre|` over the segments: > 0 when the
+    /// surface normals point away from the loop's centre (a convex tube), < 0 towards it.
+    pub convexity: f64,
+    /// False when the chain ran into a boundary or a non-manifold edge.
+    pub closed: bool,
+}
+
+/// A bubble: its component and its loops.
+#[derive(Debug, Clone, Default)]
+pub struct Bubble {
+    pub centre: V3,
+    pub radius: f64,
+    /// Vertices of the component, in breadth-first order from the seeds.
+    pub vertices: Vec<u32>,
+    /// Loops, longest first.
+    pub loops: Vec<Loop>,
+}
+
+/// Reusable buffers, so that one bubble costs no allocation in a hot loop. One per thread.
+#[derive(Debug, Clone)]
+pub struct Scratch {
+    vstamp: Vec<u32>,
+    hstamp: Vec<u32>,
+    stamp: u32,
+    pub(crate) queue: Vec<u32>,
+}
+
+impl Scratch {
+    pub fn new(mesh: &Mesh) -> Self {
+        Scratch {
+            vstamp: vec![0; mesh.n_vertices()],
+            hstamp: vec![0; mesh.n_faces() * 3],
+            stamp: 0,
+            queue: Vec::new(),
+        }
+    }
+    fn next_stamp(&mut self) -> u32 {
+        if self.stamp == u32::MAX - 1 {
+            self.vstamp.iter_mut().for_each(|s| *s = 0);
+            self.hstamp.iter_mut().for_each(|s| *s = 0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        self.stamp
+    }
+    /// True when `v` is in the component of the latest bubble.
+    #[inline]
+    pub fn in_component(&self, v: u32) -> bool {
+        self.vstamp[v as usize] == self.stamp
+    }
+}
+
+/// Grow the component of the ball `(centre, radius)` from the seeds that lie inside it.
+/// Returns the component's vertices (empty when no seed is inside).
+pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]) -> Vec<u32> {
+    let r2 = radius * radius;
+    let stamp = s.next_stamp();
+    let mut comp = std::mem::take(&mut s.queue);
+    comp.clear();
+    for &v in seeds {
+        let vi = v as usize;
+        if vi < mesh.n_vertices()
+            && s.vstamp[vi] != stamp
+            && crate::geom::dist2(mesh.positions[vi], centre) < r2
+        {
+            s.vstamp[vi] = stamp;
+            comp.push(v);
+        }
+    }
+    let mut head = 0;
+    while head < comp.len() {
+        let v = comp[head];
+        head += 1;
+        for &w in mesh.neighbours(v) {
+            let wi = w as usize;
+            if s.vstamp[wi] != stamp && crate::geom::dist2(mesh.positions[wi], centre) < r2 {
+                s.vstamp[wi] = stamp;
+                comp.push(w);
+            }
+        }
+    }
+    comp
+}
+
+/// The exact crossing of the sphere on the edge from `a` (inside) to `b` (outside).
+#[inline]
+pub fn sphere_crossing(a: V3, b: V3, centre: V3, radius: f64) -> V3 {
+    let d = sub(b, a);
+    let ac = sub(a, centre);
+    let qa = dot(d, d);
+    let qb = dot(ac, d);
+    let qc = dot(ac, ac) - radius * radius; // < 0: a is inside
+    if qa <= 0.0 {
+        return a;
+    }
+    let disc = (qb * qb - qa * qc).max(0.0).sqrt();
+    // The positive root, in the form that does not cancel.
+    let t = if qb >= 0.0 { -qc / (qb + disc) } else { (disc - qb) / qa };
+    lerp(a, b, t.clamp(0.0, 1.0))
+}
+
+/// Chain the crossings of a vertex predicate into loops.
+///
+/// `inside(v)` splits the vertices; `starts` are the vertices on the inside from which
+/// crossing half-edges are looked for; `point(h)` places the crossing on half-edge `h`
+/// (from inside to outside). `stamp`/`hstamp` mark visited half-edges.
+pub fn trace_loops<I, P>(
+    mesh: &Mesh,
+    hstamp: &mut [u32],
+    stamp: u32,
+    starts: &[u32],
+    inside: I,
+    point: P,
+) -> Vec<Loop>
+where
+    I: Fn(u32) -> bool,
+    P: Fn(u32) -> V3,
+{
+    let exit_of_face = |entry: u32| -> Option<u32> {
+        // In the face of `entry` (outside -> inside), the half-edge inside -> outside.
+        for h in [next_he(entry), prev_he(entry)] {
+            let (a, b) = mesh.he(h);
+            if inside(a) && !inside(b) {
+                return Some(h);
+            }
+        }
+        None
+    };
+    let entry_of_face = |exit: u32| -> Option<u32> {
+        for h in [next_he(exit), prev_he(exit)] {
+            let (a, b) = mesh.he(h);
+            if !inside(a) && inside(b) {
+                return Some(h);
+            }
+        }
+        None
+    };
+    let mut loops = Vec::new();
+    for &v in starts {
+        for &h0 in mesh.star_of(v) {
+            let (_, b) = mesh.he(h0);
+            if inside(b) || hstamp[h0 as usize] == stamp {
+                continue;
+            }
+            // Forward: exit h of face(h) -> twin (an entry of the next face) -> its exit.
+            let mut hes = vec![h0];
+            hstamp[h0 as usize] = stamp;
+            let mut closed = false;
+            let mut h = h0;
+            loop {
+                let t = mesh.twin[h as usize];
+                if t == NONE {
+                    break;
+                }
+                match exit_of_face(t) {
+                    Some(nx) if nx == h0 => {
+                        closed = true;
+                        break;
+                    }
+                    Some(nx) if hstamp[nx as usize] != stamp => {
+                        hstamp[nx as usize] = stamp;
+                        hes.push(nx);
+                        h = nx;
+                    }
+                    _ => break,
+                }
+            }
+            if !closed {
+                // Open chain: extend backwards from h0 too.
+                let mut back = Vec::new();
+                let mut h = h0;
+                while let Some(en) = entry_of_face(h) {
+                    let t = mesh.twin[en as usize];
+                    if t == NONE || hstamp[t as usize] == stamp {
+                        break;
+                    }
+                    hstamp[t as usize] = stamp;
+                    back.push(t);
+                    h = t;
+                }
+                back.reverse();
+                back.extend(hes);
+                hes = back;
+            }
+            loops.push(make_loop(mesh, hes, closed, &point));
+        }
+    }
+    loops.sort_by(|a, b| b.length.total_cmp(&a.length));
+    loops
+}
+
+fn make_loop<P: Fn(u32) -> V3>(mesh: &Mesh, hes: Vec<u32>, closed: bool, point: &P) -> Loop {
+    let points: Vec<V3> = hes.iter().map(|&h| point(h)).collect();
+    let k = points.len();
+    let n_seg = if closed { k } else { k.saturating_sub(1) };
+    // The face between crossing i and i+1 is the face of the twin of half-edge i, which
+    // is also the face of half-edge i+1.
+    let faces: Vec<u32> = (0..n_seg).map(|i| face_of(hes[(i + 1) % k])).collect();
+    let mut length = 0.0;
+    let mut bary = [0.0; 3];
+    let mut nrm = [0.0; 3];
+    for i in 0..n_seg {
+        let (p, q) = (points[i], points[(i + 1) % k]);
+        let l = dist(p, q);
+        length += l;
+        bary = add(bary, scale(add(p, q), 0.5 * l));
+        nrm = add(nrm, scale(mesh.face_normals[faces[i] as usize], l));
+    }
+    let (bary, nrm) = if length > 0.0 {
+        (scale(bary, 1.0 / length), scale(nrm, 1.0 / length))
+    } else if k > 0 {
+        (points[0], [0.0; 3])
+    } else {
+        ([0.0; 3], [0.0; 3])
+    };
+    let mut radius = 0.0;
+    let mut convexity = 0.0;
+    for i in 0..n_seg {
+        let (p, q) = (points[i], points[(i + 1) % k]);
+        let l = dist(p, q);
+        let mid = scale(add(p, q), 0.5);
+        radius += l * 0.5 * (dist(p, bary) + dist(q, bary));
+        convexity += l * dot(mesh.face_normals[faces[i] as usize], normalize(sub(mid, bary)));
+    }
+    if length > 0.0 {
+        radius /= length;
+        convexity /= length;
+    }
+    Loop {
+        points,
+        half_edges: hes,
+        faces,
+        length,
+        barycentre: bary,
+        mean_normal: nrm,
+        radius,
+        convexity,
+        closed,
+    }
+}
+
+/// The bubble at `centre` with `radius`, grown from `seeds`.
+pub fn bubble(
+    mesh: &Mesh,
+    s: &mut Scratch,
+    centre: V3,
+    radius: f64,
+    seeds: &[u32],
+) -> Result<Bubble> {
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(CoreError::BadRadius(radius));
+    }
+    if !centre.iter().all(|c| c.is_finite()) {
+        return Err(CoreError::BadCentre(centre[0], centre[1], centre[2]));
+    }
+    let comp = grow(mesh, s, centre, radius, seeds);
+    let stamp = s.stamp;
+    let loops = {
+        let vstamp = &s.vstamp;
+        let inside = |v: u32| vstamp[v as usize] == stamp;
+        let point = |h: u32| {
+            let (a, b) = mesh.he(h);
+            sphere_crossing(mesh.pos(a), mesh.pos(b), centre, radius)
+        };
+        trace_loops(mesh, &mut s.hstamp, stamp, &comp, inside, point)
+    };
+    let out = Bubble {
+        centre,
+        radius,
+        vertices: comp.clone(),
+        loops,
+    };
+    s.queue = comp;
+    Ok(out)
+}
+
+/// The bubble at a vertex, seeded by that vertex.
+pub fn vertex_bubble(mesh: &Mesh, s: &mut Scratch, vertex: usize, radius: f64) -> Result<Bubble> {
+    if vertex >= mesh.n_vertices() {
+        return Err(CoreError::NoSuchVertex {
+            vertex,
+            n_vertices: mesh.n_vertices(),
+        });
+    }
+    let c = mesh.positions[vertex];
+    bubble(mesh, s, c, radius, &[vertex as u32])
+}
+
+/// Faces with at least one vertex in the latest bubble's component (`vertices`), sorted.
+pub fn component_faces(mesh: &Mesh, vertices: &[u32]) -> Vec<u32> {
+    let mut faces: Vec<u32> = vertices
+        .iter()
+        .flat_map(|&v| mesh.star_of(v).iter().map(|&h| face_of(h)))
+        .collect();
+    faces.sort_unstable();
+    faces.dedup();
+    faces
+}
+
+/// The scratch's current stamp buffers, for callers that trace their own level sets.
+pub(crate) fn stamps(s: &mut Scratch) -> (&mut Vec<u32>, u32) {
+    let st = s.next_stamp();
+    (&mut s.hstamp, st)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// A closed cylinder of radius `r` along z from 0 to `h`, with fan caps.
+    pub fn cylinder(r: f64, h: f64, n_around: usize, n_along: usize) -> Mesh {
+        let mut p = Vec::new();
+        let mut f: Vec<[u64; 3]> = Vec::new();
+        for j in 0..=n_along {
+            for i in 0..n_around {
+                let a = 2.0 * PI * i as f64 / n_around as f64;
+                p.push([r * a.cos(), r * a.sin(), h * j as f64 / n_along as f64]);
+            }
+        }
+        let idx = |i: usize, j: usize| (j * n_around + i % n_around) as u64;
+        for j in 0..n_along {
+            for i in 0..n_around {
+                f.push([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)]);
+                f.push([idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)]);
+            }
+        }
+        let b = p.len() as u64;
+        p.push([0.0, 0.0, 0.0]);
+        let t = p.len() as u64;
+        p.push([0.0, 0.0, h]);
+        for i in 0..n_around {
+            f.push([b, idx(i + 1, 0), idx(i, 0)]);
+            f.push([t, idx(i, n_along), idx(i + 1, n_along)]);
+        }
+        Mesh::new(p, f).unwrap()
+    }
+
+    #[test]
+    fn sphere_crossing_is_on_the_sphere() {
+        let c = [0.1, -0.2, 0.3];
+        let x = sphere_crossing([0.1, -0.2, 0.3], [5.0, 1.0, 0.0], c, 1.5);
+        assert!((dist(x, c) - 1.5).abs() < 1e-12);
+        let x = sphere_crossing([1.4, -0.2, 0.3], [1.6, -0.2, 0.3], c, 1.5);
+        assert!((dist(x, c) - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cylinder_middle_vertex_has_two_loops_of_circumference() {
+        let (r, h) = (1.0, 20.0);
+        let m = cylinder(r, h, 64, 200);
+        let mut s = Scratch::new(&m);
+        // Vertex in the middle of the wall; the ball (R = 3 > 2r) cuts the tube twice.
+        let v = 100 * 64;
+        let b = vertex_bubble(&m, &mut s, v, 3.0).unwrap();
+        assert_eq!(b.loops.len(), 2);
+        for l in &b.loops {
+            assert!(l.closed);
+            // The loop is a closed non-planar curve around the tube: longer than 2πr.
+            assert!(l.length > 2.0 * PI * r * 0.99 && l.length < 2.0 * PI * r * 1.3);
+            assert!(l.convexity > 0.9);
+        }
+        // Small ball: a disc, one loop of length about 2π R.
+        let b = vertex_bubble(&m, &mut s, v, 0.5).unwrap();
+        assert_eq!(b.loops.len(), 1);
+        assert!((b.loops[0].length - 2.0 * PI * 0.5).abs() < 0.05 * 2.0 * PI * 0.5);
+        // Ball on the axis: two circles of radius r at z = 10 ± sqrt(R² - r²), up to the
+        // 64-gon's chord error (1 - cos(π/64) ≈ 1.2e-3).
+        let b = bubble(&m, &mut s, [0.0, 0.0, 10.0], 2.0, &[v as u32]).unwrap();
+        assert_eq!(b.loops.len(), 2);
+        for l in &b.loops {
+            assert!((l.radius - r).abs() < 1.3e-3, "{}", l.radius);
+            let dz = (l.barycentre[2] - 10.0).abs();
+            assert!((dz - 3f64.sqrt()).abs() < 2e-3, "{dz}");
+            assert!(l.barycentre[0].abs() < 1e-9 && l.barycentre[1].abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn ball_containing_everything_has_no_loop() {
+        let m = crate::mesh::tests::octahedron();
+        let mut s = Scratch::new(&m);
+        let b = vertex_bubble(&m, &mut s, 0, 10.0).unwrap();
+        assert_eq!(b.loops.len(), 0);
+        assert_eq!(b.vertices.len(), 6);
+    }
+
+    #[test]
+    fn bad_radius_and_vertex_are_errors() {
+        let m = crate::mesh::tests::octahedron();
+        let mut s = Scratch::new(&m);
+        assert_eq!(vertex_bubble(&m, &mut s, 0, -1.0).err(), Some(CoreError::BadRadius(-1.0)));
+        assert!(matches!(
+            vertex_bubble(&m, &mut s, 99, 1.0).err(),
+            Some(CoreError::NoSuchVertex { vertex: 99, .. })
+        ));
+    }
+}

@@ -1,0 +1,15 @@
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+//! Handhold's numerical core, in pure Rust with no knowledge of Python.
+//!
+//! - [`mesh`]: triangle-mesh topology (half-edges, twins, vertex stars) and validation.
+//! - [`bubble`]: the intersection of a sphere with the surface, restricted to the
+//!   connected component that contains the seed, and its boundary loops.
+//! - [`plumber`]: Plumber's seeds, medial loops, sweeps, tubes, caps, bodies and graph.
+
+pub mod bubble;
+pub mod error;
+pub mod geom;
+pub mod mesh;
+pub mod plumber;
+
+pub use error::{CoreError, Result};

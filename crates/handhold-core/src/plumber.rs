@@ -1,0 +1,800 @@
+//! Plumber (Mortara, Patanè, Spagnuolo, Falcidieno, Rossignac, SM'04): tubular features
+//! of a closed triangle mesh, at one scale and at several.
+//!
+//! At scale `R`: seed vertices (bubble with exactly two short loops) are clustered; each
+//! cluster gives a medial loop (the curve equidistant along the surface from its two
+//! loops); a sphere at the medial loop's barycentre must cut the surface in exactly two
+//! loops; then the sphere rolls, in each direction, to the barycentre of the newest loop,
+//! marking the faces it swallows, until one of the stop rules of [`EndKind`] fires. A
+//! face belongs to the first tube that claims it, smallest scale first. The faces no tube
+//! claims form the bodies; the shape graph links every tube end to what it meets.
+//!
+//! Every threshold is in [`PlumberParams`], with its reason. They are ours, not the
+//! paper's (which does not publish them): see `reference/plumber-notes.md` §1.4.
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap};
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::bubble::{self, component_faces, trace_loops, Loop, Scratch};
+use crate::error::{CoreError, Result};
+use crate::geom::{dist, V3};
+use crate::mesh::{face_of, Mesh, NONE};
+
+/// All of Plumber's thresholds. Lengths are relative to the sphere radius `R` so one set
+/// of defaults serves every scale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlumberParams {
+    /// A loop may be a tube section only if its length is at most this times `π R`.
+    /// Reason: two loops appear only when the tube's diameter is below `R`, so a section's
+    /// circumference is below `π R`; the slack covers non-planar and elliptic loops.
+    pub max_loop_factor: f64,
+    /// The two loops of a seed may differ in length by at most this factor.
+    /// Reason: on a tube both loops are near-equal sections; a long and a short loop mean
+    /// the ball straddles a tube end and a body.
+    pub seed_loop_ratio: f64,
+    /// Seed clusters with fewer vertices are dropped. Reason: isolated seeds are noise
+    /// (a bump, a sliver), a real tube yields a band of seeds.
+    pub min_seed_cluster: usize,
+    /// A new section may be at most this times longer than the previous one; a longer loop
+    /// means the tube has reached a body. Reason: the paper's "much longer" rule; 1.5
+    /// tolerates cones and tapering tentacles while catching the flare at a junction.
+    pub growth_factor: f64,
+    /// At most this many sweep steps per direction. Reason: a guard against cycling on a
+    /// broken mesh; a real tube needs length / R steps.
+    pub max_steps: usize,
+    /// Tubes whose skeleton is shorter than this times `R` are dropped. Reason: a tube
+    /// shorter than the bubble is a dent, not a part.
+    pub min_length_factor: f64,
+}
+
+impl Default for PlumberParams {
+    fn default() -> Self {
+        PlumberParams {
+            max_loop_factor: 1.3,
+            seed_loop_ratio: 2.0,
+            min_seed_cluster: 4,
+            growth_factor: 1.5,
+            max_steps: 10_000,
+            min_length_factor: 0.0,
+        }
+    }
+}
+
+impl PlumberParams {
+    pub fn validate(&self) -> Result<()> {
+        let check = |name, v: f64, ok: bool, expected| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(CoreError::BadParameter {
+                    name,
+                    value: v,
+                    expected,
+                })
+            }
+        };
+        check("max_loop_factor", self.max_loop_factor, self.max_loop_factor > 0.0, "> 0")?;
+        check("seed_loop_ratio", self.seed_loop_ratio, self.seed_loop_ratio >= 1.0, ">= 1")?;
+        check("growth_factor", self.growth_factor, self.growth_factor >= 1.0, ">= 1")?;
+        check(
+            "min_length_factor",
+            self.min_length_factor,
+            self.min_length_factor >= 0.0,
+            ">= 0",
+        )?;
+        check("max_steps", self.max_steps as f64, self.max_steps >= 1, ">= 1")?;
+        Ok(())
+    }
+}
+
+/// How a tube end stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndKind {
+    /// No loop ahead: the sphere swallowed the tip.
+    Cap,
+    /// The next loop was much longer than the last section: a body.
+    Body,
+    /// The next loop was longer than a section can be at this scale: a body.
+    Wide,
+    /// Two or more loops ahead.
+    Bifurcation,
+    /// The loop ahead lies on faces of another tube (its id).
+    Tube(u32),
+    /// The loop ahead lies on faces this tube swept from its other end: a ring.
+    Joined,
+    /// The chain ran into a mesh boundary (degraded mode on open meshes).
+    Open,
+    /// No progress, or the step guard fired.
+    Stalled,
+}
+
+/// A cross-section of a tube.
+#[derive(Debug, Clone)]
+pub struct Section {
+    pub lp: Loop,
+    pub is_medial: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Tube {
+    pub scale_index: usize,
+    pub scale_radius: f64,
+    /// Ordered from end 0 to end 1.
+    pub sections: Vec<Section>,
+    pub ends: [EndKind; 2],
+    /// All faces of the tube (caps included), sorted.
+    pub faces: Vec<u32>,
+    /// Cap faces at each end (empty unless the end is a cap), sorted.
+    pub cap_faces: [Vec<u32>; 2],
+    /// Mean convexity of the sections (> 0 convex, < 0 concave).
+    pub convexity: f64,
+    /// The seed vertex whose bubble gave the medial loop.
+    pub seed_vertex: u32,
+}
+
+/// Per-vertex bubble summary at one scale.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct VertexBubble {
+    pub n_loops: u32,
+    /// Lengths of the two longest loops (0 when absent).
+    pub len0: f64,
+    pub len1: f64,
+    pub all_closed: bool,
+}
+
+/// Counters that explain what happened at one scale.
+#[derive(Debug, Clone, Default)]
+pub struct ScaleStats {
+    pub radius: f64,
+    pub seed_vertices: usize,
+    pub clusters: usize,
+    pub clusters_dropped_small: usize,
+    pub clusters_already_owned: usize,
+    pub medial_failed: usize,
+    pub tubes: usize,
+    pub tubes_dropped_short: usize,
+}
+
+/// What a tube end touches in the shape graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Neighbour {
+    Body(u32),
+    Tube(u32),
+    Cap,
+    Itself,
+    Nothing,
+}
+
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub tubes: Vec<Tube>,
+    /// Per face: tube id, or `NONE` when the face is in a body.
+    pub face_tube: Vec<u32>,
+    /// Per face: body id, or `NONE` when the face is in a tube.
+    pub face_body: Vec<u32>,
+    /// Per face: 1 when the face is a cap face.
+    pub face_is_cap: Vec<u8>,
+    pub n_bodies: usize,
+    /// `[tube][end]`: what that end touches.
+    pub graph: Vec<[Neighbour; 2]>,
+    pub stats: Vec<ScaleStats>,
+}
+
+/// The stateful analyser: build once per mesh, then run scales smallest first.
+pub struct Plumber {
+    mesh: Arc<Mesh>,
+    params: PlumberParams,
+    owner: Vec<u32>,
+    /// Sweep direction that marked each face of the tube under construction.
+    dir: Vec<u8>,
+    cap: Vec<u8>,
+    tubes: Vec<Tube>,
+    stats: Vec<ScaleStats>,
+    scratch: Scratch,
+}
+
+impl Plumber {
+    pub fn new(mesh: Arc<Mesh>, params: PlumberParams) -> Result<Self> {
+        params.validate()?;
+        let nf = mesh.n_faces();
+        let scratch = Scratch::new(&mesh);
+        Ok(Plumber {
+            mesh,
+            params,
+            owner: vec![NONE; nf],
+            dir: vec![0; nf],
+            cap: vec![0; nf],
+            tubes: Vec::new(),
+            stats: Vec::new(),
+            scratch,
+        })
+    }
+
+    fn max_loop(&self, radius: f64) -> f64 {
+        self.params.max_loop_factor * std::f64::consts::PI * radius
+    }
+
+    /// Bubble summaries of every vertex at `radius` (in parallel).
+    pub fn classify(&self, radius: f64) -> Result<Vec<VertexBubble>> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(CoreError::BadRadius(radius));
+        }
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let owner = &self.owner;
+        let out = (0..mesh.n_vertices() as u32)
+            .into_par_iter()
+            .with_min_len(512)
+            .map_init(
+                || Scratch::new(mesh),
+                |s, v| {
+                    let star = mesh.star_of(v);
+                    if star.is_empty() || star.iter().any(|&h| owner[face_of(h) as usize] != NONE)
+                    {
+                        return VertexBubble::default();
+                    }
+                    match bubble::bubble(mesh, s, mesh.pos(v), radius, &[v]) {
+                        Ok(b) => VertexBubble {
+                            n_loops: b.loops.len() as u32,
+                            len0: b.loops.first().map_or(0.0, |l| l.length),
+                            len1: b.loops.get(1).map_or(0.0, |l| l.length),
+                            all_closed: b.loops.iter().all(|l| l.closed),
+                        },
+                        Err(_) => VertexBubble::default(),
+                    }
+                },
+            )
+            .collect();
+        Ok(out)
+    }
+
+    fn is_seed(&self, vb: &VertexBubble, radius: f64) -> bool {
+        vb.n_loops == 2
+            && vb.all_closed
+            && vb.len1 > 0.0
+            && vb.len0 <= self.max_loop(radius)
+            && vb.len0 <= self.params.seed_loop_ratio * vb.len1
+    }
+
+    /// Run one scale. `scale_index` is recorded on the tubes it finds.
+    pub fn run_scale(&mut self, radius: f64, scale_index: usize) -> Result<ScaleStats> {
+        let vb = self.classify(radius)?;
+        self.run_scale_with(radius, scale_index, &vb)
+    }
+
+    /// Run one scale from precomputed [`Plumber::classify`] output.
+    pub fn run_scale_with(
+        &mut self,
+        radius: f64,
+        scale_index: usize,
+        vb: &[VertexBubble],
+    ) -> Result<ScaleStats> {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let mut st = ScaleStats {
+            radius,
+            ..Default::default()
+        };
+        let is_seed: Vec<bool> = vb.iter().map(|b| self.is_seed(b, radius)).collect();
+        st.seed_vertices = is_seed.iter().filter(|&&s| s).count();
+        // Clusters: connected components of seed vertices.
+        let mut cluster_of = vec![NONE; mesh.n_vertices()];
+        let mut clusters: Vec<Vec<u32>> = Vec::new();
+        for v in 0..mesh.n_vertices() as u32 {
+            if !is_seed[v as usize] || cluster_of[v as usize] != NONE {
+                continue;
+            }
+            let id = clusters.len() as u32;
+            let mut c = vec![v];
+            cluster_of[v as usize] = id;
+            let mut head = 0;
+            while head < c.len() {
+                let u = c[head];
+                head += 1;
+                for &w in mesh.neighbours(u) {
+                    if is_seed[w as usize] && cluster_of[w as usize] == NONE {
+                        cluster_of[w as usize] = id;
+                        c.push(w);
+                    }
+                }
+            }
+            clusters.push(c);
+        }
+        st.clusters = clusters.len();
+        let mut order: Vec<usize> = (0..clusters.len()).collect();
+        order.sort_by(|&a, &b| clusters[b].len().cmp(&clusters[a].len()).then(a.cmp(&b)));
+        for ci in order {
+            let cl = &clusters[ci];
+            if cl.len() < self.params.min_seed_cluster {
+                st.clusters_dropped_small += 1;
+                continue;
+            }
+            let owned = cl
+                .iter()
+                .filter(|&&v| {
+                    mesh.star_of(v)
+                        .iter()
+                        .any(|&h| self.owner[face_of(h) as usize] != NONE)
+                })
+                .count();
+            if 2 * owned > cl.len() {
+                st.clusters_already_owned += 1;
+                continue;
+            }
+            let centre = self.cluster_centre(cl, &cluster_of, ci as u32, vb);
+            match self.grow_tube(centre, radius, scale_index)? {
+                Grown::Tube => st.tubes += 1,
+                Grown::NoMedial => st.medial_failed += 1,
+                Grown::TooShort => st.tubes_dropped_short += 1,
+            }
+        }
+        self.stats.push(st.clone());
+        Ok(st)
+    }
+
+    /// The cluster vertex deepest inside the cluster (hops from its border); ties go to
+    /// the one whose two loops are most alike, then to the lowest index.
+    fn cluster_centre(&self, cl: &[u32], cluster_of: &[u32], id: u32, vb: &[VertexBubble]) -> u32 {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let mut depth: HashMap<u32, u32> = HashMap::with_capacity(cl.len());
+        let mut queue: Vec<u32> = Vec::new();
+        for &v in cl {
+            if mesh.neighbours(v).iter().any(|&w| cluster_of[w as usize] != id) {
+                depth.insert(v, 0);
+                queue.push(v);
+            }
+        }
+        if queue.is_empty() {
+            depth.insert(cl[0], 0);
+            queue.push(cl[0]);
+        }
+        let mut head = 0;
+        while head < queue.len() {
+            let v = queue[head];
+            head += 1;
+            let d = depth.get(&v).copied().unwrap_or(0);
+            for &w in mesh.neighbours(v) {
+                if cluster_of[w as usize] == id && !depth.contains_key(&w) {
+                    depth.insert(w, d + 1);
+                    queue.push(w);
+                }
+            }
+        }
+        let alike = |v: u32| {
+            let b = &vb[v as usize];
+            if b.len0 > 0.0 {
+                b.len1 / b.len0
+            } else {
+                0.0
+            }
+        };
+        let mut best = cl[0];
+        for &v in cl {
+            let (dv, db) = (depth.get(&v).copied().unwrap_or(0), depth.get(&best).copied().unwrap_or(0));
+            let better = match dv.cmp(&db) {
+                Ordering::Greater => true,
+                Ordering::Less => false,
+                Ordering::Equal => match alike(v).total_cmp(&alike(best)) {
+                    Ordering::Greater => true,
+                    Ordering::Less => false,
+                    Ordering::Equal => v < best,
+                },
+            };
+            if better {
+                best = v;
+            }
+        }
+        best
+    }
+
+    /// The medial loop of the bubble at seed vertex `v0`: the zero level of
+    /// `d_A - d_B`, where `d_X` is the distance along edges of the component from loop X.
+    fn medial_loop(&mut self, v0: u32, radius: f64) -> Result<Option<Loop>> {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let b = bubble::vertex_bubble(mesh, &mut self.scratch, v0 as usize, radius)?;
+        if b.loops.len() != 2 {
+            return Ok(None);
+        }
+        let local: HashMap<u32, usize> =
+            b.vertices.iter().enumerate().map(|(i, &v)| (v, i)).collect();
+        let dists: Vec<Vec<f64>> = b
+            .loops
+            .iter()
+            .map(|lp| {
+                let mut d = vec![f64::INFINITY; b.vertices.len()];
+                let mut heap = BinaryHeap::new();
+                for (i, &h) in lp.half_edges.iter().enumerate() {
+                    let (a, _) = mesh.he(h);
+                    if let Some(&li) = local.get(&a) {
+                        let dd = dist(mesh.pos(a), lp.points[i]);
+                        if dd < d[li] {
+                            d[li] = dd;
+                            heap.push(HeapItem(dd, li));
+                        }
+                    }
+                }
+                while let Some(HeapItem(dv, li)) = heap.pop() {
+                    if dv > d[li] {
+                        continue;
+                    }
+                    let v = b.vertices[li];
+                    for &w in mesh.neighbours(v) {
+                        if let Some(&lw) = local.get(&w) {
+                            let nd = dv + dist(mesh.pos(v), mesh.pos(w));
+                            if nd < d[lw] {
+                                d[lw] = nd;
+                                heap.push(HeapItem(nd, lw));
+                            }
+                        }
+                    }
+                }
+                d
+            })
+            .collect();
+        let (ba, bb) = (b.loops[0].barycentre, b.loops[1].barycentre);
+        let value = |v: u32| -> f64 {
+            match local.get(&v) {
+                Some(&li) => dists[0][li] - dists[1][li],
+                None => dist(mesh.pos(v), ba) - dist(mesh.pos(v), bb),
+            }
+        };
+        let inside = |v: u32| value(v) < 0.0;
+        let point = |h: u32| {
+            let (a, c) = mesh.he(h);
+            let (fa, fc) = (value(a), value(c));
+            let t = if (fa - fc).abs() > 0.0 { fa / (fa - fc) } else { 0.5 };
+            crate::geom::lerp(mesh.pos(a), mesh.pos(c), t.clamp(0.0, 1.0))
+        };
+        let starts: Vec<u32> = b.vertices.iter().copied().filter(|&v| inside(v)).collect();
+        let (hstamp, stamp) = bubble::stamps(&mut self.scratch);
+        let loops = trace_loops(mesh, hstamp, stamp, &starts, inside, point);
+        Ok(loops.into_iter().find(|l| l.closed && l.points.len() >= 3))
+    }
+
+    fn grow_tube(&mut self, v0: u32, radius: f64, scale_index: usize) -> Result<Grown> {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let tube_id = self.tubes.len() as u32;
+        let Some(medial) = self.medial_loop(v0, radius)? else {
+            return Ok(Grown::NoMedial);
+        };
+        let mut seeds: Vec<u32> = medial
+            .half_edges
+            .iter()
+            .flat_map(|&h| {
+                let (a, b) = mesh.he(h);
+                [a, b]
+            })
+            .collect();
+        seeds.push(v0);
+        let mb = bubble::bubble(mesh, &mut self.scratch, medial.barycentre, radius, &seeds)?;
+        if mb.loops.len() != 2
+            || mb.loops.iter().any(|l| {
+                !l.closed || l.length > self.max_loop(radius) || self.class_of(l, tube_id, 0) != LoopClass::Free
+            })
+        {
+            return Ok(Grown::NoMedial);
+        }
+        let mut marked: Vec<u32> = Vec::new();
+        self.mark(&component_faces(mesh, &mb.vertices), tube_id, 0, &mut marked);
+        let mut halves: [Vec<Section>; 2] = [Vec::new(), Vec::new()];
+        let mut ends = [EndKind::Stalled; 2];
+        let mut caps: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+        for d in 0..2usize {
+            let first = mb.loops[d].clone();
+            let (end, secs, cap) = self.sweep(first, medial.length, radius, tube_id, d as u8 + 1, &mut marked)?;
+            ends[d] = end;
+            halves[d] = secs;
+            caps[d] = cap;
+        }
+        let mut sections: Vec<Section> = halves[0].drain(..).rev().collect();
+        sections.push(Section {
+            lp: medial,
+            is_medial: true,
+        });
+        sections.append(&mut halves[1]);
+        let length: f64 = sections
+            .windows(2)
+            .map(|w| dist(w[0].lp.barycentre, w[1].lp.barycentre))
+            .sum();
+        if length < self.params.min_length_factor * radius {
+            for &f in &marked {
+                self.owner[f as usize] = NONE;
+                self.cap[f as usize] = 0;
+            }
+            return Ok(Grown::TooShort);
+        }
+        let convexity =
+            sections.iter().map(|s| s.lp.convexity).sum::<f64>() / sections.len() as f64;
+        marked.sort_unstable();
+        for c in caps.iter_mut() {
+            c.sort_unstable();
+        }
+        self.tubes.push(Tube {
+            scale_index,
+            scale_radius: radius,
+            sections,
+            ends,
+            faces: marked,
+            cap_faces: caps,
+            convexity,
+            seed_vertex: v0,
+        });
+        Ok(Grown::Tube)
+    }
+
+    fn mark(&mut self, faces: &[u32], tube: u32, dir: u8, marked: &mut Vec<u32>) -> usize {
+        let mut n = 0;
+        for &f in faces {
+            if self.owner[f as usize] == NONE {
+                self.owner[f as usize] = tube;
+                self.dir[f as usize] = dir;
+                marked.push(f);
+                n += 1;
+            }
+        }
+        n
+    }
+
+    fn class_of(&self, l: &Loop, tube: u32, dir: u8) -> LoopClass {
+        let (mut free, mut back, mut joined) = (0usize, 0usize, 0usize);
+        let mut others: HashMap<u32, usize> = HashMap::new();
+        for &f in &l.faces {
+            let o = self.owner[f as usize];
+            if o == NONE {
+                free += 1;
+            } else if o == tube {
+                let fd = self.dir[f as usize];
+                if fd == 0 || fd == dir {
+                    back += 1;
+                } else {
+                    joined += 1;
+                }
+            } else {
+                *others.entry(o).or_insert(0) += 1;
+            }
+        }
+        let total = l.faces.len().max(1);
+        if 2 * free > total {
+            return LoopClass::Free;
+        }
+        let (other_id, other_n) = others
+            .iter()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+            .map_or((NONE, 0), |(&k, &v)| (k, v));
+        if back >= joined && back >= other_n {
+            LoopClass::Back
+        } else if other_n >= joined {
+            LoopClass::Other(other_id)
+        } else {
+            LoopClass::Joined
+        }
+    }
+
+    /// Roll the sphere from `first` in direction `dir` until a stop rule fires.
+    fn sweep(
+        &mut self,
+        first: Loop,
+        prev_len: f64,
+        radius: f64,
+        tube: u32,
+        dir: u8,
+        marked: &mut Vec<u32>,
+    ) -> Result<(EndKind, Vec<Section>, Vec<u32>)> {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let max_loop = self.max_loop(radius);
+        let mut sections = Vec::new();
+        if first.length > self.params.growth_factor * prev_len {
+            return Ok((EndKind::Body, sections, Vec::new()));
+        }
+        let mut current = first;
+        for _ in 0..self.params.max_steps {
+            sections.push(Section {
+                lp: current.clone(),
+                is_medial: false,
+            });
+            let seeds: Vec<u32> = current
+                .half_edges
+                .iter()
+                .flat_map(|&h| {
+                    let (a, b) = mesh.he(h);
+                    [a, b]
+                })
+                .collect();
+            let b = bubble::bubble(mesh, &mut self.scratch, current.barycentre, radius, &seeds)?;
+            let mut ahead: Vec<(Loop, LoopClass)> = Vec::new();
+            for l in b.loops {
+                let c = self.class_of(&l, tube, dir);
+                if c != LoopClass::Back {
+                    ahead.push((l, c));
+                }
+            }
+            let faces = component_faces(mesh, &b.vertices);
+            match ahead.len() {
+                0 => {
+                    let mut cap = Vec::new();
+                    self.mark(&faces, tube, dir, &mut cap);
+                    for &f in &cap {
+                        self.cap[f as usize] = 1;
+                    }
+                    marked.extend_from_slice(&cap);
+                    return Ok((EndKind::Cap, sections, cap));
+                }
+                1 => {}
+                _ => return Ok((EndKind::Bifurcation, sections, Vec::new())),
+            }
+            let Some((next, class)) = ahead.pop() else {
+                return Ok((EndKind::Stalled, sections, Vec::new()));
+            };
+            match class {
+                LoopClass::Joined => return Ok((EndKind::Joined, sections, Vec::new())),
+                LoopClass::Other(t) => return Ok((EndKind::Tube(t), sections, Vec::new())),
+                LoopClass::Back | LoopClass::Free => {}
+            }
+            if !next.closed {
+                return Ok((EndKind::Open, sections, Vec::new()));
+            }
+            if next.length > self.params.growth_factor * current.length {
+                return Ok((EndKind::Body, sections, Vec::new()));
+            }
+            if next.length > max_loop {
+                return Ok((EndKind::Wide, sections, Vec::new()));
+            }
+            if self.mark(&faces, tube, dir, marked) == 0 {
+                return Ok((EndKind::Stalled, sections, Vec::new()));
+            }
+            current = next;
+        }
+        Ok((EndKind::Stalled, sections, Vec::new()))
+    }
+
+    /// Bodies, labels and the shape graph.
+    pub fn finish(self) -> Analysis {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let nf = mesh.n_faces();
+        let face_tube = self.owner;
+        let mut face_body = vec![NONE; nf];
+        let mut n_bodies = 0u32;
+        for f0 in 0..nf {
+            if face_tube[f0] != NONE || face_body[f0] != NONE {
+                continue;
+            }
+            face_body[f0] = n_bodies;
+            let mut stack = vec![f0 as u32];
+            while let Some(f) = stack.pop() {
+                for k in 0..3 {
+                    let t = mesh.twin[(3 * f + k) as usize];
+                    if t == NONE {
+                        continue;
+                    }
+                    let g = face_of(t) as usize;
+                    if face_tube[g] == NONE && face_body[g] == NONE {
+                        face_body[g] = n_bodies;
+                        stack.push(g as u32);
+                    }
+                }
+            }
+            n_bodies += 1;
+        }
+        let graph = self
+            .tubes
+            .iter()
+            .enumerate()
+            .map(|(ti, t)| {
+                let end_nb = |e: usize| -> Neighbour {
+                    match t.ends[e] {
+                        EndKind::Cap => return Neighbour::Cap,
+                        EndKind::Joined => return Neighbour::Itself,
+                        _ => {}
+                    }
+                    let sec = if e == 0 { t.sections.first() } else { t.sections.last() };
+                    let Some(sec) = sec else { return Neighbour::Nothing };
+                    let mut votes: HashMap<Neighbour, usize> = HashMap::new();
+                    for &f in &sec.lp.faces {
+                        for k in 0..3 {
+                            let tw = mesh.twin[(3 * f + k) as usize];
+                            if tw == NONE {
+                                continue;
+                            }
+                            let g = face_of(tw) as usize;
+                            let nb = if face_tube[g] == NONE {
+                                Neighbour::Body(face_body[g])
+                            } else if face_tube[g] as usize != ti {
+                                Neighbour::Tube(face_tube[g])
+                            } else {
+                                continue;
+                            };
+                            *votes.entry(nb).or_insert(0) += 1;
+                        }
+                    }
+                    votes
+                        .into_iter()
+                        .max_by(|a, b| a.1.cmp(&b.1).then(nb_key(&b.0).cmp(&nb_key(&a.0))))
+                        .map_or(Neighbour::Nothing, |(k, _)| k)
+                };
+                [end_nb(0), end_nb(1)]
+            })
+            .collect();
+        Analysis {
+            tubes: self.tubes,
+            face_tube,
+            face_body,
+            face_is_cap: self.cap,
+            n_bodies: n_bodies as usize,
+            graph,
+            stats: self.stats,
+        }
+    }
+}
+
+impl std::hash::Hash for Neighbour {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        nb_key(self).hash(state);
+    }
+}
+
+fn nb_key(n: &Neighbour) -> (u8, u32) {
+    match *n {
+        Neighbour::Body(b) => (0, b),
+        Neighbour::Tube(t) => (1, t),
+        Neighbour::Cap => (2, 0),
+        Neighbour::Itself => (3, 0),
+        Neighbour::Nothing => (4, 0),
+    }
+}
+
+/// Run Plumber at every radius (sorted ascending) and finish.
+pub fn analyze(mesh: Arc<Mesh>, radii: &[f64], params: PlumberParams) -> Result<Analysis> {
+    let mut sorted: Vec<f64> = radii.to_vec();
+    for &r in &sorted {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CoreError::BadRadius(r));
+        }
+    }
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let mut p = Plumber::new(mesh, params)?;
+    for (i, &r) in sorted.iter().enumerate() {
+        p.run_scale(r, i)?;
+    }
+    Ok(p.finish())
+}
+
+enum Grown {
+    Tube,
+    NoMedial,
+    TooShort,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LoopClass {
+    Free,
+    Back,
+    Joined,
+    Other(u32),
+}
+
+#[derive(PartialEq)]
+struct HeapItem(f64, usize);
+impl Eq for HeapItem {}
+impl PartialOrd for HeapItem {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for HeapItem {
+    // Min-heap on distance.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
+
+/// Sanity: `V3` is used in the public API through [`Loop`].
+pub type Point = V3;

@@ -1,0 +1,301 @@
+//! PyO3 bindings of `handhold-core`: array conversion and error mapping only.
+
+use std::sync::Arc;
+
+use handhold_core::bubble::{self, Loop, Scratch};
+use handhold_core::mesh::{Mesh, MeshReport, NONE};
+use handhold_core::plumber::{EndKind, Neighbour, Plumber, PlumberParams, ScaleStats, Tube};
+use handhold_core::CoreError;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+fn err(e: CoreError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn v3_array<'py>(py: Python<'py>, pts: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
+    let flat: Vec<f64> = pts.iter().flat_map(|p| p.iter().copied()).collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?.into_any())
+}
+
+fn labels<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyAny> {
+    let out: Vec<i64> = v.iter().map(|&x| if x == NONE { -1 } else { x as i64 }).collect();
+    PyArray1::from_vec(py, out).into_any()
+}
+
+fn read_mesh(
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<Mesh> {
+    let v = vertices.as_array();
+    let f = faces.as_array();
+    if v.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "vertices must have shape (n, 3), got (n, {})",
+            v.ncols()
+        )));
+    }
+    if f.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "faces must have shape (m, 3), got (m, {})",
+            f.ncols()
+        )));
+    }
+    let pos: Vec<[f64; 3]> = v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+    let mut tri = Vec::with_capacity(f.nrows());
+    for (i, r) in f.rows().into_iter().enumerate() {
+        if r.iter().any(|&x| x < 0) {
+            return Err(PyValueError::new_err(format!(
+                "face {i} has a negative vertex index ({}, {}, {})",
+                r[0], r[1], r[2]
+            )));
+        }
+        tri.push([r[0] as u64, r[1] as u64, r[2] as u64]);
+    }
+    Mesh::new(pos, tri).map_err(err)
+}
+
+fn loop_dict<'py>(py: Python<'py>, l: &Loop) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("points", v3_array(py, &l.points)?)?;
+    d.set_item("half_edges", PyArray1::from_slice(py, &l.half_edges))?;
+    d.set_item("faces", PyArray1::from_slice(py, &l.faces))?;
+    d.set_item("length", l.length)?;
+    d.set_item("barycentre", l.barycentre.to_vec())?;
+    d.set_item("mean_normal", l.mean_normal.to_vec())?;
+    d.set_item("radius", l.radius)?;
+    d.set_item("convexity", l.convexity)?;
+    d.set_item("closed", l.closed)?;
+    Ok(d)
+}
+
+fn report_dict<'py>(py: Python<'py>, r: &MeshReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_vertices", r.n_vertices)?;
+    d.set_item("n_faces", r.n_faces)?;
+    d.set_item("n_edges", r.n_edges)?;
+    d.set_item("boundary_edges", r.boundary_edges)?;
+    d.set_item("non_manifold_edges", r.non_manifold_edges)?;
+    d.set_item("inconsistent_edges", r.inconsistent_edges)?;
+    d.set_item("non_manifold_vertices", r.non_manifold_vertices)?;
+    d.set_item("unreferenced_vertices", r.unreferenced_vertices)?;
+    d.set_item("degenerate_faces", r.degenerate_faces)?;
+    d.set_item("components", r.components)?;
+    d.set_item("euler", r.euler)?;
+    d.set_item("first_boundary_edge", r.first_boundary_edge)?;
+    d.set_item("first_non_manifold_edge", r.first_non_manifold_edge)?;
+    d.set_item("first_inconsistent_edge", r.first_inconsistent_edge)?;
+    d.set_item("first_non_manifold_vertex", r.first_non_manifold_vertex)?;
+    d.set_item("first_degenerate_face", r.first_degenerate_face)?;
+    Ok(d)
+}
+
+fn end_tuple(e: EndKind) -> (&'static str, i64) {
+    match e {
+        EndKind::Cap => ("cap", -1),
+        EndKind::Body => ("body", -1),
+        EndKind::Wide => ("wide", -1),
+        EndKind::Bifurcation => ("bifurcation", -1),
+        EndKind::Tube(t) => ("tube", t as i64),
+        EndKind::Joined => ("joined", -1),
+        EndKind::Open => ("open", -1),
+        EndKind::Stalled => ("stalled", -1),
+    }
+}
+
+type NeighbourTuple = (&'static str, i64);
+
+fn neighbour_tuple(n: Neighbour) -> NeighbourTuple {
+    match n {
+        Neighbour::Body(b) => ("body", b as i64),
+        Neighbour::Tube(t) => ("tube", t as i64),
+        Neighbour::Cap => ("cap", -1),
+        Neighbour::Itself => ("itself", -1),
+        Neighbour::Nothing => ("nothing", -1),
+    }
+}
+
+fn stats_dict<'py>(py: Python<'py>, s: &ScaleStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("radius", s.radius)?;
+    d.set_item("seed_vertices", s.seed_vertices)?;
+    d.set_item("clusters", s.clusters)?;
+    d.set_item("clusters_dropped_small", s.clusters_dropped_small)?;
+    d.set_item("clusters_already_owned", s.clusters_already_owned)?;
+    d.set_item("medial_failed", s.medial_failed)?;
+    d.set_item("tubes", s.tubes)?;
+    d.set_item("tubes_dropped_short", s.tubes_dropped_short)?;
+    Ok(d)
+}
+
+fn tube_dict<'py>(py: Python<'py>, t: &Tube) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("scale_index", t.scale_index)?;
+    d.set_item("scale_radius", t.scale_radius)?;
+    let secs = PyList::empty(py);
+    for s in &t.sections {
+        let sd = loop_dict(py, &s.lp)?;
+        sd.set_item("is_medial", s.is_medial)?;
+        secs.append(sd)?;
+    }
+    d.set_item("sections", secs)?;
+    d.set_item("ends", vec![end_tuple(t.ends[0]), end_tuple(t.ends[1])])?;
+    d.set_item("faces", PyArray1::from_slice(py, &t.faces))?;
+    d.set_item(
+        "cap_faces",
+        vec![
+            PyArray1::from_slice(py, &t.cap_faces[0]),
+            PyArray1::from_slice(py, &t.cap_faces[1]),
+        ],
+    )?;
+    d.set_item("convexity", t.convexity)?;
+    d.set_item("seed_vertex", t.seed_vertex)?;
+    Ok(d)
+}
+
+/// Mesh topology plus Plumber's state for repeated work on one mesh.
+#[pyclass(module = "handhold._core")]
+struct Analyzer {
+    mesh: Arc<Mesh>,
+    plumber: Option<Plumber>,
+}
+
+#[pymethods]
+impl Analyzer {
+    #[new]
+    fn new(vertices: PyReadonlyArray2<'_, f64>, faces: PyReadonlyArray2<'_, i64>) -> PyResult<Self> {
+        Ok(Analyzer {
+            mesh: Arc::new(read_mesh(vertices, faces)?),
+            plumber: None,
+        })
+    }
+
+    #[getter]
+    fn diagonal(&self) -> f64 {
+        self.mesh.diagonal
+    }
+
+    fn check<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mesh = Arc::clone(&self.mesh);
+        let r = py.detach(move || mesh.check());
+        report_dict(py, &r)
+    }
+
+    #[pyo3(signature = (centre, radius, seeds))]
+    fn bubble<'py>(
+        &self,
+        py: Python<'py>,
+        centre: [f64; 3],
+        radius: f64,
+        seeds: Vec<u32>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut s = Scratch::new(&self.mesh);
+        let b = bubble::bubble(&self.mesh, &mut s, centre, radius, &seeds).map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item("centre", b.centre.to_vec())?;
+        d.set_item("radius", b.radius)?;
+        d.set_item("vertices", PyArray1::from_slice(py, &b.vertices))?;
+        let faces = bubble::component_faces(&self.mesh, &b.vertices);
+        d.set_item("faces", PyArray1::from_vec(py, faces))?;
+        let loops = PyList::empty(py);
+        for l in &b.loops {
+            loops.append(loop_dict(py, l)?)?;
+        }
+        d.set_item("loops", loops)?;
+        Ok(d)
+    }
+
+    /// Per vertex at `radius`: (number of loops, longest loop length, second longest).
+    fn classify<'py>(
+        &self,
+        py: Python<'py>,
+        radius: f64,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let p = Plumber::new(Arc::clone(&self.mesh), PlumberParams::default()).map_err(err)?;
+        let vb = py.detach(|| p.classify(radius)).map_err(err)?;
+        let n: Vec<u32> = vb.iter().map(|b| b.n_loops).collect();
+        let l0: Vec<f64> = vb.iter().map(|b| b.len0).collect();
+        let l1: Vec<f64> = vb.iter().map(|b| b.len1).collect();
+        Ok((
+            PyArray1::from_vec(py, n).into_any(),
+            PyArray1::from_vec(py, l0).into_any(),
+            PyArray1::from_vec(py, l1).into_any(),
+        ))
+    }
+
+    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor))]
+    fn start(
+        &mut self,
+        max_loop_factor: f64,
+        seed_loop_ratio: f64,
+        min_seed_cluster: usize,
+        growth_factor: f64,
+        max_steps: usize,
+        min_length_factor: f64,
+    ) -> PyResult<()> {
+        let params = PlumberParams {
+            max_loop_factor,
+            seed_loop_ratio,
+            min_seed_cluster,
+            growth_factor,
+            max_steps,
+            min_length_factor,
+        };
+        self.plumber = Some(Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?);
+        Ok(())
+    }
+
+    fn run_scale<'py>(
+        &mut self,
+        py: Python<'py>,
+        radius: f64,
+        scale_index: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = self
+            .plumber
+            .as_mut()
+            .ok_or_else(|| PyRuntimeError::new_err("call start() before run_scale()"))?;
+        let st = py.detach(|| p.run_scale(radius, scale_index)).map_err(err)?;
+        stats_dict(py, &st)
+    }
+
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = self
+            .plumber
+            .take()
+            .ok_or_else(|| PyRuntimeError::new_err("call start() before finish()"))?;
+        let a = py.detach(move || p.finish());
+        let d = PyDict::new(py);
+        let tubes = PyList::empty(py);
+        for t in &a.tubes {
+            tubes.append(tube_dict(py, t)?)?;
+        }
+        d.set_item("tubes", tubes)?;
+        d.set_item("face_tube", labels(py, &a.face_tube))?;
+        d.set_item("face_body", labels(py, &a.face_body))?;
+        d.set_item("face_is_cap", PyArray1::from_vec(py, a.face_is_cap))?;
+        d.set_item("n_bodies", a.n_bodies)?;
+        let graph: Vec<[NeighbourTuple; 2]> = a
+            .graph
+            .iter()
+            .map(|g| [neighbour_tuple(g[0]), neighbour_tuple(g[1])])
+            .collect();
+        d.set_item("graph", graph)?;
+        let stats = PyList::empty(py);
+        for s in &a.stats {
+            stats.append(stats_dict(py, s)?)?;
+        }
+        d.set_item("stats", stats)?;
+        Ok(d)
+    }
+}
+
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Analyzer>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,983 @@
+"""Plumber's front: tubular features of a closed mesh as typed objects, with JSON I/O.
+
+:func:`analyze` runs Plumber (the Rust core, :mod:`handhold._core`) at one or several
+sphere radii and returns a :class:`ShapeAnalysis`: the :class:`Tube` s with their
+:class:`Section` s, skeletons and average radii, their kind (protrusion, handle, tunnel,
+well), the :class:`Cap` s, the :class:`Body` parts, the :class:`ShapeGraph` that links tube
+ends to what they meet, and a label for every face. :class:`Analyzer` keeps the mesh's
+topology for repeated work (:meth:`Analyzer.bubble`, one scale at a time).
+
+The JSON form (:meth:`ShapeAnalysis.save`, :meth:`ShapeAnalysis.load`) is documented in
+``docs/shape-analysis-format.md``; its ``format``/``version`` keys are checked on load.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from handhold._io import atomic_write_text
+from handhold.mesh import Mesh, MeshError, check_mesh
+
+__all__ = [
+    "DEFAULT_RELATIVE_RADII",
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "Analyzer",
+    "Body",
+    "Bubble",
+    "BubbleLoop",
+    "Cap",
+    "GraphEdge",
+    "PlumberParams",
+    "Section",
+    "ShapeAnalysis",
+    "ShapeGraph",
+    "Tube",
+    "TubeEnd",
+    "analyze",
+    "bubble",
+]
+
+FORMAT_NAME = "handhold.shape-analysis"
+FORMAT_VERSION = 1
+
+#: Default sphere radii as fractions of the bounding-box diagonal. A tube is found at the
+#: first radius above about twice its own radius, so these cover tubes from about 1 % to
+#: 6 % of the diagonal in radius: fingers and handles on an object, limbs on a figure.
+DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.05, 0.08, 0.12)
+
+TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
+StopRule = Literal["cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled"]
+NeighbourKind = Literal["body", "tube", "cap", "itself", "nothing"]
+
+
+@dataclass(frozen=True)
+class PlumberParams:
+    """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
+    chosen on the synthetic shapes and the PSB models, with the reason given.
+
+    Attributes
+    ----------
+    max_loop_factor : float, default 1.3
+        A loop can be a tube section only if its length is at most this times ``π R``.
+        Two loops appear only when the tube is narrower than the bubble (diameter below
+        ``R``), so a section is shorter than ``π R``; the slack covers non-planar and
+        elliptic loops.
+    seed_loop_ratio : float, default 2.0
+        The two loops of a seed vertex may differ in length by at most this factor; a long
+        and a short loop mean the ball straddles a tube's end and a body.
+    min_seed_cluster : int, default 4
+        Seed clusters with fewer vertices are dropped as noise.
+    growth_factor : float, default 1.5
+        A new section may be at most this times longer than the previous one; a longer
+        loop means the sweep reached a body (the paper's "much longer" rule).
+    max_steps : int, default 10000
+        Sweep steps per direction at most; a guard against cycling on a broken mesh.
+    min_length_factor : float, default 0.0
+        Tubes whose skeleton is shorter than this times ``R`` are dropped.
+    """
+
+    max_loop_factor: float = 1.3
+    seed_loop_ratio: float = 2.0
+    min_seed_cluster: int = 4
+    growth_factor: float = 1.5
+    max_steps: int = 10_000
+    min_length_factor: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "max_loop_factor": self.max_loop_factor > 0,
+            "seed_loop_ratio": self.seed_loop_ratio >= 1,
+            "min_seed_cluster": self.min_seed_cluster >= 1,
+            "growth_factor": self.growth_factor >= 1,
+            "max_steps": self.max_steps >= 1,
+            "min_length_factor": self.min_length_factor >= 0,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not ok or not math.isfinite(value):
+                raise ValueError(f"PlumberParams.{name} = {value!r} is out of range")
+
+
+@dataclass(frozen=True, eq=False)
+class BubbleLoop:
+    """One boundary curve of a bubble or one tube section's loop.
+
+    Attributes
+    ----------
+    points : (k, 3) float64
+        Exact edge–sphere crossings, in order.
+    faces : (k,) or (k-1,) int64
+        The face each segment lies in.
+    length : float
+    barycentre : (3,) float64
+        Length-weighted.
+    mean_normal : (3,) float64
+        Length-weighted mean of the crossed faces' normals.
+    radius : float
+        Length-weighted mean distance from the points to the barycentre.
+    convexity : float
+        > 0 when the surface normals point away from the loop's centre (convex), < 0
+        towards it (concave).
+    closed : bool
+    """
+
+    points: npt.NDArray[np.float64]
+    faces: npt.NDArray[np.int64]
+    length: float
+    barycentre: npt.NDArray[np.float64]
+    mean_normal: npt.NDArray[np.float64]
+    radius: float
+    convexity: float
+    closed: bool
+
+    @staticmethod
+    def _from_core(d: dict[str, Any]) -> BubbleLoop:
+        return BubbleLoop(
+            points=np.asarray(d["points"], dtype=np.float64).reshape(-1, 3),
+            faces=np.asarray(d["faces"], dtype=np.int64),
+            length=float(d["length"]),
+            barycentre=np.asarray(d["barycentre"], dtype=np.float64),
+            mean_normal=np.asarray(d["mean_normal"], dtype=np.float64),
+            radius=float(d["radius"]),
+            convexity=float(d["convexity"]),
+            closed=bool(d["closed"]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Bubble:
+    """The component of surface ∩ ball that contains the seed, and its loops.
+
+    Attributes
+    ----------
+    centre : (3,) float64
+    radius : float
+    vertices : (p,) int64
+        The component's vertices.
+    faces : (q,) int64
+        Faces with at least one vertex in the component, sorted.
+    loops : tuple of BubbleLoop
+        Longest first.
+    """
+
+    centre: npt.NDArray[np.float64]
+    radius: float
+    vertices: npt.NDArray[np.int64]
+    faces: npt.NDArray[np.int64]
+    loops: tuple[BubbleLoop, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Section:
+    """A cross-section of a tube.
+
+    Attributes
+    ----------
+    index : int
+        Position along the tube, from end 0.
+    centre : (3,) float64
+        The loop's barycentre: a node of the skeleton.
+    radius_m : float
+        Mean distance from the loop to its centre.
+    perimeter_m : float
+        Length of the loop.
+    axis : (3,) float64
+        Unit tangent of the skeleton at this section, pointing towards end 1.
+    points : (k, 3) float64
+        The loop.
+    is_medial : bool
+        True for the medial loop the tube was grown from.
+    """
+
+    index: int
+    centre: npt.NDArray[np.float64]
+    radius_m: float
+    perimeter_m: float
+    axis: npt.NDArray[np.float64]
+    points: npt.NDArray[np.float64]
+    is_medial: bool = False
+
+
+@dataclass(frozen=True)
+class TubeEnd:
+    """How one end of a tube stopped, and what it touches.
+
+    Attributes
+    ----------
+    stop : str
+        The stop rule that fired: ``cap`` (no loop ahead), ``body`` (much longer loop),
+        ``wide`` (loop too long for a section at this scale), ``bifurcation`` (two or more
+        loops ahead), ``tube`` (faces of another tube ahead), ``joined`` (the tube closes on
+        itself), ``open`` (a mesh boundary, degraded mode), ``stalled`` (no progress).
+    touches : str
+        ``body``, ``tube``, ``cap``, ``itself`` or ``nothing``.
+    touches_id : int
+        Id of the body or tube touched, -1 otherwise.
+    """
+
+    stop: StopRule
+    touches: NeighbourKind
+    touches_id: int = -1
+
+
+@dataclass(frozen=True, eq=False)
+class Cap:
+    """The tip of a tube: the faces swallowed by its last sphere."""
+
+    tube: int
+    end: int
+    faces: npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True, eq=False)
+class Body:
+    """A connected component of the faces no tube claimed."""
+
+    id: int
+    faces: npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True, eq=False)
+class Tube:
+    """A tubular feature.
+
+    Attributes
+    ----------
+    id : int
+    kind : {'protrusion', 'handle', 'tunnel', 'well'}
+        Convex (axis inside the solid) with a cap: protrusion; convex with no cap: handle;
+        concave with no cap: tunnel; concave with a cap: well.
+    scale_index : int
+        Index into :attr:`ShapeAnalysis.radii_m` of the scale that found it.
+    scale_radius_m : float
+        That sphere radius.
+    sections : tuple of Section
+        From end 0 to end 1.
+    ends : (TubeEnd, TubeEnd)
+    faces : (p,) int64
+        All its faces, caps included, sorted.
+    caps : tuple of Cap
+    convexity : float
+        Mean section convexity: > 0 convex, < 0 concave.
+    """
+
+    id: int
+    kind: TubeKind
+    scale_index: int
+    scale_radius_m: float
+    sections: tuple[Section, ...]
+    ends: tuple[TubeEnd, TubeEnd]
+    faces: npt.NDArray[np.int64]
+    caps: tuple[Cap, ...]
+    convexity: float
+
+    @property
+    def skeleton(self) -> npt.NDArray[np.float64]:
+        """(k, 3) float64: the section centres, end 0 first."""
+        return np.array([s.centre for s in self.sections], dtype=np.float64).reshape(-1, 3)
+
+    @property
+    def average_radius_m(self) -> float:
+        """Mean of the section radii."""
+        return float(np.mean([s.radius_m for s in self.sections]))
+
+    @property
+    def length_m(self) -> float:
+        """Length of the skeleton polyline."""
+        sk = self.skeleton
+        return float(np.linalg.norm(np.diff(sk, axis=0), axis=1).sum()) if len(sk) > 1 else 0.0
+
+    @property
+    def is_convex(self) -> bool:
+        """True for protrusions and handles."""
+        return self.kind in ("protrusion", "handle")
+
+
+@dataclass(frozen=True)
+class GraphEdge:
+    """A link of the shape graph: end ``end`` of tube ``tube`` meets ``kind`` ``target``."""
+
+    tube: int
+    end: int
+    kind: NeighbourKind
+    target: int
+
+
+@dataclass(frozen=True)
+class ShapeGraph:
+    """How tubes attach to bodies, to each other and to caps.
+
+    Attributes
+    ----------
+    n_tubes, n_bodies : int
+    edges : tuple of GraphEdge
+        One per tube end, sorted by (tube, end).
+    """
+
+    n_tubes: int
+    n_bodies: int
+    edges: tuple[GraphEdge, ...]
+
+    def to_networkx(self) -> Any:
+        """The graph as a :class:`networkx.MultiGraph` with nodes ``("tube", i)``,
+        ``("body", j)`` and ``("cap", i, end)``."""
+        import networkx as nx
+
+        g = nx.MultiGraph()
+        g.add_nodes_from(("tube", i) for i in range(self.n_tubes))
+        g.add_nodes_from(("body", j) for j in range(self.n_bodies))
+        for e in self.edges:
+            a = ("tube", e.tube)
+            if e.kind in ("body", "tube"):
+                g.add_edge(a, (e.kind, e.target), end=e.end)
+            elif e.kind == "cap":
+                g.add_edge(a, ("cap", e.tube, e.end), end=e.end)
+            elif e.kind == "itself":
+                g.add_edge(a, a, end=e.end)
+        return g
+
+
+@dataclass(frozen=True, eq=False)
+class ShapeAnalysis:
+    """Plumber's result on one mesh.
+
+    Attributes
+    ----------
+    n_vertices, n_faces : int
+    diagonal_m : float
+        Bounding-box diagonal of the mesh.
+    radii_m : tuple of float
+        The sphere radii used, ascending.
+    params : PlumberParams
+    tubes : tuple of Tube
+        Ordered by scale, then by the size of the seed cluster that found them.
+    bodies : tuple of Body
+    graph : ShapeGraph
+    face_labels : (m,) int64
+        Tube id for tube faces, ``len(tubes) + body id`` for body faces: one segment id per
+        face, as the Princeton Segmentation Benchmark counts them.
+    face_part : (m,) uint8
+        0 body, 1 tube wall, 2 cap.
+    stats : tuple of dict
+        Per scale: seed vertices, clusters, dropped clusters, tubes.
+    source : str or None
+        The mesh file, if known.
+    """
+
+    n_vertices: int
+    n_faces: int
+    diagonal_m: float
+    radii_m: tuple[float, ...]
+    params: PlumberParams
+    tubes: tuple[Tube, ...]
+    bodies: tuple[Body, ...]
+    graph: ShapeGraph
+    face_labels: npt.NDArray[np.int64]
+    face_part: npt.NDArray[np.uint8]
+    stats: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+    source: str | None = None
+
+    @property
+    def caps(self) -> tuple[Cap, ...]:
+        """All caps, by tube then end."""
+        return tuple(c for t in self.tubes for c in t.caps)
+
+    def tubes_of_kind(self, kind: TubeKind) -> list[Tube]:
+        """The tubes of one kind, in id order."""
+        return [t for t in self.tubes if t.kind == kind]
+
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """One row per tube: id, kind, scale, radius, length, sections, ends."""
+        return [
+            {
+                "tube": t.id,
+                "kind": t.kind,
+                "scale_m": t.scale_radius_m,
+                "avg_radius_m": t.average_radius_m,
+                "length_m": t.length_m,
+                "sections": len(t.sections),
+                "ends": " / ".join(_end_text(e) for e in t.ends),
+            }
+            for t in self.tubes
+        ]
+
+    # ---- JSON ---------------------------------------------------------------------
+    def to_json(self) -> dict[str, Any]:
+        """The documented JSON form (see ``docs/shape-analysis-format.md``)."""
+        return {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "source": self.source,
+            "mesh": {
+                "n_vertices": self.n_vertices,
+                "n_faces": self.n_faces,
+                "diagonal_m": self.diagonal_m,
+            },
+            "radii_m": list(self.radii_m),
+            "params": asdict(self.params),
+            "tubes": [
+                {
+                    "id": t.id,
+                    "kind": t.kind,
+                    "scale_index": t.scale_index,
+                    "scale_radius_m": t.scale_radius_m,
+                    "convexity": t.convexity,
+                    "ends": [asdict(e) for e in t.ends],
+                    "caps": [{"end": c.end, "faces": c.faces.tolist()} for c in t.caps],
+                    "sections": [
+                        {
+                            "centre": s.centre.tolist(),
+                            "radius_m": s.radius_m,
+                            "perimeter_m": s.perimeter_m,
+                            "axis": s.axis.tolist(),
+                            "is_medial": s.is_medial,
+                            "points": s.points.tolist(),
+                        }
+                        for s in t.sections
+                    ],
+                }
+                for t in self.tubes
+            ],
+            "n_bodies": len(self.bodies),
+            "graph": [asdict(e) for e in self.graph.edges],
+            "face_labels": self.face_labels.tolist(),
+            "face_part": self.face_part.tolist(),
+            "stats": list(self.stats),
+        }
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the JSON form atomically and return the path."""
+        return atomic_write_text(path, json.dumps(self.to_json(), separators=(",", ":")))
+
+    @classmethod
+    def from_json(cls, data: Any, *, where: str = "<json>") -> ShapeAnalysis:
+        """Rebuild from :meth:`to_json` output, checking every field.
+
+        Raises
+        ------
+        ValueError
+            Naming the file and the JSON path of the first bad field, e.g.
+            ``"a.json: tubes[2].sections[0].radius_m: expected a number, got 'x'"``.
+        """
+        r = _Reader(where)
+        r.expect(isinstance(data, dict), "", "expected a JSON object", data)
+        fmt = data.get("format")
+        r.expect(fmt == FORMAT_NAME, "format", f"expected {FORMAT_NAME!r}", fmt)
+        ver = data.get("version")
+        r.expect(
+            ver == FORMAT_VERSION,
+            "version",
+            f"this Handhold reads version {FORMAT_VERSION}",
+            ver,
+        )
+        mesh = r.obj(data, "mesh")
+        n_faces = r.int(mesh, "n_faces", "mesh.")
+        n_vertices = r.int(mesh, "n_vertices", "mesh.")
+        labels = r.int_array(data, "face_labels", n_faces)
+        part = r.int_array(data, "face_part", n_faces).astype(np.uint8)
+        praw = r.obj(data, "params")
+        names = {f.name for f in fields(PlumberParams)}
+        try:
+            params = PlumberParams(**{k: v for k, v in praw.items() if k in names})
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: params: {exc}") from exc
+        tubes: list[Tube] = []
+        for ti, t in enumerate(r.list(data, "tubes")):
+            p = f"tubes[{ti}]."
+            secs = []
+            for si, s in enumerate(r.list(t, "sections", p)):
+                sp = f"{p}sections[{si}]."
+                secs.append(
+                    Section(
+                        index=si,
+                        centre=r.vec(s, "centre", sp),
+                        radius_m=r.num(s, "radius_m", sp),
+                        perimeter_m=r.num(s, "perimeter_m", sp),
+                        axis=r.vec(s, "axis", sp),
+                        points=r.points(s, "points", sp),
+                        is_medial=bool(s.get("is_medial", False)),
+                    )
+                )
+            ends = []
+            for ei, e in enumerate(r.list(t, "ends", p)):
+                ep = f"{p}ends[{ei}]."
+                ends.append(
+                    TubeEnd(
+                        stop=r.choice(e, "stop", _STOPS, ep),  # type: ignore[arg-type]
+                        touches=r.choice(e, "touches", _NEIGHBOURS, ep),  # type: ignore[arg-type]
+                        touches_id=r.int(e, "touches_id", ep),
+                    )
+                )
+            r.expect(len(ends) == 2, f"{p}ends", "expected two ends", ends)
+            caps = tuple(
+                Cap(
+                    tube=ti,
+                    end=r.int(c, "end", f"{p}caps[{ci}]."),
+                    faces=r.int_array(c, "faces", None, f"{p}caps[{ci}]."),
+                )
+                for ci, c in enumerate(r.list(t, "caps", p))
+            )
+            tubes.append(
+                Tube(
+                    id=ti,
+                    kind=r.choice(t, "kind", _KINDS, p),  # type: ignore[arg-type]
+                    scale_index=r.int(t, "scale_index", p),
+                    scale_radius_m=r.num(t, "scale_radius_m", p),
+                    sections=tuple(secs),
+                    ends=(ends[0], ends[1]),
+                    faces=np.flatnonzero(labels == ti).astype(np.int64),
+                    caps=caps,
+                    convexity=r.num(t, "convexity", p),
+                )
+            )
+        n_bodies = r.int(data, "n_bodies")
+        bodies = tuple(
+            Body(j, np.flatnonzero(labels == len(tubes) + j).astype(np.int64))
+            for j in range(n_bodies)
+        )
+        edges = tuple(
+            GraphEdge(
+                tube=r.int(e, "tube", f"graph[{i}]."),
+                end=r.int(e, "end", f"graph[{i}]."),
+                kind=r.choice(e, "kind", _NEIGHBOURS, f"graph[{i}]."),  # type: ignore[arg-type]
+                target=r.int(e, "target", f"graph[{i}]."),
+            )
+            for i, e in enumerate(r.list(data, "graph"))
+        )
+        return cls(
+            n_vertices=n_vertices,
+            n_faces=n_faces,
+            diagonal_m=r.num(mesh, "diagonal_m", "mesh."),
+            radii_m=tuple(float(x) for x in r.list(data, "radii_m")),
+            params=params,
+            tubes=tuple(tubes),
+            bodies=bodies,
+            graph=ShapeGraph(len(tubes), n_bodies, edges),
+            face_labels=labels,
+            face_part=part,
+            stats=tuple(data.get("stats", [])),
+            source=data.get("source"),
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ShapeAnalysis:
+        """Read a file written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            If the file is missing, not JSON, or not a valid shape analysis; the message
+            names the file (and the line and column for a JSON syntax error).
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ValueError(f"{p}: no such file") from None
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{p}: not a UTF-8 text file ({exc})") from exc
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(
+                f"{p}: line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
+            ) from exc
+        return cls.from_json(data, where=str(p))
+
+
+_KINDS = ("protrusion", "handle", "tunnel", "well")
+_STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
+_NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
+
+
+def _end_text(e: TubeEnd) -> str:
+    if e.touches in ("body", "tube"):
+        return f"{e.stop}→{e.touches} {e.touches_id}"
+    return e.stop
+
+
+class _Reader:
+    """Field access with messages that name the file and the JSON path."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+
+    def expect(self, ok: bool, path: str, what: str, got: Any) -> None:
+        if not ok:
+            shown = repr(got)
+            if len(shown) > 60:
+                shown = shown[:57] + "..."
+            raise ValueError(f"{self.where}: {path or '<top>'}: {what}, got {shown}")
+
+    def get(self, d: Any, key: str, prefix: str) -> Any:
+        self.expect(isinstance(d, dict) and key in d, prefix + key, "missing", None)
+        return d[key]
+
+    def obj(self, d: Any, key: str, prefix: str = "") -> dict[str, Any]:
+        v = self.get(d, key, prefix)
+        self.expect(isinstance(v, dict), prefix + key, "expected an object", v)
+        return v  # type: ignore[no-any-return]
+
+    def list(self, d: Any, key: str, prefix: str = "") -> list[Any]:
+        v = self.get(d, key, prefix)
+        self.expect(isinstance(v, list), prefix + key, "expected a list", v)
+        return v  # type: ignore[no-any-return]
+
+    def num(self, d: Any, key: str, prefix: str = "") -> float:
+        v = self.get(d, key, prefix)
+        ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        self.expect(ok, prefix + key, "expected a finite number", v)
+        return float(v)
+
+    def int(self, d: Any, key: str, prefix: str = "") -> int:
+        v = self.get(d, key, prefix)
+        self.expect(isinstance(v, int) and not isinstance(v, bool), prefix + key, "expected an integer", v)
+        return int(v)
+
+    def choice(self, d: Any, key: str, options: Sequence[str], prefix: str = "") -> str:
+        v = self.get(d, key, prefix)
+        self.expect(v in options, prefix + key, f"expected one of {', '.join(options)}", v)
+        return str(v)
+
+    def vec(self, d: Any, key: str, prefix: str = "") -> npt.NDArray[np.float64]:
+        v = self.get(d, key, prefix)
+        ok = isinstance(v, list) and len(v) == 3
+        arr = np.asarray(v, dtype=np.float64) if ok else None
+        self.expect(arr is not None and bool(np.isfinite(arr).all()), prefix + key, "expected 3 finite numbers", v)
+        assert arr is not None
+        return arr
+
+    def points(self, d: Any, key: str, prefix: str = "") -> npt.NDArray[np.float64]:
+        v = self.get(d, key, prefix)
+        try:
+            arr = np.asarray(v, dtype=np.float64).reshape(-1, 3)
+        except (TypeError, ValueError):
+            arr = None
+        self.expect(arr is not None and bool(np.isfinite(arr).all()), prefix + key, "expected a list of [x, y, z]", v)
+        assert arr is not None
+        return arr
+
+    def int_array(self, d: Any, key: str, n: int | None, prefix: str = "") -> npt.NDArray[np.int64]:
+        v = self.get(d, key, prefix)
+        try:
+            arr = np.asarray(v, dtype=np.int64)
+        except (TypeError, ValueError, OverflowError):
+            arr = None
+        self.expect(arr is not None and arr.ndim == 1, prefix + key, "expected a list of integers", v)
+        assert arr is not None
+        if n is not None:
+            self.expect(len(arr) == n, prefix + key, f"expected {n} entries (one per face)", len(arr))
+        return arr
+
+
+# ---- running Plumber ----------------------------------------------------------------
+
+ProgressCallback = Callable[[int, int, str], None]
+
+
+class Analyzer:
+    """Plumber on one mesh, keeping its topology for repeated work.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    allow_defects : bool, default False
+        Run on open or non-manifold meshes in the degraded mode: loops that hit a boundary
+        are open and end a sweep (stop rule ``open``); results near defects are unreliable.
+        Without it, such a mesh raises :class:`~handhold.mesh.MeshError`.
+
+    Raises
+    ------
+    MeshError
+        If the mesh is not a closed 2-manifold (unless ``allow_defects``) or has
+        non-finite coordinates.
+    """
+
+    def __init__(self, mesh: Mesh, *, allow_defects: bool = False) -> None:
+        from handhold import _core
+
+        self.mesh = mesh
+        self.report = check_mesh(mesh)
+        if self.report.non_finite_vertices:
+            self.report.require_closed_manifold()  # non-finite coordinates are always fatal
+        if not allow_defects:
+            self.report.require_closed_manifold()
+        self._core = _core.Analyzer(mesh.vertices, mesh.faces)
+
+    @property
+    def diagonal(self) -> float:
+        """Bounding-box diagonal of the mesh."""
+        return float(self._core.diagonal)
+
+    def bubble(
+        self,
+        vertex: int | None = None,
+        radius: float = 0.0,
+        *,
+        centre: npt.ArrayLike | None = None,
+        seeds: Sequence[int] | None = None,
+    ) -> Bubble:
+        """The bubble at ``vertex`` (or at ``centre`` grown from ``seeds``).
+
+        Raises
+        ------
+        ValueError
+            For a vertex out of range, a non-positive radius or a non-finite centre.
+        """
+        if centre is None:
+            if vertex is None:
+                raise ValueError("bubble() needs a vertex, or a centre and seeds")
+            n = len(self.mesh.vertices)
+            if not 0 <= vertex < n:
+                raise ValueError(f"vertex {vertex} does not exist: the mesh has {n} vertices")
+            c = self.mesh.vertices[vertex]
+            seed_list = [int(vertex)]
+        else:
+            c = np.asarray(centre, dtype=np.float64).reshape(3)
+            seed_list = [int(s) for s in (seeds if seeds is not None else [])]
+            if vertex is not None:
+                seed_list.append(int(vertex))
+        raw = self._core.bubble([float(x) for x in c], float(radius), seed_list)
+        return Bubble(
+            centre=np.asarray(raw["centre"]),
+            radius=float(raw["radius"]),
+            vertices=np.asarray(raw["vertices"], dtype=np.int64),
+            faces=np.asarray(raw["faces"], dtype=np.int64),
+            loops=tuple(BubbleLoop._from_core(lp) for lp in raw["loops"]),
+        )
+
+    def loop_counts(self, radius: float) -> npt.NDArray[np.int64]:
+        """(n,) int64: the number of loops of every vertex's bubble at ``radius``."""
+        n, _, _ = self._core.classify(float(radius))
+        return np.asarray(n, dtype=np.int64)
+
+    def resolve_radii(
+        self,
+        radii: Sequence[float] | None = None,
+        relative_radii: Sequence[float] | None = None,
+    ) -> tuple[float, ...]:
+        """Absolute radii (mesh units) from absolute and/or diagonal-relative ones."""
+        out = [float(r) for r in (radii or [])]
+        rel = relative_radii
+        if rel is None and not out:
+            rel = DEFAULT_RELATIVE_RADII
+        out += [float(r) * self.diagonal for r in (rel or [])]
+        for r in out:
+            if not (math.isfinite(r) and r > 0):
+                raise ValueError(f"every radius must be a positive number, got {r}")
+        return tuple(sorted(set(out)))
+
+    def run(
+        self,
+        *,
+        radii: Sequence[float] | None = None,
+        relative_radii: Sequence[float] | None = None,
+        params: PlumberParams | None = None,
+        progress: bool | ProgressCallback = False,
+    ) -> ShapeAnalysis:
+        """Run Plumber at every radius, smallest first; see :func:`analyze`."""
+        params = params or PlumberParams()
+        scales = self.resolve_radii(radii, relative_radii)
+        self._core.start(**asdict(params))
+        report = _progress_reporter(progress, len(scales))
+        stats = []
+        for i, r in enumerate(scales):
+            report(i, len(scales), f"scale {i + 1}/{len(scales)}: R = {r:.4g}")
+            stats.append(self._core.run_scale(r, i))
+        report(len(scales), len(scales), "done")
+        return _build_analysis(self.mesh, self.diagonal, scales, params, self._core.finish())
+
+
+def _progress_reporter(progress: bool | ProgressCallback, total: int) -> ProgressCallback:
+    if callable(progress):
+        return progress
+    if not progress:
+        return lambda i, n, msg: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="scale", desc="plumber", leave=False)
+
+    def report(i: int, n: int, msg: str) -> None:
+        bar.set_postfix_str(msg)
+        bar.n = i
+        bar.refresh()
+        if i >= n:
+            bar.close()
+
+    return report
+
+
+def _build_analysis(
+    mesh: Mesh,
+    diagonal: float,
+    radii: tuple[float, ...],
+    params: PlumberParams,
+    raw: dict[str, Any],
+) -> ShapeAnalysis:
+    face_tube = np.asarray(raw["face_tube"], dtype=np.int64)
+    face_body = np.asarray(raw["face_body"], dtype=np.int64)
+    is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8)
+    n_tubes = len(raw["tubes"])
+    labels = np.where(face_tube >= 0, face_tube, n_tubes + face_body).astype(np.int64)
+    part = np.where(face_tube >= 0, np.where(is_cap > 0, 2, 1), 0).astype(np.uint8)
+    tubes = []
+    graph = raw["graph"]
+    for ti, t in enumerate(raw["tubes"]):
+        centres = np.array([s["barycentre"] for s in t["sections"]], dtype=np.float64)
+        axes = _tangents(centres)
+        sections = tuple(
+            Section(
+                index=si,
+                centre=centres[si],
+                radius_m=float(s["radius"]),
+                perimeter_m=float(s["length"]),
+                axis=axes[si],
+                points=np.asarray(s["points"], dtype=np.float64).reshape(-1, 3),
+                is_medial=bool(s["is_medial"]),
+            )
+            for si, s in enumerate(t["sections"])
+        )
+        ends = tuple(
+            TubeEnd(stop=stop, touches=nb[0], touches_id=int(nb[1]))
+            for (stop, _), nb in zip(t["ends"], graph[ti], strict=True)
+        )
+        caps = tuple(
+            Cap(ti, e, np.asarray(t["cap_faces"][e], dtype=np.int64))
+            for e in (0, 1)
+            if t["ends"][e][0] == "cap"
+        )
+        convex = float(t["convexity"]) > 0
+        kind: TubeKind
+        if convex:
+            kind = "protrusion" if caps else "handle"
+        else:
+            kind = "well" if caps else "tunnel"
+        tubes.append(
+            Tube(
+                id=ti,
+                kind=kind,
+                scale_index=int(t["scale_index"]),
+                scale_radius_m=float(t["scale_radius"]),
+                sections=sections,
+                ends=(ends[0], ends[1]),
+                faces=np.asarray(t["faces"], dtype=np.int64),
+                caps=caps,
+                convexity=float(t["convexity"]),
+            )
+        )
+    n_bodies = int(raw["n_bodies"])
+    bodies = tuple(
+        Body(j, np.flatnonzero(face_body == j).astype(np.int64)) for j in range(n_bodies)
+    )
+    edges = tuple(
+        GraphEdge(tube=ti, end=e, kind=graph[ti][e][0], target=int(graph[ti][e][1]))
+        for ti in range(n_tubes)
+        for e in (0, 1)
+    )
+    return ShapeAnalysis(
+        n_vertices=len(mesh.vertices),
+        n_faces=len(mesh.faces),
+        diagonal_m=diagonal,
+        radii_m=radii,
+        params=params,
+        tubes=tuple(tubes),
+        bodies=bodies,
+        graph=ShapeGraph(n_tubes, n_bodies, edges),
+        face_labels=labels,
+        face_part=part,
+        stats=tuple(raw["stats"]),
+        source=str(mesh.path) if mesh.path is not None else None,
+    )
+
+
+def _tangents(centres: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Unit tangents of a polyline: central differences inside, one-sided at the ends."""
+    k = len(centres)
+    if k < 2:
+        return np.tile(np.array([0.0, 0.0, 0.0]), (k, 1))
+    d = np.empty_like(centres)
+    d[0] = centres[1] - centres[0]
+    d[-1] = centres[-1] - centres[-2]
+    d[1:-1] = centres[2:] - centres[:-2]
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.divide(d, n, out=np.zeros_like(d), where=n > 0)
+
+
+def analyze(
+    mesh: Mesh,
+    *,
+    radii: Sequence[float] | None = None,
+    relative_radii: Sequence[float] | None = None,
+    params: PlumberParams | None = None,
+    allow_defects: bool = False,
+    progress: bool | ProgressCallback = False,
+) -> ShapeAnalysis:
+    """Find the tubular features of a closed mesh with Plumber.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        A closed, 2-manifold triangle mesh (see :func:`~handhold.mesh.check_mesh`).
+    radii : sequence of float, optional
+        Sphere radii in mesh units (metres for a mesh in metres).
+    relative_radii : sequence of float, optional
+        Sphere radii as fractions of the bounding-box diagonal; added to ``radii``.
+        With neither, :data:`DEFAULT_RELATIVE_RADII`.
+    params : PlumberParams, optional
+    allow_defects : bool, default False
+        Run on an open or non-manifold mesh in the degraded mode (see :class:`Analyzer`).
+    progress : bool or callable, default False
+        True shows a progress bar on stderr; a callable gets ``(done, total, message)``.
+
+    Returns
+    -------
+    ShapeAnalysis
+
+    Raises
+    ------
+    MeshError
+        If the mesh is open, non-manifold or has non-finite coordinates.
+    ValueError
+        For a non-positive radius or a parameter out of range.
+
+    Examples
+    --------
+    >>> from handhold import synthetic
+    >>> shape = synthetic.snake(level=0)
+    >>> a = analyze(Mesh(shape.vertices, shape.faces), relative_radii=[0.08])
+    >>> [t.kind for t in a.tubes]
+    ['protrusion']
+    """
+    return Analyzer(mesh, allow_defects=allow_defects).run(
+        radii=radii, relative_radii=relative_radii, params=params, progress=progress
+    )
+
+
+def bubble(mesh: Mesh, vertex: int, radius: float) -> Bubble:
+    """The bubble of ``mesh`` at ``vertex`` with ``radius`` (see :class:`Bubble`).
+
+    Works on any mesh, closed or not (open loops have ``closed=False``).
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> s = trimesh.creation.icosphere(subdivisions=4)
+    >>> b = bubble(Mesh(s.vertices, s.faces), 0, 0.5)
+    >>> len(b.loops), b.loops[0].closed
+    (1, True)
+    """
+    an = Analyzer(mesh, allow_defects=True)
+    return an.bubble(vertex, radius)
+
+
+__all__ += ["MeshError"]
