@@ -84,6 +84,11 @@ class PlumberParams:
         Sweep steps per direction at most; a guard against cycling on a broken mesh.
     min_length_factor : float, default 0.0
         Tubes whose skeleton is shorter than this times ``R`` are dropped.
+    sample_spacing_factor : float, default 0.25
+        Seed classification blows bubbles only at sample vertices spaced this times ``R``
+        apart, and every other vertex takes its nearest sample's result; 0 blows one at
+        every vertex (exact, and slower by ``(R / edge)² · factor²``). A tube's band of
+        seeds is about ``R`` wide, so it is still sampled ``1 / factor`` times across.
     """
 
     max_loop_factor: float = 1.3
@@ -92,6 +97,7 @@ class PlumberParams:
     growth_factor: float = 1.5
     max_steps: int = 10_000
     min_length_factor: float = 0.0
+    sample_spacing_factor: float = 0.25
 
     def __post_init__(self) -> None:
         checks = {
@@ -101,6 +107,7 @@ class PlumberParams:
             "growth_factor": self.growth_factor >= 1,
             "max_steps": self.max_steps >= 1,
             "min_length_factor": self.min_length_factor >= 0,
+            "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -805,7 +812,7 @@ def _progress_reporter(progress: bool | ProgressCallback, total: int) -> Progres
         return lambda i, n, msg: None
     from tqdm import tqdm
 
-    bar = tqdm(total=total, unit="scale", desc="plumber", leave=False)
+    bar = tqdm(total=total, unit="scale", desc="plumber", leave=False, disable=None)
 
     def report(i: int, n: int, msg: str) -> None:
         bar.set_postfix_str(msg)

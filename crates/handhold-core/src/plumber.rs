@@ -49,6 +49,13 @@ pub struct PlumberParams {
     /// Tubes whose skeleton is shorter than this times `R` are dropped. Reason: a tube
     /// shorter than the bubble is a dent, not a part.
     pub min_length_factor: f64,
+    /// Seed classification blows bubbles only at sample vertices spaced this times `R`
+    /// apart (every other vertex takes the result of its nearest sample); 0 blows one at
+    /// every vertex. Reason: a bubble costs as many vertices as it swallows, so blowing one
+    /// everywhere costs `V · (R / edge)²`; with samples the cost is `V / factor²` whatever
+    /// `R`, and a band of seeds on a tube is about `R` wide, so it is still sampled
+    /// `1 / factor` times across.
+    pub sample_spacing_factor: f64,
 }
 
 impl Default for PlumberParams {
@@ -60,6 +67,7 @@ impl Default for PlumberParams {
             growth_factor: 1.5,
             max_steps: 10_000,
             min_length_factor: 0.0,
+            sample_spacing_factor: 0.25,
         }
     }
 }
@@ -87,6 +95,12 @@ impl PlumberParams {
             ">= 0",
         )?;
         check("max_steps", self.max_steps as f64, self.max_steps >= 1, ">= 1")?;
+        check(
+            "sample_spacing_factor",
+            self.sample_spacing_factor,
+            (0.0..=1.0).contains(&self.sample_spacing_factor),
+            "in [0, 1]",
+        )?;
         Ok(())
     }
 }
@@ -218,37 +232,58 @@ impl Plumber {
         self.params.max_loop_factor * std::f64::consts::PI * radius
     }
 
-    /// Bubble summaries of every vertex at `radius` (in parallel).
+    /// Bubble summaries of every vertex at `radius` (in parallel over sample vertices;
+    /// see [`PlumberParams::sample_spacing_factor`]). Vertices on faces already owned by a
+    /// tube get an empty summary.
     pub fn classify(&self, radius: f64) -> Result<Vec<VertexBubble>> {
         if !(radius.is_finite() && radius > 0.0) {
             return Err(CoreError::BadRadius(radius));
         }
-        let mesh_arc = Arc::clone(&self.mesh);
-        let mesh = &*mesh_arc;
+        let mesh = &*self.mesh;
         let owner = &self.owner;
-        let out = (0..mesh.n_vertices() as u32)
-            .into_par_iter()
-            .with_min_len(512)
+        let n = mesh.n_vertices();
+        let eligible: Vec<bool> = (0..n as u32)
+            .map(|v| {
+                let star = mesh.star_of(v);
+                !star.is_empty() && star.iter().all(|&h| owner[face_of(h) as usize] == NONE)
+            })
+            .collect();
+        let spacing = self.params.sample_spacing_factor * radius;
+        let samples: Vec<u32> = if spacing > 0.0 {
+            sample_vertices(mesh, &eligible, spacing)
+        } else {
+            (0..n as u32).filter(|&v| eligible[v as usize]).collect()
+        };
+        let summaries: Vec<VertexBubble> = samples
+            .par_iter()
+            .with_min_len(64)
             .map_init(
                 || Scratch::new(mesh),
-                |s, v| {
-                    let star = mesh.star_of(v);
-                    if star.is_empty() || star.iter().any(|&h| owner[face_of(h) as usize] != NONE)
-                    {
-                        return VertexBubble::default();
-                    }
-                    match bubble::bubble(mesh, s, mesh.pos(v), radius, &[v]) {
-                        Ok(b) => VertexBubble {
-                            n_loops: b.loops.len() as u32,
-                            len0: b.loops.first().map_or(0.0, |l| l.length),
-                            len1: b.loops.get(1).map_or(0.0, |l| l.length),
-                            all_closed: b.loops.iter().all(|l| l.closed),
-                        },
-                        Err(_) => VertexBubble::default(),
-                    }
+                |s, &v| match bubble::bubble(mesh, s, mesh.pos(v), radius, &[v]) {
+                    Ok(b) => VertexBubble {
+                        n_loops: b.loops.len() as u32,
+                        len0: b.loops.first().map_or(0.0, |l| l.length),
+                        len1: b.loops.get(1).map_or(0.0, |l| l.length),
+                        all_closed: b.loops.iter().all(|l| l.closed),
+                    },
+                    Err(_) => VertexBubble::default(),
                 },
             )
             .collect();
+        let mut out = vec![VertexBubble::default(); n];
+        if spacing > 0.0 {
+            // Every eligible vertex takes the summary of its nearest sample along edges.
+            let nearest = nearest_source(mesh, &eligible, &samples);
+            for v in 0..n {
+                if let Some(k) = nearest[v] {
+                    out[v] = summaries[k];
+                }
+            }
+        } else {
+            for (k, &v) in samples.iter().enumerate() {
+                out[v as usize] = summaries[k];
+            }
+        }
         Ok(out)
     }
 
@@ -765,6 +800,73 @@ pub fn analyze(mesh: Arc<Mesh>, radii: &[f64], params: PlumberParams) -> Result<
         p.run_scale(r, i)?;
     }
     Ok(p.finish())
+}
+
+/// Greedy cover: walk the vertices in index order and keep each one not yet within
+/// `spacing` (Euclidean, reached along edges) of a kept one. Deterministic.
+fn sample_vertices(mesh: &Mesh, eligible: &[bool], spacing: f64) -> Vec<u32> {
+    let n = mesh.n_vertices();
+    let s2 = spacing * spacing;
+    let mut covered = vec![false; n];
+    let mut samples = Vec::new();
+    let mut queue: Vec<u32> = Vec::new();
+    for v in 0..n as u32 {
+        if covered[v as usize] || !eligible[v as usize] {
+            continue;
+        }
+        samples.push(v);
+        covered[v as usize] = true;
+        let c = mesh.pos(v);
+        queue.clear();
+        queue.push(v);
+        let mut head = 0;
+        while head < queue.len() {
+            let u = queue[head];
+            head += 1;
+            for &w in mesh.neighbours(u) {
+                if !covered[w as usize]
+                    && eligible[w as usize]
+                    && crate::geom::dist2(mesh.pos(w), c) < s2
+                {
+                    covered[w as usize] = true;
+                    queue.push(w);
+                }
+            }
+        }
+    }
+    samples
+}
+
+/// For every eligible vertex, the index (into `sources`) of the nearest source along
+/// edges through eligible vertices (Dijkstra), or `None` when none is reachable.
+fn nearest_source(mesh: &Mesh, eligible: &[bool], sources: &[u32]) -> Vec<Option<usize>> {
+    let n = mesh.n_vertices();
+    let mut best = vec![f64::INFINITY; n];
+    let mut owner: Vec<Option<usize>> = vec![None; n];
+    let mut heap = BinaryHeap::new();
+    for (k, &v) in sources.iter().enumerate() {
+        best[v as usize] = 0.0;
+        owner[v as usize] = Some(k);
+        heap.push(HeapItem(0.0, v as usize));
+    }
+    while let Some(HeapItem(d, u)) = heap.pop() {
+        if d > best[u] {
+            continue;
+        }
+        for &w in mesh.neighbours(u as u32) {
+            let wi = w as usize;
+            if !eligible[wi] {
+                continue;
+            }
+            let nd = d + dist(mesh.positions[u], mesh.positions[wi]);
+            if nd < best[wi] {
+                best[wi] = nd;
+                owner[wi] = owner[u];
+                heap.push(HeapItem(nd, wi));
+            }
+        }
+    }
+    owner
 }
 
 enum Grown {

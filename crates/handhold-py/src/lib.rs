@@ -213,7 +213,11 @@ impl Analyzer {
         py: Python<'py>,
         radius: f64,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let p = Plumber::new(Arc::clone(&self.mesh), PlumberParams::default()).map_err(err)?;
+        let params = PlumberParams {
+            sample_spacing_factor: 0.0,
+            ..PlumberParams::default()
+        };
+        let p = Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?;
         let vb = py.detach(|| p.classify(radius)).map_err(err)?;
         let n: Vec<u32> = vb.iter().map(|b| b.n_loops).collect();
         let l0: Vec<f64> = vb.iter().map(|b| b.len0).collect();
@@ -225,7 +229,7 @@ impl Analyzer {
         ))
     }
 
-    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor))]
+    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor))]
     fn start(
         &mut self,
         max_loop_factor: f64,
@@ -234,6 +238,7 @@ impl Analyzer {
         growth_factor: f64,
         max_steps: usize,
         min_length_factor: f64,
+        sample_spacing_factor: f64,
     ) -> PyResult<()> {
         let params = PlumberParams {
             max_loop_factor,
@@ -242,6 +247,7 @@ impl Analyzer {
             growth_factor,
             max_steps,
             min_length_factor,
+            sample_spacing_factor,
         };
         self.plumber = Some(Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?);
         Ok(())

@@ -1,0 +1,58 @@
+# Handhold: `make demo` and `make test` each do all set-up on a fresh machine.
+.DEFAULT_GOAL := help
+SHELL := /bin/bash
+
+VENV     ?= .venv
+PY       := $(VENV)/bin/python
+PIP      := $(PY) -m pip
+BUILT    := $(VENV)/.handhold-built
+DEPS     := $(VENV)/.handhold-deps
+RUST_SRC := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
+
+.PHONY: help setup build demo test test-rust lint pytest bench clean
+
+help:
+	@echo "make demo   set everything up, analyse the bundled mug, print where the outputs are"
+	@echo "make test   set everything up and run every test and check"
+	@echo "make bench  run the benchmarks in bench/ (slow; builds the CGAL peer)"
+
+$(PY):
+	python3 -m venv $(VENV)
+
+$(DEPS): pyproject.toml | $(PY)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q "maturin>=1.7,<2" numpy "trimesh>=4" scipy networkx manifold3d \
+	    matplotlib tqdm pytest hypothesis ruff mypy
+	@command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup)"; exit 1; }
+	@cargo clippy --version >/dev/null 2>&1 || rustup component add clippy
+	touch $@
+
+$(BUILT): $(DEPS) $(RUST_SRC)
+	cd $(CURDIR) && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH \
+	    $(VENV)/bin/maturin develop --release -q
+	touch $@
+
+setup build: $(BUILT)
+
+demo: $(BUILT)
+	$(VENV)/bin/handhold demo --out out/demo
+
+test-rust: $(DEPS)
+	cargo test -p handhold-core --release -q
+	cargo clippy --workspace --all-targets -q -- -D warnings
+
+lint: $(BUILT)
+	$(VENV)/bin/ruff check python tests bench
+	$(VENV)/bin/mypy
+
+pytest: $(BUILT)
+	$(VENV)/bin/pytest -q -m "not slow"
+
+test: test-rust lint pytest
+
+bench: $(BUILT)
+	$(PY) bench/psb_eval.py
+	$(PY) bench/plumber_speed.py
+
+clean:
+	rm -rf target $(VENV) out python/handhold/_core*.so

@@ -1,0 +1,230 @@
+"""The ``handhold`` command line.
+
+========  ==============================================================================
+command   what it does
+========  ==============================================================================
+analyze   run Plumber on a mesh; write the analysis JSON, and optionally a GLB and a PNG
+check     say whether a mesh is closed and manifold, and what to do if not
+bubble    show the loops of one bubble (a vertex and a radius)
+demo      make the bundled mug, analyse it, and write all outputs to a folder
+========  ==============================================================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main"]
+
+
+def _table(rows: list[dict[str, Any]], columns: list[tuple[str, str, str]]) -> str:
+    """Aligned text table; ``columns`` are (key, header, format)."""
+    cells = [[h for _, h, _ in columns]]
+    for r in rows:
+        cells.append([format(r[k], f) if f else str(r[k]) for k, _, f in columns])
+    widths = [max(len(row[i]) for row in cells) for i in range(len(columns))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def _summary(analysis: Any) -> str:
+    rows = analysis.summary_rows()
+    if not rows:
+        return "no tubes found"
+    return _table(
+        rows,
+        [
+            ("tube", "tube", ""),
+            ("kind", "kind", ""),
+            ("scale_m", "scale R", ".4g"),
+            ("avg_radius_m", "avg radius", ".4g"),
+            ("length_m", "length", ".4g"),
+            ("sections", "sections", ""),
+            ("ends", "ends (stop→touches)", ""),
+        ],
+    )
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from handhold.mesh import load_mesh
+    from handhold.shape import PlumberParams, analyze
+
+    mesh = load_mesh(args.mesh)
+    t0 = time.perf_counter()
+    analysis = analyze(
+        mesh,
+        radii=args.radii,
+        relative_radii=args.relative_radii,
+        params=PlumberParams(),
+        allow_defects=args.allow_defects,
+        progress=not args.quiet,
+    )
+    dt = time.perf_counter() - t0
+    return _write_outputs(args, mesh, analysis, dt)
+
+
+def _write_outputs(args: argparse.Namespace, mesh: Any, analysis: Any, seconds: float) -> int:
+    out = analysis.save(args.output)
+    print(
+        f"{mesh.where}: {analysis.n_vertices} vertices, {analysis.n_faces} faces; "
+        f"radii {', '.join(f'{r:.4g}' for r in analysis.radii_m)} (mesh units); "
+        f"{len(analysis.tubes)} tubes, {len(analysis.bodies)} bodies in {seconds:.2f} s"
+    )
+    print(_summary(analysis))
+    print(f"analysis: {out}")
+    if args.glb:
+        from handhold.shape_views import analysis_glb
+
+        print(f"glb:      {analysis_glb(args.glb, mesh, analysis)}")
+    if args.png:
+        from handhold.shape_views import analysis_png
+
+        title = f"{Path(mesh.where).name}: {len(analysis.tubes)} tubes"
+        print(f"png:      {analysis_png(args.png, mesh, analysis, title=title)}")
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from handhold.mesh import check_mesh, load_mesh
+
+    mesh = load_mesh(args.mesh)
+    r = check_mesh(mesh)
+    print(
+        f"{mesh.where}: {r.n_vertices} vertices, {r.n_faces} faces, {r.components} "
+        f"component(s), closed: {'yes' if r.is_closed else 'no'}, manifold: "
+        f"{'yes' if r.is_manifold else 'no'}"
+        + (f", genus {r.genus}" if r.genus is not None else "")
+        + (f", {r.degenerate_faces} degenerate faces" if r.degenerate_faces else "")
+    )
+    problems = r.problems()
+    for p in problems:
+        print(f"  problem: {p}")
+    return 1 if problems else 0
+
+
+def _cmd_bubble(args: argparse.Namespace) -> int:
+    from handhold.mesh import load_mesh
+    from handhold.shape import Analyzer
+
+    mesh = load_mesh(args.mesh)
+    an = Analyzer(mesh, allow_defects=True)
+    radius = args.radius if args.radius is not None else args.relative_radius * an.diagonal
+    b = an.bubble(args.vertex, radius)
+    print(
+        f"bubble at vertex {args.vertex}, R = {radius:.4g}: {len(b.vertices)} vertices, "
+        f"{len(b.faces)} faces, {len(b.loops)} loop(s)"
+    )
+    rows = [
+        {
+            "loop": i,
+            "closed": "yes" if lp.closed else "no",
+            "points": len(lp.points),
+            "length": lp.length,
+            "radius": lp.radius,
+            "convexity": lp.convexity,
+            "barycentre": " ".join(f"{x:.4g}" for x in lp.barycentre),
+        }
+        for i, lp in enumerate(b.loops)
+    ]
+    if rows:
+        print(
+            _table(
+                rows,
+                [
+                    ("loop", "loop", ""),
+                    ("closed", "closed", ""),
+                    ("points", "points", ""),
+                    ("length", "length", ".4g"),
+                    ("radius", "radius", ".4g"),
+                    ("convexity", "convexity", "+.2f"),
+                    ("barycentre", "barycentre", ""),
+                ],
+            )
+        )
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from handhold import synthetic
+    from handhold.mesh import load_mesh
+    from handhold.shape import analyze
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    mesh_path = synthetic.save_mug(out / "mug.obj")
+    print(f"made the bundled demo object: {mesh_path}")
+    mesh = load_mesh(mesh_path)
+    t0 = time.perf_counter()
+    analysis = analyze(mesh, progress=not args.quiet)
+    dt = time.perf_counter() - t0
+    ns = argparse.Namespace(
+        output=out / "mug.analysis.json", glb=out / "mug.glb", png=out / "mug.png"
+    )
+    _write_outputs(ns, mesh, analysis, dt)
+    handles = analysis.tubes_of_kind("handle")
+    if not handles:
+        print("demo: no handle found on the mug", file=sys.stderr)
+        return 1
+    print(f"demo outputs are in {out.resolve()}")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="handhold",
+        description="Handhold: find the tubular parts of a mesh (Plumber), for grasping.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    a = sub.add_parser("analyze", help="run Plumber on a mesh")
+    a.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
+    a.add_argument("--radii", type=float, nargs="+", metavar="R",
+                   help="sphere radii in mesh units (metres for a mesh in metres)")
+    a.add_argument("--relative-radii", type=float, nargs="+", metavar="F",
+                   help="sphere radii as fractions of the bounding-box diagonal "
+                        "(default 0.03 0.05 0.08 0.12 when no radius is given)")
+    a.add_argument("-o", "--output", required=True, help="analysis JSON to write")
+    a.add_argument("--glb", help="also write a GLB: faces coloured by part, skeletons")
+    a.add_argument("--png", help="also write a PNG picture of the result")
+    a.add_argument("--allow-defects", action="store_true",
+                   help="degraded mode for open or non-manifold meshes")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    a.set_defaults(func=_cmd_analyze)
+
+    c = sub.add_parser("check", help="is this mesh closed and manifold?")
+    c.add_argument("mesh")
+    c.set_defaults(func=_cmd_check)
+
+    b = sub.add_parser("bubble", help="the loops of one bubble")
+    b.add_argument("mesh")
+    b.add_argument("--vertex", type=int, required=True)
+    g = b.add_mutually_exclusive_group(required=True)
+    g.add_argument("--radius", type=float, help="in mesh units")
+    g.add_argument("--relative-radius", type=float, help="fraction of the diagonal")
+    b.set_defaults(func=_cmd_bubble)
+
+    d = sub.add_parser("demo", help="analyse the bundled mug and write every output")
+    d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    d.add_argument("-q", "--quiet", action="store_true")
+    d.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 failed check or error, 2 usage)."""
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, OSError) as exc:
+        print(f"handhold: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
