@@ -863,12 +863,7 @@ def _build_analysis(
             for e in (0, 1)
             if t["ends"][e][0] == "cap"
         )
-        convex = float(t["convexity"]) > 0
-        kind: TubeKind
-        if convex:
-            kind = "protrusion" if caps else "handle"
-        else:
-            kind = "well" if caps else "tunnel"
+        kind = _kind(ti, float(t["convexity"]), graph)
         tubes.append(
             Tube(
                 id=ti,
@@ -905,6 +900,40 @@ def _build_analysis(
         stats=tuple(raw["stats"]),
         source=str(mesh.path) if mesh.path is not None else None,
     )
+
+
+def _kind(tube: int, convexity: float, graph: list[Any]) -> TubeKind:
+    """A tube is a handle (convex) or a tunnel (concave) when it lies on a cycle of the
+    shape graph: its two ends reach the same part, or parts still joined without it, so
+    removing it would not cut the shape in two; otherwise it is a protrusion or a well.
+
+    This is the topological meaning of the paper's "both ends attached to the body": a
+    leg that ends in a hoof (a small body reached only through the leg) stays a
+    protrusion, while a cup handle (both ends on the cup) is a handle.
+    """
+    import networkx as nx
+
+    ends = graph[tube]
+    if any(e[0] == "itself" for e in ends):
+        on_cycle = True
+    elif all(e[0] in ("body", "tube") for e in ends):
+        a, b = ((e[0], int(e[1])) for e in ends)
+        if a == b:
+            on_cycle = True
+        else:
+            g = nx.Graph()
+            for ti, tube_ends in enumerate(graph):
+                if ti == tube:
+                    continue
+                for kind, target in tube_ends:
+                    if kind in ("body", "tube"):
+                        g.add_edge(("tube", ti), (kind, int(target)))
+            on_cycle = a in g and b in g and nx.has_path(g, a, b)
+    else:
+        on_cycle = False
+    if convexity > 0:
+        return "handle" if on_cycle else "protrusion"
+    return "tunnel" if on_cycle else "well"
 
 
 def _tangents(centres: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
