@@ -22,10 +22,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _peers  # noqa: E402
-import _psb  # noqa: E402
-
-import handhold  # noqa: E402
+import _peers
+import _psb
+import handhold
 
 #: A tube "matches" a human segment when their face sets overlap this much (IoU).
 MATCH_IOU = 0.5
@@ -76,10 +75,14 @@ def main() -> int:
     args = ap.parse_args()
     ids = [int(x) for x in args.ids.split(",")] if args.ids else _psb.model_ids()
     print(f"# Plumber vs CGAL SDF on PSB — {_peers.machine_description()}")
-    print(f"# handhold {handhold.__version__}, default radii "
-          f"{handhold.shape.DEFAULT_RELATIVE_RADII} x diagonal, default PlumberParams\n")
-    header = (f"{'id':>4} {'category':9} {'faces':>6} {'tubes by kind':34} {'matched':>7} "
-              f"{'ours 1-RI':>9} {'CGAL 1-RI':>9} {'human':>6} {'ours s':>7} {'CGAL s':>7}")
+    print(
+        f"# handhold {handhold.__version__}, default radii "
+        f"{handhold.shape.DEFAULT_RELATIVE_RADII} x diagonal, default PlumberParams\n"
+    )
+    header = (
+        f"{'id':>4} {'category':9} {'faces':>6} {'tubes by kind':34} {'matched':>7} "
+        f"{'ours 1-RI':>9} {'CGAL 1-RI':>9} {'human':>6} {'ours s':>7} {'CGAL s':>7}"
+    )
     print(header)
     print("-" * len(header))
     per_cat: dict[str, list[dict[str, float]]] = collections.defaultdict(list)
@@ -95,8 +98,13 @@ def main() -> int:
         ours = _psb.psb_score(a.face_labels, i)
         kinds = collections.Counter(t.kind for t in a.tubes)
         matched = matched_parts(a.face_labels, len(a.tubes), humans)
-        row = {"ours": ours, "human": human_loo(humans), "ours_s": ours_s,
-               "matched": matched, "handles": kinds.get("handle", 0)}
+        row = {
+            "ours": ours,
+            "human": human_loo(humans),
+            "ours_s": ours_s,
+            "matched": matched,
+            "handles": kinds.get("handle", 0),
+        }
         cgal_txt, cgal_s_txt = "-", "-"
         if not args.no_cgal:
             seg_path = tmp / f"{i}.seg"
@@ -107,30 +115,40 @@ def main() -> int:
             cgal_txt, cgal_s_txt = f"{row['cgal']:.3f}", f"{row['cgal_s']:.2f}"
         per_cat[cat].append(row)
         kinds_txt = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "none"
-        print(f"{i:>4} {cat:9} {a.n_faces:>6} {kinds_txt:34} {matched:>7} {ours:>9.3f} "
-              f"{cgal_txt:>9} {row['human']:>6.3f} {ours_s:>7.3f} {cgal_s_txt:>7}", flush=True)
+        print(
+            f"{i:>4} {cat:9} {a.n_faces:>6} {kinds_txt:34} {matched:>7} {ours:>9.3f} "
+            f"{cgal_txt:>9} {row['human']:>6.3f} {ours_s:>7.3f} {cgal_s_txt:>7}",
+            flush=True,
+        )
         if cat in GOALS:
             what, need = GOALS[cat]
             have = row["handles"] if what == "handle tubes" else matched
             if have < need:
                 goal_fail.append(f"{cat} {i}: {have} {what}, goal >= {need}")
     print("\n## Per category (means)\n")
-    print(f"{'category':9} {'models':>6} {'ours 1-RI':>9} {'CGAL 1-RI':>9} {'human':>6} "
-          f"{'ours s':>7} {'CGAL s':>7} {'speed-up':>8}")
+    print(
+        f"{'category':9} {'models':>6} {'ours 1-RI':>9} {'CGAL 1-RI':>9} {'human':>6} "
+        f"{'ours s':>7} {'CGAL s':>7} {'speed-up':>8}"
+    )
     allrows = [r for rows in per_cat.values() for r in rows]
     for cat, rows in [*per_cat.items(), ("overall", allrows)]:
         m = {k: float(np.nanmean([r[k] for r in rows])) for k in rows[0] if k != "handles"}
         cg = f"{m['cgal']:.3f}" if "cgal" in m else "-"
         cs = f"{m['cgal_s']:.2f}" if "cgal_s" in m else "-"
-        sp = (f"{np.median([r['cgal_s'] / r['ours_s'] for r in rows]):.0f}x"
-              if "cgal_s" in m else "-")
-        print(f"{cat:9} {len(rows):>6} {m['ours']:>9.3f} {cg:>9} {m['human']:>6.3f} "
-              f"{m['ours_s']:>7.3f} {cs:>7} {sp:>8}")
+        sp = (
+            f"{np.median([r['cgal_s'] / r['ours_s'] for r in rows]):.0f}x" if "cgal_s" in m else "-"
+        )
+        print(
+            f"{cat:9} {len(rows):>6} {m['ours']:>9.3f} {cg:>9} {m['human']:>6.3f} "
+            f"{m['ours_s']:>7.3f} {cs:>7} {sp:>8}"
+        )
     print("\n## Goals\n")
     for cat, (what, need) in GOALS.items():
         fails = [g for g in goal_fail if g.startswith(cat + " ")]
-        print(f"{'pass' if not fails else 'FAIL'}: every {cat} has >= {need} {what}"
-              + (f" ({'; '.join(fails)})" if fails else ""))
+        print(
+            f"{'pass' if not fails else 'FAIL'}: every {cat} has >= {need} {what}"
+            + (f" ({'; '.join(fails)})" if fails else "")
+        )
     if not args.no_cgal:
         for cat in BEAT_CGAL:
             rows = per_cat.get(cat, [])
@@ -138,8 +156,10 @@ def main() -> int:
                 continue
             ours = float(np.mean([r["ours"] for r in rows]))
             cgal = float(np.mean([r["cgal"] for r in rows]))
-            print(f"{'pass' if ours < cgal else 'FAIL'}: {cat} 1-RI {ours:.3f} below CGAL SDF "
-                  f"{cgal:.3f}")
+            print(
+                f"{'pass' if ours < cgal else 'FAIL'}: {cat} 1-RI {ours:.3f} below CGAL SDF "
+                f"{cgal:.3f}"
+            )
     return 0
 
 

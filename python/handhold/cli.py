@@ -184,16 +184,27 @@ def _parser() -> argparse.ArgumentParser:
 
     a = sub.add_parser("analyze", help="run Plumber on a mesh")
     a.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
-    a.add_argument("--radii", type=float, nargs="+", metavar="R",
-                   help="sphere radii in mesh units (metres for a mesh in metres)")
-    a.add_argument("--relative-radii", type=float, nargs="+", metavar="F",
-                   help="sphere radii as fractions of the bounding-box diagonal "
-                        "(default 0.03 0.05 0.08 0.12 when no radius is given)")
+    a.add_argument(
+        "--radii",
+        type=float,
+        nargs="+",
+        metavar="R",
+        help="sphere radii in mesh units (metres for a mesh in metres)",
+    )
+    a.add_argument(
+        "--relative-radii",
+        type=float,
+        nargs="+",
+        metavar="F",
+        help="sphere radii as fractions of the bounding-box diagonal "
+        "(default 0.03 0.05 0.08 0.12 when no radius is given)",
+    )
     a.add_argument("-o", "--output", required=True, help="analysis JSON to write")
     a.add_argument("--glb", help="also write a GLB: faces coloured by part, skeletons")
     a.add_argument("--png", help="also write a PNG picture of the result")
-    a.add_argument("--allow-defects", action="store_true",
-                   help="degraded mode for open or non-manifold meshes")
+    a.add_argument(
+        "--allow-defects", action="store_true", help="degraded mode for open or non-manifold meshes"
+    )
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     a.set_defaults(func=_cmd_analyze)
 

@@ -89,6 +89,11 @@ class PlumberParams:
         apart, and every other vertex takes its nearest sample's result; 0 blows one at
         every vertex (exact, and slower by ``(R / edge)² · factor²``). A tube's band of
         seeds is about ``R`` wide, so it is still sampled ``1 / factor`` times across.
+    end_refinements : int, default 3
+        When a sweep stops at a body or a bifurcation, it goes on with smaller spheres
+        centred on the last section (radius halving towards the section's radius this many
+        times), so the tube reaches its junction instead of ending up to one step ``R``
+        short of it. 0 gives the paper's plain sweep. Ours, not the paper's.
     """
 
     max_loop_factor: float = 1.3
@@ -98,6 +103,7 @@ class PlumberParams:
     max_steps: int = 10_000
     min_length_factor: float = 0.0
     sample_spacing_factor: float = 0.25
+    end_refinements: int = 3
 
     def __post_init__(self) -> None:
         checks = {
@@ -108,6 +114,7 @@ class PlumberParams:
             "max_steps": self.max_steps >= 1,
             "min_length_factor": self.min_length_factor >= 0,
             "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
+            "end_refinements": self.end_refinements >= 0,
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -122,7 +129,7 @@ class BubbleLoop:
     Attributes
     ----------
     points : (k, 3) float64
-        Exact edge–sphere crossings, in order.
+        Exact edge-sphere crossings, in order.
     faces : (k,) or (k-1,) int64
         The face each segment lies in.
     length : float
@@ -488,8 +495,8 @@ class ShapeAnalysis:
             ver,
         )
         mesh = r.obj(data, "mesh")
-        n_faces = r.int(mesh, "n_faces", "mesh.")
-        n_vertices = r.int(mesh, "n_vertices", "mesh.")
+        n_faces = r.integer(mesh, "n_faces", "mesh.")
+        n_vertices = r.integer(mesh, "n_vertices", "mesh.")
         labels = r.int_array(data, "face_labels", n_faces)
         part = r.int_array(data, "face_part", n_faces).astype(np.uint8)
         praw = r.obj(data, "params")
@@ -499,10 +506,10 @@ class ShapeAnalysis:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: params: {exc}") from exc
         tubes: list[Tube] = []
-        for ti, t in enumerate(r.list(data, "tubes")):
+        for ti, t in enumerate(r.items(data, "tubes")):
             p = f"tubes[{ti}]."
             secs = []
-            for si, s in enumerate(r.list(t, "sections", p)):
+            for si, s in enumerate(r.items(t, "sections", p)):
                 sp = f"{p}sections[{si}]."
                 secs.append(
                     Section(
@@ -516,29 +523,29 @@ class ShapeAnalysis:
                     )
                 )
             ends = []
-            for ei, e in enumerate(r.list(t, "ends", p)):
+            for ei, e in enumerate(r.items(t, "ends", p)):
                 ep = f"{p}ends[{ei}]."
                 ends.append(
                     TubeEnd(
                         stop=r.choice(e, "stop", _STOPS, ep),  # type: ignore[arg-type]
                         touches=r.choice(e, "touches", _NEIGHBOURS, ep),  # type: ignore[arg-type]
-                        touches_id=r.int(e, "touches_id", ep),
+                        touches_id=r.integer(e, "touches_id", ep),
                     )
                 )
             r.expect(len(ends) == 2, f"{p}ends", "expected two ends", ends)
             caps = tuple(
                 Cap(
                     tube=ti,
-                    end=r.int(c, "end", f"{p}caps[{ci}]."),
+                    end=r.integer(c, "end", f"{p}caps[{ci}]."),
                     faces=r.int_array(c, "faces", None, f"{p}caps[{ci}]."),
                 )
-                for ci, c in enumerate(r.list(t, "caps", p))
+                for ci, c in enumerate(r.items(t, "caps", p))
             )
             tubes.append(
                 Tube(
                     id=ti,
                     kind=r.choice(t, "kind", _KINDS, p),  # type: ignore[arg-type]
-                    scale_index=r.int(t, "scale_index", p),
+                    scale_index=r.integer(t, "scale_index", p),
                     scale_radius_m=r.num(t, "scale_radius_m", p),
                     sections=tuple(secs),
                     ends=(ends[0], ends[1]),
@@ -547,25 +554,25 @@ class ShapeAnalysis:
                     convexity=r.num(t, "convexity", p),
                 )
             )
-        n_bodies = r.int(data, "n_bodies")
+        n_bodies = r.integer(data, "n_bodies")
         bodies = tuple(
             Body(j, np.flatnonzero(labels == len(tubes) + j).astype(np.int64))
             for j in range(n_bodies)
         )
         edges = tuple(
             GraphEdge(
-                tube=r.int(e, "tube", f"graph[{i}]."),
-                end=r.int(e, "end", f"graph[{i}]."),
+                tube=r.integer(e, "tube", f"graph[{i}]."),
+                end=r.integer(e, "end", f"graph[{i}]."),
                 kind=r.choice(e, "kind", _NEIGHBOURS, f"graph[{i}]."),  # type: ignore[arg-type]
-                target=r.int(e, "target", f"graph[{i}]."),
+                target=r.integer(e, "target", f"graph[{i}]."),
             )
-            for i, e in enumerate(r.list(data, "graph"))
+            for i, e in enumerate(r.items(data, "graph"))
         )
         return cls(
             n_vertices=n_vertices,
             n_faces=n_faces,
             diagonal_m=r.num(mesh, "diagonal_m", "mesh."),
-            radii_m=tuple(float(x) for x in r.list(data, "radii_m")),
+            radii_m=tuple(float(x) for x in r.items(data, "radii_m")),
             params=params,
             tubes=tuple(tubes),
             bodies=bodies,
@@ -635,7 +642,7 @@ class _Reader:
         self.expect(isinstance(v, dict), prefix + key, "expected an object", v)
         return v  # type: ignore[no-any-return]
 
-    def list(self, d: Any, key: str, prefix: str = "") -> list[Any]:
+    def items(self, d: Any, key: str, prefix: str = "") -> list[Any]:
         v = self.get(d, key, prefix)
         self.expect(isinstance(v, list), prefix + key, "expected a list", v)
         return v  # type: ignore[no-any-return]
@@ -646,9 +653,11 @@ class _Reader:
         self.expect(ok, prefix + key, "expected a finite number", v)
         return float(v)
 
-    def int(self, d: Any, key: str, prefix: str = "") -> int:
+    def integer(self, d: Any, key: str, prefix: str = "") -> int:
         v = self.get(d, key, prefix)
-        self.expect(isinstance(v, int) and not isinstance(v, bool), prefix + key, "expected an integer", v)
+        self.expect(
+            isinstance(v, int) and not isinstance(v, bool), prefix + key, "expected an integer", v
+        )
         return int(v)
 
     def choice(self, d: Any, key: str, options: Sequence[str], prefix: str = "") -> str:
@@ -660,7 +669,12 @@ class _Reader:
         v = self.get(d, key, prefix)
         ok = isinstance(v, list) and len(v) == 3
         arr = np.asarray(v, dtype=np.float64) if ok else None
-        self.expect(arr is not None and bool(np.isfinite(arr).all()), prefix + key, "expected 3 finite numbers", v)
+        self.expect(
+            arr is not None and bool(np.isfinite(arr).all()),
+            prefix + key,
+            "expected 3 finite numbers",
+            v,
+        )
         assert arr is not None
         return arr
 
@@ -670,7 +684,12 @@ class _Reader:
             arr = np.asarray(v, dtype=np.float64).reshape(-1, 3)
         except (TypeError, ValueError):
             arr = None
-        self.expect(arr is not None and bool(np.isfinite(arr).all()), prefix + key, "expected a list of [x, y, z]", v)
+        self.expect(
+            arr is not None and bool(np.isfinite(arr).all()),
+            prefix + key,
+            "expected a list of [x, y, z]",
+            v,
+        )
         assert arr is not None
         return arr
 
@@ -680,10 +699,14 @@ class _Reader:
             arr = np.asarray(v, dtype=np.int64)
         except (TypeError, ValueError, OverflowError):
             arr = None
-        self.expect(arr is not None and arr.ndim == 1, prefix + key, "expected a list of integers", v)
+        self.expect(
+            arr is not None and arr.ndim == 1, prefix + key, "expected a list of integers", v
+        )
         assert arr is not None
         if n is not None:
-            self.expect(len(arr) == n, prefix + key, f"expected {n} entries (one per face)", len(arr))
+            self.expect(
+                len(arr) == n, prefix + key, f"expected {n} entries (one per face)", len(arr)
+            )
         return arr
 
 
@@ -946,7 +969,8 @@ def _tangents(centres: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     d[-1] = centres[-1] - centres[-2]
     d[1:-1] = centres[2:] - centres[:-2]
     n = np.linalg.norm(d, axis=1, keepdims=True)
-    return np.divide(d, n, out=np.zeros_like(d), where=n > 0)
+    out: npt.NDArray[np.float64] = np.divide(d, n, out=np.zeros_like(d), where=n > 0)
+    return out
 
 
 def analyze(
@@ -989,7 +1013,7 @@ def analyze(
     Examples
     --------
     >>> from handhold import synthetic
-    >>> shape = synthetic.snake(level=0)
+    >>> shape = synthetic.snake()
     >>> a = analyze(Mesh(shape.vertices, shape.faces), relative_radii=[0.08])
     >>> [t.kind for t in a.tubes]
     ['protrusion']

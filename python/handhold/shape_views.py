@@ -77,7 +77,7 @@ def analysis_png(
         mesh.vertices,
         mesh.faces,
         face_rgb=face_colours(analysis),
-        polylines=lines,  # type: ignore[arg-type]
+        polylines=lines,
         size=size,
         title=title,
         legend=legend,
@@ -93,6 +93,6 @@ def analysis_glb(path: str | os.PathLike[str], mesh: Mesh, analysis: ShapeAnalys
         mesh.vertices,
         mesh.faces,
         face_rgb=face_colours(analysis),
-        polylines=lines,  # type: ignore[arg-type]
+        polylines=lines,
         node_names=names,
     )

@@ -56,6 +56,12 @@ pub struct PlumberParams {
     /// `R`, and a band of seeds on a tube is about `R` wide, so it is still sampled
     /// `1 / factor` times across.
     pub sample_spacing_factor: f64,
+    /// When a sweep stops at a body (or a bifurcation), it goes on with smaller spheres,
+    /// this many times halving the gap between the sphere and the tube's radius, so the
+    /// tube ends at its junction rather than up to one step `R` short of it; 0 turns this
+    /// off (the paper's plain sweep). Reason: a step of the sweep advances about `R`, so
+    /// without it a tube loses on average half a step of its length at each such end.
+    pub end_refinements: usize,
 }
 
 impl Default for PlumberParams {
@@ -68,6 +74,7 @@ impl Default for PlumberParams {
             max_steps: 10_000,
             min_length_factor: 0.0,
             sample_spacing_factor: 0.25,
+            end_refinements: 3,
         }
     }
 }
@@ -663,7 +670,10 @@ impl Plumber {
                     return Ok((EndKind::Cap, sections, cap));
                 }
                 1 => {}
-                _ => return Ok((EndKind::Bifurcation, sections, Vec::new())),
+                _ => {
+                    self.refine_end(&mut current, &mut sections, radius, tube, dir, marked)?;
+                    return Ok((EndKind::Bifurcation, sections, Vec::new()));
+                }
             }
             let Some((next, class)) = ahead.pop() else {
                 return Ok((EndKind::Stalled, sections, Vec::new()));
@@ -676,11 +686,11 @@ impl Plumber {
             if !next.closed {
                 return Ok((EndKind::Open, sections, Vec::new()));
             }
-            if next.length > self.params.growth_factor * current.length {
-                return Ok((EndKind::Body, sections, Vec::new()));
-            }
-            if next.length > max_loop {
-                return Ok((EndKind::Wide, sections, Vec::new()));
+            let grown = next.length > self.params.growth_factor * current.length;
+            if grown || next.length > max_loop {
+                self.refine_end(&mut current, &mut sections, radius, tube, dir, marked)?;
+                let end = if grown { EndKind::Body } else { EndKind::Wide };
+                return Ok((end, sections, Vec::new()));
             }
             if self.mark(&faces, tube, dir, marked) == 0 {
                 return Ok((EndKind::Stalled, sections, Vec::new()));
@@ -688,6 +698,73 @@ impl Plumber {
             current = next;
         }
         Ok((EndKind::Stalled, sections, Vec::new()))
+    }
+
+    /// Advance a stopped tube end with smaller spheres centred on its last section:
+    /// radius `ρ = r + (R - r) / 2^j` for `j = 1 ..= end_refinements`, where `r` is that
+    /// section's radius, so each sphere's forward loop lies about `sqrt(ρ² - r²)` ahead.
+    /// A forward loop is accepted under the same rules as a sweep step (one loop ahead,
+    /// on free faces, closed, not much longer); otherwise `ρ` is halved towards `r`.
+    fn refine_end(
+        &mut self,
+        current: &mut Loop,
+        sections: &mut Vec<Section>,
+        radius: f64,
+        tube: u32,
+        dir: u8,
+        marked: &mut Vec<u32>,
+    ) -> Result<()> {
+        let mesh_arc = Arc::clone(&self.mesh);
+        let mesh = &*mesh_arc;
+        let mut level = 1;
+        let mut guard = 0;
+        while level <= self.params.end_refinements && guard < self.params.max_steps {
+            guard += 1;
+            let r = current.radius;
+            let rho = r + (radius - r) / f64::powi(2.0, level as i32);
+            if !(rho > r && rho < radius) {
+                break;
+            }
+            let seeds: Vec<u32> = current
+                .half_edges
+                .iter()
+                .flat_map(|&h| {
+                    let (a, b) = mesh.he(h);
+                    [a, b]
+                })
+                .collect();
+            let b = bubble::bubble(mesh, &mut self.scratch, current.barycentre, rho, &seeds)?;
+            let mut ahead: Vec<Loop> = Vec::new();
+            let mut blocked = false;
+            for l in b.loops {
+                match self.class_of(&l, tube, dir) {
+                    LoopClass::Back => {}
+                    LoopClass::Free => ahead.push(l),
+                    _ => blocked = true,
+                }
+            }
+            let ok = !blocked
+                && ahead.len() == 1
+                && ahead[0].closed
+                && ahead[0].length <= self.params.growth_factor * current.length
+                && ahead[0].length <= self.max_loop(radius);
+            if !ok {
+                level += 1;
+                continue;
+            }
+            let faces = component_faces(mesh, &b.vertices);
+            if self.mark(&faces, tube, dir, marked) == 0 {
+                level += 1;
+                continue;
+            }
+            let Some(next) = ahead.pop() else { break };
+            *current = next;
+            sections.push(Section {
+                lp: current.clone(),
+                is_medial: false,
+            });
+        }
+        Ok(())
     }
 
     /// Bodies, labels and the shape graph.

@@ -229,7 +229,7 @@ impl Analyzer {
         ))
     }
 
-    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor))]
+    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor, end_refinements))]
     fn start(
         &mut self,
         max_loop_factor: f64,
@@ -239,6 +239,7 @@ impl Analyzer {
         max_steps: usize,
         min_length_factor: f64,
         sample_spacing_factor: f64,
+        end_refinements: usize,
     ) -> PyResult<()> {
         let params = PlumberParams {
             max_loop_factor,
@@ -248,6 +249,7 @@ impl Analyzer {
             max_steps,
             min_length_factor,
             sample_spacing_factor,
+            end_refinements,
         };
         self.plumber = Some(Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?);
         Ok(())

@@ -1,0 +1,18 @@
+"""Shared fixtures: where the real meshes are (``../shared/data``, never copied here)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+SHARED_DATA = (REPO / ".." / "shared" / "data").resolve()
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """The shared test meshes; a clear failure (not a skip) when they are missing."""
+    if not (SHARED_DATA / "meshes").is_dir():
+        pytest.fail(f"shared test data not found: expected it at {SHARED_DATA}")
+    return SHARED_DATA

@@ -1,0 +1,97 @@
+"""The command line, end to end on small files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from handhold import ShapeAnalysis, synthetic
+from handhold.cli import main
+
+
+def test_analyze_writes_json_glb_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mesh = synthetic.save_mug(tmp_path / "mug.obj", edge_length=synthetic.edge_length_for_level(0))
+    out = tmp_path / "a.json"
+    rc = main(
+        [
+            "analyze",
+            str(mesh),
+            "-o",
+            str(out),
+            "--glb",
+            str(tmp_path / "a.glb"),
+            "--png",
+            str(tmp_path / "a.png"),
+            "-q",
+        ]
+    )
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "handle" in text and "body→body 0 / body→body 0" in text
+    a = ShapeAnalysis.load(out)
+    assert [t.kind for t in a.tubes] == ["handle"]
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
+
+
+def test_check_open_mesh_exit_code(shared_data: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", str(shared_data / "meshes" / "teapot.obj")]) == 1
+    assert "the mesh is open: 160 boundary edges" in capsys.readouterr().out
+    assert main(["check", str(shared_data / "meshes" / "spot.obj")]) == 0
+
+
+def test_analyze_open_mesh_error(
+    shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rc = main(
+        [
+            "analyze",
+            str(shared_data / "meshes" / "teapot.obj"),
+            "-o",
+            str(tmp_path / "x.json"),
+            "-q",
+        ]
+    )
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "teapot.obj cannot be analysed: the mesh is open: 160 boundary edges" in err
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_bubble_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mesh = synthetic.save_mug(tmp_path / "mug.obj", edge_length=synthetic.edge_length_for_level(0))
+    assert main(["bubble", str(mesh), "--vertex", "0", "--relative-radius", "0.05"]) == 0
+    assert "loop(s)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("{", "line 1, column 2: not valid JSON"),
+        ('{"format": "other"}', "format: expected 'handhold.shape-analysis'"),
+        (
+            '{"format": "handhold.shape-analysis", "version": 99}',
+            "version: this Handhold reads version 1",
+        ),
+    ],
+)
+def test_bad_analysis_json(tmp_path: Path, content: str, message: str) -> None:
+    p = tmp_path / "bad.json"
+    p.write_text(content)
+    with pytest.raises(ValueError, match=message):
+        ShapeAnalysis.load(p)
+
+
+def test_bad_field_names_its_path(tmp_path: Path) -> None:
+    shape = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
+    from handhold import Mesh, analyze
+
+    data = analyze(Mesh(shape.vertices, shape.faces)).to_json()
+    data["tubes"][0]["sections"][1]["radius_m"] = "wide"
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(data))
+    with pytest.raises(
+        ValueError, match=r"tubes\[0\]\.sections\[1\]\.radius_m: expected a finite number"
+    ):
+        ShapeAnalysis.load(p)

@@ -1,0 +1,183 @@
+"""Plumber on synthetic shapes whose tubes, radii and axes are known, at two resolutions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from handhold import Mesh, PlumberParams, ShapeAnalysis, analyze, synthetic
+from handhold.synthetic import SyntheticShape, TrueTube, polyline_distance
+
+LEVELS = (0, 1)
+SHAPES = ("protrusions", "mug", "snake", "holed_block", "sphere")
+
+#: A section "lies on the tube wall" when every loop point is this close (relative to
+#: the true radius) to the true tube surface; junction loops flare onto the body.
+ON_WALL = 0.10
+
+
+@pytest.fixture(
+    scope="module",
+    params=[(s, lv) for s in SHAPES for lv in LEVELS],
+    ids=lambda p: f"{p[0]}-level{p[1]}",
+)
+def case(request: pytest.FixtureRequest) -> tuple[SyntheticShape, ShapeAnalysis]:
+    name, level = request.param
+    shape = synthetic.SHAPES[name](edge_length=synthetic.edge_length_for_level(level))
+    return shape, analyze(Mesh(shape.vertices, shape.faces))
+
+
+def _match(shape: SyntheticShape, a: ShapeAnalysis, tt: TrueTube) -> int:
+    """The found tube that holds most of the true tube's faces."""
+    counts = [int(np.sum(a.face_labels[tt.face_mask] == t.id)) for t in a.tubes]
+    assert counts and max(counts) > 0, f"{shape.name}: no tube covers the true {tt.kind}"
+    return int(np.argmax(counts))
+
+
+def _wall_sections(tt: TrueTube, tube) -> list:  # type: ignore[no-untyped-def]
+    out = []
+    for s in tube.sections:
+        d, arc = polyline_distance(s.points, tt.axis)
+        # On the wall: near radius r from the axis, and beside it rather than beyond an
+        # end (a point on a hemispherical cap is at distance r from the axis's end point).
+        inside = (arc > 0) & (arc < tt.length_m)
+        if np.all(np.abs(d - tt.radius_m) <= ON_WALL * tt.radius_m) and inside.all():
+            out.append(s)
+    return out
+
+
+def test_tube_count_and_kinds(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    shape, a = case
+    assert len(a.tubes) == len(shape.tubes), [t.kind for t in a.tubes]
+    found = sorted(a.tubes[_match(shape, a, tt)].kind for tt in shape.tubes)
+    assert found == sorted(tt.kind for tt in shape.tubes)
+    assert len({_match(shape, a, tt) for tt in shape.tubes}) == len(shape.tubes)
+
+
+def test_faces_labelled(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    shape, a = case
+    for tt in shape.tubes:
+        t = _match(shape, a, tt)
+        covered = float(np.mean(a.face_labels[tt.face_mask] == t))
+        assert covered >= 0.90, f"{tt.kind}: only {covered:.0%} of its faces labelled"
+    if not shape.tubes:
+        assert a.face_labels.max() == len(a.tubes) + len(a.bodies) - 1 == 0
+
+
+def test_sections_and_skeleton(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    shape, a = case
+    for tt in shape.tubes:
+        tube = a.tubes[_match(shape, a, tt)]
+        wall = _wall_sections(tt, tube)
+        assert len(wall) >= 2, f"{tt.kind}: {len(wall)} sections on the tube wall"
+        # The wall sections span most of the tube (junction and cap loops aside).
+        centres = np.array([s.centre for s in wall])
+        assert np.linalg.norm(centres[0] - centres[-1]) >= 0.4 * tt.length_m or len(wall) >= 3
+        for s in wall:
+            assert abs(s.radius_m - tt.radius_m) <= 0.05 * tt.radius_m, s.radius_m
+            d, _ = polyline_distance(s.centre[None, :], tt.axis)
+            assert d[0] <= 0.10 * tt.radius_m, f"skeleton node {d[0]:.2g} m off the axis"
+        # Junction flares: at most two sections per end off the wall.
+        assert len(tube.sections) - len(wall) <= 4
+
+
+def test_graph_and_ends(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    shape, a = case
+    g = a.graph.to_networkx()
+    for tt in shape.tubes:
+        tube = a.tubes[_match(shape, a, tt)]
+        stops = sorted(e.stop for e in tube.ends)
+        if tt.kind in ("protrusion", "well"):
+            assert "cap" in stops
+            assert len(tube.caps) == stops.count("cap")
+            assert all(len(c.faces) > 0 for c in tube.caps)
+        else:
+            assert "cap" not in stops
+            assert all(e.touches == "body" for e in tube.ends)
+        assert g.degree(("tube", tube.id)) == 2
+
+
+def test_face_labels_partition(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    shape, a = case
+    n = len(a.tubes) + len(a.bodies)
+    assert a.face_labels.shape == (len(shape.faces),)
+    assert set(np.unique(a.face_labels)) == set(range(n))
+    for t in a.tubes:
+        assert np.array_equal(np.sort(t.faces), np.flatnonzero(a.face_labels == t.id))
+    assert set(np.unique(a.face_part)) <= {0, 1, 2}
+
+
+def test_json_round_trip(case: tuple[SyntheticShape, ShapeAnalysis], tmp_path) -> None:  # type: ignore[no-untyped-def]
+    _, a = case
+    path = a.save(tmp_path / "a.json")
+    b = ShapeAnalysis.load(path)
+    assert b.to_json() == a.to_json()
+    assert path.read_text() == b.save(tmp_path / "b.json").read_text()
+
+
+def test_growth_factor_decides_where_a_tube_ends() -> None:
+    """With growth_factor 1 every longer loop stops a sweep; the default lets the handle
+    run from wall to wall."""
+    shape = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
+    mesh = Mesh(shape.vertices, shape.faces)
+    loose = analyze(mesh, params=PlumberParams(growth_factor=1.5))
+    strict = analyze(mesh, params=PlumberParams(growth_factor=1.0, end_refinements=0))
+    loose_len = max(t.length_m for t in loose.tubes)
+    strict_len = max((t.length_m for t in strict.tubes), default=0.0)
+    assert strict_len < 0.8 * loose_len
+
+
+def test_end_refinement_reaches_the_junction() -> None:
+    shape = synthetic.protrusions(edge_length=synthetic.edge_length_for_level(0))
+    mesh = Mesh(shape.vertices, shape.faces)
+    plain = analyze(mesh, params=PlumberParams(end_refinements=0))
+    refined = analyze(mesh)
+    for tt in shape.tubes:
+        cover = [
+            float(np.mean(x.face_labels[tt.face_mask] == _match(shape, x, tt)))
+            for x in (plain, refined)
+        ]
+        assert cover[1] >= cover[0]
+    assert sum(len(t.faces) for t in refined.tubes) > sum(len(t.faces) for t in plain.tubes)
+
+
+def test_sampled_seeds_agree_with_exact() -> None:
+    shape = synthetic.snake(edge_length=synthetic.edge_length_for_level(0))
+    mesh = Mesh(shape.vertices, shape.faces)
+    exact = analyze(mesh, params=PlumberParams(sample_spacing_factor=0.0))
+    sampled = analyze(mesh)
+    assert [t.kind for t in exact.tubes] == [t.kind for t in sampled.tubes] == ["protrusion"]
+    assert abs(exact.tubes[0].length_m - sampled.tubes[0].length_m) < 0.1 * shape.tubes[0].length_m
+
+
+def test_too_small_radius_finds_nothing_and_min_cluster_matters() -> None:
+    shape = synthetic.snake(edge_length=synthetic.edge_length_for_level(0))
+    mesh = Mesh(shape.vertices, shape.faces)
+    r = shape.tubes[0].radius_m
+    # Below the tube's diameter the bubble is a disc: one loop, no seeds.
+    assert analyze(mesh, radii=[1.5 * r]).tubes == ()
+    assert len(analyze(mesh, radii=[3 * r]).tubes) == 1
+    huge = PlumberParams(min_seed_cluster=10**9)
+    assert analyze(mesh, radii=[3 * r], params=huge).tubes == ()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"growth_factor": 0.5}, "PlumberParams.growth_factor = 0.5 is out of range"),
+        ({"max_loop_factor": float("nan")}, "PlumberParams.max_loop_factor = nan is out of range"),
+        (
+            {"sample_spacing_factor": 2.0},
+            "PlumberParams.sample_spacing_factor = 2.0 is out of range",
+        ),
+    ],
+)
+def test_bad_params(kwargs: dict[str, float], message: str) -> None:
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        PlumberParams(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("radius", [0.0, -1.0, float("inf")])
+def test_bad_radius(radius: float) -> None:
+    shape = synthetic.sphere(edge_length=synthetic.edge_length_for_level(0))
+    with pytest.raises(ValueError, match="every radius must be a positive number"):
+        analyze(Mesh(shape.vertices, shape.faces), radii=[radius])
