@@ -340,7 +340,7 @@ pub(crate) fn stamps(s: &mut Scratch) -> (&mut Vec<u32>, u32) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::f64::consts::PI;
 

@@ -977,3 +977,53 @@ impl Ord for HeapItem {
 
 /// Sanity: `V3` is used in the public API through [`Loop`].
 pub type Point = V3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A capped cylinder of radius 1 and length 20 along z: one protrusion at R = 3,
+    /// capped at both ends, with sections of radius 1 centred on the axis.
+    #[test]
+    fn cylinder_is_one_capped_tube() {
+        let mesh = Arc::new(crate::bubble::tests::cylinder(1.0, 20.0, 48, 160));
+        let a = analyze(Arc::clone(&mesh), &[3.0], PlumberParams::default()).unwrap();
+        assert_eq!(a.tubes.len(), 1);
+        let t = &a.tubes[0];
+        assert_eq!(t.ends, [EndKind::Cap, EndKind::Cap]);
+        assert!(t.convexity > 0.9);
+        let mid: Vec<&Section> = t
+            .sections
+            .iter()
+            .filter(|s| (s.lp.barycentre[2] - 10.0).abs() < 7.0)
+            .collect();
+        assert!(mid.len() >= 3);
+        for s in mid {
+            assert!((s.lp.radius - 1.0).abs() < 0.01, "{}", s.lp.radius);
+            assert!(s.lp.barycentre[0].abs() < 0.01 && s.lp.barycentre[1].abs() < 0.01);
+        }
+        // Every face belongs to the tube: no body is left.
+        assert_eq!(a.n_bodies, 0);
+        assert!(a.face_tube.iter().all(|&f| f == 0));
+    }
+
+    #[test]
+    fn sphere_like_octahedron_has_no_tube_and_bad_params_fail() {
+        let mesh = Arc::new(crate::mesh::tests::octahedron());
+        let a = analyze(Arc::clone(&mesh), &[0.5, 1.0], PlumberParams::default()).unwrap();
+        assert!(a.tubes.is_empty());
+        assert_eq!(a.n_bodies, 1);
+        let bad = PlumberParams {
+            growth_factor: 0.5,
+            ..PlumberParams::default()
+        };
+        assert!(matches!(
+            analyze(Arc::clone(&mesh), &[1.0], bad).err(),
+            Some(CoreError::BadParameter { name: "growth_factor", .. })
+        ));
+        assert_eq!(
+            analyze(mesh, &[-1.0], PlumberParams::default()).err(),
+            Some(CoreError::BadRadius(-1.0))
+        );
+    }
+}

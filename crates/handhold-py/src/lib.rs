@@ -229,6 +229,8 @@ impl Analyzer {
         ))
     }
 
+    // One keyword argument per PlumberParams field: Python passes them by name.
+    #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor, end_refinements))]
     fn start(
         &mut self,
