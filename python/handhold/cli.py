@@ -232,6 +232,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return int(args.func(args))
+    except BrokenPipeError:
+        # The reader of our output went away (`handhold ... | head`): not an error.
+        sys.stderr.close()
+        return 0
     except (ValueError, OSError) as exc:
         print(f"handhold: error: {exc}", file=sys.stderr)
         return 1

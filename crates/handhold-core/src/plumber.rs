@@ -506,14 +506,7 @@ impl Plumber {
         let Some(medial) = self.medial_loop(v0, radius)? else {
             return Ok(Grown::NoMedial);
         };
-        let mut seeds: Vec<u32> = medial
-            .half_edges
-            .iter()
-            .flat_map(|&h| {
-                let (a, b) = mesh.he(h);
-                [a, b]
-            })
-            .collect();
+        let mut seeds = loop_seeds(mesh, &medial);
         seeds.push(v0);
         let mb = bubble::bubble(mesh, &mut self.scratch, medial.barycentre, radius, &seeds)?;
         if mb.loops.len() != 2
@@ -642,14 +635,7 @@ impl Plumber {
                 lp: current.clone(),
                 is_medial: false,
             });
-            let seeds: Vec<u32> = current
-                .half_edges
-                .iter()
-                .flat_map(|&h| {
-                    let (a, b) = mesh.he(h);
-                    [a, b]
-                })
-                .collect();
+            let seeds = loop_seeds(mesh, &current);
             let b = bubble::bubble(mesh, &mut self.scratch, current.barycentre, radius, &seeds)?;
             let mut ahead: Vec<(Loop, LoopClass)> = Vec::new();
             for l in b.loops {
@@ -725,14 +711,7 @@ impl Plumber {
             if !(rho > r && rho < radius) {
                 break;
             }
-            let seeds: Vec<u32> = current
-                .half_edges
-                .iter()
-                .flat_map(|&h| {
-                    let (a, b) = mesh.he(h);
-                    [a, b]
-                })
-                .collect();
+            let seeds = loop_seeds(mesh, current);
             let b = bubble::bubble(mesh, &mut self.scratch, current.barycentre, rho, &seeds)?;
             let mut ahead: Vec<Loop> = Vec::new();
             let mut blocked = false;
@@ -877,6 +856,17 @@ pub fn analyze(mesh: Arc<Mesh>, radii: &[f64], params: PlumberParams) -> Result<
         p.run_scale(r, i)?;
     }
     Ok(p.finish())
+}
+
+/// Both ends of a loop's crossing edges: the seeds of the next bubble grown from it.
+fn loop_seeds(mesh: &Mesh, lp: &Loop) -> Vec<u32> {
+    lp.half_edges
+        .iter()
+        .flat_map(|&h| {
+            let (a, b) = mesh.he(h);
+            [a, b]
+        })
+        .collect()
 }
 
 /// Greedy cover: walk the vertices in index order and keep each one not yet within
