@@ -27,6 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _peers
 import _psb
 
+def handhold_radii() -> tuple[float, ...]:
+    from handhold.shape import DEFAULT_RELATIVE_RADII
+
+    return DEFAULT_RELATIVE_RADII
+
+
 SHARED = Path(__file__).resolve().parent.parent / ".." / "shared" / "data"
 
 #: Goals of the Plumber issue, seconds on this 2-core machine.
@@ -87,7 +93,7 @@ def main() -> int:
     ap.add_argument("--no-cgal", action="store_true")
     args = ap.parse_args()
     print(f"# Plumber speed — {_peers.machine_description()}")
-    print("# default radii (0.03, 0.05, 0.08, 0.12 x diagonal), default PlumberParams;")
+    print(f"# default radii {handhold_radii()} x diagonal, default PlumberParams;")
     print(f"# ours: median of {args.repeat} fresh processes; CGAL SDF: median of <= 3\n")
     hdr = (
         f"{'mesh':12} {'vertices':>9} {'faces':>9} {'tubes':>5} {'ours s':>8} {'min s':>7} "

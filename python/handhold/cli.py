@@ -197,7 +197,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="F",
         help="sphere radii as fractions of the bounding-box diagonal "
-        "(default 0.03 0.05 0.08 0.12 when no radius is given)",
+        "(default 0.03 0.04 0.05 0.065 0.08 0.1 0.12 when no radius is given)",
     )
     a.add_argument("-o", "--output", required=True, help="analysis JSON to write")
     a.add_argument("--glb", help="also write a GLB: faces coloured by part, skeletons")

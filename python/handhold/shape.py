@@ -53,7 +53,11 @@ FORMAT_VERSION = 1
 #: Default sphere radii as fractions of the bounding-box diagonal. A tube is found at the
 #: first radius above about twice its own radius, so these cover tubes from about 1 % to
 #: 6 % of the diagonal in radius: fingers and handles on an object, limbs on a figure.
-DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.05, 0.08, 0.12)
+#: Consecutive radii are within a factor 1.33 of each other: with coarser steps (we tried
+#: 0.03, 0.05, 0.08, 0.12) a tube is first seen only at a radius where its neighbours
+#: already merge with it (the curled, touching fingers of PSB hand 182), and PSB's
+#: 1 - Rand Index over our 36-model subset was 0.184 instead of 0.172.
+DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.04, 0.05, 0.065, 0.08, 0.1, 0.12)
 
 TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
 StopRule = Literal["cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled"]

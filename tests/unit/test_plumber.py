@@ -181,3 +181,42 @@ def test_bad_radius(radius: float) -> None:
     shape = synthetic.sphere(edge_length=synthetic.edge_length_for_level(0))
     with pytest.raises(ValueError, match="every radius must be a positive number"):
         analyze(Mesh(shape.vertices, shape.faces), radii=[radius])
+
+
+def _snake_mesh() -> tuple[SyntheticShape, Mesh]:
+    shape = synthetic.snake(edge_length=synthetic.edge_length_for_level(0))
+    return shape, Mesh(shape.vertices, shape.faces)
+
+
+def test_max_loop_factor_bounds_sections() -> None:
+    """At R = 3r a section is 2πr ≈ 0.67 πR long: a bound of 0.5 πR admits no seed."""
+    shape, mesh = _snake_mesh()
+    r = shape.tubes[0].radius_m
+    assert len(analyze(mesh, radii=[3 * r]).tubes) == 1
+    tight = analyze(mesh, radii=[3 * r], params=PlumberParams(max_loop_factor=0.5))
+    assert tight.tubes == () and tight.stats[0]["seed_vertices"] == 0
+
+
+def test_seed_loop_ratio_filters_unequal_loops() -> None:
+    shape, mesh = _snake_mesh()
+    r = shape.tubes[0].radius_m
+    loose = analyze(mesh, radii=[3 * r]).stats[0]["seed_vertices"]
+    strict = analyze(mesh, radii=[3 * r], params=PlumberParams(seed_loop_ratio=1.0))
+    assert strict.stats[0]["seed_vertices"] < loose
+
+
+def test_min_length_factor_drops_short_tubes() -> None:
+    shape, mesh = _snake_mesh()
+    r = shape.tubes[0].radius_m
+    a = analyze(mesh, radii=[3 * r], params=PlumberParams(min_length_factor=1000.0))
+    assert a.tubes == () and a.stats[0]["tubes_dropped_short"] == 1
+    assert np.all(a.face_part == 0)
+
+
+def test_max_steps_stalls_the_sweep() -> None:
+    shape, mesh = _snake_mesh()
+    r = shape.tubes[0].radius_m
+    full = analyze(mesh, radii=[3 * r]).tubes[0]
+    short = analyze(mesh, radii=[3 * r], params=PlumberParams(max_steps=1)).tubes[0]
+    assert [e.stop for e in short.ends] == ["stalled", "stalled"]
+    assert short.length_m < 0.5 * full.length_m
