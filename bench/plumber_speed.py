@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _peers
 import _psb
 
+
 def handhold_radii() -> tuple[float, ...]:
     from handhold.shape import DEFAULT_RELATIVE_RADII
 
