@@ -236,12 +236,14 @@ class MeshReport:
             raise MeshError(f"{self.where} cannot be analysed: " + "; ".join(problems))
 
 
-def check_mesh(mesh: Mesh) -> MeshReport:
+def check_mesh(mesh: Mesh, *, _core_analyzer: Any = None) -> MeshReport:
     """Count the defects of ``mesh`` that matter to Plumber.
 
     Parameters
     ----------
     mesh : Mesh
+    _core_analyzer : handhold._core.Analyzer, optional
+        Internal: the topology already built for ``mesh``, so it is not built twice.
 
     Returns
     -------
@@ -273,7 +275,8 @@ def check_mesh(mesh: Mesh) -> MeshReport:
             f"but there are {len(v)} vertices"
         )
     try:
-        raw = _core.Analyzer(v, f).check()
+        core = _core_analyzer if _core_analyzer is not None and not n_bad else _core.Analyzer(v, f)
+        raw = core.check()
     except ValueError as exc:
         raise MeshError(f"{mesh.where}: {exc}") from exc
     return MeshReport(

@@ -741,12 +741,14 @@ class Analyzer:
         from handhold import _core
 
         self.mesh = mesh
-        self.report = check_mesh(mesh)
-        if self.report.non_finite_vertices:
-            self.report.require_closed_manifold()  # non-finite coordinates are always fatal
-        if not allow_defects:
+        finite = bool(np.isfinite(mesh.vertices).all())
+        core = _core.Analyzer(mesh.vertices, mesh.faces) if finite else None
+        self.report = check_mesh(mesh, _core_analyzer=core)
+        if core is None or not allow_defects:
+            # Non-finite coordinates are fatal even in the degraded mode.
             self.report.require_closed_manifold()
-        self._core = _core.Analyzer(mesh.vertices, mesh.faces)
+        assert core is not None
+        self._core = core
 
     @property
     def diagonal(self) -> float:

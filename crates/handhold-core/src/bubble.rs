@@ -59,6 +59,7 @@ pub struct Scratch {
     hstamp: Vec<u32>,
     stamp: u32,
     pub(crate) queue: Vec<u32>,
+    border: Vec<u32>,
 }
 
 impl Scratch {
@@ -68,6 +69,7 @@ impl Scratch {
             hstamp: vec![0; mesh.n_faces() * 3],
             stamp: 0,
             queue: Vec::new(),
+            border: Vec::new(),
         }
     }
     fn next_stamp(&mut self) -> u32 {
@@ -87,12 +89,14 @@ impl Scratch {
 }
 
 /// Grow the component of the ball `(centre, radius)` from the seeds that lie inside it.
-/// Returns the component's vertices (empty when no seed is inside).
+/// Returns the component's vertices (empty when no seed is inside); the ones with a
+/// neighbour outside the ball, where loops start, are left in `s.border`.
 pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]) -> Vec<u32> {
     let r2 = radius * radius;
     let stamp = s.next_stamp();
     let mut comp = std::mem::take(&mut s.queue);
     comp.clear();
+    s.border.clear();
     for &v in seeds {
         let vi = v as usize;
         if vi < mesh.n_vertices()
@@ -107,12 +111,21 @@ pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]
     while head < comp.len() {
         let v = comp[head];
         head += 1;
+        let mut on_border = false;
         for &w in mesh.neighbours(v) {
             let wi = w as usize;
-            if s.vstamp[wi] != stamp && crate::geom::dist2(mesh.positions[wi], centre) < r2 {
+            if s.vstamp[wi] == stamp {
+                continue;
+            }
+            if crate::geom::dist2(mesh.positions[wi], centre) < r2 {
                 s.vstamp[wi] = stamp;
                 comp.push(w);
+            } else {
+                on_border = true;
             }
+        }
+        if on_border {
+            s.border.push(v);
         }
     }
     comp
@@ -283,6 +296,24 @@ pub fn bubble(
     radius: f64,
     seeds: &[u32],
 ) -> Result<Bubble> {
+    let loops = bubble_loops(mesh, s, centre, radius, seeds)?;
+    Ok(Bubble {
+        centre,
+        radius,
+        vertices: s.queue.clone(),
+        loops,
+    })
+}
+
+/// The loops of [`bubble`] alone, without copying out the component (the hot path of
+/// seed classification). The component stays in the scratch until the next call.
+pub fn bubble_loops(
+    mesh: &Mesh,
+    s: &mut Scratch,
+    centre: V3,
+    radius: f64,
+    seeds: &[u32],
+) -> Result<Vec<Loop>> {
     if !(radius.is_finite() && radius > 0.0) {
         return Err(CoreError::BadRadius(radius));
     }
@@ -298,16 +329,10 @@ pub fn bubble(
             let (a, b) = mesh.he(h);
             sphere_crossing(mesh.pos(a), mesh.pos(b), centre, radius)
         };
-        trace_loops(mesh, &mut s.hstamp, stamp, &comp, inside, point)
-    };
-    let out = Bubble {
-        centre,
-        radius,
-        vertices: comp.clone(),
-        loops,
+        trace_loops(mesh, &mut s.hstamp, stamp, &s.border, inside, point)
     };
     s.queue = comp;
-    Ok(out)
+    Ok(loops)
 }
 
 /// The bubble at a vertex, seeded by that vertex.

@@ -261,21 +261,24 @@ impl Plumber {
         } else {
             (0..n as u32).filter(|&v| eligible[v as usize]).collect()
         };
+        // One scratch per chunk (not per rayon job): a scratch is O(mesh) to zero.
+        let chunk = (samples.len() / (4 * rayon::current_num_threads().max(1))).max(64);
         let summaries: Vec<VertexBubble> = samples
-            .par_iter()
-            .with_min_len(64)
-            .map_init(
-                || Scratch::new(mesh),
-                |s, &v| match bubble::bubble(mesh, s, mesh.pos(v), radius, &[v]) {
-                    Ok(b) => VertexBubble {
-                        n_loops: b.loops.len() as u32,
-                        len0: b.loops.first().map_or(0.0, |l| l.length),
-                        len1: b.loops.get(1).map_or(0.0, |l| l.length),
-                        all_closed: b.loops.iter().all(|l| l.closed),
-                    },
-                    Err(_) => VertexBubble::default(),
-                },
-            )
+            .par_chunks(chunk)
+            .flat_map_iter(|part| {
+                let mut s = Scratch::new(mesh);
+                part.iter()
+                    .map(|&v| match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v]) {
+                        Ok(loops) => VertexBubble {
+                            n_loops: loops.len() as u32,
+                            len0: loops.first().map_or(0.0, |l| l.length),
+                            len1: loops.get(1).map_or(0.0, |l| l.length),
+                            all_closed: loops.iter().all(|l| l.closed),
+                        },
+                        Err(_) => VertexBubble::default(),
+                    })
+                    .collect::<Vec<_>>()
+            })
             .collect();
         let mut out = vec![VertexBubble::default(); n];
         if spacing > 0.0 {
