@@ -160,6 +160,7 @@ pub fn trace_loops<I, P>(
     starts: &[u32],
     inside: I,
     point: P,
+    full: bool,
 ) -> Vec<Loop>
 where
     I: Fn(u32) -> bool,
@@ -231,11 +232,40 @@ where
                 back.extend(hes);
                 hes = back;
             }
-            loops.push(make_loop(mesh, hes, closed, &point));
+            loops.push(if full {
+                make_loop(mesh, hes, closed, &point)
+            } else {
+                loop_length_only(hes, closed, &point)
+            });
         }
     }
     loops.sort_by(|a, b| b.length.total_cmp(&a.length));
     loops
+}
+
+/// A loop with only its length, `closed` and half-edges filled in: what seed
+/// classification needs, at a third of the cost of [`make_loop`].
+fn loop_length_only<P: Fn(u32) -> V3>(hes: Vec<u32>, closed: bool, point: &P) -> Loop {
+    let k = hes.len();
+    let mut length = 0.0;
+    if k > 1 {
+        let first = point(hes[0]);
+        let mut prev = first;
+        for &h in &hes[1..] {
+            let p = point(h);
+            length += dist(prev, p);
+            prev = p;
+        }
+        if closed {
+            length += dist(prev, first);
+        }
+    }
+    Loop {
+        half_edges: hes,
+        length,
+        closed,
+        ..Loop::default()
+    }
 }
 
 fn make_loop<P: Fn(u32) -> V3>(mesh: &Mesh, hes: Vec<u32>, closed: bool, point: &P) -> Loop {
@@ -296,7 +326,7 @@ pub fn bubble(
     radius: f64,
     seeds: &[u32],
 ) -> Result<Bubble> {
-    let loops = bubble_loops(mesh, s, centre, radius, seeds)?;
+    let loops = bubble_loops(mesh, s, centre, radius, seeds, true)?;
     Ok(Bubble {
         centre,
         radius,
@@ -306,13 +336,15 @@ pub fn bubble(
 }
 
 /// The loops of [`bubble`] alone, without copying out the component (the hot path of
-/// seed classification). The component stays in the scratch until the next call.
+/// seed classification). The component stays in the scratch until the next call. With
+/// `full` false only each loop's `length`, `closed` and `half_edges` are filled in.
 pub fn bubble_loops(
     mesh: &Mesh,
     s: &mut Scratch,
     centre: V3,
     radius: f64,
     seeds: &[u32],
+    full: bool,
 ) -> Result<Vec<Loop>> {
     if !(radius.is_finite() && radius > 0.0) {
         return Err(CoreError::BadRadius(radius));
@@ -329,7 +361,7 @@ pub fn bubble_loops(
             let (a, b) = mesh.he(h);
             sphere_crossing(mesh.pos(a), mesh.pos(b), centre, radius)
         };
-        trace_loops(mesh, &mut s.hstamp, stamp, &s.border, inside, point)
+        trace_loops(mesh, &mut s.hstamp, stamp, &s.border, inside, point, full)
     };
     s.queue = comp;
     Ok(loops)

@@ -268,7 +268,7 @@ impl Plumber {
             .flat_map_iter(|part| {
                 let mut s = Scratch::new(mesh);
                 part.iter()
-                    .map(|&v| match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v]) {
+                    .map(|&v| match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v], false) {
                         Ok(loops) => VertexBubble {
                             n_loops: loops.len() as u32,
                             len0: loops.first().map_or(0.0, |l| l.length),
@@ -498,7 +498,7 @@ impl Plumber {
         };
         let starts: Vec<u32> = b.vertices.iter().copied().filter(|&v| inside(v)).collect();
         let (hstamp, stamp) = bubble::stamps(&mut self.scratch);
-        let loops = trace_loops(mesh, hstamp, stamp, &starts, inside, point);
+        let loops = trace_loops(mesh, hstamp, stamp, &starts, inside, point, true);
         Ok(loops.into_iter().find(|l| l.closed && l.points.len() >= 3))
     }
 
