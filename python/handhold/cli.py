@@ -6,6 +6,7 @@ command   what it does
 analyze   run Plumber on a mesh; write the analysis JSON, and optionally a GLB and a PNG
 check     say whether a mesh is closed and manifold, and what to do if not
 bubble    show the loops of one bubble (a vertex and a radius)
+grasp     find a hand posture that grasps a tube of an analysis (a region of sections)
 demo      make the bundled mug, analyse it, and write all outputs to a folder
 ========  ==============================================================================
 """
@@ -13,11 +14,14 @@ demo      make the bundled mug, analyse it, and write all outputs to a folder
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 __all__ = ["main"]
 
@@ -150,6 +154,113 @@ def _cmd_bubble(args: argparse.Namespace) -> int:
     return 0
 
 
+def _angle(text: str) -> float:
+    """An angle in radians, or in degrees with a ``deg`` suffix (``10deg``)."""
+    t = text.strip().lower()
+    try:
+        return math.radians(float(t[:-3])) if t.endswith("deg") else float(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an angle: {text!r} (use 0.17 or 10deg)") from None
+
+
+def _angle_or_range(text: str) -> float | tuple[float, float]:
+    """``10deg`` or a range ``-30deg:30deg``."""
+    if ":" in text:
+        lo, hi = text.split(":", 1)
+        return (_angle(lo), _angle(hi))
+    return _angle(text)
+
+
+def _cmd_grasp(args: argparse.Namespace) -> int:
+    from handhold.grasp import GraspParams, GraspRegion, grasp, measure_against_mesh
+    from handhold.hand import DIGITS, HandModel
+    from handhold.mesh import load_mesh
+    from handhold.shape import ShapeAnalysis
+
+    analysis = ShapeAnalysis.load(args.analysis)
+    sections = None
+    if args.sections:
+        try:
+            a, b = (int(x) for x in args.sections.split(":"))
+        except ValueError:
+            raise ValueError(
+                f"--sections must be START:STOP (e.g. 1:5), got {args.sections!r}"
+            ) from None
+        sections = (a, b)
+    region = GraspRegion.from_analysis(analysis, args.tube, sections)
+    if args.hand_length is not None or args.hand_breadth is not None:
+        if args.hand_length is None or args.hand_breadth is None:
+            raise ValueError("give both --hand-length and --hand-breadth (metres)")
+        hand = HandModel.from_anthropometry(
+            hand_length_m=args.hand_length, hand_breadth_m=args.hand_breadth, side=args.side
+        )
+    else:
+        hand = HandModel.preset(args.hand, side=args.side)
+    kwargs: dict[str, Any] = {"thumb": args.thumb, "seed": args.seed}
+    if args.spread is not None:
+        kwargs["spread_rad"] = args.spread
+    if args.roll is not None:
+        kwargs["wrist_roll_rad"] = args.roll
+    if args.fingers:
+        kwargs["fingers"] = tuple(args.fingers)
+    params = GraspParams(**kwargs)
+    result = grasp(region, hand, params)
+    out = result.save(args.output)
+    state = "grasped" if result.success else f"no grasp: {result.reason}"
+    print(
+        f"tube {args.tube} sections {region.sections[0]}:{region.sections[1]} "
+        f"({region.length_m:.4g} long, radius {region.radii.mean():.4g}): {state}; "
+        f"{result.postures_tried} postures in {result.seconds * 1e3:.2f} ms"
+    )
+    rows = [
+        {
+            "digit": d,
+            "joints (deg)": " ".join(f"{np.degrees(x):6.1f}" for x in result.posture.angles[i]),
+            "touching": "yes" if d in result.touching else "no",
+        }
+        for i, d in enumerate(DIGITS)
+    ]
+    print(
+        _table(
+            rows,
+            [
+                ("digit", "digit", ""),
+                ("joints (deg)", "abd flex1 flex2 flex3", ""),
+                ("touching", "touching", ""),
+            ],
+        )
+    )
+    print(f"grasp: {out}")
+    if args.png or args.glb or args.check_mesh:
+        mesh_path = args.mesh or analysis.source
+        if mesh_path is None:
+            raise ValueError("the analysis names no mesh file: pass --mesh")
+        mesh = load_mesh(mesh_path)
+        region_faces = analysis.tubes[args.tube].faces
+        if args.check_mesh:
+            q = measure_against_mesh(
+                result, hand, mesh.vertices, mesh.faces, tolerance_m=params.touch_tolerance_m
+            )
+            print(
+                f"against the mesh: deepest {q.deepest_m * 1e3:.2f} mm inside "
+                f"({q.deepest_segment}), touching: {', '.join(q.touching) or 'none'}"
+            )
+        if args.png:
+            from handhold.grasp_views import grasp_png
+
+            title = f"{Path(mesh.where).name}: {state}"
+            png = grasp_png(
+                args.png, result, mesh.vertices, mesh.faces, region_faces=region_faces, title=title
+            )
+            print(f"png:   {png}")
+        if args.glb:
+            from handhold.grasp_views import grasp_glb
+
+            glb = grasp_glb(args.glb, result, mesh.vertices, mesh.faces, region_faces=region_faces)
+            print(f"glb:   {glb}")
+    return 0 if result.success else 1
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from handhold import synthetic
     from handhold.mesh import load_mesh
@@ -219,6 +330,32 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--radius", type=float, help="in mesh units")
     g.add_argument("--relative-radius", type=float, help="fraction of the diagonal")
     b.set_defaults(func=_cmd_bubble)
+
+    gr = sub.add_parser("grasp", help="grasp a tube of an analysis with a hand of any size")
+    gr.add_argument("analysis", help="analysis JSON written by `handhold analyze`")
+    gr.add_argument("--tube", type=int, required=True, help="tube id")
+    gr.add_argument("--sections", help="section range START:STOP (default: all)")
+    gr.add_argument(
+        "--hand", default="p50-male", help="preset: p5-female, p50-female, p50-male, p95-male"
+    )
+    gr.add_argument("--hand-length", type=float, help="hand length in metres (with --hand-breadth)")
+    gr.add_argument("--hand-breadth", type=float, help="hand breadth in metres")
+    gr.add_argument("--side", choices=["right", "left"], default="right")
+    gr.add_argument("--thumb", choices=["closed", "side"], default="closed")
+    gr.add_argument("--spread", type=_angle_or_range, help="finger spread, e.g. 10deg or 0:15deg")
+    gr.add_argument(
+        "--roll", type=_angle_or_range, help="wrist roll around the tube, e.g. -90deg:90deg"
+    )
+    gr.add_argument("--fingers", nargs="+", help="digits taking part (default all five)")
+    gr.add_argument("--seed", type=int, default=0)
+    gr.add_argument("-o", "--output", required=True, help="grasp JSON to write")
+    gr.add_argument("--png", help="picture of the posed hand on the object")
+    gr.add_argument("--glb", help="GLB of the posed hand on the object")
+    gr.add_argument("--mesh", help="the object mesh (default: the analysis's source)")
+    gr.add_argument(
+        "--check-mesh", action="store_true", help="measure the grasp against the real mesh"
+    )
+    gr.set_defaults(func=_cmd_grasp)
 
     d = sub.add_parser("demo", help="analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

@@ -7,8 +7,11 @@
 //! - [`plumber`]: Plumber's seeds, medial loops, sweeps, tubes, caps, bodies and graph.
 
 pub mod bubble;
+pub mod capsule;
 pub mod error;
 pub mod geom;
+pub mod grasp;
+pub mod hand;
 pub mod mesh;
 pub mod plumber;
 

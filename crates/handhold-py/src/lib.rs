@@ -11,6 +11,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+mod capsule;
+mod grasp;
+
 fn err(e: CoreError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
@@ -306,6 +309,8 @@ impl Analyzer {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Analyzer>()?;
+    capsule::register(m)?;
+    grasp::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

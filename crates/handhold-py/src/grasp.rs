@@ -1,0 +1,213 @@
+//! Bindings of `handhold_core::grasp` and `handhold_core::hand`: dicts and arrays in,
+//! a dict out. No logic.
+
+use handhold_core::grasp::{
+    self, Failure, GraspParams, Range, RegionCapsule, SearchSettings, State, ThumbMode,
+};
+use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+fn bad(msg: String) -> PyErr {
+    PyValueError::new_err(msg)
+}
+
+fn get<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    d.get_item(key)?
+        .ok_or_else(|| bad(format!("hand arrays: missing key {key:?}")))
+}
+
+fn rows<const N: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> PyResult<Vec<[f64; N]>> {
+    let v = a.as_array();
+    if v.nrows() != n || v.ncols() != N {
+        return Err(bad(format!(
+            "hand arrays: {name} must have shape ({n}, {N}), got ({}, {})",
+            v.nrows(),
+            v.ncols()
+        )));
+    }
+    Ok(v.rows().into_iter().map(|r| std::array::from_fn(|k| r[k])).collect())
+}
+
+fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
+    let origins: PyReadonlyArray2<'_, f64> = get(d, "origins")?.extract()?;
+    let rotations: PyReadonlyArray3<'_, f64> = get(d, "rotations")?.extract()?;
+    let lengths: PyReadonlyArray2<'_, f64> = get(d, "lengths")?.extract()?;
+    let radii: PyReadonlyArray2<'_, f64> = get(d, "radii")?.extract()?;
+    let lower: PyReadonlyArray2<'_, f64> = get(d, "lower")?.extract()?;
+    let upper: PyReadonlyArray2<'_, f64> = get(d, "upper")?.extract()?;
+    let palm_segments: PyReadonlyArray3<'_, f64> = get(d, "palm_segments")?.extract()?;
+    let palm_radii: PyReadonlyArray1<'_, f64> = get(d, "palm_radii")?.extract()?;
+    let mirror: bool = get(d, "mirror")?.extract()?;
+    let ratio: f64 = get(d, "dip_pip_ratio")?.extract()?;
+    let r = rotations.as_array();
+    if r.shape() != [N_DIGITS, 3, 3] {
+        return Err(bad(format!("hand arrays: rotations must have shape (5, 3, 3), got {:?}", r.shape())));
+    }
+    // Python gives matrices whose columns are the base axes; store by columns.
+    let rots: Vec<Rot> = (0..N_DIGITS)
+        .map(|k| std::array::from_fn(|c| std::array::from_fn(|row| r[[k, row, c]])))
+        .collect();
+    let ps = palm_segments.as_array();
+    let pr = palm_radii.as_array();
+    if ps.ndim() != 3 || ps.shape()[1] != 2 || ps.shape()[2] != 3 || ps.shape()[0] != pr.len() {
+        return Err(bad("hand arrays: palm_segments must be (P, 2, 3) with one radius each".into()));
+    }
+    let palm = (0..pr.len())
+        .map(|i| {
+            (
+                [
+                    [ps[[i, 0, 0]], ps[[i, 0, 1]], ps[[i, 0, 2]]],
+                    [ps[[i, 1, 0]], ps[[i, 1, 1]], ps[[i, 1, 2]]],
+                ],
+                pr[i],
+            )
+        })
+        .collect();
+    let to5 = |v: Vec<[f64; 3]>| -> [[f64; 3]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
+    let to5x4 = |v: Vec<[f64; N_ANGLES]>| -> [[f64; N_ANGLES]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
+    Ok(Hand {
+        origins: to5(rows::<3>(&origins, "origins", N_DIGITS)?),
+        rotations: std::array::from_fn(|k| rots[k]),
+        lengths: to5(rows::<3>(&lengths, "lengths", N_DIGITS)?),
+        radii: to5(rows::<3>(&radii, "radii", N_DIGITS)?),
+        lower: to5x4(rows::<N_ANGLES>(&lower, "lower", N_DIGITS)?),
+        upper: to5x4(rows::<N_ANGLES>(&upper, "upper", N_DIGITS)?),
+        palm,
+        mirror,
+        dip_pip_ratio: ratio,
+    })
+}
+
+fn range(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Range> {
+    let (lo, hi): (f64, f64) = d
+        .get_item(key)?
+        .ok_or_else(|| bad(format!("grasp params: missing {key:?}")))?
+        .extract()?;
+    Ok(Range { lo, hi })
+}
+
+fn failure_tuple(f: Failure) -> (&'static str, i64) {
+    match f {
+        Failure::EmptyRegion => ("empty_region", -1),
+        Failure::OffRegion(d) => ("off_region", d as i64),
+        Failure::NeverTouched(d) => ("never_touched", d as i64),
+        Failure::HitPalm(d) => ("hit_palm", d as i64),
+        Failure::StartsInside(d) => ("starts_inside", d as i64),
+        Failure::ThumbNotParallel => ("thumb_not_parallel", 0),
+        Failure::NoWrap => ("no_wrap", -1),
+        Failure::Penetration => ("penetration", -1),
+    }
+}
+
+/// The 15 digit capsules (and palm capsules) of a posture in the world, for tests that
+/// compare the Rust kinematics with the Python reference.
+#[pyfunction]
+fn hand_segments<'py>(
+    py: Python<'py>,
+    hand: &Bound<'py, PyDict>,
+    angles: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyList>> {
+    let h = hand_from(hand)?;
+    let a = rows::<N_ANGLES>(&angles, "angles", N_DIGITS)?;
+    let out = PyList::empty(py);
+    for (s, r) in h.palm_segments() {
+        out.append((s[0].to_vec(), s[1].to_vec(), r))?;
+    }
+    for (d, ang) in a.iter().enumerate() {
+        for (k, s) in h.digit_segments(d, ang).iter().enumerate() {
+            out.append((s[0].to_vec(), s[1].to_vec(), h.radii[d][k]))?;
+        }
+    }
+    Ok(out)
+}
+
+#[pyfunction]
+#[pyo3(name = "grasp")]
+fn grasp_py<'py>(
+    py: Python<'py>,
+    hand: &Bound<'py, PyDict>,
+    region_segments: PyReadonlyArray3<'py, f64>,
+    region_radii: PyReadonlyArray1<'py, f64>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let h = hand_from(hand)?;
+    let seg = region_segments.as_array();
+    let rad = region_radii.as_array();
+    if seg.ndim() != 3 || seg.shape()[1] != 2 || seg.shape()[2] != 3 || seg.shape()[0] != rad.len() {
+        return Err(bad(format!(
+            "region: segments must be (k, 2, 3) with k radii, got {:?} and {}",
+            seg.shape(),
+            rad.len()
+        )));
+    }
+    let region: Vec<RegionCapsule> = (0..rad.len())
+        .map(|i| RegionCapsule {
+            a: [seg[[i, 0, 0]], seg[[i, 0, 1]], seg[[i, 0, 2]]],
+            b: [seg[[i, 1, 0]], seg[[i, 1, 1]], seg[[i, 1, 2]]],
+            radius: rad[i],
+        })
+        .collect();
+    let thumb: String = params
+        .get_item("thumb")?
+        .ok_or_else(|| bad("grasp params: missing \"thumb\"".into()))?
+        .extract()?;
+    let digits: Vec<bool> = params
+        .get_item("digits")?
+        .ok_or_else(|| bad("grasp params: missing \"digits\"".into()))?
+        .extract()?;
+    if digits.len() != N_DIGITS {
+        return Err(bad("grasp params: digits must have 5 flags".into()));
+    }
+    let gp = GraspParams {
+        position: range(params, "position")?,
+        roll: range(params, "roll")?,
+        tilt: range(params, "tilt")?,
+        spread: range(params, "spread")?,
+        tolerance: params
+            .get_item("tolerance")?
+            .ok_or_else(|| bad("grasp params: missing \"tolerance\"".into()))?
+            .extract()?,
+        thumb: if thumb == "side" { ThumbMode::Side } else { ThumbMode::Closed },
+        digits: std::array::from_fn(|k| digits[k]),
+        max_postures: params
+            .get_item("max_postures")?
+            .ok_or_else(|| bad("grasp params: missing \"max_postures\"".into()))?
+            .extract()?,
+        seed: params
+            .get_item("seed")?
+            .ok_or_else(|| bad("grasp params: missing \"seed\"".into()))?
+            .extract()?,
+    };
+    let o = py.detach(|| grasp::grasp(&h, &region, &gp, SearchSettings::default()));
+    let d = PyDict::new(py);
+    d.set_item("success", o.success)?;
+    let rot: Vec<Vec<f64>> = (0..3).map(|row| (0..3).map(|c| o.wrist.rot[c][row]).collect()).collect();
+    d.set_item("wrist_rotation", rot)?;
+    d.set_item("wrist_origin", o.wrist.origin.to_vec())?;
+    d.set_item("angles", o.angles.iter().map(|a| a.to_vec()).collect::<Vec<_>>())?;
+    d.set_item("postures_tried", o.postures_tried)?;
+    d.set_item("failure", o.failure.map(failure_tuple))?;
+    d.set_item("wrist_params", o.wrist_params.to_vec())?;
+    d.set_item("wrap", o.wrap)?;
+    let segs = PyList::empty(py);
+    for s in &o.segments {
+        let state = match s.state {
+            State::Outside => "outside",
+            State::Touching => "touching",
+            State::Inside => "inside",
+        };
+        let digit: i64 = if s.digit == usize::MAX { -1 } else { s.digit as i64 };
+        segs.append((digit, s.segment, state, s.clearance, s.start.to_vec(), s.end.to_vec(), s.radius))?;
+    }
+    d.set_item("segments", segs)?;
+    Ok(d)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(grasp_py, m)?)?;
+    m.add_function(wrap_pyfunction!(hand_segments, m)?)?;
+    Ok(())
+}
