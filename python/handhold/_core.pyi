@@ -36,7 +36,14 @@ def grasp(
     region_segments: npt.NDArray[np.float64],
     region_radii: npt.NDArray[np.float64],
     params: dict[str, Any],
+    obstacle: Sdf | None = None,
 ) -> dict[str, Any]: ...
+
+class Sdf:
+    def __init__(
+        self, origin: list[float], pitch: float, values: npt.NDArray[np.float32]
+    ) -> None: ...
+    def sample(self, points: npt.NDArray[np.float64]) -> list[float]: ...
 def hand_segments(
     hand: dict[str, Any], angles: npt.NDArray[np.float64]
 ) -> list[tuple[list[float], list[float], float]]: ...

@@ -34,6 +34,7 @@ __all__ = [
     "GraspRegion",
     "GraspResult",
     "MeshQuality",
+    "ObjectSdf",
     "SegmentState",
     "grasp",
     "hand_capsules",
@@ -255,6 +256,7 @@ _REASONS = {
     "off_region": "the {digit}'s finger plane does not meet the region (it lies beyond its ends)",
     "never_touched": "the {digit} closed to its joint limits without touching the tube",
     "hit_palm": "the {digit} curled into the palm before touching: the tube is too thin to grasp",
+    "hit_object": "the {digit} met another part of the object before touching the tube",
     "starts_inside": "the {digit} is inside the tube before it closes",
     "thumb_not_parallel": "the thumb could not lie along the tube",
     "no_wrap": "the contacts do not surround the tube: it is too thick to wrap",
@@ -322,7 +324,92 @@ class GraspResult:
         return atomic_write_text(path, json.dumps(self.to_json(), indent=1))
 
 
-def grasp(region: GraspRegion, hand: HandModel, params: GraspParams | None = None) -> GraspResult:
+#: Default signed-distance grid resolution: this fraction of the object's bounding-box
+#: diagonal, within [0.5 mm, 3 mm]. The search lets a capsule sink into the object by at
+#: most the touch tolerance plus one pitch, so a finer grid is a tighter guarantee.
+SDF_PITCH_FRACTION = 1.0 / 250
+SDF_PITCH_BOUNDS_M = (0.0005, 0.003)
+#: Nodes added around the object, so a capsule near its surface stays inside the grid.
+SDF_MARGIN_NODES = 4
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectSdf:
+    """The whole object's signed distance field (positive outside), for keeping the hand
+    out of every part of the object, not only the grasp region.
+
+    Attributes
+    ----------
+    origin : (3,) float64
+        Position of node (0, 0, 0).
+    pitch_m : float
+        Node spacing.
+    values : (nx, ny, nz) float32
+        Signed distance at the nodes, ``values[i, j, k]`` at ``origin + pitch * (i, j, k)``.
+    """
+
+    origin: FloatArray
+    pitch_m: float
+    values: npt.NDArray[np.float32]
+    _handle: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        from handhold import _core
+
+        values = np.ascontiguousarray(self.values, dtype=np.float32)
+        if values.ndim != 3 or min(values.shape) < 2:
+            raise ValueError(
+                f"an object field needs (nx, ny, nz) values, each >= 2; got {values.shape}"
+            )
+        object.__setattr__(self, "values", values)
+        origin = [float(x) for x in np.asarray(self.origin, dtype=np.float64).reshape(3)]
+        object.__setattr__(self, "_handle", _core.Sdf(origin, float(self.pitch_m), values))
+
+    def sample(self, points: npt.ArrayLike) -> FloatArray:
+        """The field at points (n, 3); infinity outside the grid."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        return np.asarray(self._handle.sample(pts), dtype=np.float64)
+
+    @classmethod
+    def from_mesh(
+        cls, vertices: npt.ArrayLike, faces: npt.ArrayLike, *, pitch_m: float | None = None
+    ) -> ObjectSdf:
+        """Voxelise a closed mesh and take Euclidean distance transforms inside and out.
+
+        The field is exact to about half a pitch near the surface.
+        """
+        import trimesh
+        from scipy import ndimage
+
+        mesh = trimesh.Trimesh(
+            np.asarray(vertices, dtype=np.float64), np.asarray(faces), process=False
+        )
+        diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
+        pitch = pitch_m or float(np.clip(diag * SDF_PITCH_FRACTION, *SDF_PITCH_BOUNDS_M))
+        grid = mesh.voxelized(pitch).fill()
+        occ = np.pad(np.asarray(grid.matrix, dtype=bool), SDF_MARGIN_NODES)
+        outside = ndimage.distance_transform_edt(~occ) * pitch
+        inside = ndimage.distance_transform_edt(occ) * pitch
+        # Voxel centres on either side of the surface are about half a pitch from it.
+        sdf = np.where(occ, -(inside - 0.5 * pitch), outside - 0.5 * pitch).astype(np.float32)
+        origin = np.asarray(grid.transform[:3, 3], dtype=np.float64) - SDF_MARGIN_NODES * pitch
+        return cls(origin, pitch, sdf)
+
+    def _core(self) -> dict[str, Any]:
+        return {
+            "origin": [float(x) for x in self.origin],
+            "pitch": float(self.pitch_m),
+            "values": self.values,
+        }
+
+
+def grasp(
+    region: GraspRegion,
+    hand: HandModel,
+    params: GraspParams | None = None,
+    *,
+    obstacle: ObjectSdf | None = None,
+) -> GraspResult:
     """Search a grasp of ``region`` for ``hand``.
 
     Parameters
@@ -330,6 +417,10 @@ def grasp(region: GraspRegion, hand: HandModel, params: GraspParams | None = Non
     region : GraspRegion
     hand : HandModel
     params : GraspParams, optional
+    obstacle : ObjectSdf, optional
+        The whole object: fingers stop when they meet any part of it, and no capsule may
+        sink into it deeper than the tolerance plus one grid pitch. Without it only the
+        region is tested (the paper's method).
 
     Returns
     -------
@@ -351,7 +442,13 @@ def grasp(region: GraspRegion, hand: HandModel, params: GraspParams | None = Non
     params = params or GraspParams()
     arrays = dict(hand.to_arrays())
     t0 = time.perf_counter()
-    raw = _core.grasp(arrays, region.segments, region.radii, params._core())
+    raw = _core.grasp(
+        arrays,
+        region.segments,
+        region.radii,
+        params._core(),
+        None if obstacle is None else obstacle._handle,
+    )
     seconds = time.perf_counter() - t0
     wrist = np.eye(4)
     wrist[:3, :3] = np.asarray(raw["wrist_rotation"])

@@ -161,3 +161,26 @@ def test_bad_regions(mug) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match="at least 2 sections"):
         GraspRegion.from_polyline([[0, 0, 0]], [0.01])
     assert DIGITS[0] == "thumb"
+
+
+def test_object_field_keeps_the_hand_out_of_the_body(mug) -> None:  # type: ignore[no-untyped-def]
+    """With the whole object's distance field, no capsule sinks into any part of the mug
+    deeper than the tolerance plus one grid pitch; the real-mesh check confirms it."""
+    from handhold.grasp import ObjectSdf
+
+    shape, _ = mug
+    scale = 0.015 / shape.tubes[0].radius_m
+    v = shape.vertices * scale
+    analysis = analyze(Mesh(v, shape.faces))
+    handle = analysis.tubes_of_kind("handle")[0]
+    region = GraspRegion.from_analysis(analysis, handle.id, (1, len(handle.sections) - 1))
+    sdf = ObjectSdf.from_mesh(v, shape.faces)
+    # The field is right where it is known: negative inside the handle, positive far out.
+    inside = sdf.sample(region.segments[:, 0])
+    assert np.all(inside < 0) and sdf.sample([[10.0, 10.0, 10.0]])[0] == np.inf
+    hand = HandModel.preset("p50-female")
+    params = GraspParams()
+    r = grasp(region, hand, params, obstacle=sdf)
+    _check_valid(r, params, hand)
+    q = measure_against_mesh(r, hand, v, shape.faces)
+    assert q.deepest_m <= params.touch_tolerance_m + sdf.pitch_m, (q.deepest_m, q.deepest_segment)

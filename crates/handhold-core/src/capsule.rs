@@ -276,6 +276,13 @@ fn segment_distance_rescaled(p0: V3, p1: V3, q0: V3, q1: V3) -> SegDist {
 /// rescaling (the distance is `+inf` only if it exceeds `f64::MAX`).
 #[inline]
 pub fn segment_distance(p0: V3, p1: V3, q0: V3, q1: V3) -> SegDist {
+    segment_distance_inline(p0, p1, q0, q1)
+}
+
+/// [`segment_distance`], forced inline so that the batch loops keep the result in
+/// registers (an out-of-line call returns it through memory).
+#[inline(always)]
+fn segment_distance_inline(p0: V3, p1: V3, q0: V3, q1: V3) -> SegDist {
     let (s, t, finite) = robust_parameters(p0, p1, q0, q1);
     let r = finish(p0, p1, q0, q1, s, t);
     if !(finite && r.distance.is_finite()) {
@@ -323,7 +330,7 @@ pub fn segment_distances(
         });
     }
     for ((o, sa), sb) in out.iter_mut().zip(a).zip(b) {
-        *o = segment_distance(sa[0], sa[1], sb[0], sb[1]);
+        *o = segment_distance_inline(sa[0], sa[1], sb[0], sb[1]);
     }
     Ok(())
 }
@@ -352,7 +359,7 @@ pub fn distance_matrix(a: &[[V3; 2]], b: &[[V3; 2]], out: &mut [f64]) -> Result<
     }
     for (row, sa) in out.chunks_exact_mut(b.len()).zip(a) {
         for (o, sb) in row.iter_mut().zip(b) {
-            *o = segment_distance(sa[0], sa[1], sb[0], sb[1]).distance;
+            *o = segment_distance_inline(sa[0], sa[1], sb[0], sb[1]).distance;
         }
     }
     Ok(())

@@ -15,6 +15,7 @@
 use crate::capsule::segment_distance;
 use crate::geom::{add, cross, dist, dot, norm, normalize, scale, sub, V3};
 use crate::hand::{Hand, Pose, N_ANGLES, N_DIGITS, THUMB};
+use crate::sdf::Sdf;
 
 /// One capsule of the grasp region, in object space.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,6 +118,8 @@ pub enum Failure {
     NeverTouched(usize),
     /// The digit hit the palm before touching the tube (the tube is too thin).
     HitPalm(usize),
+    /// The digit hit another part of the object before touching the tube.
+    HitObject(usize),
     /// A digit was already inside the tube in its open posture.
     StartsInside(usize),
     /// The side thumb could not lie along the tube.
@@ -289,6 +292,11 @@ fn state_of(clear: f64, tol: f64) -> State {
 struct Ctx<'a> {
     hand: &'a Hand,
     region: &'a [RegionCapsule],
+    /// The whole object, when given: nothing may sink into it deeper than
+    /// `tol + obstacle.pitch` (the tolerance plus the field's resolution).
+    obstacle: Option<&'a Sdf>,
+    /// Bit `d` set when digit `d` was stopped by another part of the object.
+    blocked: std::cell::Cell<u8>,
     all: Vec<usize>,
     wrist: Pose,
     palm_world: Vec<([V3; 2], f64)>,
@@ -327,6 +335,21 @@ impl Ctx<'_> {
             }
         }
         best
+    }
+
+    /// Least clearance of digit `d`'s segments `from..3` against the whole object.
+    fn obstacle_clearance(&self, d: usize, a: &[f64; N_ANGLES], from: usize) -> f64 {
+        let Some(sdf) = self.obstacle else { return f64::INFINITY };
+        let segs = self.world_segments(d, a);
+        (from..3)
+            .map(|k| sdf.capsule_clearance(segs[k][0], segs[k][1], self.hand.radii[d][k]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// How deep a capsule may sink into the obstacle field: the tolerance plus the
+    /// field's resolution (a grid cannot place the surface more finely).
+    fn obstacle_limit(&self) -> f64 {
+        -(self.tol + self.obstacle.map_or(0.0, |s| s.pitch))
     }
 
     /// Region capsules the finger plane of digit `d` meets.
@@ -378,6 +401,24 @@ impl Ctx<'_> {
             // The thumb sits beside the palm: only fingers can curl into it.
             if d != THUMB && c > 0.0 && self.palm_clearance(d, angles) <= -self.tol {
                 return Err(Failure::HitPalm(d));
+            }
+            if c > 0.0 && self.obstacle_clearance(d, angles, from) <= self.obstacle_limit() {
+                // Another part of the object is in the way: stop where the digit meets it
+                // (bisection on the object's clearance) and let the caller go on with
+                // the next joints from there.
+                let (mut a, mut b) = (prev, x);
+                for _ in 0..self.settings.bisections {
+                    let m = 0.5 * (a + b);
+                    set(angles, m);
+                    if self.obstacle_clearance(d, angles, from) <= 0.5 * self.obstacle_limit() {
+                        b = m;
+                    } else {
+                        a = m;
+                    }
+                }
+                let (ca, ka) = eval(a, angles);
+                self.blocked.set(self.blocked.get() | (1 << d));
+                return Ok(if ca <= 0.0 && ca > -self.tol { Some(ka) } else { None });
             }
             if c <= 0.0 {
                 if c > -self.tol {
@@ -451,13 +492,20 @@ impl Ctx<'_> {
         match self.close(d, angles, (lo2, hi2), 1, which, coupled)? {
             Some(_) => Ok(()),
             None if first.is_some() => Ok(()),
+            None if self.blocked.get() & (1 << d) != 0 => Err(Failure::HitObject(d)),
             None => Err(Failure::NeverTouched(d)),
         }
     }
 }
 
 /// Run the search.
-pub fn grasp(hand: &Hand, region: &[RegionCapsule], params: &GraspParams, settings: SearchSettings) -> GraspOutcome {
+pub fn grasp(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    obstacle: Option<&Sdf>,
+    params: &GraspParams,
+    settings: SearchSettings,
+) -> GraspOutcome {
     let mut out = GraspOutcome {
         success: false,
         wrist: Pose::IDENTITY,
@@ -479,7 +527,7 @@ pub fn grasp(hand: &Hand, region: &[RegionCapsule], params: &GraspParams, settin
         let u = sample(k, params.seed, n);
         let w: [f64; 4] = std::array::from_fn(|j| if dims[j].is_range() { dims[j].at(u[j]) } else { dims[j].lo });
         out.postures_tried = k + 1;
-        match try_posture(hand, region, params, settings, w) {
+        match try_posture(hand, region, obstacle, params, settings, w) {
             Ok(o) => return GraspOutcome { postures_tried: k + 1, ..o },
             Err(boxed) => {
                 let (f, o) = *boxed;
@@ -501,7 +549,14 @@ pub fn grasp(hand: &Hand, region: &[RegionCapsule], params: &GraspParams, settin
 
 type Tried = Result<GraspOutcome, Box<(Failure, GraspOutcome)>>;
 
-fn try_posture(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, settings: SearchSettings, w: [f64; 4]) -> Tried {
+fn try_posture(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    obstacle: Option<&Sdf>,
+    p: &GraspParams,
+    settings: SearchSettings,
+    w: [f64; 4],
+) -> Tried {
     let wrist = wrist_pose(hand, region, p, w);
     let palm_world: Vec<([V3; 2], f64)> = hand
         .palm_segments()
@@ -511,6 +566,8 @@ fn try_posture(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, settings:
     let ctx = Ctx {
         hand,
         region,
+        obstacle,
+        blocked: std::cell::Cell::new(0),
         all: (0..region.len()).collect(),
         wrist,
         palm_world,
@@ -582,8 +639,13 @@ fn try_posture(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, settings:
     for d in (0..N_DIGITS).filter(|&d| p.digits[d]) {
         let touches = o.segments.iter().any(|s| s.digit == d && s.state == State::Touching);
         if !touches {
-            o.failure = Some(Failure::NeverTouched(d));
-            return Err(Box::new((Failure::NeverTouched(d), o)));
+            let f = if ctx.blocked.get() & (1 << d) != 0 {
+                Failure::HitObject(d)
+            } else {
+                Failure::NeverTouched(d)
+            };
+            o.failure = Some(f);
+            return Err(Box::new((f, o)));
         }
     }
     if o.segments.iter().any(|s| s.state == State::Inside) {
@@ -624,9 +686,12 @@ fn report(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], p: &GraspParams) 
             contacts.push(best.1);
         }
     };
+    let into_object = |s: &[V3; 2], r: f64| {
+        ctx.obstacle.is_some_and(|o| o.capsule_clearance(s[0], s[1], r) <= ctx.obstacle_limit())
+    };
     for (i, (s, r)) in ctx.palm_world.iter().enumerate() {
         let c = clearance(s, *r, ctx.region, &ctx.all);
-        let st = state_of(c, ctx.tol);
+        let st = if into_object(s, *r) { State::Inside } else { state_of(c, ctx.tol) };
         if st == State::Touching {
             push_contact(s, &mut contacts);
         }
@@ -636,7 +701,7 @@ fn report(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], p: &GraspParams) 
         for (k, s) in ctx.world_segments(d, a).iter().enumerate() {
             let r = ctx.hand.radii[d][k];
             let c = clearance(s, r, ctx.region, &ctx.all);
-            let st = state_of(c, ctx.tol);
+            let st = if into_object(s, r) { State::Inside } else { state_of(c, ctx.tol) };
             if st == State::Touching && p.digits[d] {
                 push_contact(s, &mut contacts);
             }

@@ -14,5 +14,6 @@ pub mod grasp;
 pub mod hand;
 pub mod mesh;
 pub mod plumber;
+pub mod sdf;
 
 pub use error::{CoreError, Result};

@@ -65,30 +65,57 @@ fn non_finite_message(name: &str, view: &ArrayViewD<'_, f64>) -> String {
     format!("{name} must be finite")
 }
 
-/// Copies an (n, 2, 3) view into segments, refusing NaN and infinity. Runs without
-/// the GIL; the error is the message of the `ValueError` to raise.
-fn read_segments(name: &str, view: ArrayViewD<'_, f64>) -> Result<Vec<Seg>, String> {
-    let mut out: Vec<Seg> = Vec::with_capacity(view.shape().first().copied().unwrap_or(0));
-    let mut finite = true;
-    if let Some(flat) = view.as_slice() {
-        for c in flat.chunks_exact(6) {
-            finite &= c.iter().all(|x| x.is_finite());
-            out.push([[c[0], c[1], c[2]], [c[3], c[4], c[5]]]);
-        }
-    } else {
-        for seg in view.outer_iter() {
-            let mut s = [[0.0; 3]; 2];
-            for ((e, k), &x) in seg.indexed_iter().map(|(i, x)| ((i[0], i[1]), x)) {
-                s[e][k] = x;
-                finite &= x.is_finite();
-            }
-            out.push(s);
-        }
+/// Segments per chunk: the batch loops copy and check this many pairs into buffers
+/// that are reused (a few hundred kB, cache-resident, no fresh pages), then run the
+/// core's loop on them.
+const CHUNK: usize = 2048;
+
+/// An (n, 2, 3) view read chunk by chunk into `[V3; 2]` segments.
+struct Segments<'a> {
+    name: &'static str,
+    view: ArrayViewD<'a, f64>,
+    flat: Option<&'a [f64]>,
+}
+
+impl<'a> Segments<'a> {
+    fn new(name: &'static str, view: ArrayViewD<'a, f64>) -> Self {
+        // A C-contiguous view is read as one flat slice; any other layout by index.
+        let flat = view.to_slice();
+        Segments { name, view, flat }
     }
-    if finite {
-        Ok(out)
-    } else {
-        Err(non_finite_message(name, &view))
+
+    /// Replaces `buf` by segments `start..start + len`; an error message if one of
+    /// them holds a NaN or infinity.
+    fn fill(&self, start: usize, len: usize, buf: &mut Vec<Seg>) -> Result<(), String> {
+        buf.clear();
+        // x * 0 is 0 for finite x and NaN otherwise: one branch-free check per lane.
+        let mut acc = [0.0f64; 6];
+        let part = self.flat.and_then(|f| f.get(start * 6..(start + len) * 6));
+        match part {
+            Some(part) => buf.extend(part.chunks_exact(6).map(|c| {
+                for (a, &x) in acc.iter_mut().zip(c) {
+                    *a += x * 0.0;
+                }
+                [[c[0], c[1], c[2]], [c[3], c[4], c[5]]]
+            })),
+            None => {
+                for seg in self.view.outer_iter().skip(start).take(len) {
+                    let mut sg = [[0.0; 3]; 2];
+                    for (i, &x) in seg.indexed_iter() {
+                        if let Some(v) = sg.get_mut(i[0]).and_then(|e| e.get_mut(i[1])) {
+                            *v = x;
+                        }
+                        acc[0] += x * 0.0;
+                    }
+                    buf.push(sg);
+                }
+            }
+        }
+        if acc.iter().all(|&a| a == 0.0) {
+            Ok(())
+        } else {
+            Err(non_finite_message(self.name, &self.view))
+        }
     }
 }
 
@@ -130,17 +157,29 @@ fn segment_distances<'py>(
 ) -> PyResult<Arrays3<'py>> {
     let n = check_segment_shape("a", &a, None)?;
     check_segment_shape("b", &b, Some((n, "a")))?;
-    let (va, vb) = (a.as_array(), b.as_array());
+    let (sa, sb) = (
+        Segments::new("a", a.as_array()),
+        Segments::new("b", b.as_array()),
+    );
     let res = py.detach(move || -> Result<_, String> {
-        let sa = read_segments("a", va)?;
-        let sb = read_segments("b", vb)?;
-        let mut out = vec![SegDist::default(); n];
-        core::segment_distances(&sa, &sb, &mut out).map_err(|e| e.to_string())?;
-        Ok((
-            out.iter().map(|r| r.distance).collect::<Vec<f64>>(),
-            out.iter().map(|r| r.s).collect::<Vec<f64>>(),
-            out.iter().map(|r| r.t).collect::<Vec<f64>>(),
-        ))
+        let (mut d, mut s, mut t) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        let (mut ba, mut bb) = (Vec::with_capacity(CHUNK), Vec::with_capacity(CHUNK));
+        let mut out = vec![SegDist::default(); CHUNK];
+        for start in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - start);
+            sa.fill(start, len, &mut ba)?;
+            sb.fill(start, len, &mut bb)?;
+            let out = out.get_mut(..len).unwrap_or_default();
+            core::segment_distances(&ba, &bb, out).map_err(|e| e.to_string())?;
+            d.extend(out.iter().map(|r| r.distance));
+            s.extend(out.iter().map(|r| r.s));
+            t.extend(out.iter().map(|r| r.t));
+        }
+        Ok((d, s, t))
     });
     let (d, s, t) = res.map_err(PyValueError::new_err)?;
     Ok((
@@ -164,12 +203,26 @@ fn distance_matrix<'py>(
             "a {n} × {m} distance matrix does not fit in memory"
         ))
     })?;
-    let (va, vb) = (a.as_array(), b.as_array());
+    let (sa, sb) = (
+        Segments::new("a", a.as_array()),
+        Segments::new("b", b.as_array()),
+    );
     let res = py.detach(move || -> Result<Vec<f64>, String> {
-        let sa = read_segments("a", va)?;
-        let sb = read_segments("b", vb)?;
+        let mut all_b = Vec::with_capacity(m);
+        sb.fill(0, m, &mut all_b)?;
         let mut out = vec![0.0; total];
-        core::distance_matrix(&sa, &sb, &mut out).map_err(|e| e.to_string())?;
+        let mut ba = Vec::with_capacity(CHUNK);
+        if m > 0 {
+            for (k, rows) in out.chunks_mut(CHUNK * m).enumerate() {
+                sa.fill(k * CHUNK, rows.len() / m, &mut ba)?;
+                core::distance_matrix(&ba, &all_b, rows).map_err(|e| e.to_string())?;
+            }
+        } else {
+            // Still refuse non-finite input in a.
+            for start in (0..n).step_by(CHUNK) {
+                sa.fill(start, CHUNK.min(n - start), &mut ba)?;
+            }
+        }
         Ok(out)
     });
     let out = res.map_err(PyValueError::new_err)?;

@@ -5,6 +5,7 @@ use handhold_core::grasp::{
     self, Failure, GraspParams, Range, RegionCapsule, SearchSettings, State, ThumbMode,
 };
 use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
+use handhold_core::sdf::Sdf;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -95,6 +96,7 @@ fn failure_tuple(f: Failure) -> (&'static str, i64) {
         Failure::OffRegion(d) => ("off_region", d as i64),
         Failure::NeverTouched(d) => ("never_touched", d as i64),
         Failure::HitPalm(d) => ("hit_palm", d as i64),
+        Failure::HitObject(d) => ("hit_object", d as i64),
         Failure::StartsInside(d) => ("starts_inside", d as i64),
         Failure::ThumbNotParallel => ("thumb_not_parallel", 0),
         Failure::NoWrap => ("no_wrap", -1),
@@ -124,14 +126,55 @@ fn hand_segments<'py>(
     Ok(out)
 }
 
+/// A signed distance field held on the Rust side, built once per object.
+#[pyclass(module = "handhold._core", name = "Sdf", frozen)]
+pub struct PySdf {
+    inner: Sdf,
+}
+
+#[pymethods]
+impl PySdf {
+    #[new]
+    fn new(origin: [f64; 3], pitch: f64, values: PyReadonlyArray3<'_, f32>) -> PyResult<Self> {
+        let v = values.as_array();
+        if !(pitch.is_finite() && pitch > 0.0 && origin.iter().all(|x| x.is_finite())) {
+            return Err(bad("obstacle: origin must be finite and pitch positive".into()));
+        }
+        let (nx, ny, nz) = (v.shape()[0], v.shape()[1], v.shape()[2]);
+        // Python gives values[i, j, k] (x first); store x fastest.
+        let mut flat = Vec::with_capacity(nx * ny * nz);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    flat.push(v[[i, j, k]]);
+                }
+            }
+        }
+        Ok(PySdf {
+            inner: Sdf { origin, pitch, dims: [nx, ny, nz], values: flat },
+        })
+    }
+
+    /// The field at points (n, 3).
+    fn sample(&self, points: PyReadonlyArray2<'_, f64>) -> Vec<f64> {
+        points
+            .as_array()
+            .rows()
+            .into_iter()
+            .map(|r| self.inner.sample([r[0], r[1], r[2]]))
+            .collect()
+    }
+}
+
 #[pyfunction]
-#[pyo3(name = "grasp")]
+#[pyo3(name = "grasp", signature = (hand, region_segments, region_radii, params, obstacle=None))]
 fn grasp_py<'py>(
     py: Python<'py>,
     hand: &Bound<'py, PyDict>,
     region_segments: PyReadonlyArray3<'py, f64>,
     region_radii: PyReadonlyArray1<'py, f64>,
     params: &Bound<'py, PyDict>,
+    obstacle: Option<PyRef<'py, PySdf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let h = hand_from(hand)?;
     let seg = region_segments.as_array();
@@ -181,7 +224,8 @@ fn grasp_py<'py>(
             .ok_or_else(|| bad("grasp params: missing \"seed\"".into()))?
             .extract()?,
     };
-    let o = py.detach(|| grasp::grasp(&h, &region, &gp, SearchSettings::default()));
+    let sdf = obstacle.as_ref().map(|o| &o.inner);
+    let o = py.detach(|| grasp::grasp(&h, &region, sdf, &gp, SearchSettings::default()));
     let d = PyDict::new(py);
     d.set_item("success", o.success)?;
     let rot: Vec<Vec<f64>> = (0..3).map(|row| (0..3).map(|c| o.wrist.rot[c][row]).collect()).collect();
@@ -208,6 +252,7 @@ fn grasp_py<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grasp_py, m)?)?;
+    m.add_class::<PySdf>()?;
     m.add_function(wrap_pyfunction!(hand_segments, m)?)?;
     Ok(())
 }
