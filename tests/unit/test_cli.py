@@ -95,3 +95,42 @@ def test_bad_field_names_its_path(tmp_path: Path) -> None:
         ValueError, match=r"tubes\[0\]\.sections\[1\]\.radius_m: expected a finite number"
     ):
         ShapeAnalysis.load(p)
+
+
+def test_grasp_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mesh = synthetic.save_mug(tmp_path / "mug.obj", edge_length=synthetic.edge_length_for_level(0))
+    analysis = tmp_path / "a.json"
+    assert main(["analyze", str(mesh), "-o", str(analysis), "-q"]) == 0
+    out = tmp_path / "g.json"
+    rc = main(
+        [
+            "grasp",
+            str(analysis),
+            "--tube",
+            "0",
+            "--sections",
+            "1:10",
+            "--hand",
+            "p50-female",
+            "--fingers",
+            "thumb",
+            "index",
+            "middle",
+            "-o",
+            str(out),
+            "--png",
+            str(tmp_path / "g.png"),
+            "--check-mesh",
+        ]
+    )
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "grasped" in text and "against the mesh: deepest" in text
+    data = json.loads(out.read_text())
+    assert data["format"] == "handhold.grasp" and data["success"] is True
+    assert (tmp_path / "g.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A thick-tube failure is an exit code 1 with the reason; bad ranges are errors.
+    assert main(["grasp", str(analysis), "--tube", "3", "-o", str(out)]) == 1
+    assert "tube 3 does not exist" in capsys.readouterr().err
+    assert main(["grasp", str(analysis), "--tube", "0", "--sections", "5", "-o", str(out)]) == 1
+    assert "--sections must be START:STOP" in capsys.readouterr().err
