@@ -158,7 +158,8 @@ class GraspParams:
         Where the palm meets the region, as a fraction of its length (0 first section).
     wrist_roll_rad : float or (float, float), default (-pi, pi)
         Rotation of the hand around the tube axis. 0 puts the back of the hand towards the
-        object's +Y (towards +Z for a vertical tube).
+        object's +Y (towards +Z for a vertical tube), or, when :func:`grasp` is given the
+        whole object, away from the object's centre (the palm facing the object).
     wrist_tilt_rad : float or (float, float), default 0
         Tilt of the hand's flexion axis away from the tube axis.
     touch_tolerance_m : float, default 0.002
@@ -351,6 +352,7 @@ class ObjectSdf:
     origin: FloatArray
     pitch_m: float
     values: npt.NDArray[np.float32]
+    centre: FloatArray | None = None
     _handle: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -393,7 +395,7 @@ class ObjectSdf:
         # Voxel centres on either side of the surface are about half a pitch from it.
         sdf = np.where(occ, -(inside - 0.5 * pitch), outside - 0.5 * pitch).astype(np.float32)
         origin = np.asarray(grid.transform[:3, 3], dtype=np.float64) - SDF_MARGIN_NODES * pitch
-        return cls(origin, pitch, sdf)
+        return cls(origin, pitch, sdf, np.asarray(mesh.center_mass, dtype=np.float64))
 
     def _core(self) -> dict[str, Any]:
         return {
@@ -441,6 +443,13 @@ def grasp(
 
     params = params or GraspParams()
     arrays = dict(hand.to_arrays())
+    core_params = params._core()
+    if obstacle is not None and obstacle.centre is not None:
+        # Roll 0 then puts the back of the hand away from the object's centre: the palm
+        # faces the object and the fingers wrap between the tube and the body, as a hand
+        # takes a mug by its handle.
+        mid = region.segments[len(region.segments) // 2].mean(axis=0)
+        core_params["up"] = [float(x) for x in mid - obstacle.centre]
     t0 = time.perf_counter()
     raw = _core.grasp(
         arrays,

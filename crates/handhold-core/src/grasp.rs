@@ -70,6 +70,10 @@ pub struct GraspParams {
     pub digits: [bool; N_DIGITS],
     pub max_postures: usize,
     pub seed: u64,
+    /// Where roll 0 puts the back of the hand: this direction projected off the tube
+    /// axis (e.g. away from the object's centre, so the palm faces the object); zero
+    /// means world +Y (or +Z for a vertical tube).
+    pub up: V3,
 }
 
 /// The search's own fixed settings, with reasons.
@@ -233,9 +237,13 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
     }
 }
 
-/// A unit vector perpendicular to `t`: world +Y projected off `t` (or +Z when `t` is
-/// nearly vertical).
-fn reference_normal(t: V3) -> V3 {
+/// A unit vector perpendicular to `t`: `up` projected off `t`, or world +Y (+Z when `t`
+/// is nearly vertical) when `up` is zero or along `t`.
+fn reference_normal(t: V3, up: V3) -> V3 {
+    let given = normalize(up);
+    if norm(given) > 0.0 && dot(t, given).abs() < 0.95 {
+        return normalize(sub(given, scale(t, dot(given, t))));
+    }
     let up = if dot(t, [0.0, 1.0, 0.0]).abs() < 0.9 { [0.0, 1.0, 0.0] } else { [0.0, 0.0, 1.0] };
     normalize(sub(up, scale(t, dot(up, t))))
 }
@@ -252,7 +260,7 @@ fn grip_point(hand: &Hand, tube_radius: f64, tolerance: f64) -> V3 {
 
 fn wrist_pose(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, w: [f64; 4]) -> Pose {
     let f = along(region, w[0]);
-    let n0 = reference_normal(f.tangent);
+    let n0 = reference_normal(f.tangent, p.up);
     let b0 = cross(f.tangent, n0);
     let (sr, cr) = w[1].sin_cos();
     let n = add(scale(n0, cr), scale(b0, sr));
@@ -718,7 +726,7 @@ fn wrap_angle(dirs: &[V3], ctx: &Ctx<'_>) -> f64 {
         return 0.0;
     }
     let f = along(ctx.region, 0.5);
-    let n0 = reference_normal(f.tangent);
+    let n0 = reference_normal(f.tangent, [0.0; 3]);
     let b0 = cross(f.tangent, n0);
     let mut ang: Vec<f64> = dirs.iter().map(|v| dot(*v, b0).atan2(dot(*v, n0))).collect();
     ang.sort_by(|a, b| a.total_cmp(b));

@@ -223,6 +223,10 @@ fn grasp_py<'py>(
             .get_item("seed")?
             .ok_or_else(|| bad("grasp params: missing \"seed\"".into()))?
             .extract()?,
+        up: match params.get_item("up")? {
+            Some(v) if !v.is_none() => v.extract()?,
+            _ => [0.0; 3],
+        },
     };
     let sdf = obstacle.as_ref().map(|o| &o.inner);
     let o = py.detach(|| grasp::grasp(&h, &region, sdf, &gp, SearchSettings::default()));

@@ -30,7 +30,7 @@ import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Final, Literal, TypeAlias, cast
+from typing import TYPE_CHECKING, Final, Literal, Protocol, TypeAlias, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -69,8 +69,8 @@ __all__ = [
     "Rotate",
     "Slot",
     "SmartObject",
-    "TubeEndInfo",
     "Translate",
+    "TubeEndInfo",
 ]
 
 Vec3: TypeAlias = tuple[float, float, float]
@@ -83,7 +83,14 @@ UpAxis = Literal["+Y", "+Z"]
 TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
 PropertyType = Literal["string", "float", "integer", "boolean", "vec3"]
 PropertyValue: TypeAlias = str | float | int | bool | Vec3
-Motion: TypeAlias = "Rotate | Translate | Keyframes"
+
+
+class _Named(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+_T = TypeVar("_T")
 
 # ---- tolerances and limits (one place) --------------------------------------------------
 
@@ -190,9 +197,7 @@ def _vec3(what: str, attribute: str, value: object) -> Vec3:
 def _direction(what: str, attribute: str, value: object) -> Vec3:
     v = _vec3(what, attribute, value)
     if math.hypot(*v) < MIN_DIRECTION_NORM:
-        raise FieldError(
-            attribute, f"{what}: {attribute} {_fmt(v)} is zero; expected a direction"
-        )
+        raise FieldError(attribute, f"{what}: {attribute} {_fmt(v)} is zero; expected a direction")
     return v
 
 
@@ -216,8 +221,8 @@ def _value_or_range(
         a, b = _vector(what, attribute, value, 2)
         if b < a:
             raise FieldError(
-                attribute, f"{what}: {attribute} range {a!r}..{b!r} has min > max; expected "
-                "min <= max",
+                attribute,
+                f"{what}: {attribute} range {a!r}..{b!r} has min > max; expected min <= max",
             )
         out: ValueOrRange = (a, b)
         bounds = (a, b)
@@ -225,9 +230,7 @@ def _value_or_range(
         out = _real(what, attribute, value)
         bounds = (out, out)
     if bounds[0] < lo or bounds[1] > hi:
-        raise FieldError(
-            attribute, f"{what}: {attribute} {value!r} must lie in [{lo:g}, {hi:g}]"
-        )
+        raise FieldError(attribute, f"{what}: {attribute} {value!r} must lie in [{lo:g}, {hi:g}]")
     return out
 
 
@@ -248,8 +251,7 @@ def _choice(what: str, attribute: str, value: object, options: Sequence[str]) ->
     if value not in options:
         raise FieldError(
             attribute,
-            f"{what}: {attribute} {value!r} is not allowed; expected one of "
-            + ", ".join(options),
+            f"{what}: {attribute} {value!r} is not allowed; expected one of " + ", ".join(options),
         )
     return cast(str, value)
 
@@ -363,7 +365,8 @@ class Node:
             a, b = (int(x) for x in r)
             if not 0 <= a < b:
                 raise FieldError(
-                    "faces", f"{what}: face range {a}:{b} is empty or negative; expected "
+                    "faces",
+                    f"{what}: face range {a}:{b} is empty or negative; expected "
                     "START:STOP with 0 <= START < STOP",
                 )
             ranges.append((a, b))
@@ -602,7 +605,7 @@ class GraspParamSet:
         for h in hands:
             _choice(what, "hands", h, ("left", "right"))
         if len(set(hands)) != len(hands):
-            raise FieldError("hands", f"{what}: hands lists a hand twice: {' '.join(hands)}")
+            raise FieldError("hands", f"{what}: hands lists {hands[0]!r} twice")
         _set(self, "hands", hands)
         _set(
             self,
@@ -612,17 +615,16 @@ class GraspParamSet:
         _set(self, "wrist_roll_rad", _value_or_range(what, "wristRoll", self.wrist_roll_rad))
         _set(self, "wrist_tilt_rad", _value_or_range(what, "wristTilt", self.wrist_tilt_rad))
         _set(self, "spread_rad", _value_or_range(what, "spread", self.spread_rad))
-        _set(
-            self, "touch_tolerance_m", _positive(what, "touchTolerance", self.touch_tolerance_m)
-        )
+        _set(self, "touch_tolerance_m", _positive(what, "touchTolerance", self.touch_tolerance_m))
         _choice(what, "thumb", self.thumb, ("closed", "side"))
         fingers = tuple(self.fingers)
         if not fingers:
             raise FieldError("fingers", f"{what}: fingers is empty; expected some of {DIGITS}")
         for f in fingers:
             _choice(what, "fingers", f, DIGITS)
-        if len(set(fingers)) != len(fingers):
-            raise FieldError("fingers", f"{what}: fingers lists a digit twice")
+        twice = [f for i, f in enumerate(fingers) if f in fingers[:i]]
+        if twice:
+            raise FieldError("fingers", f"{what}: fingers lists {twice[0]!r} twice")
         _set(self, "fingers", fingers)
         _set(
             self,
@@ -939,7 +941,8 @@ class Property:
                 unit = kunit
             if unit != kunit:
                 raise FieldError(
-                    "unit", f"{what}: unit must be {kunit or 'none'}, got {unit!r} (Handhold "
+                    "unit",
+                    f"{what}: unit must be {kunit or 'none'}, got {unit!r} (Handhold "
                     "files are in SI units: metres, radians, seconds, kilograms)",
                 )
         elif unit is not None:
@@ -1071,7 +1074,9 @@ _KIND_TEXT = {
 
 
 def _one_of(kind: str, names: Sequence[str]) -> str:
-    return f"expected one of its {kind}s: {', '.join(names)}" if names else f"it has no {kind}s"
+    if names:
+        return f"expected one of the object's {kind}s: {', '.join(names)}"
+    return f"the object has no {kind}s"
 
 
 class _Checker:
@@ -1081,8 +1086,16 @@ class _Checker:
         self.names: dict[str, tuple[str, tuple[str, ...], str]] = {}
         self.seen_keys: dict[tuple[str, tuple[str, ...]], int] = {}
 
-    def add(self, *args: object, **kw: object) -> None:
-        self.issues.append(Issue(*args, **kw))  # type: ignore[arg-type]
+    def add(
+        self,
+        element: str,
+        key: tuple[str, ...],
+        message: str,
+        attribute: str | None = None,
+        occurrence: int = 0,
+        first: tuple[str, tuple[str, ...]] | None = None,
+    ) -> None:
+        self.issues.append(Issue(element, key, message, attribute, occurrence, first))
 
     def occurrence(self, element: str, key: tuple[str, ...]) -> int:
         n = self.seen_keys.get((element, key), 0)
@@ -1150,12 +1163,12 @@ class _Checker:
         targets = [h.name for h in obj.hand_targets]
         for s in obj.slots:
             self.name("slot", s.name)
-            for p in s.positions:
-                if p not in positions:
+            for entrance in s.positions:
+                if entrance not in positions:
                     self.add(
                         "slot",
                         (s.name,),
-                        f"slot {s.name!r}: position {p!r} does not exist; "
+                        f"slot {s.name!r}: position {entrance!r} does not exist; "
                         + _one_of("position", positions),
                         "positions",
                     )
@@ -1183,12 +1196,12 @@ class _Checker:
             if node.parent is not None and node.parent not in placed:
                 exists = any(n.name == node.parent for n in obj.nodes)
                 why = (
-                    "it comes after its child; list parents first (SmartObject.add_node does)"
+                    "list parents first (SmartObject.add_node does)"
                     if exists
                     else "expected the name of another node, or no parent"
                 )
-                self.add("node", key, f"node {node.name!r}: parent {node.parent!r} "
-                         f"{'is not placed yet' if exists else 'does not exist'}; {why}",
+                state = "comes after it" if exists else "does not exist"
+                self.add("node", key, f"node {node.name!r}: parent {node.parent!r} {state}; {why}",
                          "parent")  # fmt: skip
             elif node.parent is not None and placed[-1] != node.parent:
                 # Depth first: a child follows its parent or the parent's other descendants.
@@ -1230,10 +1243,8 @@ class _Checker:
             key = (str(tube.id),)
             occ = self.occurrence("tube", key)
             if tube.id in ids:
-                self.add(
-                    "tube", key, f"duplicate tube id {tube.id}; expected each id once", "id",
-                    occ, ("tube", key),
-                )  # fmt: skip
+                message = f"duplicate tube id {tube.id}; expected each id once"
+                self.add("tube", key, message, "id", occ, ("tube", key))
             ids.add(tube.id)
             for i, s in enumerate(tube.sections):
                 if s.index != i:
@@ -1316,7 +1327,7 @@ class _Checker:
                 "handTarget",
                 key,
                 f"{what}: region {h.region!r} has no graspParams {h.params!r}; expected one "
-                f"of {', '.join(p.name for p in region.params)}",
+                f"of its sets: {', '.join(p.name for p in region.params)}",
                 "params",
             )
             return
@@ -1502,8 +1513,7 @@ class SmartObject:
             names = [n.name for n in self.nodes]
             if parent not in names:
                 raise SmartObjectError(
-                    f"node {name!r}: parent {parent!r} does not exist; "
-                    + _one_of("node", names)
+                    f"node {name!r}: parent {parent!r} does not exist; " + _one_of("node", names)
                 )
             index = names.index(parent) + 1
             while index < len(self.nodes) and parent in _ancestors(
@@ -1599,7 +1609,7 @@ class SmartObject:
         name: str,
         value: PropertyValue,
         *,
-        type: PropertyType | None = None,  # noqa: A002 - the XML attribute's name
+        type: PropertyType | None = None,
         unit: str | None = None,
     ) -> None:
         """Set property ``name`` (replacing it if present), keeping the canonical order."""
@@ -1681,7 +1691,7 @@ class SmartObject:
         """The behaviour called ``name`` (KeyError if none)."""
         return self.behaviours[self._index(self.behaviours, name, "behaviour")]
 
-    def property(self, name: str) -> Property:
+    def get_property(self, name: str) -> Property:
         """The property called ``name`` (KeyError if none)."""
         return self.properties[self._index(self.properties, name, "property")]
 
@@ -1782,10 +1792,3 @@ class SmartObject:
         from handhold.smartobject import xmlio
 
         return xmlio.from_bytes(data, where=where)
-
-
-class _Named:
-    name: str
-
-
-_T = TypeVar("_T")
