@@ -7,6 +7,9 @@ analyze   run Plumber on a mesh; write the analysis JSON, and optionally a GLB a
 check     say whether a mesh is closed and manifold, and what to do if not
 bubble    show the loops of one bubble (a vertex and a radius)
 grasp     find a hand posture that grasps a tube of an analysis (a region of sections)
+new       analyse a mesh and write a smart object XML with its tubular features
+validate  check smart object files against the schema and the semantic rules
+info      a readable summary of a smart object
 demo      make the bundled mug, analyse it, and write all outputs to a folder
 ========  ==============================================================================
 """
@@ -356,6 +359,10 @@ def _parser() -> argparse.ArgumentParser:
         "--check-mesh", action="store_true", help="measure the grasp against the real mesh"
     )
     gr.set_defaults(func=_cmd_grasp)
+
+    from handhold.smartobject.cli import add_parsers
+
+    add_parsers(sub)  # new, validate, info
 
     d = sub.add_parser("demo", help="analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

@@ -489,8 +489,8 @@ class Scene:
         name: str,
         *,
         parent: str | None = None,
-        position: Sequence[float] = (0.0, 0.0, 0.0),
-        rotation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+        position: Iterable[float] = (0.0, 0.0, 0.0),
+        rotation: Iterable[float] = (0.0, 0.0, 0.0, 1.0),
     ) -> SceneNode:
         """Add a plain node (a room, a table ...) to group others under."""
         return self._add(SceneNode(name, "group", parent, _v3(position), _q(rotation)))
@@ -500,8 +500,8 @@ class Scene:
         name: str,
         *,
         parent: str | None = None,
-        position: Sequence[float] = (0.0, 0.0, 0.0),
-        rotation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+        position: Iterable[float] = (0.0, 0.0, 0.0),
+        rotation: Iterable[float] = (0.0, 0.0, 0.0, 1.0),
     ) -> SceneNode:
         """Add a virtual human's root node (its skeleton is the animation work's)."""
         return self._add(SceneNode(name, "human", parent, _v3(position), _q(rotation)))
@@ -512,8 +512,8 @@ class Scene:
         definition: SmartObject,
         *,
         parent: str | None = None,
-        position: Sequence[float] = (0.0, 0.0, 0.0),
-        rotation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+        position: Iterable[float] = (0.0, 0.0, 0.0),
+        rotation: Iterable[float] = (0.0, 0.0, 0.0, 1.0),
     ) -> ObjectInstance:
         """Place an instance of ``definition``; its attributes start as its properties."""
         self._add(SceneNode(name, "object", parent, _v3(position), _q(rotation)))
@@ -525,8 +525,8 @@ class Scene:
         self,
         name: str,
         *,
-        position: Sequence[float] | None = None,
-        rotation: Sequence[float] | None = None,
+        position: Iterable[float] | None = None,
+        rotation: Iterable[float] | None = None,
     ) -> SceneNode:
         """Move a node relative to its parent (e.g. a human that walked)."""
         old = self.node(name)
@@ -765,7 +765,7 @@ class Scene:
 
     def grasp_regions_near(
         self,
-        point: Sequence[float],
+        point: npt.ArrayLike,
         *,
         activity: str | None = None,
         name: str | None = None,
