@@ -330,8 +330,9 @@ class GraspResult:
 #: most the touch tolerance plus one pitch, so a finer grid is a tighter guarantee.
 SDF_PITCH_FRACTION = 1.0 / 250
 SDF_PITCH_BOUNDS_M = (0.0005, 0.003)
-#: Nodes added around the object, so a capsule near its surface stays inside the grid.
-SDF_MARGIN_NODES = 4
+#: Space added around the object (m), so every capsule of a hand touching it (the
+#: thickest, the thenar, is about 2 cm in radius) has its axis inside the grid.
+SDF_MARGIN_M = 0.03
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,7 +369,7 @@ class ObjectSdf:
         object.__setattr__(self, "_handle", _core.Sdf(origin, float(self.pitch_m), values))
 
     def sample(self, points: npt.ArrayLike) -> FloatArray:
-        """The field at points (n, 3); infinity outside the grid."""
+        """The field at points (n, 3); outside the grid a lower bound of the distance."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         return np.asarray(self._handle.sample(pts), dtype=np.float64)
 
@@ -389,12 +390,13 @@ class ObjectSdf:
         diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
         pitch = pitch_m or float(np.clip(diag * SDF_PITCH_FRACTION, *SDF_PITCH_BOUNDS_M))
         grid = mesh.voxelized(pitch).fill()
-        occ = np.pad(np.asarray(grid.matrix, dtype=bool), SDF_MARGIN_NODES)
+        margin = math.ceil(SDF_MARGIN_M / pitch)
+        occ = np.pad(np.asarray(grid.matrix, dtype=bool), margin)
         outside = ndimage.distance_transform_edt(~occ) * pitch
         inside = ndimage.distance_transform_edt(occ) * pitch
         # Voxel centres on either side of the surface are about half a pitch from it.
         sdf = np.where(occ, -(inside - 0.5 * pitch), outside - 0.5 * pitch).astype(np.float32)
-        origin = np.asarray(grid.transform[:3, 3], dtype=np.float64) - SDF_MARGIN_NODES * pitch
+        origin = np.asarray(grid.transform[:3, 3], dtype=np.float64) - margin * pitch
         return cls(origin, pitch, sdf, np.asarray(mesh.center_mass, dtype=np.float64))
 
     def _core(self) -> dict[str, Any]:

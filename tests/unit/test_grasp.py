@@ -177,10 +177,20 @@ def test_object_field_keeps_the_hand_out_of_the_body(mug) -> None:  # type: igno
     sdf = ObjectSdf.from_mesh(v, shape.faces)
     # The field is right where it is known: negative inside the handle, positive far out.
     inside = sdf.sample(region.segments[:, 0])
-    assert np.all(inside < 0) and sdf.sample([[10.0, 10.0, 10.0]])[0] == np.inf
+    assert np.all(inside < 0)
+    # Far outside the grid the field is a lower bound: the distance to the grid's box.
+    far = sdf.sample([[10.0, 10.0, 10.0]])[0]
+    assert 10.0 < far < np.inf
     hand = HandModel.preset("p50-female")
     params = GraspParams()
     r = grasp(region, hand, params, obstacle=sdf)
-    _check_valid(r, params, hand)
+    assert r.success, r.reason
+    assert set(params.fingers) <= set(r.touching)
+    assert all(s.state != "inside" for s in r.segments)
+    for s in r.segments:
+        if s.state == "touching" and s.clearance_m > 0:
+            # Resting on another part of the object: the field says so along its axis.
+            axis = np.linspace(s.start, s.end, 32)
+            assert sdf.sample(axis).min() - s.radius_m <= 1e-9
     q = measure_against_mesh(r, hand, v, shape.faces)
     assert q.deepest_m <= params.touch_tolerance_m + sdf.pitch_m, (q.deepest_m, q.deepest_segment)

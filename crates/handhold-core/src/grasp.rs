@@ -398,6 +398,11 @@ impl Ctx<'_> {
         if c0 <= -self.tol {
             return Err(Failure::StartsInside(d));
         }
+        if self.obstacle_clearance(d, angles, from) <= self.obstacle_limit() {
+            // Already inside another part of the object before moving: no sweep helps.
+            self.blocked.set(self.blocked.get() | (1 << d));
+            return Err(Failure::HitObject(d));
+        }
         if c0 <= 0.0 {
             return Ok(Some(k0));
         }
@@ -410,23 +415,27 @@ impl Ctx<'_> {
             if d != THUMB && c > 0.0 && self.palm_clearance(d, angles) <= -self.tol {
                 return Err(Failure::HitPalm(d));
             }
-            if c > 0.0 && self.obstacle_clearance(d, angles, from) <= self.obstacle_limit() {
-                // Another part of the object is in the way: stop where the digit meets it
-                // (bisection on the object's clearance) and let the caller go on with
-                // the next joints from there.
+            if c > 0.0 && self.obstacle_clearance(d, angles, from) <= 0.0 {
+                // Another part of the object is in the way: the digit rests on it. Find
+                // the contact (bisection on the object's clearance into the touch band)
+                // and stop there; the caller goes on with the next joints.
                 let (mut a, mut b) = (prev, x);
                 for _ in 0..self.settings.bisections {
                     let m = 0.5 * (a + b);
                     set(angles, m);
-                    if self.obstacle_clearance(d, angles, from) <= 0.5 * self.obstacle_limit() {
+                    let co = self.obstacle_clearance(d, angles, from);
+                    if co > 0.0 {
+                        a = m;
+                    } else if co <= -self.tol {
                         b = m;
                     } else {
                         a = m;
+                        break;
                     }
                 }
                 let (ca, ka) = eval(a, angles);
                 self.blocked.set(self.blocked.get() | (1 << d));
-                return Ok(if ca <= 0.0 && ca > -self.tol { Some(ka) } else { None });
+                return Ok(if ca <= 0.0 && ca > -self.tol { Some(ka) } else { Some(from) });
             }
             if c <= 0.0 {
                 if c > -self.tol {
@@ -593,7 +602,21 @@ fn try_posture(
         ThumbMode::Side => 0.0, // chosen by side_thumb
     };
     let mut failure: Option<Failure> = None;
+    // Fail fast: a selected finger whose plane misses the region cannot touch it, so
+    // this pose is dropped before any digit is closed.
+    if let Some(d) = (1..N_DIGITS).find(|&d| p.digits[d] && ctx.candidates(d, angles[d][0]).is_empty()) {
+        failure = Some(Failure::OffRegion(d));
+    }
+    // …and so is a pose whose palm is already inside another part of the object.
+    if let Some(o) = obstacle {
+        if ctx.palm_world.iter().any(|(s, r)| o.capsule_clearance(s[0], s[1], *r) <= ctx.obstacle_limit()) {
+            failure = failure.or(Some(Failure::Penetration));
+        }
+    }
     for (d, slot) in angles.iter_mut().enumerate() {
+        if failure.is_some() {
+            break;
+        }
         if !p.digits[d] {
             // A finger that takes no part curls in until it touches or reaches its
             // limits (the paper's "predefined posture"), so it does not stick out
@@ -694,12 +717,27 @@ fn report(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], p: &GraspParams) 
             contacts.push(best.1);
         }
     };
-    let into_object = |s: &[V3; 2], r: f64| {
-        ctx.obstacle.is_some_and(|o| o.capsule_clearance(s[0], s[1], r) <= ctx.obstacle_limit())
+    // Against the whole object: deeper than the limit is inside; within the touch band
+    // the capsule rests on the object (a finger on a mug's body counts as a contact).
+    let object_state = |s: &[V3; 2], r: f64| -> Option<State> {
+        let o = ctx.obstacle?;
+        let c = o.capsule_clearance(s[0], s[1], r);
+        if c <= ctx.obstacle_limit() {
+            Some(State::Inside)
+        } else if c <= 0.0 {
+            Some(State::Touching)
+        } else {
+            None
+        }
+    };
+    let combine = |region: State, object: Option<State>| match (region, object) {
+        (_, Some(State::Inside)) | (State::Inside, _) => State::Inside,
+        (State::Touching, _) | (_, Some(State::Touching)) => State::Touching,
+        _ => State::Outside,
     };
     for (i, (s, r)) in ctx.palm_world.iter().enumerate() {
         let c = clearance(s, *r, ctx.region, &ctx.all);
-        let st = if into_object(s, *r) { State::Inside } else { state_of(c, ctx.tol) };
+        let st = combine(state_of(c, ctx.tol), object_state(s, *r));
         if st == State::Touching {
             push_contact(s, &mut contacts);
         }
@@ -709,7 +747,7 @@ fn report(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], p: &GraspParams) 
         for (k, s) in ctx.world_segments(d, a).iter().enumerate() {
             let r = ctx.hand.radii[d][k];
             let c = clearance(s, r, ctx.region, &ctx.all);
-            let st = if into_object(s, r) { State::Inside } else { state_of(c, ctx.tol) };
+            let st = combine(state_of(c, ctx.tol), object_state(s, r));
             if st == State::Touching && p.digits[d] {
                 push_contact(s, &mut contacts);
             }

@@ -16,7 +16,9 @@ pub struct Sdf {
 }
 
 impl Sdf {
-    /// The distance at `p`; points outside the grid are far from the object.
+    /// The distance at `p`. Outside the grid it is a lower bound: the object lies inside
+    /// the grid, so the distance is at least `δ`, the distance to the grid, and at least
+    /// the value at the nearest grid point minus `δ` (a distance field is 1-Lipschitz).
     pub fn sample(&self, p: V3) -> f64 {
         let [nx, ny, nz] = self.dims;
         if nx < 2 || ny < 2 || nz < 2 {
@@ -25,14 +27,15 @@ impl Sdf {
         let q = scale(sub(p, self.origin), 1.0 / self.pitch);
         let mut i = [0usize; 3];
         let mut t = [0.0f64; 3];
+        let mut outside2 = 0.0;
         for k in 0..3 {
             let n = self.dims[k];
-            if !(q[k] >= 0.0 && q[k] <= (n - 1) as f64) {
-                return f64::INFINITY;
-            }
-            let f = q[k].floor().min((n - 2) as f64);
+            let hi = (n - 1) as f64;
+            let c = if q[k].is_nan() { 0.0 } else { q[k].clamp(0.0, hi) };
+            outside2 += (q[k] - c) * (q[k] - c);
+            let f = c.floor().min(hi - 1.0);
             i[k] = f as usize;
-            t[k] = q[k] - f;
+            t[k] = c - f;
         }
         let at = |a: usize, b: usize, c: usize| self.values[a + nx * (b + ny * c)] as f64;
         let mut v = 0.0;
@@ -42,6 +45,10 @@ impl Sdf {
                     v += wx * wy * wz * at(i[0] + dx, i[1] + dy, i[2] + dz);
                 }
             }
+        }
+        if outside2 > 0.0 {
+            let delta = outside2.sqrt() * self.pitch;
+            return (v - delta).max(delta);
         }
         v
     }
@@ -85,7 +92,8 @@ mod tests {
         let s = sphere();
         assert!((s.sample([0.0, 0.0, 0.0]) + 1.0).abs() < 1e-6);
         assert!((s.sample([1.2, 0.0, 0.0]) - 0.2).abs() < 2e-3);
-        assert_eq!(s.sample([5.0, 0.0, 0.0]), f64::INFINITY);
+        // Outside the grid: a lower bound, here the distance to the grid (3.5).
+        assert!((s.sample([5.0, 0.0, 0.0]) - 3.5).abs() < 1e-9);
         // A capsule of radius 0.1 along x at height 1.3: clearance 0.2.
         let c = s.capsule_clearance([-0.5, 0.0, 1.3], [0.5, 0.0, 1.3], 0.1);
         assert!((c - 0.2).abs() < 5e-3, "{c}");
