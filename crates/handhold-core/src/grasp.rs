@@ -544,7 +544,9 @@ pub fn grasp(
         let u = sample(k, params.seed, n);
         let w: [f64; 4] = std::array::from_fn(|j| if dims[j].is_range() { dims[j].at(u[j]) } else { dims[j].lo });
         out.postures_tried = k + 1;
-        match try_posture(hand, region, obstacle, params, settings, w) {
+        // Only the first pose's failure is reported in full; later failures skip the
+        // per-segment report.
+        match try_posture(hand, region, obstacle, params, settings, w, k == 0) {
             Ok(o) => return GraspOutcome { postures_tried: k + 1, ..o },
             Err(boxed) => {
                 let (f, o) = *boxed;
@@ -573,6 +575,7 @@ fn try_posture(
     p: &GraspParams,
     settings: SearchSettings,
     w: [f64; 4],
+    report_failure: bool,
 ) -> Tried {
     let wrist = wrist_pose(hand, region, p, w);
     let palm_world: Vec<([V3; 2], f64)> = hand
@@ -652,7 +655,11 @@ fn try_posture(
         }
     }
     hand.clamp(&mut angles);
-    let (segments, wrap) = report(&ctx, &angles, p);
+    let (segments, wrap) = if failure.is_some() && !report_failure {
+        (Vec::new(), 0.0)
+    } else {
+        report(&ctx, &angles, p)
+    };
     let mut o = GraspOutcome {
         success: false,
         wrist,
