@@ -207,7 +207,19 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
     if args.fingers:
         kwargs["fingers"] = tuple(args.fingers)
     params = GraspParams(**kwargs)
-    result = grasp(region, hand, params)
+    mesh = None
+    mesh_path = args.mesh or analysis.source
+    if mesh_path is not None and (not args.region_only or args.png or args.glb or args.check_mesh):
+        mesh = load_mesh(mesh_path)
+    obstacle = None
+    if not args.region_only:
+        if mesh is None:
+            print("note: the analysis names no mesh file (--mesh): testing the region only")
+        else:
+            from handhold.grasp import ObjectSdf
+
+            obstacle = ObjectSdf.from_mesh(mesh.vertices, mesh.faces)
+    result = grasp(region, hand, params, obstacle=obstacle)
     out = result.save(args.output)
     state = "grasped" if result.success else f"no grasp: {result.reason}"
     print(
@@ -235,10 +247,8 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
     )
     print(f"grasp: {out}")
     if args.png or args.glb or args.check_mesh:
-        mesh_path = args.mesh or analysis.source
-        if mesh_path is None:
+        if mesh is None:
             raise ValueError("the analysis names no mesh file: pass --mesh")
-        mesh = load_mesh(mesh_path)
         region_faces = analysis.tubes[args.tube].faces
         if args.check_mesh:
             q = measure_against_mesh(
@@ -357,6 +367,11 @@ def _parser() -> argparse.ArgumentParser:
     gr.add_argument("--mesh", help="the object mesh (default: the analysis's source)")
     gr.add_argument(
         "--check-mesh", action="store_true", help="measure the grasp against the real mesh"
+    )
+    gr.add_argument(
+        "--region-only",
+        action="store_true",
+        help="test the region's capsules only (the paper's method), not the whole object",
     )
     gr.set_defaults(func=_cmd_grasp)
 
