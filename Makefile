@@ -42,7 +42,7 @@ test-rust: $(DEPS)
 	cargo clippy --workspace --all-targets -q -- -D warnings
 
 lint: $(BUILT)
-	$(VENV)/bin/ruff check python tests bench
+	$(VENV)/bin/ruff check python tests bench examples
 	$(VENV)/bin/mypy
 
 pytest: $(BUILT)
