@@ -607,7 +607,16 @@ fn try_posture(
     let mut failure: Option<Failure> = None;
     // Fail fast: a selected finger whose plane misses the region cannot touch it, so
     // this pose is dropped before any digit is closed.
-    if let Some(d) = (1..N_DIGITS).find(|&d| p.digits[d] && ctx.candidates(d, angles[d][0]).is_empty()) {
+    // The finger plane picks the capsules a finger can meet; the thumb moves on two axes
+    // out of any one plane, so it is tested against the whole region.
+    let which: [Vec<usize>; N_DIGITS] = std::array::from_fn(|d| {
+        if d == THUMB || !p.digits[d] {
+            Vec::new()
+        } else {
+            ctx.candidates(d, angles[d][0])
+        }
+    });
+    if let Some(d) = (1..N_DIGITS).find(|&d| p.digits[d] && which[d].is_empty()) {
         failure = Some(Failure::OffRegion(d));
     }
     // …and so is a pose whose palm is already inside another part of the object.
@@ -626,27 +635,20 @@ fn try_posture(
             // through the object; the thumb stays open.
             if d != THUMB {
                 let mut a = *slot;
-                let which = ctx.all.clone();
-                if ctx.close_digit(d, &mut a, &which).is_ok()
-                    || ctx.digit_clearance(d, &a, 0, &which).0 > -ctx.tol
+                if ctx.close_digit(d, &mut a, &ctx.all).is_ok()
+                    || ctx.digit_clearance(d, &a, 0, &ctx.all).0 > -ctx.tol
                 {
                     *slot = a;
                 }
             }
             continue;
         }
-        // The finger plane picks the capsules a finger can meet; the thumb moves on two
-        // axes out of any one plane, so it is tested against the whole region.
-        let which = if d == THUMB { ctx.all.clone() } else { ctx.candidates(d, slot[0]) };
-        if which.is_empty() {
-            failure = Some(Failure::OffRegion(d));
-            break;
-        }
+        let which: &[usize] = if d == THUMB { &ctx.all } else { &which[d] };
         let mut a = *slot;
         let r = if d == THUMB && p.thumb == ThumbMode::Side {
-            side_thumb(&ctx, &mut a, &which)
+            side_thumb(&ctx, &mut a, which)
         } else {
-            ctx.close_digit(d, &mut a, &which)
+            ctx.close_digit(d, &mut a, which)
         };
         *slot = a;
         if let Err(f) = r {

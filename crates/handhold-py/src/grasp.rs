@@ -15,9 +15,10 @@ fn bad(msg: String) -> PyErr {
     PyValueError::new_err(msg)
 }
 
-fn get<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+/// `d[key]`, or an error naming `what` (the dict) and the missing key.
+fn get<'py>(d: &Bound<'py, PyDict>, what: &str, key: &str) -> PyResult<Bound<'py, PyAny>> {
     d.get_item(key)?
-        .ok_or_else(|| bad(format!("hand arrays: missing key {key:?}")))
+        .ok_or_else(|| bad(format!("{what}: missing key {key:?}")))
 }
 
 fn rows<const N: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> PyResult<Vec<[f64; N]>> {
@@ -33,16 +34,16 @@ fn rows<const N: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> 
 }
 
 fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
-    let origins: PyReadonlyArray2<'_, f64> = get(d, "origins")?.extract()?;
-    let rotations: PyReadonlyArray3<'_, f64> = get(d, "rotations")?.extract()?;
-    let lengths: PyReadonlyArray2<'_, f64> = get(d, "lengths")?.extract()?;
-    let radii: PyReadonlyArray2<'_, f64> = get(d, "radii")?.extract()?;
-    let lower: PyReadonlyArray2<'_, f64> = get(d, "lower")?.extract()?;
-    let upper: PyReadonlyArray2<'_, f64> = get(d, "upper")?.extract()?;
-    let palm_segments: PyReadonlyArray3<'_, f64> = get(d, "palm_segments")?.extract()?;
-    let palm_radii: PyReadonlyArray1<'_, f64> = get(d, "palm_radii")?.extract()?;
-    let mirror: bool = get(d, "mirror")?.extract()?;
-    let ratio: f64 = get(d, "dip_pip_ratio")?.extract()?;
+    let origins: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "origins")?.extract()?;
+    let rotations: PyReadonlyArray3<'_, f64> = get(d, "hand arrays", "rotations")?.extract()?;
+    let lengths: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "lengths")?.extract()?;
+    let radii: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "radii")?.extract()?;
+    let lower: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "lower")?.extract()?;
+    let upper: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "upper")?.extract()?;
+    let palm_segments: PyReadonlyArray3<'_, f64> = get(d, "hand arrays", "palm_segments")?.extract()?;
+    let palm_radii: PyReadonlyArray1<'_, f64> = get(d, "hand arrays", "palm_radii")?.extract()?;
+    let mirror: bool = get(d, "hand arrays", "mirror")?.extract()?;
+    let ratio: f64 = get(d, "hand arrays", "dip_pip_ratio")?.extract()?;
     let r = rotations.as_array();
     if r.shape() != [N_DIGITS, 3, 3] {
         return Err(bad(format!("hand arrays: rotations must have shape (5, 3, 3), got {:?}", r.shape())));
@@ -83,10 +84,7 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
 }
 
 fn range(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Range> {
-    let (lo, hi): (f64, f64) = d
-        .get_item(key)?
-        .ok_or_else(|| bad(format!("grasp params: missing {key:?}")))?
-        .extract()?;
+    let (lo, hi): (f64, f64) = get(d, "grasp params", key)?.extract()?;
     Ok(Range { lo, hi })
 }
 
@@ -193,14 +191,8 @@ fn grasp_py<'py>(
             radius: rad[i],
         })
         .collect();
-    let thumb: String = params
-        .get_item("thumb")?
-        .ok_or_else(|| bad("grasp params: missing \"thumb\"".into()))?
-        .extract()?;
-    let digits: Vec<bool> = params
-        .get_item("digits")?
-        .ok_or_else(|| bad("grasp params: missing \"digits\"".into()))?
-        .extract()?;
+    let thumb: String = get(params, "grasp params", "thumb")?.extract()?;
+    let digits: Vec<bool> = get(params, "grasp params", "digits")?.extract()?;
     if digits.len() != N_DIGITS {
         return Err(bad("grasp params: digits must have 5 flags".into()));
     }
@@ -209,20 +201,11 @@ fn grasp_py<'py>(
         roll: range(params, "roll")?,
         tilt: range(params, "tilt")?,
         spread: range(params, "spread")?,
-        tolerance: params
-            .get_item("tolerance")?
-            .ok_or_else(|| bad("grasp params: missing \"tolerance\"".into()))?
-            .extract()?,
+        tolerance: get(params, "grasp params", "tolerance")?.extract()?,
         thumb: if thumb == "side" { ThumbMode::Side } else { ThumbMode::Closed },
         digits: std::array::from_fn(|k| digits[k]),
-        max_postures: params
-            .get_item("max_postures")?
-            .ok_or_else(|| bad("grasp params: missing \"max_postures\"".into()))?
-            .extract()?,
-        seed: params
-            .get_item("seed")?
-            .ok_or_else(|| bad("grasp params: missing \"seed\"".into()))?
-            .extract()?,
+        max_postures: get(params, "grasp params", "max_postures")?.extract()?,
+        seed: get(params, "grasp params", "seed")?.extract()?,
         up: match params.get_item("up")? {
             Some(v) if !v.is_none() => v.extract()?,
             _ => [0.0; 3],
