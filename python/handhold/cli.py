@@ -263,13 +263,28 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
 
             title = f"{Path(mesh.where).name}: {state}"
             png = grasp_png(
-                args.png, result, mesh.vertices, mesh.faces, region_faces=region_faces, title=title
+                args.png,
+                result,
+                mesh.vertices,
+                mesh.faces,
+                hand=hand,
+                region_faces=region_faces,
+                title=title,
+                capsules=args.capsules,
             )
             print(f"png:   {png}")
         if args.glb:
             from handhold.grasp_views import grasp_glb
 
-            glb = grasp_glb(args.glb, result, mesh.vertices, mesh.faces, region_faces=region_faces)
+            glb = grasp_glb(
+                args.glb,
+                result,
+                mesh.vertices,
+                mesh.faces,
+                hand=hand,
+                region_faces=region_faces,
+                capsules=args.capsules,
+            )
             print(f"glb:   {glb}")
     return 0 if result.success else 1
 
@@ -364,6 +379,11 @@ def _parser() -> argparse.ArgumentParser:
     gr.add_argument("-o", "--output", required=True, help="grasp JSON to write")
     gr.add_argument("--png", help="picture of the posed hand on the object")
     gr.add_argument("--glb", help="GLB of the posed hand on the object")
+    gr.add_argument(
+        "--capsules",
+        action="store_true",
+        help="draw the search's capsules instead of the skinned hand (debug view)",
+    )
     gr.add_argument("--mesh", help="the object mesh (default: the analysis's source)")
     gr.add_argument(
         "--check-mesh", action="store_true", help="measure the grasp against the real mesh"

@@ -148,6 +148,7 @@ __all__ = [
     "Side",
     "forward_kinematics",
     "joint_positions",
+    "segment_frames",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -936,20 +937,70 @@ def _check_wrist(wrist_in_world: npt.ArrayLike | None) -> FloatArray:
     return t
 
 
-def _right_joint_positions(hand: HandModel, posture: Posture) -> FloatArray:
-    """(5, 4, 3) chain points p0..p3 per digit, right-hand frame, no mirror."""
+def _right_segment_frames(hand: HandModel, posture: Posture) -> FloatArray:
+    """(5, 3, 4, 4) rigid frame of every digit segment, right-hand frame, no mirror."""
     origins, rotations, lengths = hand.origins, hand.rotations, hand.lengths
-    out = np.zeros((5, 4, 3))
+    out = np.tile(np.eye(4), (5, 3, 1, 1))
     for d in range(5):
         abd, f1, f2, f3 = (float(v) for v in posture.angles[d])
         rot = rotations[d] @ _rot_z(abd)
         p = origins[d].copy()
-        out[d, 0] = p
         for s, flex in enumerate((f1, f2, f3)):
             rot = rot @ _rot_y(flex)
+            out[d, s, :3, :3] = rot
+            out[d, s, :3, 3] = p
             p = p + rot[:, 0] * lengths[d, s]
-            out[d, s + 1] = p
     return out
+
+
+def _right_joint_positions(hand: HandModel, posture: Posture) -> FloatArray:
+    """(5, 4, 3) chain points p0..p3 per digit, right-hand frame, no mirror."""
+    frames = _right_segment_frames(hand, posture)
+    out = np.zeros((5, 4, 3))
+    out[:, :3] = frames[:, :, :3, 3]
+    out[:, 3] = frames[:, 2, :3, 3] + frames[:, 2, :3, 0] * hand.lengths[:, 2:3]
+    return out
+
+
+def segment_frames(
+    hand: HandModel, posture: Posture, wrist_in_world: npt.ArrayLike | None = None
+) -> FloatArray:
+    """The rigid frame of every digit segment (the bones of a skinned hand).
+
+    Segment ``s`` of digit ``d`` has its origin at its start joint centre (``p_s`` of the
+    module docstring) and the rotation ``R_{s+1}`` as its 3 x 3 block: local +x runs
+    along the segment, local y is its flexion axis. A left hand's frames are the right
+    hand's conjugated by the mirror ``M = diag(1, -1, 1)`` (``M F M``), so they stay
+    proper rotations and map the mirrored rest geometry onto the mirrored posed one.
+
+    Parameters
+    ----------
+    hand
+        The hand model.
+    posture
+        Its joint angles.
+    wrist_in_world
+        (4, 4) rigid wrist pose; identity when None.
+
+    Returns
+    -------
+    FloatArray
+        (5, 3, 4, 4) float64 homogeneous transforms, segment frame -> world, digit order
+        thumb..little, segment order as :data:`SEGMENT_NAMES`.
+
+    Examples
+    --------
+    >>> hand = HandModel.preset("p50-male")
+    >>> f = segment_frames(hand, Posture.open())
+    >>> bool(np.allclose(f[1, 1, :3, 3], joint_positions(hand, Posture.open())[1, 1]))
+    True
+    """
+    t = _check_wrist(wrist_in_world)
+    frames = _right_segment_frames(hand, posture)
+    if hand.mirror:
+        m = np.diag([1.0, -1.0, 1.0, 1.0])
+        frames = m @ frames @ m
+    return np.asarray(t @ frames, dtype=np.float64)
 
 
 def joint_positions(

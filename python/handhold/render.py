@@ -788,6 +788,7 @@ def render_array(
     view: View | None = None,
     title: str | None = None,
     legend: Sequence[tuple[str, ArrayLike]] | None = None,
+    frame_points: ArrayLike | None = None,
 ) -> NDArray[np.uint8]:
     """Render the mesh and polylines to an RGB image array (see :func:`render_png`).
 
@@ -805,6 +806,12 @@ def render_array(
     frame_pts = np.vstack([used, *[ln.points for ln in lines]]) if lines else used
     if frame_pts.shape[0] == 0:
         raise ValueError("nothing to render: faces and polylines are both empty")
+    if frame_points is not None:
+        frame_pts = np.asarray(frame_points, dtype=np.float64)
+        if frame_pts.ndim != 2 or frame_pts.shape[1] != 3 or frame_pts.shape[0] == 0:
+            raise ValueError(f"frame_points must have shape (k, 3), k >= 1, got {frame_pts.shape}")
+        if not np.all(np.isfinite(frame_pts)):
+            raise ValueError("frame_points must be finite")
     camera = resolve_camera(
         frame_pts, (width, height), view, top_margin=_TITLE_MARGIN if title else 0.0
     )
@@ -973,6 +980,7 @@ def render_png(
     view: View | None = None,
     title: str | None = None,
     legend: Sequence[tuple[str, ArrayLike]] | None = None,
+    frame_points: ArrayLike | None = None,
 ) -> Path:
     """Render a coloured mesh with polylines to a PNG file, on the CPU.
 
@@ -1007,6 +1015,9 @@ def render_png(
         Text at the top centre.
     legend : sequence of (str, rgb) or None
         Legend entries drawn as coloured boxes in the lower right corner.
+    frame_points : array_like of float, shape (k, 3), or None
+        Points the camera frames (a close-up: the rest of the geometry is drawn where it
+        falls in the picture, cut by the image border); ``None`` frames everything.
 
     Returns
     -------
@@ -1031,6 +1042,7 @@ def render_png(
         view=view,
         title=title,
         legend=legend,
+        frame_points=frame_points,
     )
     buffer = io.BytesIO()
     Image.fromarray(pixels, mode="RGB").save(buffer, format="PNG")
