@@ -7,6 +7,8 @@ PY       := $(VENV)/bin/python
 PIP      := $(PY) -m pip
 BUILT    := $(VENV)/.handhold-built
 DEPS     := $(VENV)/.handhold-deps
+# The Khronos glTF validator (npm), for the GLB tests; skipped with a note without node.
+GLTF_VALIDATOR := $(VENV)/node/node_modules/gltf-validator/package.json
 RUST_SRC := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
 .PHONY: help setup build demo test test-rust lint pytest bench clean
@@ -34,6 +36,11 @@ $(BUILT): $(DEPS) $(RUST_SRC)
 
 setup build: $(BUILT)
 
+$(GLTF_VALIDATOR): | $(PY)
+	@if command -v npm >/dev/null; then \
+	    npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10; \
+	else echo "node/npm not found: the glTF validator tests will be skipped"; fi
+
 demo: $(BUILT)
 	$(VENV)/bin/handhold demo --out out/demo
 
@@ -45,7 +52,7 @@ lint: $(BUILT)
 	$(VENV)/bin/ruff check python tests bench examples
 	$(VENV)/bin/mypy
 
-pytest: $(BUILT)
+pytest: $(BUILT) $(GLTF_VALIDATOR)
 	$(VENV)/bin/pytest -q -m "not slow"
 
 test: test-rust lint pytest

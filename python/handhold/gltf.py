@@ -223,10 +223,14 @@ class GlbBuilder:
             j = np.where(w > 0.0, j, 0)
             w32 = w.astype(np.float32)
             w32[:, 0] += np.float32(1.0) - w32.sum(axis=1)  # exact float32 sums of 1
-            ctype, jtype = (_UNSIGNED_BYTE, np.uint8) if j.max() < 256 else (_UNSIGNED_SHORT, np.uint16)
+            ctype, jtype = (
+                (_UNSIGNED_BYTE, np.uint8) if j.max() < 256 else (_UNSIGNED_SHORT, np.uint16)
+            )
             attrs["JOINTS_0"] = self._accessor(j.astype(jtype), "VEC4", ctype, target=_ARRAY_BUFFER)
             attrs["WEIGHTS_0"] = self._accessor(w32, "VEC4", _FLOAT, target=_ARRAY_BUFFER)
-        index_type = (_UNSIGNED_SHORT, np.uint16) if len(pos) < 65535 else (_UNSIGNED_INT, np.uint32)
+        index_type = (
+            (_UNSIGNED_SHORT, np.uint16) if len(pos) < 65535 else (_UNSIGNED_INT, np.uint32)
+        )
         indices = self._accessor(
             tri.astype(index_type[1]).ravel(), "SCALAR", index_type[0], target=_ELEMENT_ARRAY_BUFFER
         )
@@ -269,9 +273,7 @@ class GlbBuilder:
             self._nodes[parent].children.append(index)
         return index
 
-    def add_skin(
-        self, name: str, joints: list[int], inverse_bind_matrices: npt.ArrayLike
-    ) -> int:
+    def add_skin(self, name: str, joints: list[int], inverse_bind_matrices: npt.ArrayLike) -> int:
         """Add a skin over the joint nodes ``joints`` (the first is the skeleton root);
         ``inverse_bind_matrices`` is (len(joints), 4, 4), row-major. Returns its index."""
         ibm = np.asarray(inverse_bind_matrices, dtype=np.float64)
@@ -281,7 +283,12 @@ class GlbBuilder:
         cols = np.ascontiguousarray(np.transpose(ibm, (0, 2, 1)), dtype=np.float32)
         acc = self._accessor(cols.reshape(len(joints), 16), "MAT4", _FLOAT, target=None)
         self._skins.append(
-            {"name": name, "joints": list(joints), "skeleton": joints[0], "inverseBindMatrices": acc}
+            {
+                "name": name,
+                "joints": list(joints),
+                "skeleton": joints[0],
+                "inverseBindMatrices": acc,
+            }
         )
         return len(self._skins) - 1
 

@@ -60,6 +60,7 @@ GRASP_VIEWS: Final[tuple[tuple[str, tuple[float, float, float]], ...]] = (
     ("back of the hand", (0.35, -0.2, 1.0)),
     ("fingertips", (1.0, 0.3, -0.45)),
 )
+_VIEW_NAMES: Final = tuple(name for name, _ in GRASP_VIEWS)
 #: The palm and thenar show contact only on faces within this angle of the palm's normal.
 _PALMAR_CONE_DEG: Final = 60.0
 #: Frame the hand and the held part closer than this many hand lengths from the wrist.
@@ -84,11 +85,14 @@ def _capsule(a: FloatArray, b: FloatArray, r: float) -> Any:
     axis = b - a
     length = float(np.linalg.norm(axis))
     cap = trimesh.creation.capsule(height=max(length, 1e-9), radius=r, count=list(CAPSULE_COUNT))
-    # trimesh's capsule runs along +z from 0 to height: rotate +z onto the axis.
+    # trimesh's capsule lies along z (centred on the origin in trimesh >= 4, from 0 to
+    # height before): centre it, then rotate +z onto the axis and move it to the midpoint.
+    lo, hi = cap.bounds[:, 2]
+    cap.apply_translation([0.0, 0.0, -(lo + hi) / 2.0])
     z = np.array([0.0, 0.0, 1.0])
     u = axis / length if length > 0 else z
     transform = trimesh.geometry.align_vectors(z, u)  # type: ignore[no-untyped-call]
-    transform[:3, 3] = a
+    transform[:3, 3] = (a + b) / 2.0
     cap.apply_transform(transform)
     return cap
 
@@ -147,15 +151,15 @@ def posed_hand(
         If ``hand`` is missing for the mesh view.
     """
     if capsules:
-        verts, faces, colours = [], [], []
+        parts_v, parts_f, parts_rgb = [], [], []
         offset = 0
         for s in result.segments:
             cap = _capsule(np.asarray(s.start), np.asarray(s.end), s.radius_m)
-            verts.append(np.asarray(cap.vertices))
-            faces.append(np.asarray(cap.faces) + offset)
-            colours.append(np.tile(_state_rgb(s.state), (len(cap.faces), 1)))
+            parts_v.append(np.asarray(cap.vertices))
+            parts_f.append(np.asarray(cap.faces) + offset)
+            parts_rgb.append(np.tile(_state_rgb(s.state), (len(cap.faces), 1)))
             offset += len(cap.vertices)
-        return np.vstack(verts), np.vstack(faces).astype(np.int64), np.vstack(colours)
+        return np.vstack(parts_v), np.vstack(parts_f).astype(np.int64), np.vstack(parts_rgb)
     if hand is None:
         raise ValueError("the hand mesh needs the HandModel of the grasp: pass hand=")
     mesh = HandMesh.from_model(hand)
@@ -316,7 +320,14 @@ def _compose(
     dark = (0.15, 0.15, 0.17)
 
     def text(x_px: float, y_px: float, s: str, px: float, **kw: Any) -> None:
-        fig.text(x_px / width, 1.0 - y_px / height, s, fontsize=px * pt, color=kw.pop("color", dark), **kw)
+        fig.text(
+            x_px / width,
+            1.0 - y_px / height,
+            s,
+            fontsize=px * pt,
+            color=kw.pop("color", dark),
+            **kw,
+        )
 
     if title:
         text(width / 2, 0.4 * _TITLE_PX, title, _TITLE_PX, ha="center", va="top")
@@ -331,7 +342,15 @@ def _compose(
         for j, (caption, rgb) in enumerate(row_caps):
             y = top + i * (ch + caption_h) + ch + 0.2 * _LABEL_PX
             short = textwrap.shorten(caption, width=int(cw / (0.55 * _LABEL_PX)), placeholder="…")
-            text(left + (j + 0.5) * cw, y, short, _LABEL_PX * 0.9, ha="center", va="top", color=tuple(rgb))
+            text(
+                left + (j + 0.5) * cw,
+                y,
+                short,
+                _LABEL_PX * 0.9,
+                ha="center",
+                va="top",
+                color=tuple(rgb),
+            )
     if legend:
         handles = [
             Patch(facecolor=tuple(rgb), edgecolor=(0.3, 0.3, 0.3), linewidth=0.6, label=label)
@@ -374,7 +393,7 @@ def grasp_png(
     region_faces: npt.ArrayLike | None = None,
     title: str | None = None,
     capsules: bool = False,
-    views: Sequence[str] = tuple(name for name, _ in GRASP_VIEWS),
+    views: Sequence[str] = _VIEW_NAMES,
     panel_size: tuple[int, int] = _PANEL_SIZE,
 ) -> Path:
     """Picture of a grasp: the posed hand mesh on the object, from several views.
@@ -426,7 +445,12 @@ def grasp_png(
         views=views,
         size=panel_size,
     )
-    pixels = _compose([panels], title=title, column_labels=list(views), legend=_legend(result, region=region_faces is not None))
+    pixels = _compose(
+        [panels],
+        title=title,
+        column_labels=list(views),
+        legend=_legend(result, region=region_faces is not None),
+    )
     return _write_png(path, pixels)
 
 
@@ -519,11 +543,11 @@ def contact_sheet(
     rows = list(dict.fromkeys(c.row for c in cells))
     cols = list(dict.fromkeys(c.column for c in cells))
     grid: dict[tuple[int, int], SheetCell] = {}
-    for c in cells:
-        key = (rows.index(c.row), cols.index(c.column))
+    for cell in cells:
+        key = (rows.index(cell.row), cols.index(cell.column))
         if key in grid:
-            raise ValueError(f"two cells at row {c.row!r}, column {c.column!r}")
-        grid[key] = c
+            raise ValueError(f"two cells at row {cell.row!r}, column {cell.column!r}")
+        grid[key] = cell
     blank = np.empty((cell_size[1], cell_size[0], 3), dtype=np.uint8)
     blank[:] = np.rint(BACKGROUND_RGB * 255).astype(np.uint8)
     images: list[list[npt.NDArray[np.uint8]]] = []

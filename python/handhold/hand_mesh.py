@@ -221,14 +221,17 @@ class _Capsules:
             out = np.minimum(out, _smin(palm, chain, web * hb))
         return out
 
-    def gradient(self, points: FloatArray, step: float, cutoff: float = math.inf) -> FloatArray:
-        """(k, 3) central-difference gradient of :meth:`sdf`."""
+    def gradient(
+        self, points: FloatArray, step: float, cutoff: float = math.inf
+    ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`sdf` (k,) and its forward-difference gradient (k, 3)."""
+        f = self.sdf(points, cutoff)
         g = np.empty_like(points)
         for axis in range(3):
             e = np.zeros(3)
             e[axis] = step
-            g[:, axis] = (self.sdf(points + e, cutoff) - self.sdf(points - e, cutoff)) / (2.0 * step)
-        return g
+            g[:, axis] = (self.sdf(points + e, cutoff) - f) / step
+        return f, g
 
 
 def _bind_capsules(hand: HandModel) -> _Capsules:
@@ -253,16 +256,25 @@ def _surface(caps: _Capsules, pitch: float) -> tuple[FloatArray, IntArray]:
     hi = (caps.ends.reshape(-1, 3) + caps.radii.max()).max(axis=0) + _GRID_MARGIN_CELLS * pitch
     shape = np.ceil((hi - lo) / pitch).astype(int) + 1
     axes = [lo[i] + pitch * np.arange(shape[i]) for i in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
     # Far from every capsule the exact value does not matter, only its sign: clamp there.
     cutoff = _cutoff(caps, pitch)
-    volume = caps.sdf(grid, cutoff).reshape(tuple(shape))
-    verts, faces, _, _ = marching_cubes(volume, level=0.0, spacing=(pitch,) * 3)
+    # Coarse to fine: every other grid point first; the SDF is 1-Lipschitz, so a fine point
+    # whose coarse neighbour is farther from the surface than they are from each other has
+    # that neighbour's sign, and only points near the surface need their exact value.
+    coarse = caps.sdf(grid[::2, ::2, ::2].reshape(-1, 3), cutoff).reshape(
+        grid[::2, ::2, ::2].shape[:3]
+    )
+    volume = coarse.repeat(2, 0).repeat(2, 1).repeat(2, 2)[: shape[0], : shape[1], : shape[2]]
+    band = np.abs(volume) < 2.0 * math.sqrt(3.0) * pitch
+    volume[band] = caps.sdf(grid[band], cutoff)
+    verts, faces, _, _ = marching_cubes(  # type: ignore[no-untyped-call]
+        volume, level=0.0, spacing=(pitch,) * 3
+    )
     verts = np.asarray(verts, dtype=np.float64) + lo
     step = _GRADIENT_STEP_FRACTION * pitch
     for _ in range(NEWTON_STEPS):
-        f = caps.sdf(verts, cutoff)
-        g = caps.gradient(verts, step, cutoff)
+        f, g = caps.gradient(verts, step, cutoff)
         g2 = np.maximum(np.einsum("ij,ij->i", g, g), 1e-12)
         move = (f / g2)[:, None] * g
         # A Newton step never moves a vertex out of its own grid cell.
@@ -341,7 +353,7 @@ def _right_geometry(hand_length_m: float, hand_breadth_m: float) -> _RightGeomet
     pitch = GRID_PITCH_FRACTION * hand_length_m
     verts, faces = _surface(caps, pitch)
     cutoff = _cutoff(caps, pitch)
-    g = caps.gradient(verts, _GRADIENT_STEP_FRACTION * pitch, cutoff)
+    _, g = caps.gradient(verts, _GRADIENT_STEP_FRACTION * pitch, cutoff)
     normals = g / np.linalg.norm(g, axis=1, keepdims=True)
     bones = _bind_bones(hand)
     vertex_capsule = np.argmin(caps.distances(verts, cutoff), axis=1).astype(np.int64)
