@@ -24,17 +24,19 @@ Bones and weights
 bones, one per capsule: thumb ``Metacarpal, Proximal, Distal``, fingers ``Proximal,
 Intermediate, Distal`` (e.g. ``rightIndexIntermediate`` = capsule ``index.middle``). A bone's
 frame is :func:`~handhold.hand.segment_frames`: origin at its start joint, +x along it.
-Each vertex is first given to one bone: the nearest capsule's digit (or the palm), then the
-segment of that digit between whose joint planes it lies (a vertex behind a digit's base
-joint belongs to the hand). Those one-hot weights are then diffused over the mesh's edges
-(:data:`SKIN_BLEND_FRACTION` sets how far), which makes them smooth across every joint
-without leaking between fingers, since the diffusion follows the surface; each vertex keeps
-its :data:`MAX_INFLUENCES` largest weights, renormalised to sum 1 (glTF's ``JOINTS_0`` /
-``WEIGHTS_0``).
+Each vertex is first given to one bone, that of its nearest capsule at the bind pose (a
+palm capsule: the hand). Those one-hot weights are then blurred in space with a Gaussian
+(:data:`SKIN_BLEND_FRACTION` sets its width) over the neighbouring vertices, leaving out
+the pairs that face each other across air from two different fingers: the weights become
+smooth across every joint and web without leaking from one finger to the next. Each
+vertex keeps its :data:`MAX_INFLUENCES` largest weights, renormalised to sum 1 (glTF's
+``JOINTS_0`` / ``WEIGHTS_0``).
 
 Plain LBS shrinks a bending joint: a vertex shared half and half by two bones turned by an
 angle t lands ``r (1 - cos(t / 2))`` inside a capsule of radius r (about 2.5 mm for a
-finger bent 90 degrees). That is the error viewers show for any LBS rig; the tests bound it.
+finger bent 90 degrees), and the skin between the thumb and the palm stretches over the
+gap that opens between their capsules (up to about 12 mm off them for a thumb abducted to
+its limit). Viewers show the same for any LBS rig; the tests bound both.
 
 Examples
 --------
@@ -97,10 +99,18 @@ FINGER_WEB_BLEND_FRACTION: Final = 0.06
 THUMB_WEB_BLEND_FRACTION: Final = 0.12
 """Smooth-union width between the thumb and the palm / hand breadth (thenar, first web)."""
 SKIN_BLEND_FRACTION: Final = 0.025
-"""Half-width of a joint's weight blend / hand length (4.5 mm for a 180 mm hand)."""
+"""Width (Gaussian sigma) of the weight blur / hand length (4.5 mm for a 180 mm hand)."""
+_BLUR_REACH_SIGMAS: Final = 2.0
+"""Neighbours farther than this many blend widths do not count (their Gaussian < 14 %)."""
+_FACING_SINE: Final = math.sin(math.radians(20.0))
+"""Two vertices face each other across air when each sees the other more than 20 degrees
+in front of its tangent plane."""
+_FACING_MIN_PITCHES: Final = 2.5
+"""Vertices closer than this many grid pitches always count for each other: they are
+neighbours on the skin (as across the crease where two fingers' bases meet)."""
 MAX_INFLUENCES: Final = 4
 """Bones per vertex (glTF ``JOINTS_0`` / ``WEIGHTS_0`` hold four)."""
-NEWTON_STEPS: Final = 2
+NEWTON_STEPS: Final = 1
 """Newton steps that move each marching-cubes vertex onto the exact zero level."""
 _GRID_MARGIN_CELLS: Final = 3
 """Empty cells around the hand so marching cubes closes the surface."""
@@ -302,24 +312,51 @@ def _one_hot_bones(nearest_capsule: IntArray) -> IntArray:
     return np.asarray(_CAPSULE_BONE[nearest_capsule], dtype=np.int64)
 
 
-def _diffused_weights(
-    faces: IntArray, n_vertices: int, one_hot: IntArray, iterations: int
+def _blurred_weights(
+    verts: FloatArray,
+    normals: FloatArray,
+    vertex_capsule: IntArray,
+    sigma: float,
+    pitch: float,
 ) -> FloatArray:
-    """(n, 16) weights: the one-hot bones averaged over edge neighbours ``iterations`` times."""
-    i = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
-    j = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
-    adj = sp.coo_matrix(
-        (np.ones(2 * len(i)), (np.concatenate([i, j]), np.concatenate([j, i]))),
-        shape=(n_vertices, n_vertices),
+    """(n, 16) weights: the one-hot bones averaged with a Gaussian of width ``sigma`` over
+    the vertices around each vertex (Nadaraya-Watson; a mesh-independent blur, where
+    averaging over mesh edges would imprint the marching-cubes pattern on the weights and
+    wrinkle the posed skin). Two vertices that face each other across air (each in front
+    of the other's tangent plane), more than :data:`_FACING_MIN_PITCHES` apart and on two
+    different digits (two fingers side by side) do not count for each other, so a finger
+    does not take weight from its neighbour, while the skin that joins two digits, or a
+    digit and the palm, blends them."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(verts).query_pairs(_BLUR_REACH_SIGMAS * sigma, output_type="ndarray")
+    digit = np.where(vertex_capsule < 5, -1, (vertex_capsule - 5) // 3)  # palm: -1
+    i, j = pairs[:, 0], pairs[:, 1]
+    gap = verts[j] - verts[i]
+    reach = np.linalg.norm(gap, axis=1) * _FACING_SINE
+    across = (
+        (np.einsum("ij,ij->i", normals[i], gap) > reach)
+        & (np.einsum("ij,ij->i", normals[j], -gap) > reach)
+        & (reach > _FACING_SINE * _FACING_MIN_PITCHES * pitch)
+        & (digit[i] != digit[j])
+        & (digit[i] >= 0)
+        & (digit[j] >= 0)
+    )
+    i, j = i[~across], j[~across]
+    d2 = np.einsum("ij,ij->i", verts[i] - verts[j], verts[i] - verts[j])
+    k = np.exp(-d2 / (2.0 * sigma * sigma))
+    n = len(verts)
+    kernel = sp.coo_matrix(
+        (
+            np.concatenate([k, k, np.ones(n)]),
+            (np.concatenate([i, j, np.arange(n)]), np.concatenate([j, i, np.arange(n)])),
+        ),
+        shape=(n, n),
     ).tocsr()
-    adj.data[:] = 1.0  # each edge once, whatever the number of faces on it
-    adj = adj + sp.identity(n_vertices, format="csr")
-    walk = sp.diags(1.0 / np.asarray(adj.sum(axis=1)).ravel()) @ adj
-    w = np.zeros((n_vertices, 16))
-    w[np.arange(n_vertices), one_hot] = 1.0
-    for _ in range(iterations):
-        w = walk @ w
-    return np.asarray(w, dtype=np.float64)
+    w = np.zeros((n, 16))
+    w[np.arange(n), _one_hot_bones(vertex_capsule)] = 1.0
+    blurred = kernel @ w
+    return np.asarray(blurred / blurred.sum(axis=1, keepdims=True), dtype=np.float64)
 
 
 def _top_influences(w: FloatArray) -> tuple[IntArray, FloatArray]:
@@ -357,11 +394,10 @@ def _right_geometry(hand_length_m: float, hand_breadth_m: float) -> _RightGeomet
     normals = g / np.linalg.norm(g, axis=1, keepdims=True)
     bones = _bind_bones(hand)
     vertex_capsule = np.argmin(caps.distances(verts, cutoff), axis=1).astype(np.int64)
-    one_hot = _one_hot_bones(vertex_capsule)
-    edge = float(np.linalg.norm(verts[faces[:, 0]] - verts[faces[:, 1]], axis=1).mean())
-    # A random walk of n steps of length ~edge spreads about edge * sqrt(n / 2) per axis.
-    iterations = max(1, round(2.0 * (SKIN_BLEND_FRACTION * hand_length_m / edge) ** 2))
-    joints, weights = _top_influences(_diffused_weights(faces, len(verts), one_hot, iterations))
+    sigma = SKIN_BLEND_FRACTION * hand_length_m
+    joints, weights = _top_influences(
+        _blurred_weights(verts, normals, vertex_capsule, sigma, pitch)
+    )
     for a in (verts, faces, normals, joints, weights, vertex_capsule, bones):
         a.setflags(write=False)
     return _RightGeometry(verts, faces, normals, joints, weights, vertex_capsule, bones)
