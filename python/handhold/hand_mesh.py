@@ -87,8 +87,8 @@ IntArray = npt.NDArray[np.int64]
 # Parameters (one place; lengths as fractions of the hand's own size)
 # --------------------------------------------------------------------------------------
 
-GRID_PITCH_FRACTION: Final = 1.0 / 85.0
-"""Marching-cubes grid pitch / hand length: 2.1 mm for a 180 mm hand, ~22k triangles."""
+GRID_PITCH_FRACTION: Final = 1.0 / 78.0
+"""Marching-cubes grid pitch / hand length: 2.3 mm for a 180 mm hand, ~19k triangles."""
 PALM_BLEND_FRACTION: Final = 0.10
 """Smooth-union width within the palm / hand breadth: fills the grooves between the
 metacarpal capsules (about 8 mm, adding at most 2 mm)."""

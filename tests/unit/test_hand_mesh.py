@@ -159,7 +159,7 @@ def test_posed_mesh_lies_on_the_posed_capsules(name: str) -> None:
     ]
     rest = _part_error(mesh, BIND_POSTURE, None)
     # At rest the smooth union only adds material, at most ~4.5 % of the breadth (4 mm).
-    assert rest.min() > -1e-4 and rest.max() < 0.045 * hb
+    assert rest.min() > -2.5e-4 and rest.max() < 0.045 * hb  # -: marching cubes, 0.25 mm
     rigid = mesh.weights[:, 0] > 0.95
     for posture, wrist in cases:
         err = _part_error(mesh, posture, wrist)
