@@ -234,3 +234,34 @@ def test_cli_grasp_writes_skinned_glb_and_capsule_debug_png(tmp_path: Path) -> N
     assert Image.open(io.BytesIO((tmp_path / "c.png").read_bytes())).size[0] == 3 * 640
     issues = _validate(tmp_path / "g.glb")
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"positions": np.zeros((3, 2))}, "tri: positions must be finite \\(n, 3\\)"),
+        ({"triangles": np.array([[0, 1, 3]])}, "tri: triangle indices must be in \\[0, 3\\)"),
+        ({"joints": np.zeros((3, 4), int)}, "tri: give both joints and weights, or neither"),
+        (
+            {"joints": np.zeros((3, 4), int), "weights": np.full((3, 4), 0.3)},
+            "tri: weights must be non-negative and sum to 1",
+        ),
+    ],
+)
+def test_glb_builder_refuses_bad_meshes(kwargs: dict[str, object], message: str) -> None:
+    from handhold.gltf import GlbBuilder, Material
+
+    args: dict[str, object] = {
+        "positions": np.eye(3),
+        "triangles": np.array([[0, 1, 2]]),
+        **kwargs,
+    }
+    with pytest.raises(ValueError, match=message):
+        GlbBuilder().add_mesh("tri", material=Material("m"), **args)  # type: ignore[arg-type]
+
+
+def test_glb_builder_refuses_a_non_rigid_node() -> None:
+    from handhold.gltf import GlbBuilder
+
+    with pytest.raises(ValueError, match="a node transform must be a finite rigid 4x4 matrix"):
+        GlbBuilder().add_node("n", matrix=np.diag([2.0, 1.0, 1.0, 1.0]))
