@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from handhold._io import atomic_write_bytes
 from handhold.grasp import GraspResult
-from handhold.hand import HandModel
+from handhold.hand import HandModel, forward_kinematics
 from handhold.hand_mesh import CAPSULE_NAMES, HandMesh
 from handhold.render import BACKGROUND_RGB, BODY_RGB, View, render_array
 
@@ -61,6 +61,8 @@ GRASP_VIEWS: Final[tuple[tuple[str, tuple[float, float, float]], ...]] = (
     ("fingertips", (1.0, 0.3, -0.45)),
 )
 _VIEW_NAMES: Final = tuple(name for name, _ in GRASP_VIEWS)
+#: A hand whose capsules are farther than this from a result's is not the result's hand.
+_SAME_HAND_TOLERANCE_M: Final = 1e-6
 #: The palm and thenar show contact only on faces within this angle of the palm's normal.
 _PALMAR_CONE_DEG: Final = 60.0
 #: Frame the hand and the held part closer than this many hand lengths from the wrist.
@@ -123,6 +125,24 @@ def _vertex_rgb(mesh: HandMesh, result: GraspResult) -> FloatArray:
     return rgb
 
 
+def _check_same_hand(result: GraspResult, hand: HandModel) -> None:
+    """ValueError unless ``hand`` in the result's posture puts its capsules where the
+    search put them (a grasp found for another hand size or side)."""
+    caps = forward_kinematics(hand, result.posture, result.wrist_in_object)
+    by_name = {s.name: s for s in result.segments}
+    for name, a, b, _ in caps:
+        s = by_name.get(name)
+        if s is None:
+            continue
+        off = max(float(np.linalg.norm(a - s.start)), float(np.linalg.norm(b - s.end)))
+        if off > _SAME_HAND_TOLERANCE_M:
+            raise ValueError(
+                f"the hand ({hand.side}, {hand.hand_length_m * 1e3:.0f} x "
+                f"{hand.hand_breadth_m * 1e3:.0f} mm) is not the one this grasp was found "
+                f"for: its {name} is {off * 1e3:.1f} mm from the result's; pass the grasp's hand"
+            )
+
+
 def posed_hand(
     result: GraspResult, hand: HandModel | None = None, *, capsules: bool = False
 ) -> tuple[FloatArray, IntArray, FloatArray]:
@@ -162,6 +182,7 @@ def posed_hand(
         return np.vstack(parts_v), np.vstack(parts_f).astype(np.int64), np.vstack(parts_rgb)
     if hand is None:
         raise ValueError("the hand mesh needs the HandModel of the grasp: pass hand=")
+    _check_same_hand(result, hand)
     mesh = HandMesh.from_model(hand)
     verts = mesh.pose(result.posture, result.wrist_in_object)
     rgb = _vertex_rgb(mesh, result)[mesh.faces[:, 0]]
@@ -648,6 +669,7 @@ def grasp_glb(
         return export_glb(path, sv, sf, face_rgb=rgb)
     if hand is None:
         raise ValueError("the skinned hand needs the HandModel of the grasp: pass hand=")
+    _check_same_hand(result, hand)
     from handhold.gltf import GlbBuilder, Material
 
     v = np.asarray(vertices, dtype=np.float64)

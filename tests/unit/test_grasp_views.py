@@ -146,7 +146,12 @@ def test_png_capsule_debug_view_and_errors(tmp_path: Path) -> None:
         grasp_png(tmp_path / "x.png", result, bar.vertices, bar.faces)
     with pytest.raises(ValueError, match="unknown view 'top'; choose from thumb side"):
         grasp_png(tmp_path / "x.png", result, bar.vertices, bar.faces, hand=hand, views=("top",))
-    assert not (tmp_path / "x.png").exists()
+    other = HandModel.preset("p95-male", side="left")
+    with pytest.raises(ValueError, match=r"the hand \(left, 210 x 96 mm\) is not the one this"):
+        grasp_glb(tmp_path / "x.glb", result, bar.vertices, bar.faces, hand=other)
+    with pytest.raises(ValueError, match="is not the one this grasp was found for"):
+        grasp_png(tmp_path / "x.png", result, bar.vertices, bar.faces, hand=_grasp("right")[0])
+    assert not (tmp_path / "x.png").exists() and not (tmp_path / "x.glb").exists()
 
 
 def test_contact_sheet_grid_and_errors(tmp_path: Path) -> None:
