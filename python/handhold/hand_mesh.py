@@ -11,7 +11,7 @@ Surface
 The signed distance of a smooth union of the capsules (negative inside), meshed by
 marching cubes (scikit-image) on a grid whose pitch is a fixed fraction of the hand length
 (so every hand size gets about the same number of triangles), then each vertex moved onto
-the exact zero level by Newton steps. The union is smooth where a person's skin is: within
+the exact zero level by a Newton step. The union is smooth where a person's skin is: within
 the palm (the metacarpal capsules, which leave grooves on their own), along each digit (the
 joint creases) and between each digit and the palm (the webs, the thenar eminence); two
 different digits are joined by a hard minimum, so fingers that lie close stay separate
@@ -111,11 +111,12 @@ neighbours on the skin (as across the crease where two fingers' bases meet)."""
 MAX_INFLUENCES: Final = 4
 """Bones per vertex (glTF ``JOINTS_0`` / ``WEIGHTS_0`` hold four)."""
 NEWTON_STEPS: Final = 1
-"""Newton steps that move each marching-cubes vertex onto the exact zero level."""
+"""Newton steps that move each marching-cubes vertex onto the exact zero level (one
+leaves it within 0.25 mm of it)."""
 _GRID_MARGIN_CELLS: Final = 3
 """Empty cells around the hand so marching cubes closes the surface."""
 _GRADIENT_STEP_FRACTION: Final = 1e-3
-"""Central-difference step of the SDF gradient / grid pitch."""
+"""Forward-difference step of the SDF gradient / grid pitch."""
 
 BIND_SPREAD_DEG: Final = (0.0, 10.0, 0.0, -8.0, -16.0)
 """Abduction of each digit in the bind posture (degrees; thumb, index..little). Straight
@@ -451,7 +452,7 @@ class HandMesh:
 
     @classmethod
     def from_model(cls, hand: HandModel) -> HandMesh:
-        """Mesh and rig ``hand`` (about 0.3 s the first time for a size, then cached).
+        """Mesh and rig ``hand`` (about 0.4 s of CPU the first time for a size, then cached).
 
         A left hand is the right hand's mesh mirrored in the x-z plane (faces re-wound to
         stay outward), with the bone frames conjugated by the mirror, as in
