@@ -39,6 +39,18 @@ def grasp(
     obstacle: Sdf | None = None,
 ) -> dict[str, Any]: ...
 
+def grasp_many(
+    requests: list[
+        tuple[
+            dict[str, Any],
+            npt.NDArray[np.float64],
+            npt.NDArray[np.float64],
+            dict[str, Any],
+            Sdf | None,
+        ]
+    ],
+) -> list[dict[str, Any] | str]: ...
+
 class Sdf:
     def __init__(
         self, origin: list[float], pitch: float, values: npt.NDArray[np.float32]

@@ -18,6 +18,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -26,17 +27,22 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
-from handhold.hand import DIGITS, HandModel, Posture
+from handhold.hand import DIGITS, SEGMENT_NAMES, HandModel, Posture
 from handhold.shape import ShapeAnalysis
 
 __all__ = [
+    "GRASP_TYPES",
+    "DigitRealism",
     "GraspParams",
     "GraspRegion",
+    "GraspRequest",
     "GraspResult",
     "MeshQuality",
     "ObjectSdf",
+    "RealismScore",
     "SegmentState",
     "grasp",
+    "grasp_many",
     "hand_capsules",
     "measure_against_mesh",
 ]
@@ -139,8 +145,15 @@ class GraspRegion:
 
 
 def _as_range(name: str, v: ValueOrRange) -> tuple[float, float]:
-    lo, hi = (v, v) if isinstance(v, int | float) else v
-    lo, hi = float(lo), float(hi)
+    if isinstance(v, bool):
+        raise ValueError(f"GraspParams.{name} must be a number or a (lo, hi) range, got {v!r}")
+    try:
+        lo, hi = (v, v) if isinstance(v, int | float) else v
+        lo, hi = float(lo), float(hi)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(
+            f"GraspParams.{name} must be a number or a (lo, hi) range, got {v!r}"
+        ) from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
         raise ValueError(
             f"GraspParams.{name} must be a finite value or a range (lo <= hi), got {v!r}"
@@ -148,33 +161,67 @@ def _as_range(name: str, v: ValueOrRange) -> tuple[float, float]:
     return lo, hi
 
 
+def _within(name: str, v: ValueOrRange, lo: float, hi: float, unit: str) -> tuple[float, float]:
+    r = _as_range(name, v)
+    if r[0] < lo or r[1] > hi:
+        raise ValueError(f"GraspParams.{name} must lie in [{lo:g}, {hi:g}] {unit}, got {v!r}")
+    return r
+
+
+#: Grasp types (Feix et al., *The GRASP Taxonomy of Human Grasp Types*, 2016): ``power``
+#: (medium wrap: the tube in the palm, the thumb opposing), ``hook`` (the tube across the
+#: proximal phalanges, thumb free: mug and bag handles), ``pinch`` (palmar pinch: thumb and
+#: index pads on a thin part) and ``auto`` (pinch below 3 mm radius, else power or hook,
+#: whichever fits the room round the tube and scores better).
+GRASP_TYPES: tuple[str, ...] = ("auto", "power", "hook", "pinch")
+GraspType = Literal["auto", "power", "hook", "pinch"]
+#: Bounds that keep the search meaningful (a spread of 100 rad or a roll of 1e300 is a
+#: typing slip, not a grasp).
+SPREAD_BOUNDS_RAD = (0.0, math.pi / 6)
+ROLL_BOUNDS_RAD = (-2 * math.pi, 2 * math.pi)
+TILT_BOUNDS_RAD = (-math.pi / 2, math.pi / 2)
+TOLERANCE_MAX_M = 0.02
+MAX_POSTURES_LIMIT = 100_000
+
+
 @dataclass(frozen=True)
 class GraspParams:
-    """Every grasp parameter of the paper, each a fixed value or a ``(lo, hi)`` range.
+    """Every grasp parameter of the paper, each a fixed value or a ``(lo, hi)`` range,
+    plus where the tube sits in the hand and the grasp type.
 
     Attributes
     ----------
     wrist_position : float or (float, float), default (0.3, 0.7)
-        Where the palm meets the region, as a fraction of its length (0 first section).
+        Where the hand meets the region, as a fraction of its length (0 first section).
     wrist_roll_rad : float or (float, float), default (-pi, pi)
-        Rotation of the hand around the tube axis. 0 puts the back of the hand towards the
-        object's +Y (towards +Z for a vertical tube), or, when :func:`grasp` is given the
-        whole object, away from the object's centre (the palm facing the object).
+        Rotation of the hand around the tube axis, within +-2 pi. When :func:`grasp` is
+        given the whole object, 0 points the fingers towards the object's centre, so they
+        enter the opening between a handle and the body; without it, 0 puts the back of
+        the hand towards +Y (towards +Z for a vertical tube).
     wrist_tilt_rad : float or (float, float), default 0
-        Tilt of the hand's flexion axis away from the tube axis.
+        Tilt of the hand's flexion axis away from the tube axis, within +-pi/2.
+    depth : float or (float, float) or None, default None
+        Where the tube sits in the hand: 0 deep in the palm (power grasp), 1 across the
+        proximal phalanges (hook grasp). None: the grasp type's range (power 0-0.3,
+        hook 0.7-1).
+    grasp_type : {'auto', 'power', 'hook', 'pinch'}, default 'auto'
+        See :data:`GRASP_TYPES`.
     touch_tolerance_m : float, default 0.002
-        How far a segment may sink into the tube (the paper's ε).
+        How far a segment may sink into the tube (the paper's epsilon), at most 2 cm.
     thumb : {'closed', 'side'}, default 'closed'
         Closed: the thumb wraps the tube opposite the fingers. Side: it lies along it.
-    spread_rad : float or (float, float), default 5°
-        Angle between neighbouring fingers (the middle finger is the reference).
-    fingers : tuple of str, default all five
-        Digits that take part, from thumb, index, middle, ring, little.
+    spread_rad : float or (float, float), default 5 deg
+        Angle between neighbouring fingers (the middle finger is the reference), 0-30 deg.
+    fingers : 'auto' or tuple of str, default 'auto'
+        'auto': the fingers whose planes meet the region and that have room take part,
+        the others curl freely beside or below. A tuple of digits (thumb, index, middle,
+        ring, little): these must touch the region.
     max_postures : int, default 64
-        Wrist poses tried at most.
+        Wrist poses tried at most (1 to 100,000).
     seed : int, default 0
-        0 tries the centre of every range first; another seed explores in another
-        (reproducible) order, so repeated grasps differ.
+        0 tries the centre of every range first and returns the best-scoring grasp;
+        another seed explores in another (reproducible) order and returns one of the
+        good ones, so repeated grasps differ.
     """
 
     wrist_position: ValueOrRange = (0.3, 0.7)
@@ -183,37 +230,54 @@ class GraspParams:
     touch_tolerance_m: float = DEFAULT_TOUCH_TOLERANCE_M
     thumb: ThumbMode = "closed"
     spread_rad: ValueOrRange = DEFAULT_SPREAD_RAD
-    fingers: tuple[str, ...] = DIGITS
+    fingers: tuple[str, ...] | Literal["auto"] = "auto"
     max_postures: int = DEFAULT_MAX_POSTURES
     seed: int = 0
+    depth: ValueOrRange | None = None
+    grasp_type: GraspType = "auto"
 
     def __post_init__(self) -> None:
-        pos = _as_range("wrist_position", self.wrist_position)
-        if pos[0] < 0 or pos[1] > 1:
+        _within("wrist_position", self.wrist_position, 0.0, 1.0, "(fraction of the region)")
+        _within("wrist_roll_rad", self.wrist_roll_rad, *ROLL_BOUNDS_RAD, "rad")
+        _within("wrist_tilt_rad", self.wrist_tilt_rad, *TILT_BOUNDS_RAD, "rad")
+        _within("spread_rad", self.spread_rad, *SPREAD_BOUNDS_RAD, "rad")
+        if self.depth is not None:
+            _within("depth", self.depth, 0.0, 1.0, "(0 palm, 1 proximal phalanges)")
+        tol = self.touch_tolerance_m
+        if isinstance(tol, bool) or not isinstance(tol, int | float):
+            raise ValueError(f"GraspParams.touch_tolerance_m must be a number, got {tol!r}")
+        if not (math.isfinite(tol) and 0 < tol <= TOLERANCE_MAX_M):
             raise ValueError(
-                f"GraspParams.wrist_position must lie in [0, 1], got {self.wrist_position!r}"
-            )
-        _as_range("wrist_roll_rad", self.wrist_roll_rad)
-        _as_range("wrist_tilt_rad", self.wrist_tilt_rad)
-        _as_range("spread_rad", self.spread_rad)
-        if not (math.isfinite(self.touch_tolerance_m) and self.touch_tolerance_m > 0):
-            raise ValueError(
-                f"GraspParams.touch_tolerance_m must be positive, got {self.touch_tolerance_m!r}"
+                f"GraspParams.touch_tolerance_m must be in (0, {TOLERANCE_MAX_M}] m, got {tol!r}"
             )
         if self.thumb not in ("closed", "side"):
             raise ValueError(f"GraspParams.thumb must be 'closed' or 'side', got {self.thumb!r}")
-        unknown = [f for f in self.fingers if f not in DIGITS]
-        if unknown or not self.fingers:
+        if self.grasp_type not in GRASP_TYPES:
             raise ValueError(
-                f"GraspParams.fingers must name at least one of {', '.join(DIGITS)}; "
-                f"got {self.fingers!r}"
+                f"GraspParams.grasp_type must be one of {', '.join(GRASP_TYPES)}, "
+                f"got {self.grasp_type!r}"
             )
-        if not (isinstance(self.max_postures, int) and self.max_postures >= 1):
-            raise ValueError(
-                f"GraspParams.max_postures must be a positive integer, got {self.max_postures!r}"
-            )
-        if not (isinstance(self.seed, int) and self.seed >= 0):
-            raise ValueError(f"GraspParams.seed must be a non-negative integer, got {self.seed!r}")
+        if self.fingers != "auto":
+            fingers = tuple(self.fingers) if isinstance(self.fingers, list | tuple) else ()
+            unknown = [f for f in fingers if f not in DIGITS]
+            if unknown or not fingers or len(set(fingers)) != len(fingers):
+                raise ValueError(
+                    "GraspParams.fingers must be 'auto' or name each of some of "
+                    f"{', '.join(DIGITS)} once; got {self.fingers!r}"
+                )
+            object.__setattr__(self, "fingers", fingers)
+        for name, bound in (("max_postures", MAX_POSTURES_LIMIT), ("seed", 2**64 - 1)):
+            v = getattr(self, name)
+            low = 1 if name == "max_postures" else 0
+            if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= bound:
+                raise ValueError(
+                    f"GraspParams.{name} must be an integer from {low} to {bound}, got {v!r}"
+                )
+
+    @property
+    def selected(self) -> tuple[str, ...]:
+        """The digits that may take part, in digit order."""
+        return DIGITS if self.fingers == "auto" else tuple(d for d in DIGITS if d in self.fingers)
 
     def _core(self) -> dict[str, Any]:
         return {
@@ -221,9 +285,12 @@ class GraspParams:
             "roll": _as_range("wrist_roll_rad", self.wrist_roll_rad),
             "tilt": _as_range("wrist_tilt_rad", self.wrist_tilt_rad),
             "spread": _as_range("spread_rad", self.spread_rad),
-            "tolerance": float(self.touch_tolerance_m),
+            "depth": None if self.depth is None else _as_range("depth", self.depth),
+            "tolerance_m": float(self.touch_tolerance_m),
             "thumb": self.thumb,
-            "digits": [d in self.fingers for d in DIGITS],
+            "grasp_type": self.grasp_type,
+            "digits": [d in self.selected for d in DIGITS],
+            "auto_fingers": self.fingers == "auto",
             "max_postures": int(self.max_postures),
             "seed": int(self.seed),
         }
@@ -231,7 +298,8 @@ class GraspParams:
 
 @dataclass(frozen=True)
 class SegmentState:
-    """A capsule of the posed hand against the region: the paper's three cases."""
+    """A capsule of the posed hand: the paper's three cases against the region and the
+    object, and whether its touch is with the region itself."""
 
     name: str
     state: Literal["outside", "touching", "inside"]
@@ -239,29 +307,74 @@ class SegmentState:
     start: tuple[float, float, float]
     end: tuple[float, float, float]
     radius_m: float
+    on_region: bool = False
 
 
-_SEGMENT_NAMES = {0: ("metacarpal", "proximal", "distal")}
-_FINGER_SEGMENTS = ("proximal", "middle", "distal")
+@dataclass(frozen=True)
+class DigitRealism:
+    """Realism measures of one digit of a grasp.
+
+    Attributes
+    ----------
+    takes_part : bool
+        Selected and (with ``fingers='auto'``) fitting the region.
+    touches_region : bool
+        Some segment touches the grasp region (not merely another part of the object).
+    winding_rad : float
+        Angle the digit winds round the local tube axis, from its base joint (MCP, thumb
+        CMC) to its tip, in the plane across the axis (:func:`handhold.realism.winding_rad`).
+    ceiling_rad : float
+        The physical ceiling L / (R + r): digit length over tube radius plus mean digit
+        radius.
+    """
+
+    takes_part: bool
+    touches_region: bool
+    winding_rad: float
+    ceiling_rad: float
+
+    @property
+    def winding_fraction(self) -> float:
+        """``winding_rad / ceiling_rad``."""
+        return self.winding_rad / self.ceiling_rad if self.ceiling_rad > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class RealismScore:
+    """How much a grasp looks like a person's, each term in [0, 1].
+
+    ``total = 0.35 winding + 0.25 contacts + 0.15 thumb + 0.15 joints + 0.10 wrist``:
+    winding is the mean over the taking-part fingers of winding / (0.85 ceiling), capped
+    at 1; contacts the fraction of taking-part digits touching the region; thumb its
+    opposition (power: the angle round the axis from the palm to the thumb tip over
+    135 deg; pinch: from the index tip over 180 deg), 0.5 for a hook's free thumb; joints
+    1 - mean(((angle - mid) / half range)^4) over the flexion joints (comfort: away from
+    the limits); wrist the mean of 1 - (tilt / 90 deg)^2 and 1 - (2 |position - 0.5|)^2.
+    """
+
+    total: float
+    winding: float
+    contacts: float
+    thumb: float
+    joints: float
+    wrist: float
 
 
 def _segment_name(digit: int, k: int) -> str:
-    if digit < 0:
-        return f"palm.{k}"
-    names = _SEGMENT_NAMES.get(digit, _FINGER_SEGMENTS)
-    return f"{DIGITS[digit]}.{names[k]}"
+    return f"palm.{k}" if digit < 0 else SEGMENT_NAMES[3 * digit + k]
 
 
 _REASONS = {
     "empty_region": "the region has no capsule",
     "off_region": "the {digit}'s finger plane does not meet the region (it lies beyond its ends)",
     "never_touched": "the {digit} closed to its joint limits without touching the tube",
-    "hit_palm": "the {digit} curled into the palm before touching: the tube is too thin to grasp",
     "hit_object": "the {digit} met another part of the object before touching the tube",
     "starts_inside": "the {digit} is inside the tube before it closes",
     "thumb_not_parallel": "the thumb could not lie along the tube",
-    "no_wrap": "the contacts do not surround the tube: it is too thick to wrap",
-    "penetration": "a fixed digit or the palm would be inside the tube",
+    "thumb_not_opposed": "the thumb does not reach round the far side of the tube",
+    "no_wrap": "the fingers do not wind round the tube: it is too thick, or the hand has no "
+    "room round it",
+    "penetration": "the palm, a curled finger or the thumb would be inside the tube or object",
 }
 
 
@@ -273,7 +386,7 @@ class GraspResult:
     ----------
     success : bool
     wrist_in_object : (4, 4) float64
-        The hand frame in object space (the last pose tried when it failed).
+        The hand frame in object space (the first pose tried when it failed).
     posture : Posture
     segments : tuple of SegmentState
         Palm capsules, then thumb, index, middle, ring, little (3 each).
@@ -283,9 +396,20 @@ class GraspResult:
     reason : str or None
         Why it failed (the most common reason over the poses tried), else None.
     wrap_rad : float
-        Angle over which the contacts surround the tube.
+        Angle over which the region contacts surround the tube.
     wrist_params : dict
-        The wrist position, roll, tilt and spread of the returned pose.
+        The wrist position, roll, tilt, spread and depth of the returned pose.
+    grasp_type : str
+        The type of the returned grasp (power, hook or pinch).
+    digits : dict of str to DigitRealism
+        Winding, ceiling and region contact of each digit.
+    thumb_opposition_rad : float
+        Angle round the tube axis from the palm (pinch: the index tip) to the thumb tip.
+    thumb_opposes : bool
+    score : RealismScore or None
+        The realism score of a successful grasp.
+    accepted : int
+        Accepted wrist poses the result was chosen from.
     """
 
     success: bool
@@ -297,27 +421,52 @@ class GraspResult:
     reason: str | None
     wrap_rad: float
     wrist_params: dict[str, float] = field(default_factory=dict)
+    grasp_type: str = "power"
+    digits: dict[str, DigitRealism] = field(default_factory=dict)
+    thumb_opposition_rad: float = 0.0
+    thumb_opposes: bool = False
+    score: RealismScore | None = None
+    accepted: int = 0
 
     @property
     def touching(self) -> tuple[str, ...]:
-        """Digits with at least one touching segment, in digit order."""
+        """Digits with at least one touching segment (region or object), in digit order."""
         names = {s.name.split(".")[0] for s in self.segments if s.state == "touching"}
         return tuple(d for d in DIGITS if d in names)
 
+    @property
+    def region_contacts(self) -> tuple[str, ...]:
+        """Digits touching the grasp region itself, in digit order."""
+        return tuple(d for d in DIGITS if d in self.digits and self.digits[d].touches_region)
+
+    def winding_deg(self) -> dict[str, float]:
+        """Winding angle of each taking-part finger, in degrees (for tables)."""
+        return {
+            d: math.degrees(r.winding_rad)
+            for d, r in self.digits.items()
+            if d != "thumb" and r.takes_part
+        }
+
     def to_json(self) -> dict[str, Any]:
-        """A JSON-ready dict (format ``handhold.grasp``, version 1)."""
+        """A JSON-ready dict (format ``handhold.grasp``, version 2)."""
         return {
             "format": "handhold.grasp",
-            "version": 1,
+            "version": 2,
             "success": self.success,
             "reason": self.reason,
+            "grasp_type": self.grasp_type,
             "wrist_in_object": self.wrist_in_object.tolist(),
             "posture": json.loads(self.posture.to_json()),
             "segments": [s.__dict__ for s in self.segments],
             "postures_tried": self.postures_tried,
+            "accepted": self.accepted,
             "seconds": self.seconds,
             "wrap_rad": self.wrap_rad,
             "wrist_params": self.wrist_params,
+            "digits": {d: r.__dict__ for d, r in self.digits.items()},
+            "thumb_opposition_rad": self.thumb_opposition_rad,
+            "thumb_opposes": self.thumb_opposes,
+            "score": None if self.score is None else self.score.__dict__,
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -407,6 +556,69 @@ class ObjectSdf:
         }
 
 
+def _core_params(
+    params: GraspParams, region: GraspRegion, obstacle: ObjectSdf | None
+) -> dict[str, Any]:
+    core = params._core()
+    if obstacle is not None and obstacle.centre is not None:
+        # Roll 0 then points the fingers at the object's centre: through the opening
+        # between a handle and the body, as a hand takes a mug by its handle.
+        mid = region.segments[len(region.segments) // 2].mean(axis=0)
+        core["toward"] = [float(x) for x in obstacle.centre - mid]
+    return core
+
+
+def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
+    wrist = np.eye(4)
+    wrist[:3, :3] = np.asarray(raw["wrist_rotation"])
+    wrist[:3, 3] = np.asarray(raw["wrist_origin"])
+    segments = tuple(
+        SegmentState(
+            name=_segment_name(int(d), int(k)),
+            state=state,
+            clearance_m=float(c),
+            start=tuple(float(x) for x in a),  # type: ignore[arg-type]
+            end=tuple(float(x) for x in b),  # type: ignore[arg-type]
+            radius_m=float(r),
+            on_region=bool(on),
+        )
+        for d, k, state, on, c, a, b, r in raw["segments"]
+    )
+    reason = None
+    if raw["failure"] is not None and not raw["success"]:
+        code, digit = raw["failure"]
+        reason = _REASONS[code].format(digit=DIGITS[digit] if digit >= 0 else "")
+    w = raw["wrist_params"]
+    digits = {
+        name: DigitRealism(bool(p), bool(t), float(wd), float(c))
+        for name, (p, t, wd, c) in zip(DIGITS, raw["digits"], strict=True)
+    }
+    success = bool(raw["success"])
+    return GraspResult(
+        success=success,
+        wrist_in_object=wrist,
+        posture=Posture(angles=np.asarray(raw["angles"], dtype=np.float64)),
+        segments=segments,
+        postures_tried=int(raw["postures_tried"]),
+        seconds=seconds,
+        reason=reason,
+        wrap_rad=float(raw["wrap"]),
+        wrist_params={
+            "position": w[0],
+            "roll_rad": w[1],
+            "tilt_rad": w[2],
+            "spread_rad": w[3],
+            "depth": w[4],
+        },
+        grasp_type=str(raw["grasp_type"]),
+        digits=digits,
+        thumb_opposition_rad=float(raw["thumb_opposition"]),
+        thumb_opposes=bool(raw["thumb_opposes"]),
+        score=RealismScore(*(float(x) for x in raw["score"])) if success else None,
+        accepted=int(raw["accepted"]),
+    )
+
+
 def grasp(
     region: GraspRegion,
     hand: HandModel,
@@ -422,75 +634,86 @@ def grasp(
     hand : HandModel
     params : GraspParams, optional
     obstacle : ObjectSdf, optional
-        The whole object: fingers stop when they meet any part of it, and no capsule may
-        sink into it deeper than the tolerance plus one grid pitch. Without it only the
-        region is tested (the paper's method).
+        The whole object: fingers stop when they meet any part of it (it stops them, it
+        does not make a grasp), no capsule may sink into it deeper than the tolerance
+        plus one grid pitch, and roll 0 points the fingers at its centre. Without it only
+        the region is tested (the paper's method).
 
     Returns
     -------
     GraspResult
         ``success`` False with a ``reason`` when no posture within ``max_postures``
-        satisfies every constraint.
+        satisfies every constraint; otherwise the best-scoring accepted posture (with a
+        non-zero seed, one of the good ones).
 
     Examples
     --------
-    >>> import numpy as np
     >>> from handhold.hand import HandModel
     >>> bar = GraspRegion.from_polyline([[0, 0, -0.1], [0, 0, 0.1]], [0.015, 0.015])
     >>> r = grasp(bar, HandModel.preset("p50-male"))
-    >>> r.success, r.touching
-    (True, ('thumb', 'index', 'middle', 'ring', 'little'))
+    >>> r.success, r.grasp_type, r.region_contacts
+    (True, 'power', ('thumb', 'index', 'middle', 'ring', 'little'))
     """
     from handhold import _core
 
     params = params or GraspParams()
-    arrays = dict(hand.to_arrays())
-    core_params = params._core()
-    if obstacle is not None and obstacle.centre is not None:
-        # Roll 0 then puts the back of the hand away from the object's centre: the palm
-        # faces the object and the fingers wrap between the tube and the body, as a hand
-        # takes a mug by its handle.
-        mid = region.segments[len(region.segments) // 2].mean(axis=0)
-        core_params["up"] = [float(x) for x in mid - obstacle.centre]
     t0 = time.perf_counter()
     raw = _core.grasp(
-        arrays,
+        dict(hand.to_arrays()),
         region.segments,
         region.radii,
-        params._core(),
+        _core_params(params, region, obstacle),
         None if obstacle is None else obstacle._handle,
     )
-    seconds = time.perf_counter() - t0
-    wrist = np.eye(4)
-    wrist[:3, :3] = np.asarray(raw["wrist_rotation"])
-    wrist[:3, 3] = np.asarray(raw["wrist_origin"])
-    segments = tuple(
-        SegmentState(
-            name=_segment_name(int(d), int(k)),
-            state=state,
-            clearance_m=float(c),
-            start=tuple(float(x) for x in a),  # type: ignore[arg-type]
-            end=tuple(float(x) for x in b),  # type: ignore[arg-type]
-            radius_m=float(r),
+    return _result(raw, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class GraspRequest:
+    """One grasp of a batch: a region, a hand, parameters and optionally the object."""
+
+    region: GraspRegion
+    hand: HandModel
+    params: GraspParams = field(default_factory=lambda: GraspParams())
+    obstacle: ObjectSdf | None = None
+
+
+def grasp_many(requests: Sequence[GraspRequest]) -> list[GraspResult]:
+    """Run many searches at once in the Rust core on all cores.
+
+    The results are the same as calling :func:`grasp` on each request, in order; each
+    result's ``seconds`` is the batch's wall time divided by its size.
+
+    Raises
+    ------
+    ValueError
+        If a request is refused by the core (its index and the reason are given).
+    """
+    from handhold import _core
+
+    arrays: dict[int, dict[str, Any]] = {}
+    batch = []
+    for r in requests:
+        if id(r.hand) not in arrays:
+            arrays[id(r.hand)] = dict(r.hand.to_arrays())
+        batch.append(
+            (
+                arrays[id(r.hand)],
+                r.region.segments,
+                r.region.radii,
+                _core_params(r.params, r.region, r.obstacle),
+                None if r.obstacle is None else r.obstacle._handle,
+            )
         )
-        for d, k, state, c, a, b, r in raw["segments"]
-    )
-    reason = None
-    if raw["failure"] is not None and not raw["success"]:
-        code, digit = raw["failure"]
-        reason = _REASONS[code].format(digit=DIGITS[digit] if digit >= 0 else "")
-    w = raw["wrist_params"]
-    return GraspResult(
-        success=bool(raw["success"]),
-        wrist_in_object=wrist,
-        posture=Posture(angles=np.asarray(raw["angles"], dtype=np.float64)),
-        segments=segments,
-        postures_tried=int(raw["postures_tried"]),
-        seconds=seconds,
-        reason=reason,
-        wrap_rad=float(raw["wrap"]),
-        wrist_params={"position": w[0], "roll_rad": w[1], "tilt_rad": w[2], "spread_rad": w[3]},
-    )
+    t0 = time.perf_counter()
+    raws = _core.grasp_many(batch)
+    each = (time.perf_counter() - t0) / max(len(batch), 1)
+    out = []
+    for i, raw in enumerate(raws):
+        if isinstance(raw, str):
+            raise ValueError(f"grasp request {i}: {raw}")
+        out.append(_result(raw, each))
+    return out
 
 
 def hand_capsules(result: GraspResult) -> list[tuple[str, FloatArray, FloatArray, float]]:

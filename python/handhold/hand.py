@@ -238,7 +238,7 @@ SANCHO_FINGER_CMC_CENTRES: Final[Mapping[str, tuple[float, float]]] = MappingPro
 
 # Notes §2.3, Sancho-Bru SetBonesThickness() thickness / hand breadth (mean of the two end
 # values), per segment in model order: thumb metacarpal / proximal / distal, fingers
-# proximal / middle / distal phalanx. Capsule radius = ratio x HB / 2.
+# proximal / middle / distal phalanx. Capsule radius = ratio x DEPTH_OVER_BREADTH x HB / 2.
 SANCHO_THICKNESS_RATIOS: Final[Mapping[str, tuple[float, float, float]]] = MappingProxyType(
     {
         "thumb": (0.438, 0.229, 0.212),
@@ -250,6 +250,11 @@ SANCHO_THICKNESS_RATIOS: Final[Mapping[str, tuple[float, float, float]]] = Mappi
 )
 SANCHO_METACARPAL_THICKNESS_FACTOR: Final = 1.2
 """Notes §2.3 (Sancho-Bru): a finger metacarpal is 1.2 x as thick as its proximal phalanx."""
+DEPTH_OVER_BREADTH: Final = 0.9
+"""Notes §2.3: Sancho-Bru's thicknesses are breadths and a digit's dorso-palmar depth is
+smaller; "a capsule radius of about 0.45 x breadth is slightly less conservative". The
+depth is what a finger wrapped round a handle puts between the handle and its neighbour
+or the object's body (a mug's handle opening), so capsule radii are 0.9 x breadth / 2."""
 
 # Notes §2.4 joint ROM table, "AnyBody-derived port (code)" column, in degrees, per digit in
 # angle order (abd, flex1, flex2, flex3) as (lower, upper). Fingers: MCP abduction, MCP
@@ -572,9 +577,10 @@ class HandModel:
 
     @property
     def radii(self) -> FloatArray:
-        """(5, 3) segment capsule radii (m): Sancho-Bru ratio x hand breadth / 2 (§2.3)."""
+        """(5, 3) segment capsule radii (m): Sancho-Bru ratio x 0.9 x hand breadth / 2 (§2.3,
+        :data:`DEPTH_OVER_BREADTH`)."""
         ratios = np.array([SANCHO_THICKNESS_RATIOS[d] for d in DIGITS])
-        return ratios * self.hand_breadth_m / 2.0
+        return ratios * DEPTH_OVER_BREADTH * self.hand_breadth_m / 2.0
 
     @property
     def lower(self) -> FloatArray:
@@ -607,7 +613,7 @@ class HandModel:
             segments[k, 0] = (_AXIAL_TO_X * axial * hl, radio_ulnar * hb, 0.0)
             segments[k, 1] = mcp[1 + k]
             pp_ratio = SANCHO_THICKNESS_RATIOS[f][0]
-            radii[k] = SANCHO_METACARPAL_THICKNESS_FACTOR * pp_ratio * hb / 2.0
+            radii[k] = SANCHO_METACARPAL_THICKNESS_FACTOR * pp_ratio * DEPTH_OVER_BREADTH * hb / 2.0
         segments[-1, 0] = mcp[DIGITS.index("index")]
         segments[-1, 1] = mcp[DIGITS.index("little")]
         radii[-1] = radii[len(FINGERS) - 1]

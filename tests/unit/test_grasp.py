@@ -7,8 +7,22 @@ import math
 import numpy as np
 import pytest
 from handhold import Mesh, analyze, synthetic
-from handhold.grasp import GraspParams, GraspRegion, GraspResult, grasp, measure_against_mesh
-from handhold.hand import DIGITS, PRESETS, HandModel
+from handhold.grasp import (
+    GraspParams,
+    GraspRegion,
+    GraspRequest,
+    GraspResult,
+    grasp,
+    grasp_many,
+    measure_against_mesh,
+)
+from handhold.hand import DIGITS, FINGERS, PRESETS, HandModel
+from handhold.realism import (
+    cylinder_wrap_angles,
+    fingertip_path,
+    winding_rad,
+    wrap_model_error_deg,
+)
 
 P50 = HandModel.preset("p50-male")
 
@@ -20,34 +34,82 @@ def bar(radius: float, half_length: float = 0.1) -> GraspRegion:
 
 def _check_valid(r: GraspResult, params: GraspParams, hand: HandModel = P50) -> None:
     assert r.success, r.reason
-    assert set(params.fingers) <= set(r.touching)
+    assert set(params.selected if params.fingers != "auto" else ()) <= set(r.region_contacts)
     assert all(s.state != "inside" for s in r.segments)
     assert r.posture.within_limits(hand, tolerance=1e-9)
     for s in r.segments:
-        if s.state == "touching":
+        if s.state == "touching" and s.on_region:
             assert -params.touch_tolerance_m < s.clearance_m <= 0.0
+
+
+def _bar_winding(r: GraspResult, hand: HandModel, finger: str) -> float:
+    """The numpy reference winding of a finger round the bar's z axis."""
+    return winding_rad(
+        fingertip_path(hand, r.posture, r.wrist_in_object, finger), [0, 0, 0], [0, 0, 1]
+    )
 
 
 @pytest.mark.parametrize("radius", [0.008, 0.012, 0.015, 0.02, 0.025])
 @pytest.mark.parametrize("thumb", ["closed", "side"])
 def test_cylinders_are_grasped(radius: float, thumb: str) -> None:
     params = GraspParams(thumb=thumb)  # type: ignore[arg-type]
-    _check_valid(grasp(bar(radius), P50, params), params)
+    r = grasp(bar(radius), P50, params)
+    _check_valid(r, params)
+    assert r.grasp_type in ("power", "hook")
+    assert len([d for d in FINGERS if r.digits[d].touches_region]) >= 2
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("radius", [0.010, 0.015, 0.020, 0.025])
+def test_fingers_wind_round_free_bars(preset: str, radius: float) -> None:
+    """Every finger goes round a free bar: winding at least 0.6 of its ceiling
+    L / (R + r) (the numpy reference agrees with the core's), the thumb opposes, and the
+    score is reported."""
+    hand = HandModel.preset(preset)
+    r = grasp(bar(radius), hand)
+    assert r.success, r.reason
+    for d in FINGERS:
+        rep = r.digits[d]
+        assert rep.takes_part and rep.touches_region
+        assert rep.winding_rad == pytest.approx(_bar_winding(r, hand, d), abs=1e-9)
+        length = float(hand.lengths[DIGITS.index(d)].sum())
+        ceiling = length / (radius + float(hand.radii[DIGITS.index(d)].mean()))
+        assert rep.ceiling_rad == pytest.approx(ceiling)
+        assert rep.winding_fraction >= 0.6, (d, rep)
+    if r.grasp_type == "power":
+        assert r.thumb_opposes and r.thumb_opposition_rad >= math.pi / 2
+    assert r.score is not None and 0.0 < r.score.total <= 1.0
+
+
+@pytest.mark.parametrize("radius", [0.010, 0.020, 0.038])
+def test_postures_match_the_cylinder_wrap_model(radius: float) -> None:
+    """Buchholz & Armstrong's wrap (each phalanx brought to rest on the cylinder in
+    turn, DIP coupled while the PIP closes) from the same wrist pose: within 3 degrees;
+    with a straight distal phalanx (no coupling) the DIP differs, by design."""
+    r = grasp(bar(radius), P50, GraspParams(grasp_type="power", spread_rad=0.0))
+    assert r.success, r.reason
+    args = (P50, r.posture, r.wrist_in_object, [0, 0, 0], [0, 0, 1], radius)
+    assert wrap_model_error_deg(*args) <= 3.0
+    free = cylinder_wrap_angles(*args, dip_pip_ratio=0.0)
+    assert np.all(np.abs(free[:, 0] - r.posture.angles[1:, 1]) <= math.radians(4))
 
 
 def test_smaller_radius_flexes_more() -> None:
     flex = []
     for radius in (0.025, 0.015, 0.008):
-        r = grasp(bar(radius), P50, GraspParams(wrist_roll_rad=0.0))
+        r = grasp(bar(radius), P50, GraspParams(wrist_roll_rad=0.0, grasp_type="power"))
         assert r.success, r.reason
         flex.append(float(r.posture.angles[1:, 1:].sum()))
     assert flex[0] < flex[1] < flex[2]
 
 
 def test_thumb_modes_differ() -> None:
-    closed = grasp(bar(0.015), P50, GraspParams(thumb="closed"))
-    side = grasp(bar(0.015), P50, GraspParams(thumb="side"))
-    assert closed.success and side.success
+    closed = grasp(bar(0.015), P50, GraspParams(thumb="closed", grasp_type="power"))
+    side = grasp(bar(0.015), P50, GraspParams(thumb="side", grasp_type="power"))
+    assert closed.success and side.success, (closed.reason, side.reason)
+    assert closed.thumb_opposes
+    # The closed thumb wraps: MCP and IP flexed.
+    assert closed.posture.angles[0, 2] + closed.posture.angles[0, 3] >= math.radians(10)
     assert np.abs(closed.posture.angles[0] - side.posture.angles[0]).max() > math.radians(10)
     # The side thumb's phalanges lie along the tube (z), within 35 degrees.
     by = {s.name: s for s in side.segments}
@@ -59,10 +121,23 @@ def test_finger_selection() -> None:
     params = GraspParams(fingers=("thumb", "index", "middle"))
     r = grasp(bar(0.015), P50, params)
     _check_valid(r, params)
+    assert not r.digits["ring"].takes_part and not r.digits["little"].takes_part
     # Unselected fingers curl in (they take no part, but must not stick out), and are
     # never inside the tube.
     assert np.all(r.posture.angles[3:, 1] > 0.0)
     assert all(s.state != "inside" for s in r.segments if s.name.startswith(("ring", "little")))
+
+
+def test_auto_fingers_skip_those_off_a_short_region() -> None:
+    """A handle shorter than the hand: the default grasp uses the fingers that fit and
+    curls the others; naming all four still requires each."""
+    short = GraspRegion.from_polyline([[0, 0, -0.012], [0, 0, 0.012]], [0.010, 0.010])
+    r = grasp(short, P50, GraspParams(wrist_position=0.5))
+    assert r.success, r.reason
+    assert not all(r.digits[d].takes_part for d in FINGERS)
+    strict = grasp(short, P50, GraspParams(wrist_position=0.5, fingers=DIGITS, max_postures=8))
+    assert not strict.success
+    assert strict.reason is not None and "finger plane does not meet the region" in strict.reason
 
 
 def test_spread_sets_abduction() -> None:
@@ -73,14 +148,38 @@ def test_spread_sets_abduction() -> None:
 
 
 @pytest.mark.parametrize(
+    ("kind", "radius", "expected"),
+    [
+        ("auto", 0.002, "pinch"),
+        ("auto", 0.015, "power"),
+        ("hook", 0.015, "hook"),
+        ("pinch", 0.004, "pinch"),
+    ],
+)
+def test_grasp_types(kind: str, radius: float, expected: str) -> None:
+    r = grasp(bar(radius), P50, GraspParams(grasp_type=kind))  # type: ignore[arg-type]
+    assert r.success, r.reason
+    assert r.grasp_type == expected
+    if expected == "pinch":
+        # Thumb and index pads on the part, facing each other across it.
+        assert {"thumb", "index"} <= set(r.region_contacts)
+        assert r.thumb_opposes and r.thumb_opposition_rad >= 2 * math.pi / 3
+    if expected == "hook":
+        assert r.wrist_params["depth"] >= 0.8
+        assert not any(
+            s.state == "touching" and s.on_region for s in r.segments if s.name.startswith("palm")
+        )
+
+
+@pytest.mark.parametrize(
     ("radius", "reason"),
     [
-        (0.10, "the contacts do not surround the tube: it is too thick to wrap"),
-        (0.001, "closed to its joint limits without touching the tube"),
+        (0.10, "the fingers do not wind round the tube"),
+        (0.05, "the fingers do not wind round the tube"),
     ],
 )
 def test_ungraspable_tubes_fail_with_a_reason(radius: float, reason: str) -> None:
-    r = grasp(bar(radius), P50, GraspParams(max_postures=16))
+    r = grasp(bar(radius), P50, GraspParams(max_postures=16, grasp_type="power"))
     assert not r.success
     assert r.reason is not None and reason in r.reason
     assert r.postures_tried == 16
@@ -98,9 +197,14 @@ def test_seeds_vary_within_ranges_and_reproduce() -> None:
     again = grasp(bar(0.015), P50, params[0])
     assert np.array_equal(again.posture.angles, results[0].posture.angles)
     assert np.array_equal(again.wrist_in_object, results[0].wrist_in_object)
-    # Seed 0 tries the centre of every range first.
-    centre = grasp(bar(0.015), P50, GraspParams(wrist_roll_rad=(-0.5, 0.5)))
+    # Seed 0 tries the centre of every range first, and returns the best score found.
+    one = GraspParams(wrist_roll_rad=(-0.5, 0.5), grasp_type="power", max_postures=1)
+    centre = grasp(bar(0.02), P50, one)
+    assert centre.success, centre.reason
     assert centre.wrist_params["roll_rad"] == 0.0 and centre.wrist_params["position"] == 0.5
+    best = grasp(bar(0.02), P50, GraspParams(wrist_roll_rad=(-0.5, 0.5), grasp_type="power"))
+    assert best.score is not None and centre.score is not None
+    assert best.score.total >= centre.score.total
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
@@ -113,7 +217,24 @@ def test_every_preset_grasps_a_handle(preset: str) -> None:
 def test_left_hand_grasps_too() -> None:
     left = HandModel.preset("p50-male", side="left")
     params = GraspParams()
-    _check_valid(grasp(bar(0.015), left, params), params, left)
+    r = grasp(bar(0.015), left, params)
+    _check_valid(r, params, left)
+    assert all(r.digits[d].winding_fraction >= 0.6 for d in FINGERS)
+
+
+def test_grasp_many_equals_one_by_one() -> None:
+    reqs = [
+        GraspRequest(bar(radius), HandModel.preset(p), GraspParams(seed=s))
+        for radius in (0.01, 0.02)
+        for p in ("p5-female", "p95-male")
+        for s in (0, 3)
+    ]
+    many = grasp_many(reqs)
+    for q, m in zip(reqs, many, strict=True):
+        one = grasp(q.region, q.hand, q.params)
+        assert np.array_equal(one.posture.angles, m.posture.angles)
+        assert np.array_equal(one.wrist_in_object, m.wrist_in_object)
+        assert one.success == m.success and one.score == m.score
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +248,7 @@ def test_mug_handle_grasp_against_the_real_mesh(mug) -> None:  # type: ignore[no
     handle = analysis.tubes_of_kind("handle")[0]
     n = len(handle.sections)
     region = GraspRegion.from_analysis(analysis, handle.id, (1, n - 1))
-    params = GraspParams(fingers=("thumb", "index", "middle"), wrist_position=(0.2, 0.8))
+    params = GraspParams(fingers=("index", "middle"), wrist_position=(0.2, 0.8))
     r = grasp(region, HandModel.preset("p50-female"), params)
     assert r.success, r.reason
     q = measure_against_mesh(r, HandModel.preset("p50-female"), shape.vertices, shape.faces)
@@ -139,16 +260,45 @@ def test_mug_handle_grasp_against_the_real_mesh(mug) -> None:  # type: ignore[no
     ("kwargs", "message"),
     [
         ({"wrist_position": (0.5, 1.5)}, r"wrist_position must lie in \[0, 1\]"),
-        ({"touch_tolerance_m": 0.0}, "touch_tolerance_m must be positive"),
+        ({"touch_tolerance_m": 0.0}, r"touch_tolerance_m must be in \(0, 0.02\] m"),
+        ({"touch_tolerance_m": 10.0}, r"touch_tolerance_m must be in \(0, 0.02\] m"),
         ({"thumb": "up"}, "thumb must be 'closed' or 'side'"),
-        ({"fingers": ("pinky",)}, "fingers must name at least one of thumb"),
-        ({"max_postures": 0}, "max_postures must be a positive integer"),
+        ({"grasp_type": "grip"}, "grasp_type must be one of auto, power, hook, pinch"),
+        ({"fingers": ("pinky",)}, "fingers must be 'auto' or name each of some of thumb"),
+        ({"fingers": ("thumb", "thumb")}, "fingers must be 'auto' or name each of some of thumb"),
+        ({"max_postures": 0}, "max_postures must be an integer from 1 to 100000"),
+        ({"max_postures": True}, "max_postures must be an integer from 1 to 100000"),
+        ({"max_postures": 10**6}, "max_postures must be an integer from 1 to 100000"),
+        ({"seed": 2**64}, "seed must be an integer from 0 to 18446744073709551615"),
         ({"spread_rad": (0.3, 0.1)}, r"spread_rad must be a finite value or a range \(lo <= hi\)"),
+        ({"spread_rad": -1.0}, r"spread_rad must lie in \[0, 0.523599\] rad"),
+        ({"spread_rad": 100.0}, r"spread_rad must lie in \[0, 0.523599\] rad"),
+        ({"wrist_roll_rad": 1e300}, r"wrist_roll_rad must lie in \[-6.28319, 6.28319\] rad"),
+        ({"depth": (0.2, 1.5)}, r"depth must lie in \[0, 1\]"),
     ],
 )
 def test_bad_params(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         GraspParams(**kwargs)  # type: ignore[arg-type]
+
+
+def test_the_core_refuses_what_python_would() -> None:
+    """The core validates its input itself (a NaN region or a negative tolerance reaching
+    ``_core.grasp`` directly is refused, not searched)."""
+    from handhold import _core
+
+    core = GraspParams()._core()
+    region = bar(0.015)
+    with pytest.raises(ValueError, match="grasp parameter tolerance_m: must be in"):
+        _core.grasp(
+            dict(P50.to_arrays()), region.segments, region.radii, {**core, "tolerance_m": -1.0}
+        )
+    with pytest.raises(ValueError, match='unknown thumb mode "up"'):
+        _core.grasp(dict(P50.to_arrays()), region.segments, region.radii, {**core, "thumb": "up"})
+    nan = region.segments.copy()
+    nan[0, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="grasp region capsule 0: points must be finite"):
+        _core.grasp(dict(P50.to_arrays()), nan, region.radii, core)
 
 
 def test_bad_regions(mug) -> None:  # type: ignore[no-untyped-def]
@@ -185,12 +335,51 @@ def test_object_field_keeps_the_hand_out_of_the_body(mug) -> None:  # type: igno
     params = GraspParams()
     r = grasp(region, hand, params, obstacle=sdf)
     assert r.success, r.reason
-    assert set(params.fingers) <= set(r.touching)
+    assert len(r.region_contacts) >= 2
     assert all(s.state != "inside" for s in r.segments)
     for s in r.segments:
-        if s.state == "touching" and s.clearance_m > 0:
-            # Resting on another part of the object: the field says so along its axis.
+        if s.state == "touching" and not s.on_region and not s.name.startswith("thumb"):
+            # Resting on another part of the object: the field says so along its axis
+            # (the thumb may rest on the fingers instead).
             axis = np.linspace(s.start, s.end, 32)
             assert sdf.sample(axis).min() - s.radius_m <= 1e-9
     q = measure_against_mesh(r, hand, v, shape.faces)
     assert q.deepest_m <= params.touch_tolerance_m + sdf.pitch_m, (q.deepest_m, q.deepest_segment)
+
+
+def test_roll_zero_points_the_fingers_at_the_object(mug) -> None:  # type: ignore[no-untyped-def]
+    """With the whole object given, roll 0 points the hand's fingers (its +x) at the
+    object's centre, into the handle's opening. (The hint was once computed and never
+    passed to the core; this test fails if it is dropped again.)"""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    handle = analysis.tubes_of_kind("handle")[0]
+    region = GraspRegion.from_analysis(analysis, handle.id, (1, len(handle.sections) - 1))
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    r = grasp(region, P50, GraspParams(wrist_roll_rad=0.0, max_postures=1), obstacle=sdf)
+    mid = region.segments[len(region.segments) // 2].mean(axis=0)
+    toward = (sdf.centre - mid) / np.linalg.norm(sdf.centre - mid)
+    assert r.wrist_in_object[:3, 0] @ toward > 0.85
+    away = grasp(region, P50, GraspParams(wrist_roll_rad=math.pi, max_postures=1), obstacle=sdf)
+    assert away.wrist_in_object[:3, 0] @ toward < -0.85
+
+
+def test_mug_handle_fingers_go_round_it(mug) -> None:  # type: ignore[no-untyped-def]
+    """On the bundled mug a small hand puts two fingers through the opening: each winds
+    at least half a turn round the handle and touches it, and nothing is inside."""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    handle = analysis.tubes_of_kind("handle")[0]
+    region = GraspRegion.from_analysis(analysis, handle.id, (1, len(handle.sections) - 1))
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    hand = HandModel.preset("p5-female")
+    r = grasp(region, hand, GraspParams(), obstacle=sdf)
+    assert r.success, r.reason
+    assert r.grasp_type == "hook"
+    round_ = [
+        d for d in FINGERS if r.digits[d].touches_region and r.digits[d].winding_rad >= math.pi
+    ]
+    assert len(round_) >= 2, {d: r.digits[d] for d in FINGERS}
+    assert all(s.state != "inside" for s in r.segments)

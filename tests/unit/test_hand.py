@@ -111,11 +111,12 @@ def test_lengths_and_radii_are_the_cited_ratios(name: str) -> None:
     hand = HandModel.preset(name)
     hl, hb = hand.hand_length_m, hand.hand_breadth_m
     np.testing.assert_array_equal(hand.lengths, np.array(NOTES_LENGTH_RATIOS) * hl)
-    np.testing.assert_array_equal(hand.radii, np.array(NOTES_THICKNESS_RATIOS) * hb / 2.0)
+    # Radii: the notes' breadth ratios x 0.9 (dorso-palmar depth, notes §2.3).
+    np.testing.assert_array_equal(hand.radii, np.array(NOTES_THICKNESS_RATIOS) * 0.9 * hb / 2.0)
     # spot checks written out by hand
     assert hand.lengths[1, 0] == 0.245 * hl  # index proximal phalanx, Buchholz variant
     assert hand.lengths[0, 0] == 0.251 * hl  # thumb metacarpal
-    assert hand.radii[4, 2] == 0.149 * hb / 2.0  # little distal
+    assert hand.radii[4, 2] == 0.149 * 0.9 * hb / 2.0  # little distal
 
 
 def test_worked_example_of_the_notes(male: Any) -> None:
@@ -123,8 +124,8 @@ def test_worked_example_of_the_notes(male: Any) -> None:
     mm = male.lengths * 1000.0
     np.testing.assert_allclose(mm[1], [47.3, 27.6, 18.7], atol=0.051)
     np.testing.assert_allclose(mm[0], [48.4, 37.8, 30.5], atol=0.051)
-    # §2.3: male P50 index radii 10.1 / 8.7 / 7.7 mm
-    np.testing.assert_allclose(male.radii[1] * 1000.0, [10.1, 8.7, 7.7], atol=0.051)
+    # §2.3: male P50 index half-breadths 10.1 / 8.7 / 7.7 mm; the radii are 0.9 of them
+    np.testing.assert_allclose(male.radii[1] * 1000.0 / 0.9, [10.1, 8.7, 7.7], atol=0.051)
 
 
 def test_origins_are_the_buchholz_joint_centres(male: Any) -> None:
@@ -163,7 +164,7 @@ def test_palm_capsules(male: Any) -> None:
     for k, cmc_y in enumerate((0.126, 0.0, -0.129, -0.223)):
         np.testing.assert_array_equal(segs[k, 0], [0.073 * hl, cmc_y * hb, 0.0])
         np.testing.assert_array_equal(segs[k, 1], male.origins[k + 1])
-        assert radii[k] == 1.2 * NOTES_THICKNESS_RATIOS[k + 1][0] * hb / 2.0
+        assert radii[k] == 1.2 * NOTES_THICKNESS_RATIOS[k + 1][0] * 0.9 * hb / 2.0
     np.testing.assert_array_equal(segs[4], [male.origins[1], male.origins[4]])
     assert radii[4] == radii[3]
     assert np.all(segs[..., 2] == 0.0)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from handhold import Mesh, analyze, synthetic
 from handhold.grasp import GraspParams, GraspRegion
+from handhold.hand import DIGITS
 from handhold.smartobject import (
     NAMESPACE,
     Animation,
@@ -127,7 +128,9 @@ def crank() -> SmartObject:
         sections=(1, 4),
         node="grip",
         activities=["turn"],
-        params=[GraspParamSet("power", hands=("right",), wrist_roll_rad=(-0.5, 0.5))],
+        params=[
+            GraspParamSet("power", hands=("right",), wrist_roll_rad=(-0.5, 0.5), fingers=DIGITS)
+        ],
     )
     so.add_position("Front", position=(0.0, 0.0, 0.5), facing=(0.0, 0.0, -1.0))
     so.add_hand_target(

@@ -1,20 +1,43 @@
-//! The grasp search (Abacı et al., §6): place the palm against a region of a tube, then
-//! close each selected finger by dichotomy on its joints until its capsules touch the
-//! region's capsules within the touch tolerance, never inside.
+//! The grasp search (Abacı et al., §6), made to produce grasps a person would make.
 //!
-//! Wrist poses come from the designer's ranges in a dichotomy order: centre first, then
-//! the halves, then the quarters …, each dimension on its own odd stride through the
-//! same dyadic sequence so the dimensions do not move in lockstep; a non-zero seed
-//! shifts and re-strides the sequence, so repeated grasps differ but stay in range.
+//! For each wrist pose drawn from the designer's ranges (position along the region, roll
+//! and tilt of the hand, finger spread, and the *depth*: where the tube sits in the hand,
+//! from deep in the palm — a power grasp — to across the proximal phalanges — a hook
+//! grasp), the search places the hand at the tube and closes the digits:
 //!
-//! For a finger, the finger plane (normal: its flexion axis after abduction, through its
-//! MCP joint) cut with the region's centre line picks the region capsules it can meet;
-//! only those are tested while it closes. The accepted posture is then checked against
-//! every region capsule and the palm, so no segment is ever returned inside.
+//! - **Fingers wrap** as in Buchholz & Armstrong's cylinder-wrap model: the MCP flexes
+//!   until the proximal phalanx rests on something, then the PIP (with the DIP coupled to
+//!   it) until the middle or distal phalanx does. A phalanx stops on the *region*, on the
+//!   rest of the object (an obstacle, not a contact that makes a grasp), on the palm, or
+//!   at its joint limit. While one joint closes, the phalanges beyond it are not tested
+//!   (their own joint places them next), so a straight fingertip touching the tube no
+//!   longer stops the whole finger.
+//! - **The thumb** closes after the fingers, against the region, the object and the posed
+//!   fingers: CMC flexion (then abduction) until the thumb's base rests, then MCP and IP.
+//!   A side thumb lies along the tube instead.
+//! - **Fingers that fit** (`auto_fingers`): the selected fingers whose finger plane meets
+//!   the region take part; the others curl freely (all joints together until they rest on
+//!   something) and do not fail the grasp.
+//!
+//! A posture is a grasp when, for its grasp type, enough fingers *wind* round the tube
+//! (winding angle close to what their length allows), the thumb opposes (power), every
+//! required digit touches the region, the contacts surround the tube, nothing is inside
+//! and the joint limits hold. Several wrist poses are tried in dichotomy order; the
+//! accepted ones are scored for realism ([`RealismScore`]) and the best is returned, or,
+//! with a non-zero seed, one of the good ones (so repeated grasps differ).
+//!
+//! Wrist poses come in a dichotomy order: centre first, then the halves, the quarters …,
+//! each dimension on its own odd stride through the same dyadic sequence so the
+//! dimensions do not move in lockstep; a non-zero seed shifts and re-strides the sequence.
 
-use crate::capsule::segment_distance;
+use std::f64::consts::PI;
+
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::capsule::{classify, segment_distance, Touch};
 use crate::geom::{add, cross, dist, dot, norm, normalize, scale, sub, V3};
-use crate::hand::{Hand, Pose, N_ANGLES, N_DIGITS, THUMB};
+use crate::hand::{apply_rot, Hand, Pose, N_ANGLES, N_DIGITS, THUMB};
 use crate::sdf::Sdf;
 
 /// One capsule of the grasp region, in object space.
@@ -42,6 +65,24 @@ impl Range {
     fn is_range(&self) -> bool {
         self.hi > self.lo
     }
+    fn is_valid(&self) -> bool {
+        self.lo.is_finite() && self.hi.is_finite() && self.lo <= self.hi
+    }
+}
+
+/// What the search refuses before it starts.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum GraspError {
+    #[error("grasp parameter {name}: {why}")]
+    Param { name: &'static str, why: String },
+    #[error("unknown {what} {value:?}: expected one of {expected}")]
+    UnknownName {
+        what: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("grasp region capsule {index}: {why}")]
+    Region { index: usize, why: String },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,65 +93,284 @@ pub enum ThumbMode {
     Side,
 }
 
+impl ThumbMode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ThumbMode::Closed => "closed",
+            ThumbMode::Side => "side",
+        }
+    }
+}
+
+impl std::str::FromStr for ThumbMode {
+    type Err = GraspError;
+    fn from_str(s: &str) -> Result<Self, GraspError> {
+        match s {
+            "closed" => Ok(ThumbMode::Closed),
+            "side" => Ok(ThumbMode::Side),
+            _ => Err(GraspError::UnknownName {
+                what: "thumb mode",
+                value: s.into(),
+                expected: "closed, side",
+            }),
+        }
+    }
+}
+
+/// Grasp types after Feix et al., *The GRASP Taxonomy of Human Grasp Types* (2016).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraspType {
+    /// Power or hook, whichever the tube's radius and the room around it allow and
+    /// scores better; a pinch for a part thinner than `pinch_max_radius`.
+    Auto,
+    /// Medium wrap: the tube in the palm, the fingers round it, the thumb opposing.
+    Power,
+    /// Hook: the tube across the proximal phalanges, fingers round it, thumb free
+    /// (mug and bag handles).
+    Hook,
+    /// Palmar pinch: the pads of thumb and index on a thin part, the other fingers curled.
+    Pinch,
+}
+
+impl GraspType {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GraspType::Auto => "auto",
+            GraspType::Power => "power",
+            GraspType::Hook => "hook",
+            GraspType::Pinch => "pinch",
+        }
+    }
+}
+
+impl std::str::FromStr for GraspType {
+    type Err = GraspError;
+    fn from_str(s: &str) -> Result<Self, GraspError> {
+        match s {
+            "auto" => Ok(GraspType::Auto),
+            "power" => Ok(GraspType::Power),
+            "hook" => Ok(GraspType::Hook),
+            "pinch" => Ok(GraspType::Pinch),
+            _ => Err(GraspError::UnknownName {
+                what: "grasp type",
+                value: s.into(),
+                expected: "auto, power, hook, pinch",
+            }),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspParams {
-    /// Where the palm meets the region: 0 at its first section, 1 at its last.
+    /// Where the hand meets the region: 0 at its first section, 1 at its last.
     pub position: Range,
-    /// Rotation of the hand around the tube axis (rad); 0 puts the back of the hand on
-    /// the side of the object's +Y (or +Z when the tube is vertical).
+    /// Rotation of the hand around the tube axis (rad); 0 points the fingers towards
+    /// `toward` (see there), else puts the back of the hand towards world +Y (+Z for a
+    /// vertical tube).
     pub roll: Range,
     /// Tilt of the hand's flexion axis away from the tube axis (rad).
     pub tilt: Range,
     /// Angle between neighbouring fingers (rad); the middle finger is the reference.
     pub spread: Range,
+    /// Where the tube sits in the hand: 0 deep in the palm (power), 1 across the
+    /// proximal phalanges (hook). `None`: the grasp type's own range.
+    pub depth: Option<Range>,
     /// How far a segment may sink into the tube (m).
-    pub tolerance: f64,
+    pub tolerance_m: f64,
     pub thumb: ThumbMode,
-    /// Which digits take part: thumb, index, middle, ring, little.
+    pub grasp_type: GraspType,
+    /// Selected digits: thumb, index, middle, ring, little.
     pub digits: [bool; N_DIGITS],
+    /// `true`: of the selected fingers, those whose finger plane meets the region take
+    /// part and the others curl freely. `false`: every selected digit must touch.
+    pub auto_fingers: bool,
     pub max_postures: usize,
     pub seed: u64,
-    /// Where roll 0 puts the back of the hand: this direction projected off the tube
-    /// axis (e.g. away from the object's centre, so the palm faces the object); zero
-    /// means world +Y (or +Z for a vertical tube).
-    pub up: V3,
+    /// Roll 0 points the fingers along this direction projected off the tube axis (the
+    /// object's centre seen from the region, so the fingers enter a handle's opening);
+    /// zero: no object direction (see `roll`).
+    pub toward: V3,
 }
 
-/// The search's own fixed settings, with reasons.
+impl Default for GraspParams {
+    fn default() -> Self {
+        GraspParams {
+            position: Range { lo: 0.3, hi: 0.7 },
+            roll: Range { lo: -PI, hi: PI },
+            tilt: Range::fixed(0.0),
+            spread: Range::fixed(5f64.to_radians()),
+            depth: None,
+            tolerance_m: 0.002,
+            thumb: ThumbMode::Closed,
+            grasp_type: GraspType::Auto,
+            digits: [true; N_DIGITS],
+            auto_fingers: true,
+            max_postures: 64,
+            seed: 0,
+            toward: [0.0; 3],
+        }
+    }
+}
+
+/// The most wrist poses one search may try: beyond it a search on an impossible region
+/// would run for seconds.
+pub const MAX_POSTURES_LIMIT: usize = 100_000;
+
+impl GraspParams {
+    /// Refuse what the search cannot use: NaN or reversed ranges, a wrist position outside
+    /// [0, 1], a non-positive or absurd tolerance, no digit, too many postures.
+    pub fn validate(&self) -> Result<(), GraspError> {
+        let bad = |name: &'static str, why: String| Err(GraspError::Param { name, why });
+        let ranges = [
+            ("position", self.position),
+            ("roll", self.roll),
+            ("tilt", self.tilt),
+            ("spread", self.spread),
+        ];
+        for (name, r) in ranges {
+            if !r.is_valid() {
+                return bad(
+                    name,
+                    format!("needs finite lo <= hi, got ({}, {})", r.lo, r.hi),
+                );
+            }
+        }
+        if self.position.lo < 0.0 || self.position.hi > 1.0 {
+            return bad("position", "must lie in [0, 1]".into());
+        }
+        if let Some(d) = self.depth {
+            if !d.is_valid() || d.lo < 0.0 || d.hi > 1.0 {
+                return bad(
+                    "depth",
+                    format!("must be a range within [0, 1], got ({}, {})", d.lo, d.hi),
+                );
+            }
+        }
+        if !(self.tolerance_m.is_finite() && self.tolerance_m > 0.0 && self.tolerance_m <= 0.05) {
+            return bad(
+                "tolerance_m",
+                format!("must be in (0, 0.05] m, got {}", self.tolerance_m),
+            );
+        }
+        if !self.digits.iter().any(|&d| d) {
+            return bad("digits", "at least one digit must take part".into());
+        }
+        if self.max_postures == 0 || self.max_postures > MAX_POSTURES_LIMIT {
+            return bad(
+                "max_postures",
+                format!(
+                    "must be in 1..={MAX_POSTURES_LIMIT}, got {}",
+                    self.max_postures
+                ),
+            );
+        }
+        if !self.toward.iter().all(|x| x.is_finite()) {
+            return bad("toward", "must be finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// Weights of the realism score's terms (they sum to 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreWeights {
+    pub winding: f64,
+    pub contacts: f64,
+    pub thumb: f64,
+    pub joints: f64,
+    pub wrist: f64,
+}
+
+/// The search's own fixed settings, each with its reason.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchSettings {
-    /// Coarse steps of a joint sweep before bisection. Reason: the first contact along
-    /// a sweep is wanted, and a bisection alone could jump past a thin tube.
+    /// Coarse steps of a joint sweep before bisection. Reason: the first contact along a
+    /// sweep is wanted; 12 steps of a 90–110° range are 8–9° each, less than the angle a
+    /// phalanx turns through while crossing a 2 mm touch band on a 6 mm tube.
     pub sweep_steps: usize,
-    /// Bisection halvings after the coarse step. Reason: 2⁻²⁰ of a 100° sweep is 2e-6
-    /// rad, far below any touch tolerance.
+    /// Bisection halvings after the coarse step. Reason: 2⁻¹⁶ of a 9° step is 2e-6 rad,
+    /// far below any touch band; bisection stops as soon as the band is reached.
     pub bisections: usize,
-    /// Contacts must surround the tube over at least this angle (rad) around its axis
-    /// for a wrap. Reason: below a half-turn the hand only rests on the tube (a 10 cm
-    /// tube is touched by fingers that cannot wrap it).
+    /// Contacts with the region must surround the tube over at least this angle (rad)
+    /// around its axis. Reason: below a half-turn the hand only rests on the tube.
     pub min_wrap: f64,
     /// A side thumb must be within this angle (rad) of parallel to the tube axis.
     pub side_thumb_max_angle: f64,
+    /// Power grasp: the tube axis crosses under the palm at this fraction of the mean MCP
+    /// distance from the wrist. Reason: the distal palm crease, where a bar held in a
+    /// medium wrap lies, so the proximal phalanges start the wrap.
+    pub power_grip_fraction: f64,
+    /// Hook grasp: the longest proximal phalanx's PIP lies this many middle-phalanx radii
+    /// past the tube's surface. Reason: a mug or bag handle hangs in the crook of the
+    /// fingers, by the PIP joints, so the middle and distal phalanges curl round behind
+    /// it (through a handle's opening) instead of reaching past it into the body.
+    pub hook_pip_clearance: f64,
+    /// Pinch: the tube lies under the index distal pad at this fraction of its length.
+    pub pinch_grip_fraction: f64,
+    /// `Auto` pinches parts up to this radius (m). Reason: below about 3 mm (a cable, a
+    /// pen refill) fingers cannot wrap a part, they hold it between the pads.
+    pub pinch_max_radius_m: f64,
+    /// A finger winds round the tube when its winding angle reaches this fraction of its
+    /// ceiling L / (R + r) (capped at a half-turn). Reason: a finger that only rests its
+    /// tip on the tube reaches about 0.3; a wrapped finger 0.7–0.95.
+    pub wrap_fraction: f64,
+    /// Power and hook grasps need this many fingers winding round the tube (fewer when
+    /// fewer take part). Reason: a person holds a mug handle with at least two fingers
+    /// through the opening.
+    pub min_wrapping_fingers: usize,
+    /// The closed thumb opposes when its tip lies at least this far round the tube axis
+    /// from the palm (rad). Reason: past a quarter-turn it presses the tube towards the
+    /// palm instead of resting beside it.
+    pub opposition_min_rad: f64,
+    /// A pinch's thumb and index pads must face each other across the tube at least this
+    /// far apart round its axis (rad).
+    pub pinch_opposition_min_rad: f64,
+    /// The opposing thumb's MCP + IP flexion is at least this (rad): a straight thumb
+    /// does not wrap.
+    pub thumb_min_flex_rad: f64,
+    /// Accepted poses collected before choosing. Reason: 4 covers the distinct grasps the
+    /// default ranges give (roll quadrants, power or hook) at a quarter of the cost of 16.
+    pub candidates: usize,
+    /// A pose scoring at least this ends the search at once (seed 0 only).
+    pub excellent_score: f64,
+    /// With a non-zero seed, the returned grasp is drawn among those scoring within this
+    /// of the best.
+    pub pick_margin: f64,
+    pub weights: ScoreWeights,
 }
 
 impl Default for SearchSettings {
     fn default() -> Self {
         SearchSettings {
-            sweep_steps: 16,
-            bisections: 20,
-            min_wrap: std::f64::consts::PI,
+            sweep_steps: 12,
+            bisections: 16,
+            min_wrap: PI,
             side_thumb_max_angle: 35f64.to_radians(),
+            power_grip_fraction: 0.85,
+            hook_pip_clearance: 0.5,
+            pinch_grip_fraction: 0.6,
+            pinch_max_radius_m: 0.003,
+            wrap_fraction: 0.6,
+            min_wrapping_fingers: 2,
+            opposition_min_rad: 0.5 * PI,
+            pinch_opposition_min_rad: 2.0 * PI / 3.0,
+            thumb_min_flex_rad: 10f64.to_radians(),
+            candidates: 4,
+            excellent_score: 0.9,
+            pick_margin: 0.05,
+            weights: ScoreWeights {
+                winding: 0.35,
+                contacts: 0.25,
+                thumb: 0.15,
+                joints: 0.15,
+                wrist: 0.10,
+            },
         }
     }
 }
 
-/// State of a capsule against the region (the paper's three cases).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum State {
-    Outside,
-    Touching,
-    Inside,
-}
+/// State of a capsule (the paper's three cases), from the one classifier in `capsule`.
+pub type State = Touch;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Failure {
@@ -120,17 +380,17 @@ pub enum Failure {
     OffRegion(usize),
     /// The digit closed to its joint limits without touching.
     NeverTouched(usize),
-    /// The digit hit the palm before touching the tube (the tube is too thin).
-    HitPalm(usize),
-    /// The digit hit another part of the object before touching the tube.
+    /// The digit met another part of the object before touching the tube.
     HitObject(usize),
     /// A digit was already inside the tube in its open posture.
     StartsInside(usize),
     /// The side thumb could not lie along the tube.
     ThumbNotParallel,
-    /// Every digit touched, but the contacts do not surround the tube (too thick).
+    /// The closed thumb does not reach round the far side of the tube.
+    ThumbNotOpposed,
+    /// Too few fingers wind round the tube, or the contacts do not surround it.
     NoWrap,
-    /// A fixed (non-selected) digit or the palm ends up inside the tube.
+    /// The palm, a fixed digit or the thumb ends up inside the tube, the object or a finger.
     Penetration,
 }
 
@@ -141,11 +401,44 @@ pub struct SegmentReport {
     /// Segment within the digit (0..3), or the palm capsule index.
     pub segment: usize,
     pub state: State,
-    /// Segment distance minus radius sum (m): > 0 apart, ≤ 0 touching or inside.
+    /// Whether the touch is with the region (not only with another part of the object).
+    pub on_region: bool,
+    /// Segment distance minus radius sum against the region (m).
     pub clearance: f64,
     pub start: V3,
     pub end: V3,
     pub radius: f64,
+}
+
+/// Realism measures of one digit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DigitReport {
+    /// The digit took part in the grasp (selected and, with auto fingers, fitting).
+    pub takes_part: bool,
+    /// Some segment touches the region.
+    pub touches_region: bool,
+    /// Angle (rad) the digit winds round the local tube axis from its base joint to its
+    /// tip (the end of the distal capsule), in the plane across the axis.
+    pub winding: f64,
+    /// The physical ceiling of `winding`: L / (R + r) for digit length L, tube radius R
+    /// and mean digit radius r.
+    pub ceiling: f64,
+}
+
+/// The realism score of an accepted posture and its terms, each in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RealismScore {
+    pub total: f64,
+    /// Mean over the taking-part fingers of winding / (0.85 ceiling), capped at 1.
+    pub winding: f64,
+    /// Fraction of the taking-part digits touching the region.
+    pub contacts: f64,
+    /// Thumb: opposition (power, pinch), alignment (side), 0.5 (hook, thumb free).
+    pub thumb: f64,
+    /// 1 − mean of ((angle − mid) / half-range)⁴ over the flexion joints.
+    pub joints: f64,
+    /// Mean of 1 − (tilt / 90°)² and 1 − (2 |position − ½|)².
+    pub wrist: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -155,13 +448,48 @@ pub struct GraspOutcome {
     pub angles: [[f64; N_ANGLES]; N_DIGITS],
     pub segments: Vec<SegmentReport>,
     pub postures_tried: usize,
-    /// Why the last tried posture failed (the most common reason when all failed).
+    /// Why it failed (the most common reason when all poses failed).
     pub failure: Option<Failure>,
-    /// The wrist parameters used: position, roll, tilt, spread.
-    pub wrist_params: [f64; 4],
-    /// Angle (rad) over which the contacts surround the tube.
+    /// The wrist parameters used: position, roll, tilt, spread, depth.
+    pub wrist_params: [f64; 5],
+    /// Angle (rad) over which the region contacts surround the tube.
     pub wrap: f64,
+    pub grasp_type: GraspType,
+    pub digits: [DigitReport; N_DIGITS],
+    /// Angle (rad) round the tube axis from the palm (pinch: the index tip) to the thumb tip.
+    pub thumb_opposition: f64,
+    /// The thumb opposes: its tip at least `opposition_min_rad` (pinch:
+    /// `pinch_opposition_min_rad`) round the axis, MCP + IP flexed, resting on something.
+    pub thumb_opposes: bool,
+    pub score: RealismScore,
+    /// Accepted poses found before choosing.
+    pub accepted: usize,
 }
+
+impl GraspOutcome {
+    fn empty() -> Self {
+        GraspOutcome {
+            success: false,
+            wrist: Pose::IDENTITY,
+            angles: [[0.0; N_ANGLES]; N_DIGITS],
+            segments: Vec::new(),
+            postures_tried: 0,
+            failure: None,
+            wrist_params: [0.0; 5],
+            wrap: 0.0,
+            grasp_type: GraspType::Auto,
+            digits: [DigitReport::default(); N_DIGITS],
+            thumb_opposition: 0.0,
+            thumb_opposes: false,
+            score: RealismScore::default(),
+            accepted: 0,
+        }
+    }
+}
+
+// --------------------------------------------------------------------------------------
+// Wrist poses
+// --------------------------------------------------------------------------------------
 
 /// The dyadic sequence 1/2, 1/4, 3/4, 1/8, 5/8, 3/8, 7/8 … (van der Corput, base 2).
 fn van_der_corput(mut k: u64) -> f64 {
@@ -177,7 +505,7 @@ fn van_der_corput(mut k: u64) -> f64 {
     v
 }
 
-/// splitmix64: a small, well-mixed generator for the seed's shifts and strides.
+/// splitmix64: a small, well-mixed generator for the seed's shifts, strides and picks.
 fn splitmix(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
     let mut z = *state;
@@ -186,11 +514,13 @@ fn splitmix(state: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The `k`-th wrist sample in [0,1)^4: centre first for seed 0.
-fn sample(k: usize, seed: u64, n: usize) -> [f64; 4] {
+const N_WRIST: usize = 5;
+
+/// The `k`-th wrist sample in [0,1)^5: centre first for seed 0.
+fn sample(k: usize, seed: u64, n: usize) -> [f64; N_WRIST] {
     let m = (n.max(1)).next_power_of_two() as u64;
     let mut st = seed;
-    let mut out = [0.5; 4];
+    let mut out = [0.5; N_WRIST];
     for (j, o) in out.iter_mut().enumerate() {
         let (shift, stride) = if seed == 0 {
             (0, 2 * j as u64 + 1)
@@ -208,7 +538,7 @@ fn sample(k: usize, seed: u64, n: usize) -> [f64; 4] {
 }
 
 struct Frame {
-    /// Point on the region's centre line and its unit tangent, outward normal.
+    /// Point on the region's centre line, its unit tangent and the radius there.
     point: V3,
     tangent: V3,
     radius: f64,
@@ -221,7 +551,11 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
     for (i, c) in region.iter().enumerate() {
         let l = dist(c.a, c.b);
         if target <= l || i + 1 == region.len() {
-            let t = if l > 0.0 { (target / l).clamp(0.0, 1.0) } else { 0.0 };
+            let t = if l > 0.0 {
+                (target / l).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             return Frame {
                 point: add(c.a, scale(sub(c.b, c.a), t)),
                 tangent: normalize(sub(c.b, c.a)),
@@ -237,30 +571,99 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
     }
 }
 
-/// A unit vector perpendicular to `t`: `up` projected off `t`, or world +Y (+Z when `t`
-/// is nearly vertical) when `up` is zero or along `t`.
-fn reference_normal(t: V3, up: V3) -> V3 {
-    let given = normalize(up);
+/// The back-of-hand direction at roll 0, perpendicular to `t`: the one that points the
+/// fingers along `toward` (projected off `t`), or world +Y (+Z when `t` is nearly
+/// vertical) when `toward` is zero or along `t`.
+fn reference_normal(t: V3, toward: V3) -> V3 {
+    let given = normalize(toward);
     if norm(given) > 0.0 && dot(t, given).abs() < 0.95 {
-        return normalize(sub(given, scale(t, dot(given, t))));
+        let d = normalize(sub(given, scale(t, dot(given, t))));
+        // Hand x = y × z with y = t: z = d × t gives x = t × (d × t) = d.
+        return cross(d, t);
     }
-    let up = if dot(t, [0.0, 1.0, 0.0]).abs() < 0.9 { [0.0, 1.0, 0.0] } else { [0.0, 0.0, 1.0] };
+    let up = if dot(t, [0.0, 1.0, 0.0]).abs() < 0.9 {
+        [0.0, 1.0, 0.0]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
     normalize(sub(up, scale(t, dot(up, t))))
 }
 
-/// Grip point of the hand frame: where the tube axis crosses under the palm.
-fn grip_point(hand: &Hand, tube_radius: f64, tolerance: f64) -> V3 {
-    // Between the wrist and the MCP heads, 85 % of the way: the proximal phalanges then
-    // wrap the tube, as in a power grasp.
-    let mcp_x: f64 = (1..N_DIGITS).map(|d| hand.origins[d][0]).sum::<f64>() / 4.0;
+/// Where the tube axis crosses the hand, in the hand frame, for a grasp type and depth.
+fn grip_point(
+    hand: &Hand,
+    kind: GraspType,
+    depth: f64,
+    tube_radius: f64,
+    tol: f64,
+    s: &SearchSettings,
+) -> V3 {
+    let fingers = 1..N_DIGITS;
+    let mcp_x: f64 = fingers.clone().map(|d| hand.origins[d][0]).sum::<f64>() / 4.0;
+    if kind == GraspType::Pinch {
+        // The index pad in the pinch pre-shape, pushed out by the tube's radius.
+        let segs = hand.digit_segments(1, &pinch_index(hand));
+        let [a, b] = segs[2].map(|p| hand.mirrored(p));
+        let axis = hand.mirrored(hand.flexion_axis(1, 0.0));
+        let pad = normalize(cross(axis, sub(b, a)));
+        let on_pad = add(a, scale(sub(b, a), s.pinch_grip_fraction));
+        return add(
+            on_pad,
+            scale(pad, hand.radii[1][2] + tube_radius - 0.5 * tol),
+        );
+    }
     let palm_r = hand.palm.iter().map(|p| p.1).fold(0.0, f64::max);
-    // The palm sinks half the tolerance into the tube: touching, never inside.
-    [0.85 * mcp_x, 0.0, -(palm_r + tube_radius - 0.5 * tolerance)]
+    let prox_l: f64 = fingers
+        .clone()
+        .map(|d| hand.lengths[d][0])
+        .fold(0.0, f64::max);
+    let mid_r: f64 = fingers
+        .clone()
+        .map(|d| hand.radii[d][1])
+        .fold(0.0, f64::max);
+    // The thickest proximal phalanx rests on the tube; the others just above it.
+    let prox_r: f64 = fingers.map(|d| hand.radii[d][0]).fold(0.0, f64::max);
+    // Each sinks half the tolerance into the tube: touching, never inside.
+    let power = [
+        s.power_grip_fraction * mcp_x,
+        0.0,
+        -(palm_r + tube_radius - 0.5 * tol),
+    ];
+    // The longest proximal phalanx ends just past the tube (its PIP half a middle
+    // phalanx beyond the tube's surface), so the middle phalanges curl down behind it —
+    // through a handle's opening when the fingers point at the body.
+    let hook_x = mcp_x + prox_l - tube_radius - s.hook_pip_clearance * mid_r;
+    // Centred between the index and middle fingers: the two that go through a short
+    // handle's opening (a mug's), the others below or beside it.
+    let hook_y = 0.5 * (hand.origins[1][1] + hand.origins[2][1]);
+    let hook = [hook_x, hook_y, -(prox_r + tube_radius - 0.5 * tol)];
+    let u = depth.clamp(0.0, 1.0);
+    std::array::from_fn(|k| power[k] + u * (hook[k] - power[k]))
 }
 
-fn wrist_pose(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, w: [f64; 4]) -> Pose {
+/// The index finger's pinch pre-shape: MCP 35°, PIP 45°, DIP coupled (a palmar pinch's
+/// flexion, Feix et al.), within its limits.
+fn pinch_index(hand: &Hand) -> [f64; N_ANGLES] {
+    let (lo, hi) = (hand.lower[1], hand.upper[1]);
+    let pip = 45f64.to_radians().clamp(lo[2], hi[2]);
+    [
+        0.0,
+        35f64.to_radians().clamp(lo[1], hi[1]),
+        pip,
+        (hand.dip_pip_ratio * pip).clamp(lo[3], hi[3]),
+    ]
+}
+
+fn wrist_pose(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    p: &GraspParams,
+    kind: GraspType,
+    w: &[f64; N_WRIST],
+    s: &SearchSettings,
+) -> Pose {
     let f = along(region, w[0]);
-    let n0 = reference_normal(f.tangent, p.up);
+    let n0 = reference_normal(f.tangent, p.toward);
     let b0 = cross(f.tangent, n0);
     let (sr, cr) = w[1].sin_cos();
     let n = add(scale(n0, cr), scale(b0, sr));
@@ -269,89 +672,78 @@ fn wrist_pose(hand: &Hand, region: &[RegionCapsule], p: &GraspParams, w: [f64; 4
     let z = n;
     let x = cross(y, z);
     let rot = [x, y, z];
-    let g = grip_point(hand, f.radius, p.tolerance);
-    let origin = sub(f.point, crate::hand::apply_rot(&rot, g));
-    Pose { rot, origin }
+    let g = hand.mirrored(grip_point(hand, kind, w[4], f.radius, p.tolerance_m, s));
+    Pose {
+        rot,
+        origin: sub(f.point, apply_rot(&rot, g)),
+    }
 }
 
-/// Capsule clearances against a set of region capsules: min of `D - Rsum`.
+// --------------------------------------------------------------------------------------
+// Clearances
+// --------------------------------------------------------------------------------------
+
+/// Capsule clearance against a set of region capsules: min of `D − Rsum`.
 fn clearance(seg: &[V3; 2], r: f64, region: &[RegionCapsule], which: &[usize]) -> f64 {
-    let mut best = f64::INFINITY;
-    for &i in which {
+    which.iter().fold(f64::INFINITY, |best, &i| {
         let c = &region[i];
-        let d = segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius);
-        if d < best {
-            best = d;
-        }
-    }
-    best
+        best.min(segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius))
+    })
 }
 
-fn state_of(clear: f64, tol: f64) -> State {
-    if clear > 0.0 {
-        State::Outside
-    } else if clear > -tol {
-        State::Touching
-    } else {
-        State::Inside
+/// Clearance against a list of capsules.
+fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
+    others.iter().fold(f64::INFINITY, |best, (s, ro)| {
+        best.min(segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro))
+    })
+}
+
+/// What a set of segments has around it: the least clearance to the region, the rest of
+/// the object, the palm and the other digits.
+#[derive(Debug, Clone, Copy)]
+struct Around {
+    region: f64,
+    object: f64,
+    palm: f64,
+    others: f64,
+}
+
+impl Around {
+    fn least(&self) -> f64 {
+        self.region.min(self.object).min(self.palm).min(self.others)
     }
 }
 
+/// Whether a sweep may start inside the object and sweep out of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Exit {
+    Never,
+    /// Out of the object, but not through the region: a wrapping finger must stay on its
+    /// side of the tube.
+    AvoidingRegion,
+    /// Out by any way: a finger that takes no part only has to end outside everything.
+    Any,
+}
+
+/// The posed-hand context of one wrist pose.
 struct Ctx<'a> {
     hand: &'a Hand,
     region: &'a [RegionCapsule],
-    /// The whole object, when given: nothing may sink into it deeper than
-    /// `tol + obstacle.pitch` (the tolerance plus the field's resolution).
     obstacle: Option<&'a Sdf>,
-    /// Bit `d` set when digit `d` was stopped by another part of the object.
-    blocked: std::cell::Cell<u8>,
     all: Vec<usize>,
     wrist: Pose,
     palm_world: Vec<([V3; 2], f64)>,
+    /// Posed capsules of the digits closed so far (the thumb rests on them).
+    closed: Vec<([V3; 2], f64)>,
     tol: f64,
-    settings: SearchSettings,
+    settings: &'a SearchSettings,
 }
 
 impl Ctx<'_> {
     fn world_segments(&self, d: usize, a: &[f64; N_ANGLES]) -> [[V3; 2]; 3] {
-        let segs = self.hand.digit_segments(d, a);
-        segs.map(|s| [self.wrist.apply(s[0]), self.wrist.apply(s[1])])
-    }
-
-    /// Min clearance of digit `d`'s segments `from..3` against `which` region capsules,
-    /// and the segment that attains it.
-    fn digit_clearance(&self, d: usize, a: &[f64; N_ANGLES], from: usize, which: &[usize]) -> (f64, usize) {
-        let segs = self.world_segments(d, a);
-        let mut best = (f64::INFINITY, from);
-        for (k, seg) in segs.iter().enumerate().skip(from) {
-            let c = clearance(seg, self.hand.radii[d][k], self.region, which);
-            if c < best.0 {
-                best = (c, k);
-            }
-        }
-        best
-    }
-
-    /// Min clearance of digit `d`'s distal segments (2 and 3) against the palm.
-    fn palm_clearance(&self, d: usize, a: &[f64; N_ANGLES]) -> f64 {
-        let segs = self.world_segments(d, a);
-        let mut best = f64::INFINITY;
-        for (k, seg) in segs.iter().enumerate().skip(1) {
-            for (ps, pr) in &self.palm_world {
-                let c = segment_distance(seg[0], seg[1], ps[0], ps[1]).distance - (pr + self.hand.radii[d][k]);
-                best = best.min(c);
-            }
-        }
-        best
-    }
-
-    /// Least clearance of digit `d`'s segments `from..3` against the whole object.
-    fn obstacle_clearance(&self, d: usize, a: &[f64; N_ANGLES], from: usize) -> f64 {
-        let Some(sdf) = self.obstacle else { return f64::INFINITY };
-        let segs = self.world_segments(d, a);
-        (from..3)
-            .map(|k| sdf.capsule_clearance(segs[k][0], segs[k][1], self.hand.radii[d][k]))
-            .fold(f64::INFINITY, f64::min)
+        self.hand
+            .digit_segments(d, a)
+            .map(|s| [self.wrist.apply(s[0]), self.wrist.apply(s[1])])
     }
 
     /// How deep a capsule may sink into the obstacle field: the tolerance plus the
@@ -360,9 +752,61 @@ impl Ctx<'_> {
         -(self.tol + self.obstacle.map_or(0.0, |s| s.pitch))
     }
 
+    /// Clearances of digit `d`'s segments `segs` at `a`; the palm counts for the fingers'
+    /// middle and distal phalanges, the closed digits for the thumb.
+    fn around(
+        &self,
+        d: usize,
+        a: &[f64; N_ANGLES],
+        segs: (usize, usize),
+        which: &[usize],
+    ) -> Around {
+        let world = self.world_segments(d, a);
+        let mut out = Around {
+            region: f64::INFINITY,
+            object: f64::INFINITY,
+            palm: f64::INFINITY,
+            others: f64::INFINITY,
+        };
+        for (k, seg) in world.iter().enumerate().take(segs.1).skip(segs.0) {
+            let r = self.hand.radii[d][k];
+            out.region = out.region.min(clearance(seg, r, self.region, which));
+            out.object = out.object.min(self.object_clearance(seg, r));
+            if d != THUMB && k > 0 {
+                out.palm = out.palm.min(clearance_to(seg, r, &self.palm_world));
+            }
+            if d == THUMB {
+                out.others = out.others.min(clearance_to(seg, r, &self.closed));
+            }
+        }
+        out
+    }
+
+    /// Clearance of a capsule against the whole object. Far from it, a lower bound is
+    /// enough (the field is 1-Lipschitz: from the capsule's midpoint, no point of its
+    /// axis is nearer than the half-length), which skips the sampling along the axis.
+    fn object_clearance(&self, seg: &[V3; 2], r: f64) -> f64 {
+        let Some(o) = self.obstacle else {
+            return f64::INFINITY;
+        };
+        let mid = scale(add(seg[0], seg[1]), 0.5);
+        let bound = o.sample(mid) - 0.5 * dist(seg[0], seg[1]) - r;
+        if bound > 0.0 {
+            return bound;
+        }
+        o.capsule_clearance(seg[0], seg[1], r)
+    }
+
+    fn is_inside(&self, c: &Around) -> bool {
+        c.region <= -self.tol
+            || c.object <= self.obstacle_limit()
+            || c.palm <= -self.tol
+            || c.others <= -self.tol
+    }
+
     /// Region capsules the finger plane of digit `d` meets.
     fn candidates(&self, d: usize, abd: f64) -> Vec<usize> {
-        let nrm = crate::hand::apply_rot(&self.wrist.rot, self.hand.flexion_axis(d, abd));
+        let nrm = apply_rot(&self.wrist.rot, self.hand.flexion_axis(d, abd));
         let base = self.wrist.apply(self.hand.base(d));
         let reach: f64 = self.hand.lengths[d].iter().sum::<f64>() + self.hand.radii[d][0];
         let mut out = Vec::new();
@@ -378,472 +822,1087 @@ impl Ctx<'_> {
         out
     }
 
-    /// Sweep one joint group over `span = (lo, hi)` (coarse steps, then bisection) and return
-    /// the first angle at which the digit touches, or None when it never does.
-    /// `set(angles, x)` writes the swept angle(s); `from` is the first moving segment.
-    fn close<F: Fn(&mut [f64; N_ANGLES], f64)>(
+    /// Sweep one joint group from `lo` to `hi` (`set(angles, x)` writes it) and stop at
+    /// the first angle where segments `segs` rest on anything: coarse steps, then
+    /// bisection into the touch band. `Ok(true)`: resting there; `Ok(false)`: nothing met
+    /// (angles left at `hi`). Segments that start inside the object (not the region)
+    /// first sweep out of it when `exit` allows — a finger curling back out of a mug's
+    /// body into the handle's opening. Only the final posture is a grasp (the reach that
+    /// brings the hand there opens it), so the way out may cross the object.
+    #[allow(clippy::too_many_arguments)]
+    fn sweep<F: Fn(&mut [f64; N_ANGLES], f64)>(
         &self,
         d: usize,
         angles: &mut [f64; N_ANGLES],
         (lo, hi): (f64, f64),
-        from: usize,
+        segs: (usize, usize),
         which: &[usize],
+        exit: Exit,
         set: F,
-    ) -> Result<Option<usize>, Failure> {
+    ) -> Result<bool, Failure> {
         let eval = |x: f64, a: &mut [f64; N_ANGLES]| {
             set(a, x);
-            self.digit_clearance(d, a, from, which)
+            self.around(d, a, segs, which)
         };
-        let (c0, k0) = eval(lo, angles);
-        if c0 <= -self.tol {
+        let steps = self.settings.sweep_steps.max(1);
+        let c0 = eval(lo, angles);
+        if c0.region <= -self.tol && exit != Exit::Any {
             return Err(Failure::StartsInside(d));
         }
-        if self.obstacle_clearance(d, angles, from) <= self.obstacle_limit() {
-            // Already inside another part of the object before moving: no sweep helps.
-            self.blocked.set(self.blocked.get() | (1 << d));
-            return Err(Failure::HitObject(d));
+        let mut start = lo;
+        if self.is_inside(&c0) {
+            if exit == Exit::Never {
+                return Err(Failure::HitObject(d));
+            }
+            let mut out = None;
+            for i in 1..=steps {
+                let x = lo + (hi - lo) * i as f64 / steps as f64;
+                let c = eval(x, angles);
+                if exit == Exit::AvoidingRegion && c.region <= -self.tol {
+                    return Err(Failure::HitObject(d));
+                }
+                if c.least() > 0.0 {
+                    out = Some(x);
+                    break;
+                }
+            }
+            start = out.ok_or(Failure::HitObject(d))?;
+        } else if c0.least() <= 0.0 {
+            return Ok(true);
         }
-        if c0 <= 0.0 {
-            return Ok(Some(k0));
-        }
-        let steps = self.settings.sweep_steps.max(1);
-        let mut prev = lo;
+        let mut prev = start;
         for i in 1..=steps {
-            let x = lo + (hi - lo) * i as f64 / steps as f64;
-            let (c, k) = eval(x, angles);
-            // The thumb sits beside the palm: only fingers can curl into it.
-            if d != THUMB && c > 0.0 && self.palm_clearance(d, angles) <= -self.tol {
-                return Err(Failure::HitPalm(d));
-            }
-            if c > 0.0 && self.obstacle_clearance(d, angles, from) <= 0.0 {
-                // Another part of the object is in the way: the digit rests on it. Find
-                // the contact (bisection on the object's clearance into the touch band)
-                // and stop there; the caller goes on with the next joints.
+            let x = start + (hi - start) * i as f64 / steps as f64;
+            if eval(x, angles).least() <= 0.0 {
                 let (mut a, mut b) = (prev, x);
                 for _ in 0..self.settings.bisections {
                     let m = 0.5 * (a + b);
-                    set(angles, m);
-                    let co = self.obstacle_clearance(d, angles, from);
-                    if co > 0.0 {
+                    let c = eval(m, angles).least();
+                    if c > 0.0 {
                         a = m;
-                    } else if co <= -self.tol {
+                    } else if c <= -self.tol {
                         b = m;
                     } else {
-                        a = m;
-                        break;
+                        return Ok(true);
                     }
                 }
-                let (ca, ka) = eval(a, angles);
-                self.blocked.set(self.blocked.get() | (1 << d));
-                return Ok(if ca <= 0.0 && ca > -self.tol { Some(ka) } else { Some(from) });
-            }
-            if c <= 0.0 {
-                if c > -self.tol {
-                    return Ok(Some(k));
-                }
-                // Bisect [prev, x] for the touch band.
-                let (mut a, mut b) = (prev, x);
-                let mut best = None;
-                for _ in 0..self.settings.bisections {
-                    let m = 0.5 * (a + b);
-                    let (cm, km) = eval(m, angles);
-                    if cm > 0.0 {
-                        a = m;
-                    } else if cm <= -self.tol {
-                        b = m;
-                    } else {
-                        best = Some((m, km));
-                        break;
-                    }
-                }
-                let Some((m, km)) = best else {
-                    // The band is thinner than the bisection resolution: take the last
-                    // outside angle (clearance a hair above zero counts as touching
-                    // only when within the tolerance, which it is not here).
-                    eval(a, angles);
-                    return Ok(None);
-                };
-                eval(m, angles);
-                return Ok(Some(km));
+                // The band is thinner than the bisection resolution: rest just outside.
+                eval(a, angles);
+                return Ok(true);
             }
             prev = x;
         }
-        Ok(None)
+        Ok(false)
     }
 
-    /// Close digit `d`: MCP (or CMC) flexion first, then the distal joints. Returns
-    /// whether it touches the region.
-    fn close_digit(&self, d: usize, angles: &mut [f64; N_ANGLES], which: &[usize]) -> Result<(), Failure> {
+    /// After a proximal joint stopped, the straight phalanges beyond it may already be in
+    /// the tube (the phalanx touched with its end, so the next one points into the tube):
+    /// open that joint back until they only touch.
+    #[allow(clippy::too_many_arguments)]
+    fn back_off<F: Fn(&mut [f64; N_ANGLES], f64)>(
+        &self,
+        d: usize,
+        angles: &mut [f64; N_ANGLES],
+        lo: f64,
+        segs: (usize, usize),
+        which: &[usize],
+        get: fn(&[f64; N_ANGLES]) -> f64,
+        set: F,
+    ) {
+        let x = get(angles);
+        if self.around(d, angles, segs, which).region > -self.tol {
+            return;
+        }
+        let (mut a, mut b) = (lo, x);
+        for _ in 0..self.settings.bisections {
+            let m = 0.5 * (a + b);
+            set(angles, m);
+            let c = self.around(d, angles, segs, which).region;
+            if c > -self.tol {
+                a = m;
+                if c <= 0.0 {
+                    return;
+                }
+            } else {
+                b = m;
+            }
+        }
+        set(angles, a);
+    }
+
+    /// Close a finger as in the cylinder-wrap model: MCP until the proximal phalanx rests,
+    /// then PIP (DIP coupled) until the middle or distal one does, then the DIP alone
+    /// until the distal pad rests when it still hovers.
+    fn wrap_finger(
+        &self,
+        d: usize,
+        angles: &mut [f64; N_ANGLES],
+        which: &[usize],
+    ) -> Result<(), Failure> {
         let h = self.hand;
         let ratio = h.dip_pip_ratio;
-        // Fingers start straight; the thumb starts extended, out of the palm's way.
-        let lo1 = if d == THUMB { h.lower[d][1] } else { h.lower[d][1].max(0.0) };
-        let hi1 = h.upper[d][1];
-        angles[1] = lo1;
-        angles[2] = h.lower[d][2].max(0.0);
-        angles[3] = h.lower[d][3].max(0.0);
-        let mut first = self.close(d, angles, (lo1, hi1), 0, which, |a, x| a[1] = x)?;
-        if let Some(k) = first {
-            if k > 0 {
-                return Ok(());
-            }
-        }
-        if first.is_none() && d == THUMB {
-            // The thumb's second CMC axis: swing it from its open abduction towards the
-            // other limit, across the tube, until it touches.
-            let start = angles[0];
-            let (l0, u0) = (h.lower[d][0], h.upper[d][0]);
-            let target = if start - l0 > u0 - start { l0 } else { u0 };
-            first = self.close(d, angles, (start, target), 0, which, |a, x| a[0] = x)?;
-            if first.is_some() {
-                return Ok(());
-            }
-        }
-        // Distal joints together (DIP coupled to PIP; the thumb's IP follows its MCP).
-        let (lo2, hi2) = (h.lower[d][2].max(0.0), h.upper[d][2]);
         let (lo3, hi3) = (h.lower[d][3], h.upper[d][3]);
+        angles[1] = h.lower[d][1].max(0.0);
+        angles[2] = h.lower[d][2].max(0.0);
+        angles[3] = (ratio * angles[2]).clamp(lo3, hi3);
+        let mut lo1 = angles[1];
+        if self.around(d, angles, (0, 1), which).region <= -self.tol {
+            // The proximal phalanx starts in the tube (a curved handle comes nearer under
+            // this finger than under the hand's middle): lift it onto the tube by
+            // extending the MCP.
+            let ext = h.lower[d][1].min(0.0);
+            self.back_off(d, angles, ext, (0, 1), which, |a| a[1], |a, x| a[1] = x);
+            if self.around(d, angles, (0, 1), which).region <= -self.tol {
+                return Err(Failure::StartsInside(d));
+            }
+            lo1 = angles[1];
+        }
+        self.sweep(
+            d,
+            angles,
+            (lo1, h.upper[d][1]),
+            (0, 1),
+            which,
+            Exit::AvoidingRegion,
+            |a, x| a[1] = x,
+        )?;
+        self.back_off(d, angles, lo1, (1, 3), which, |a| a[1], |a, x| a[1] = x);
         let coupled = move |a: &mut [f64; N_ANGLES], x: f64| {
             a[2] = x;
             a[3] = (ratio * x).clamp(lo3, hi3);
         };
-        match self.close(d, angles, (lo2, hi2), 1, which, coupled)? {
-            Some(_) => Ok(()),
-            None if first.is_some() => Ok(()),
-            None if self.blocked.get() & (1 << d) != 0 => Err(Failure::HitObject(d)),
-            None => Err(Failure::NeverTouched(d)),
+        let lo2 = angles[2];
+        self.sweep(
+            d,
+            angles,
+            (lo2, h.upper[d][2]),
+            (1, 3),
+            which,
+            Exit::AvoidingRegion,
+            coupled,
+        )?;
+        // The distal pad settles onto the tube when the coupled closing left it hovering.
+        if self.around(d, angles, (2, 3), which).least() > 0.0 {
+            let from = angles[3];
+            self.sweep(
+                d,
+                angles,
+                (from, hi3),
+                (2, 3),
+                which,
+                Exit::Never,
+                |a, x| a[3] = x,
+            )?;
         }
+        Ok(())
     }
-}
 
-/// Run the search.
-pub fn grasp(
-    hand: &Hand,
-    region: &[RegionCapsule],
-    obstacle: Option<&Sdf>,
-    params: &GraspParams,
-    settings: SearchSettings,
-) -> GraspOutcome {
-    let mut out = GraspOutcome {
-        success: false,
-        wrist: Pose::IDENTITY,
-        angles: [[0.0; N_ANGLES]; N_DIGITS],
-        segments: Vec::new(),
-        postures_tried: 0,
-        failure: None,
-        wrist_params: [0.0; 4],
-        wrap: 0.0,
-    };
-    if region.is_empty() {
-        out.failure = Some(Failure::EmptyRegion);
-        return out;
+    /// A finger that takes no part curls, all joints together, until it rests on
+    /// anything or reaches its limits (the paper's "predefined posture").
+    fn curl_free(&self, d: usize, angles: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
+        let h = self.hand;
+        let (ratio, lo, hi) = (h.dip_pip_ratio, h.lower[d], h.upper[d]);
+        let curl = move |a: &mut [f64; N_ANGLES], s: f64| {
+            a[1] = (s * hi[1]).max(lo[1].max(0.0));
+            a[2] = (s * hi[2]).max(lo[2].max(0.0));
+            a[3] = (ratio * a[2]).clamp(lo[3], hi[3]);
+        };
+        self.sweep(d, angles, (0.0, 1.0), (0, 3), &self.all, Exit::Any, curl)
+            .map(|_| ())
     }
-    let dims = [params.position, params.roll, params.tilt, params.spread];
-    let n = params.max_postures.max(1);
-    let mut tally: Vec<(Failure, usize)> = Vec::new();
-    for k in 0..n {
-        let u = sample(k, params.seed, n);
-        let w: [f64; 4] = std::array::from_fn(|j| if dims[j].is_range() { dims[j].at(u[j]) } else { dims[j].lo });
-        out.postures_tried = k + 1;
-        // Only the first pose's failure is reported in full; later failures skip the
-        // per-segment report.
-        match try_posture(hand, region, obstacle, params, settings, w, k == 0) {
-            Ok(o) => return GraspOutcome { postures_tried: k + 1, ..o },
-            Err(boxed) => {
-                let (f, o) = *boxed;
-                match tally.iter_mut().find(|e| e.0 == f) {
-                    Some(e) => e.1 += 1,
-                    None => tally.push((f, 1)),
+
+    /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
+    /// its base rests, then MCP with IP coupled until its phalanges do.
+    fn wrap_thumb(&self, angles: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
+        let h = self.hand;
+        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let ratio = h.dip_pip_ratio;
+        angles[1] = lo[1];
+        angles[2] = lo[2].max(0.0);
+        angles[3] = lo[3].max(0.0);
+        let all = &self.all;
+        let met = self.sweep(
+            THUMB,
+            angles,
+            (lo[1], hi[1]),
+            (0, 2),
+            all,
+            Exit::Never,
+            |a, x| a[1] = x,
+        )?;
+        if !met {
+            let start = angles[0];
+            let target = if start - lo[0] > hi[0] - start {
+                lo[0]
+            } else {
+                hi[0]
+            };
+            self.sweep(
+                THUMB,
+                angles,
+                (start, target),
+                (0, 2),
+                all,
+                Exit::Never,
+                |a, x| a[0] = x,
+            )?;
+        }
+        self.back_off(THUMB, angles, lo[1], (2, 3), all, |a| a[1], |a, x| a[1] = x);
+        let coupled = move |a: &mut [f64; N_ANGLES], x: f64| {
+            a[2] = x;
+            a[3] = (ratio * x).clamp(lo[3], hi[3]);
+        };
+        let lo2 = angles[2];
+        self.sweep(
+            THUMB,
+            angles,
+            (lo2, hi[2]),
+            (1, 3),
+            all,
+            Exit::AvoidingRegion,
+            coupled,
+        )?;
+        Ok(())
+    }
+
+    /// The thumb abduction that keeps the extended thumb farthest from the tube, so that
+    /// it can then close round it.
+    fn open_thumb_abduction(&self) -> f64 {
+        let h = self.hand;
+        let steps = self.settings.sweep_steps;
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        for i in 0..=steps {
+            let abd = h.lower[THUMB][0]
+                + (h.upper[THUMB][0] - h.lower[THUMB][0]) * i as f64 / steps as f64;
+            let a = [
+                abd,
+                h.lower[THUMB][1],
+                h.lower[THUMB][2].max(0.0),
+                h.lower[THUMB][3].max(0.0),
+            ];
+            let c = self.around(THUMB, &a, (0, 3), &self.all).region;
+            if c > best.0 {
+                best = (c, abd);
+            }
+        }
+        best.1
+    }
+
+    /// The pinch thumb: for a grid of CMC abductions and flexions, close MCP and IP
+    /// (coupled) until the thumb rests, and keep the posture whose distal phalanx touches
+    /// the part farthest round it from the index tip `opposite`.
+    fn pinch_thumb(&self, a: &mut [f64; N_ANGLES], opposite: V3) -> Result<(), Failure> {
+        let h = self.hand;
+        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let ratio = h.dip_pip_ratio;
+        let n = self.settings.sweep_steps / 2;
+        let cap = *self.nearest_capsule(opposite);
+        let mut best: Option<(f64, [f64; N_ANGLES])> = None;
+        for i in 0..=n {
+            for j in 0..=n {
+                let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64;
+                let flex = lo[1] + (hi[1] - lo[1]) * j as f64 / n as f64;
+                let mut t = [abd, flex, lo[2].max(0.0), lo[3].max(0.0)];
+                let coupled = |a: &mut [f64; N_ANGLES], x: f64| {
+                    a[2] = x;
+                    a[3] = (ratio * x).clamp(lo[3], hi[3]);
+                };
+                let from = t[2];
+                if !matches!(
+                    self.sweep(
+                        THUMB,
+                        &mut t,
+                        (from, hi[2]),
+                        (0, 3),
+                        &self.all,
+                        Exit::Never,
+                        coupled
+                    ),
+                    Ok(true)
+                ) {
+                    continue;
                 }
-                if k == 0 {
-                    out = GraspOutcome { postures_tried: 1, ..o };
+                let distal = self.world_segments(THUMB, &t)[2];
+                if clearance(&distal, h.radii[THUMB][2], self.region, &self.all) > 0.0 {
+                    continue;
+                }
+                let ang = angles_round(&cap, &[opposite, distal[1]]);
+                let apart = wrapped(ang[1] - ang[0]).abs();
+                if best.is_none_or(|b| apart > b.0) {
+                    best = Some((apart, t));
                 }
             }
         }
+        let (_, t) = best.ok_or(Failure::NeverTouched(THUMB))?;
+        *a = t;
+        Ok(())
     }
-    out.success = false;
-    out.failure = tally.iter().max_by_key(|e| e.1).map(|e| e.0);
-    out.postures_tried = n;
-    out
+
+    /// The side thumb: for a grid of CMC abductions and MCP flexions (IP straight), swing
+    /// the CMC flexion until the thumb rests, and keep the resting posture whose
+    /// phalanges lie most parallel to the tube axis.
+    fn side_thumb(&self, a: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
+        let h = self.hand;
+        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let steps = self.settings.sweep_steps;
+        let mut best: Option<(f64, [f64; N_ANGLES])> = None;
+        let mut last = Failure::NeverTouched(THUMB);
+        for i in 0..=steps {
+            let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / steps as f64;
+            for j in 0..=steps / 2 {
+                let mcp = lo[2] + (hi[2] - lo[2]) * j as f64 / (steps / 2) as f64;
+                let mut t = [abd, lo[1], mcp, lo[3].max(0.0)];
+                match self.sweep(
+                    THUMB,
+                    &mut t,
+                    (lo[1], hi[1]),
+                    (0, 3),
+                    &self.all,
+                    Exit::Never,
+                    |a, x| a[1] = x,
+                ) {
+                    Ok(true) if self.around(THUMB, &t, (0, 3), &self.all).region <= 0.0 => {
+                        let score = self.thumb_alignment(&t);
+                        if best.is_none_or(|b| score > b.0) {
+                            best = Some((score, t));
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(e) => last = e,
+                }
+            }
+        }
+        match best {
+            Some((score, t)) if score >= self.settings.side_thumb_max_angle.cos() => {
+                *a = t;
+                Ok(())
+            }
+            Some(_) => Err(Failure::ThumbNotParallel),
+            None => Err(last),
+        }
+    }
+
+    /// |cos| of the angle between the thumb's phalanges and the tube axis.
+    fn thumb_alignment(&self, t: &[f64; N_ANGLES]) -> f64 {
+        let s = self.world_segments(THUMB, t);
+        let f = along(self.region, 0.5);
+        dot(normalize(sub(s[2][1], s[1][0])), f.tangent).abs()
+    }
+
+    /// The region capsule nearest to a point.
+    fn nearest_capsule(&self, p: V3) -> &RegionCapsule {
+        let mut best = (f64::INFINITY, &self.region[0]);
+        for c in self.region {
+            let d = segment_distance(p, p, c.a, c.b).distance - c.radius;
+            if d < best.0 {
+                best = (d, c);
+            }
+        }
+        best.1
+    }
 }
 
-type Tried = Result<GraspOutcome, Box<(Failure, GraspOutcome)>>;
+/// Angles (rad) of points round the axis of capsule `c`, in the plane across it.
+fn angles_round(c: &RegionCapsule, pts: &[V3]) -> Vec<f64> {
+    let t = normalize(sub(c.b, c.a));
+    let n0 = reference_normal(t, [0.0; 3]);
+    let b0 = cross(t, n0);
+    pts.iter()
+        .map(|p| {
+            let q = sub(*p, c.a);
+            dot(q, b0).atan2(dot(q, n0))
+        })
+        .collect()
+}
 
+/// Wrap an angle difference into (−π, π].
+fn wrapped(d: f64) -> f64 {
+    let mut x = d % (2.0 * PI);
+    if x > PI {
+        x -= 2.0 * PI;
+    } else if x <= -PI {
+        x += 2.0 * PI;
+    }
+    x
+}
+
+/// The winding angle of a polyline round the axis of `c`: the sum of its wrapped turns.
+pub fn winding_round(c: &RegionCapsule, pts: &[V3]) -> f64 {
+    let ang = angles_round(c, pts);
+    ang.windows(2)
+        .map(|w| wrapped(w[1] - w[0]))
+        .sum::<f64>()
+        .abs()
+}
+
+// --------------------------------------------------------------------------------------
+// One wrist pose
+// --------------------------------------------------------------------------------------
+
+/// The digits' roles for one grasp type.
+struct Roles {
+    kind: GraspType,
+    /// Fingers (1..5) that close round the region.
+    wrap: [bool; N_DIGITS],
+    /// Digits that must touch the region (explicit selection, or the pinch pair).
+    required: [bool; N_DIGITS],
+    thumb_closes: bool,
+}
+
+#[allow(clippy::too_many_arguments)]
 fn try_posture(
     hand: &Hand,
     region: &[RegionCapsule],
     obstacle: Option<&Sdf>,
     p: &GraspParams,
-    settings: SearchSettings,
-    w: [f64; 4],
+    s: &SearchSettings,
+    kind: GraspType,
+    w: [f64; N_WRIST],
     report_failure: bool,
-) -> Tried {
-    let wrist = wrist_pose(hand, region, p, w);
-    let palm_world: Vec<([V3; 2], f64)> = hand
+) -> Result<GraspOutcome, Box<(Failure, GraspOutcome)>> {
+    let wrist = wrist_pose(hand, region, p, kind, &w, s);
+    let palm_world = hand
         .palm_segments()
         .into_iter()
-        .map(|(s, r)| ([wrist.apply(s[0]), wrist.apply(s[1])], r))
+        .map(|(sg, r)| ([wrist.apply(sg[0]), wrist.apply(sg[1])], r))
         .collect();
-    let ctx = Ctx {
+    let mut ctx = Ctx {
         hand,
         region,
         obstacle,
-        blocked: std::cell::Cell::new(0),
         all: (0..region.len()).collect(),
         wrist,
         palm_world,
-        tol: p.tolerance,
-        settings,
+        closed: Vec::with_capacity(12),
+        tol: p.tolerance_m,
+        settings: s,
     };
     let spread = w[3];
     let mut angles = [[0.0; N_ANGLES]; N_DIGITS];
-    // Abduction: index +spread, middle 0, ring -spread, little -2 spread.
+    // Abduction: index +spread, middle 0, ring −spread, little −2 spread.
     for (d, a) in angles.iter_mut().enumerate().skip(1) {
         a[0] = (spread * (2.0 - d as f64)).clamp(hand.lower[d][0], hand.upper[d][0]);
     }
-    angles[THUMB][0] = match p.thumb {
-        ThumbMode::Closed => open_thumb_abduction(&ctx),
-        ThumbMode::Side => 0.0, // chosen by side_thumb
-    };
-    let mut failure: Option<Failure> = None;
-    // Fail fast: a selected finger whose plane misses the region cannot touch it, so
-    // this pose is dropped before any digit is closed.
-    // The finger plane picks the capsules a finger can meet; the thumb moves on two axes
-    // out of any one plane, so it is tested against the whole region.
-    let which: [Vec<usize>; N_DIGITS] = std::array::from_fn(|d| {
-        if d == THUMB || !p.digits[d] {
-            Vec::new()
-        } else {
-            ctx.candidates(d, angles[d][0])
-        }
-    });
-    if let Some(d) = (1..N_DIGITS).find(|&d| p.digits[d] && which[d].is_empty()) {
-        failure = Some(Failure::OffRegion(d));
-    }
-    // …and so is a pose whose palm is already inside another part of the object.
-    if let Some(o) = obstacle {
-        if ctx.palm_world.iter().any(|(s, r)| o.capsule_clearance(s[0], s[1], *r) <= ctx.obstacle_limit()) {
-            failure = failure.or(Some(Failure::Penetration));
-        }
-    }
-    for (d, slot) in angles.iter_mut().enumerate() {
-        if failure.is_some() {
-            break;
-        }
-        if !p.digits[d] {
-            // A finger that takes no part curls in until it touches or reaches its
-            // limits (the paper's "predefined posture"), so it does not stick out
-            // through the object; the thumb stays open.
-            if d != THUMB {
-                let mut a = *slot;
-                if ctx.close_digit(d, &mut a, &ctx.all).is_ok()
-                    || ctx.digit_clearance(d, &a, 0, &ctx.all).0 > -ctx.tol
-                {
-                    *slot = a;
-                }
-            }
-            continue;
-        }
-        let which: &[usize] = if d == THUMB { &ctx.all } else { &which[d] };
-        let mut a = *slot;
-        let r = if d == THUMB && p.thumb == ThumbMode::Side {
-            side_thumb(&ctx, &mut a, which)
-        } else {
-            ctx.close_digit(d, &mut a, which)
-        };
-        *slot = a;
-        if let Err(f) = r {
-            failure = Some(f);
-            break;
-        }
+    let (mut roles, failure) = set_up(&ctx, p, kind, &angles);
+    let mut failure = failure;
+    if failure.is_none() {
+        failure = close_digits(&mut ctx, p, &mut roles, &mut angles).err();
     }
     hand.clamp(&mut angles);
-    let (segments, wrap) = if failure.is_some() && !report_failure {
-        (Vec::new(), 0.0)
-    } else {
-        report(&ctx, &angles, p)
-    };
     let mut o = GraspOutcome {
-        success: false,
         wrist,
         angles,
-        segments,
-        postures_tried: 0,
-        failure,
         wrist_params: w,
-        wrap,
+        grasp_type: kind,
+        ..GraspOutcome::empty()
     };
-    if let Some(f) = failure {
+    if let (Some(f), false) = (failure, report_failure) {
+        // Only the first pose's failure is reported in full.
+        o.failure = Some(f);
         return Err(Box::new((f, o)));
     }
-    // Every selected digit touches, nothing is inside, limits hold, the wrap surrounds.
-    for d in (0..N_DIGITS).filter(|&d| p.digits[d]) {
-        let touches = o.segments.iter().any(|s| s.digit == d && s.state == State::Touching);
-        if !touches {
-            let f = if ctx.blocked.get() & (1 << d) != 0 {
-                Failure::HitObject(d)
-            } else {
-                Failure::NeverTouched(d)
-            };
+    measure(&ctx, &roles, &mut o);
+    o.thumb_opposes = thumb_opposes(&ctx, &o, kind);
+    let failure = failure.or_else(|| accept(&ctx, p, &roles, &o));
+    match failure {
+        Some(f) => {
             o.failure = Some(f);
-            return Err(Box::new((f, o)));
+            Err(Box::new((f, o)))
+        }
+        None => {
+            o.success = true;
+            o.score = score(&ctx, &roles, &o);
+            Ok(o)
         }
     }
-    if o.segments.iter().any(|s| s.state == State::Inside) {
-        o.failure = Some(Failure::Penetration);
-        return Err(Box::new((Failure::Penetration, o)));
-    }
-    if p.thumb == ThumbMode::Side && p.digits[THUMB] && !thumb_parallel(&ctx, &angles, settings) {
-        o.failure = Some(Failure::ThumbNotParallel);
-        return Err(Box::new((Failure::ThumbNotParallel, o)));
-    }
-    if wrap < settings.min_wrap {
-        o.failure = Some(Failure::NoWrap);
-        return Err(Box::new((Failure::NoWrap, o)));
-    }
-    o.success = true;
-    Ok(o)
 }
 
-/// Every capsule's state against all region capsules, and the wrap angle of the
-/// touching ones (the palm included) around the tube axis.
-fn report(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], p: &GraspParams) -> (Vec<SegmentReport>, f64) {
-    let mut segs = Vec::new();
+/// Which digits wrap, which must touch, and whether the pose fails before closing (a
+/// required finger's plane misses the region, the palm starts inside the object).
+#[allow(clippy::needless_range_loop)] // digits index several parallel arrays
+fn set_up(
+    ctx: &Ctx<'_>,
+    p: &GraspParams,
+    kind: GraspType,
+    angles: &[[f64; N_ANGLES]; N_DIGITS],
+) -> (Roles, Option<Failure>) {
+    let mut roles = Roles {
+        kind,
+        wrap: [false; N_DIGITS],
+        required: [false; N_DIGITS],
+        thumb_closes: p.digits[THUMB],
+    };
+    let mut failure = None;
+    for d in 1..N_DIGITS {
+        if !p.digits[d] || (kind == GraspType::Pinch && d != 1) {
+            continue;
+        }
+        let meets = !ctx.candidates(d, angles[d][0]).is_empty();
+        roles.wrap[d] = meets;
+        roles.required[d] = !p.auto_fingers || kind == GraspType::Pinch;
+        if roles.required[d] && !meets {
+            failure = failure.or(Some(Failure::OffRegion(d)));
+        }
+    }
+    if p.auto_fingers && failure.is_none() && !roles.wrap.iter().any(|&x| x) {
+        failure = (1..N_DIGITS).find(|&d| p.digits[d]).map(Failure::OffRegion);
+    }
+    roles.required[THUMB] = p.digits[THUMB] && (!p.auto_fingers || kind == GraspType::Pinch);
+    if ctx
+        .palm_world
+        .iter()
+        .any(|(sg, r)| ctx.object_clearance(sg, *r) <= ctx.obstacle_limit())
+    {
+        failure = failure.or(Some(Failure::Penetration));
+    }
+    (roles, failure)
+}
+
+/// Close the fingers (wrapping or curling freely), then the thumb.
+#[allow(clippy::needless_range_loop)] // digits index several parallel arrays
+fn close_digits(
+    ctx: &mut Ctx<'_>,
+    p: &GraspParams,
+    roles: &mut Roles,
+    angles: &mut [[f64; N_ANGLES]; N_DIGITS],
+) -> Result<(), Failure> {
+    for d in 1..N_DIGITS {
+        let mut a = angles[d];
+        let open = a;
+        if roles.kind == GraspType::Pinch && d == 1 {
+            // The index holds its pre-shape, its pad on the part.
+            let pre = pinch_index(ctx.hand);
+            a = [a[0], pre[1], pre[2], pre[3]];
+        } else if roles.wrap[d] {
+            let which = ctx.candidates(d, a[0]);
+            match ctx.wrap_finger(d, &mut a, &which) {
+                Ok(()) => {}
+                // A finger that has no room (blocked by the object) curls freely instead,
+                // unless the designer required it.
+                Err(_) if !roles.required[d] => {
+                    roles.wrap[d] = false;
+                    a = open;
+                    ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
+                }
+                Err(f) => return Err(f),
+            }
+        } else {
+            ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
+        }
+        angles[d] = a;
+        for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
+            ctx.closed.push((*sg, ctx.hand.radii[d][k]));
+        }
+    }
+    if !roles.thumb_closes {
+        return Ok(());
+    }
+    let mut t = angles[THUMB];
+    if roles.kind == GraspType::Pinch {
+        let tip = ctx.world_segments(1, &angles[1])[2][1];
+        ctx.pinch_thumb(&mut t, tip)?;
+    } else if p.thumb == ThumbMode::Side {
+        ctx.side_thumb(&mut t)?;
+    } else {
+        t[0] = ctx.open_thumb_abduction();
+        let r = ctx.wrap_thumb(&mut t);
+        if roles.kind == GraspType::Hook && r.is_err() {
+            // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
+            t = [t[0], ctx.hand.lower[THUMB][1], 0.0, 0.0];
+        } else {
+            r?;
+        }
+    }
+    angles[THUMB] = t;
+    Ok(())
+}
+
+/// Every capsule's state, each digit's winding and contacts, the thumb's opposition and
+/// the angle the region contacts surround.
+fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
     let mut contacts: Vec<V3> = Vec::new();
-    let push_contact = |seg: &[V3; 2], contacts: &mut Vec<V3>| {
-        // The direction from the nearest tube axis point to the nearest segment point.
+    let object_state =
+        |sg: &[V3; 2], r: f64| classify(ctx.object_clearance(sg, r), 0.0, -ctx.obstacle_limit());
+    let push = |sg: &[V3; 2], contacts: &mut Vec<V3>| {
         let mut best = (f64::INFINITY, [0.0; 3]);
         for c in ctx.region {
-            let sd = segment_distance(seg[0], seg[1], c.a, c.b);
+            let sd = segment_distance(sg[0], sg[1], c.a, c.b);
             if sd.distance < best.0 {
-                let ps = add(seg[0], scale(sub(seg[1], seg[0]), sd.s));
+                let ps = add(sg[0], scale(sub(sg[1], sg[0]), sd.s));
                 let pt = add(c.a, scale(sub(c.b, c.a), sd.t));
                 let axis = normalize(sub(c.b, c.a));
                 let radial = sub(ps, pt);
-                best = (sd.distance, normalize(sub(radial, scale(axis, dot(radial, axis)))));
+                best = (
+                    sd.distance,
+                    normalize(sub(radial, scale(axis, dot(radial, axis)))),
+                );
             }
         }
         if norm(best.1) > 0.0 {
             contacts.push(best.1);
         }
     };
-    // Against the whole object: deeper than the limit is inside; within the touch band
-    // the capsule rests on the object (a finger on a mug's body counts as a contact).
-    let object_state = |s: &[V3; 2], r: f64| -> Option<State> {
-        let o = ctx.obstacle?;
-        let c = o.capsule_clearance(s[0], s[1], r);
-        if c <= ctx.obstacle_limit() {
-            Some(State::Inside)
-        } else if c <= 0.0 {
-            Some(State::Touching)
-        } else {
-            None
+    let mut segs = Vec::with_capacity(ctx.palm_world.len() + 15);
+    for (i, (sg, r)) in ctx.palm_world.iter().enumerate() {
+        let c = clearance(sg, *r, ctx.region, &ctx.all);
+        let on = classify(c, 0.0, ctx.tol);
+        let st = worst(on, object_state(sg, *r));
+        if on == Touch::Touching {
+            push(sg, &mut contacts);
         }
-    };
-    let combine = |region: State, object: Option<State>| match (region, object) {
-        (_, Some(State::Inside)) | (State::Inside, _) => State::Inside,
-        (State::Touching, _) | (_, Some(State::Touching)) => State::Touching,
-        _ => State::Outside,
-    };
-    for (i, (s, r)) in ctx.palm_world.iter().enumerate() {
-        let c = clearance(s, *r, ctx.region, &ctx.all);
-        let st = combine(state_of(c, ctx.tol), object_state(s, *r));
-        if st == State::Touching {
-            push_contact(s, &mut contacts);
-        }
-        segs.push(SegmentReport { digit: usize::MAX, segment: i, state: st, clearance: c, start: s[0], end: s[1], radius: *r });
+        segs.push(SegmentReport {
+            digit: usize::MAX,
+            segment: i,
+            state: st,
+            on_region: on == Touch::Touching,
+            clearance: c,
+            start: sg[0],
+            end: sg[1],
+            radius: *r,
+        });
     }
-    for (d, a) in angles.iter().enumerate() {
-        for (k, s) in ctx.world_segments(d, a).iter().enumerate() {
+    let fingers: Vec<([V3; 2], f64)> = (1..N_DIGITS)
+        .flat_map(|d| {
+            ctx.world_segments(d, &o.angles[d])
+                .into_iter()
+                .enumerate()
+                .map(move |(k, sg)| (sg, ctx.hand.radii[d][k]))
+        })
+        .collect();
+    for d in 0..N_DIGITS {
+        let world = ctx.world_segments(d, &o.angles[d]);
+        let thumb_part = d == THUMB && roles.thumb_closes && roles.kind != GraspType::Hook;
+        let mut rep = DigitReport {
+            takes_part: roles.wrap[d] || thumb_part,
+            ..DigitReport::default()
+        };
+        for (k, sg) in world.iter().enumerate() {
             let r = ctx.hand.radii[d][k];
-            let c = clearance(s, r, ctx.region, &ctx.all);
-            let st = combine(state_of(c, ctx.tol), object_state(s, r));
-            if st == State::Touching && p.digits[d] {
-                push_contact(s, &mut contacts);
+            let c = clearance(sg, r, ctx.region, &ctx.all);
+            let on = classify(c, 0.0, ctx.tol);
+            let mut st = worst(on, object_state(sg, r));
+            if d == THUMB {
+                st = worst(st, classify(clearance_to(sg, r, &fingers), 0.0, ctx.tol));
             }
-            segs.push(SegmentReport { digit: d, segment: k, state: st, clearance: c, start: s[0], end: s[1], radius: r });
+            if on == Touch::Touching {
+                rep.touches_region = true;
+                if rep.takes_part {
+                    push(sg, &mut contacts);
+                }
+            }
+            segs.push(SegmentReport {
+                digit: d,
+                segment: k,
+                state: st,
+                on_region: on == Touch::Touching,
+                clearance: c,
+                start: sg[0],
+                end: sg[1],
+                radius: r,
+            });
         }
+        // The tip is the end of the distal capsule, its radius past the last joint axis end.
+        let tip = add(
+            world[2][1],
+            scale(
+                normalize(sub(world[2][1], world[2][0])),
+                ctx.hand.radii[d][2],
+            ),
+        );
+        let pts = [world[0][0], world[0][1], world[1][1], tip];
+        let cap = ctx.nearest_capsule(world[1][1]);
+        rep.winding = winding_round(cap, &pts);
+        let length: f64 = ctx.hand.lengths[d].iter().sum();
+        let r_mean = ctx.hand.radii[d].iter().sum::<f64>() / 3.0;
+        rep.ceiling = length / (cap.radius + r_mean);
+        o.digits[d] = rep;
     }
-    (segs, wrap_angle(&contacts, ctx))
+    o.segments = segs;
+    o.wrap = surround(&contacts, ctx);
+    // Opposition: round the axis from the palm (pinch: the index tip) to the thumb tip.
+    let tip = ctx.world_segments(THUMB, &o.angles[THUMB])[2][1];
+    let cap = ctx.nearest_capsule(tip);
+    let reference = if roles.kind == GraspType::Pinch {
+        ctx.world_segments(1, &o.angles[1])[2][1]
+    } else {
+        let g = grip_point(
+            ctx.hand,
+            roles.kind,
+            o.wrist_params[4],
+            cap.radius,
+            ctx.tol,
+            ctx.settings,
+        );
+        ctx.wrist.apply(ctx.hand.mirrored([g[0], g[1], 0.0]))
+    };
+    let ang = angles_round(cap, &[reference, tip]);
+    o.thumb_opposition = wrapped(ang[1] - ang[0]).abs();
 }
 
-/// The largest angle around the tube axis not covered by a gap between contacts: 2π
-/// minus the largest gap between consecutive contact directions.
-fn wrap_angle(dirs: &[V3], ctx: &Ctx<'_>) -> f64 {
+/// The worse of two states (inside over touching over outside).
+fn worst(a: Touch, b: Touch) -> Touch {
+    if a as i8 >= b as i8 {
+        a
+    } else {
+        b
+    }
+}
+
+/// The largest angle round the tube axis not covered by a gap between contacts.
+fn surround(dirs: &[V3], ctx: &Ctx<'_>) -> f64 {
     if dirs.len() < 2 {
         return 0.0;
     }
     let f = along(ctx.region, 0.5);
     let n0 = reference_normal(f.tangent, [0.0; 3]);
     let b0 = cross(f.tangent, n0);
-    let mut ang: Vec<f64> = dirs.iter().map(|v| dot(*v, b0).atan2(dot(*v, n0))).collect();
+    let mut ang: Vec<f64> = dirs
+        .iter()
+        .map(|v| dot(*v, b0).atan2(dot(*v, n0)))
+        .collect();
     ang.sort_by(|a, b| a.total_cmp(b));
-    let mut gap: f64 = ang[0] + 2.0 * std::f64::consts::PI - ang[ang.len() - 1];
+    let mut gap: f64 = ang[0] + 2.0 * PI - ang[ang.len() - 1];
     for w in ang.windows(2) {
         gap = gap.max(w[1] - w[0]);
     }
-    2.0 * std::f64::consts::PI - gap
+    2.0 * PI - gap
 }
 
-/// The thumb abduction that keeps the extended thumb farthest from the tube, so that it
-/// can then close around it.
-fn open_thumb_abduction(ctx: &Ctx<'_>) -> f64 {
-    let h = ctx.hand;
-    let steps = 16;
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    for i in 0..=steps {
-        let abd = h.lower[THUMB][0] + (h.upper[THUMB][0] - h.lower[THUMB][0]) * i as f64 / steps as f64;
-        let a = [abd, h.lower[THUMB][1], h.lower[THUMB][2].max(0.0), h.lower[THUMB][3].max(0.0)];
-        let (c, _) = ctx.digit_clearance(THUMB, &a, 0, &ctx.all);
-        if c > best.0 {
-            best = (c, abd);
+/// A finger winds round the tube: it touches the region and its winding reaches the
+/// settings' fraction of its ceiling (capped at a half-turn).
+fn winds(r: &DigitReport, s: &SearchSettings) -> bool {
+    r.touches_region && r.winding >= (s.wrap_fraction * r.ceiling).min(PI)
+}
+
+/// Power: the tip a quarter-turn round the tube from the palm, MCP + IP flexed, resting
+/// on something. Pinch: the distal pad on the part, facing the index tip across it.
+fn thumb_opposes(ctx: &Ctx<'_>, o: &GraspOutcome, kind: GraspType) -> bool {
+    let s = ctx.settings;
+    let t = &o.angles[THUMB];
+    if kind == GraspType::Pinch {
+        let pad = o
+            .segments
+            .iter()
+            .any(|sg| sg.digit == THUMB && sg.segment == 2 && sg.on_region);
+        return pad && o.thumb_opposition >= s.pinch_opposition_min_rad;
+    }
+    let rests = o
+        .segments
+        .iter()
+        .any(|sg| sg.digit == THUMB && sg.state == Touch::Touching);
+    o.thumb_opposition >= s.opposition_min_rad && t[2] + t[3] >= s.thumb_min_flex_rad && rests
+}
+
+/// The first acceptance rule the posture breaks, if any.
+fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Option<Failure> {
+    let s = ctx.settings;
+    if o.segments.iter().any(|sg| sg.state == Touch::Inside) {
+        return Some(Failure::Penetration);
+    }
+    for d in (0..N_DIGITS).filter(|&d| roles.required[d]) {
+        if !o.digits[d].touches_region {
+            return Some(Failure::NeverTouched(d));
         }
     }
-    best.1
+    if roles.kind == GraspType::Pinch {
+        return (!o.thumb_opposes).then_some(Failure::ThumbNotOpposed);
+    }
+    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
+    let wrapping = taking.iter().filter(|&&d| winds(&o.digits[d], s)).count();
+    // A hook holds the tube from one side (its contacts span less than a half-turn); a
+    // power grasp's palm, fingers and thumb surround it.
+    let surrounds = roles.kind != GraspType::Power || o.wrap >= s.min_wrap;
+    if wrapping < s.min_wrapping_fingers.min(taking.len()) || !surrounds {
+        return Some(Failure::NoWrap);
+    }
+    if !roles.thumb_closes {
+        return None;
+    }
+    match (p.thumb, roles.kind) {
+        (ThumbMode::Side, _)
+            if ctx.thumb_alignment(&o.angles[THUMB]) < s.side_thumb_max_angle.cos() =>
+        {
+            Some(Failure::ThumbNotParallel)
+        }
+        (ThumbMode::Closed, GraspType::Power) if !o.thumb_opposes => Some(Failure::ThumbNotOpposed),
+        _ => None,
+    }
 }
 
-/// The side thumb: for a grid of CMC abductions and MCP flexions (IP straight), swing
-/// the CMC flexion until the thumb touches, and keep the touching posture whose phalanges
-/// lie most parallel to the tube axis.
-fn side_thumb(ctx: &Ctx<'_>, a: &mut [f64; N_ANGLES], which: &[usize]) -> Result<(), Failure> {
-    let h = ctx.hand;
-    let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
-    let steps = 12;
-    let mut best: Option<(f64, [f64; N_ANGLES])> = None;
-    let mut last = Failure::NeverTouched(THUMB);
-    for i in 0..=steps {
-        let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / steps as f64;
-        for j in 0..=steps / 2 {
-            let mcp = lo[2] + (hi[2] - lo[2]) * j as f64 / (steps / 2) as f64;
-            let mut t = [abd, lo[1], mcp, lo[3].max(0.0)];
-            match ctx.close(THUMB, &mut t, (lo[1], hi[1]), 0, which, |a, x| a[1] = x) {
-                Ok(Some(_)) => {
-                    let score = thumb_alignment(ctx, &t);
-                    if best.is_none_or(|b| score > b.0) {
-                        best = Some((score, t));
-                    }
-                }
-                Ok(None) => {}
-                Err(e) => last = e,
+/// The realism score of an accepted posture (see [`RealismScore`]).
+fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
+    let (s, h) = (ctx.settings, ctx.hand);
+    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
+    let winding = if taking.is_empty() {
+        0.0
+    } else {
+        taking
+            .iter()
+            .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
+            .sum::<f64>()
+            / taking.len() as f64
+    };
+    let parts: Vec<usize> = (0..N_DIGITS).filter(|&d| o.digits[d].takes_part).collect();
+    let contacts = parts
+        .iter()
+        .filter(|&&d| o.digits[d].touches_region)
+        .count() as f64
+        / parts.len().max(1) as f64;
+    let thumb = if !roles.thumb_closes {
+        0.5
+    } else {
+        match roles.kind {
+            GraspType::Hook => 0.5,
+            GraspType::Pinch => (o.thumb_opposition / PI).min(1.0),
+            _ if o
+                .segments
+                .iter()
+                .any(|sg| sg.digit == THUMB && sg.state == Touch::Touching) =>
+            {
+                (o.thumb_opposition / (0.75 * PI)).min(1.0)
+            }
+            _ => 0.0,
+        }
+    };
+    let mut strain = 0.0;
+    let mut n = 0.0f64;
+    for d in 0..N_DIGITS {
+        for k in 1..N_ANGLES {
+            let half = 0.5 * (h.upper[d][k] - h.lower[d][k]);
+            if half > 0.0 {
+                let u = (o.angles[d][k] - 0.5 * (h.upper[d][k] + h.lower[d][k])) / half;
+                strain += u.powi(4);
+                n += 1.0;
             }
         }
     }
-    match best {
-        Some((score, t)) if score >= ctx.settings.side_thumb_max_angle.cos() => {
-            *a = t;
-            Ok(())
-        }
-        Some(_) => Err(Failure::ThumbNotParallel),
-        None => Err(last),
+    let joints = 1.0 - strain / n.max(1.0);
+    let tilt = o.wrist_params[2] / (0.5 * PI);
+    let pos = 2.0 * (o.wrist_params[0] - 0.5);
+    let wrist = 0.5 * ((1.0 - tilt * tilt).max(0.0) + (1.0 - pos * pos).max(0.0));
+    let wt = s.weights;
+    let total = wt.winding * winding
+        + wt.contacts * contacts
+        + wt.thumb * thumb
+        + wt.joints * joints
+        + wt.wrist * wrist;
+    RealismScore {
+        total,
+        winding,
+        contacts,
+        thumb,
+        joints,
+        wrist,
     }
 }
 
-/// |cos| of the angle between the thumb's phalanges and the tube axis.
-fn thumb_alignment(ctx: &Ctx<'_>, t: &[f64; N_ANGLES]) -> f64 {
-    let s = ctx.world_segments(THUMB, t);
-    let f = along(ctx.region, 0.5);
-    dot(normalize(sub(s[2][1], s[1][0])), f.tangent).abs()
+// --------------------------------------------------------------------------------------
+// The search
+// --------------------------------------------------------------------------------------
+
+/// Check a region: at least one capsule, finite points, positive finite radii.
+pub fn validate_region(region: &[RegionCapsule]) -> Result<(), GraspError> {
+    for (index, c) in region.iter().enumerate() {
+        let finite =
+            c.a.iter()
+                .chain(c.b.iter())
+                .all(|x| x.is_finite() && x.abs() < 1e6);
+        if !finite {
+            return Err(GraspError::Region {
+                index,
+                why: "points must be finite and within 1000 km".into(),
+            });
+        }
+        if !(c.radius.is_finite() && c.radius > 0.0) {
+            return Err(GraspError::Region {
+                index,
+                why: format!("radius must be positive, got {}", c.radius),
+            });
+        }
+    }
+    Ok(())
 }
 
-fn thumb_parallel(ctx: &Ctx<'_>, angles: &[[f64; N_ANGLES]; N_DIGITS], s: SearchSettings) -> bool {
-    thumb_alignment(ctx, &angles[THUMB]) >= s.side_thumb_max_angle.cos()
+/// The grasp types a search tries, and the depth range of each.
+fn types_for(
+    p: &GraspParams,
+    region: &[RegionCapsule],
+    s: &SearchSettings,
+) -> Vec<(GraspType, Range)> {
+    let mean_r = region.iter().map(|c| c.radius).sum::<f64>() / region.len().max(1) as f64;
+    let kind = match p.grasp_type {
+        GraspType::Auto if mean_r <= s.pinch_max_radius_m => GraspType::Pinch,
+        k => k,
+    };
+    match kind {
+        GraspType::Auto => match p.depth {
+            Some(d) => vec![(GraspType::Power, d), (GraspType::Hook, d)],
+            None => vec![
+                (GraspType::Power, Range { lo: 0.0, hi: 0.3 }),
+                (GraspType::Hook, Range { lo: 0.8, hi: 1.0 }),
+            ],
+        },
+        GraspType::Power => vec![(kind, p.depth.unwrap_or(Range { lo: 0.0, hi: 0.3 }))],
+        GraspType::Hook => vec![(kind, p.depth.unwrap_or(Range { lo: 0.8, hi: 1.0 }))],
+        GraspType::Pinch => vec![(kind, Range::fixed(0.0))],
+    }
+}
+
+/// Run the search. Invalid parameters or regions are refused with a [`GraspError`].
+pub fn grasp(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    obstacle: Option<&Sdf>,
+    params: &GraspParams,
+    settings: &SearchSettings,
+) -> Result<GraspOutcome, GraspError> {
+    params.validate()?;
+    validate_region(region)?;
+    Ok(search(hand, region, obstacle, params, settings))
+}
+
+fn search(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    obstacle: Option<&Sdf>,
+    p: &GraspParams,
+    s: &SearchSettings,
+) -> GraspOutcome {
+    if region.is_empty() {
+        return GraspOutcome {
+            failure: Some(Failure::EmptyRegion),
+            ..GraspOutcome::empty()
+        };
+    }
+    let n = p.max_postures.max(1);
+    let mut run = Run {
+        tally: Vec::new(),
+        accepted: Vec::new(),
+        tried: 0,
+        first: None,
+    };
+    // Auto: a power grasp where the palm and fingers fit round the tube, else a hook.
+    for kind in types_for(p, region, s) {
+        run.poses(hand, region, obstacle, p, s, &[kind], n);
+        if !run.accepted.is_empty() {
+            break;
+        }
+    }
+    if run.accepted.is_empty() && p.grasp_type == GraspType::Auto && p.auto_fingers {
+        // No room for a wrap round this part (a tea cup's small handle): pinch it.
+        let pinch = [(GraspType::Pinch, Range::fixed(0.0))];
+        run.poses(hand, region, obstacle, p, s, &pinch, (n / 4).max(1));
+    }
+    let tried = run.tried;
+    let mut accepted = run.accepted;
+    if accepted.is_empty() {
+        let mut out = run.first.unwrap_or_else(GraspOutcome::empty);
+        out.success = false;
+        out.failure = run.tally.iter().max_by_key(|e| e.1).map(|e| e.0);
+        out.postures_tried = tried;
+        return out;
+    }
+    let best = accepted
+        .iter()
+        .map(|o| o.score.total)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let good: Vec<usize> = (0..accepted.len())
+        .filter(|&i| accepted[i].score.total >= best - s.pick_margin)
+        .collect();
+    let pick = if p.seed == 0 {
+        // The best; ties go to the first found (the centre of the ranges first).
+        (0..accepted.len())
+            .find(|&i| accepted[i].score.total == best)
+            .unwrap_or(0)
+    } else {
+        let mut st = p.seed ^ 0xA5A5_A5A5_5A5A_5A5A;
+        good[(splitmix(&mut st) % good.len() as u64) as usize]
+    };
+    let n_accepted = accepted.len();
+    let mut o = accepted.swap_remove(pick);
+    o.postures_tried = tried;
+    o.accepted = n_accepted;
+    o
+}
+
+/// The state of one search: failures by reason, accepted poses, poses tried, and the
+/// first pose's full report (shown when every pose fails).
+struct Run {
+    tally: Vec<(Failure, usize)>,
+    accepted: Vec<GraspOutcome>,
+    tried: usize,
+    first: Option<GraspOutcome>,
+}
+
+impl Run {
+    /// Try up to `n` wrist samples of each grasp type in `types`, in dichotomy order,
+    /// until enough poses are accepted.
+    #[allow(clippy::too_many_arguments)]
+    fn poses(
+        &mut self,
+        hand: &Hand,
+        region: &[RegionCapsule],
+        obstacle: Option<&Sdf>,
+        p: &GraspParams,
+        s: &SearchSettings,
+        types: &[(GraspType, Range)],
+        n: usize,
+    ) {
+        let budget = self.tried + n;
+        for k in 0..n {
+            let u = sample(k, p.seed, n);
+            for &(kind, depth) in types {
+                let dims = [p.position, p.roll, p.tilt, p.spread, depth];
+                let w: [f64; N_WRIST] = std::array::from_fn(|j| {
+                    if dims[j].is_range() {
+                        dims[j].at(u[j])
+                    } else {
+                        dims[j].lo
+                    }
+                });
+                self.tried += 1;
+                match try_posture(hand, region, obstacle, p, s, kind, w, self.first.is_none()) {
+                    Ok(o) => {
+                        let excellent = p.seed == 0 && o.score.total >= s.excellent_score;
+                        self.accepted.push(o);
+                        if excellent || self.accepted.len() >= s.candidates {
+                            return;
+                        }
+                    }
+                    Err(boxed) => {
+                        let (f, o) = *boxed;
+                        match self.tally.iter_mut().find(|e| e.0 == f) {
+                            Some(e) => e.1 += 1,
+                            None => self.tally.push((f, 1)),
+                        }
+                        if self.first.is_none() {
+                            self.first = Some(o);
+                        }
+                    }
+                }
+            }
+            if self.tried >= budget {
+                return;
+            }
+        }
+    }
+}
+
+/// One request of a batch: a hand, a region, an optional object field and parameters.
+pub struct Request<'a> {
+    pub hand: &'a Hand,
+    pub region: &'a [RegionCapsule],
+    pub obstacle: Option<&'a Sdf>,
+    pub params: &'a GraspParams,
+}
+
+/// Many searches at once on all cores; the same results as one by one, in order.
+pub fn grasp_many(
+    requests: &[Request<'_>],
+    settings: &SearchSettings,
+) -> Vec<Result<GraspOutcome, GraspError>> {
+    requests
+        .par_iter()
+        .map(|r| grasp(r.hand, r.region, r.obstacle, r.params, settings))
+        .collect()
 }

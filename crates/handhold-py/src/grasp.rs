@@ -1,8 +1,12 @@
 //! Bindings of `handhold_core::grasp` and `handhold_core::hand`: dicts and arrays in,
 //! a dict out. No logic.
 
+use std::str::FromStr;
+
+use handhold_core::capsule::Touch;
 use handhold_core::grasp::{
-    self, Failure, GraspParams, Range, RegionCapsule, SearchSettings, State, ThumbMode,
+    self, Failure, GraspError, GraspOutcome, GraspParams, GraspType, Range, RegionCapsule, Request,
+    SearchSettings, ThumbMode,
 };
 use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
 use handhold_core::sdf::Sdf;
@@ -21,7 +25,11 @@ fn get<'py>(d: &Bound<'py, PyDict>, what: &str, key: &str) -> PyResult<Bound<'py
         .ok_or_else(|| bad(format!("{what}: missing key {key:?}")))
 }
 
-fn rows<const N: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> PyResult<Vec<[f64; N]>> {
+fn rows<const N: usize>(
+    a: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+    n: usize,
+) -> PyResult<Vec<[f64; N]>> {
     let v = a.as_array();
     if v.nrows() != n || v.ncols() != N {
         return Err(bad(format!(
@@ -30,7 +38,10 @@ fn rows<const N: usize>(a: &PyReadonlyArray2<'_, f64>, name: &str, n: usize) -> 
             v.ncols()
         )));
     }
-    Ok(v.rows().into_iter().map(|r| std::array::from_fn(|k| r[k])).collect())
+    Ok(v.rows()
+        .into_iter()
+        .map(|r| std::array::from_fn(|k| r[k]))
+        .collect())
 }
 
 fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
@@ -40,13 +51,17 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
     let radii: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "radii")?.extract()?;
     let lower: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "lower")?.extract()?;
     let upper: PyReadonlyArray2<'_, f64> = get(d, "hand arrays", "upper")?.extract()?;
-    let palm_segments: PyReadonlyArray3<'_, f64> = get(d, "hand arrays", "palm_segments")?.extract()?;
+    let palm_segments: PyReadonlyArray3<'_, f64> =
+        get(d, "hand arrays", "palm_segments")?.extract()?;
     let palm_radii: PyReadonlyArray1<'_, f64> = get(d, "hand arrays", "palm_radii")?.extract()?;
     let mirror: bool = get(d, "hand arrays", "mirror")?.extract()?;
     let ratio: f64 = get(d, "hand arrays", "dip_pip_ratio")?.extract()?;
     let r = rotations.as_array();
     if r.shape() != [N_DIGITS, 3, 3] {
-        return Err(bad(format!("hand arrays: rotations must have shape (5, 3, 3), got {:?}", r.shape())));
+        return Err(bad(format!(
+            "hand arrays: rotations must have shape (5, 3, 3), got {:?}",
+            r.shape()
+        )));
     }
     // Python gives matrices whose columns are the base axes; store by columns.
     let rots: Vec<Rot> = (0..N_DIGITS)
@@ -55,7 +70,9 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
     let ps = palm_segments.as_array();
     let pr = palm_radii.as_array();
     if ps.ndim() != 3 || ps.shape()[1] != 2 || ps.shape()[2] != 3 || ps.shape()[0] != pr.len() {
-        return Err(bad("hand arrays: palm_segments must be (P, 2, 3) with one radius each".into()));
+        return Err(bad(
+            "hand arrays: palm_segments must be (P, 2, 3) with one radius each".into(),
+        ));
     }
     let palm = (0..pr.len())
         .map(|i| {
@@ -69,7 +86,8 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
         })
         .collect();
     let to5 = |v: Vec<[f64; 3]>| -> [[f64; 3]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
-    let to5x4 = |v: Vec<[f64; N_ANGLES]>| -> [[f64; N_ANGLES]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
+    let to5x4 =
+        |v: Vec<[f64; N_ANGLES]>| -> [[f64; N_ANGLES]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
     Ok(Hand {
         origins: to5(rows::<3>(&origins, "origins", N_DIGITS)?),
         rotations: std::array::from_fn(|k| rots[k]),
@@ -93,13 +111,142 @@ fn failure_tuple(f: Failure) -> (&'static str, i64) {
         Failure::EmptyRegion => ("empty_region", -1),
         Failure::OffRegion(d) => ("off_region", d as i64),
         Failure::NeverTouched(d) => ("never_touched", d as i64),
-        Failure::HitPalm(d) => ("hit_palm", d as i64),
         Failure::HitObject(d) => ("hit_object", d as i64),
         Failure::StartsInside(d) => ("starts_inside", d as i64),
         Failure::ThumbNotParallel => ("thumb_not_parallel", 0),
+        Failure::ThumbNotOpposed => ("thumb_not_opposed", 0),
         Failure::NoWrap => ("no_wrap", -1),
         Failure::Penetration => ("penetration", -1),
     }
+}
+
+fn core_err(e: GraspError) -> PyErr {
+    bad(e.to_string())
+}
+
+fn params_from(params: &Bound<'_, PyDict>) -> PyResult<GraspParams> {
+    let thumb: String = get(params, "grasp params", "thumb")?.extract()?;
+    let kind: String = get(params, "grasp params", "grasp_type")?.extract()?;
+    let digits: Vec<bool> = get(params, "grasp params", "digits")?.extract()?;
+    if digits.len() != N_DIGITS {
+        return Err(bad("grasp params: digits must have 5 flags".into()));
+    }
+    let depth = match params.get_item("depth")? {
+        Some(v) if !v.is_none() => {
+            let (lo, hi): (f64, f64) = v.extract()?;
+            Some(Range { lo, hi })
+        }
+        _ => None,
+    };
+    Ok(GraspParams {
+        position: range(params, "position")?,
+        roll: range(params, "roll")?,
+        tilt: range(params, "tilt")?,
+        spread: range(params, "spread")?,
+        depth,
+        tolerance_m: get(params, "grasp params", "tolerance_m")?.extract()?,
+        thumb: ThumbMode::from_str(&thumb).map_err(core_err)?,
+        grasp_type: GraspType::from_str(&kind).map_err(core_err)?,
+        digits: std::array::from_fn(|k| digits[k]),
+        auto_fingers: get(params, "grasp params", "auto_fingers")?.extract()?,
+        max_postures: get(params, "grasp params", "max_postures")?.extract()?,
+        seed: get(params, "grasp params", "seed")?.extract()?,
+        toward: match params.get_item("toward")? {
+            Some(v) if !v.is_none() => v.extract()?,
+            _ => [0.0; 3],
+        },
+    })
+}
+
+fn region_from(
+    region_segments: &PyReadonlyArray3<'_, f64>,
+    region_radii: &PyReadonlyArray1<'_, f64>,
+) -> PyResult<Vec<RegionCapsule>> {
+    let seg = region_segments.as_array();
+    let rad = region_radii.as_array();
+    if seg.ndim() != 3 || seg.shape()[1] != 2 || seg.shape()[2] != 3 || seg.shape()[0] != rad.len()
+    {
+        return Err(bad(format!(
+            "region: segments must be (k, 2, 3) with k radii, got {:?} and {}",
+            seg.shape(),
+            rad.len()
+        )));
+    }
+    Ok((0..rad.len())
+        .map(|i| RegionCapsule {
+            a: [seg[[i, 0, 0]], seg[[i, 0, 1]], seg[[i, 0, 2]]],
+            b: [seg[[i, 1, 0]], seg[[i, 1, 1]], seg[[i, 1, 2]]],
+            radius: rad[i],
+        })
+        .collect())
+}
+
+fn state_str(s: Touch) -> &'static str {
+    match s {
+        Touch::Outside => "outside",
+        Touch::Touching => "touching",
+        Touch::Inside => "inside",
+    }
+}
+
+fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("success", o.success)?;
+    let rot: Vec<Vec<f64>> = (0..3)
+        .map(|row| (0..3).map(|c| o.wrist.rot[c][row]).collect())
+        .collect();
+    d.set_item("wrist_rotation", rot)?;
+    d.set_item("wrist_origin", o.wrist.origin.to_vec())?;
+    d.set_item(
+        "angles",
+        o.angles.iter().map(|a| a.to_vec()).collect::<Vec<_>>(),
+    )?;
+    d.set_item("postures_tried", o.postures_tried)?;
+    d.set_item("accepted", o.accepted)?;
+    d.set_item("failure", o.failure.map(failure_tuple))?;
+    d.set_item("wrist_params", o.wrist_params.to_vec())?;
+    d.set_item("wrap", o.wrap)?;
+    d.set_item("grasp_type", o.grasp_type.as_str())?;
+    let digits: Vec<(bool, bool, f64, f64)> = o
+        .digits
+        .iter()
+        .map(|r| (r.takes_part, r.touches_region, r.winding, r.ceiling))
+        .collect();
+    d.set_item("digits", digits)?;
+    d.set_item("thumb_opposition", o.thumb_opposition)?;
+    d.set_item("thumb_opposes", o.thumb_opposes)?;
+    let sc = &o.score;
+    d.set_item(
+        "score",
+        (
+            sc.total,
+            sc.winding,
+            sc.contacts,
+            sc.thumb,
+            sc.joints,
+            sc.wrist,
+        ),
+    )?;
+    let segs = PyList::empty(py);
+    for s in &o.segments {
+        let digit: i64 = if s.digit == usize::MAX {
+            -1
+        } else {
+            s.digit as i64
+        };
+        segs.append((
+            digit,
+            s.segment,
+            state_str(s.state),
+            s.on_region,
+            s.clearance,
+            s.start.to_vec(),
+            s.end.to_vec(),
+            s.radius,
+        ))?;
+    }
+    d.set_item("segments", segs)?;
+    Ok(d)
 }
 
 /// The 15 digit capsules (and palm capsules) of a posture in the world, for tests that
@@ -136,7 +283,9 @@ impl PySdf {
     fn new(origin: [f64; 3], pitch: f64, values: PyReadonlyArray3<'_, f32>) -> PyResult<Self> {
         let v = values.as_array();
         if !(pitch.is_finite() && pitch > 0.0 && origin.iter().all(|x| x.is_finite())) {
-            return Err(bad("obstacle: origin must be finite and pitch positive".into()));
+            return Err(bad(
+                "obstacle: origin must be finite and pitch positive".into()
+            ));
         }
         let (nx, ny, nz) = (v.shape()[0], v.shape()[1], v.shape()[2]);
         // Python gives values[i, j, k] (x first); store x fastest.
@@ -149,7 +298,12 @@ impl PySdf {
             }
         }
         Ok(PySdf {
-            inner: Sdf { origin, pitch, dims: [nx, ny, nz], values: flat },
+            inner: Sdf {
+                origin,
+                pitch,
+                dims: [nx, ny, nz],
+                values: flat,
+            },
         })
     }
 
@@ -175,70 +329,63 @@ fn grasp_py<'py>(
     obstacle: Option<PyRef<'py, PySdf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let h = hand_from(hand)?;
-    let seg = region_segments.as_array();
-    let rad = region_radii.as_array();
-    if seg.ndim() != 3 || seg.shape()[1] != 2 || seg.shape()[2] != 3 || seg.shape()[0] != rad.len() {
-        return Err(bad(format!(
-            "region: segments must be (k, 2, 3) with k radii, got {:?} and {}",
-            seg.shape(),
-            rad.len()
-        )));
+    let region = region_from(&region_segments, &region_radii)?;
+    let gp = params_from(params)?;
+    let sdf = obstacle.as_ref().map(|o| &o.inner);
+    let o = py
+        .detach(|| grasp::grasp(&h, &region, sdf, &gp, &SearchSettings::default()))
+        .map_err(core_err)?;
+    outcome_dict(py, &o)
+}
+
+type BatchItem<'py> = (
+    Bound<'py, PyDict>,
+    PyReadonlyArray3<'py, f64>,
+    PyReadonlyArray1<'py, f64>,
+    Bound<'py, PyDict>,
+    Option<PyRef<'py, PySdf>>,
+);
+
+/// Many searches on all cores: a list of (hand, region segments, radii, params,
+/// obstacle) in, a list of result dicts (or an error string each) out, in order.
+#[pyfunction]
+fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<Bound<'py, PyList>> {
+    let mut parsed = Vec::with_capacity(requests.len());
+    for (hand, seg, rad, params, _) in &requests {
+        parsed.push((
+            hand_from(hand)?,
+            region_from(seg, rad)?,
+            params_from(params)?,
+        ));
     }
-    let region: Vec<RegionCapsule> = (0..rad.len())
-        .map(|i| RegionCapsule {
-            a: [seg[[i, 0, 0]], seg[[i, 0, 1]], seg[[i, 0, 2]]],
-            b: [seg[[i, 1, 0]], seg[[i, 1, 1]], seg[[i, 1, 2]]],
-            radius: rad[i],
+    let sdfs: Vec<Option<&handhold_core::sdf::Sdf>> = requests
+        .iter()
+        .map(|r| r.4.as_ref().map(|o| &o.inner))
+        .collect();
+    let batch: Vec<Request<'_>> = parsed
+        .iter()
+        .zip(&sdfs)
+        .map(|((h, region, p), sdf)| Request {
+            hand: h,
+            region,
+            obstacle: *sdf,
+            params: p,
         })
         .collect();
-    let thumb: String = get(params, "grasp params", "thumb")?.extract()?;
-    let digits: Vec<bool> = get(params, "grasp params", "digits")?.extract()?;
-    if digits.len() != N_DIGITS {
-        return Err(bad("grasp params: digits must have 5 flags".into()));
+    let results = py.detach(|| grasp::grasp_many(&batch, &SearchSettings::default()));
+    let out = PyList::empty(py);
+    for r in &results {
+        match r {
+            Ok(o) => out.append(outcome_dict(py, o)?)?,
+            Err(e) => out.append(e.to_string())?,
+        }
     }
-    let gp = GraspParams {
-        position: range(params, "position")?,
-        roll: range(params, "roll")?,
-        tilt: range(params, "tilt")?,
-        spread: range(params, "spread")?,
-        tolerance: get(params, "grasp params", "tolerance")?.extract()?,
-        thumb: if thumb == "side" { ThumbMode::Side } else { ThumbMode::Closed },
-        digits: std::array::from_fn(|k| digits[k]),
-        max_postures: get(params, "grasp params", "max_postures")?.extract()?,
-        seed: get(params, "grasp params", "seed")?.extract()?,
-        up: match params.get_item("up")? {
-            Some(v) if !v.is_none() => v.extract()?,
-            _ => [0.0; 3],
-        },
-    };
-    let sdf = obstacle.as_ref().map(|o| &o.inner);
-    let o = py.detach(|| grasp::grasp(&h, &region, sdf, &gp, SearchSettings::default()));
-    let d = PyDict::new(py);
-    d.set_item("success", o.success)?;
-    let rot: Vec<Vec<f64>> = (0..3).map(|row| (0..3).map(|c| o.wrist.rot[c][row]).collect()).collect();
-    d.set_item("wrist_rotation", rot)?;
-    d.set_item("wrist_origin", o.wrist.origin.to_vec())?;
-    d.set_item("angles", o.angles.iter().map(|a| a.to_vec()).collect::<Vec<_>>())?;
-    d.set_item("postures_tried", o.postures_tried)?;
-    d.set_item("failure", o.failure.map(failure_tuple))?;
-    d.set_item("wrist_params", o.wrist_params.to_vec())?;
-    d.set_item("wrap", o.wrap)?;
-    let segs = PyList::empty(py);
-    for s in &o.segments {
-        let state = match s.state {
-            State::Outside => "outside",
-            State::Touching => "touching",
-            State::Inside => "inside",
-        };
-        let digit: i64 = if s.digit == usize::MAX { -1 } else { s.digit as i64 };
-        segs.append((digit, s.segment, state, s.clearance, s.start.to_vec(), s.end.to_vec(), s.radius))?;
-    }
-    d.set_item("segments", segs)?;
-    Ok(d)
+    Ok(out)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grasp_py, m)?)?;
+    m.add_function(wrap_pyfunction!(grasp_many, m)?)?;
     m.add_class::<PySdf>()?;
     m.add_function(wrap_pyfunction!(hand_segments, m)?)?;
     Ok(())

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Final, Literal, Protocol, TypeAlias, TypeVar, 
 import numpy as np
 import numpy.typing as npt
 
-from handhold.grasp import GraspParams, GraspRegion
+from handhold.grasp import GRASP_TYPES, GraspParams, GraspRegion, GraspType
 from handhold.hand import DIGITS
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 
@@ -576,8 +576,13 @@ class GraspParamSet:
     wrist_roll_rad, wrist_tilt_rad, spread_rad : float or (float, float)
     touch_tolerance_m : float
     thumb : {'closed', 'side'}
-    fingers : tuple of str
-        Digits that take part, from ``handhold.hand.DIGITS``.
+    fingers : 'auto' or tuple of str
+        'auto' (the fingers that fit take part), or digits that must touch, from
+        ``handhold.hand.DIGITS``.
+    depth : float or (float, float) or None
+        Where the tube sits in the hand (0 palm, 1 proximal phalanges); None: the grasp
+        type's range.
+    grasp_type : {'auto', 'power', 'hook', 'pinch'}
     max_postures : int
     seed : int
 
@@ -592,9 +597,11 @@ class GraspParamSet:
     spread_rad: ValueOrRange = _DEFAULTS.spread_rad
     touch_tolerance_m: float = _DEFAULTS.touch_tolerance_m
     thumb: ThumbMode = _DEFAULTS.thumb
-    fingers: tuple[str, ...] = _DEFAULTS.fingers
+    fingers: tuple[str, ...] | Literal["auto"] = _DEFAULTS.fingers
     max_postures: int = _DEFAULTS.max_postures
     seed: int = _DEFAULTS.seed
+    depth: ValueOrRange | None = _DEFAULTS.depth
+    grasp_type: GraspType = _DEFAULTS.grasp_type
 
     def __post_init__(self) -> None:
         what = f"graspParams {self.name!r}"
@@ -617,15 +624,19 @@ class GraspParamSet:
         _set(self, "spread_rad", _value_or_range(what, "spread", self.spread_rad))
         _set(self, "touch_tolerance_m", _positive(what, "touchTolerance", self.touch_tolerance_m))
         _choice(what, "thumb", self.thumb, ("closed", "side"))
-        fingers = tuple(self.fingers)
-        if not fingers:
-            raise FieldError("fingers", f"{what}: fingers is empty; expected some of {DIGITS}")
-        for f in fingers:
-            _choice(what, "fingers", f, DIGITS)
-        twice = [f for i, f in enumerate(fingers) if f in fingers[:i]]
-        if twice:
-            raise FieldError("fingers", f"{what}: fingers lists {twice[0]!r} twice")
-        _set(self, "fingers", fingers)
+        _choice(what, "graspType", self.grasp_type, GRASP_TYPES)
+        if self.depth is not None:
+            _set(self, "depth", _value_or_range(what, "depth", self.depth, 0.0, 1.0))
+        if self.fingers != "auto":
+            fingers = tuple(self.fingers)
+            if not fingers:
+                raise FieldError("fingers", f"{what}: fingers is empty; expected some of {DIGITS}")
+            for f in fingers:
+                _choice(what, "fingers", f, DIGITS)
+            twice = [f for i, f in enumerate(fingers) if f in fingers[:i]]
+            if twice:
+                raise FieldError("fingers", f"{what}: fingers lists {twice[0]!r} twice")
+            _set(self, "fingers", fingers)
         _set(
             self,
             "max_postures",
@@ -645,6 +656,8 @@ class GraspParamSet:
             fingers=self.fingers,
             max_postures=self.max_postures,
             seed=self.seed,
+            depth=self.depth,
+            grasp_type=self.grasp_type,
         )
 
     @classmethod
@@ -664,6 +677,8 @@ class GraspParamSet:
             fingers=params.fingers,
             max_postures=params.max_postures,
             seed=params.seed,
+            depth=params.depth,
+            grasp_type=params.grasp_type,
         )
 
 

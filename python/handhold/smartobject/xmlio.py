@@ -831,6 +831,10 @@ class _Builder:
                 fingers=d.fingers if fingers is None else tuple((fingers.text or "").split()),
                 max_postures=int(el.get("maxPostures", str(d.max_postures))),
                 seed=int(el.get("seed", str(d.seed))),
+                depth=None
+                if _child(el, "depth") is None
+                else self.value_or_range(el, "depth", 0.0),
+                grasp_type=el.get("graspType", d.grasp_type),
             )
 
         return self.make(el, build)
@@ -1112,12 +1116,17 @@ def _tree(obj: SmartObject) -> Any:
                     ("maxPostures", str(p.max_postures)),
                     ("seed", str(p.seed)),
                 )
+                if p.grasp_type != "auto":
+                    pe.set("graspType", p.grasp_type)
                 _value_or_range_el(pe, "wristPosition", p.wrist_position, None)
                 _value_or_range_el(pe, "wristRoll", p.wrist_roll_rad, "rad")
                 _value_or_range_el(pe, "wristTilt", p.wrist_tilt_rad, "rad")
                 _value_or_range_el(pe, "spread", p.spread_rad, "rad")
                 _sub(pe, "touchTolerance", ("unit", "m"), ("value", _num(p.touch_tolerance_m)))
-                _sub(pe, "fingers").text = " ".join(p.fingers)
+                if p.depth is not None:
+                    _value_or_range_el(pe, "depth", p.depth, None)
+                if p.fingers != "auto":
+                    _sub(pe, "fingers").text = " ".join(p.fingers)
     if obj.positions:
         positions = _sub(root, "positions")
         for pos in obj.positions:
