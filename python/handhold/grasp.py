@@ -8,8 +8,9 @@ wrist position along the region, wrist orientation around the tube and its tilt,
 touch tolerance, the thumb mode, the finger spread, the digits that take part, the
 maximum number of postures to test and a seed. :func:`grasp` runs the dichotomy search
 of the Rust core (``crates/handhold-core/src/grasp.rs``) and returns a
-:class:`GraspResult`; :func:`measure_against_mesh` checks a result against the real
-mesh rather than the capsules.
+:class:`GraspResult`. The whole object's field :class:`ObjectSdf` and
+:func:`measure_against_mesh` (a result checked against the real mesh rather than the
+capsules) live in :mod:`handhold.field` and are re-exported here.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
+from handhold.field import MeshQuality, ObjectSdf, measure_against_mesh
 from handhold.hand import DIGITS, HandModel, Posture
 from handhold.shape import ShapeAnalysis
 
@@ -325,88 +327,6 @@ class GraspResult:
         return atomic_write_text(path, json.dumps(self.to_json(), indent=1))
 
 
-#: Default signed-distance grid resolution: this fraction of the object's bounding-box
-#: diagonal, within [0.5 mm, 3 mm]. The search lets a capsule sink into the object by at
-#: most the touch tolerance plus one pitch, so a finer grid is a tighter guarantee.
-SDF_PITCH_FRACTION = 1.0 / 250
-SDF_PITCH_BOUNDS_M = (0.0005, 0.003)
-#: Space added around the object (m), so every capsule of a hand touching it (the
-#: thickest, the thenar, is about 2 cm in radius) has its axis inside the grid.
-SDF_MARGIN_M = 0.03
-
-
-@dataclass(frozen=True, eq=False)
-class ObjectSdf:
-    """The whole object's signed distance field (positive outside), for keeping the hand
-    out of every part of the object, not only the grasp region.
-
-    Attributes
-    ----------
-    origin : (3,) float64
-        Position of node (0, 0, 0).
-    pitch_m : float
-        Node spacing.
-    values : (nx, ny, nz) float32
-        Signed distance at the nodes, ``values[i, j, k]`` at ``origin + pitch * (i, j, k)``.
-    """
-
-    origin: FloatArray
-    pitch_m: float
-    values: npt.NDArray[np.float32]
-    centre: FloatArray | None = None
-    _handle: Any = field(default=None, repr=False)
-
-    def __post_init__(self) -> None:
-        from handhold import _core
-
-        values = np.ascontiguousarray(self.values, dtype=np.float32)
-        if values.ndim != 3 or min(values.shape) < 2:
-            raise ValueError(
-                f"an object field needs (nx, ny, nz) values, each >= 2; got {values.shape}"
-            )
-        object.__setattr__(self, "values", values)
-        origin = [float(x) for x in np.asarray(self.origin, dtype=np.float64).reshape(3)]
-        object.__setattr__(self, "_handle", _core.Sdf(origin, float(self.pitch_m), values))
-
-    def sample(self, points: npt.ArrayLike) -> FloatArray:
-        """The field at points (n, 3); outside the grid a lower bound of the distance."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        return np.asarray(self._handle.sample(pts), dtype=np.float64)
-
-    @classmethod
-    def from_mesh(
-        cls, vertices: npt.ArrayLike, faces: npt.ArrayLike, *, pitch_m: float | None = None
-    ) -> ObjectSdf:
-        """Voxelise a closed mesh and take Euclidean distance transforms inside and out.
-
-        The field is exact to about half a pitch near the surface.
-        """
-        import trimesh
-        from scipy import ndimage
-
-        mesh = trimesh.Trimesh(
-            np.asarray(vertices, dtype=np.float64), np.asarray(faces), process=False
-        )
-        diag = float(np.linalg.norm(mesh.bounds[1] - mesh.bounds[0]))
-        pitch = pitch_m or float(np.clip(diag * SDF_PITCH_FRACTION, *SDF_PITCH_BOUNDS_M))
-        grid = mesh.voxelized(pitch).fill()
-        margin = math.ceil(SDF_MARGIN_M / pitch)
-        occ = np.pad(np.asarray(grid.matrix, dtype=bool), margin)
-        outside = ndimage.distance_transform_edt(~occ) * pitch
-        inside = ndimage.distance_transform_edt(occ) * pitch
-        # Voxel centres on either side of the surface are about half a pitch from it.
-        sdf = np.where(occ, -(inside - 0.5 * pitch), outside - 0.5 * pitch).astype(np.float32)
-        origin = np.asarray(grid.transform[:3, 3], dtype=np.float64) - margin * pitch
-        return cls(origin, pitch, sdf, np.asarray(mesh.center_mass, dtype=np.float64))
-
-    def _core(self) -> dict[str, Any]:
-        return {
-            "origin": [float(x) for x in self.origin],
-            "pitch": float(self.pitch_m),
-            "values": self.values,
-        }
-
-
 def grasp(
     region: GraspRegion,
     hand: HandModel,
@@ -496,80 +416,3 @@ def grasp(
 def hand_capsules(result: GraspResult) -> list[tuple[str, FloatArray, FloatArray, float]]:
     """The posed hand's capsules in object space: (name, start (3,), end (3,), radius)."""
     return [(s.name, np.asarray(s.start), np.asarray(s.end), s.radius_m) for s in result.segments]
-
-
-@dataclass(frozen=True)
-class MeshQuality:
-    """A grasp checked against the object's real mesh.
-
-    Attributes
-    ----------
-    deepest_m : float
-        Deepest point of the hand inside the mesh (0 when nothing is inside).
-    deepest_segment : str or None
-    touching : tuple of str
-        Digits with a segment within the touch tolerance of the mesh surface.
-    within_limits : bool
-    """
-
-    deepest_m: float
-    deepest_segment: str | None
-    touching: tuple[str, ...]
-    within_limits: bool
-
-
-#: Points sampled on each capsule surface for the inside test: rings along the axis times
-#: points around; 12 x 16 spaces samples at most a few mm apart on a finger segment.
-_RINGS, _AROUND = 12, 16
-
-
-def _capsule_surface(a: FloatArray, b: FloatArray, r: float) -> FloatArray:
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    u = axis / length if length > 0 else np.array([1.0, 0.0, 0.0])
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    v = np.cross(u, helper)
-    v /= np.linalg.norm(v)
-    w = np.cross(u, v)
-    t = np.linspace(0.0, 1.0, _RINGS)[:, None, None]
-    ang = np.linspace(0, 2 * np.pi, _AROUND, endpoint=False)[None, :, None]
-    ring = r * (np.cos(ang) * v + np.sin(ang) * w)
-    pts = (a + t * axis + ring).reshape(-1, 3)
-    caps = np.vstack([a - r * u, b + r * u])
-    return np.vstack([pts, caps])
-
-
-def measure_against_mesh(
-    result: GraspResult,
-    hand: HandModel,
-    vertices: npt.ArrayLike,
-    faces: npt.ArrayLike,
-    *,
-    tolerance_m: float | None = None,
-) -> MeshQuality:
-    """Check a grasp against the real mesh: the deepest point of any capsule inside it
-    (sampled capsule surfaces against the mesh's inside test), which digits touch the
-    surface within the tolerance, and the joint limits."""
-    import trimesh
-
-    mesh = trimesh.Trimesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces), process=False)
-    tol = tolerance_m if tolerance_m is not None else DEFAULT_TOUCH_TOLERANCE_M
-    deepest, where = 0.0, None
-    touching: set[str] = set()
-    for name, a, b, r in hand_capsules(result):
-        pts = _capsule_surface(a, b, r)
-        sd = trimesh.proximity.signed_distance(mesh, pts)  # type: ignore[no-untyped-call]
-        if sd.max() > deepest:
-            deepest, where = float(sd.max()), name
-        axis_pts = a + np.linspace(0, 1, _RINGS)[:, None] * (b - a)
-        _, dist, _ = trimesh.proximity.closest_point(mesh, axis_pts)  # type: ignore[no-untyped-call]
-        inside = mesh.contains(axis_pts)
-        clearance = np.where(inside, -dist, dist) - r
-        if not name.startswith("palm") and clearance.min() <= tol:
-            touching.add(name.split(".")[0])
-    return MeshQuality(
-        deepest_m=deepest,
-        deepest_segment=where,
-        touching=tuple(d for d in DIGITS if d in touching),
-        within_limits=result.posture.within_limits(hand, tolerance=1e-9),
-    )

@@ -5,8 +5,11 @@
 //! - [`bubble`]: the intersection of a sphere with the surface, restricted to the
 //!   connected component that contains the seed, and its boundary loops.
 //! - [`plumber`]: Plumber's seeds, medial loops, sweeps, tubes, caps, bodies and graph.
+//! - [`bvh`]: exact point-to-mesh distances and inside tests; [`sdf`]: the object's
+//!   signed distance field on a grid, built from them with a bounded number of nodes.
 
 pub mod bubble;
+pub mod bvh;
 pub mod capsule;
 pub mod error;
 pub mod geom;

@@ -1,8 +1,34 @@
 //! A signed distance field of the whole object on a regular grid, so the grasp search can
 //! keep the hand out of the parts of the object that are not the grasp region (a mug's
 //! body next to its handle). Positive outside, negative inside; trilinear between nodes.
+//!
+//! [`Sdf::from_triangles`] builds it from a closed mesh in three passes over the grid,
+//! each linear in the number of nodes:
+//!
+//! 1. *band*: the exact distance to the nearest triangle at every node within
+//!    [`BAND_PITCHES`] pitches of the surface (each triangle visits the nodes of its
+//!    bounding box that lie near its plane);
+//! 2. *far*: elsewhere, the Euclidean distance transform to the band (Felzenszwalb and
+//!    Huttenlocher's lower envelope, one axis at a time) gives a lower bound within
+//!    `√3` pitches of the true distance (see [`far_distance`]);
+//! 3. *sign*: the winding number along every grid line in x, from the triangles that the
+//!    line crosses, with a symbolic perturbation so a line through an edge or a vertex is
+//!    counted once (nonzero winding is inside: an inverted or doubled surface still has an
+//!    inside).
+//!
+//! The grid holds at most `max_nodes` nodes: a pitch that would need more is coarsened to
+//! the finest that fits, and the caller is told (memory stays bounded for any input).
+use rayon::prelude::*;
 
-use crate::geom::{add, dist, scale, sub, V3};
+use crate::bvh::closest_point_on_triangle;
+use crate::error::{CoreError, Result};
+use crate::geom::{add, cross, dist, dot, norm, norm2, scale, sub, V3};
+
+/// Width of the band of exact distances, in pitches. Two pitches put every node of the
+/// cells the surface crosses, and their neighbours, in the band.
+pub const BAND_PITCHES: f64 = 2.0;
+/// Grid layers handled together by one task of the band and sign passes.
+const SLAB_LAYERS: usize = 4;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sdf {
@@ -67,6 +93,350 @@ impl Sdf {
     }
 }
 
+/// Nodes of a grid covering `[lo - margin, hi + margin]` at `pitch`, per axis.
+fn grid_dims(lo: V3, hi: V3, margin: f64, pitch: f64) -> [f64; 3] {
+    std::array::from_fn(|k| ((hi[k] - lo[k] + 2.0 * margin) / pitch).floor() + 2.0)
+}
+
+/// The pitch used for a requested one: the same, or the finest coarser one whose grid
+/// holds at most `max_nodes` nodes.
+pub fn fitted_pitch(lo: V3, hi: V3, margin: f64, pitch: f64, max_nodes: usize) -> f64 {
+    let count = |h: f64| grid_dims(lo, hi, margin, h).iter().product::<f64>();
+    let mut h = pitch;
+    let n = count(h);
+    if n <= max_nodes as f64 {
+        return h;
+    }
+    h *= (n / max_nodes as f64).cbrt();
+    while count(h) > max_nodes as f64 {
+        h *= 1.01;
+    }
+    h
+}
+
+/// The far-field value of a node at Euclidean distance `to_band` (m) from the nearest band
+/// node: a lower bound of its distance to the surface.
+///
+/// The surface point nearest to such a node `p` sees, on the way to `p`, a point at
+/// `w - √3 h / 2` from the surface whose nearest node is in the band; so
+/// `d(p) >= to_band + w - √3 h`, and `d(p) <= to_band + w` by the triangle inequality.
+/// The bound never makes the object look farther than it is.
+pub fn far_distance(to_band: f64, band: f64, pitch: f64) -> f64 {
+    (to_band + band - 3f64.sqrt() * pitch).max(band)
+}
+
+/// Felzenszwalb–Huttenlocher: `out[q] = min_p (q - p)² + f[p]` on one line, in place.
+fn edt_line(f: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f64>, d: &mut Vec<f64>) {
+    let n = f.len();
+    v.clear();
+    z.clear();
+    d.clear();
+    d.extend(f.iter().map(|&x| x as f64));
+    let finite = |x: f64| x < 1e30;
+    let Some(first) = (0..n).find(|&q| finite(d[q])) else { return };
+    v.push(first);
+    z.push(f64::NEG_INFINITY);
+    for q in first + 1..n {
+        if !finite(d[q]) {
+            continue;
+        }
+        loop {
+            let Some(&p) = v.last() else { break };
+            let s = ((d[q] + (q * q) as f64) - (d[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+            if z.last().is_some_and(|&zl| s <= zl) && v.len() > 1 {
+                v.pop();
+                z.pop();
+                continue;
+            }
+            v.push(q);
+            z.push(s);
+            break;
+        }
+    }
+    let mut k = 0;
+    for (q, out) in f.iter_mut().enumerate() {
+        while k + 1 < z.len() && z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let dq = q as f64 - p as f64;
+        *out = (dq * dq + d[p]) as f32;
+    }
+}
+
+/// Sign of edge `u → v`'s function at `q` in the (y, z) plane, with `q` perturbed by
+/// `(ε, ε²)` when it lies on the edge's line. Computed on the edge in a canonical direction
+/// so the two triangles of an edge see the same value with opposite signs: a point on an
+/// edge belongs to exactly one of them.
+fn edge_sign(u: [f64; 2], v: [f64; 2], q: [f64; 2]) -> (f64, i32) {
+    let flip = (u[0], u[1]) > (v[0], v[1]);
+    let (a, b) = if flip { (v, u) } else { (u, v) };
+    let e = (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]);
+    let mut s = if e > 0.0 {
+        1
+    } else if e < 0.0 {
+        -1
+    } else if b[1] != a[1] {
+        if b[1] > a[1] { -1 } else { 1 }
+    } else if b[0] > a[0] {
+        1
+    } else {
+        -1
+    };
+    let mut e = e;
+    if flip {
+        s = -s;
+        e = -e;
+    }
+    (e, s)
+}
+
+/// Where the x-line through `q = (y, z)` crosses triangle `t`, and its winding step: +1
+/// entering (the triangle faces -x), -1 leaving; `None` when it misses.
+fn line_crossing(t: &[V3; 3], q: [f64; 2]) -> Option<(f64, i32)> {
+    let p = |k: usize| [t[k][1], t[k][2]];
+    let (ea, sa) = edge_sign(p(1), p(2), q);
+    let (eb, sb) = edge_sign(p(2), p(0), q);
+    let (ec, sc) = edge_sign(p(0), p(1), q);
+    if !(sa == sb && sb == sc) {
+        return None;
+    }
+    let total = ea + eb + ec;
+    if total == 0.0 {
+        return None;
+    }
+    let x = (ea * t[0][0] + eb * t[1][0] + ec * t[2][0]) / total;
+    Some((x, if sa > 0 { -1 } else { 1 }))
+}
+
+/// Per slab of [`SLAB_LAYERS`] z-layers, the triangles whose z-range, widened by `pad`,
+/// meets it.
+fn slab_bins(tris: &[[V3; 3]], origin: V3, pitch: f64, nz: usize, pad: f64) -> Vec<Vec<u32>> {
+    let n_slabs = nz.div_ceil(SLAB_LAYERS);
+    let mut bins = vec![Vec::new(); n_slabs];
+    for (ti, t) in tris.iter().enumerate() {
+        let zlo = t.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min) - pad;
+        let zhi = t.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max) + pad;
+        let k0 = (((zlo - origin[2]) / pitch).ceil().max(0.0)) as usize;
+        let k1 = (((zhi - origin[2]) / pitch).floor().max(-1.0) + 1.0) as usize;
+        let k1 = k1.min(nz);
+        if k0 >= k1 {
+            continue;
+        }
+        for bin in &mut bins[k0 / SLAB_LAYERS..=(k1 - 1) / SLAB_LAYERS] {
+            bin.push(ti as u32);
+        }
+    }
+    bins
+}
+
+/// Index range of nodes along one axis within `[lo, hi]`.
+fn node_range(lo: f64, hi: f64, origin: f64, pitch: f64, n: usize) -> (usize, usize) {
+    let a = ((lo - origin) / pitch).ceil().max(0.0) as usize;
+    let b = (((hi - origin) / pitch).floor() + 1.0).clamp(0.0, n as f64) as usize;
+    (a.min(n), b)
+}
+
+impl Sdf {
+    /// The signed distance field of a closed triangle mesh (see the module docs).
+    ///
+    /// `tris` from [`crate::bvh::triangles`]; the grid spans their bounds plus `margin` on
+    /// every side at `pitch`, coarsened if it would hold more than `max_nodes` nodes.
+    /// Exact within [`BAND_PITCHES`] pitches of the surface, a lower bound within `√3`
+    /// pitches beyond.
+    pub fn from_triangles(tris: &[[V3; 3]], pitch: f64, margin: f64, max_nodes: usize) -> Result<Sdf> {
+        if !(pitch.is_finite() && pitch > 0.0) {
+            return Err(CoreError::BadParameter {
+                name: "pitch",
+                value: pitch,
+                expected: "a positive number of metres",
+            });
+        }
+        if !(margin.is_finite() && margin >= 0.0) {
+            return Err(CoreError::BadParameter {
+                name: "margin",
+                value: margin,
+                expected: "zero or a positive number of metres",
+            });
+        }
+        if max_nodes < 8 {
+            return Err(CoreError::BadParameter {
+                name: "max_nodes",
+                value: max_nodes as f64,
+                expected: "at least 8 nodes",
+            });
+        }
+        if tris.is_empty() {
+            return Err(CoreError::EmptyMesh);
+        }
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in tris.iter().flatten() {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let h = fitted_pitch(lo, hi, margin, pitch, max_nodes);
+        let dims_f = grid_dims(lo, hi, margin, h);
+        let dims = dims_f.map(|x| x as usize);
+        let [nx, ny, nz] = dims;
+        let origin = sub(lo, [margin; 3]);
+        let w = BAND_PITCHES * h;
+        let layer = nx * ny;
+        let node = |i: usize, j: usize, k: usize| {
+            [origin[0] + h * i as f64, origin[1] + h * j as f64, origin[2] + h * k as f64]
+        };
+
+        // 1. Band: squared exact distances, infinite outside the band.
+        let mut values = vec![f32::INFINITY; nx * ny * nz];
+        let bins = slab_bins(tris, origin, h, nz, w);
+        values.par_chunks_mut(layer * SLAB_LAYERS).zip(&bins).enumerate().for_each(
+            |(s, (slab, bin))| {
+                let k_base = s * SLAB_LAYERS;
+                let k_end = k_base + slab.len() / layer;
+                for &ti in bin {
+                    let t = tris[ti as usize];
+                    let tlo: V3 = std::array::from_fn(|k| t.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - w);
+                    let thi: V3 =
+                        std::array::from_fn(|k| t.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + w);
+                    let (i0, i1) = node_range(tlo[0], thi[0], origin[0], h, nx);
+                    let (j0, j1) = node_range(tlo[1], thi[1], origin[1], h, ny);
+                    let (k0, k1) = node_range(tlo[2], thi[2], origin[2], h, nz);
+                    let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+                    let nn = norm(n);
+                    let unit = if nn > 0.0 { scale(n, 1.0 / nn) } else { [0.0; 3] };
+                    for k in k0.max(k_base)..k1.min(k_end) {
+                        for j in j0..j1 {
+                            let row = (k - k_base) * layer + j * nx;
+                            // Nodes of this row within `w` of the triangle's plane.
+                            let (mut a, mut b) = (i0, i1);
+                            if nn > 0.0 && unit[0].abs() > 1e-12 {
+                                let c = dot(unit, sub(node(0, j, k), t[0]));
+                                let (x0, x1) = ((-w - c) / (h * unit[0]), (w - c) / (h * unit[0]));
+                                let (x0, x1) = (x0.min(x1), x0.max(x1));
+                                a = a.max(x0.ceil().max(0.0) as usize);
+                                b = b.min((x1.floor() + 1.0).max(0.0) as usize);
+                            }
+                            for i in a..b {
+                                let p = node(i, j, k);
+                                let cell = &mut slab[row + i];
+                                // The plane distance is a lower bound of the triangle's.
+                                let pd = if nn > 0.0 { dot(unit, sub(p, t[0])) } else { 0.0 };
+                                if pd.abs() > w || ((pd * pd) as f32) >= *cell {
+                                    continue;
+                                }
+                                let d2 = norm2(sub(closest_point_on_triangle(p, t), p));
+                                if d2 <= w * w && (d2 as f32) < *cell {
+                                    *cell = d2 as f32;
+                                }
+                            }
+                        }
+                    }
+                }
+            },
+        );
+
+        // 2. Far: squared distance (in pitches²) to the nearest band node, axis by axis.
+        let mut g: Vec<f32> = values.iter().map(|&x| if x.is_finite() { 0.0 } else { f32::INFINITY }).collect();
+        // z: a plain two-way scan of 1-D distances, whole layers at a time.
+        for k in 1..nz {
+            let (prev, cur) = g.split_at_mut(k * layer);
+            let prev = &prev[(k - 1) * layer..];
+            for (c, &p) in cur[..layer].iter_mut().zip(prev) {
+                *c = c.min(p + 1.0);
+            }
+        }
+        for k in (0..nz.saturating_sub(1)).rev() {
+            let (cur, next) = g.split_at_mut((k + 1) * layer);
+            let cur = &mut cur[k * layer..];
+            for (c, &n) in cur.iter_mut().zip(&next[..layer]) {
+                *c = c.min(n + 1.0);
+            }
+        }
+        g.par_iter_mut().for_each(|x| *x = if x.is_finite() { *x * *x } else { 1e31 });
+        // y: columns within each layer.
+        g.par_chunks_mut(layer).for_each(|slab| {
+            let (mut v, mut z, mut d) = (Vec::new(), Vec::new(), Vec::new());
+            let mut col = vec![0f32; ny];
+            for i in 0..nx {
+                for j in 0..ny {
+                    col[j] = slab[i + nx * j];
+                }
+                edt_line(&mut col, &mut v, &mut z, &mut d);
+                for j in 0..ny {
+                    slab[i + nx * j] = col[j];
+                }
+            }
+        });
+        // x: contiguous lines.
+        g.par_chunks_mut(nx).for_each_init(
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(v, z, d), line| edt_line(line, v, z, d),
+        );
+        values.par_iter_mut().zip(&g).for_each(|(x, &g2)| {
+            *x = if x.is_finite() {
+                x.sqrt()
+            } else {
+                far_distance((g2 as f64).sqrt() * h, w, h) as f32
+            };
+        });
+        drop(g);
+
+        // 3. Sign: winding number along x-lines.
+        let bins = slab_bins(tris, origin, h, nz, 0.0);
+        values.par_chunks_mut(layer * SLAB_LAYERS).zip(&bins).enumerate().for_each(
+            |(s, (slab, bin))| {
+                let k_base = s * SLAB_LAYERS;
+                let mut crossings: Vec<(usize, f64, i32)> = Vec::new();
+                for kk in 0..slab.len() / layer {
+                    let k = k_base + kk;
+                    let zk = origin[2] + h * k as f64;
+                    crossings.clear();
+                    for &ti in bin {
+                        let t = &tris[ti as usize];
+                        let zlo = t.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+                        let zhi = t.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+                        if zk < zlo || zk > zhi {
+                            continue;
+                        }
+                        let ylo = t.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+                        let yhi = t.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+                        let (j0, j1) = node_range(ylo, yhi, origin[1], h, ny);
+                        for j in j0..j1 {
+                            let yj = origin[1] + h * j as f64;
+                            if let Some((x, step)) = line_crossing(t, [yj, zk]) {
+                                crossings.push((j, x, step));
+                            }
+                        }
+                    }
+                    crossings.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+                    let mut c = 0;
+                    while c < crossings.len() {
+                        let j = crossings[c].0;
+                        let row = &mut slab[kk * layer + j * nx..kk * layer + (j + 1) * nx];
+                        let mut winding = 0;
+                        for (i, cell) in row.iter_mut().enumerate() {
+                            let xi = origin[0] + h * i as f64;
+                            while c < crossings.len() && crossings[c].0 == j && crossings[c].1 < xi {
+                                winding += crossings[c].2;
+                                c += 1;
+                            }
+                            if winding != 0 {
+                                *cell = -*cell;
+                            }
+                        }
+                        while c < crossings.len() && crossings[c].0 == j {
+                            c += 1;
+                        }
+                    }
+                }
+            },
+        );
+        Ok(Sdf { origin, pitch: h, dims, values })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,5 +467,104 @@ mod tests {
         // A capsule of radius 0.1 along x at height 1.3: clearance 0.2.
         let c = s.capsule_clearance([-0.5, 0.0, 1.3], [0.5, 0.0, 1.3], 0.1);
         assert!((c - 0.2).abs() < 5e-3, "{c}");
+    }
+
+    /// A UV sphere of radius `r` at `c`, counter-clockwise seen from outside.
+    fn uv_sphere(c: V3, r: f64, n: usize) -> (Vec<V3>, Vec<[u64; 3]>) {
+        let mut v = vec![[c[0], c[1], c[2] + r], [c[0], c[1], c[2] - r]];
+        for a in 1..n {
+            let th = std::f64::consts::PI * a as f64 / n as f64;
+            for b in 0..2 * n {
+                let ph = std::f64::consts::PI * b as f64 / n as f64;
+                v.push([
+                    c[0] + r * th.sin() * ph.cos(),
+                    c[1] + r * th.sin() * ph.sin(),
+                    c[2] + r * th.cos(),
+                ]);
+            }
+        }
+        let ring = |a: usize, b: usize| (2 + (a - 1) * 2 * n + b % (2 * n)) as u64;
+        let mut f = Vec::new();
+        for b in 0..2 * n {
+            f.push([0, ring(1, b), ring(1, b + 1)]);
+            f.push([1, ring(n - 1, b + 1), ring(n - 1, b)]);
+        }
+        for a in 1..n - 1 {
+            for b in 0..2 * n {
+                f.push([ring(a, b), ring(a + 1, b), ring(a + 1, b + 1)]);
+                f.push([ring(a, b), ring(a + 1, b + 1), ring(a, b + 1)]);
+            }
+        }
+        (v, f)
+    }
+
+    fn check_against_bvh(v: &[V3], f: &[[u64; 3]], pitch: f64) {
+        let tris = crate::bvh::triangles(v, f).unwrap();
+        let sdf = Sdf::from_triangles(&tris, pitch, 0.3, 1 << 22).unwrap();
+        let bvh = crate::bvh::TriangleBvh::new(tris);
+        let [nx, ny, nz] = sdf.dims;
+        let h = sdf.pitch;
+        let band = BAND_PITCHES * h;
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let p = [
+                        sdf.origin[0] + h * i as f64,
+                        sdf.origin[1] + h * j as f64,
+                        sdf.origin[2] + h * k as f64,
+                    ];
+                    let exact = bvh.signed_distance(p);
+                    let got = sdf.values[i + nx * (j + ny * k)] as f64;
+                    if exact.abs() <= band {
+                        assert!((got - exact).abs() < 1e-5, "band node {p:?}: {got} vs {exact}");
+                    } else {
+                        // Same side, never farther than the truth, at most √3 pitches nearer.
+                        assert_eq!(got.signum(), exact.signum(), "sign at {p:?}: {got} vs {exact}");
+                        assert!(got.abs() <= exact.abs() + 1e-5, "{p:?}: {got} vs {exact}");
+                        assert!(got.abs() >= exact.abs() - 1.75 * h, "{p:?}: {got} vs {exact}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn field_of_a_sphere_matches_exact_distances() {
+        let (v, f) = uv_sphere([0.1, -0.2, 0.3], 0.5, 16);
+        check_against_bvh(&v, &f, 0.05);
+    }
+
+    #[test]
+    fn field_of_grid_aligned_and_inverted_cubes() {
+        // The cube's faces lie on grid planes and its edges on grid lines: the sign pass
+        // must count a line through an edge or a vertex once.
+        let v: Vec<V3> = (0..8)
+            .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
+            .collect();
+        let f: Vec<[u64; 3]> = vec![
+            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6],
+            [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7],
+            [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        ];
+        check_against_bvh(&v, &f, 0.1);
+        let inv: Vec<[u64; 3]> = f.iter().map(|t| [t[0], t[2], t[1]]).collect();
+        check_against_bvh(&v, &inv, 0.1);
+    }
+
+    #[test]
+    fn a_grid_too_fine_is_coarsened_to_the_budget() {
+        let (v, f) = uv_sphere([0.0; 3], 1.0, 8);
+        let tris = crate::bvh::triangles(&v, &f).unwrap();
+        let sdf = Sdf::from_triangles(&tris, 1e-4, 0.0, 100_000).unwrap();
+        let n: usize = sdf.dims.iter().product();
+        assert!(n <= 100_000 && n > 90_000, "{n} nodes at pitch {}", sdf.pitch);
+        let exact = crate::bvh::TriangleBvh::new(tris.clone()).signed_distance([0.0; 3]);
+        let got = sdf.sample([0.0; 3]);
+        // Node values within √3 h of the truth, and trilinear between nodes another √3 h / 2.
+        assert!(got >= exact && got <= exact + 2.6 * sdf.pitch, "{got} vs {exact}");
+        for bad in [0.0, -1.0, f64::NAN] {
+            let e = Sdf::from_triangles(&tris, bad, 0.0, 100).unwrap_err();
+            assert!(e.to_string().starts_with("parameter pitch = "), "{e}");
+        }
     }
 }

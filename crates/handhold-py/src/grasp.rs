@@ -5,8 +5,9 @@ use handhold_core::grasp::{
     self, Failure, GraspParams, Range, RegionCapsule, SearchSettings, State, ThumbMode,
 };
 use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
-use handhold_core::sdf::Sdf;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+
+use crate::field::PySdf;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -124,46 +125,6 @@ fn hand_segments<'py>(
     Ok(out)
 }
 
-/// A signed distance field held on the Rust side, built once per object.
-#[pyclass(module = "handhold._core", name = "Sdf", frozen)]
-pub struct PySdf {
-    inner: Sdf,
-}
-
-#[pymethods]
-impl PySdf {
-    #[new]
-    fn new(origin: [f64; 3], pitch: f64, values: PyReadonlyArray3<'_, f32>) -> PyResult<Self> {
-        let v = values.as_array();
-        if !(pitch.is_finite() && pitch > 0.0 && origin.iter().all(|x| x.is_finite())) {
-            return Err(bad("obstacle: origin must be finite and pitch positive".into()));
-        }
-        let (nx, ny, nz) = (v.shape()[0], v.shape()[1], v.shape()[2]);
-        // Python gives values[i, j, k] (x first); store x fastest.
-        let mut flat = Vec::with_capacity(nx * ny * nz);
-        for k in 0..nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    flat.push(v[[i, j, k]]);
-                }
-            }
-        }
-        Ok(PySdf {
-            inner: Sdf { origin, pitch, dims: [nx, ny, nz], values: flat },
-        })
-    }
-
-    /// The field at points (n, 3).
-    fn sample(&self, points: PyReadonlyArray2<'_, f64>) -> Vec<f64> {
-        points
-            .as_array()
-            .rows()
-            .into_iter()
-            .map(|r| self.inner.sample([r[0], r[1], r[2]]))
-            .collect()
-    }
-}
-
 #[pyfunction]
 #[pyo3(name = "grasp", signature = (hand, region_segments, region_radii, params, obstacle=None))]
 fn grasp_py<'py>(
@@ -239,7 +200,6 @@ fn grasp_py<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grasp_py, m)?)?;
-    m.add_class::<PySdf>()?;
     m.add_function(wrap_pyfunction!(hand_segments, m)?)?;
     Ok(())
 }

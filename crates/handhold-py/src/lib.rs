@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 mod capsule;
+mod field;
 mod grasp;
 
 fn err(e: CoreError) -> PyErr {
@@ -311,6 +312,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Analyzer>()?;
     capsule::register(m)?;
     grasp::register(m)?;
+    field::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
