@@ -17,7 +17,7 @@ import json
 import math
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
-from handhold.mesh import Mesh, MeshError, check_mesh
+from handhold.mesh import UNIT_SCALE_M, UP_AXES, Mesh, MeshError, check_mesh, component_volumes
 
 __all__ = [
     "DEFAULT_RELATIVE_RADII",
@@ -48,7 +48,10 @@ __all__ = [
 ]
 
 FORMAT_NAME = "handhold.shape-analysis"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions :meth:`ShapeAnalysis.load` reads. Version 1 had no unit, up axis or notes, and
+#: its ``source`` was relative to the working directory of the run that wrote it.
+READABLE_VERSIONS = (1, 2)
 
 #: Default sphere radii as fractions of the bounding-box diagonal. A tube is found at the
 #: first radius above about twice its own radius, so these cover tubes from about 1 % to
@@ -108,6 +111,7 @@ class PlumberParams:
     min_length_factor: float = 0.0
     sample_spacing_factor: float = 0.25
     end_refinements: int = 3
+    max_edge_factor: float = 1.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -119,6 +123,7 @@ class PlumberParams:
             "min_length_factor": self.min_length_factor >= 0,
             "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
             "end_refinements": self.end_refinements >= 0,
+            "max_edge_factor": self.max_edge_factor >= 0,
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -206,7 +211,8 @@ class Section:
     centre : (3,) float64
         The loop's barycentre: a node of the skeleton.
     radius_m : float
-        Mean distance from the loop to its centre.
+        Mean distance from the loop to its centre, in metres (the mesh is brought to
+        metres when it is loaded, see :func:`~handhold.mesh.load_mesh`).
     perimeter_m : float
         Length of the loop.
     axis : (3,) float64
@@ -390,6 +396,14 @@ class ShapeAnalysis:
         Per scale: seed vertices, clusters, dropped clusters, tubes.
     source : str or None
         The mesh file, if known.
+    unit : str or None
+        The unit the mesh file was read in (None: not given, read as metres). Every
+        length here is in metres.
+    up : str
+        The mesh file's up axis; every point here is +Y up.
+    notes : tuple of str
+        What the analysis did to the mesh beyond reading it (turned an inside-out mesh
+        right side out, split long edges), one sentence each.
     """
 
     n_vertices: int
@@ -404,6 +418,18 @@ class ShapeAnalysis:
     face_part: npt.NDArray[np.uint8]
     stats: tuple[dict[str, Any], ...] = field(default_factory=tuple)
     source: str | None = None
+    unit: str | None = None
+    up: str = "+Y"
+    notes: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(t.kind for t in self.tubes)
+        src = f", source={self.source!r}" if self.source else ""
+        return (
+            f"ShapeAnalysis({self.n_vertices} vertices, {self.n_faces} faces, "
+            f"{len(self.tubes)} tube{'s' if len(self.tubes) != 1 else ''} [{kinds}], "
+            f"{len(self.bodies)} bod{'ies' if len(self.bodies) != 1 else 'y'}{src})"
+        )
 
     @property
     def caps(self) -> tuple[Cap, ...]:
@@ -430,17 +456,33 @@ class ShapeAnalysis:
         ]
 
     # ---- JSON ---------------------------------------------------------------------
-    def to_json(self) -> dict[str, Any]:
-        """The documented JSON form (see ``docs/shape-analysis-format.md``)."""
+    def to_json(self, *, relative_to: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+        """The documented JSON form (see ``docs/shape-analysis-format.md``).
+
+        ``relative_to``: a folder (that of the JSON file) to write ``source`` relative to,
+        so the file still finds its mesh when both move together or when it is used from
+        another folder.
+        """
+        source = self.source
+        if source is not None and relative_to is not None:
+            try:
+                source = Path(
+                    os.path.relpath(Path(source).resolve(), Path(relative_to).resolve())
+                ).as_posix()
+            except ValueError:  # another drive: keep it absolute
+                source = Path(source).resolve().as_posix()
         return {
             "format": FORMAT_NAME,
             "version": FORMAT_VERSION,
-            "source": self.source,
+            "source": source,
             "mesh": {
                 "n_vertices": self.n_vertices,
                 "n_faces": self.n_faces,
                 "diagonal_m": self.diagonal_m,
+                "unit": self.unit,
+                "up": self.up,
             },
+            "notes": list(self.notes),
             "radii_m": list(self.radii_m),
             "params": asdict(self.params),
             "tubes": [
@@ -474,12 +516,18 @@ class ShapeAnalysis:
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the JSON form atomically and return the path."""
-        return atomic_write_text(path, json.dumps(self.to_json(), separators=(",", ":")))
+        """Write the JSON form atomically (``source`` relative to its folder) and return
+        the path."""
+        data = self.to_json(relative_to=Path(path).resolve().parent)
+        return atomic_write_text(path, json.dumps(data, separators=(",", ":")))
 
     @classmethod
-    def from_json(cls, data: Any, *, where: str = "<json>") -> ShapeAnalysis:
-        """Rebuild from :meth:`to_json` output, checking every field.
+    def from_json(
+        cls, data: Any, *, where: str = "<json>", base: str | os.PathLike[str] | None = None
+    ) -> ShapeAnalysis:
+        """Rebuild from :meth:`to_json` output (version 1 or 2), checking every field.
+
+        ``base``: the folder a relative ``source`` is relative to (the JSON file's).
 
         Raises
         ------
@@ -493,12 +541,33 @@ class ShapeAnalysis:
         r.expect(fmt == FORMAT_NAME, "format", f"expected {FORMAT_NAME!r}", fmt)
         ver = data.get("version")
         r.expect(
-            ver == FORMAT_VERSION,
+            ver in READABLE_VERSIONS and not isinstance(ver, bool),
             "version",
-            f"this Handhold reads version {FORMAT_VERSION}",
+            f"this Handhold reads versions {', '.join(map(str, READABLE_VERSIONS))}",
             ver,
         )
         mesh = r.obj(data, "mesh")
+        unit, up, notes = None, "+Y", ()
+        if ver >= 2:
+            unit = mesh.get("unit")
+            r.expect(unit is None or unit in UNIT_SCALE_M, "mesh.unit", "expected a unit", unit)
+            up = mesh.get("up", "+Y")
+            r.expect(up in UP_AXES, "mesh.up", f"expected one of {', '.join(UP_AXES)}", up)
+            raw_notes = data.get("notes", [])
+            r.expect(
+                isinstance(raw_notes, list) and all(isinstance(x, str) for x in raw_notes),
+                "notes",
+                "expected a list of strings",
+                raw_notes,
+            )
+            notes = tuple(raw_notes)
+        source = data.get("source")
+        r.expect(source is None or isinstance(source, str), "source", "expected a path", source)
+        if source is not None and base is not None and not Path(source).is_absolute():
+            beside = Path(base) / source
+            # Version 1 wrote it relative to the working directory of the run.
+            if ver >= 2 or (beside.exists() and not Path(source).exists()):
+                source = str(beside)
         n_faces = r.integer(mesh, "n_faces", "mesh.")
         n_vertices = r.integer(mesh, "n_vertices", "mesh.")
         labels = r.int_array(data, "face_labels", n_faces)
@@ -584,7 +653,10 @@ class ShapeAnalysis:
             face_labels=labels,
             face_part=part,
             stats=tuple(data.get("stats", [])),
-            source=data.get("source"),
+            source=source,
+            unit=unit,
+            up=up,
+            notes=notes,
         )
 
     @classmethod
@@ -610,7 +682,7 @@ class ShapeAnalysis:
             raise ValueError(
                 f"{p}: line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
             ) from exc
-        return cls.from_json(data, where=str(p))
+        return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
 _KINDS = ("protrusion", "handle", "tunnel", "well")
@@ -740,7 +812,6 @@ class Analyzer:
     def __init__(self, mesh: Mesh, *, allow_defects: bool = False) -> None:
         from handhold import _core
 
-        self.mesh = mesh
         finite = bool(np.isfinite(mesh.vertices).all())
         core = _core.Analyzer(mesh.vertices, mesh.faces) if finite else None
         self.report = check_mesh(mesh, _core_analyzer=core)
@@ -748,6 +819,23 @@ class Analyzer:
             # Non-finite coordinates are fatal even in the degraded mode.
             self.report.require_closed_manifold()
         assert core is not None
+        #: What was done to the mesh before the analysis, one sentence each.
+        self.notes: list[str] = []
+        if self.report.inverted_components:
+            # Plumber tells convex from concave by the normals: inside out, every handle
+            # would be a tunnel and every protrusion a well.
+            comp, vol = component_volumes(mesh.vertices, mesh.faces)
+            flip = vol[comp] < 0
+            faces = mesh.faces.copy()
+            faces[flip] = faces[flip][:, [0, 2, 1]]
+            mesh = replace(mesh, faces=faces)
+            core = _core.Analyzer(mesh.vertices, mesh.faces)
+            r = self.report
+            self.notes.append(
+                f"{mesh.where} is inside out ({r.inverted_components} of {r.components} "
+                "components have negative volume): turned right side out for the analysis"
+            )
+        self.mesh = mesh
         self._core = core
 
     @property
@@ -822,16 +910,84 @@ class Analyzer:
         progress: bool | ProgressCallback = False,
     ) -> ShapeAnalysis:
         """Run Plumber at every radius, smallest first; see :func:`analyze`."""
+        from handhold import _core
+
         params = params or PlumberParams()
         scales = self.resolve_radii(radii, relative_radii)
-        self._core.start(**asdict(params))
+        mesh, core, parent = self.mesh, self._core, None
+        notes = list(self.notes)
+        max_edge = params.max_edge_factor * min(scales)
+        if max_edge > 0:
+            v, f = mesh.vertices, mesh.faces
+            longest = float(np.linalg.norm(v[f] - v[np.roll(f, -1, axis=1)], axis=2).max())
+            if longest > max_edge:
+                from handhold.refine import split_long_edges
+
+                v2, f2, parent, complete = split_long_edges(v, f, max_edge)
+                mesh = Mesh(v2, f2, mesh.path, mesh.unit, mesh.up)
+                core = _core.Analyzer(v2, f2)
+                notes.append(
+                    f"edges up to {longest:.3g} m long were split to at most {max_edge:.3g} m "
+                    f"({params.max_edge_factor:g} x the smallest radius): {len(f)} faces analysed "
+                    f"as {len(f2)}, results given on the original faces"
+                    + ("" if complete else "; refinement stopped at its face budget")
+                )
+        core.start(**{k: v for k, v in asdict(params).items() if k in _CORE_PARAMS})
         report = _progress_reporter(progress, len(scales))
         stats = []
         for i, r in enumerate(scales):
             report(i, len(scales), f"scale {i + 1}/{len(scales)}: R = {r:.4g}")
-            stats.append(self._core.run_scale(r, i))
+            stats.append(core.run_scale(r, i))
         report(len(scales), len(scales), "done")
-        return _build_analysis(self.mesh, self.diagonal, scales, params, self._core.finish())
+        analysis = _build_analysis(mesh, self.diagonal, scales, params, core.finish())
+        if parent is not None:
+            analysis = _on_parent_faces(analysis, parent, self.mesh)
+        return replace(analysis, notes=tuple(notes))
+
+
+#: PlumberParams fields the core's sweep takes (the others act before it).
+_CORE_PARAMS = frozenset(f.name for f in fields(PlumberParams)) - {"max_edge_factor"}
+
+
+def _majority(parent: npt.NDArray[np.int64], value: npt.NDArray[np.int64], n: int) -> Any:
+    """Per parent face (0..n-1), the most common value among its children."""
+    span = int(value.max()) + 1 if len(value) else 1
+    keys, counts = np.unique(parent * span + value, return_counts=True)
+    # Sorted by key: for each parent the last of its keys with the highest count wins.
+    order = np.lexsort((counts, keys // span))
+    best = np.zeros(n, dtype=np.int64)
+    best[keys[order] // span] = keys[order] % span
+    return best
+
+
+def _on_parent_faces(
+    a: ShapeAnalysis, parent: npt.NDArray[np.int64], original: Mesh
+) -> ShapeAnalysis:
+    """Results on a refined mesh, given on the faces of the original one."""
+    n = len(original.faces)
+    labels = _majority(parent, a.face_labels, n)
+    part = _majority(parent, a.face_part.astype(np.int64), n).astype(np.uint8)
+    tubes = tuple(
+        replace(
+            t,
+            faces=np.flatnonzero(labels == t.id).astype(np.int64),
+            caps=tuple(replace(c, faces=np.unique(parent[c.faces])) for c in t.caps),
+        )
+        for t in a.tubes
+    )
+    bodies = tuple(
+        replace(b, faces=np.flatnonzero(labels == len(tubes) + b.id).astype(np.int64))
+        for b in a.bodies
+    )
+    return replace(
+        a,
+        n_vertices=len(original.vertices),
+        n_faces=n,
+        tubes=tubes,
+        bodies=bodies,
+        face_labels=labels,
+        face_part=part,
+    )
 
 
 def _progress_reporter(progress: bool | ProgressCallback, total: int) -> ProgressCallback:
@@ -928,6 +1084,8 @@ def _build_analysis(
         face_part=part,
         stats=tuple(raw["stats"]),
         source=str(mesh.path) if mesh.path is not None else None,
+        unit=mesh.unit,
+        up=mesh.up,
     )
 
 
