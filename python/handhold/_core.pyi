@@ -43,8 +43,29 @@ class Sdf:
     def __init__(
         self, origin: list[float], pitch: float, values: npt.NDArray[np.float32]
     ) -> None: ...
+    @staticmethod
+    def from_mesh(
+        vertices: npt.NDArray[np.float64],
+        faces: npt.NDArray[np.int64],
+        pitch: float,
+        margin: float,
+        max_nodes: int,
+    ) -> Sdf: ...
     def sample(self, points: npt.NDArray[np.float64]) -> list[float]: ...
+    @property
+    def origin(self) -> list[float]: ...
+    @property
+    def pitch(self) -> float: ...
+    @property
+    def dims(self) -> list[int]: ...
+    def values_flat(self) -> npt.NDArray[np.float32]: ...
 
+# Exact distances (crates/handhold-py/src/field.rs).
+def signed_distance(
+    vertices: npt.NDArray[np.float64],
+    faces: npt.NDArray[np.int64],
+    points: npt.NDArray[np.float64],
+) -> tuple[list[float], list[int]]: ...
 def hand_segments(
     hand: dict[str, Any], angles: npt.NDArray[np.float64]
 ) -> list[tuple[list[float], list[float], float]]: ...

@@ -40,6 +40,26 @@ def _table(rows: list[dict[str, Any]], columns: list[tuple[str, str, str]]) -> s
     return "\n".join(lines)
 
 
+def _plural(n: int, word: str, plural: str | None = None) -> str:
+    """``1 tube``, ``2 tubes``."""
+    return f"{n} {word if n == 1 else (plural or word + 's')}"
+
+
+def _note(text: str | None) -> None:
+    if text:
+        print(f"note: {text}", file=sys.stderr)
+
+
+def _load(args: argparse.Namespace, path: Any = None) -> Any:
+    """The mesh of ``args.mesh`` (or ``path``) in the given unit and up axis; a note when
+    no unit was given and the size looks wrong for metres."""
+    from handhold.mesh import load_mesh, size_hint
+
+    mesh = load_mesh(path if path is not None else args.mesh, unit=args.unit, up=args.up or "+Y")
+    _note(size_hint(mesh))
+    return mesh
+
+
 def _summary(analysis: Any) -> str:
     rows = analysis.summary_rows()
     if not rows:
@@ -59,10 +79,9 @@ def _summary(analysis: Any) -> str:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from handhold.mesh import load_mesh
     from handhold.shape import PlumberParams, analyze
 
-    mesh = load_mesh(args.mesh)
+    mesh = _load(args)
     t0 = time.perf_counter()
     analysis = analyze(
         mesh,
@@ -78,10 +97,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _write_outputs(args: argparse.Namespace, mesh: Any, analysis: Any, seconds: float) -> int:
     out = analysis.save(args.output)
+    for n in analysis.notes:
+        _note(n)
     print(
         f"{mesh.where}: {analysis.n_vertices} vertices, {analysis.n_faces} faces; "
-        f"radii {', '.join(f'{r:.4g}' for r in analysis.radii_m)} (mesh units); "
-        f"{len(analysis.tubes)} tubes, {len(analysis.bodies)} bodies in {seconds:.2f} s"
+        f"radii {', '.join(f'{r:.4g}' for r in analysis.radii_m)} m; "
+        f"{_plural(len(analysis.tubes), 'tube')}, "
+        f"{_plural(len(analysis.bodies), 'body', 'bodies')} in {seconds:.2f} s"
     )
     print(_summary(analysis))
     print(f"analysis: {out}")
@@ -92,15 +114,15 @@ def _write_outputs(args: argparse.Namespace, mesh: Any, analysis: Any, seconds: 
     if args.png:
         from handhold.shape_views import analysis_png
 
-        title = f"{Path(mesh.where).name}: {len(analysis.tubes)} tubes"
+        title = f"{Path(mesh.where).name}: {_plural(len(analysis.tubes), 'tube')}"
         print(f"png:      {analysis_png(args.png, mesh, analysis, title=title)}")
     return 0
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from handhold.mesh import check_mesh, load_mesh
+    from handhold.mesh import check_mesh
 
-    mesh = load_mesh(args.mesh)
+    mesh = _load(args)
     r = check_mesh(mesh)
     print(
         f"{mesh.where}: {r.n_vertices} vertices, {r.n_faces} faces, {r.components} "
@@ -112,14 +134,15 @@ def _cmd_check(args: argparse.Namespace) -> int:
     problems = r.problems()
     for p in problems:
         print(f"  problem: {p}")
+    for w in r.warnings():
+        print(f"  warning: {w}")
     return 1 if problems else 0
 
 
 def _cmd_bubble(args: argparse.Namespace) -> int:
-    from handhold.mesh import load_mesh
     from handhold.shape import Analyzer
 
-    mesh = load_mesh(args.mesh)
+    mesh = _load(args)
     an = Analyzer(mesh, allow_defects=True)
     radius = args.radius if args.radius is not None else args.relative_radius * an.diagonal
     b = an.bubble(args.vertex, radius)
@@ -158,12 +181,24 @@ def _cmd_bubble(args: argparse.Namespace) -> int:
 
 
 def _angle(text: str) -> float:
-    """An angle in radians, or in degrees with a ``deg`` suffix (``10deg``)."""
+    """An angle with its unit: ``10deg`` or ``0.17rad`` (a bare ``0`` needs none)."""
     t = text.strip().lower()
     try:
-        return math.radians(float(t[:-3])) if t.endswith("deg") else float(t)
+        if t.endswith("deg"):
+            return math.radians(float(t[:-3]))
+        if t.endswith("rad"):
+            return float(t[:-3])
+        value = float(t)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not an angle: {text!r} (use 0.17 or 10deg)") from None
+        raise argparse.ArgumentTypeError(
+            f"not an angle: {text!r} (give its unit: 10deg or 0.17rad)"
+        ) from None
+    if value != 0:
+        raise argparse.ArgumentTypeError(
+            f"an angle needs its unit: {text!r} could be degrees or radians; write "
+            f"{text}deg or {text}rad"
+        )
+    return 0.0
 
 
 def _angle_or_range(text: str) -> float | tuple[float, float]:
@@ -207,18 +242,26 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
     if args.fingers:
         kwargs["fingers"] = tuple(args.fingers)
     params = GraspParams(**kwargs)
+    _require_graspable(analysis, args.tube, region, hand)
     mesh = None
     mesh_path = args.mesh or analysis.source
     if mesh_path is not None and (not args.region_only or args.png or args.glb or args.check_mesh):
-        mesh = load_mesh(mesh_path)
+        # The analysis's mesh in the unit and up axis it was analysed in.
+        unit = args.unit if args.unit is not None else analysis.unit
+        mesh = load_mesh(mesh_path, unit=unit, up=args.up or analysis.up)
     obstacle = None
     if not args.region_only:
         if mesh is None:
             print("note: the analysis names no mesh file (--mesh): testing the region only")
         else:
+            import warnings
+
             from handhold.grasp import ObjectSdf
 
-            obstacle = ObjectSdf.from_mesh(mesh.vertices, mesh.faces)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the note is printed below
+                obstacle = ObjectSdf.from_mesh(mesh.vertices, mesh.faces)
+            _note(obstacle.note)
     result = grasp(region, hand, params, obstacle=obstacle)
     out = result.save(args.output)
     state = "grasped" if result.success else f"no grasp: {result.reason}"
@@ -289,6 +332,32 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
+#: A tube whose radius is more than this fraction of the hand's length is thicker than
+#: the hand can hold (half of a 19 cm hand: a 19 cm thick bar; fingers and thumb of any
+#: hand span about its length around a tube).
+MAX_GRASP_RADIUS_HAND_FRACTION = 0.5
+
+
+def _require_graspable(analysis: Any, tube: int, region: Any, hand: Any) -> None:
+    """Refuse at once a region no hand can hold, saying what size was seen and, when the
+    analysis read its mesh without a unit, which option to use."""
+    radius = float(region.radii.max())
+    limit = MAX_GRASP_RADIUS_HAND_FRACTION * hand.hand_length_m
+    if radius <= limit:
+        return
+    where = Path(analysis.source).name if analysis.source else "the mesh"
+    msg = (
+        f"tube {tube} has a radius of {radius:.4g} m: no hand can hold a tube that thick "
+        f"(this hand is {hand.hand_length_m:.3g} m long; at most {limit:.3g} m)"
+    )
+    if analysis.unit is None:
+        msg += (
+            f"; the analysis read {where} as metres: if it is in millimetres, centimetres "
+            "or inches, analyse it again with --unit mm (cm, in)"
+        )
+    raise ValueError(msg)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from handhold import synthetic
     from handhold.mesh import load_mesh
@@ -314,6 +383,31 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_mesh_options(
+    parser: argparse.ArgumentParser,
+    *,
+    unit_default: str = "metres, with a note when the size looks wrong for metres",
+    up_default: str = "+Y",
+) -> None:
+    """``--unit`` and ``--up`` for a command that reads a mesh."""
+    from handhold.mesh import UNIT_SCALE_M, UP_AXES
+
+    parser.add_argument(
+        "--unit",
+        choices=list(UNIT_SCALE_M),
+        help=f"the unit of the mesh file's numbers (default: {unit_default})",
+    )
+    parser.add_argument(
+        "--up", choices=list(UP_AXES), help=f"the mesh file's up axis (default: {up_default})"
+    )
+
+
+def _sub(sub: Any, name: str, text: str) -> argparse.ArgumentParser:
+    """A subcommand whose ``--help`` starts with the line the command list shows."""
+    parser: argparse.ArgumentParser = sub.add_parser(name, help=text, description=text + ".")
+    return parser
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handhold",
@@ -321,14 +415,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    a = sub.add_parser("analyze", help="run Plumber on a mesh")
+    a = _sub(sub, "analyze", "run Plumber on a mesh: its tubes, caps, bodies and graph")
     a.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
+    add_mesh_options(a)
     a.add_argument(
         "--radii",
         type=float,
         nargs="+",
         metavar="R",
-        help="sphere radii in mesh units (metres for a mesh in metres)",
+        help="sphere radii in metres",
     )
     a.add_argument(
         "--relative-radii",
@@ -347,19 +442,31 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     a.set_defaults(func=_cmd_analyze)
 
-    c = sub.add_parser("check", help="is this mesh closed and manifold?")
-    c.add_argument("mesh")
+    c = _sub(
+        sub,
+        "check",
+        "say whether a mesh is closed, manifold and right side out, and what to do if not "
+        "(exit 1 when Plumber cannot run on it)",
+    )
+    c.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
+    add_mesh_options(c)
     c.set_defaults(func=_cmd_check)
 
-    b = sub.add_parser("bubble", help="the loops of one bubble")
-    b.add_argument("mesh")
-    b.add_argument("--vertex", type=int, required=True)
+    b = _sub(
+        sub,
+        "bubble",
+        "show the loops of one bubble (the surface inside a sphere at a vertex): count, "
+        "length, radius, convexity, barycentre",
+    )
+    b.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
+    add_mesh_options(b)
+    b.add_argument("--vertex", type=int, required=True, help="the sphere's centre vertex")
     g = b.add_mutually_exclusive_group(required=True)
-    g.add_argument("--radius", type=float, help="in mesh units")
+    g.add_argument("--radius", type=float, help="in metres")
     g.add_argument("--relative-radius", type=float, help="fraction of the diagonal")
     b.set_defaults(func=_cmd_bubble)
 
-    gr = sub.add_parser("grasp", help="grasp a tube of an analysis with a hand of any size")
+    gr = _sub(sub, "grasp", "grasp a tube of an analysis with a hand of any size")
     gr.add_argument("analysis", help="analysis JSON written by `handhold analyze`")
     gr.add_argument("--tube", type=int, required=True, help="tube id")
     gr.add_argument("--sections", help="section range START:STOP (default: all)")
@@ -370,9 +477,15 @@ def _parser() -> argparse.ArgumentParser:
     gr.add_argument("--hand-breadth", type=float, help="hand breadth in metres")
     gr.add_argument("--side", choices=["right", "left"], default="right")
     gr.add_argument("--thumb", choices=["closed", "side"], default="closed")
-    gr.add_argument("--spread", type=_angle_or_range, help="finger spread, e.g. 10deg or 0:15deg")
     gr.add_argument(
-        "--roll", type=_angle_or_range, help="wrist roll around the tube, e.g. -90deg:90deg"
+        "--spread",
+        type=_angle_or_range,
+        help="finger spread with its unit, e.g. 10deg, 0.17rad or 0:15deg",
+    )
+    gr.add_argument(
+        "--roll",
+        type=_angle_or_range,
+        help="wrist roll around the tube with its unit, e.g. -90deg:90deg",
     )
     gr.add_argument("--fingers", nargs="+", help="digits taking part (default all five)")
     gr.add_argument("--seed", type=int, default=0)
@@ -385,6 +498,9 @@ def _parser() -> argparse.ArgumentParser:
         help="draw the search's capsules instead of the skinned hand (debug view)",
     )
     gr.add_argument("--mesh", help="the object mesh (default: the analysis's source)")
+    add_mesh_options(
+        gr, unit_default="as the analysis read it", up_default="as the analysis read it"
+    )
     gr.add_argument(
         "--check-mesh", action="store_true", help="measure the grasp against the real mesh"
     )
@@ -399,7 +515,7 @@ def _parser() -> argparse.ArgumentParser:
 
     add_parsers(sub)  # new, validate, info
 
-    d = sub.add_parser("demo", help="analyse the bundled mug and write every output")
+    d = _sub(sub, "demo", "analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("-q", "--quiet", action="store_true")
     d.set_defaults(func=_cmd_demo)

@@ -152,8 +152,8 @@ def size_hint(mesh: Mesh) -> str | None:
     Examples
     --------
     >>> m = Mesh([[0, 0, 0], [150, 0, 0], [0, 90, 0]], [[0, 1, 2]], unit=None)
-    >>> print(size_hint(m))
-    the mesh is 174.9 m across when its numbers are read as metres; if it was modelled in millimetres, centimetres or inches, give the unit (--unit mm, cm or in)
+    >>> print(size_hint(m).split(";")[0])
+    the mesh is 174.9 m across when its numbers are read as metres
     """
     if mesh.unit is not None:
         return None
@@ -172,9 +172,7 @@ def size_hint(mesh: Mesh) -> str | None:
     return None
 
 
-def load_mesh(
-    path: str | os.PathLike[str], *, unit: str | None = None, up: str = "+Y"
-) -> Mesh:
+def load_mesh(path: str | os.PathLike[str], *, unit: str | None = None, up: str = "+Y") -> Mesh:
     """Read a triangle mesh file, merge its duplicate vertices, and bring it to object
     space (metres, +Y up).
 
@@ -452,4 +450,5 @@ def component_volumes(
     # Relative to the centre, so a far-off object loses no precision.
     centre = vertices[np.unique(faces)].mean(axis=0)
     tet = np.einsum("ij,ij->i", a - centre, np.cross(b - centre, c - centre)) / 6.0
-    return face_component, np.bincount(face_component, weights=tet)
+    volume = np.asarray(np.bincount(face_component, weights=tet), dtype=np.float64)
+    return face_component, volume

@@ -11,6 +11,8 @@ so results on the refined mesh map back to the faces of the original one.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -24,7 +26,9 @@ MAX_REFINED_FACES = 2_000_000
 _MAX_ROUNDS = 60
 
 
-def _strip(p: list[int], q: list[int], tp: list[float], tq: list[float]) -> list[tuple[int, int, int]]:
+def _strip(
+    p: list[int], q: list[int], tp: list[float], tq: list[float]
+) -> list[tuple[int, int, int]]:
     """Triangulate between polylines ``p`` (the longest edge, a to b) and ``q`` (a to c to
     b) that share their ends, zigzagging by arc parameter; counter-clockwise when
     ``a, b, c`` are. No triangle takes three points of one edge of the face."""
@@ -111,7 +115,10 @@ def split_long_edges(
             ]
         )
 
-        def edge_points(e: int, u: int) -> list[int]:
+        def edge_points(
+            e: int, u: int, start: Any = start, elo: Any = elo, pieces: Any = pieces
+        ) -> list[int]:
+            """The new vertices of edge ``e``, from its end ``u``."""
             inner = list(range(int(start[e]), int(start[e] + pieces[e] - 1)))
             return inner if u == elo[e] else inner[::-1]
 

@@ -72,7 +72,7 @@ def test_bubble_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
         ('{"format": "other"}', "format: expected 'handhold.shape-analysis'"),
         (
             '{"format": "handhold.shape-analysis", "version": 99}',
-            "version: this Handhold reads version 1",
+            "version: this Handhold reads versions 1, 2",
         ),
     ],
 )

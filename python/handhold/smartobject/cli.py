@@ -28,7 +28,6 @@ import numpy as np
 
 from handhold.smartobject.errors import SmartObjectError
 from handhold.smartobject.model import (
-    MESH_UNIT_SCALE_M,
     GraspParamSet,
     Keyframes,
     Rotate,
@@ -43,16 +42,19 @@ __all__ = ["add_parsers", "cmd_info", "cmd_new", "cmd_validate"]
 def add_parsers(subparsers: Any) -> None:
     """Register ``new``, ``validate`` and ``info`` on ``subparsers`` (the object returned
     by :meth:`argparse.ArgumentParser.add_subparsers`); each sets ``func``."""
-    n = subparsers.add_parser(
-        "new", help="run Plumber on a mesh and write a smart object with its features"
-    )
+    from handhold.cli import add_mesh_options
+
+    text = "run Plumber on a mesh and write a smart object with its features"
+    n = subparsers.add_parser("new", help=text, description=text + ".")
     n.add_argument("mesh", help="OBJ, PLY, STL, OFF, glTF or GLB file")
     n.add_argument("-o", "--output", required=True, help="smart object XML to write")
     n.add_argument("--name", help="the object's name in scripts (default: from the file name)")
+    add_mesh_options(n)
     n.add_argument(
-        "--unit", choices=list(MESH_UNIT_SCALE_M), default="m", help="the mesh file's unit"
+        "--allow-defects",
+        action="store_true",
+        help="degraded mode for open or non-manifold meshes (results near defects are unreliable)",
     )
-    n.add_argument("--up", choices=["+Y", "+Z"], default="+Y", help="the mesh file's up axis")
     n.add_argument(
         "--radii", type=float, nargs="+", metavar="R", help="Plumber sphere radii in metres"
     )
@@ -72,7 +74,8 @@ def add_parsers(subparsers: Any) -> None:
     n.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     n.set_defaults(func=cmd_new)
 
-    v = subparsers.add_parser("validate", help="check smart object files; exit 1 on a problem")
+    text = "check smart object files against the schema and the semantic rules; exit 1 on a problem"
+    v = subparsers.add_parser("validate", help=text, description=text + ".")
     v.add_argument("files", nargs="+", metavar="FILE", help="smart object XML files")
     v.add_argument(
         "--no-mesh",
@@ -82,7 +85,8 @@ def add_parsers(subparsers: Any) -> None:
     v.add_argument("--max-bytes", type=int, help="refuse larger files (default 16 MiB)")
     v.set_defaults(func=cmd_validate)
 
-    i = subparsers.add_parser("info", help="a readable summary of a smart object")
+    text = "a readable summary of a smart object"
+    i = subparsers.add_parser("info", help=text, description=text + ".")
     i.add_argument("file", help="smart object XML file")
     i.set_defaults(func=cmd_info)
 
@@ -98,7 +102,7 @@ def _object_name(path: Path) -> str:
 
 def cmd_new(args: argparse.Namespace) -> int:
     """``handhold new MESH -o OUT.xml``: Plumber's features as a new smart object."""
-    from handhold.mesh import Mesh, load_mesh
+    from handhold.mesh import load_mesh, size_hint
     from handhold.shape import analyze
     from handhold.smartobject.model import Geometry
 
@@ -111,17 +115,22 @@ def cmd_new(args: argparse.Namespace) -> int:
             f"{mesh_path} and {out} are on different drives; a smart object refers to its "
             "mesh by a relative path: put them on the same drive"
         ) from None
-    geometry = Geometry(Path(rel).as_posix(), args.unit, args.up)
-    mesh = load_mesh(mesh_path)
-    m = geometry.mesh_to_object()
-    in_object = Mesh(mesh.vertices @ m[:3, :3].T + m[:3, 3], mesh.faces, mesh.path)
+    geometry = Geometry(Path(rel).as_posix(), args.unit or "m", args.up or "+Y")
+    # load_mesh brings the file to object space (metres, +Y up) as the geometry says.
+    mesh = load_mesh(mesh_path, unit=args.unit, up=geometry.up)
+    hint = size_hint(mesh)
+    if hint:
+        print(f"note: {hint}", file=sys.stderr)
     t0 = time.perf_counter()
     analysis = analyze(
-        in_object,
+        mesh,
         radii=args.radii,
         relative_radii=args.relative_radii,
+        allow_defects=args.allow_defects,
         progress=not args.quiet,
     )
+    for note in analysis.notes:
+        print(f"note: {note}", file=sys.stderr)
     seconds = time.perf_counter() - t0
     obj = SmartObject.from_analysis(
         analysis,
@@ -313,6 +322,17 @@ def summary(obj: SmartObject, where: str = "") -> str:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """``handhold info FILE``: a readable summary; 1 (problems printed) if it is invalid."""
+    from handhold.mesh import SUPPORTED_SUFFIXES
+
+    kind = SUPPORTED_SUFFIXES.get(Path(args.file).suffix.lower())
+    if kind is not None:
+        print(
+            f"{args.file}: this is a {kind} mesh, not a smart object XML file; "
+            f"`handhold check {args.file}` describes a mesh, and `handhold new {args.file} "
+            "-o OBJECT.xml` makes a smart object from it",
+            file=sys.stderr,
+        )
+        return 1
     try:
         obj = SmartObject.load(args.file)
     except SmartObjectError as exc:
