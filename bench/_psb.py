@@ -19,6 +19,7 @@ The data directory is only checked when a function needs it, so
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -38,8 +39,13 @@ __all__ = [
 #: Repository root: this file is ``<repo>/bench/_psb.py``.
 _REPO_ROOT = Path(__file__).resolve().parent.parent
 
-#: Where the PSB subset is expected: ``<repo>/../shared/data/psb``.
-PSB_ROOT: Path = (_REPO_ROOT / ".." / "shared" / "data" / "psb").resolve()
+#: Where the PSB subset is expected: ``$HANDHOLD_TEST_DATA/psb``, else
+#: ``<repo>/../shared/data/psb``.
+PSB_ROOT: Path = (
+    Path(os.environ["HANDHOLD_TEST_DATA"]) / "psb"
+    if os.environ.get("HANDHOLD_TEST_DATA")
+    else _REPO_ROOT / ".." / "shared" / "data" / "psb"
+).resolve()
 
 #: PSB model id ranges present in the subset, and their category names
 #: (from ``../shared/data/README.md``). PSB numbers 20 models per category;

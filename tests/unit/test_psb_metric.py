@@ -116,7 +116,10 @@ def test_missing_data_raises_with_expected_path(
 
 
 @pytest.mark.shared_data
-def test_psb_score_of_a_human_segmentation_is_plausible() -> None:
+def test_psb_score_of_a_human_segmentation_is_plausible(
+    shared_data: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(psb, "PSB_ROOT", shared_data / "psb")
     humans = psb.human_segmentations(_SMALL_MODEL)
     assert len(humans) > 1
     n_faces = len(humans[0])
