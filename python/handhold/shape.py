@@ -564,7 +564,7 @@ class ShapeAnalysis:
         source = data.get("source")
         r.expect(source is None or isinstance(source, str), "source", "expected a path", source)
         if source is not None and base is not None and not Path(source).is_absolute():
-            beside = Path(base) / source
+            beside = Path(os.path.normpath(Path(base) / source))
             # Version 1 wrote it relative to the working directory of the run.
             if ver >= 2 or (beside.exists() and not Path(source).exists()):
                 source = str(beside)
