@@ -76,7 +76,7 @@ def _same_tubes(a: ShapeAnalysis, ref: ShapeAnalysis) -> None:
 def test_other_units_and_up_axes_give_the_clean_tubes(
     folder: Path, clean: ShapeAnalysis, name: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    scale, z_up, options = MUG_COPIES[name]
+    _, z_up, options = MUG_COPIES[name]
     rc, a, out = _analyze(folder, name, *options)
     assert rc == 0 and a is not None
     _same_tubes(a, clean)
@@ -203,18 +203,23 @@ def test_new_on_an_open_mesh_takes_the_option_it_suggests(
     assert xml.exists()
 
 
-def test_degenerate_faces_are_reported_and_skipped(
-    folder: Path, clean: ShapeAnalysis, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_degenerate_faces_are_reported_and_skipped(folder: Path, clean: ShapeAnalysis) -> None:
+    from handhold.mesh import Mesh
+    from handhold.shape import analyze
+
     mug = trimesh.load(folder / "mug.obj", process=False)
-    v = np.asarray(mug.vertices)
-    f = np.asarray(mug.faces).copy()
-    # Collapse one edge of three faces: zero area, still a closed manifold.
-    extra = np.vstack([v, v[f[:3, 0]]])
-    path = folder / "mug_degenerate.obj"
-    trimesh.Trimesh(extra, f, process=False).export(path)
-    report = check_mesh(load_mesh(path))
-    assert report.problems() == [] or "degenerate" in " ".join(report.warnings())
+    v = np.asarray(mug.vertices).copy()
+    f = np.asarray(mug.faces)
+    # Move a vertex onto the middle of its face's opposite edge: zero area, still closed.
+    # (In memory: mesh files round coordinates, and the face would keep a tiny area.)
+    a, b, c = f[0]
+    v[c] = 0.5 * (v[a] + v[b])
+    report = check_mesh(Mesh(v, f))
+    assert report.problems() == []
+    assert report.warnings() == [
+        "1 degenerate faces of zero area (first: face 0); Plumber skips them"
+    ]
+    _same_tubes(analyze(Mesh(v, f)), clean)
 
 
 def test_analysis_source_is_relative_to_the_json_file(
