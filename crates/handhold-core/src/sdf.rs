@@ -24,9 +24,10 @@ use crate::bvh::closest_point_on_triangle;
 use crate::error::{CoreError, Result};
 use crate::geom::{add, cross, dist, dot, norm, norm2, scale, sub, V3};
 
-/// Width of the band of exact distances, in pitches. Two pitches put every node of the
-/// cells the surface crosses, and their neighbours, in the band.
-pub const BAND_PITCHES: f64 = 2.0;
+/// Width of the band of exact distances, in pitches. It must exceed half a cell diagonal
+/// (0.87) for the far-field bound to hold; 1.5 keeps every node of the cells the surface
+/// crosses exact but for their far corners, and costs half the time of 2.
+pub const BAND_PITCHES: f64 = 1.5;
 /// Grid layers handled together by one task of the band and sign passes.
 const SLAB_LAYERS: usize = 4;
 
@@ -125,42 +126,64 @@ pub fn far_distance(to_band: f64, band: f64, pitch: f64) -> f64 {
     (to_band + band - 3f64.sqrt() * pitch).max(band)
 }
 
-/// Felzenszwalb–Huttenlocher: `out[q] = min_p (q - p)² + f[p]` on one line, in place.
-fn edt_line(f: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f64>, d: &mut Vec<f64>) {
+/// Stand-in for "no seed on this line yet" in the squared-distance passes.
+const FAR: f32 = 1e30;
+
+/// Buffers of [`edt_line`], sized for the longest line.
+struct EdtScratch {
+    src: Vec<f32>,
+    v: Vec<u32>,
+    z: Vec<f32>,
+}
+
+impl EdtScratch {
+    fn new(n: usize) -> Self {
+        EdtScratch { src: vec![0.0; n], v: vec![0; n], z: vec![0.0; n + 1] }
+    }
+}
+
+/// Felzenszwalb–Huttenlocher: `f[q] = min_p (q - p)² + f[p]` on one line, in place
+/// (entries of [`FAR`] or more are not seeds).
+fn edt_line(f: &mut [f32], s: &mut EdtScratch) {
     let n = f.len();
-    v.clear();
-    z.clear();
-    d.clear();
-    d.extend(f.iter().map(|&x| x as f64));
-    let finite = |x: f64| x < 1e30;
-    let Some(first) = (0..n).find(|&q| finite(d[q])) else { return };
-    v.push(first);
-    z.push(f64::NEG_INFINITY);
+    let (src, v, z) = (&mut s.src[..n], &mut s.v[..n], &mut s.z[..n + 1]);
+    src.copy_from_slice(f);
+    let Some(first) = src.iter().position(|&x| x < FAR) else { return };
+    let mut k = 0usize;
+    v[0] = first as u32;
+    z[0] = f32::NEG_INFINITY;
+    z[1] = f32::INFINITY;
     for q in first + 1..n {
-        if !finite(d[q]) {
+        let fq = src[q];
+        if fq >= FAR {
             continue;
         }
+        let qf = q as f32;
         loop {
-            let Some(&p) = v.last() else { break };
-            let s = ((d[q] + (q * q) as f64) - (d[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
-            if z.last().is_some_and(|&zl| s <= zl) && v.len() > 1 {
-                v.pop();
-                z.pop();
+            let p = v[k] as usize;
+            let pf = p as f32;
+            let cut = ((fq + qf * qf) - (src[p] + pf * pf)) / (2.0 * (qf - pf));
+            if cut <= z[k] {
+                // z[0] is -inf, so k > 0 here.
+                k -= 1;
                 continue;
             }
-            v.push(q);
-            z.push(s);
+            k += 1;
+            v[k] = q as u32;
+            z[k] = cut;
+            z[k + 1] = f32::INFINITY;
             break;
         }
     }
-    let mut k = 0;
+    let mut k = 0usize;
     for (q, out) in f.iter_mut().enumerate() {
-        while k + 1 < z.len() && z[k + 1] < q as f64 {
+        let qf = q as f32;
+        while z[k + 1] < qf {
             k += 1;
         }
-        let p = v[k];
-        let dq = q as f64 - p as f64;
-        *out = (dq * dq + d[p]) as f32;
+        let p = v[k] as usize;
+        let d = qf - p as f32;
+        *out = d * d + src[p];
     }
 }
 
@@ -338,49 +361,66 @@ impl Sdf {
         );
 
         // 2. Far: squared distance (in pitches²) to the nearest band node, axis by axis.
-        let mut g: Vec<f32> = values.iter().map(|&x| if x.is_finite() { 0.0 } else { f32::INFINITY }).collect();
+        let mut g: Vec<f32> = vec![FAR; values.len()];
         // z: a plain two-way scan of 1-D distances, whole layers at a time.
-        for k in 1..nz {
+        const CHUNK: usize = 8192;
+        for k in 0..nz {
             let (prev, cur) = g.split_at_mut(k * layer);
-            let prev = &prev[(k - 1) * layer..];
-            for (c, &p) in cur[..layer].iter_mut().zip(prev) {
-                *c = c.min(p + 1.0);
-            }
+            let cur = &mut cur[..layer];
+            let seeds = &values[k * layer..(k + 1) * layer];
+            let below: &[f32] = if k == 0 { &[] } else { &prev[(k - 1) * layer..] };
+            cur.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+                let at = c * CHUNK;
+                for (o, (i, &x)) in out.iter_mut().zip(seeds[at..].iter().enumerate()) {
+                    *o = if x.is_finite() {
+                        0.0
+                    } else if k == 0 {
+                        FAR
+                    } else {
+                        (below[at + i] + 1.0).min(FAR)
+                    };
+                }
+            });
         }
         for k in (0..nz.saturating_sub(1)).rev() {
             let (cur, next) = g.split_at_mut((k + 1) * layer);
             let cur = &mut cur[k * layer..];
-            for (c, &n) in cur.iter_mut().zip(&next[..layer]) {
-                *c = c.min(n + 1.0);
-            }
+            let above = &next[..layer];
+            cur.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+                for (o, &n) in out.iter_mut().zip(&above[c * CHUNK..]) {
+                    *o = o.min(n + 1.0);
+                }
+            });
         }
-        g.par_iter_mut().for_each(|x| *x = if x.is_finite() { *x * *x } else { 1e31 });
-        // y: columns within each layer.
+        // y: columns within each layer (squared on the way in).
         g.par_chunks_mut(layer).for_each(|slab| {
-            let (mut v, mut z, mut d) = (Vec::new(), Vec::new(), Vec::new());
+            let mut scratch = EdtScratch::new(ny);
             let mut col = vec![0f32; ny];
             for i in 0..nx {
-                for j in 0..ny {
-                    col[j] = slab[i + nx * j];
+                for (j, c) in col.iter_mut().enumerate() {
+                    let x = slab[i + nx * j];
+                    *c = if x >= FAR { FAR } else { x * x };
                 }
-                edt_line(&mut col, &mut v, &mut z, &mut d);
-                for j in 0..ny {
-                    slab[i + nx * j] = col[j];
+                edt_line(&mut col, &mut scratch);
+                for (j, &c) in col.iter().enumerate() {
+                    slab[i + nx * j] = c;
                 }
             }
         });
-        // x: contiguous lines.
-        g.par_chunks_mut(nx).for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(v, z, d), line| edt_line(line, v, z, d),
+        // x: contiguous lines, then the far-field values of the same line.
+        g.par_chunks_mut(nx).zip(values.par_chunks_mut(nx)).for_each_init(
+            || EdtScratch::new(nx),
+            |scratch, (line, out)| {
+                edt_line(line, scratch);
+                for (x, &g2) in out.iter_mut().zip(line.iter()) {
+                    *x = if x.is_finite() {
+                        x.sqrt()
+                    } else {
+                        far_distance((g2 as f64).sqrt() * h, w, h) as f32
+                    };
+                }
+            },
         );
-        values.par_iter_mut().zip(&g).for_each(|(x, &g2)| {
-            *x = if x.is_finite() {
-                x.sqrt()
-            } else {
-                far_distance((g2 as f64).sqrt() * h, w, h) as f32
-            };
-        });
         drop(g);
 
         // 3. Sign: winding number along x-lines.
