@@ -97,7 +97,10 @@ _BASE_PALETTE_HEX = (
 )
 
 # After each full pass through the base palette the lightness (HLS) is shifted, darker
-# and lighter in turn, so colours stay distinct for a few dozen parts.
+# and lighter in turn, and the hues are taken in another order (a stride coprime with
+# the palette's length), so colours stay distinct for a few dozen parts and part i never
+# repeats the hue of part i - 9 or of its neighbours.
+_PALETTE_PASS_STRIDE = 4
 _PALETTE_LIGHTNESS_SHIFTS = (0.0, -0.16, 0.12, -0.28, 0.22)
 # ...and past those, the hue is also rotated a little per extra pass (fraction of a turn).
 _PALETTE_HUE_STEP = 0.04
@@ -114,8 +117,9 @@ def part_palette(n: int) -> FloatArray:
     """Return ``n`` distinct, deterministic colours for parts.
 
     The first nine are the Tableau 10 colours (without grey, which is reserved for the
-    body, see :data:`BODY_RGB`); later ones cycle through the same hues with shifted
-    lightness (and, after five passes, slightly rotated hue).
+    body, see :data:`BODY_RGB`); later ones take the same hues in another order with
+    shifted lightness (and, after five passes, slightly rotated hue), so neighbours and
+    parts nine apart differ in hue.
 
     Parameters
     ----------
@@ -146,6 +150,7 @@ def part_palette(n: int) -> FloatArray:
     out = np.empty((int(n), 3), dtype=np.float64)
     for i in range(int(n)):
         rnd, slot = divmod(i, base)
+        slot = (slot + _PALETTE_PASS_STRIDE * rnd) % base
         r, g, b = _hex_to_rgb(_BASE_PALETTE_HEX[slot])
         if rnd == 0:
             out[i] = (r, g, b)
@@ -340,6 +345,7 @@ def resolve_camera(
     view: View | None = None,
     *,
     top_margin: float = 0.0,
+    right_margin: float = 0.0,
 ) -> Camera:
     """Place a camera that shows ``points`` nicely.
 
@@ -353,6 +359,8 @@ def resolve_camera(
         Camera choice; ``None`` is the default 3/4 view (:class:`View` defaults).
     top_margin : float
         Extra fraction of the height kept free at the top (room for a title).
+    right_margin : float
+        Fraction of the width kept free at the right (room for a legend).
 
     Returns
     -------
@@ -401,11 +409,11 @@ def resolve_camera(
     else:
         u, v = cam[:, 0], cam[:, 1]
     u_lo, u_hi, v_lo, v_hi = float(u.min()), float(u.max()), float(v.min()), float(v.max())
-    avail_w = width * (1.0 - 2.0 * _FIT_MARGIN)
+    avail_w = width * (1.0 - 2.0 * _FIT_MARGIN - right_margin)
     avail_h = height * (1.0 - 2.0 * _FIT_MARGIN - top_margin)
     span_u, span_v = max(u_hi - u_lo, 1e-12), max(v_hi - v_lo, 1e-12)
     focal = min(avail_w / span_u, avail_h / span_v)
-    cx = width / 2.0 - focal * (u_lo + u_hi) / 2.0
+    cx = width * (0.5 - right_margin / 2.0) - focal * (u_lo + u_hi) / 2.0
     cy = height * (0.5 + top_margin / 2.0) + focal * (v_lo + v_hi) / 2.0
     return Camera(eye, right, up, forward, bool(view.orthographic), focal, (cx, cy), width, height)
 
@@ -812,8 +820,13 @@ def render_array(
             raise ValueError(f"frame_points must have shape (k, 3), k >= 1, got {frame_pts.shape}")
         if not np.all(np.isfinite(frame_pts)):
             raise ValueError("frame_points must be finite")
+    right = legend_margin(entries, (width, height))
     camera = resolve_camera(
-        frame_pts, (width, height), view, top_margin=_TITLE_MARGIN if title else 0.0
+        frame_pts,
+        (width, height),
+        view,
+        top_margin=_TITLE_MARGIN if title else 0.0,
+        right_margin=right,
     )
     radius = float(np.max(np.linalg.norm(frame_pts - frame_pts.mean(axis=0), axis=1)))
     radius = radius if radius > 0.0 else 1.0
@@ -856,7 +869,29 @@ def render_array(
 
     if not lines and not title and not entries:
         return base
-    return _overlay(base, camera, depth, lines, title, entries, _OCCLUSION_TOLERANCE * radius)
+    return _overlay(
+        base, camera, depth, lines, title, entries, _OCCLUSION_TOLERANCE * radius, right
+    )
+
+
+#: Widest legend strip, as a fraction of the picture's width (a legend of longer labels
+#: runs off the picture's edge rather than over the model).
+_MAX_LEGEND_FRACTION = 0.42
+#: Average glyph width of the legend font, in font sizes (DejaVu Sans).
+_GLYPH_WIDTH = 0.6
+
+
+def legend_margin(entries: Sequence[tuple[str, Any]], size: tuple[int, int]) -> float:
+    """The fraction of the width kept at the right for a legend of ``entries``, so the
+    legend never covers the model (0 without a legend)."""
+    if not entries:
+        return 0.0
+    width, height = size
+    font = max(_LEGEND_FONT_PX * height / _REFERENCE_HEIGHT, _MIN_FONT_PX)
+    chars = max(len(label) for label, _ in entries)
+    # Text, the colour patch and the frame's padding (about 4.5 font sizes).
+    px = font * (_GLYPH_WIDTH * chars + 4.5)
+    return float(min(px / width, _MAX_LEGEND_FRACTION))
 
 
 def _check_legend(legend: Sequence[tuple[str, ArrayLike]] | None) -> list[tuple[str, FloatArray]]:
@@ -883,8 +918,11 @@ def _overlay(
     title: str | None,
     entries: list[tuple[str, FloatArray]],
     tolerance: float,
+    legend_fraction: float = 0.0,
 ) -> NDArray[np.uint8]:
-    """Draw polylines, title and legend over ``base`` with matplotlib's Agg canvas."""
+    """Draw polylines, title and legend over ``base`` with matplotlib's Agg canvas; the
+    legend sits in the strip of ``legend_fraction`` of the width at the right, which the
+    camera kept free of the model."""
     from matplotlib import patheffects
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -955,7 +993,9 @@ def _overlay(
         legend_px = max(_LEGEND_FONT_PX * scale, _MIN_FONT_PX)
         ax.legend(
             handles=handles,
-            loc="lower right",
+            loc="center left",
+            bbox_to_anchor=(1.0 - legend_fraction, 0.5),
+            borderaxespad=0.2,
             fontsize=legend_px * pt,
             frameon=True,
             framealpha=0.85,
@@ -1080,6 +1120,31 @@ def _default_node_names(lines: list[_Line]) -> list[str]:
     return names
 
 
+#: glTF ``bufferView.target`` values: vertex attributes and indices.
+GLTF_ARRAY_BUFFER = 34962
+GLTF_ELEMENT_ARRAY_BUFFER = 34963
+
+
+def _set_buffer_view_targets(tree: dict[str, Any]) -> None:
+    """Give each buffer view used only by vertex attributes or only by indices its
+    ``target``, as the glTF specification recommends for GPU upload."""
+    accessors = tree.get("accessors", [])
+    views = tree.get("bufferViews", [])
+    uses: dict[int, set[int]] = {}
+    for gltf_mesh in tree.get("meshes", []):
+        for prim in gltf_mesh.get("primitives", []):
+            pairs = [(a, GLTF_ARRAY_BUFFER) for a in prim.get("attributes", {}).values()]
+            if "indices" in prim:
+                pairs.append((prim["indices"], GLTF_ELEMENT_ARRAY_BUFFER))
+            for acc, target in pairs:
+                view = accessors[acc].get("bufferView")
+                if view is not None:
+                    uses.setdefault(view, set()).add(target)
+    for view, targets in uses.items():
+        if len(targets) == 1:
+            views[view]["target"] = targets.pop()
+
+
 def export_glb(
     path: str | os.PathLike[str],
     vertices: ArrayLike,
@@ -1091,10 +1156,12 @@ def export_glb(
 ) -> Path:
     """Write the coloured mesh and polylines as a glTF 2.0 binary (GLB).
 
-    The mesh is the node ``"mesh"``; its vertices are duplicated per face so every face
-    keeps its own colour (``COLOR_0``) and flat normal in any viewer. Each polyline is a
-    node with a line primitive (mode 1, ``LINES``) coloured by ``COLOR_0``. Units are
-    metres and +Y is up, as glTF expects.
+    The mesh is the node ``"mesh"``, indexed: a vertex is shared by the faces around it
+    that have its colour, and split only where colours meet (``COLOR_0``), so the file
+    is a few times smaller than one vertex per face corner. Each polyline is a node with
+    a line primitive (mode 1, ``LINES``) coloured by ``COLOR_0``. Every buffer view says
+    what it holds (``target``: vertex data or indices). Units are metres and +Y is up,
+    as glTF expects.
 
     Parameters
     ----------
@@ -1149,10 +1216,14 @@ def export_glb(
     rgba = np.empty((tris.shape[0], 4), dtype=np.uint8)
     rgba[:, :3] = np.clip(np.rint(rgb * 255.0), 0, 255)
     rgba[:, 3] = 255
+    # One vertex per (position, colour) pair in use.
+    colours, colour_of_face = np.unique(rgba, axis=0, return_inverse=True)
+    corner = tris.astype(np.int64) * len(colours) + colour_of_face.reshape(-1, 1)
+    keys, new_index = np.unique(corner.ravel(), return_inverse=True)
     mesh = trimesh.Trimesh(
-        vertices=verts[tris].reshape(-1, 3),
-        faces=np.arange(3 * tris.shape[0], dtype=np.int64).reshape(-1, 3),
-        vertex_colors=np.repeat(rgba, 3, axis=0),
+        vertices=verts[keys // len(colours)],
+        faces=new_index.reshape(-1, 3),
+        vertex_colors=colours[keys % len(colours)],
         process=False,
     )
     scene: Any = trimesh.Scene()
@@ -1171,6 +1242,7 @@ def export_glb(
         scene.add_geometry(path3d, node_name=name, geom_name=name)
 
     def _postprocess(tree: dict[str, Any]) -> None:
+        _set_buffer_view_targets(tree)
         # Give primitives without a material (the vertex-coloured mesh) a matte one:
         # the glTF default material is fully metallic and renders dark in most viewers.
         materials = tree.setdefault("materials", [])

@@ -77,7 +77,7 @@ def test_bad_face_index_is_a_clear_error(sphere: trimesh.Trimesh) -> None:
     with pytest.raises(ValueError, match=f"measure_against_mesh: {msg}"):
         measure_against_mesh(r, hand, sphere.vertices, faces)
     faces[7, 1] = -1
-    with pytest.raises(ValueError, match="face 7 refers to vertex -1, but vertex indices start at 0"):
+    with pytest.raises(ValueError, match="face 7 refers to vertex -1, but indices start at 0"):
         ObjectSdf.from_mesh(sphere.vertices, faces)
 
 

@@ -466,3 +466,58 @@ def test_missing_folder_is_reported(tmp_path: Path) -> None:
     verts, faces, _, rgb = unit_cube()
     with pytest.raises(FileNotFoundError):
         render.render_png(tmp_path / "nope" / "x.png", verts, faces, face_rgb=rgb, size=SIZE)
+
+
+def test_glb_is_indexed_with_buffer_view_targets(tmp_path: Path) -> None:
+    """A vertex is shared by the faces of one colour around it, split where colours
+    meet; every buffer view says whether it holds vertex data or indices."""
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    rgb = np.where((sphere.triangles_center[:, 0] > 0)[:, None], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0])
+    out = render.export_glb(tmp_path / "s.glb", sphere.vertices, sphere.faces, face_rgb=rgb)
+    tree = _glb_json(out)
+    (prim,) = tree["meshes"][0]["primitives"]
+    n_vertices = tree["accessors"][prim["attributes"]["POSITION"]]["count"]
+    seam = len(
+        np.unique(
+            sphere.faces[
+                np.isin(sphere.faces, sphere.faces[rgb[:, 0] > 0]).any(axis=1) & (rgb[:, 0] == 0)
+            ]
+        )
+    )
+    # 642 shared vertices, plus one copy of each vertex on the colour seam.
+    assert len(sphere.vertices) < n_vertices <= len(sphere.vertices) + seam
+    targets = {v.get("target") for v in tree["bufferViews"]}
+    assert targets == {render.GLTF_ARRAY_BUFFER, render.GLTF_ELEMENT_ARRAY_BUFFER}
+    assert tree["bufferViews"][tree["accessors"][prim["indices"]]["bufferView"]]["target"] == (
+        render.GLTF_ELEMENT_ARRAY_BUFFER
+    )
+    back = trimesh.load(out).geometry["mesh"]
+    assert len(back.faces) == len(sphere.faces)
+    np.testing.assert_allclose(back.area, sphere.area, rtol=1e-6)
+
+
+def test_palette_neighbours_and_passes_differ() -> None:
+    """Part 9 starts the second pass: it must not repeat part 0's hue (it used to be a
+    darker orange); neighbours differ too."""
+    p = render.part_palette(36)
+    dist = lambda a, b: float(np.linalg.norm(p[a] - p[b]))  # noqa: E731
+    assert min(dist(i, i + 1) for i in range(35)) > 0.15
+    assert min(dist(i, i + 9) for i in range(27)) > 0.12
+    assert dist(0, 9) > 0.3
+
+
+def test_legend_is_kept_off_the_model() -> None:
+    """The camera leaves the legend's strip at the right free: no mesh pixel there."""
+    verts = unit_cube()[0]
+    legend = [("tube 0: handle, r = 0.00633", (1.0, 0.5, 0.0)), ("body (1)", (0.8, 0.8, 0.8))]
+    size = (1024, 768)
+    frac = render.legend_margin(legend, size)
+    assert 0.1 < frac < 0.42
+    cam = render.resolve_camera(verts, size, right_margin=frac)
+    xy, _ = cam.project(verts)
+    assert xy[:, 0].max() < size[0] * (1 - frac)
+    plain = render.resolve_camera(verts, size)
+    assert plain.project(verts)[0][:, 0].max() > size[0] * (1 - frac)
+    assert render.legend_margin([], size) == 0.0

@@ -31,8 +31,7 @@ fn triangles(
     for (i, r) in f.rows().into_iter().enumerate() {
         if let Some(&x) = r.iter().find(|&&x| x < 0) {
             return Err(bad(format!(
-                "face {i} refers to vertex {x}, but vertex indices start at 0 (the mesh has {} \
-                 vertices)",
+                "face {i} refers to vertex {x}, but indices start at 0 (the mesh has {} vertices)",
                 pos.len()
             )));
         }
