@@ -471,6 +471,14 @@ class Scene:
         self._claims: dict[int, tuple[Claim, ClaimState | Literal["released"]]] = {}
         self._holders: dict[tuple[str, ClaimKind, str], int] = {}
         self._next_claim = 1
+
+    def __repr__(self) -> str:
+        objects = ", ".join(sorted(self._objects)[:8]) + (", …" if len(self._objects) > 8 else "")
+        held = sum(1 for _, state in self._claims.values() if state != "released")
+        return (
+            f"Scene({len(self._nodes)} nodes, {len(self._objects)} objects [{objects}], "
+            f"{held} active claims)"
+        )
         self.time_s = 0.0
         self.events = EventBus()
 

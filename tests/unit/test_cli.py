@@ -134,3 +134,77 @@ def test_grasp_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "tube 3 does not exist" in capsys.readouterr().err
     assert main(["grasp", str(analysis), "--tube", "0", "--sections", "5", "-o", str(out)]) == 1
     assert "--sections must be START:STOP" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [("10deg", 0.17453292519943295), ("0.17rad", 0.17), ("0", 0.0), ("-5deg", -0.0872664626)],
+)
+def test_angles_with_units(text: str, expected: float) -> None:
+    from handhold.cli import _angle
+
+    assert _angle(text) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("10", "an angle needs its unit: '10' could be degrees or radians; write 10deg or 10rad"),
+        ("ten", "not an angle: 'ten' (give its unit: 10deg or 0.17rad)"),
+    ],
+)
+def test_angles_without_units_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, message: str
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["grasp", str(tmp_path / "a.json"), "--tube", "0", "-o", "g.json", "--spread", text])
+    assert info.value.code == 2
+    assert f"argument --spread: {message}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("command", "description"),
+    [
+        ("check", "say whether a mesh is closed, manifold and right side out"),
+        ("bubble", "show the loops of one bubble"),
+        ("analyze", "run Plumber on a mesh"),
+        ("new", "run Plumber on a mesh and write a smart object"),
+    ],
+)
+def test_every_help_has_a_description(
+    capsys: pytest.CaptureFixture[str], command: str, description: str
+) -> None:
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert description in out
+    assert "--unit {m,cm,mm,in}" in out and "--up {+Y,+Z}" in out
+
+
+def test_info_on_a_mesh_says_it_is_a_mesh(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import trimesh
+
+    stl = tmp_path / "box.stl"
+    trimesh.creation.box().export(stl)
+    assert main(["info", str(stl)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"{stl}: this is a STL mesh, not a smart object XML file; ")
+    assert "Document is empty" not in err
+
+
+def test_short_reprs() -> None:
+    from handhold import analyze
+    from handhold.mesh import Mesh
+    from handhold.scene import Scene
+
+    shape = synthetic.snake()
+    mesh = Mesh(shape.vertices, shape.faces)
+    a = analyze(mesh, relative_radii=[0.08])
+    assert repr(mesh).startswith(f"Mesh({len(mesh.vertices)} vertices, {len(mesh.faces)} faces")
+    assert repr(a) == (
+        f"ShapeAnalysis({a.n_vertices} vertices, {a.n_faces} faces, 1 tube [protrusion], "
+        f"{len(a.bodies)} bod{'y' if len(a.bodies) == 1 else 'ies'})"
+    )
+    assert repr(Scene()) == "Scene(0 nodes, 0 objects [], 0 active claims)"
