@@ -246,3 +246,21 @@ def test_version_1_analyses_are_still_read(folder: Path, clean: ShapeAnalysis) -
     old = ShapeAnalysis.from_json(data, where="old.json")
     assert (old.unit, old.up, old.notes) == (None, "+Y", ())
     assert [t.kind for t in old.tubes] == ["handle"]
+
+
+@pytest.mark.shared_data
+def test_the_horse_either_way_out_has_seven_protrusions(shared_data: Path, tmp_path: Path) -> None:
+    """``horse.ply`` is stored inside out (negative volume): once every tube came out a
+    well. Read as it is, or flipped, it has the same seven protrusions."""
+    from handhold.shape import analyze
+
+    horse = load_mesh(shared_data / "meshes" / "horse.ply")
+    assert check_mesh(horse).is_inverted
+    flipped = type(horse)(horse.vertices, horse.faces[:, [0, 2, 1]])
+    assert not check_mesh(flipped).is_inverted
+    kinds = []
+    for mesh in (horse, flipped):
+        a = analyze(mesh)
+        kinds.append([t.kind for t in a.tubes])
+        assert any("inside out" in n for n in a.notes) == (mesh is horse)
+    assert kinds[0] == kinds[1] == ["protrusion"] * 7
