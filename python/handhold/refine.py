@@ -19,8 +19,9 @@ import numpy.typing as npt
 __all__ = ["MAX_REFINED_FACES", "split_long_edges"]
 
 #: Refinement stops (and says so) before the mesh grows beyond this many faces: memory
-#: and time stay bounded whatever the bound asked for.
-MAX_REFINED_FACES = 2_000_000
+#: and time stay bounded whatever the bound asked for (Plumber takes about 20 s on a
+#: million faces).
+MAX_REFINED_FACES = 1_000_000
 #: Bisection rounds at most; each halves the longest edges, so 60 rounds shrink an edge
 #: by 2^-60 (far below any bound in metres).
 _MAX_ROUNDS = 60

@@ -471,6 +471,8 @@ class Scene:
         self._claims: dict[int, tuple[Claim, ClaimState | Literal["released"]]] = {}
         self._holders: dict[tuple[str, ClaimKind, str], int] = {}
         self._next_claim = 1
+        self.time_s = 0.0
+        self.events = EventBus()
 
     def __repr__(self) -> str:
         objects = ", ".join(sorted(self._objects)[:8]) + (", …" if len(self._objects) > 8 else "")
@@ -479,8 +481,6 @@ class Scene:
             f"Scene({len(self._nodes)} nodes, {len(self._objects)} objects [{objects}], "
             f"{held} active claims)"
         )
-        self.time_s = 0.0
-        self.events = EventBus()
 
     # ---- building ---------------------------------------------------------------------
 
