@@ -45,10 +45,25 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     # CAD style: one strip of 30 cm triangles along the bar.
     trimesh.creation.capsule(height=0.3, radius=0.015).export(d / "capsule.stl")
     trimesh.creation.cylinder(radius=0.015, height=0.3).export(d / "cylinder.stl")
+    _door_pull().export(d / "door_pull.stl")
     # The same faces twice: every edge has four faces.
     doubled = trimesh.Trimesh(mug.vertices, np.vstack([mug.faces, mug.faces]), process=False)
     doubled.export(d / "mug_doubled.obj")
     return d
+
+
+def _door_pull() -> trimesh.Trimesh:
+    """A CAD-like door pull: a plate, two posts and a 12 mm bar, unioned (manifold3d);
+    388 faces, edges up to 22 cm."""
+    plate = trimesh.creation.box((0.04, 0.22, 0.01))
+    post = trimesh.creation.cylinder(radius=0.008, height=0.05, sections=24)
+    post.apply_translation((0, -0.08, 0.025))
+    other = post.copy()
+    other.apply_translation((0, 0.16, 0))
+    bar = trimesh.creation.cylinder(radius=0.012, height=0.2, sections=32)
+    bar.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (1, 0, 0)))
+    bar.apply_translation((0, 0, 0.05))
+    return trimesh.boolean.union([plate, post, other, bar], engine="manifold")
 
 
 def _analyze(folder: Path, name: str, *options: str) -> tuple[int, ShapeAnalysis | None, str]:
@@ -141,6 +156,13 @@ def test_cad_strips_give_their_tube(folder: Path, name: str) -> None:
     # Results on the original faces: every one labelled, counts those of the file.
     original = load_mesh(Path(folder) / name)
     assert a.n_faces == len(original.faces) == len(a.face_labels)
+
+
+def test_cad_door_pull_gives_its_bar(folder: Path) -> None:
+    rc, a, _ = _analyze(folder, "door_pull.stl")
+    assert rc == 0 and a is not None
+    bars = [t for t in a.tubes if abs(t.average_radius_m - 0.012) < 0.05 * 0.012]
+    assert len(bars) == 1 and bars[0].kind == "handle" and bars[0].length_m > 0.12
 
 
 def test_without_refinement_the_capsule_has_no_tube() -> None:
