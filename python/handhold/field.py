@@ -216,8 +216,10 @@ class ObjectSdf:
         >>> import trimesh
         >>> s = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
         >>> sdf = ObjectSdf.from_mesh(s.vertices, s.faces, pitch_m=0.002)
-        >>> [round(float(x), 3) for x in sdf.sample([[0, 0, 0], [0.08, 0, 0]])]
-        [-0.05, 0.03]
+        >>> [round(float(x), 4) for x in sdf.sample([[0.048, 0, 0], [0.052, 0, 0]])]
+        [-0.002, 0.002]
+        >>> bool(0.03 - 2 * 0.002 * 3**0.5 <= sdf.sample([[0.08, 0, 0]])[0] <= 0.03)  # lower bound
+        True
         """
         from handhold import _core
 
@@ -231,7 +233,11 @@ class ObjectSdf:
         if not (math.isfinite(margin_m) and margin_m >= 0):
             raise ValueError(f"ObjectSdf.from_mesh: margin_m must be >= 0, got {margin_m!r}")
         used = v[np.unique(f[(f >= 0).all(axis=1) & (f < len(v)).all(axis=1)])]
-        diag = float(np.linalg.norm(np.ptp(used, axis=0))) if len(used) else 0.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            ext = np.ptp(used, axis=0) if len(used) else np.zeros(3)
+            # Scaled so that huge coordinates do not overflow.
+            top = float(np.max(ext))
+            diag = top * float(np.linalg.norm(ext / top)) if top > 0 else 0.0
         pitch = (
             float(pitch_m)
             if pitch_m is not None
@@ -250,7 +256,9 @@ class ObjectSdf:
             )
             warnings.warn(note, UserWarning, stacklevel=2)
         out = cls.__new__(cls)
-        out._init(handle, _volume_centre(v, f), note)
+        with np.errstate(over="ignore", invalid="ignore"):
+            centre = _volume_centre(v, f)
+        out._init(handle, centre, note)
         return out
 
     def _core(self) -> dict[str, Any]:

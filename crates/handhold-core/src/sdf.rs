@@ -103,13 +103,16 @@ fn grid_dims(lo: V3, hi: V3, margin: f64, pitch: f64) -> [f64; 3] {
 /// holds at most `max_nodes` nodes.
 pub fn fitted_pitch(lo: V3, hi: V3, margin: f64, pitch: f64, max_nodes: usize) -> f64 {
     let count = |h: f64| grid_dims(lo, hi, margin, h).iter().product::<f64>();
-    let mut h = pitch;
-    let n = count(h);
-    if n <= max_nodes as f64 {
-        return h;
+    let max = max_nodes as f64;
+    let n = count(pitch);
+    if n <= max {
+        return pitch;
     }
-    h *= (n / max_nodes as f64).cbrt();
-    while count(h) > max_nodes as f64 {
+    // A pitch that surely fits: the longest side over the nodes an axis may have.
+    let longest = (0..3).map(|k| hi[k] - lo[k] + 2.0 * margin).fold(0.0, f64::max);
+    let safe = longest / (max.cbrt() - 2.0).max(1.0);
+    let mut h = if n.is_finite() { (pitch * (n / max).cbrt()).min(safe) } else { safe };
+    while count(h) > max {
         h *= 1.01;
     }
     h
@@ -299,6 +302,13 @@ impl Sdf {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
             }
+        }
+        if !(0..3).all(|k| (hi[k] - lo[k] + 2.0 * margin).is_finite()) {
+            return Err(CoreError::BadParameter {
+                name: "object size",
+                value: (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max),
+                expected: "a finite extent (coordinates too large to subtract)",
+            });
         }
         let h = fitted_pitch(lo, hi, margin, pitch, max_nodes);
         let dims_f = grid_dims(lo, hi, margin, h);
@@ -602,6 +612,15 @@ mod tests {
         let got = sdf.sample([0.0; 3]);
         // Node values within √3 h of the truth, and trilinear between nodes another √3 h / 2.
         assert!(got >= exact && got <= exact + 2.6 * sdf.pitch, "{got} vs {exact}");
+        // A pitch so small the node count overflows, and a huge object: still bounded.
+        let tiny = Sdf::from_triangles(&tris, 1e-300, 0.0, 100_000).unwrap();
+        assert!(tiny.dims.iter().product::<usize>() <= 100_000 && tiny.pitch.is_finite());
+        let huge: Vec<[V3; 3]> = tris.iter().map(|t| t.map(|p| scale(p, 1e150))).collect();
+        let big = Sdf::from_triangles(&huge, 1e-3, 0.0, 100_000).unwrap();
+        assert!(big.dims.iter().product::<usize>() <= 100_000);
+        let far: Vec<[V3; 3]> = vec![[[-1e308, 0.0, 0.0], [1e308, 0.0, 0.0], [0.0, 1.0, 0.0]]];
+        let e = Sdf::from_triangles(&far, 1e-3, 0.0, 100_000).unwrap_err();
+        assert!(e.to_string().starts_with("parameter object size = "), "{e}");
         for bad in [0.0, -1.0, f64::NAN] {
             let e = Sdf::from_triangles(&tris, bad, 0.0, 100).unwrap_err();
             assert!(e.to_string().starts_with("parameter pitch = "), "{e}");
