@@ -916,6 +916,7 @@ class Analyzer:
         scales = self.resolve_radii(radii, relative_radii)
         mesh, core, parent = self.mesh, self._core, None
         notes = list(self.notes)
+        report = _progress_reporter(progress, len(scales))
         max_edge = params.max_edge_factor * min(scales)
         if max_edge > 0:
             v, f = mesh.vertices, mesh.faces
@@ -923,6 +924,7 @@ class Analyzer:
             if longest > max_edge:
                 from handhold.refine import split_long_edges
 
+                report(0, len(scales), f"splitting edges longer than {max_edge:.3g} m")
                 v2, f2, parent, complete = split_long_edges(v, f, max_edge)
                 mesh = Mesh(v2, f2, mesh.path, mesh.unit, mesh.up)
                 core = _core.Analyzer(v2, f2)
@@ -933,7 +935,6 @@ class Analyzer:
                     + ("" if complete else "; refinement stopped at its face budget")
                 )
         core.start(**{k: v for k, v in asdict(params).items() if k in _CORE_PARAMS})
-        report = _progress_reporter(progress, len(scales))
         stats = []
         for i, r in enumerate(scales):
             report(i, len(scales), f"scale {i + 1}/{len(scales)}: R = {r:.4g}")
