@@ -8,8 +8,13 @@ those tests are skipped with one line saying where to put them, except under
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
+import subprocess
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import settings
@@ -51,3 +56,48 @@ def require_shared_data(*parts: str) -> Path:
 def shared_data() -> Path:
     """The shared test meshes (see the module docstring for the policy)."""
     return require_shared_data("meshes").parent
+
+
+#: The Khronos glTF validator that ``make test`` installs (npm), or ``$HANDHOLD_GLTF_VALIDATOR``.
+GLTF_VALIDATOR = Path(
+    os.environ.get(
+        "HANDHOLD_GLTF_VALIDATOR", REPO / ".venv" / "node" / "node_modules" / "gltf-validator"
+    )
+)
+_VALIDATE_JS = """
+const fs = require('fs');
+const validator = require(process.argv[1]);
+validator.validateBytes(new Uint8Array(fs.readFileSync(process.argv[2])), {maxIssues: 100})
+  .then(r => console.log(JSON.stringify(r.issues)))
+  .catch(e => { console.error(String(e)); process.exit(2); });
+"""
+
+
+@pytest.fixture(scope="session")
+def gltf_issues() -> Callable[[Path], dict[str, Any]]:
+    """A function giving the Khronos validator's issues for a GLB (skipped, or failed
+    under ``CI=true``, when node or the validator is missing)."""
+    node = shutil.which("node")
+    missing = None
+    if node is None:
+        missing = "node is not installed: glTF validation skipped"
+    elif not GLTF_VALIDATOR.exists():
+        missing = f"the glTF validator is not at {GLTF_VALIDATOR} (make test installs it)"
+    if missing is not None:
+        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+            pytest.fail(missing)
+        pytest.skip(missing)
+    assert node is not None
+
+    def issues(path: Path) -> dict[str, Any]:
+        out = subprocess.run(
+            [node, "-e", _VALIDATE_JS, str(GLTF_VALIDATOR), str(path)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=True,
+        )
+        result: dict[str, Any] = json.loads(out.stdout)
+        return result
+
+    return issues

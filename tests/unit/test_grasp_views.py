@@ -6,12 +6,9 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import json
-import os
-import shutil
-import subprocess
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,41 +22,6 @@ from handhold.hand_mesh import HandMesh
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[2]
-VALIDATOR = Path(
-    os.environ.get(
-        "HANDHOLD_GLTF_VALIDATOR", ROOT / ".venv" / "node" / "node_modules" / "gltf-validator"
-    )
-)
-_VALIDATE_JS = """
-const fs = require('fs');
-const validator = require(process.argv[1]);
-validator.validateBytes(new Uint8Array(fs.readFileSync(process.argv[2])), {maxIssues: 100})
-  .then(r => console.log(JSON.stringify(r.issues)))
-  .catch(e => { console.error(String(e)); process.exit(2); });
-"""
-
-
-def _validate(path: Path) -> dict[str, object]:
-    node = shutil.which("node")
-    missing = None
-    if node is None:
-        missing = "node is not installed: glTF validation skipped"
-    elif not VALIDATOR.exists():
-        missing = f"the glTF validator is not at {VALIDATOR} (make test installs it)"
-    if missing is not None:
-        if os.environ.get("CI") == "true":
-            pytest.fail(missing)
-        pytest.skip(missing)
-    assert node is not None
-    out = subprocess.run(
-        [node, "-e", _VALIDATE_JS, str(VALIDATOR), str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-    )
-    issues: dict[str, object] = json.loads(out.stdout)
-    return issues
 
 
 @cache
@@ -197,7 +159,7 @@ def _trs(node: object) -> np.ndarray:
 
 
 @pytest.mark.parametrize("side", ["right", "left"])
-def test_glb_is_valid_skinned_and_opens_posed(tmp_path: Path, side: str) -> None:
+def test_glb_is_valid_skinned_and_opens_posed(tmp_path: Path, side: str, gltf_issues: Any) -> None:
     import pygltflib
 
     bar, _ = _bar()
@@ -224,11 +186,13 @@ def test_glb_is_valid_skinned_and_opens_posed(tmp_path: Path, side: str) -> None
     expected = mesh.bone_matrices(result.posture, result.wrist_in_object)
     got = np.array([world[j] for j in skin.joints])
     assert np.allclose(got, expected, atol=1e-6)
-    issues = _validate(path)
+    issues = gltf_issues(path)
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"]
 
 
-def test_cli_grasp_writes_skinned_glb_and_capsule_debug_png(tmp_path: Path) -> None:
+def test_cli_grasp_writes_skinned_glb_and_capsule_debug_png(
+    tmp_path: Path, gltf_issues: Any
+) -> None:
     mesh = synthetic.save_mug(tmp_path / "mug.obj", edge_length=synthetic.edge_length_for_level(0))
     analysis = tmp_path / "a.json"
     assert main(["analyze", str(mesh), "-o", str(analysis), "-q"]) == 0
@@ -237,7 +201,7 @@ def test_cli_grasp_writes_skinned_glb_and_capsule_debug_png(tmp_path: Path) -> N
     main([*args, "--glb", str(tmp_path / "g.glb"), "--png", str(tmp_path / "g.png")])
     main([*args, "--png", str(tmp_path / "c.png"), "--capsules"])
     assert Image.open(io.BytesIO((tmp_path / "c.png").read_bytes())).size[0] == 3 * 640
-    issues = _validate(tmp_path / "g.glb")
+    issues = gltf_issues(tmp_path / "g.glb")
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"]
 
 

@@ -9,6 +9,7 @@ import struct
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pytest
@@ -468,7 +469,7 @@ def test_missing_folder_is_reported(tmp_path: Path) -> None:
         render.render_png(tmp_path / "nope" / "x.png", verts, faces, face_rgb=rgb, size=SIZE)
 
 
-def test_glb_is_indexed_with_buffer_view_targets(tmp_path: Path) -> None:
+def test_glb_is_indexed_with_buffer_view_targets(tmp_path: Path, gltf_issues: Any) -> None:
     """A vertex is shared by the faces of one colour around it, split where colours
     meet; every buffer view says whether it holds vertex data or indices."""
     import trimesh
@@ -496,6 +497,8 @@ def test_glb_is_indexed_with_buffer_view_targets(tmp_path: Path) -> None:
     back = trimesh.load(out).geometry["mesh"]
     assert len(back.faces) == len(sphere.faces)
     np.testing.assert_allclose(back.area, sphere.area, rtol=1e-6)
+    issues = gltf_issues(out)
+    assert (issues["numErrors"], issues["numWarnings"]) == (0, 0), issues["messages"]
 
 
 def test_palette_neighbours_and_passes_differ() -> None:
