@@ -21,8 +21,6 @@ from handhold.hand import HandModel, forward_kinematics
 from handhold.hand_mesh import HandMesh
 from PIL import Image
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 @cache
 def _bar() -> tuple[trimesh.Trimesh, GraspRegion]:
