@@ -333,9 +333,10 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
 
 
 #: A tube whose radius is more than this fraction of the hand's length is thicker than
-#: the hand can hold (half of a 19 cm hand: a 19 cm thick bar; fingers and thumb of any
-#: hand span about its length around a tube).
-MAX_GRASP_RADIUS_HAND_FRACTION = 0.5
+#: the hand can hold: a 19 cm hand's fingers (about 8 cm) and thumb reach round a
+#: circumference of about 30 cm at most, a radius of 4.8 cm; the grasp benchmark's
+#: handles go up to 2.5 cm for every preset hand.
+MAX_GRASP_RADIUS_HAND_FRACTION = 0.25
 
 
 def _require_graspable(analysis: Any, tube: int, region: Any, hand: Any) -> None:
@@ -352,8 +353,9 @@ def _require_graspable(analysis: Any, tube: int, region: Any, hand: Any) -> None
     )
     if analysis.unit is None:
         msg += (
-            f"; the analysis read {where} as metres: if it is in millimetres, centimetres "
-            "or inches, analyse it again with --unit mm (cm, in)"
+            f"; the analysis read {where} as metres ({analysis.diagonal_m:.3g} m across): if "
+            "it is in millimetres, centimetres or inches, analyse it again with --unit mm "
+            "(cm, in)"
         )
     raise ValueError(msg)
 

@@ -286,3 +286,25 @@ def test_the_horse_either_way_out_has_seven_protrusions(shared_data: Path, tmp_p
         kinds.append([t.kind for t in a.tubes])
         assert any("inside out" in n for n in a.notes) == (mesh is horse)
     assert kinds[0] == kinds[1] == ["protrusion"] * 7
+
+
+def test_a_tube_too_thick_for_the_hand_is_refused_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A 12 cm thick bar with its unit given: refused before any field or search,
+    without a unit hint; a 9 cm one is searched."""
+    for radius, refused in ((0.06, True), (0.045, False)):
+        path = tmp_path / f"bar{radius}.stl"
+        trimesh.creation.capsule(height=0.4, radius=radius).export(path)
+        out = tmp_path / f"bar{radius}.json"
+        args = ["analyze", str(path), "--unit", "m", "--radii", "0.13", "0.16", "-o", str(out)]
+        assert main([*args, "-q"]) == 0
+        capsys.readouterr()
+        rc = main(["grasp", str(out), "--tube", "0", "-o", str(tmp_path / "g.json")])
+        err = capsys.readouterr().err
+        if refused:
+            assert rc == 1
+            assert "no hand can hold a tube that thick (this hand is 0.193 m long; at most " in err
+            assert "--unit" not in err
+        else:
+            assert "no hand can hold" not in err
