@@ -32,7 +32,7 @@
     <graspRegion name="Handle" tube="0" sections="1:9" node="pot" activities="pour carry">
       <graspParams name="pour" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.4" max="0.6"/>
-        <wristRoll unit="rad" min="-3.490658503988659" max="-2.792526803190927"/>
+        <wristRoll unit="rad" min="2.007128639793479" max="2.705260340591211"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -52,7 +52,7 @@
     <position name="Front" position="0.0 -0.75 -0.45" facing="0.0 0.0 1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="-0.172272 0.065626 -0.018964" rotation="-0.9986087885178185 -0.05273029582091037 3.0735992617072495e-06 5.8207965409646357e-05" node="pot" region="Handle" params="pour"/>
+    <handTarget name="RightHand" hand="right" position="-0.165658 0.06632 0.035021" rotation="0.9225930444819893 0.04873871627619849 -0.3821538784153919 0.020125233446501436" node="pot" region="Handle" params="pour"/>
   </handTargets>
   <animations>
     <animation name="Pour" node="pot" duration="2.0">
