@@ -19,7 +19,9 @@ Run: ``.venv/bin/python bench/grasp_speed.py [--seeds 20]``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +31,16 @@ import _peers
 import _psb
 import handhold
 from handhold import synthetic
-from handhold.grasp import GraspParams, GraspRegion, ObjectSdf, grasp, measure_against_mesh
+from handhold.grasp import (
+    GraspParams,
+    GraspRegion,
+    GraspRequest,
+    GraspResult,
+    ObjectSdf,
+    grasp,
+    grasp_many,
+    measure_against_mesh,
+)
 from handhold.hand import PRESETS, HandModel
 
 #: Real cups are about this tall (m).
@@ -40,6 +51,7 @@ SYNTHETIC_HANDLE_RADII_M = (0.008, 0.010, 0.0125, 0.015, 0.0175, 0.020, 0.0225, 
 GOAL_RADII_M = (0.008, 0.025)
 GOAL_SUCCESS = 0.95
 GOAL_MEDIAN_S, GOAL_P99_S = 1e-3, 5e-3
+GOAL_BATCH_PER_S = 5000
 
 
 def _handles() -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -75,6 +87,8 @@ def main() -> int:
     print(hdr)
     print("-" * len(hdr))
     times: list[float] = []
+    requests: list[GraspRequest] = []
+    one_by_one: list[GraspResult] = []
     goal_tally: dict[str, list[bool]] = {h: [] for h in PRESETS}
     inside_total = 0
     deepest_fail = []
@@ -92,9 +106,10 @@ def main() -> int:
         sdf = None if args.no_obstacle else ObjectSdf.from_mesh(v, f)
         for preset in sorted(PRESETS):
             hand = HandModel.preset(preset)
-            results = [
-                grasp(region, hand, GraspParams(seed=s), obstacle=sdf) for s in range(args.seeds)
-            ]
+            reqs = [GraspRequest(region, hand, GraspParams(seed=s), sdf) for s in range(args.seeds)]
+            results = [grasp(q.region, q.hand, q.params, obstacle=q.obstacle) for q in reqs]
+            requests += reqs
+            one_by_one += results
             ok = [r for r in results if r.success]
             t = [r.seconds for r in results]
             times += t
@@ -128,6 +143,23 @@ def main() -> int:
             f"{'pass' if rate >= GOAL_SUCCESS else 'FAIL'}: {preset} grasps {rate:.0%} of "
             f"{len(tally)} grasps of handles with radius 0.8-2.5 cm (goal >= 95%)"
         )
+    # Batch: every request above at once on all cores, against the same one by one.
+    rates = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        batch = grasp_many(requests)
+        rates.append(len(requests) / (time.perf_counter() - t0))
+    same = all(
+        np.array_equal(a.posture.angles, b.posture.angles) and a.success == b.success
+        for a, b in zip(batch, one_by_one, strict=True)
+    )
+    rate = float(np.median(rates))
+    print(
+        f"{'pass' if rate >= GOAL_BATCH_PER_S else 'FAIL'}: grasp_many {rate:.0f} grasps/s "
+        f"(median of 3 batches of {len(requests)}, {os.cpu_count()} cores; one by one "
+        f"{1 / np.mean(times):.0f}/s; goal >= {GOAL_BATCH_PER_S}); same results as one "
+        f"by one: {'yes' if same else 'NO'}"
+    )
     verdict = "pass" if inside_total == 0 else "FAIL"
     print(f"{verdict}: {inside_total} inside segments in returned grasps")
     print(

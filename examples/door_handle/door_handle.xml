@@ -28,7 +28,6 @@
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
-        <fingers>thumb index middle ring little</fingers>
       </graspParams>
     </graspRegion>
   </graspRegions>
@@ -36,7 +35,7 @@
     <position name="Front" position="0.05 -1.0 0.5" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.072139 0.063979 0.092842" rotation="-0.6539114780179068 0.6526498853776223 0.26958795171518823 0.2716067788605847" node="lever" region="Lever" params="press"/>
+    <handTarget name="RightHand" hand="right" position="0.081953 0.092827 0.12592" rotation="-0.6537549616809678 0.6524921979942292 0.2699672848162727 0.27198537968630854" node="lever" region="Lever" params="press"/>
   </handTargets>
   <animations>
     <animation name="Press" node="lever" duration="1.6">

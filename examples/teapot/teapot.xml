@@ -32,11 +32,10 @@
     <graspRegion name="Handle" tube="0" sections="1:9" node="pot" activities="pour carry">
       <graspParams name="pour" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.4" max="0.6"/>
-        <wristRoll unit="rad" min="2.007128639793479" max="2.705260340591211"/>
+        <wristRoll unit="rad" min="0.9599310885968813" max="1.6580627893946132"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
-        <fingers>thumb index middle ring little</fingers>
       </graspParams>
       <graspParams name="carry" hands="right left" thumb="side" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
@@ -52,7 +51,7 @@
     <position name="Front" position="0.0 -0.75 -0.45" facing="0.0 0.0 1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="-0.165658 0.06632 0.035021" rotation="0.9225930444819893 0.04873871627619849 -0.3821538784153919 0.020125233446501436" node="pot" region="Handle" params="pour"/>
+    <handTarget name="RightHand" hand="right" position="-0.11931 0.081241 -0.115212" rotation="-0.7922512365507743 -0.04179830820489196 -0.6079124038035754 0.032146367084583884" node="pot" region="Handle" params="pour"/>
   </handTargets>
   <animations>
     <animation name="Pour" node="pot" duration="2.0">

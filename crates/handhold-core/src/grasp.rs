@@ -1781,11 +1781,13 @@ fn search(
         tried: 0,
         first: None,
     };
-    // Auto: a power grasp where the palm and fingers fit round the tube, else a hook.
-    for kind in types_for(p, region, s) {
-        run.poses(hand, region, obstacle, p, s, &[kind], n);
-        if !run.accepted.is_empty() {
-            break;
+    // Auto tries power and hook poses side by side and keeps the power grasps when there
+    // are any: a power grasp where the palm and fingers fit round the tube, else a hook.
+    let types = types_for(p, region, s);
+    run.poses(hand, region, obstacle, p, s, &types, n);
+    if let Some(&(first, _)) = types.first() {
+        if run.accepted.iter().any(|o| o.grasp_type == first) {
+            run.accepted.retain(|o| o.grasp_type == first);
         }
     }
     if run.accepted.is_empty() && p.grasp_type == GraspType::Auto && p.auto_fingers {
