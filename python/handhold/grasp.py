@@ -346,8 +346,9 @@ class RealismScore:
     """How much a grasp looks like a person's, each term in [0, 1].
 
     ``total = 0.35 winding + 0.25 contacts + 0.15 thumb + 0.15 joints + 0.10 wrist``:
-    winding is the mean over the taking-part fingers of winding / (0.85 ceiling), capped
-    at 1; contacts the fraction of taking-part digits touching the region; thumb its
+    winding is the mean over the fingers the grasp type wants (the selected ones; the
+    index for a pinch) of winding / (0.85 ceiling), capped at 1, a finger that found no
+    room counting 0; contacts the fraction of taking-part digits touching the region; thumb its
     opposition (power: the angle round the axis from the palm to the thumb tip over
     135 deg; pinch: from the index tip over 180 deg), 0.5 for a hook's free thumb; joints
     1 - mean(((angle - mid) / half range)^4) over the flexion joints (comfort: away from

@@ -170,7 +170,10 @@ def test_posed_mesh_lies_on_the_posed_capsules(name: str) -> None:
         # LBS shrink of bent joints and the stretched thumb web (documented in the module).
         assert np.percentile(np.abs(err), 95) < 0.003
         assert np.percentile(np.abs(err), 99) < 0.0075
-        assert np.abs(err).max() < 0.013
+        # The worst vertex: the thumb web stretched between a fully wrapped thumb and the
+        # palm (linear-blend skinning has no corrective shapes), up to 16 mm on the male
+        # hands' bar grasps.
+        assert np.abs(err).max() < 0.018
 
 
 def test_left_hand_is_the_mirrored_right_hand() -> None:

@@ -285,8 +285,10 @@ pub struct ScoreWeights {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchSettings {
     /// Coarse steps of a joint sweep before bisection. Reason: the first contact along a
-    /// sweep is wanted; 12 steps of a 90–110° range are 8–9° each, less than the angle a
-    /// phalanx turns through while crossing a 2 mm touch band on a 6 mm tube.
+    /// sweep is wanted; 12 steps of a 90–110° range are 8–9° each, so a phalanx end moves
+    /// at most about 8 mm a step, half the 2 (R + r) ≥ 16 mm it takes to cross a tube: no
+    /// tube is stepped over. (8 steps are 40 % faster but miss pinch thumbs and some
+    /// handle openings.)
     pub sweep_steps: usize,
     /// Bisection halvings after the coarse step. Reason: 2⁻¹⁶ of a 9° step is 2e-6 rad,
     /// far below any touch band; bisection stops as soon as the band is reached.
@@ -328,8 +330,10 @@ pub struct SearchSettings {
     /// The opposing thumb's MCP + IP flexion is at least this (rad): a straight thumb
     /// does not wrap.
     pub thumb_min_flex_rad: f64,
-    /// Accepted poses collected before choosing. Reason: 4 covers the distinct grasps the
-    /// default ranges give (roll quadrants, power or hook) at a quarter of the cost of 16.
+    /// Accepted poses collected before choosing. Reason: 3 lets the score pick between
+    /// the first good poses (power against hook, rolls, one or two fingers through a
+    /// handle's opening); 2 lost the two-finger hook on the bundled mug, 4 costs a third
+    /// more for little gain on the benchmark.
     pub candidates: usize,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
@@ -355,7 +359,7 @@ impl Default for SearchSettings {
             opposition_min_rad: 0.5 * PI,
             pinch_opposition_min_rad: 2.0 * PI / 3.0,
             thumb_min_flex_rad: 10f64.to_radians(),
-            candidates: 4,
+            candidates: 3,
             excellent_score: 0.9,
             pick_margin: 0.05,
             weights: ScoreWeights {
@@ -429,7 +433,8 @@ pub struct DigitReport {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RealismScore {
     pub total: f64,
-    /// Mean over the taking-part fingers of winding / (0.85 ceiling), capped at 1.
+    /// Mean over the fingers the grasp type wants (the selected ones; the index for a
+    /// pinch) of winding / (0.85 ceiling), capped at 1; a finger that found no room is 0.
     pub winding: f64,
     /// Fraction of the taking-part digits touching the region.
     pub contacts: f64,
@@ -1246,6 +1251,9 @@ struct Roles {
     wrap: [bool; N_DIGITS],
     /// Digits that must touch the region (explicit selection, or the pinch pair).
     required: [bool; N_DIGITS],
+    /// Fingers that would wrap in a grasp of this type: the selected ones (the index
+    /// alone for a pinch). The score counts those that found no room as not winding.
+    wanted: [bool; N_DIGITS],
     thumb_closes: bool,
 }
 
@@ -1330,6 +1338,9 @@ fn set_up(
         kind,
         wrap: [false; N_DIGITS],
         required: [false; N_DIGITS],
+        wanted: std::array::from_fn(|d| {
+            d != THUMB && p.digits[d] && (kind != GraspType::Pinch || d == 1)
+        }),
         thumb_closes: p.digits[THUMB],
     };
     let mut failure = None;
@@ -1632,16 +1643,15 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
 /// The realism score of an accepted posture (see [`RealismScore`]).
 fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     let (s, h) = (ctx.settings, ctx.hand);
-    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
-    let winding = if taking.is_empty() {
-        0.0
-    } else {
-        taking
-            .iter()
-            .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
-            .sum::<f64>()
-            / taking.len() as f64
-    };
+    // Over the fingers the grasp type wants: one that found no room counts as 0, so two
+    // fingers through a handle's opening score above one.
+    let wanted: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wanted[d]).collect();
+    let winding = wanted
+        .iter()
+        .filter(|&&d| roles.wrap[d])
+        .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
+        .sum::<f64>()
+        / wanted.len().max(1) as f64;
     let parts: Vec<usize> = (0..N_DIGITS).filter(|&d| o.digits[d].takes_part).collect();
     let contacts = parts
         .iter()
