@@ -1918,3 +1918,209 @@ pub fn grasp_many(
         .map(|r| grasp(r.hand, r.region, r.obstacle, r.params, settings))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hand::rot_z;
+
+    /// A hand of four straight fingers of three 40/25/20 mm phalanges along +x and a thumb,
+    /// with limits wide enough to wrap a bar; enough to exercise the search without the
+    /// anthropometry (which lives in Python).
+    fn hand() -> Hand {
+        let ys = [0.03, 0.02, 0.0, -0.02, -0.04];
+        let origins: [V3; N_DIGITS] = std::array::from_fn(|d| {
+            if d == THUMB {
+                [0.02, 0.03, 0.0]
+            } else {
+                [0.09, ys[d], 0.0]
+            }
+        });
+        let mut rotations = [Pose::IDENTITY.rot; N_DIGITS];
+        rotations[THUMB] = rot_z(0.6);
+        let lengths = [
+            [0.045, 0.035, 0.028],
+            [0.045, 0.026, 0.018],
+            [0.048, 0.03, 0.019],
+            [0.045, 0.028, 0.019],
+            [0.038, 0.021, 0.017],
+        ];
+        let radii = [
+            [0.016, 0.009, 0.008],
+            [0.009, 0.008, 0.007],
+            [0.009, 0.008, 0.007],
+            [0.0085, 0.0075, 0.007],
+            [0.008, 0.007, 0.006],
+        ];
+        let lower = [
+            [-0.35, -0.35, -0.17, -0.26],
+            [-0.35, -0.52, 0.0, 0.0],
+            [-0.26, -0.52, 0.0, 0.0],
+            [-0.26, -0.52, 0.0, 0.0],
+            [-0.44, -0.52, 0.0, 0.0],
+        ];
+        let upper = [
+            [0.79, 0.79, 1.05, 1.57],
+            [0.35, 1.57, 1.92, 1.57],
+            [0.26, 1.57, 1.92, 1.57],
+            [0.26, 1.57, 1.92, 1.57],
+            [0.44, 1.57, 1.92, 1.57],
+        ];
+        let palm = (1..N_DIGITS)
+            .map(|d| ([[0.015, ys[d] * 0.6, 0.0], origins[d]], 0.011))
+            .collect();
+        Hand {
+            origins,
+            rotations,
+            lengths,
+            radii,
+            lower,
+            upper,
+            palm,
+            mirror: false,
+            dip_pip_ratio: 2.0 / 3.0,
+        }
+    }
+
+    fn bar(r: f64) -> Vec<RegionCapsule> {
+        vec![RegionCapsule {
+            a: [0.0, 0.0, -0.1],
+            b: [0.0, 0.0, 0.1],
+            radius: r,
+        }]
+    }
+
+    #[test]
+    fn the_first_wrist_sample_is_the_centre_of_every_range() {
+        assert_eq!(sample(0, 0, 64), [0.5; N_WRIST]);
+        let u = sample(5, 7, 64);
+        assert!(u.iter().all(|&x| (0.0..1.0).contains(&x)));
+        assert_eq!(u, sample(5, 7, 64));
+        assert_ne!(u, sample(5, 8, 64));
+    }
+
+    #[test]
+    fn winding_counts_the_turns_round_the_axis() {
+        let c = bar(0.01)[0];
+        let half: Vec<V3> = (0..=8)
+            .map(|k| {
+                let t = PI * k as f64 / 8.0;
+                [t.cos(), t.sin(), 0.3 * k as f64]
+            })
+            .collect();
+        assert!((winding_round(&c, &half) - PI).abs() < 1e-12);
+        // Back and forth winds nothing.
+        let there_and_back = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]];
+        assert!(winding_round(&c, &there_and_back).abs() < 1e-12);
+        assert!((wrapped(1.5 * PI) + 0.5 * PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn invalid_input_is_refused_by_name() {
+        let h = hand();
+        let mut p = GraspParams {
+            tolerance_m: -1.0,
+            ..GraspParams::default()
+        };
+        let e = grasp(&h, &bar(0.015), None, &p, &SearchSettings::default());
+        assert!(
+            matches!(
+                e,
+                Err(GraspError::Param {
+                    name: "tolerance_m",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        p.tolerance_m = 0.002;
+        p.max_postures = MAX_POSTURES_LIMIT + 1;
+        assert!(matches!(
+            grasp(&h, &bar(0.015), None, &p, &SearchSettings::default()),
+            Err(GraspError::Param {
+                name: "max_postures",
+                ..
+            })
+        ));
+        p.max_postures = 8;
+        let nan = [RegionCapsule {
+            a: [f64::NAN, 0.0, 0.0],
+            b: [0.0; 3],
+            radius: 0.01,
+        }];
+        assert!(matches!(
+            grasp(&h, &nan, None, &p, &SearchSettings::default()),
+            Err(GraspError::Region { index: 0, .. })
+        ));
+        assert_eq!("hook".parse::<GraspType>(), Ok(GraspType::Hook));
+        assert!("grip".parse::<GraspType>().is_err());
+        assert_eq!(
+            "side".parse::<ThumbMode>().map(ThumbMode::as_str),
+            Ok("side")
+        );
+    }
+
+    #[test]
+    fn fingers_wrap_a_bar_and_nothing_is_inside() {
+        let h = hand();
+        let p = GraspParams {
+            grasp_type: GraspType::Hook,
+            ..GraspParams::default()
+        };
+        let o = grasp(&h, &bar(0.015), None, &p, &SearchSettings::default()).unwrap();
+        assert!(o.success, "{:?}", o.failure);
+        assert_eq!(o.grasp_type, GraspType::Hook);
+        assert!(o.segments.iter().all(|s| s.state != Touch::Inside));
+        let winding: Vec<usize> = (1..N_DIGITS)
+            .filter(|&d| winds(&o.digits[d], &SearchSettings::default()))
+            .collect();
+        assert!(winding.len() >= 2, "{:?}", o.digits);
+        // A coupled closing: every finger's DIP is at least its PIP's coupled share, or it
+        // settled further onto the bar.
+        for d in 1..N_DIGITS {
+            assert!(o.angles[d][3] >= (h.dip_pip_ratio * o.angles[d][2]).min(h.upper[d][3]) - 1e-9);
+        }
+        assert!(o.score.total > 0.0 && o.score.total <= 1.0);
+    }
+
+    #[test]
+    fn a_far_too_thick_tube_is_not_wrapped() {
+        let h = hand();
+        let p = GraspParams {
+            grasp_type: GraspType::Power,
+            max_postures: 8,
+            ..GraspParams::default()
+        };
+        let o = grasp(&h, &bar(0.12), None, &p, &SearchSettings::default()).unwrap();
+        assert!(!o.success);
+        assert_eq!(o.failure, Some(Failure::NoWrap));
+        assert_eq!(o.postures_tried, 8);
+    }
+
+    #[test]
+    fn a_batch_gives_the_results_of_one_by_one() {
+        let h = hand();
+        let (b1, b2) = (bar(0.012), bar(0.02));
+        let ps: Vec<GraspParams> = (0..4)
+            .map(|seed| GraspParams {
+                seed,
+                ..GraspParams::default()
+            })
+            .collect();
+        let reqs: Vec<Request<'_>> = ps
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Request {
+                hand: &h,
+                region: if i % 2 == 0 { &b1 } else { &b2 },
+                obstacle: None,
+                params: p,
+            })
+            .collect();
+        let many = grasp_many(&reqs, &SearchSettings::default());
+        for (r, m) in reqs.iter().zip(&many) {
+            let one = grasp(r.hand, r.region, None, r.params, &SearchSettings::default());
+            assert_eq!(&one, m);
+        }
+    }
+}
