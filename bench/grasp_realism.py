@@ -250,7 +250,7 @@ def main() -> int:
     path = Path(args.sheet)
     path.parent.mkdir(parents=True, exist_ok=True)
     cells = [SheetCell(row, col, v, f, res, hand) for row, col, v, f, res, hand in sheet]
-    contact_sheet(cells, path)
+    contact_sheet(cells, path, view="fingertips")
     print(f"contact sheet: {path}")
     return 0
 

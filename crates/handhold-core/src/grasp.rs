@@ -1623,7 +1623,10 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
     // A hook holds the tube from one side (its contacts span less than a half-turn); a
     // power grasp's palm, fingers and thumb surround it.
     let surrounds = roles.kind != GraspType::Power || o.wrap >= s.min_wrap;
-    if wrapping < s.min_wrapping_fingers.min(taking.len()) || !surrounds {
+    // At least one finger winds round the tube, and two where two or more took part (a
+    // pose whose fingers all found no room is a fist beside the object, not a grasp).
+    let needed = s.min_wrapping_fingers.min(taking.len()).max(1);
+    if wrapping < needed || !surrounds {
         return Some(Failure::NoWrap);
     }
     if !roles.thumb_closes {
