@@ -267,6 +267,20 @@ def test_every_grasp_param_round_trips_and_maps_to_grasp_params() -> None:
     assert GraspParamSet.from_grasp_params("d", GraspParams()) == GraspParamSet("d")
 
 
+def test_grasp_type_depth_and_auto_fingers_round_trip() -> None:
+    """``graspType`` and ``depth`` are stored; ``fingers='auto'`` is the absent element."""
+    hook = GraspParamSet("hook", grasp_type="hook", depth=(0.8, 1.0))
+    so = crank()
+    so.add_grasp_params("Grip", hook)
+    text = so.to_xml()
+    assert b'graspType="hook"' in text and b'<depth min="0.8" max="1.0"/>' in text
+    back = SmartObject.from_xml(text).grasp_region("Grip").param_set("hook")
+    assert back == hook and back.fingers == "auto"
+    assert back.to_grasp_params() == GraspParams(grasp_type="hook", depth=(0.8, 1.0))
+    with pytest.raises(FieldError, match="graspType 'grip' is not allowed"):
+        GraspParamSet("bad", grasp_type="grip")  # type: ignore[arg-type]
+
+
 def test_every_motion_round_trips() -> None:
     so = crank()
     so.add_animation("Slide", node="grip", duration_s=0.5, motion=Translate((1, 0, 0), 0.1))
