@@ -9,7 +9,12 @@ coordinates) and :meth:`MeshReport.require_closed_manifold` turns a failed check
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
+import stat
+import struct
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +23,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["SUPPORTED_SUFFIXES", "Mesh", "MeshError", "MeshReport", "check_mesh", "load_mesh"]
+__all__ = [
+    "MAX_ABS_COORDINATE",
+    "SUPPORTED_SUFFIXES",
+    "Mesh",
+    "MeshError",
+    "MeshReport",
+    "check_mesh",
+    "load_mesh",
+]
 
 #: File endings trimesh reads for us, mapped to the name used in messages.
 SUPPORTED_SUFFIXES = {
@@ -98,8 +111,10 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     Raises
     ------
     MeshError
-        If the file is missing, empty, of an unknown kind, unreadable, has no faces or
-        has non-finite coordinates. The message names the file.
+        If the file is missing, not a regular file, empty, of an unknown kind, of another
+        kind than its name says, unreadable, has no faces, a face index out of range,
+        non-finite coordinates or coordinates beyond :data:`MAX_ABS_COORDINATE`. The
+        message names the file and the format and says what is wrong.
 
     Examples
     --------
@@ -113,34 +128,291 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     import trimesh
 
     p = Path(path)
-    if not p.exists():
-        raise MeshError(f"{p}: no such file")
-    if p.is_dir():
-        raise MeshError(f"{p}: is a folder, not a mesh file")
-    kind = SUPPORTED_SUFFIXES.get(p.suffix.lower())
-    if kind is None:
-        known = ", ".join(sorted(SUPPORTED_SUFFIXES))
-        raise MeshError(f"{p}: unknown mesh format {p.suffix!r}; use one of {known}")
-    if p.stat().st_size == 0:
-        raise MeshError(f"{p}: the file is empty")
+    kind = _file_kind(p)
     try:
-        loaded = trimesh.load(p, force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many kinds; all mean "unreadable"
-        raise MeshError(f"{p}: could not read it as {kind}: {exc}") from exc
-    vertices = np.asarray(getattr(loaded, "vertices", np.empty((0, 3))), dtype=np.float64)
-    faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))), dtype=np.int64)
+        with _quiet_trimesh() as notes:
+            try:
+                loaded = trimesh.load(p, force="mesh", process=False)
+                vertices = np.asarray(
+                    getattr(loaded, "vertices", np.empty((0, 3))), dtype=np.float64
+                )
+                faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))))
+            except MeshError:
+                raise
+            except Exception as exc:  # trimesh raises many kinds; all mean "unreadable"
+                raise MeshError(
+                    f"{p}: could not read it as {kind}: {_reason(exc, kind, notes)}"
+                ) from exc
+    except RecursionError:
+        raise MeshError(f"{p}: could not read it as {kind}: it is nested too deeply") from None
     if faces.size == 0 or vertices.size == 0:
         raise MeshError(f"{p}: no triangles found in this {kind} file")
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
+        raise MeshError(
+            f"{p}: could not read it as {kind}: its vertices have shape {vertices.shape} and "
+            f"its faces {faces.shape}; expected three coordinates x y z per vertex and three "
+            "vertex indices per face"
+        )
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise MeshError(f"{p}: could not read it as {kind}: its face indices are not integers")
+    faces = faces.astype(np.int64)
+    _check_indices(p, kind, len(vertices), faces)
     bad = ~np.isfinite(vertices).all(axis=1)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
         raise MeshError(
             f"{p}: {int(bad.sum())} vertices have non-finite (NaN or infinite) coordinates, "
-            f"the first is vertex {first} {tuple(vertices[first])}; fix or remove them"
+            f"the first is vertex {first} {tuple(float(x) for x in vertices[first])}; fix or "
+            "remove them"
+        )
+    far = _out_of_range(vertices)
+    if far.any():
+        first = int(np.flatnonzero(far)[0])
+        raise MeshError(
+            f"{p}: {int(far.sum())} vertices have coordinates out of range (beyond "
+            f"±{MAX_ABS_COORDINATE:g}), the first is vertex {first} "
+            f"{tuple(float(x) for x in vertices[first])}; "
+            "the file is corrupt or in a wrong unit: fix those vertices or rescale the mesh"
         )
     merged = trimesh.Trimesh(vertices, faces, process=False)
     merged.merge_vertices(merge_tex=True, merge_norm=True)
     return Mesh(np.asarray(merged.vertices), np.asarray(merged.faces), p)
+
+
+#: Largest absolute vertex coordinate accepted (mesh units). Squared distances of larger
+#: values overflow float64 (the bounding-box diagonal of 1e300 is infinite); 1e12 still
+#: holds a 1000 km object in millimetres, so only a corrupt file or a unit mistake hits it.
+MAX_ABS_COORDINATE = 1e12
+
+
+def _out_of_range(vertices: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """(n,) bool: finite vertices with a coordinate beyond :data:`MAX_ABS_COORDINATE`."""
+    with np.errstate(invalid="ignore"):
+        far = np.isfinite(vertices).all(axis=1) & (np.abs(vertices) > MAX_ABS_COORDINATE).any(1)
+    return np.asarray(far, dtype=np.bool_)
+
+
+def coordinates_in_range(vertices: npt.NDArray[np.float64]) -> bool:
+    """True when every coordinate is finite and within :data:`MAX_ABS_COORDINATE`."""
+    with np.errstate(invalid="ignore"):
+        return bool(np.isfinite(vertices).all() and (np.abs(vertices) <= MAX_ABS_COORDINATE).all())
+
+
+def _file_kind(p: Path) -> str:
+    """The format name of ``p`` from its suffix, after checking that it is a regular,
+    non-empty file whose first bytes do not say it is another format."""
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise MeshError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise MeshError(f"{p}: cannot read it: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise MeshError(f"{p}: is a folder, not a mesh file")
+    kind = SUPPORTED_SUFFIXES.get(p.suffix.lower())
+    if kind is None:
+        known = ", ".join(sorted(SUPPORTED_SUFFIXES))
+        raise MeshError(f"{p}: unknown mesh format {p.suffix!r}; use one of {known}")
+    if not stat.S_ISREG(st.st_mode):
+        # Opening a FIFO or a device would block or read forever.
+        raise MeshError(f"{p}: is not a regular file (a pipe, device or socket); expected a "
+                        f"{kind} file")  # fmt: skip
+    if st.st_size == 0:
+        raise MeshError(f"{p}: the file is empty")
+    try:
+        with p.open("rb") as handle:
+            head = handle.read(_HEAD_BYTES)
+    except OSError as exc:
+        raise MeshError(f"{p}: cannot read it: {exc.strerror}") from None
+    _check_head(p, kind, head, st.st_size)
+    return kind
+
+
+#: Bytes read to recognise a format by its first bytes.
+_HEAD_BYTES = 512
+#: What a file that starts with these bytes is (only the unambiguous signatures).
+_SIGNATURES = (
+    (b"glTF", "GLB"),
+    (b"ply\n", "PLY"),
+    (b"ply\r\n", "PLY"),
+    (b"OFF", "OFF"),
+    (b"\x89PNG", "a PNG picture"),
+    (b"PK\x03\x04", "a ZIP archive"),
+    (b"\x1f\x8b", "a gzip archive"),
+    (b"%PDF", "a PDF document"),
+    (b"<?xml", "an XML document"),
+    (b"<!DOCTYPE html", "an HTML page"),
+    (b"<html", "an HTML page"),
+)
+_SUFFIX_OF = {v: k for k, v in SUPPORTED_SUFFIXES.items()}
+
+
+def _check_head(p: Path, kind: str, head: bytes, size: int) -> None:
+    """Refuse a file whose first bytes say it is not ``kind``, and a binary STL or GLB
+    whose header promises more bytes than the file has."""
+    start = head.lstrip()
+    for magic, other in _SIGNATURES:
+        if start.startswith(magic) and other != kind:
+            if other == "OFF" and kind in ("OBJ", "STL"):
+                continue  # "OFF..." could begin a text line in those; let the reader say
+            hint = (
+                f"rename it to {_SUFFIX_OF[other]}"
+                if other in _SUFFIX_OF
+                else f"export the object as {kind}"
+            )
+            raise MeshError(
+                f"{p}: could not read it as {kind}: its first bytes say it is "
+                f"{other if other not in _SUFFIX_OF else 'a ' + other + ' file'}; {hint}"
+            )
+    if kind == "GLB":
+        if not head.startswith(b"glTF"):
+            raise MeshError(
+                f"{p}: could not read it as GLB: it does not start with the GLB signature "
+                "'glTF' (a JSON .gltf file saved as .glb? then rename it to .gltf)"
+            )
+        if len(head) >= 12:
+            version, length = struct.unpack_from("<II", head, 4)
+            if version != 2:
+                raise MeshError(
+                    f"{p}: could not read it as GLB: it is glTF version {version}; only "
+                    "version 2 is supported (re-export it as glTF 2.0)"
+                )
+            if length > size:
+                raise MeshError(
+                    f"{p}: could not read it as GLB: its header says {length} bytes but the "
+                    f"file has {size}: it is truncated (copy or export it again)"
+                )
+    if kind == "STL" and start[:5].lower() != b"solid" and size >= 84:
+        with p.open("rb") as handle:
+            handle.seek(80)
+            (n,) = struct.unpack("<I", handle.read(4))
+        expected = 84 + 50 * n
+        if expected != size:
+            raise MeshError(
+                f"{p}: could not read it as STL: it is a binary STL whose header declares "
+                f"{n} triangles ({expected} bytes) but the file has {size} bytes: it is "
+                "truncated or corrupt (export it again)"
+            )
+    if kind == "PLY" and head.startswith(b"ply") and b"format ascii" in head:
+        _check_ascii_ply_counts(p)
+    if kind == "STL" and size < 84 and start[:5].lower() != b"solid":
+        raise MeshError(
+            f"{p}: could not read it as STL: it has {size} bytes, less than the 84-byte "
+            "header of a binary STL, and does not start with 'solid' like a text STL"
+        )
+
+
+def _check_ascii_ply_counts(p: Path) -> None:
+    """Refuse a text PLY with fewer data lines than its header declares elements (trimesh
+    reads such a truncated file as a smaller mesh without a word)."""
+    lines = p.read_bytes().splitlines()
+    declared: list[tuple[str, int]] = []
+    for i, line in enumerate(lines):
+        words = line.split()
+        if words[:1] == [b"element"] and len(words) == 3 and words[2].isdigit():
+            declared.append((words[1].decode("ascii", "replace"), int(words[2])))
+        elif words[:1] == [b"end_header"]:
+            have = sum(1 for x in lines[i + 1 :] if x.strip())
+            want = sum(n for _, n in declared)
+            if have < want:
+                counts = ", ".join(f"{n} {name}" for name, n in declared)
+                raise MeshError(
+                    f"{p}: could not read it as PLY: its header declares {counts} ({want} "
+                    f"lines of data) but the file has {have}: it is truncated (copy or "
+                    "export it again)"
+                )
+            return
+
+
+def _check_indices(p: Path, kind: str, n: int, faces: npt.NDArray[np.int64]) -> None:
+    """Refuse a face that refers to a vertex that does not exist (before any merging)."""
+    bad = (faces < 0) | (faces >= n)
+    if not bad.any():
+        return
+    rows = np.flatnonzero(bad.any(axis=1))
+    i = int(rows[0])
+    idx = int(faces[i][bad[i]][0])
+    if idx < 0:
+        what = f"the negative vertex index {idx}; {kind} indices count from 0"
+    elif idx == 2**32 - 1:
+        what = f"vertex {idx} (an unsigned -1), but the file has only {n} vertices"
+    else:
+        what = f"vertex {idx}, but the file has only {n} vertices (0 to {n - 1})"
+    raise MeshError(
+        f"{p}: {len(rows)} faces of this {kind} file refer to vertices that do not exist; "
+        f"the first is face {i} {tuple(int(x) for x in faces[i])}, with {what}: fix or remove "
+        "those faces"
+    )
+
+
+class _Notes(logging.Handler):
+    """Collects trimesh's log messages during a read instead of printing them."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+@contextlib.contextmanager
+def _quiet_trimesh() -> Iterator[list[str]]:
+    """Keep trimesh's warnings and logged tracebacks off stderr during a read; yields the
+    messages, so a failed read can use them."""
+    log = logging.getLogger("trimesh")
+    notes = _Notes()
+    propagate = log.propagate
+    log.addHandler(notes)
+    log.propagate = False
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            yield notes.messages
+    finally:
+        log.removeHandler(notes)
+        log.propagate = propagate
+
+
+#: trimesh's messages (a regular expression on ``type: message``) and what they mean.
+_REASONS: tuple[tuple[str, str], ...] = (
+    (r"UnicodeDecodeError", "it holds bytes that are not text where {kind} expects text "
+     "(a binary file, or text in an unknown encoding)"),
+    (r"No module named '([^']+)'", "Handhold is missing the Python package {0}: reinstall "
+     "Handhold (pip install handhold) to get it"),
+    (r"JSONDecodeError: (.*)", "its JSON part is malformed ({0})"),
+    (r"index (-?\d+) is out of bounds for axis 0 with size (\d+)", "a face refers to a vertex "
+     "that does not exist (index {0} counting from 0; the file has {1} vertices): fix or "
+     "remove that face"),
+    (r"unexpected length|not expected length|could not be read to its end|cannot reshape|"
+     r"buffer is smaller|unpack requires|not enough values to unpack|list index out of range|"
+     r"too many values to unpack", "it is truncated or its counts do not match its data "
+     "(a header that declares more or fewer elements than the file holds)"),
+    (r"invalid literal for int\(\)|could not convert string|setting an array element",
+     "a number in it is malformed or a count or index is not an integer"),
+    (r"OverflowError", "a number in it is too large"),
+    (r"Not a ply file|Header not terminated|Property defined before|data type '.*' not "
+     r"understood|KeyError", "its header is malformed (it must start with 'ply', declare each "
+     "element and its properties, and end with 'end_header')"),
+    (r"incorrect header|no initial JSON header|only GLTF 2", "its binary header is not a "
+     "glTF 2.0 header"),
+)  # fmt: skip
+
+
+def _reason(exc: BaseException, kind: str, notes: list[str]) -> str:
+    """What a trimesh failure means, in words a user can act on."""
+    import re
+
+    raw = f"{type(exc).__name__}: {exc}".strip()
+    for pattern, text in _REASONS:
+        m = re.search(pattern, raw)
+        if m:
+            return text.format(*m.groups(), kind=kind)
+    detail = str(exc).strip() or (notes[-1] if notes else type(exc).__name__)
+    return (
+        f"the {kind} data is malformed ({detail}); check that the file is complete and "
+        f"really a {kind} file, or export it again"
+    )
 
 
 @dataclass(frozen=True)
@@ -166,6 +438,8 @@ class MeshReport:
     first_non_manifold_vertex: int | None = None
     first_degenerate_face: int | None = None
     first_non_finite_vertex: int | None = None
+    out_of_range_vertices: int = 0
+    first_out_of_range_vertex: int | None = None
 
     @property
     def is_closed(self) -> bool:
@@ -185,7 +459,12 @@ class MeshReport:
     @property
     def genus(self) -> int | None:
         """Genus of a closed, manifold mesh (``None`` otherwise)."""
-        if not (self.is_closed and self.is_manifold and self.non_finite_vertices == 0):
+        if not (
+            self.is_closed
+            and self.is_manifold
+            and self.non_finite_vertices == 0
+            and self.out_of_range_vertices == 0
+        ):
             return None
         return (2 * self.components - self.euler) // 2
 
@@ -196,6 +475,12 @@ class MeshReport:
             out.append(
                 f"{self.non_finite_vertices} vertices have non-finite coordinates "
                 f"(first: vertex {self.first_non_finite_vertex}); fix or remove them"
+            )
+        if self.out_of_range_vertices:
+            out.append(
+                f"{self.out_of_range_vertices} vertices have coordinates out of range (beyond "
+                f"±{MAX_ABS_COORDINATE:g}; first: vertex {self.first_out_of_range_vertex}); "
+                "fix them or rescale the mesh"
             )
         if self.boundary_edges:
             out.append(
@@ -265,9 +550,11 @@ def check_mesh(mesh: Mesh, *, _core_analyzer: Any = None) -> MeshReport:
     bad = ~np.isfinite(v).all(axis=1)
     n_bad = int(bad.sum())
     first_bad = int(np.flatnonzero(bad)[0]) if n_bad else None
-    if n_bad:
-        # Topology does not depend on coordinates: check it on a finite copy.
-        v = np.where(np.isfinite(v), v, 0.0)
+    far = _out_of_range(v)
+    n_far = int(far.sum())
+    if n_bad or n_far:
+        # Topology does not depend on coordinates: check it on a tame copy.
+        v = np.where(np.isfinite(v) & (np.abs(v) <= MAX_ABS_COORDINATE), v, 0.0)
     if f.min() < 0 or f.max() >= len(v):
         i = int(np.flatnonzero((f < 0).any(axis=1) | (f >= len(v)).any(axis=1))[0])
         raise MeshError(
@@ -275,7 +562,8 @@ def check_mesh(mesh: Mesh, *, _core_analyzer: Any = None) -> MeshReport:
             f"but there are {len(v)} vertices"
         )
     try:
-        core = _core_analyzer if _core_analyzer is not None and not n_bad else _core.Analyzer(v, f)
+        reuse = _core_analyzer is not None and not (n_bad or n_far)
+        core = _core_analyzer if reuse else _core.Analyzer(v, f)
         raw = core.check()
     except ValueError as exc:
         raise MeshError(f"{mesh.where}: {exc}") from exc
@@ -283,5 +571,7 @@ def check_mesh(mesh: Mesh, *, _core_analyzer: Any = None) -> MeshReport:
         where=mesh.where,
         non_finite_vertices=n_bad,
         first_non_finite_vertex=first_bad,
+        out_of_range_vertices=n_far,
+        first_out_of_range_vertex=int(np.flatnonzero(far)[0]) if n_far else None,
         **raw,
     )

@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
-from handhold.mesh import Mesh, MeshError, check_mesh
+from handhold.mesh import Mesh, MeshError, check_mesh, coordinates_in_range
 
 __all__ = [
     "DEFAULT_RELATIVE_RADII",
@@ -741,11 +741,11 @@ class Analyzer:
         from handhold import _core
 
         self.mesh = mesh
-        finite = bool(np.isfinite(mesh.vertices).all())
+        finite = coordinates_in_range(mesh.vertices)
         core = _core.Analyzer(mesh.vertices, mesh.faces) if finite else None
         self.report = check_mesh(mesh, _core_analyzer=core)
         if core is None or not allow_defects:
-            # Non-finite coordinates are fatal even in the degraded mode.
+            # Non-finite or out-of-range coordinates are fatal even in the degraded mode.
             self.report.require_closed_manifold()
         assert core is not None
         self._core = core
