@@ -174,6 +174,17 @@ def _angle_or_range(text: str) -> float | tuple[float, float]:
     return _angle(text)
 
 
+def _seed(text: str) -> int:
+    """A seed: an integer in [0, 2**64)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value < 2**64:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2**64 - 1], got {text}")
+    return value
+
+
 def _cmd_grasp(args: argparse.Namespace) -> int:
     from handhold.grasp import GraspParams, GraspRegion, grasp, measure_against_mesh
     from handhold.hand import DIGITS, HandModel
@@ -208,7 +219,19 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
         kwargs["fingers"] = tuple(args.fingers)
     params = GraspParams(**kwargs)
     mesh = None
-    mesh_path = args.mesh or analysis.source
+    mesh_path = args.mesh
+    if mesh_path is None and analysis.source is not None:
+        from handhold._io import OutsideFolderError, resolve_inside
+
+        try:
+            mesh_path = resolve_inside(
+                Path(args.analysis).parent,
+                analysis.source,
+                what=f"{args.analysis}: source",
+                allow_outside=args.allow_outside,
+            )
+        except OutsideFolderError as exc:
+            raise OutsideFolderError(f"{exc} (or name the mesh with --mesh)") from None
     if mesh_path is not None and (not args.region_only or args.png or args.glb or args.check_mesh):
         mesh = load_mesh(mesh_path)
     obstacle = None
@@ -345,6 +368,7 @@ def _parser() -> argparse.ArgumentParser:
         "--allow-defects", action="store_true", help="degraded mode for open or non-manifold meshes"
     )
     a.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_output_options(a)
     a.set_defaults(func=_cmd_analyze)
 
     c = sub.add_parser("check", help="is this mesh closed and manifold?")
@@ -375,7 +399,7 @@ def _parser() -> argparse.ArgumentParser:
         "--roll", type=_angle_or_range, help="wrist roll around the tube, e.g. -90deg:90deg"
     )
     gr.add_argument("--fingers", nargs="+", help="digits taking part (default all five)")
-    gr.add_argument("--seed", type=int, default=0)
+    gr.add_argument("--seed", type=_seed, default=0, help="0 to 2**64 - 1 (default 0)")
     gr.add_argument("-o", "--output", required=True, help="grasp JSON to write")
     gr.add_argument("--png", help="picture of the posed hand on the object")
     gr.add_argument("--glb", help="GLB of the posed hand on the object")
@@ -386,6 +410,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     gr.add_argument("--mesh", help="the object mesh (default: the analysis's source)")
     gr.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="accept an analysis whose source mesh lies outside the analysis file's folder",
+    )
+    gr.add_argument(
         "--check-mesh", action="store_true", help="measure the grasp against the real mesh"
     )
     gr.add_argument(
@@ -393,6 +422,7 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="test the region's capsules only (the paper's method), not the whole object",
     )
+    add_output_options(gr)
     gr.set_defaults(func=_cmd_grasp)
 
     from handhold.smartobject.cli import add_parsers
@@ -402,22 +432,47 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("-q", "--quiet", action="store_true")
+    add_output_options(d)
     d.set_defaults(func=_cmd_demo)
     return p
 
 
+def add_output_options(parser: argparse.ArgumentParser) -> None:
+    """Options of every command that writes files."""
+    parser.add_argument(
+        "--follow-symlinks",
+        action="store_true",
+        help="an output path that is a symbolic link: replace the file it points to "
+        "(default: refuse to write through links)",
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 1 failed check or error, 2 usage)."""
+    """Run the CLI; returns the exit code (0 ok, 1 failed check or error, 2 usage).
+
+    Every error a user's input can cause ends as one ``handhold: error: ...`` line on
+    stderr and exit code 1, never a traceback.
+    """
+    from handhold._io import writing_through_symlinks
+
     args = _parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        with writing_through_symlinks(bool(getattr(args, "follow_symlinks", False))):
+            return int(args.func(args))
     except BrokenPipeError:
         # The reader of our output went away (`handhold ... | head`): not an error.
         sys.stderr.close()
         return 0
     except (ValueError, OSError) as exc:
-        print(f"handhold: error: {exc}", file=sys.stderr)
-        return 1
+        message = str(exc)
+    except OverflowError as exc:
+        message = f"a number is out of range: {exc}"
+    except MemoryError:
+        message = "out of memory: the input is too large for this machine"
+    except RecursionError:
+        message = "the input is nested too deeply to be read"
+    print(f"handhold: error: {message}", file=sys.stderr)
+    return 1
 
 
 if __name__ == "__main__":

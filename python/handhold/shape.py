@@ -474,8 +474,13 @@ class ShapeAnalysis:
         }
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the JSON form atomically and return the path."""
-        return atomic_write_text(path, json.dumps(self.to_json(), separators=(",", ":")))
+        """Write the JSON form atomically and return the path; ``source`` is written
+        relative to the JSON file's folder (readers resolve it there, see
+        :func:`handhold._io.resolve_inside`)."""
+        data = self.to_json()
+        if self.source is not None:
+            data["source"] = _relative_to_folder(self.source, Path(path).parent)
+        return atomic_write_text(path, json.dumps(data, separators=(",", ":")))
 
     @classmethod
     def from_json(cls, data: Any, *, where: str = "<json>") -> ShapeAnalysis:
@@ -611,6 +616,14 @@ class ShapeAnalysis:
                 f"{p}: line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
             ) from exc
         return cls.from_json(data, where=str(p))
+
+
+def _relative_to_folder(source: str, folder: Path) -> str:
+    """``source`` (relative to the working folder) as seen from ``folder``."""
+    try:
+        return Path(os.path.relpath(Path(source).resolve(), folder.resolve())).as_posix()
+    except ValueError:  # another drive: only an absolute path can say where it is
+        return str(Path(source).resolve())
 
 
 _KINDS = ("protrusion", "handle", "tunnel", "well")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -40,7 +41,9 @@ def test_new_writes_every_tube_then_validate_and_info(
 ) -> None:
     out = tmp_path / "objects" / "mug.xml"
     out.parent.mkdir()
-    assert run(["new", str(mug_obj), "-o", str(out), "-q", "--suggest-regions"]) == 0
+    # The mesh is outside the object's folder: allowed only when asked (issue 10).
+    new = ["new", str(mug_obj), "-o", str(out), "-q", "--suggest-regions", "--allow-outside"]
+    assert run(new) == 0
     text = capsys.readouterr().out
     assert "1 tubes in" in text and "suggested grasp regions: Tube0" in text
     assert f"smart object 'mug': {out}" in text
@@ -51,7 +54,7 @@ def test_new_writes_every_tube_then_validate_and_info(
     assert tube.kind == "handle" and len(tube.sections) >= 8
     assert so.grasp_region("Tube0").sections == (0, len(tube.sections))
 
-    assert run(["validate", str(out)]) == 0
+    assert run(["validate", "--allow-outside", str(out)]) == 0
     assert capsys.readouterr().out == f"{out}: valid\n"
 
     assert run(["info", str(out)]) == 0
@@ -88,7 +91,8 @@ def test_new_converts_millimetres_and_z_up(
 
 def _new_in_metres(mug_obj: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Path:
     out = tmp_path / "m.xml"
-    assert run(["new", str(mug_obj), "-o", str(out), "-q"]) == 0
+    mesh = shutil.copy(mug_obj, tmp_path / "mug.obj")  # beside the object: no --allow-outside
+    assert run(["new", str(mesh), "-o", str(out), "-q"]) == 0
     capsys.readouterr()
     return out
 

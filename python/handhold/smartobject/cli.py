@@ -43,6 +43,8 @@ __all__ = ["add_parsers", "cmd_info", "cmd_new", "cmd_validate"]
 def add_parsers(subparsers: Any) -> None:
     """Register ``new``, ``validate`` and ``info`` on ``subparsers`` (the object returned
     by :meth:`argparse.ArgumentParser.add_subparsers`); each sets ``func``."""
+    from handhold.cli import add_output_options
+
     n = subparsers.add_parser(
         "new", help="run Plumber on a mesh and write a smart object with its features"
     )
@@ -70,6 +72,13 @@ def add_parsers(subparsers: Any) -> None:
         "protrusion",
     )
     n.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    n.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="accept a mesh outside the smart object's folder (readers then need "
+        "--allow-outside too)",
+    )
+    add_output_options(n)
     n.set_defaults(func=cmd_new)
 
     v = subparsers.add_parser("validate", help="check smart object files; exit 1 on a problem")
@@ -80,6 +89,12 @@ def add_parsers(subparsers: Any) -> None:
         help="do not check the mesh file (that it exists and matches the features' counts)",
     )
     v.add_argument("--max-bytes", type=int, help="refuse larger files (default 16 MiB)")
+    v.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="open a mesh outside the smart object's folder (by .., an absolute path or a "
+        "symbolic link) when checking it",
+    )
     v.set_defaults(func=cmd_validate)
 
     i = subparsers.add_parser("info", help="a readable summary of a smart object")
@@ -111,6 +126,12 @@ def cmd_new(args: argparse.Namespace) -> int:
             f"{mesh_path} and {out} are on different drives; a smart object refers to its "
             "mesh by a relative path: put them on the same drive"
         ) from None
+    if not args.allow_outside and (".." in Path(rel).parts or Path(rel).is_absolute()):
+        raise ValueError(
+            f"{mesh_path} is outside the folder of {out}: a smart object only opens meshes in "
+            "its own folder or below; write the smart object next to the mesh (or in a "
+            "folder above it), or pass --allow-outside (readers then need it too)"
+        )
     geometry = Geometry(Path(rel).as_posix(), args.unit, args.up)
     mesh = load_mesh(mesh_path)
     m = geometry.mesh_to_object()
@@ -157,7 +178,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     failed = 0
     for f in args.files:
-        problems = check_file(f, max_bytes=args.max_bytes, check_mesh=not args.no_mesh)
+        problems = check_file(
+            f,
+            max_bytes=args.max_bytes,
+            check_mesh=not args.no_mesh,
+            allow_outside=args.allow_outside,
+        )
         for p in problems:
             print(p)
         if problems:

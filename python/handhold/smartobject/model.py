@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Final, Literal, Protocol, TypeAlias, TypeVar, 
 import numpy as np
 import numpy.typing as npt
 
+from handhold._io import resolve_inside
 from handhold.grasp import GraspParams, GraspRegion
 from handhold.hand import DIGITS
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
@@ -1725,30 +1726,49 @@ class SmartObject:
 
     @property
     def mesh_path(self) -> Path | None:
-        """The mesh file next to :attr:`source` (None for an object not read from a file)."""
+        """The mesh file next to :attr:`source` (None for an object not read from a file).
+
+        Raises
+        ------
+        handhold._io.OutsideFolderError
+            If the mesh path leaves the folder of :attr:`source` (see :meth:`load_mesh`).
+        """
         if self.source is None:
             return None
-        return self.source.parent / self.geometry.mesh
+        return resolve_inside(
+            self.source.parent, self.geometry.mesh, what=f"{self.source}: geometry mesh"
+        )
 
-    def load_mesh(self, base: str | os.PathLike[str] | None = None) -> Mesh:
+    def load_mesh(
+        self, base: str | os.PathLike[str] | None = None, *, allow_outside: bool = False
+    ) -> Mesh:
         """The mesh in object space (metres, +Y up).
 
         Parameters
         ----------
         base : path-like, optional
             The folder the mesh path is relative to (default: the folder of :attr:`source`).
+        allow_outside : bool, default False
+            Open a mesh outside that folder. By default a mesh path that leaves it (``..``,
+            an absolute path, a symbolic link to elsewhere) is refused before anything is
+            opened, so a hostile file cannot make Handhold read ``/etc/passwd``.
 
         Raises
         ------
         MeshError
             If the file is missing or unreadable.
+        handhold._io.OutsideFolderError
+            If the mesh path leaves the folder and ``allow_outside`` is false.
         """
         from handhold.mesh import Mesh, load_mesh
 
         folder = Path(base) if base is not None else (
             self.source.parent if self.source is not None else Path(".")
         )  # fmt: skip
-        mesh = load_mesh(folder / self.geometry.mesh)
+        where = f"{self.source}: geometry mesh" if self.source is not None else "geometry mesh"
+        mesh = load_mesh(
+            resolve_inside(folder, self.geometry.mesh, what=where, allow_outside=allow_outside)
+        )
         m = self.geometry.mesh_to_object()
         vertices = mesh.vertices @ m[:3, :3].T + m[:3, 3]
         return Mesh(vertices, mesh.faces, mesh.path)

@@ -43,7 +43,7 @@ from typing import Any, Final, TypeVar, cast
 
 from lxml import etree
 
-from handhold._io import atomic_write_bytes
+from handhold._io import OutsideFolderError, atomic_write_bytes, resolve_inside
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 from handhold.smartobject.model import (
     WELL_KNOWN_PROPERTIES,
@@ -204,7 +204,11 @@ def read(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> Smart
 
 
 def check_file(
-    path: str | os.PathLike[str], *, max_bytes: int | None = None, check_mesh: bool = False
+    path: str | os.PathLike[str],
+    *,
+    max_bytes: int | None = None,
+    check_mesh: bool = False,
+    allow_outside: bool = False,
 ) -> list[Problem]:
     """Every problem of a smart object file (an empty list when it is valid).
 
@@ -216,6 +220,9 @@ def check_file(
     check_mesh : bool, default False
         Also check that the mesh file exists next to the file and has the vertex and face
         counts of ``<features>`` (as :func:`handhold.load_mesh` reads it).
+    allow_outside : bool, default False
+        Open a mesh outside the file's folder (by ``..``, an absolute path or a symbolic
+        link); by default such a mesh path is a problem and the mesh is not opened.
 
     Examples
     --------
@@ -228,15 +235,22 @@ def check_file(
     """
     obj, problems, builder = _check_path(path, max_bytes)
     if check_mesh and obj is not None and builder is not None:
-        problems = _mesh_problems(obj, Path(path), builder)
+        problems = _mesh_problems(obj, Path(path), builder, allow_outside)
     return problems
 
 
-def _mesh_problems(obj: SmartObject, path: Path, builder: _Builder) -> list[Problem]:
+def _mesh_problems(
+    obj: SmartObject, path: Path, builder: _Builder, allow_outside: bool
+) -> list[Problem]:
     from handhold.mesh import MeshError, load_mesh
 
     geometry_el = builder.elements[("geometry", ())][0]
-    mesh_path = path.parent / obj.geometry.mesh
+    try:
+        mesh_path = resolve_inside(
+            path.parent, obj.geometry.mesh, what="geometry: mesh", allow_outside=allow_outside
+        )
+    except OutsideFolderError as exc:
+        return [builder.loc.problem(geometry_el, str(exc), "mesh")]
     if not mesh_path.is_file():
         return [
             builder.loc.problem(
