@@ -528,7 +528,7 @@ class ShapeAnalysis:
                         perimeter_m=r.num(s, "perimeter_m", sp),
                         axis=r.vec(s, "axis", sp),
                         points=r.points(s, "points", sp),
-                        is_medial=bool(s.get("is_medial", False)),
+                        is_medial=r.flag(s, "is_medial", sp),
                     )
                 )
             ends = []
@@ -581,15 +581,15 @@ class ShapeAnalysis:
             n_vertices=n_vertices,
             n_faces=n_faces,
             diagonal_m=r.num(mesh, "diagonal_m", "mesh."),
-            radii_m=tuple(float(x) for x in r.items(data, "radii_m")),
+            radii_m=r.nums(data, "radii_m"),
             params=params,
             tubes=tuple(tubes),
             bodies=bodies,
             graph=ShapeGraph(len(tubes), n_bodies, edges),
             face_labels=labels,
             face_part=part,
-            stats=tuple(data.get("stats", [])),
-            source=data.get("source"),
+            stats=r.stats(data),
+            source=r.source(data),
         )
 
     @classmethod
@@ -603,10 +603,15 @@ class ShapeAnalysis:
             names the file (and the line and column for a JSON syntax error).
         """
         p = Path(path)
+        if p.exists() and not (p.is_file() or p.is_dir()):
+            # A FIFO or a device would block the read or never end.
+            raise ValueError(f"{p}: is not a regular file (a pipe, device or socket)")
         try:
             text = p.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ValueError(f"{p}: no such file") from None
+        except IsADirectoryError:
+            raise ValueError(f"{p}: is a folder, not an analysis file") from None
         except UnicodeDecodeError as exc:
             raise ValueError(f"{p}: not a UTF-8 text file ({exc})") from exc
         try:
@@ -615,6 +620,10 @@ class ShapeAnalysis:
             raise ValueError(
                 f"{p}: line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
             ) from exc
+        except RecursionError:
+            raise ValueError(
+                f"{p}: the JSON is nested too deeply to read (a shape analysis nests 5 levels)"
+            ) from None
         return cls.from_json(data, where=str(p))
 
 
@@ -635,6 +644,10 @@ def _end_text(e: TubeEnd) -> str:
     if e.touches in ("body", "tube"):
         return f"{e.stop}→{e.touches} {e.touches_id}"
     return e.stop
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 class _Reader:
@@ -682,9 +695,31 @@ class _Reader:
         self.expect(v in options, prefix + key, f"expected one of {', '.join(options)}", v)
         return str(v)
 
+    def nums(self, d: Any, key: str, prefix: str = "") -> tuple[float, ...]:
+        v = self.items(d, key, prefix)
+        for i, x in enumerate(v):
+            self.expect(_is_number(x), f"{prefix}{key}[{i}]", "expected a finite number", x)
+        return tuple(float(x) for x in v)
+
+    def flag(self, d: Any, key: str, prefix: str = "") -> bool:
+        v = d.get(key, False)
+        self.expect(isinstance(v, bool), prefix + key, "expected true or false", v)
+        return bool(v)
+
+    def stats(self, d: Any) -> tuple[dict[str, Any], ...]:
+        v = d.get("stats", [])
+        ok = isinstance(v, list) and all(isinstance(x, dict) for x in v)
+        self.expect(ok, "stats", "expected a list of objects", v)
+        return tuple(v)
+
+    def source(self, d: Any) -> str | None:
+        v = d.get("source")
+        self.expect(v is None or isinstance(v, str), "source", "expected a file path or null", v)
+        return v  # type: ignore[no-any-return]
+
     def vec(self, d: Any, key: str, prefix: str = "") -> npt.NDArray[np.float64]:
         v = self.get(d, key, prefix)
-        ok = isinstance(v, list) and len(v) == 3
+        ok = isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)
         arr = np.asarray(v, dtype=np.float64) if ok else None
         self.expect(
             arr is not None and bool(np.isfinite(arr).all()),
