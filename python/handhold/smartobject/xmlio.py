@@ -13,7 +13,13 @@ order, and reports every problem as ``file:line:column: message``:
    validation, no network, no huge-tree mode (libxml2's own depth and size limits stay on).
 4. **Namespace**: the root must be ``<smartObject xmlns="urn:handhold:smartobject:1">``; a
    newer version says so.
-5. **Schema**: the shipped XSD (:func:`schema_path`), every violation reported.
+5. **Schema**: the shipped XSD (:func:`schema_path`), validated while parsing (linear in
+   the number of errors, where validating the built tree is quadratic).
+
+Every stage lists at most :data:`MAX_PROBLEMS` problems, in file order, and counts the rest
+in a last line; locating a problem costs the same however many there are (each start tag
+is scanned once), so a hostile file is refused in time linear in its size
+(``bench/xml_refusal.py``).
 6. **Model**: values the schema cannot check (a unit quaternion, min <= max ...), then the
    cross-item checks of :meth:`SmartObject.check` (references, names, bounds).
 
@@ -75,6 +81,7 @@ from handhold.smartobject.model import (
 
 __all__ = [
     "MAX_FILE_BYTES",
+    "MAX_PROBLEMS",
     "NAMESPACE",
     "SCHEMA_FILE",
     "check_bytes",
@@ -321,26 +328,47 @@ def check_bytes(data: bytes, *, where: str = "<bytes>") -> tuple[SmartObject | N
 def _check(data: bytes, where: str) -> tuple[SmartObject | None, list[Problem], _Builder | None]:
     try:
         _check_prolog(data, where)
-        root = _parse(data, where)
+        root, schema_errors = _parse_valid(data, where)
         _check_root(root, where)
     except SmartObjectError as exc:
         return None, list(exc.problems), None
     loc = _Locator(data, root, where)
-    problems = _schema_problems(root, loc)
-    if problems:
-        return None, problems, None
+    if schema_errors:
+        return None, _schema_problems(schema_errors, root, loc), None
     builder = _Builder(loc)
     obj = builder.build(root)
     if builder.problems or obj is None:
-        return None, sorted(builder.problems, key=_order), builder
+        return None, _capped(builder.problems, where), builder
     problems = [builder.issue_problem(i) for i in obj.check()]
     if problems:
-        return None, sorted(problems, key=_order), builder
+        return None, _capped(problems, where), builder
     return obj, [], builder
 
 
 def _order(p: Problem) -> tuple[int, int]:
     return (p.line, p.column)
+
+
+#: At most this many problems are listed for one file, in file order; the rest are counted
+#: in one last line (a file with 40,000 bad values needs the first few fixed, not a
+#: 40,000-line report, and listing them all cost minutes).
+MAX_PROBLEMS: Final = 100
+
+
+def _capped(problems: Iterable[Problem], where: str, extra: int = 0) -> list[Problem]:
+    """The first :data:`MAX_PROBLEMS` problems in file order, then a count of the rest."""
+    ordered = sorted(problems, key=_order)
+    rest = len(ordered) - MAX_PROBLEMS + extra
+    out = ordered[:MAX_PROBLEMS]
+    if rest > 0:
+        out.append(
+            Problem(
+                f"... and {rest} more problem{'s' if rest != 1 else ''} not listed (only the "
+                f"first {MAX_PROBLEMS} are): fix these and check the file again",
+                where,
+            )
+        )
+    return out
 
 
 def _size_text(n: int) -> str:
@@ -449,6 +477,15 @@ def _parse(data: bytes, where: str) -> Any:
     except etree.XMLSyntaxError as exc:
         line, col = exc.position
         msg = _SYNTAX_SUFFIX.sub("", str(exc.msg or exc))
+        if "Excessive depth" in msg:
+            msg = re.sub(r",?\s*use XML_PARSE_HUGE option\s*", "", msg) + (
+                " levels of nested elements (the parser's limit; a smart object needs 6)"
+            )
+        elif "Resource limit exceeded" in msg or "XML_PARSE_HUGE" in msg:
+            msg = (
+                "one start tag, text or attribute value is larger than the parser's limit "
+                "(10 MB); no smart object needs that: the file is damaged or hostile"
+            )
         raise SmartObjectError(
             [Problem(f"not well-formed XML: {msg}", where, line or 1, col)]
         ) from None
@@ -482,14 +519,20 @@ def _check_root(root: Any, where: str) -> None:
 # ---- locations -------------------------------------------------------------------------
 
 
+_TAG_NAME = re.compile(r"[^\s/>]+")
+_ATTRIBUTE_AT = re.compile(r"\s+([^\s=/>]+)\s*=\s*(?:\"[^\"]*\"|'[^']*')")
+
+
 class _Locator:
-    """Line and column of elements and attributes in the source text."""
+    """Line and column of elements and attributes in the source text, each found in time
+    linear in the file (start tags found in one pass, each tag's attributes in one scan)."""
 
     def __init__(self, data: bytes, root: Any, where: str) -> None:
         self.text = data.decode("utf-8", errors="replace")
         self.root = root
         self.where = where
         self._offsets: dict[Any, int] | None = None
+        self._attributes: dict[int, dict[str, int]] = {}
         self._line_starts = [0] + [m.end() for m in re.finditer("\n", self.text)]
 
     def _start_tags(self) -> dict[Any, int]:
@@ -533,32 +576,18 @@ class _Locator:
         return self._position(offset)
 
     def _attribute_offset(self, offset: int, name: str) -> int | None:
-        text, n = self.text, len(self.text)
-        i = offset + 1
-        while i < n and not (text[i].isspace() or text[i] in "/>"):
-            i += 1
-        while i < n:
-            while i < n and text[i].isspace():
-                i += 1
-            if i >= n or text[i] in "/>":
-                return None
-            start = i
-            while i < n and not (text[i].isspace() or text[i] in "=/>"):
-                i += 1
-            attr = text[start:i]
-            while i < n and text[i] != "=":
-                i += 1
-            while i < n and text[i] not in "\"'":
-                i += 1
-            if i >= n:
-                return None
-            close = text.find(text[i], i + 1)
-            if close < 0:
-                return None
-            if attr == name:
-                return start
-            i = close + 1
-        return None
+        attributes = self._attributes.get(offset)
+        if attributes is None:
+            # Each start tag is scanned once, however many problems point into it (a tag
+            # with 100k attributes would otherwise be rescanned per problem: quadratic).
+            attributes = {}
+            tag_name = _TAG_NAME.match(self.text, offset + 1)
+            i = tag_name.end() if tag_name else offset + 1
+            while (m := _ATTRIBUTE_AT.match(self.text, i)) is not None:
+                attributes.setdefault(m.group(1), m.start(1))
+                i = m.end()
+            self._attributes[offset] = attributes
+        return attributes.get(name)
 
     def problem(self, element: Any, message: str, attribute: str | None = None) -> Problem:
         line, col = self.at(element, attribute)
@@ -593,32 +622,110 @@ def _schema_message(raw: str) -> str:
     return msg
 
 
-def _schema_problems(root: Any, loc: _Locator) -> list[Problem]:
-    s = schema()
-    tree = root.getroottree()
-    if s.validate(tree):
-        return []
-    out: list[Problem] = []
-    seen: set[tuple[str, str]] = set()
-    for entry in cast(Iterable[Any], s.error_log):
-        attr_match = _ATTRIBUTE.search(entry.message)
+def _parse_valid(data: bytes, where: str) -> tuple[Any, list[Any]]:
+    """The parsed root and the schema's errors (empty when the file is valid).
+
+    The document is validated while it is parsed (lxml's streaming validation): validating
+    a built tree costs time quadratic in the number of errors (35 s for 66,000 bad
+    values), the streaming validation is linear. An invalid file is parsed again without
+    the schema to get its tree.
+    """
+    parser = etree.XMLParser(
+        schema=schema(),
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        dtd_validation=False,
+        huge_tree=False,
+        attribute_defaults=False,
+        collect_ids=False,
+        remove_pis=False,
+    )
+    try:
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError:
+        root = _parse(data, where)  # raises for a file that is not well-formed
+        errors = [
+            e
+            for e in cast(Iterable[Any], parser.error_log)
+            if e.domain == etree.ErrorDomains.SCHEMASV
+        ]
+        return root, errors or [None]
+    if root.getroottree().docinfo.internalDTD is not None:  # never: the prolog check refuses
+        raise SmartObjectError([Problem("a DTD is not allowed", where, 1, 1)])
+    return root, []
+
+
+_VALUE = re.compile(r"attribute '[^']+': '([^']*)'")
+
+
+def _schema_problems(errors: list[Any], root: Any, loc: _Locator) -> list[Problem]:
+    """The schema's errors as problems: the first :data:`MAX_PROBLEMS` located, the rest
+    counted.
+
+    Streaming validation gives no line numbers, but it reports in document order and
+    names the element (and the attribute and its value), so each error is matched to the
+    next element of that name (with that value) in one walk over the tree.
+    """
+    if errors == [None]:
+        return [Problem("the file does not follow the schema", loc.where, 1, 1)]
+    messages: list[tuple[str, str | None, str | None, str | None]] = []
+    previous: tuple[str, str] | None = None
+    for entry in errors:
+        raw = entry.message.strip().replace(_Q, "")
+        attr_match = _ATTRIBUTE.search(raw)
         attribute = attr_match.group(1) if attr_match else None
-        path = entry.path or ""
+        element_match = _ELEMENT_PREFIX.match(raw)
+        element = element_match.group(1) if element_match else None
+        value_match = _VALUE.search(raw)
+        value = value_match.group(1) if value_match else None
         # A bad list item gets two messages (the item's facet, then "not a valid value of
-        # the list type"); the first says it.
-        if (path, attribute or "") in seen and "is not a valid value of the" in entry.message:
+        # the list type"), one after the other; the first says it.
+        key = (element or "", attribute or "")
+        if "is not a valid value of the" in raw and key == previous:
+            previous = None
             continue
-        seen.add((path, attribute or ""))
-        try:
-            found = tree.xpath(path) if path else []
-        except etree.XPathError:
-            found = []
-        message = _schema_message(entry.message)
-        if found:
-            out.append(loc.problem(found[0], message, attribute))
-        else:
-            out.append(Problem(message, loc.where, entry.line, 0))
-    return sorted(out, key=_order)
+        previous = key
+        messages.append((entry.message, element, attribute, value))
+    by_name: dict[str, list[Any]] = {}
+    for el in root.iter(tag=etree.Element):
+        by_name.setdefault(etree.QName(el).localname, []).append(el)
+    cursor: dict[str, int] = {}
+    located = []
+    for message, element, attribute, value in messages[: MAX_PROBLEMS + 1]:
+        el = _next_match(by_name, cursor, element, attribute, value)
+        text = _schema_message(message)
+        located.append(
+            loc.problem(el, text, attribute) if el is not None else Problem(text, loc.where)
+        )
+    return _capped(located, loc.where, extra=max(0, len(messages) - MAX_PROBLEMS - 1))
+
+
+def _next_match(
+    by_name: dict[str, list[Any]],
+    cursor: dict[str, int],
+    element: str | None,
+    attribute: str | None,
+    value: str | None,
+) -> Any:
+    """The next element named ``element`` (whose ``attribute`` is ``value`` when both are
+    given) after the last one matched, else the first such element of the file."""
+    if element is None or element not in by_name:
+        return None
+    els = by_name[element]
+
+    def fits(el: Any) -> bool:
+        return attribute is None or value is None or el.get(attribute) == value
+
+    start = cursor.get(element, 0)
+    for i in range(start, len(els)):
+        if fits(els[i]):
+            cursor[element] = i + 1
+            return els[i]
+    for i in range(min(start, len(els))):
+        if fits(els[i]):
+            return els[i]
+    return els[min(start, len(els) - 1)]
 
 
 # ---- building the model ----------------------------------------------------------------
