@@ -51,6 +51,9 @@ ThumbMode = Literal["closed", "side"]
 DEFAULT_TOUCH_TOLERANCE_M = 0.002
 #: Default finger spread: fingers nearly together, as in a power grasp of a handle.
 DEFAULT_SPREAD_RAD = math.radians(5.0)
+#: Largest coordinate or radius (metres) a grasp region may have: 1000 km, far beyond any
+#: object; larger values are a unit mistake, and near 1e154 the hand's frame overflows to NaN.
+MAX_REGION_COORDINATE_M = 1e6
 #: Default number of wrist poses tried before giving up.
 DEFAULT_MAX_POSTURES = 64
 
@@ -88,6 +91,13 @@ class GraspRegion:
             )
         if not (np.isfinite(seg).all() and np.isfinite(rad).all() and (rad > 0).all()):
             raise ValueError("a grasp region's points must be finite and its radii positive")
+        far = max(float(np.abs(seg).max()), float(rad.max()))
+        if far > MAX_REGION_COORDINATE_M:
+            raise ValueError(
+                f"a grasp region's coordinates are out of range: {far:g} m is beyond "
+                f"±{MAX_REGION_COORDINATE_M:g} m (a hand's frame there overflows); give the "
+                "region in metres, near the object's origin"
+            )
         object.__setattr__(self, "segments", seg)
         object.__setattr__(self, "radii", rad)
 

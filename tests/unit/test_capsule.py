@@ -286,3 +286,29 @@ def test_classify_bad_input() -> None:
         ValueError, match=re.escape("radius_sum must be finite, but radius_sum[0] is NaN")
     ):
         classify_touch([1.0], [np.nan], 0.1)
+
+
+def test_a_matrix_too_large_for_memory_is_a_memory_error() -> None:
+    # Under a 2 GiB address-space limit a 40,000 x 40,000 matrix (12 GiB) cannot be had:
+    # it used to abort the process (rc 134); it must raise MemoryError and carry on.
+    import subprocess
+    import sys
+
+    script = (
+        "import resource, numpy as np\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
+        "from handhold.capsule import distance_matrix\n"
+        "a = np.zeros((40000, 2, 3))\n"
+        "try:\n"
+        "    distance_matrix(a, a)\n"
+        "except MemoryError as exc:\n"
+        "    print(exc)\n"
+        "print(distance_matrix(a[:2], a[:3]).shape)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == [
+        "a 40000 × 40000 distance matrix needs 11.9 GiB, more than this machine can give; "  # noqa: RUF001
+        "compute it in blocks of rows",
+        "(2, 3)",
+    ]

@@ -194,3 +194,14 @@ def test_object_field_keeps_the_hand_out_of_the_body(mug) -> None:  # type: igno
             assert sdf.sample(axis).min() - s.radius_m <= 1e-9
     q = measure_against_mesh(r, hand, v, shape.faces)
     assert q.deepest_m <= params.touch_tolerance_m + sdf.pitch_m, (q.deepest_m, q.deepest_segment)
+
+
+@pytest.mark.parametrize("scale", [1e300, -1e300, 2e6])
+def test_a_region_out_of_range_is_refused_not_a_nan_wrist(scale: float) -> None:
+    from handhold.grasp import GraspRegion
+
+    with pytest.raises(
+        ValueError, match=r"a grasp region's coordinates are out of range: .* m is beyond ±1e\+06 m"
+    ):
+        GraspRegion.from_polyline([[scale, 0, 0], [scale, 0.1, 0]], [0.02, 0.02])
+    GraspRegion.from_polyline([[1e5, 0, 0], [1e5, 0.1, 0]], [0.02, 0.02])

@@ -8,7 +8,7 @@ use handhold_core::capsule::{self as core, SegDist};
 use handhold_core::geom::V3;
 use numpy::ndarray::{ArrayViewD, Dimension};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 
 type Seg = [V3; 2];
@@ -189,6 +189,14 @@ fn segment_distances<'py>(
     ))
 }
 
+fn no_memory(n: usize, m: usize) -> PyErr {
+    let gib = (n as f64) * (m as f64) * 8.0 / f64::from(1u32 << 30);
+    PyMemoryError::new_err(format!(
+        "a {n} × {m} distance matrix needs {gib:.1} GiB, more than this machine can give; \
+         compute it in blocks of rows"
+    ))
+}
+
 /// All distances between segments a (n, 2, 3) and b (m, 2, 3): float64 (n, m).
 #[pyfunction]
 fn distance_matrix<'py>(
@@ -207,25 +215,33 @@ fn distance_matrix<'py>(
         Segments::new("a", a.as_array()),
         Segments::new("b", b.as_array()),
     );
-    let res = py.detach(move || -> Result<Vec<f64>, String> {
-        let mut all_b = Vec::with_capacity(m);
-        sb.fill(0, m, &mut all_b)?;
-        let mut out = vec![0.0; total];
+    let res = py.detach(move || -> Result<Vec<f64>, PyErr> {
+        // Allocations sized by the input are fallible: a matrix that does not fit is a
+        // MemoryError, not an abort of the whole process.
+        let mut all_b = Vec::new();
+        all_b.try_reserve_exact(m).map_err(|_| no_memory(n, m))?;
+        sb.fill(0, m, &mut all_b).map_err(PyValueError::new_err)?;
+        let mut out: Vec<f64> = Vec::new();
+        out.try_reserve_exact(total).map_err(|_| no_memory(n, m))?;
+        out.resize(total, 0.0);
         let mut ba = Vec::with_capacity(CHUNK);
         if m > 0 {
             for (k, rows) in out.chunks_mut(CHUNK * m).enumerate() {
-                sa.fill(k * CHUNK, rows.len() / m, &mut ba)?;
-                core::distance_matrix(&ba, &all_b, rows).map_err(|e| e.to_string())?;
+                sa.fill(k * CHUNK, rows.len() / m, &mut ba)
+                    .map_err(PyValueError::new_err)?;
+                core::distance_matrix(&ba, &all_b, rows)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
             }
         } else {
             // Still refuse non-finite input in a.
             for start in (0..n).step_by(CHUNK) {
-                sa.fill(start, CHUNK.min(n - start), &mut ba)?;
+                sa.fill(start, CHUNK.min(n - start), &mut ba)
+                    .map_err(PyValueError::new_err)?;
             }
         }
         Ok(out)
     });
-    let out = res.map_err(PyValueError::new_err)?;
+    let out = res?;
     Ok(PyArray1::from_vec(py, out).reshape([n, m])?.into_any())
 }
 
