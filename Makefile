@@ -11,12 +11,14 @@ DEPS     := $(VENV)/.handhold-deps
 GLTF_VALIDATOR := $(VENV)/node/node_modules/gltf-validator/package.json
 RUST_SRC := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: help setup build demo test test-rust lint pytest bench clean
+.PHONY: help setup build demo test test-rust lint pytest bench fuzz clean
 
 help:
 	@echo "make demo   set everything up, analyse the bundled mug, print where the outputs are"
 	@echo "make test   set everything up and run every test and check"
 	@echo "make bench  run the benchmarks in bench/ (slow; builds the CGAL peer)"
+	@echo "make fuzz   fuzz every reader for FUZZ_SECONDS (default 1200) and print the goals;"
+	@echo "            inputs that break a goal are kept in tests/fuzz/crashers/"
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -60,6 +62,10 @@ test: test-rust lint pytest
 bench: $(BUILT)
 	$(PY) bench/psb_eval.py
 	$(PY) bench/plumber_speed.py
+
+FUZZ_SECONDS ?= 1200
+fuzz: $(BUILT)
+	$(PY) tests/fuzz/campaign.py --budget $(FUZZ_SECONDS)
 
 clean:
 	rm -rf target $(VENV) out python/handhold/_core*.so

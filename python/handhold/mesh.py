@@ -179,10 +179,11 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     return Mesh(np.asarray(merged.vertices), np.asarray(merged.faces), p)
 
 
-#: Largest absolute vertex coordinate accepted (mesh units). Squared distances of larger
-#: values overflow float64 (the bounding-box diagonal of 1e300 is infinite); 1e12 still
-#: holds a 1000 km object in millimetres, so only a corrupt file or a unit mistake hits it.
-MAX_ABS_COORDINATE = 1e12
+#: Largest absolute vertex coordinate accepted (mesh units). Near 1e154 squared distances
+#: overflow (the diagonal of 1e300 is infinite), and beyond 9e10 trimesh's vertex merging
+#: (coordinates times 1e8 as int64) wraps round and merges the wrong vertices; 1e10 still
+#: holds a 10,000 km object in millimetres, so only a corrupt file or a unit mistake hits it.
+MAX_ABS_COORDINATE = 1e10
 
 
 def _out_of_range(vertices: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:

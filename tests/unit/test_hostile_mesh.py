@@ -71,7 +71,7 @@ def _glb_with_index(first_index: int) -> bytes:
         (
             "huge.obj",
             "v 0 0 0\nv 1e300 0 0\nv 0 1 0\nf 1 2 3\n",
-            r"1 vertices have coordinates out of range \(beyond ±1e\+12\), the first is vertex 1 "
+            r"1 vertices have coordinates out of range \(beyond ±1e\+10\), the first is vertex 1 "
             r"\(1e\+300, 0.0, 0.0\); the file is corrupt or in a wrong unit",
         ),
         (

@@ -1,0 +1,71 @@
+"""A short fuzz run of every reader under hypothesis (seconds), and a replay of every kept
+crasher. The long run with its goals table is ``make fuzz`` (``tests/fuzz/campaign.py``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import random
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+_spec = importlib.util.spec_from_file_location(
+    "fuzzlib", Path(__file__).resolve().parent / "fuzzlib.py"
+)
+assert _spec is not None and _spec.loader is not None
+fuzzlib = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(fuzzlib)
+
+#: Kept crashers of code another change owns, expected to fail until it lands (strict: a
+#: fix makes the test fail, so the entry is removed then).
+KNOWN_FAILING = {
+    "grasp/d4a69b866e7ddd2d.json": "GraspParams has no bound on seed/max_postures yet "
+    "(OverflowError in the Rust conversion): the GraspParams rewrite bounds them",
+}
+
+
+def _run(case: object) -> str:
+    with tempfile.TemporaryDirectory() as folder:
+        return str(fuzzlib.run_case(case, Path(folder)))
+
+
+@pytest.mark.parametrize("reader", ["mesh", "json", "xml"])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rng=st.randoms(use_true_random=False))
+def test_reader_accepts_or_refuses_cleanly(reader: str, rng: random.Random) -> None:
+    assert _run(fuzzlib.GENERATORS[reader](rng)) in ("accepted", "refused")
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rng=st.randoms(use_true_random=False))
+def test_grasp_parameters_accept_or_refuse_cleanly(rng: random.Random) -> None:
+    # Counts stay small here so every case runs in milliseconds; make fuzz uses any size.
+    assert _run(fuzzlib.make_grasp(rng, full_range=False)) in ("accepted", "refused")
+
+
+_CRASHERS = [
+    pytest.param(
+        reader,
+        path,
+        id=f"{reader}/{path.name}",
+        marks=[pytest.mark.xfail(strict=True, reason=KNOWN_FAILING[f"{reader}/{path.name}"])]
+        if f"{reader}/{path.name}" in KNOWN_FAILING
+        else [],
+    )
+    for reader in fuzzlib.READERS
+    for path in fuzzlib.crasher_files(reader)
+]
+
+
+@pytest.mark.parametrize(("reader", "path"), _CRASHERS)
+def test_kept_crashers_are_refused_cleanly(reader: str, path: Path) -> None:
+    assert _run(fuzzlib.case_from_file(reader, path)) in ("accepted", "refused")
+
+
+def test_crashers_are_kept() -> None:
+    # The files found by the first campaign (IndexError on PLY/GLB face indices, a
+    # 2-coordinate OBJ) must stay in the repository.
+    assert len(fuzzlib.crasher_files("mesh")) >= 10
