@@ -379,6 +379,9 @@ def _quiet_trimesh() -> Iterator[list[str]]:
 _REASONS: tuple[tuple[str, str], ...] = (
     (r"UnicodeDecodeError", "it holds bytes that are not text where {kind} expects text "
      "(a binary file, or text in an unknown encoding)"),
+    (r"'([^']*)' escapes resolver root", "it refers to the file {0}, outside its own folder; "
+     "Handhold only reads the files a glTF names from its folder or below: move that file "
+     "there"),
     (r"No module named '([^']+)'", "Handhold is missing the Python package {0}: reinstall "
      "Handhold (pip install handhold) to get it"),
     (r"JSONDecodeError: (.*)", "its JSON part is malformed ({0})"),

@@ -206,3 +206,20 @@ def test_arrays_out_of_range_are_a_problem_not_an_infinite_radius() -> None:
     with pytest.raises(MeshError, match="out of range"):
         analyze(mesh, allow_defects=True)
     assert np.isfinite(box.vertices).all()
+
+
+def test_gltf_buffer_outside_its_folder_is_not_read(tmp_path: Path) -> None:
+    (tmp_path / "in").mkdir()
+    trimesh.creation.box().export(tmp_path / "in" / "box.gltf")
+    doc = json.loads((tmp_path / "in" / "box.gltf").read_text())
+    doc["buffers"][0]["uri"] = "../secret.bin"
+    (tmp_path / "secret.bin").write_bytes(bytes(1000))
+    evil = tmp_path / "in" / "evil.gltf"
+    evil.write_text(json.dumps(doc))
+    with pytest.raises(
+        MeshError,
+        match=r"evil\.gltf: could not read it as glTF: it refers to the file \.\./secret\.bin, "
+        r"outside its own folder",
+    ):
+        load_mesh(evil)
+    assert load_mesh(tmp_path / "in" / "box.gltf").faces.shape == (12, 3)

@@ -161,9 +161,11 @@ def schema_path() -> Path:
     return Path(str(importlib.resources.files("handhold.smartobject").joinpath(SCHEMA_FILE)))
 
 
-def _parser() -> etree.XMLParser:
-    """A parser that never resolves entities, loads DTDs or touches the network."""
+def _parser(schema: etree.XMLSchema | None = None) -> etree.XMLParser:
+    """A parser that never resolves entities, loads DTDs or touches the network (and that
+    validates against ``schema`` while parsing, when given)."""
     return etree.XMLParser(
+        schema=schema,
         resolve_entities=False,
         no_network=True,
         load_dtd=False,
@@ -630,17 +632,7 @@ def _parse_valid(data: bytes, where: str) -> tuple[Any, list[Any]]:
     values), the streaming validation is linear. An invalid file is parsed again without
     the schema to get its tree.
     """
-    parser = etree.XMLParser(
-        schema=schema(),
-        resolve_entities=False,
-        no_network=True,
-        load_dtd=False,
-        dtd_validation=False,
-        huge_tree=False,
-        attribute_defaults=False,
-        collect_ids=False,
-        remove_pis=False,
-    )
+    parser = _parser(schema())
     try:
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError:
