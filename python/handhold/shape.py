@@ -564,6 +564,9 @@ class ShapeAnalysis:
                 )
             )
         n_bodies = r.integer(data, "n_bodies")
+        # Every body owns at least one face: a larger count is damage (and a loop of
+        # 2**70 bodies would never end).
+        r.expect(0 <= n_bodies <= n_faces, "n_bodies", f"expected 0 to {n_faces}", n_bodies)
         bodies = tuple(
             Body(j, np.flatnonzero(labels == len(tubes) + j).astype(np.int64))
             for j in range(n_bodies)

@@ -25,6 +25,20 @@ KNOWN_FAILING = {
     "grasp/d4a69b866e7ddd2d.json": "GraspParams has no bound on seed/max_postures yet "
     "(OverflowError in the Rust conversion): the GraspParams rewrite bounds them",
 }
+#: Kept crashers that hang until another change lands: not run (a hang would stall the
+#: suite); run them by hand once it has.
+KNOWN_HANGING = {
+    "grasp/293597c79eccc07f.json": "max_postures=2**31 on an impossible region tries 2**31 "
+    "poses: the GraspParams rewrite bounds max_postures",
+}
+
+
+def _marks(key: str) -> list[pytest.MarkDecorator]:
+    if key in KNOWN_HANGING:
+        return [pytest.mark.skip(reason=KNOWN_HANGING[key])]
+    if key in KNOWN_FAILING:
+        return [pytest.mark.xfail(strict=True, reason=KNOWN_FAILING[key])]
+    return []
 
 
 def _run(case: object) -> str:
@@ -47,14 +61,7 @@ def test_grasp_parameters_accept_or_refuse_cleanly(rng: random.Random) -> None:
 
 
 _CRASHERS = [
-    pytest.param(
-        reader,
-        path,
-        id=f"{reader}/{path.name}",
-        marks=[pytest.mark.xfail(strict=True, reason=KNOWN_FAILING[f"{reader}/{path.name}"])]
-        if f"{reader}/{path.name}" in KNOWN_FAILING
-        else [],
-    )
+    pytest.param(reader, path, id=f"{reader}/{path.name}", marks=_marks(f"{reader}/{path.name}"))
     for reader in fuzzlib.READERS
     for path in fuzzlib.crasher_files(reader)
 ]

@@ -38,6 +38,7 @@ def _set(data: dict[str, Any], path: tuple[str | int, ...], value: Any) -> dict[
         (("radii_m",), [0.01, None], r"radii_m\[1\]: expected a finite number, got None"),
         (("radii_m",), [[1]], r"radii_m\[0\]: expected a finite number, got \[1\]"),
         (("stats",), 5, r"stats: expected a list of objects, got 5"),
+        (("n_bodies",), 2**70, r"n_bodies: expected 0 to \d+, got 1180591620717411303424"),
         (("stats",), [1, 2], r"stats: expected a list of objects, got \[1, 2\]"),
         (("source",), {"path": "x"}, r"source: expected a file path or null"),
         (("tubes", 0, "sections", 0, "is_medial"), "yes",
