@@ -5,7 +5,9 @@ Goals (issue 10): per reader 10,000 inputs with 0 tracebacks, 0 aborts (a worker
 a signal: a Rust panic across the binding, a segfault, an allocation abort), 0 hangs (no
 answer within ``--hang-seconds``), every refusal in under 2 s, and peak memory under 1 GB.
 Every input that breaks a goal is written to ``--crashers`` (default
-``tests/fuzz/crashers/READER/``), where ``tests/fuzz/test_fuzz.py`` replays it from then on.
+``tests/fuzz/crashers/READER/``; hangs and slow refusals as ``hang-*``), where
+``tests/fuzz/test_fuzz.py`` replays it from then on (``hang-*`` in a subprocess with a
+timeout). Commit the ones worth keeping; delete the rest.
 
 Run: ``.venv/bin/python tests/fuzz/campaign.py --budget 1200`` (seconds, shared by the
 readers); ``--inputs`` sets the per-reader count, ``--readers mesh xml`` a subset.
@@ -119,7 +121,7 @@ def run_reader(
 
     def keep(seed: int, why: str) -> None:
         case = fuzzlib.GENERATORS[reader](random.Random(seed))
-        path = fuzzlib.save_crasher(case, crashers)
+        path = fuzzlib.save_crasher(case, crashers, hang=why.startswith(("hang", "slow")))
         if len(tally.examples) < 5:
             tally.examples.append(f"{why} (seed {seed}) -> {path}")
 

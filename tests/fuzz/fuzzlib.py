@@ -429,9 +429,15 @@ def run_case(case: Case, folder: Path) -> str:
         raise TracebackError(f"{type(exc).__name__}: {exc}") from exc
 
 
-def crasher_files(reader: str) -> list[Path]:
-    """The kept regression inputs of ``reader``, sorted."""
-    return sorted(p for p in (CRASHERS / reader).glob("*") if p.is_file())
+def crasher_files(reader: str, *, hangs: bool = False) -> list[Path]:
+    """The kept regression inputs of ``reader``, sorted: those that raised, or (``hangs``)
+    those that hung or were slow, named ``hang-*`` (replayed in a subprocess with a
+    timeout, so one that still hangs fails instead of stalling the suite)."""
+    return sorted(
+        p
+        for p in (CRASHERS / reader).glob("*")
+        if p.is_file() and p.name.startswith("hang-") == hangs
+    )
 
 
 def case_from_file(reader: str, path: Path) -> Case:
@@ -439,12 +445,13 @@ def case_from_file(reader: str, path: Path) -> Case:
     return Case(reader, f"case{suffix}", path.read_bytes())
 
 
-def save_crasher(case: Case, folder: Path = CRASHERS) -> Path:
-    """Keep ``case`` as ``folder/READER/SHA1.EXT`` (a regression input)."""
+def save_crasher(case: Case, folder: Path = CRASHERS, *, hang: bool = False) -> Path:
+    """Keep ``case`` as ``folder/READER/[hang-]SHA1.EXT`` (a regression input)."""
     import hashlib
 
     suffix = Path(case.name).suffix
-    out = folder / case.reader / f"{hashlib.sha1(case.data).hexdigest()[:16]}{suffix}"
+    stem = ("hang-" if hang else "") + hashlib.sha1(case.data).hexdigest()[:16]
+    out = folder / case.reader / f"{stem}{suffix}"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_bytes(case.data)
     return out

@@ -28,7 +28,7 @@ KNOWN_FAILING = {
 #: Kept crashers that hang until another change lands: not run (a hang would stall the
 #: suite); run them by hand once it has.
 KNOWN_HANGING = {
-    "grasp/293597c79eccc07f.json": "max_postures=2**31 on an impossible region tries 2**31 "
+    "grasp/hang-293597c79eccc07f.json": "max_postures=2**31 on an impossible region tries 2**31 "
     "poses: the GraspParams rewrite bounds max_postures",
 }
 
@@ -70,6 +70,37 @@ _CRASHERS = [
 @pytest.mark.parametrize(("reader", "path"), _CRASHERS)
 def test_kept_crashers_are_refused_cleanly(reader: str, path: Path) -> None:
     assert _run(fuzzlib.case_from_file(reader, path)) in ("accepted", "refused")
+
+
+_HANGS = [
+    pytest.param(reader, path, id=f"{reader}/{path.name}", marks=_marks(f"{reader}/{path.name}"))
+    for reader in fuzzlib.READERS
+    for path in fuzzlib.crasher_files(reader, hangs=True)
+]
+#: A kept input that once hung must now finish within this (seconds, with imports).
+HANG_REPLAY_S = 60
+
+
+@pytest.mark.parametrize(("reader", "path"), _HANGS)
+def test_kept_hangs_finish(reader: str, path: Path) -> None:
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, tempfile, pathlib\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "import fuzzlib as f\n"
+        "case = f.case_from_file(sys.argv[2], pathlib.Path(sys.argv[3]))\n"
+        "print(f.run_case(case, pathlib.Path(tempfile.mkdtemp())))\n"
+    )
+    lib = str(Path(__file__).resolve().parent)
+    res = subprocess.run(
+        [sys.executable, "-c", script, lib, reader, str(path)],
+        capture_output=True,
+        text=True,
+        timeout=HANG_REPLAY_S,
+    )
+    assert res.stdout.strip() in ("accepted", "refused"), res.stderr[-2000:]
 
 
 def test_crashers_are_kept() -> None:
