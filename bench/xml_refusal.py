@@ -100,7 +100,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes only")
     args = ap.parse_args()
-    sizes = [170_000, 2_100_000] + ([] if args.quick else [MAX_FILE_BYTES - 65_536])
+    sizes = [170_000, 2_100_000] + ([] if args.quick else [9_500_000, MAX_FILE_BYTES - 65_536])
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}")  # fmt: skip
     print(f"{'case':22} {'bytes':>10} {'seconds':>8} {'listed':>7}  last line")

@@ -20,7 +20,6 @@ _spec.loader.exec_module(cases)
 @pytest.mark.parametrize(
     ("case", "first", "rest"),
     [
-        ("many attributes", "<geometry> attribute a0: The attribute 'a0' is not allowed.", 14066),
         ("many bad values", "<section> attribute radius: 'x' is not a positive number.", 900),
         ("many model errors", "position 'P0': facing (0.0, 0.0, 0.0) is zero", 2598),
         ("many duplicate names", "duplicate name 'Same': the position 'Same' already has it", 2732),
@@ -46,8 +45,21 @@ def test_problems_are_capped_and_counted(case: str, first: str, rest: int) -> No
     assert seconds < 10
 
 
+def test_a_tag_with_thousands_of_attributes_is_one_problem() -> None:
+    # Was 101 s: the schema reported each of the 14,166 attributes and the locator
+    # rescanned the tag for each.
+    data = cases.CASES["many attributes"](170_000)
+    t0 = time.perf_counter()
+    _, problems = check_bytes(data, where="h.xml")
+    assert time.perf_counter() - t0 < 10
+    assert [str(p) for p in problems] == [
+        "h.xml:4:3: <geometry> has 14169 attributes; no element of the format has more than "
+        "32: the file is damaged or hostile"
+    ]
+
+
 def test_every_attribute_problem_points_at_its_own_attribute() -> None:
-    data = cases.CASES["many attributes"](2_000)
+    data = cases.CASES["many attributes"](240)
     _, problems = check_bytes(data, where="h.xml")
     text = data.decode()
     line = text.splitlines()[problems[0].line - 1]
@@ -57,7 +69,7 @@ def test_every_attribute_problem_points_at_its_own_attribute() -> None:
 
 
 def test_a_gigantic_start_tag_is_refused_in_words() -> None:
-    data = cases.CASES["many attributes"](11_000_000)
+    data = cases._mug().replace('name="Mug"', 'name="' + "a" * 11_000_000 + '"', 1).encode()
     _, [problem] = check_bytes(data, where="h.xml")
     assert "larger than the parser's limit (10 MB)" in problem.message
     assert "XML_PARSE_HUGE" not in problem.message

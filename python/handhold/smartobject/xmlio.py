@@ -80,6 +80,7 @@ from handhold.smartobject.model import (
 )
 
 __all__ = [
+    "MAX_ATTRIBUTES",
     "MAX_FILE_BYTES",
     "MAX_PROBLEMS",
     "NAMESPACE",
@@ -330,6 +331,7 @@ def check_bytes(data: bytes, *, where: str = "<bytes>") -> tuple[SmartObject | N
 def _check(data: bytes, where: str) -> tuple[SmartObject | None, list[Problem], _Builder | None]:
     try:
         _check_prolog(data, where)
+        _check_attribute_counts(data, where)
         root, schema_errors = _parse_valid(data, where)
         _check_root(root, where)
     except SmartObjectError as exc:
@@ -468,6 +470,36 @@ def _check_prolog(data: bytes, where: str) -> None:
             )
         else:
             return
+
+
+#: No element of the format has more attributes than this (a section has 6, a hand target
+#: 7); a start tag with more is refused before the schema, which would report each one.
+MAX_ATTRIBUTES: Final = 32
+_LONG_TAG = re.compile(rb"<[^<>]{2048,}")
+_ATTRIBUTE_START = re.compile(rb"""\s[^\s=<>/]+\s*=\s*["']""")
+
+
+def _check_attribute_counts(data: bytes, where: str) -> None:
+    """Refuse start tags with more than :data:`MAX_ATTRIBUTES` attributes (only tags of
+    2 kB or more are counted: a shorter one cannot hold that many)."""
+    problems = []
+    for m in _LONG_TAG.finditer(data):
+        n = len(_ATTRIBUTE_START.findall(m.group()))
+        if n > MAX_ATTRIBUTES:
+            line, col = _line_col(data, m.start())
+            name = re.match(rb"<([^\s/>]*)", m.group())
+            tag = (name.group(1) if name else b"").decode("utf-8", "replace")[:40]
+            problems.append(
+                Problem(
+                    f"<{tag}> has {n} attributes; no element of the format has more than "
+                    f"{MAX_ATTRIBUTES}: the file is damaged or hostile",
+                    where,
+                    line,
+                    col,
+                )
+            )
+    if problems:
+        raise SmartObjectError(_capped(problems, where))
 
 
 _SYNTAX_SUFFIX = re.compile(r", line \d+, column \d+$")
