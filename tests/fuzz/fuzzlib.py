@@ -345,7 +345,7 @@ _GRASP_NUMBERS: tuple[Any, ...] = (
 )  # fmt: skip
 _GRASP_FIELDS = (
     "wrist_position", "wrist_roll_rad", "wrist_tilt_rad", "touch_tolerance_m", "spread_rad",
-    "max_postures", "seed", "thumb", "fingers",
+    "max_postures", "seed", "thumb", "fingers", "depth", "grasp_type",
 )  # fmt: skip
 
 
@@ -358,8 +358,11 @@ def make_grasp(rng: random.Random, *, full_range: bool = True) -> Case:
             kwargs[name] = rng.choice(("closed", "side", "open", 3))
         elif name == "fingers":
             kwargs[name] = rng.choice(
-                (("thumb", "thumb"), (), ("index",), ("pinky",), "index", ("thumb", "index"))
-            )
+                (("thumb", "thumb"), (), ("index",), ("pinky",), "index", ("thumb", "index"),
+                 "auto")
+            )  # fmt: skip
+        elif name == "grasp_type":
+            kwargs[name] = rng.choice(("auto", "power", "hook", "pinch", "grip", 3, None))
         elif name in ("max_postures", "seed") and not full_range:
             kwargs[name] = rng.randint(0, 64)
         else:

@@ -21,16 +21,10 @@ _spec.loader.exec_module(fuzzlib)
 
 #: Kept crashers of code another change owns, expected to fail until it lands (strict: a
 #: fix makes the test fail, so the entry is removed then).
-KNOWN_FAILING = {
-    "grasp/d4a69b866e7ddd2d.json": "GraspParams has no bound on seed/max_postures yet "
-    "(OverflowError in the Rust conversion): the GraspParams rewrite bounds them",
-}
+KNOWN_FAILING: dict[str, str] = {}
 #: Kept crashers that hang until another change lands: not run (a hang would stall the
 #: suite); run them by hand once it has.
-KNOWN_HANGING = {
-    "grasp/hang-293597c79eccc07f.json": "max_postures=2**31 on an impossible region tries 2**31 "
-    "poses: the GraspParams rewrite bounds max_postures",
-}
+KNOWN_HANGING: dict[str, str] = {}
 
 
 def _marks(key: str) -> list[pytest.MarkDecorator]:

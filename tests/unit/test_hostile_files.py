@@ -174,7 +174,7 @@ def test_cli_turns_any_input_error_into_one_line(
 ) -> None:
     import handhold.mesh
 
-    def boom(*_: object) -> None:
+    def boom(*_: object, **__: object) -> None:
         raise exc
 
     monkeypatch.setattr(handhold.mesh, "load_mesh", boom)

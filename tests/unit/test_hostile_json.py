@@ -43,6 +43,10 @@ def _set(data: dict[str, Any], path: tuple[str | int, ...], value: Any) -> dict[
         (("source",), {"path": "x"}, r"source: expected a file path or null"),
         (("tubes", 0, "sections", 0, "is_medial"), "yes",
          r"tubes\[0\]\.sections\[0\]\.is_medial: expected true or false"),
+        (("mesh", "unit"), [], r"mesh\.unit: expected null or one of m, cm, mm, in, got \[\]"),
+        (("mesh", "unit"), {"a": 1}, r"mesh\.unit: expected null or one of m, cm, mm, in"),
+        (("mesh", "unit"), "km", r"mesh\.unit: expected null or one of m, cm, mm, in"),
+        (("mesh", "up"), ["+Y"], r"mesh\.up: expected one of \+Y, \+Z, got \['\+Y'\]"),
     ],
 )  # fmt: skip
 def test_wrong_types_name_the_field(
