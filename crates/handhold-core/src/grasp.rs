@@ -285,8 +285,10 @@ pub struct ScoreWeights {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchSettings {
     /// Coarse steps of a joint sweep before bisection. Reason: the first contact along a
-    /// sweep is wanted; 12 steps of a 90–110° range are 8–9° each, less than the angle a
-    /// phalanx turns through while crossing a 2 mm touch band on a 6 mm tube.
+    /// sweep is wanted; 12 steps of a 90–110° range are 8–9° each, so a phalanx end moves
+    /// at most about 8 mm a step, half the 2 (R + r) ≥ 16 mm it takes to cross a tube: no
+    /// tube is stepped over. (8 steps are 40 % faster but miss pinch thumbs and some
+    /// handle openings.)
     pub sweep_steps: usize,
     /// Bisection halvings after the coarse step. Reason: 2⁻¹⁶ of a 9° step is 2e-6 rad,
     /// far below any touch band; bisection stops as soon as the band is reached.
@@ -328,8 +330,10 @@ pub struct SearchSettings {
     /// The opposing thumb's MCP + IP flexion is at least this (rad): a straight thumb
     /// does not wrap.
     pub thumb_min_flex_rad: f64,
-    /// Accepted poses collected before choosing. Reason: 4 covers the distinct grasps the
-    /// default ranges give (roll quadrants, power or hook) at a quarter of the cost of 16.
+    /// Accepted poses collected before choosing. Reason: 3 lets the score pick between
+    /// the first good poses (power against hook, rolls, one or two fingers through a
+    /// handle's opening); 2 lost the two-finger hook on the bundled mug, 4 costs a third
+    /// more for little gain on the benchmark.
     pub candidates: usize,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
@@ -355,7 +359,7 @@ impl Default for SearchSettings {
             opposition_min_rad: 0.5 * PI,
             pinch_opposition_min_rad: 2.0 * PI / 3.0,
             thumb_min_flex_rad: 10f64.to_radians(),
-            candidates: 4,
+            candidates: 3,
             excellent_score: 0.9,
             pick_margin: 0.05,
             weights: ScoreWeights {
@@ -429,7 +433,8 @@ pub struct DigitReport {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RealismScore {
     pub total: f64,
-    /// Mean over the taking-part fingers of winding / (0.85 ceiling), capped at 1.
+    /// Mean over the fingers the grasp type wants (the selected ones; the index for a
+    /// pinch) of winding / (0.85 ceiling), capped at 1; a finger that found no room is 0.
     pub winding: f64,
     /// Fraction of the taking-part digits touching the region.
     pub contacts: f64,
@@ -1246,6 +1251,9 @@ struct Roles {
     wrap: [bool; N_DIGITS],
     /// Digits that must touch the region (explicit selection, or the pinch pair).
     required: [bool; N_DIGITS],
+    /// Fingers that would wrap in a grasp of this type: the selected ones (the index
+    /// alone for a pinch). The score counts those that found no room as not winding.
+    wanted: [bool; N_DIGITS],
     thumb_closes: bool,
 }
 
@@ -1330,6 +1338,9 @@ fn set_up(
         kind,
         wrap: [false; N_DIGITS],
         required: [false; N_DIGITS],
+        wanted: std::array::from_fn(|d| {
+            d != THUMB && p.digits[d] && (kind != GraspType::Pinch || d == 1)
+        }),
         thumb_closes: p.digits[THUMB],
     };
     let mut failure = None;
@@ -1632,16 +1643,15 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
 /// The realism score of an accepted posture (see [`RealismScore`]).
 fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     let (s, h) = (ctx.settings, ctx.hand);
-    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
-    let winding = if taking.is_empty() {
-        0.0
-    } else {
-        taking
-            .iter()
-            .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
-            .sum::<f64>()
-            / taking.len() as f64
-    };
+    // Over the fingers the grasp type wants: one that found no room counts as 0, so two
+    // fingers through a handle's opening score above one.
+    let wanted: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wanted[d]).collect();
+    let winding = wanted
+        .iter()
+        .filter(|&&d| roles.wrap[d])
+        .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
+        .sum::<f64>()
+        / wanted.len().max(1) as f64;
     let parts: Vec<usize> = (0..N_DIGITS).filter(|&d| o.digits[d].takes_part).collect();
     let contacts = parts
         .iter()
@@ -1781,11 +1791,13 @@ fn search(
         tried: 0,
         first: None,
     };
-    // Auto: a power grasp where the palm and fingers fit round the tube, else a hook.
-    for kind in types_for(p, region, s) {
-        run.poses(hand, region, obstacle, p, s, &[kind], n);
-        if !run.accepted.is_empty() {
-            break;
+    // Auto tries power and hook poses side by side and keeps the power grasps when there
+    // are any: a power grasp where the palm and fingers fit round the tube, else a hook.
+    let types = types_for(p, region, s);
+    run.poses(hand, region, obstacle, p, s, &types, n);
+    if let Some(&(first, _)) = types.first() {
+        if run.accepted.iter().any(|o| o.grasp_type == first) {
+            run.accepted.retain(|o| o.grasp_type == first);
         }
     }
     if run.accepted.is_empty() && p.grasp_type == GraspType::Auto && p.auto_fingers {
@@ -1905,4 +1917,210 @@ pub fn grasp_many(
         .par_iter()
         .map(|r| grasp(r.hand, r.region, r.obstacle, r.params, settings))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hand::rot_z;
+
+    /// A hand of four straight fingers of three 40/25/20 mm phalanges along +x and a thumb,
+    /// with limits wide enough to wrap a bar; enough to exercise the search without the
+    /// anthropometry (which lives in Python).
+    fn hand() -> Hand {
+        let ys = [0.03, 0.02, 0.0, -0.02, -0.04];
+        let origins: [V3; N_DIGITS] = std::array::from_fn(|d| {
+            if d == THUMB {
+                [0.02, 0.03, 0.0]
+            } else {
+                [0.09, ys[d], 0.0]
+            }
+        });
+        let mut rotations = [Pose::IDENTITY.rot; N_DIGITS];
+        rotations[THUMB] = rot_z(0.6);
+        let lengths = [
+            [0.045, 0.035, 0.028],
+            [0.045, 0.026, 0.018],
+            [0.048, 0.03, 0.019],
+            [0.045, 0.028, 0.019],
+            [0.038, 0.021, 0.017],
+        ];
+        let radii = [
+            [0.016, 0.009, 0.008],
+            [0.009, 0.008, 0.007],
+            [0.009, 0.008, 0.007],
+            [0.0085, 0.0075, 0.007],
+            [0.008, 0.007, 0.006],
+        ];
+        let lower = [
+            [-0.35, -0.35, -0.17, -0.26],
+            [-0.35, -0.52, 0.0, 0.0],
+            [-0.26, -0.52, 0.0, 0.0],
+            [-0.26, -0.52, 0.0, 0.0],
+            [-0.44, -0.52, 0.0, 0.0],
+        ];
+        let upper = [
+            [0.79, 0.79, 1.05, 1.57],
+            [0.35, 1.57, 1.92, 1.57],
+            [0.26, 1.57, 1.92, 1.57],
+            [0.26, 1.57, 1.92, 1.57],
+            [0.44, 1.57, 1.92, 1.57],
+        ];
+        let palm = (1..N_DIGITS)
+            .map(|d| ([[0.015, ys[d] * 0.6, 0.0], origins[d]], 0.011))
+            .collect();
+        Hand {
+            origins,
+            rotations,
+            lengths,
+            radii,
+            lower,
+            upper,
+            palm,
+            mirror: false,
+            dip_pip_ratio: 2.0 / 3.0,
+        }
+    }
+
+    fn bar(r: f64) -> Vec<RegionCapsule> {
+        vec![RegionCapsule {
+            a: [0.0, 0.0, -0.1],
+            b: [0.0, 0.0, 0.1],
+            radius: r,
+        }]
+    }
+
+    #[test]
+    fn the_first_wrist_sample_is_the_centre_of_every_range() {
+        assert_eq!(sample(0, 0, 64), [0.5; N_WRIST]);
+        let u = sample(5, 7, 64);
+        assert!(u.iter().all(|&x| (0.0..1.0).contains(&x)));
+        assert_eq!(u, sample(5, 7, 64));
+        assert_ne!(u, sample(5, 8, 64));
+    }
+
+    #[test]
+    fn winding_counts_the_turns_round_the_axis() {
+        let c = bar(0.01)[0];
+        let half: Vec<V3> = (0..=8)
+            .map(|k| {
+                let t = PI * k as f64 / 8.0;
+                [t.cos(), t.sin(), 0.3 * k as f64]
+            })
+            .collect();
+        assert!((winding_round(&c, &half) - PI).abs() < 1e-12);
+        // Back and forth winds nothing.
+        let there_and_back = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]];
+        assert!(winding_round(&c, &there_and_back).abs() < 1e-12);
+        assert!((wrapped(1.5 * PI) + 0.5 * PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn invalid_input_is_refused_by_name() {
+        let h = hand();
+        let mut p = GraspParams {
+            tolerance_m: -1.0,
+            ..GraspParams::default()
+        };
+        let e = grasp(&h, &bar(0.015), None, &p, &SearchSettings::default());
+        assert!(
+            matches!(
+                e,
+                Err(GraspError::Param {
+                    name: "tolerance_m",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        p.tolerance_m = 0.002;
+        p.max_postures = MAX_POSTURES_LIMIT + 1;
+        assert!(matches!(
+            grasp(&h, &bar(0.015), None, &p, &SearchSettings::default()),
+            Err(GraspError::Param {
+                name: "max_postures",
+                ..
+            })
+        ));
+        p.max_postures = 8;
+        let nan = [RegionCapsule {
+            a: [f64::NAN, 0.0, 0.0],
+            b: [0.0; 3],
+            radius: 0.01,
+        }];
+        assert!(matches!(
+            grasp(&h, &nan, None, &p, &SearchSettings::default()),
+            Err(GraspError::Region { index: 0, .. })
+        ));
+        assert_eq!("hook".parse::<GraspType>(), Ok(GraspType::Hook));
+        assert!("grip".parse::<GraspType>().is_err());
+        assert_eq!(
+            "side".parse::<ThumbMode>().map(ThumbMode::as_str),
+            Ok("side")
+        );
+    }
+
+    #[test]
+    fn fingers_wrap_a_bar_and_nothing_is_inside() {
+        let h = hand();
+        let p = GraspParams {
+            grasp_type: GraspType::Hook,
+            ..GraspParams::default()
+        };
+        let o = grasp(&h, &bar(0.015), None, &p, &SearchSettings::default()).unwrap();
+        assert!(o.success, "{:?}", o.failure);
+        assert_eq!(o.grasp_type, GraspType::Hook);
+        assert!(o.segments.iter().all(|s| s.state != Touch::Inside));
+        let winding: Vec<usize> = (1..N_DIGITS)
+            .filter(|&d| winds(&o.digits[d], &SearchSettings::default()))
+            .collect();
+        assert!(winding.len() >= 2, "{:?}", o.digits);
+        // A coupled closing: every finger's DIP is at least its PIP's coupled share, or it
+        // settled further onto the bar.
+        for d in 1..N_DIGITS {
+            assert!(o.angles[d][3] >= (h.dip_pip_ratio * o.angles[d][2]).min(h.upper[d][3]) - 1e-9);
+        }
+        assert!(o.score.total > 0.0 && o.score.total <= 1.0);
+    }
+
+    #[test]
+    fn a_far_too_thick_tube_is_not_wrapped() {
+        let h = hand();
+        let p = GraspParams {
+            grasp_type: GraspType::Power,
+            max_postures: 8,
+            ..GraspParams::default()
+        };
+        let o = grasp(&h, &bar(0.12), None, &p, &SearchSettings::default()).unwrap();
+        assert!(!o.success);
+        assert_eq!(o.failure, Some(Failure::NoWrap));
+        assert_eq!(o.postures_tried, 8);
+    }
+
+    #[test]
+    fn a_batch_gives_the_results_of_one_by_one() {
+        let h = hand();
+        let (b1, b2) = (bar(0.012), bar(0.02));
+        let ps: Vec<GraspParams> = (0..4)
+            .map(|seed| GraspParams {
+                seed,
+                ..GraspParams::default()
+            })
+            .collect();
+        let reqs: Vec<Request<'_>> = ps
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Request {
+                hand: &h,
+                region: if i % 2 == 0 { &b1 } else { &b2 },
+                obstacle: None,
+                params: p,
+            })
+            .collect();
+        let many = grasp_many(&reqs, &SearchSettings::default());
+        for (r, m) in reqs.iter().zip(&many) {
+            let one = grasp(r.hand, r.region, None, r.params, &SearchSettings::default());
+            assert_eq!(&one, m);
+        }
+    }
 }
