@@ -25,7 +25,15 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
-from handhold.mesh import UNIT_SCALE_M, UP_AXES, Mesh, MeshError, check_mesh, component_volumes
+from handhold.mesh import (
+    UNIT_SCALE_M,
+    UP_AXES,
+    Mesh,
+    MeshError,
+    check_mesh,
+    component_volumes,
+    coordinates_in_range,
+)
 
 __all__ = [
     "DEFAULT_RELATIVE_RADII",
@@ -395,7 +403,10 @@ class ShapeAnalysis:
     stats : tuple of dict
         Per scale: seed vertices, clusters, dropped clusters, tubes.
     source : str or None
-        The mesh file, if known.
+        The mesh file, if known (read from a file: resolved in the file's folder).
+    source_in_file : str or None
+        ``source`` as the JSON file wrote it, for checking that it stays in the file's
+        folder (:func:`handhold._io.resolve_inside`); None when not read from JSON.
     unit : str or None
         The unit the mesh file was read in (None: not given, read as metres). Every
         length here is in metres.
@@ -421,6 +432,7 @@ class ShapeAnalysis:
     unit: str | None = None
     up: str = "+Y"
     notes: tuple[str, ...] = ()
+    source_in_file: str | None = None
 
     def __repr__(self) -> str:
         kinds = ", ".join(t.kind for t in self.tubes)
@@ -550,9 +562,19 @@ class ShapeAnalysis:
         unit, up, notes = None, "+Y", ()
         if ver >= 2:
             unit = mesh.get("unit")
-            r.expect(unit is None or unit in UNIT_SCALE_M, "mesh.unit", "expected a unit", unit)
+            r.expect(
+                unit is None or (isinstance(unit, str) and unit in UNIT_SCALE_M),
+                "mesh.unit",
+                f"expected null or one of {', '.join(UNIT_SCALE_M)}",
+                unit,
+            )
             up = mesh.get("up", "+Y")
-            r.expect(up in UP_AXES, "mesh.up", f"expected one of {', '.join(UP_AXES)}", up)
+            r.expect(
+                isinstance(up, str) and up in UP_AXES,
+                "mesh.up",
+                f"expected one of {', '.join(UP_AXES)}",
+                up,
+            )
             raw_notes = data.get("notes", [])
             r.expect(
                 isinstance(raw_notes, list) and all(isinstance(x, str) for x in raw_notes),
@@ -561,8 +583,7 @@ class ShapeAnalysis:
                 raw_notes,
             )
             notes = tuple(raw_notes)
-        source = data.get("source")
-        r.expect(source is None or isinstance(source, str), "source", "expected a path", source)
+        source = source_in_file = r.source(data)
         if source is not None and base is not None and not Path(source).is_absolute():
             beside = Path(os.path.normpath(Path(base) / source))
             # Version 1 wrote it relative to the working directory of the run.
@@ -592,7 +613,7 @@ class ShapeAnalysis:
                         perimeter_m=r.num(s, "perimeter_m", sp),
                         axis=r.vec(s, "axis", sp),
                         points=r.points(s, "points", sp),
-                        is_medial=bool(s.get("is_medial", False)),
+                        is_medial=r.flag(s, "is_medial", sp),
                     )
                 )
             ends = []
@@ -628,6 +649,9 @@ class ShapeAnalysis:
                 )
             )
         n_bodies = r.integer(data, "n_bodies")
+        # Every body owns at least one face: a larger count is damage (and a loop of
+        # 2**70 bodies would never end).
+        r.expect(0 <= n_bodies <= n_faces, "n_bodies", f"expected 0 to {n_faces}", n_bodies)
         bodies = tuple(
             Body(j, np.flatnonzero(labels == len(tubes) + j).astype(np.int64))
             for j in range(n_bodies)
@@ -645,15 +669,16 @@ class ShapeAnalysis:
             n_vertices=n_vertices,
             n_faces=n_faces,
             diagonal_m=r.num(mesh, "diagonal_m", "mesh."),
-            radii_m=tuple(float(x) for x in r.items(data, "radii_m")),
+            radii_m=r.nums(data, "radii_m"),
             params=params,
             tubes=tuple(tubes),
             bodies=bodies,
             graph=ShapeGraph(len(tubes), n_bodies, edges),
             face_labels=labels,
             face_part=part,
-            stats=tuple(data.get("stats", [])),
+            stats=r.stats(data),
             source=source,
+            source_in_file=source_in_file,
             unit=unit,
             up=up,
             notes=notes,
@@ -670,10 +695,15 @@ class ShapeAnalysis:
             names the file (and the line and column for a JSON syntax error).
         """
         p = Path(path)
+        if p.exists() and not (p.is_file() or p.is_dir()):
+            # A FIFO or a device would block the read or never end.
+            raise ValueError(f"{p}: is not a regular file (a pipe, device or socket)")
         try:
             text = p.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise ValueError(f"{p}: no such file") from None
+        except IsADirectoryError:
+            raise ValueError(f"{p}: is a folder, not an analysis file") from None
         except UnicodeDecodeError as exc:
             raise ValueError(f"{p}: not a UTF-8 text file ({exc})") from exc
         try:
@@ -682,6 +712,10 @@ class ShapeAnalysis:
             raise ValueError(
                 f"{p}: line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
             ) from exc
+        except RecursionError:
+            raise ValueError(
+                f"{p}: the JSON is nested too deeply to read (a shape analysis nests 5 levels)"
+            ) from None
         return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
@@ -694,6 +728,10 @@ def _end_text(e: TubeEnd) -> str:
     if e.touches in ("body", "tube"):
         return f"{e.stop}→{e.touches} {e.touches_id}"
     return e.stop
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 class _Reader:
@@ -741,9 +779,31 @@ class _Reader:
         self.expect(v in options, prefix + key, f"expected one of {', '.join(options)}", v)
         return str(v)
 
+    def nums(self, d: Any, key: str, prefix: str = "") -> tuple[float, ...]:
+        v = self.items(d, key, prefix)
+        for i, x in enumerate(v):
+            self.expect(_is_number(x), f"{prefix}{key}[{i}]", "expected a finite number", x)
+        return tuple(float(x) for x in v)
+
+    def flag(self, d: Any, key: str, prefix: str = "") -> bool:
+        v = d.get(key, False)
+        self.expect(isinstance(v, bool), prefix + key, "expected true or false", v)
+        return bool(v)
+
+    def stats(self, d: Any) -> tuple[dict[str, Any], ...]:
+        v = d.get("stats", [])
+        ok = isinstance(v, list) and all(isinstance(x, dict) for x in v)
+        self.expect(ok, "stats", "expected a list of objects", v)
+        return tuple(v)
+
+    def source(self, d: Any) -> str | None:
+        v = d.get("source")
+        self.expect(v is None or isinstance(v, str), "source", "expected a file path or null", v)
+        return v  # type: ignore[no-any-return]
+
     def vec(self, d: Any, key: str, prefix: str = "") -> npt.NDArray[np.float64]:
         v = self.get(d, key, prefix)
-        ok = isinstance(v, list) and len(v) == 3
+        ok = isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)
         arr = np.asarray(v, dtype=np.float64) if ok else None
         self.expect(
             arr is not None and bool(np.isfinite(arr).all()),
@@ -812,11 +872,11 @@ class Analyzer:
     def __init__(self, mesh: Mesh, *, allow_defects: bool = False) -> None:
         from handhold import _core
 
-        finite = bool(np.isfinite(mesh.vertices).all())
+        finite = coordinates_in_range(mesh.vertices)
         core = _core.Analyzer(mesh.vertices, mesh.faces) if finite else None
         self.report = check_mesh(mesh, _core_analyzer=core)
         if core is None or not allow_defects:
-            # Non-finite coordinates are fatal even in the degraded mode.
+            # Non-finite or out-of-range coordinates are fatal even in the degraded mode.
             self.report.require_closed_manifold()
         assert core is not None
         #: What was done to the mesh before the analysis, one sentence each.

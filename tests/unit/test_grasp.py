@@ -347,6 +347,17 @@ def test_object_field_keeps_the_hand_out_of_the_body(mug) -> None:  # type: igno
     assert q.deepest_m <= params.touch_tolerance_m + sdf.pitch_m, (q.deepest_m, q.deepest_segment)
 
 
+@pytest.mark.parametrize("scale", [1e300, -1e300, 2e6])
+def test_a_region_out_of_range_is_refused_not_a_nan_wrist(scale: float) -> None:
+    from handhold.grasp import GraspRegion
+
+    with pytest.raises(
+        ValueError, match=r"a grasp region's coordinates are out of range: .* m is beyond ±1e\+06 m"
+    ):
+        GraspRegion.from_polyline([[scale, 0, 0], [scale, 0.1, 0]], [0.02, 0.02])
+    GraspRegion.from_polyline([[1e5, 0, 0], [1e5, 0.1, 0]], [0.02, 0.02])
+
+
 def test_roll_zero_points_the_fingers_at_the_object(mug) -> None:  # type: ignore[no-untyped-def]
     """With the whole object given, roll 0 points the hand's fingers (its +x) at the
     object's centre, into the handle's opening. (The hint was once computed and never

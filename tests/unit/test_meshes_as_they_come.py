@@ -257,7 +257,9 @@ def test_analysis_source_is_relative_to_the_json_file(
     assert data["mesh"]["unit"] is None and data["mesh"]["up"] == "+Y"
     monkeypatch.chdir(tmp_path)  # another folder
     assert Path(ShapeAnalysis.load(out).source or "") == folder / "mug.obj"
-    assert main(["grasp", str(out), "--tube", "0", "-o", "g.json"]) == 0
+    # The mesh is outside the JSON file's folder: grasp opens it only when told to.
+    assert main(["grasp", str(out), "--tube", "0", "-o", "g.json"]) == 1
+    assert main(["grasp", str(out), "--tube", "0", "-o", "g.json", "--allow-outside"]) == 0
 
 
 def test_version_1_analyses_are_still_read(folder: Path, clean: ShapeAnalysis) -> None:
