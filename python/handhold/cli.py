@@ -236,6 +236,7 @@ def _fraction_or_range(text: str) -> float | tuple[float, float]:
 
 
 def _cmd_grasp(args: argparse.Namespace) -> int:
+    from handhold._progress import run_with_progress
     from handhold.grasp import GraspParams, GraspRegion, grasp, measure_against_mesh
     from handhold.hand import DIGITS, HandModel
     from handhold.mesh import load_mesh
@@ -291,7 +292,10 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
     if mesh_path is not None and (not args.region_only or args.png or args.glb or args.check_mesh):
         # The analysis's mesh in the unit and up axis it was analysed in.
         unit = args.unit if args.unit is not None else analysis.unit
-        mesh = load_mesh(mesh_path, unit=unit, up=args.up or analysis.up)
+        mesh = run_with_progress(
+            lambda: load_mesh(mesh_path, unit=unit, up=args.up or analysis.up),
+            f"reading {mesh_path}",
+        )
     obstacle = None
     if not args.region_only:
         if mesh is None:
@@ -303,7 +307,7 @@ def _cmd_grasp(args: argparse.Namespace) -> int:
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # the note is printed below
-                obstacle = ObjectSdf.from_mesh(mesh.vertices, mesh.faces)
+                obstacle = ObjectSdf.from_mesh(mesh.vertices, mesh.faces, progress=True)
             _note(obstacle.note)
     result = grasp(region, hand, params, obstacle=obstacle)
     out = result.save(args.output)

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from handhold._progress import run_with_progress
+
 if TYPE_CHECKING:
     from handhold.grasp import GraspResult
     from handhold.hand import HandModel
@@ -187,6 +189,7 @@ class ObjectSdf:
         pitch_m: float | None = None,
         margin_m: float = SDF_MARGIN_M,
         max_nodes: int = SDF_MAX_NODES,
+        progress: bool = False,
     ) -> ObjectSdf:
         """The field of a closed mesh, built in the Rust core.
 
@@ -204,6 +207,9 @@ class ObjectSdf:
         max_nodes : int, default :data:`SDF_MAX_NODES`
             A grid that would need more nodes is coarsened to fit; :attr:`note` says so
             and a :class:`UserWarning` is issued.
+        progress : bool, default False
+            Show the seconds on stderr when the build takes over a second (a mesh of a few
+            million faces).
 
         Raises
         ------
@@ -244,7 +250,11 @@ class ObjectSdf:
             else float(np.clip(diag * SDF_PITCH_FRACTION, *SDF_PITCH_BOUNDS_M))
         )
         try:
-            handle = _core.Sdf.from_mesh(v, f, pitch, float(margin_m), int(max_nodes))
+            handle = run_with_progress(
+                lambda: _core.Sdf.from_mesh(v, f, pitch, float(margin_m), int(max_nodes)),
+                f"object field of {len(f):,} faces",
+                enabled=progress,
+            )
         except ValueError as exc:
             raise ValueError(f"ObjectSdf.from_mesh: {exc}") from None
         note = None

@@ -63,6 +63,7 @@ impl PySdf {
     /// The field of a closed mesh (see `handhold_core::sdf`).
     #[staticmethod]
     fn from_mesh(
+        py: Python<'_>,
         vertices: PyReadonlyArray2<'_, f64>,
         faces: PyReadonlyArray2<'_, i64>,
         pitch: f64,
@@ -70,7 +71,10 @@ impl PySdf {
         max_nodes: usize,
     ) -> PyResult<Self> {
         let tris = triangles(&vertices, &faces)?;
-        let inner = Sdf::from_triangles(&tris, pitch, margin, max_nodes).map_err(|e| bad(e.to_string()))?;
+        // Without the GIL, so Python can show progress while it builds.
+        let inner = py
+            .detach(|| Sdf::from_triangles(&tris, pitch, margin, max_nodes))
+            .map_err(|e| bad(e.to_string()))?;
         Ok(PySdf { inner })
     }
 
