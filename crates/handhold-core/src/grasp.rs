@@ -1405,6 +1405,10 @@ fn close_digits(
             ctx.closed.push((*sg, ctx.hand.radii[d][k]));
         }
     }
+    if roles.kind != GraspType::Pinch && too_few_wind(ctx, roles, angles) {
+        // Fail fast: the thumb and the full report cannot make up for the fingers.
+        return Err(Failure::NoWrap);
+    }
     if !roles.thumb_closes {
         return Ok(());
     }
@@ -1426,6 +1430,52 @@ fn close_digits(
     }
     angles[THUMB] = t;
     Ok(())
+}
+
+/// Whether fewer fingers wind round the tube than acceptance needs (the rule of
+/// [`accept`], computed from the fingers alone, before the thumb closes).
+fn too_few_wind(ctx: &Ctx<'_>, roles: &Roles, angles: &[[f64; N_ANGLES]; N_DIGITS]) -> bool {
+    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
+    let needed = ctx.settings.min_wrapping_fingers.min(taking.len()).max(1);
+    let winding = taking
+        .iter()
+        .filter(|&&d| {
+            let rep = finger_report(ctx, d, &angles[d]);
+            winds(&rep, ctx.settings)
+        })
+        .count();
+    winding < needed
+}
+
+/// Region contact, winding and ceiling of digit `d` at `a` (the measure of
+/// [`DigitReport`] without the segment states). The winding runs from the base joint to
+/// the tip: the end of the distal capsule, its radius past the last joint axis end.
+fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
+    let world = ctx.world_segments(d, a);
+    let touches_region = world.iter().enumerate().any(|(k, sg)| {
+        classify(
+            clearance(sg, ctx.hand.radii[d][k], ctx.region, &ctx.all),
+            0.0,
+            ctx.tol,
+        ) == Touch::Touching
+    });
+    let tip = add(
+        world[2][1],
+        scale(
+            normalize(sub(world[2][1], world[2][0])),
+            ctx.hand.radii[d][2],
+        ),
+    );
+    let pts = [world[0][0], world[0][1], world[1][1], tip];
+    let cap = ctx.nearest_capsule(world[1][1]);
+    let length: f64 = ctx.hand.lengths[d].iter().sum();
+    let r_mean = ctx.hand.radii[d].iter().sum::<f64>() / 3.0;
+    DigitReport {
+        takes_part: true,
+        touches_region,
+        winding: winding_round(cap, &pts),
+        ceiling: length / (cap.radius + r_mean),
+    }
 }
 
 /// Every capsule's state, each digit's winding and contacts, the thumb's opposition and
@@ -1512,20 +1562,9 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
                 radius: r,
             });
         }
-        // The tip is the end of the distal capsule, its radius past the last joint axis end.
-        let tip = add(
-            world[2][1],
-            scale(
-                normalize(sub(world[2][1], world[2][0])),
-                ctx.hand.radii[d][2],
-            ),
-        );
-        let pts = [world[0][0], world[0][1], world[1][1], tip];
-        let cap = ctx.nearest_capsule(world[1][1]);
-        rep.winding = winding_round(cap, &pts);
-        let length: f64 = ctx.hand.lengths[d].iter().sum();
-        let r_mean = ctx.hand.radii[d].iter().sum::<f64>() / 3.0;
-        rep.ceiling = length / (cap.radius + r_mean);
+        let shape = finger_report(ctx, d, &o.angles[d]);
+        rep.winding = shape.winding;
+        rep.ceiling = shape.ceiling;
         o.digits[d] = rep;
     }
     o.segments = segs;
