@@ -161,8 +161,9 @@ def _hand_target(
     capsules = so.region_capsules(region)
     shoulder = _shoulder(so, stand, side)
     best: tuple[float, float, np.ndarray] | None = None
-    # With the whole object as an obstacle first; a region too tight for a whole hand (the
-    # mug's 24 mm of finger room) falls back to the paper's region-only test.
+    # With the whole object as an obstacle first; a region too tight for any whole-object
+    # grasp falls back to the paper's region-only test (none of the examples needs it
+    # since the search puts fingers through a handle's opening).
     for obstacle in (sdf, None):
         for roll in ROLL_CANDIDATES:
             params = replace(base, wrist_position=0.5, wrist_roll_rad=roll)
