@@ -1917,9 +1917,18 @@ impl Run {
                 self.tried += 1;
                 match try_posture(hand, region, obstacle, p, s, kind, w, self.first.is_none()) {
                     Ok(o) => {
-                        let excellent = p.seed == 0 && o.score.total >= s.excellent_score;
+                        let preferred = o.grasp_type == types[0].0;
+                        let excellent =
+                            preferred && p.seed == 0 && o.score.total >= s.excellent_score;
                         self.accepted.push(o);
-                        if excellent || self.accepted.len() >= s.candidates {
+                        // Enough once one of the preferred type (auto: power) is among
+                        // them; fallbacks alone (hooks) wait a few samples more for it.
+                        let any_preferred =
+                            self.accepted.iter().any(|a| a.grasp_type == types[0].0);
+                        let waited = k + 1 >= 2 * s.candidates;
+                        if excellent
+                            || self.accepted.len() >= s.candidates && (any_preferred || waited)
+                        {
                             return;
                         }
                     }
