@@ -47,6 +47,8 @@ demo: $(BUILT)
 	$(VENV)/bin/handhold demo --out out/demo
 
 test-rust: $(DEPS)
+	@cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
+	cargo fmt --all --check
 	cargo test -p handhold-core --release -q
 	cargo clippy --workspace --all-targets -q -- -D warnings
 

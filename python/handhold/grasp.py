@@ -582,8 +582,8 @@ def grasp(
     >>> from handhold.hand import HandModel
     >>> bar = GraspRegion.from_polyline([[0, 0, -0.1], [0, 0, 0.1]], [0.015, 0.015])
     >>> r = grasp(bar, HandModel.preset("p50-male"))
-    >>> r.success, r.grasp_type, r.region_contacts
-    (True, 'power', ('thumb', 'index', 'middle', 'ring', 'little'))
+    >>> r.success, r.grasp_type, r.region_contacts, r.thumb_opposes
+    (True, 'power', ('index', 'middle', 'ring', 'little'), True)
     """
     from handhold import _core
 

@@ -144,7 +144,11 @@ pub fn sphere_crossing(a: V3, b: V3, centre: V3, radius: f64) -> V3 {
     }
     let disc = (qb * qb - qa * qc).max(0.0).sqrt();
     // The positive root, in the form that does not cancel.
-    let t = if qb >= 0.0 { -qc / (qb + disc) } else { (disc - qb) / qa };
+    let t = if qb >= 0.0 {
+        -qc / (qb + disc)
+    } else {
+        (disc - qb) / qa
+    };
     lerp(a, b, t.clamp(0.0, 1.0))
 }
 
@@ -299,7 +303,10 @@ fn make_loop<P: Fn(u32) -> V3>(mesh: &Mesh, hes: Vec<u32>, closed: bool, point: 
         let l = dist(p, q);
         let mid = scale(add(p, q), 0.5);
         radius += l * 0.5 * (dist(p, bary) + dist(q, bary));
-        convexity += l * dot(mesh.face_normals[faces[i] as usize], normalize(sub(mid, bary)));
+        convexity += l * dot(
+            mesh.face_normals[faces[i] as usize],
+            normalize(sub(mid, bary)),
+        );
     }
     if length > 0.0 {
         radius /= length;
@@ -482,7 +489,10 @@ pub(crate) mod tests {
     fn bad_radius_and_vertex_are_errors() {
         let m = crate::mesh::tests::octahedron();
         let mut s = Scratch::new(&m);
-        assert_eq!(vertex_bubble(&m, &mut s, 0, -1.0).err(), Some(CoreError::BadRadius(-1.0)));
+        assert_eq!(
+            vertex_bubble(&m, &mut s, 0, -1.0).err(),
+            Some(CoreError::BadRadius(-1.0))
+        );
         assert!(matches!(
             vertex_bubble(&m, &mut s, 99, 1.0).err(),
             Some(CoreError::NoSuchVertex { vertex: 99, .. })

@@ -30,7 +30,12 @@ pub fn triangles(positions: &[V3], faces: &[[u64; 3]]) -> Result<Vec<[V3; 3]>> {
     let n = positions.len();
     for (v, p) in positions.iter().enumerate() {
         if !p.iter().all(|x| x.is_finite()) {
-            return Err(CoreError::NonFiniteVertex { vertex: v, x: p[0], y: p[1], z: p[2] });
+            return Err(CoreError::NonFiniteVertex {
+                vertex: v,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            });
         }
     }
     faces
@@ -40,7 +45,11 @@ pub fn triangles(positions: &[V3], faces: &[[u64; 3]]) -> Result<Vec<[V3; 3]>> {
             let mut out = [[0.0; 3]; 3];
             for (k, &i) in t.iter().enumerate() {
                 if i >= n as u64 {
-                    return Err(CoreError::FaceIndexOutOfRange { face: f, index: i, n_vertices: n });
+                    return Err(CoreError::FaceIndexOutOfRange {
+                        face: f,
+                        index: i,
+                        n_vertices: n,
+                    });
                 }
                 out[k] = positions[i as usize];
             }
@@ -195,8 +204,10 @@ impl TriangleBvh {
     /// Build the hierarchy. `tris` from [`triangles`].
     pub fn new(tris: Vec<[V3; 3]>) -> Self {
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
-        let centroids: Vec<V3> =
-            tris.iter().map(|[a, b, c]| scale(add(add(*a, *b), *c), 1.0 / 3.0)).collect();
+        let centroids: Vec<V3> = tris
+            .iter()
+            .map(|[a, b, c]| scale(add(add(*a, *b), *c), 1.0 / 3.0))
+            .collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF_SIZE + 1);
         let n = order.len();
         build(&tris, &centroids, &mut order, 0, n, &mut nodes);
@@ -213,7 +224,11 @@ impl TriangleBvh {
 
     /// The nearest point of the mesh to `p`.
     pub fn nearest(&self, p: V3) -> Nearest {
-        let mut best = Nearest { distance2: f64::INFINITY, face: 0, point: p };
+        let mut best = Nearest {
+            distance2: f64::INFINITY,
+            face: 0,
+            point: p,
+        };
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         if self.nodes.is_empty() {
             return best;
@@ -230,7 +245,11 @@ impl TriangleBvh {
                     let q = closest_point_on_triangle(p, self.tris[t as usize]);
                     let d2 = norm2(sub(q, p));
                     if d2 < best.distance2 {
-                        best = Nearest { distance2: d2, face: t as usize, point: q };
+                        best = Nearest {
+                            distance2: d2,
+                            face: t as usize,
+                            point: q,
+                        };
                     }
                 }
                 continue;
@@ -281,7 +300,11 @@ impl TriangleBvh {
     /// so an inverted mesh (winding -1) still has an inside and a doubled face does not
     /// turn the inside out.
     pub fn contains(&self, p: V3) -> bool {
-        RAY_DIRECTIONS.iter().filter(|&&d| self.winding_along(p, d) != 0).count() >= 2
+        RAY_DIRECTIONS
+            .iter()
+            .filter(|&&d| self.winding_along(p, d) != 0)
+            .count()
+            >= 2
     }
 
     /// Signed distance: negative inside, positive outside.
@@ -305,7 +328,13 @@ fn build(
 ) -> u32 {
     let me = nodes.len() as u32;
     let (lo, hi) = bounds_of(tris, &order[start..end]);
-    nodes.push(Node { lo, hi, start: start as u32, count: (end - start) as u32, right: 0 });
+    nodes.push(Node {
+        lo,
+        hi,
+        start: start as u32,
+        count: (end - start) as u32,
+        right: 0,
+    });
     if end - start <= LEAF_SIZE {
         return me;
     }
@@ -342,9 +371,18 @@ mod tests {
             .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
             .collect();
         let f = vec![
-            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], // z = 0, z = 1
-            [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], // y = 0, y = 1
-            [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5], // x = 0, x = 1
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6], // z = 0, z = 1
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7], // y = 0, y = 1
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5], // x = 0, x = 1
         ];
         (v, f)
     }
@@ -372,7 +410,10 @@ mod tests {
     fn bad_indices_are_refused() {
         let (v, _) = cube();
         let e = triangles(&v, &[[0, 1, 9]]).unwrap_err();
-        assert_eq!(e.to_string(), "face 0 refers to vertex 9, but the mesh has only 8 vertices");
+        assert_eq!(
+            e.to_string(),
+            "face 0 refers to vertex 9, but the mesh has only 8 vertices"
+        );
         assert_eq!(triangles(&v, &[]).unwrap_err(), CoreError::EmptyMesh);
     }
 
@@ -391,7 +432,11 @@ mod tests {
                 let c = [rnd(), rnd(), rnd()];
                 let mut t = [[0.0; 3]; 3];
                 for p in &mut t {
-                    *p = [c[0] + 0.05 * rnd(), c[1] + 0.05 * rnd(), c[2] + 0.05 * rnd()];
+                    *p = [
+                        c[0] + 0.05 * rnd(),
+                        c[1] + 0.05 * rnd(),
+                        c[2] + 0.05 * rnd(),
+                    ];
                 }
                 t
             })

@@ -15,7 +15,12 @@ pub enum CoreError {
         n_vertices: usize,
     },
     #[error("vertex {vertex} has a non-finite coordinate ({x}, {y}, {z})")]
-    NonFiniteVertex { vertex: usize, x: f64, y: f64, z: f64 },
+    NonFiniteVertex {
+        vertex: usize,
+        x: f64,
+        y: f64,
+        z: f64,
+    },
     #[error("vertex {vertex} does not exist: the mesh has {n_vertices} vertices")]
     NoSuchVertex { vertex: usize, n_vertices: usize },
     #[error("radius must be a positive finite number of mesh units, got {0}")]

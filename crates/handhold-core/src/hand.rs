@@ -79,7 +79,10 @@ impl Hand {
     /// The three segments of digit `d` at `angles`, in the hand frame (mirrored for a
     /// left hand), as `[start, end]` pairs.
     pub fn digit_segments(&self, d: usize, angles: &[f64; N_ANGLES]) -> [[V3; 2]; 3] {
-        let mut t = mul_rot(&mul_rot(&self.rotations[d], &rot_z(angles[0])), &rot_y(angles[1]));
+        let mut t = mul_rot(
+            &mul_rot(&self.rotations[d], &rot_z(angles[0])),
+            &rot_y(angles[1]),
+        );
         let mut p = self.origins[d];
         let mut out = [[[0.0; 3]; 2]; 3];
         for (k, seg) in out.iter_mut().enumerate() {

@@ -437,7 +437,12 @@ pub(crate) mod tests {
 
     #[test]
     fn open_mesh_reports_boundary() {
-        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ];
         let m = Mesh::new(p, vec![[0, 1, 2], [1, 3, 2]]).unwrap_or_else(|e| unreachable!("{e}"));
         let r = m.check();
         assert_eq!(r.boundary_edges, 4);
@@ -461,8 +466,18 @@ pub(crate) mod tests {
     fn bad_inputs_are_refused() {
         assert_eq!(Mesh::new(vec![], vec![]).err(), Some(CoreError::EmptyMesh));
         let e = Mesh::new(vec![[0.0; 3]; 3], vec![[0, 1, 3]]).err();
-        assert!(matches!(e, Some(CoreError::FaceIndexOutOfRange { face: 0, index: 3, .. })));
+        assert!(matches!(
+            e,
+            Some(CoreError::FaceIndexOutOfRange {
+                face: 0,
+                index: 3,
+                ..
+            })
+        ));
         let e = Mesh::new(vec![[0.0, f64::NAN, 0.0]; 3], vec![[0, 1, 2]]).err();
-        assert!(matches!(e, Some(CoreError::NonFiniteVertex { vertex: 0, .. })));
+        assert!(matches!(
+            e,
+            Some(CoreError::NonFiniteVertex { vertex: 0, .. })
+        ));
     }
 }

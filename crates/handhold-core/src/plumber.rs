@@ -92,16 +92,36 @@ impl PlumberParams {
                 })
             }
         };
-        check("max_loop_factor", self.max_loop_factor, self.max_loop_factor > 0.0, "> 0")?;
-        check("seed_loop_ratio", self.seed_loop_ratio, self.seed_loop_ratio >= 1.0, ">= 1")?;
-        check("growth_factor", self.growth_factor, self.growth_factor >= 1.0, ">= 1")?;
+        check(
+            "max_loop_factor",
+            self.max_loop_factor,
+            self.max_loop_factor > 0.0,
+            "> 0",
+        )?;
+        check(
+            "seed_loop_ratio",
+            self.seed_loop_ratio,
+            self.seed_loop_ratio >= 1.0,
+            ">= 1",
+        )?;
+        check(
+            "growth_factor",
+            self.growth_factor,
+            self.growth_factor >= 1.0,
+            ">= 1",
+        )?;
         check(
             "min_length_factor",
             self.min_length_factor,
             self.min_length_factor >= 0.0,
             ">= 0",
         )?;
-        check("max_steps", self.max_steps as f64, self.max_steps >= 1, ">= 1")?;
+        check(
+            "max_steps",
+            self.max_steps as f64,
+            self.max_steps >= 1,
+            ">= 1",
+        )?;
         check(
             "sample_spacing_factor",
             self.sample_spacing_factor,
@@ -268,14 +288,16 @@ impl Plumber {
             .flat_map_iter(|part| {
                 let mut s = Scratch::new(mesh);
                 part.iter()
-                    .map(|&v| match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v], false) {
-                        Ok(loops) => VertexBubble {
-                            n_loops: loops.len() as u32,
-                            len0: loops.first().map_or(0.0, |l| l.length),
-                            len1: loops.get(1).map_or(0.0, |l| l.length),
-                            all_closed: loops.iter().all(|l| l.closed),
-                        },
-                        Err(_) => VertexBubble::default(),
+                    .map(|&v| {
+                        match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v], false) {
+                            Ok(loops) => VertexBubble {
+                                n_loops: loops.len() as u32,
+                                len0: loops.first().map_or(0.0, |l| l.length),
+                                len1: loops.get(1).map_or(0.0, |l| l.length),
+                                all_closed: loops.iter().all(|l| l.closed),
+                            },
+                            Err(_) => VertexBubble::default(),
+                        }
                     })
                     .collect::<Vec<_>>()
             })
@@ -389,7 +411,11 @@ impl Plumber {
         let mut depth: HashMap<u32, u32> = HashMap::with_capacity(cl.len());
         let mut queue: Vec<u32> = Vec::new();
         for &v in cl {
-            if mesh.neighbours(v).iter().any(|&w| cluster_of[w as usize] != id) {
+            if mesh
+                .neighbours(v)
+                .iter()
+                .any(|&w| cluster_of[w as usize] != id)
+            {
                 depth.insert(v, 0);
                 queue.push(v);
             }
@@ -420,7 +446,10 @@ impl Plumber {
         };
         let mut best = cl[0];
         for &v in cl {
-            let (dv, db) = (depth.get(&v).copied().unwrap_or(0), depth.get(&best).copied().unwrap_or(0));
+            let (dv, db) = (
+                depth.get(&v).copied().unwrap_or(0),
+                depth.get(&best).copied().unwrap_or(0),
+            );
             let better = match dv.cmp(&db) {
                 Ordering::Greater => true,
                 Ordering::Less => false,
@@ -446,8 +475,12 @@ impl Plumber {
         if b.loops.len() != 2 {
             return Ok(None);
         }
-        let local: HashMap<u32, usize> =
-            b.vertices.iter().enumerate().map(|(i, &v)| (v, i)).collect();
+        let local: HashMap<u32, usize> = b
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| (v, i))
+            .collect();
         let dists: Vec<Vec<f64>> = b
             .loops
             .iter()
@@ -493,7 +526,11 @@ impl Plumber {
         let point = |h: u32| {
             let (a, c) = mesh.he(h);
             let (fa, fc) = (value(a), value(c));
-            let t = if (fa - fc).abs() > 0.0 { fa / (fa - fc) } else { 0.5 };
+            let t = if (fa - fc).abs() > 0.0 {
+                fa / (fa - fc)
+            } else {
+                0.5
+            };
             crate::geom::lerp(mesh.pos(a), mesh.pos(c), t.clamp(0.0, 1.0))
         };
         let starts: Vec<u32> = b.vertices.iter().copied().filter(|&v| inside(v)).collect();
@@ -514,19 +551,33 @@ impl Plumber {
         let mb = bubble::bubble(mesh, &mut self.scratch, medial.barycentre, radius, &seeds)?;
         if mb.loops.len() != 2
             || mb.loops.iter().any(|l| {
-                !l.closed || l.length > self.max_loop(radius) || self.class_of(l, tube_id, 0) != LoopClass::Free
+                !l.closed
+                    || l.length > self.max_loop(radius)
+                    || self.class_of(l, tube_id, 0) != LoopClass::Free
             })
         {
             return Ok(Grown::NoMedial);
         }
         let mut marked: Vec<u32> = Vec::new();
-        self.mark(&component_faces(mesh, &mb.vertices), tube_id, 0, &mut marked);
+        self.mark(
+            &component_faces(mesh, &mb.vertices),
+            tube_id,
+            0,
+            &mut marked,
+        );
         let mut halves: [Vec<Section>; 2] = [Vec::new(), Vec::new()];
         let mut ends = [EndKind::Stalled; 2];
         let mut caps: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
         for d in 0..2usize {
             let first = mb.loops[d].clone();
-            let (end, secs, cap) = self.sweep(first, medial.length, radius, tube_id, d as u8 + 1, &mut marked)?;
+            let (end, secs, cap) = self.sweep(
+                first,
+                medial.length,
+                radius,
+                tube_id,
+                d as u8 + 1,
+                &mut marked,
+            )?;
             ends[d] = end;
             halves[d] = secs;
             caps[d] = cap;
@@ -789,8 +840,14 @@ impl Plumber {
                         EndKind::Joined => return Neighbour::Itself,
                         _ => {}
                     }
-                    let sec = if e == 0 { t.sections.first() } else { t.sections.last() };
-                    let Some(sec) = sec else { return Neighbour::Nothing };
+                    let sec = if e == 0 {
+                        t.sections.first()
+                    } else {
+                        t.sections.last()
+                    };
+                    let Some(sec) = sec else {
+                        return Neighbour::Nothing;
+                    };
                     let mut votes: HashMap<Neighbour, usize> = HashMap::new();
                     for &f in &sec.lp.faces {
                         for k in 0..3 {
@@ -1012,7 +1069,10 @@ mod tests {
         };
         assert!(matches!(
             analyze(Arc::clone(&mesh), &[1.0], bad).err(),
-            Some(CoreError::BadParameter { name: "growth_factor", .. })
+            Some(CoreError::BadParameter {
+                name: "growth_factor",
+                ..
+            })
         ));
         assert_eq!(
             analyze(mesh, &[-1.0], PlumberParams::default()).err(),

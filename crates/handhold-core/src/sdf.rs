@@ -58,7 +58,11 @@ impl Sdf {
         for k in 0..3 {
             let n = self.dims[k];
             let hi = (n - 1) as f64;
-            let c = if q[k].is_nan() { 0.0 } else { q[k].clamp(0.0, hi) };
+            let c = if q[k].is_nan() {
+                0.0
+            } else {
+                q[k].clamp(0.0, hi)
+            };
             outside2 += (q[k] - c) * (q[k] - c);
             let f = c.floor().min(hi - 1.0);
             i[k] = f as usize;
@@ -109,9 +113,15 @@ pub fn fitted_pitch(lo: V3, hi: V3, margin: f64, pitch: f64, max_nodes: usize) -
         return pitch;
     }
     // A pitch that surely fits: the longest side over the nodes an axis may have.
-    let longest = (0..3).map(|k| hi[k] - lo[k] + 2.0 * margin).fold(0.0, f64::max);
+    let longest = (0..3)
+        .map(|k| hi[k] - lo[k] + 2.0 * margin)
+        .fold(0.0, f64::max);
     let safe = longest / (max.cbrt() - 2.0).max(1.0);
-    let mut h = if n.is_finite() { (pitch * (n / max).cbrt()).min(safe) } else { safe };
+    let mut h = if n.is_finite() {
+        (pitch * (n / max).cbrt()).min(safe)
+    } else {
+        safe
+    };
     while count(h) > max {
         h *= 1.01;
     }
@@ -141,7 +151,11 @@ struct EdtScratch {
 
 impl EdtScratch {
     fn new(n: usize) -> Self {
-        EdtScratch { src: vec![0.0; n], v: vec![0; n], z: vec![0.0; n + 1] }
+        EdtScratch {
+            src: vec![0.0; n],
+            v: vec![0; n],
+            z: vec![0.0; n + 1],
+        }
     }
 }
 
@@ -151,7 +165,9 @@ fn edt_line(f: &mut [f32], s: &mut EdtScratch) {
     let n = f.len();
     let (src, v, z) = (&mut s.src[..n], &mut s.v[..n], &mut s.z[..n + 1]);
     src.copy_from_slice(f);
-    let Some(first) = src.iter().position(|&x| x < FAR) else { return };
+    let Some(first) = src.iter().position(|&x| x < FAR) else {
+        return;
+    };
     let mut k = 0usize;
     v[0] = first as u32;
     z[0] = f32::NEG_INFINITY;
@@ -203,7 +219,11 @@ fn edge_sign(u: [f64; 2], v: [f64; 2], q: [f64; 2]) -> (f64, i32) {
     } else if e < 0.0 {
         -1
     } else if b[1] != a[1] {
-        if b[1] > a[1] { -1 } else { 1 }
+        if b[1] > a[1] {
+            -1
+        } else {
+            1
+        }
     } else if b[0] > a[0] {
         1
     } else {
@@ -270,7 +290,12 @@ impl Sdf {
     /// every side at `pitch`, coarsened if it would hold more than `max_nodes` nodes.
     /// Exact within [`BAND_PITCHES`] pitches of the surface, a lower bound within `√3`
     /// pitches beyond.
-    pub fn from_triangles(tris: &[[V3; 3]], pitch: f64, margin: f64, max_nodes: usize) -> Result<Sdf> {
+    pub fn from_triangles(
+        tris: &[[V3; 3]],
+        pitch: f64,
+        margin: f64,
+        max_nodes: usize,
+    ) -> Result<Sdf> {
         if !(pitch.is_finite() && pitch > 0.0) {
             return Err(CoreError::BadParameter {
                 name: "pitch",
@@ -318,27 +343,41 @@ impl Sdf {
         let w = BAND_PITCHES * h;
         let layer = nx * ny;
         let node = |i: usize, j: usize, k: usize| {
-            [origin[0] + h * i as f64, origin[1] + h * j as f64, origin[2] + h * k as f64]
+            [
+                origin[0] + h * i as f64,
+                origin[1] + h * j as f64,
+                origin[2] + h * k as f64,
+            ]
         };
 
         // 1. Band: squared exact distances, infinite outside the band.
         let mut values = vec![f32::INFINITY; nx * ny * nz];
         let bins = slab_bins(tris, origin, h, nz, w);
-        values.par_chunks_mut(layer * SLAB_LAYERS).zip(&bins).enumerate().for_each(
-            |(s, (slab, bin))| {
+        values
+            .par_chunks_mut(layer * SLAB_LAYERS)
+            .zip(&bins)
+            .enumerate()
+            .for_each(|(s, (slab, bin))| {
                 let k_base = s * SLAB_LAYERS;
                 let k_end = k_base + slab.len() / layer;
                 for &ti in bin {
                     let t = tris[ti as usize];
-                    let tlo: V3 = std::array::from_fn(|k| t.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - w);
-                    let thi: V3 =
-                        std::array::from_fn(|k| t.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + w);
+                    let tlo: V3 = std::array::from_fn(|k| {
+                        t.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min) - w
+                    });
+                    let thi: V3 = std::array::from_fn(|k| {
+                        t.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + w
+                    });
                     let (i0, i1) = node_range(tlo[0], thi[0], origin[0], h, nx);
                     let (j0, j1) = node_range(tlo[1], thi[1], origin[1], h, ny);
                     let (k0, k1) = node_range(tlo[2], thi[2], origin[2], h, nz);
                     let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
                     let nn = norm(n);
-                    let unit = if nn > 0.0 { scale(n, 1.0 / nn) } else { [0.0; 3] };
+                    let unit = if nn > 0.0 {
+                        scale(n, 1.0 / nn)
+                    } else {
+                        [0.0; 3]
+                    };
                     for k in k0.max(k_base)..k1.min(k_end) {
                         for j in j0..j1 {
                             let row = (k - k_base) * layer + j * nx;
@@ -355,7 +394,11 @@ impl Sdf {
                                 let p = node(i, j, k);
                                 let cell = &mut slab[row + i];
                                 // The plane distance is a lower bound of the triangle's.
-                                let pd = if nn > 0.0 { dot(unit, sub(p, t[0])) } else { 0.0 };
+                                let pd = if nn > 0.0 {
+                                    dot(unit, sub(p, t[0]))
+                                } else {
+                                    0.0
+                                };
                                 if pd.abs() > w || ((pd * pd) as f32) >= *cell {
                                     continue;
                                 }
@@ -367,8 +410,7 @@ impl Sdf {
                         }
                     }
                 }
-            },
-        );
+            });
 
         // 2. Far: squared distance (in pitches²) to the nearest band node, axis by axis.
         let mut g: Vec<f32> = vec![FAR; values.len()];
@@ -378,7 +420,11 @@ impl Sdf {
             let (prev, cur) = g.split_at_mut(k * layer);
             let cur = &mut cur[..layer];
             let seeds = &values[k * layer..(k + 1) * layer];
-            let below: &[f32] = if k == 0 { &[] } else { &prev[(k - 1) * layer..] };
+            let below: &[f32] = if k == 0 {
+                &[]
+            } else {
+                &prev[(k - 1) * layer..]
+            };
             cur.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
                 let at = c * CHUNK;
                 for (o, (i, &x)) in out.iter_mut().zip(seeds[at..].iter().enumerate()) {
@@ -418,25 +464,30 @@ impl Sdf {
             }
         });
         // x: contiguous lines, then the far-field values of the same line.
-        g.par_chunks_mut(nx).zip(values.par_chunks_mut(nx)).for_each_init(
-            || EdtScratch::new(nx),
-            |scratch, (line, out)| {
-                edt_line(line, scratch);
-                for (x, &g2) in out.iter_mut().zip(line.iter()) {
-                    *x = if x.is_finite() {
-                        x.sqrt()
-                    } else {
-                        far_distance((g2 as f64).sqrt() * h, w, h) as f32
-                    };
-                }
-            },
-        );
+        g.par_chunks_mut(nx)
+            .zip(values.par_chunks_mut(nx))
+            .for_each_init(
+                || EdtScratch::new(nx),
+                |scratch, (line, out)| {
+                    edt_line(line, scratch);
+                    for (x, &g2) in out.iter_mut().zip(line.iter()) {
+                        *x = if x.is_finite() {
+                            x.sqrt()
+                        } else {
+                            far_distance((g2 as f64).sqrt() * h, w, h) as f32
+                        };
+                    }
+                },
+            );
         drop(g);
 
         // 3. Sign: winding number along x-lines.
         let bins = slab_bins(tris, origin, h, nz, 0.0);
-        values.par_chunks_mut(layer * SLAB_LAYERS).zip(&bins).enumerate().for_each(
-            |(s, (slab, bin))| {
+        values
+            .par_chunks_mut(layer * SLAB_LAYERS)
+            .zip(&bins)
+            .enumerate()
+            .for_each(|(s, (slab, bin))| {
                 let k_base = s * SLAB_LAYERS;
                 let mut crossings: Vec<(usize, f64, i32)> = Vec::new();
                 for kk in 0..slab.len() / layer {
@@ -468,7 +519,8 @@ impl Sdf {
                         let mut winding = 0;
                         for (i, cell) in row.iter_mut().enumerate() {
                             let xi = origin[0] + h * i as f64;
-                            while c < crossings.len() && crossings[c].0 == j && crossings[c].1 < xi {
+                            while c < crossings.len() && crossings[c].0 == j && crossings[c].1 < xi
+                            {
                                 winding += crossings[c].2;
                                 c += 1;
                             }
@@ -481,9 +533,13 @@ impl Sdf {
                         }
                     }
                 }
-            },
-        );
-        Ok(Sdf { origin, pitch: h, dims, values })
+            });
+        Ok(Sdf {
+            origin,
+            pitch: h,
+            dims,
+            values,
+        })
     }
 }
 
@@ -499,12 +555,21 @@ mod tests {
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
-                    let p = [origin[0] + h * i as f64, origin[1] + h * j as f64, origin[2] + h * k as f64];
+                    let p = [
+                        origin[0] + h * i as f64,
+                        origin[1] + h * j as f64,
+                        origin[2] + h * k as f64,
+                    ];
                     values.push((crate::geom::norm(p) - 1.0) as f32);
                 }
             }
         }
-        Sdf { origin, pitch: h, dims: [n; 3], values }
+        Sdf {
+            origin,
+            pitch: h,
+            dims: [n; 3],
+            values,
+        }
     }
 
     #[test]
@@ -566,12 +631,22 @@ mod tests {
                     let exact = bvh.signed_distance(p);
                     let got = sdf.values[i + nx * (j + ny * k)] as f64;
                     if exact.abs() <= band {
-                        assert!((got - exact).abs() < 1e-5, "band node {p:?}: {got} vs {exact}");
+                        assert!(
+                            (got - exact).abs() < 1e-5,
+                            "band node {p:?}: {got} vs {exact}"
+                        );
                     } else {
                         // Same side, never farther than the truth, at most √3 pitches nearer.
-                        assert_eq!(got.signum(), exact.signum(), "sign at {p:?}: {got} vs {exact}");
+                        assert_eq!(
+                            got.signum(),
+                            exact.signum(),
+                            "sign at {p:?}: {got} vs {exact}"
+                        );
                         assert!(got.abs() <= exact.abs() + 1e-5, "{p:?}: {got} vs {exact}");
-                        assert!(got.abs() >= exact.abs() - 1.75 * h, "{p:?}: {got} vs {exact}");
+                        assert!(
+                            got.abs() >= exact.abs() - 1.75 * h,
+                            "{p:?}: {got} vs {exact}"
+                        );
                     }
                 }
             }
@@ -592,9 +667,18 @@ mod tests {
             .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
             .collect();
         let f: Vec<[u64; 3]> = vec![
-            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6],
-            [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7],
-            [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
         ];
         check_against_bvh(&v, &f, 0.1);
         let inv: Vec<[u64; 3]> = f.iter().map(|t| [t[0], t[2], t[1]]).collect();
@@ -607,11 +691,18 @@ mod tests {
         let tris = crate::bvh::triangles(&v, &f).unwrap();
         let sdf = Sdf::from_triangles(&tris, 1e-4, 0.0, 100_000).unwrap();
         let n: usize = sdf.dims.iter().product();
-        assert!(n <= 100_000 && n > 90_000, "{n} nodes at pitch {}", sdf.pitch);
+        assert!(
+            n <= 100_000 && n > 90_000,
+            "{n} nodes at pitch {}",
+            sdf.pitch
+        );
         let exact = crate::bvh::TriangleBvh::new(tris.clone()).signed_distance([0.0; 3]);
         let got = sdf.sample([0.0; 3]);
         // Node values within √3 h of the truth, and trilinear between nodes another √3 h / 2.
-        assert!(got >= exact && got <= exact + 2.6 * sdf.pitch, "{got} vs {exact}");
+        assert!(
+            got >= exact && got <= exact + 2.6 * sdf.pitch,
+            "{got} vs {exact}"
+        );
         // A pitch so small the node count overflows, and a huge object: still bounded.
         let tiny = Sdf::from_triangles(&tris, 1e-300, 0.0, 100_000).unwrap();
         assert!(tiny.dims.iter().product::<usize>() <= 100_000 && tiny.pitch.is_finite());

@@ -52,12 +52,21 @@ impl PySdf {
     fn new(origin: [f64; 3], pitch: f64, values: PyReadonlyArray3<'_, f32>) -> PyResult<Self> {
         let v = values.as_array();
         if !(pitch.is_finite() && pitch > 0.0 && origin.iter().all(|x| x.is_finite())) {
-            return Err(bad("obstacle: origin must be finite and pitch positive".into()));
+            return Err(bad(
+                "obstacle: origin must be finite and pitch positive".into()
+            ));
         }
         let (nx, ny, nz) = (v.shape()[0], v.shape()[1], v.shape()[2]);
         // Python gives values[i, j, k] (x first); store x fastest.
         let flat: Vec<f32> = v.t().iter().copied().collect();
-        Ok(PySdf { inner: Sdf { origin, pitch, dims: [nx, ny, nz], values: flat } })
+        Ok(PySdf {
+            inner: Sdf {
+                origin,
+                pitch,
+                dims: [nx, ny, nz],
+                values: flat,
+            },
+        })
     }
 
     /// The field of a closed mesh (see `handhold_core::sdf`).
@@ -121,7 +130,10 @@ fn signed_distance(
     let tree = TriangleBvh::new(triangles(&vertices, &faces)?);
     let p = points.as_array();
     if p.ncols() != 3 {
-        return Err(bad(format!("points must have shape (n, 3), got (n, {})", p.ncols())));
+        return Err(bad(format!(
+            "points must have shape (n, 3), got (n, {})",
+            p.ncols()
+        )));
     }
     let mut dist = Vec::with_capacity(p.nrows());
     let mut face = Vec::with_capacity(p.nrows());

@@ -21,11 +21,16 @@ fn err(e: CoreError) -> PyErr {
 
 fn v3_array<'py>(py: Python<'py>, pts: &[[f64; 3]]) -> PyResult<Bound<'py, PyAny>> {
     let flat: Vec<f64> = pts.iter().flat_map(|p| p.iter().copied()).collect();
-    Ok(PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?.into_any())
+    Ok(PyArray1::from_vec(py, flat)
+        .reshape([pts.len(), 3])?
+        .into_any())
 }
 
 fn labels<'py>(py: Python<'py>, v: &[u32]) -> Bound<'py, PyAny> {
-    let out: Vec<i64> = v.iter().map(|&x| if x == NONE { -1 } else { x as i64 }).collect();
+    let out: Vec<i64> = v
+        .iter()
+        .map(|&x| if x == NONE { -1 } else { x as i64 })
+        .collect();
     PyArray1::from_vec(py, out).into_any()
 }
 
@@ -169,7 +174,10 @@ struct Analyzer {
 #[pymethods]
 impl Analyzer {
     #[new]
-    fn new(vertices: PyReadonlyArray2<'_, f64>, faces: PyReadonlyArray2<'_, i64>) -> PyResult<Self> {
+    fn new(
+        vertices: PyReadonlyArray2<'_, f64>,
+        faces: PyReadonlyArray2<'_, i64>,
+    ) -> PyResult<Self> {
         Ok(Analyzer {
             mesh: Arc::new(read_mesh(vertices, faces)?),
             plumber: None,
@@ -271,7 +279,9 @@ impl Analyzer {
             .plumber
             .as_mut()
             .ok_or_else(|| PyRuntimeError::new_err("call start() before run_scale()"))?;
-        let st = py.detach(|| p.run_scale(radius, scale_index)).map_err(err)?;
+        let st = py
+            .detach(|| p.run_scale(radius, scale_index))
+            .map_err(err)?;
         stats_dict(py, &st)
     }
 
@@ -305,7 +315,6 @@ impl Analyzer {
         Ok(d)
     }
 }
-
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
