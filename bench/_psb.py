@@ -307,3 +307,17 @@ def psb_score(labels: npt.ArrayLike, model_id: int) -> float:
     """
     humans = human_segmentations(model_id)
     return float(np.mean([rand_index_error(labels, h) for h in humans]))
+
+
+def scaled_cups(size_m: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """PSB cups 21-24 centred and scaled so each one's largest extent is ``size_m`` (a
+    real cup's size): (name, vertices (n, 3), faces (m, 3))."""
+    import handhold
+
+    out = []
+    for i in (21, 22, 23, 24):
+        m = handhold.load_mesh(off_path(i))
+        v = m.vertices - m.vertices.mean(axis=0)
+        v *= size_m / float((v.max(axis=0) - v.min(axis=0)).max())
+        out.append((f"PSB cup {i}", v, m.faces))
+    return out

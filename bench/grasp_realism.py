@@ -153,12 +153,7 @@ def handles() -> list[tuple[str, np.ndarray, np.ndarray]]:
     out = []
     mug = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
     out.append(("demo mug", mug.vertices, mug.faces))
-    for i in (21, 22, 23, 24):
-        m = handhold.load_mesh(_psb.off_path(i))
-        v = m.vertices - m.vertices.mean(axis=0)
-        v *= CUP_SIZE_M / float((v.max(axis=0) - v.min(axis=0)).max())
-        out.append((f"PSB cup {i}", v, m.faces))
-    return out
+    return out + _psb.scaled_cups(CUP_SIZE_M)
 
 
 def main() -> int:

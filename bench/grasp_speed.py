@@ -55,12 +55,7 @@ GOAL_BATCH_PER_S = 5000
 
 
 def _handles() -> list[tuple[str, np.ndarray, np.ndarray]]:
-    out = []
-    for i in (21, 22, 23, 24):
-        m = handhold.load_mesh(_psb.off_path(i))
-        v = m.vertices - m.vertices.mean(axis=0)
-        v *= CUP_SIZE_M / float((v.max(axis=0) - v.min(axis=0)).max())
-        out.append((f"PSB cup {i}", v, m.faces))
+    out = _psb.scaled_cups(CUP_SIZE_M)
     base = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
     r0 = base.tubes[0].radius_m
     for r in SYNTHETIC_HANDLE_RADII_M:

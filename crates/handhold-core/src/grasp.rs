@@ -1435,16 +1435,16 @@ fn close_digits(
 /// Whether fewer fingers wind round the tube than acceptance needs (the rule of
 /// [`accept`], computed from the fingers alone, before the thumb closes).
 fn too_few_wind(ctx: &Ctx<'_>, roles: &Roles, angles: &[[f64; N_ANGLES]; N_DIGITS]) -> bool {
+    !enough_wind(roles, ctx.settings, |d| finger_report(ctx, d, &angles[d]))
+}
+
+/// The winding rule: at least one taking-part finger winds round the tube, and
+/// `min_wrapping_fingers` where that many took part (a pose whose fingers all found no
+/// room is a fist beside the object, not a grasp). `report(d)` gives finger `d`'s measure.
+fn enough_wind(roles: &Roles, s: &SearchSettings, report: impl Fn(usize) -> DigitReport) -> bool {
     let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
-    let needed = ctx.settings.min_wrapping_fingers.min(taking.len()).max(1);
-    let winding = taking
-        .iter()
-        .filter(|&&d| {
-            let rep = finger_report(ctx, d, &angles[d]);
-            winds(&rep, ctx.settings)
-        })
-        .count();
-    winding < needed
+    let needed = s.min_wrapping_fingers.min(taking.len()).max(1);
+    taking.iter().filter(|&&d| winds(&report(d), s)).count() >= needed
 }
 
 /// Region contact, winding and ceiling of digit `d` at `a` (the measure of
@@ -1657,15 +1657,10 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
     if roles.kind == GraspType::Pinch {
         return (!o.thumb_opposes).then_some(Failure::ThumbNotOpposed);
     }
-    let taking: Vec<usize> = (1..N_DIGITS).filter(|&d| roles.wrap[d]).collect();
-    let wrapping = taking.iter().filter(|&&d| winds(&o.digits[d], s)).count();
     // A hook holds the tube from one side (its contacts span less than a half-turn); a
     // power grasp's palm, fingers and thumb surround it.
     let surrounds = roles.kind != GraspType::Power || o.wrap >= s.min_wrap;
-    // At least one finger winds round the tube, and two where two or more took part (a
-    // pose whose fingers all found no room is a fist beside the object, not a grasp).
-    let needed = s.min_wrapping_fingers.min(taking.len()).max(1);
-    if wrapping < needed || !surrounds {
+    if !enough_wind(roles, s, |d| o.digits[d]) || !surrounds {
         return Some(Failure::NoWrap);
     }
     if !roles.thumb_closes {
