@@ -30,8 +30,8 @@ import numpy as np
 from handhold import ShapeAnalysis, analyze, load_mesh
 from handhold.grasp import ObjectSdf, grasp
 from handhold.hand import HandModel
-from handhold.scene import quat_from_matrix
 from handhold.smartobject import GraspParamSet, Key, Keyframes, Rotate, SmartObject, shapes
+from handhold.transforms import quat_from_matrix
 
 HERE = Path(__file__).resolve().parent
 HAND_PRESET = "p50-male"

@@ -32,13 +32,24 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Final, Literal, TypeAlias, TypeVar
+from typing import Final, Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from handhold.sim import (
+    AnimFinished,
+    AnimStarted,
+    AttribChanged,
+    Claim,
+    ClaimChanged,
+    ClaimKind,
+    ClaimState,
+    Event,
+    EventBus,
+)
 from handhold.smartobject.model import (
     Animation,
     Keyframes,
@@ -48,276 +59,28 @@ from handhold.smartobject.model import (
     SmartObject,
     Translate,
 )
+from handhold.transforms import (
+    FloatArray,
+    Quat,
+    Vec3,
+    quat_from_axis_angle,
+    quat_from_matrix,
+    quat_slerp,
+    rigid_inverse,
+    transform_matrix,
+)
 
 __all__ = [
-    "AnimFinished",
-    "AnimStarted",
-    "AttribChanged",
-    "Claim",
-    "ClaimChanged",
     "ClaimError",
-    "ClaimState",
-    "Event",
-    "EventBus",
     "HandTargetPose",
     "ObjectInstance",
     "RegionHit",
     "Scene",
     "SceneNode",
     "StandPose",
-    "quat_from_axis_angle",
-    "quat_from_matrix",
-    "quat_multiply",
-    "quat_slerp",
-    "quat_to_matrix",
-    "transform_matrix",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-Vec3: TypeAlias = tuple[float, float, float]
-Quat: TypeAlias = tuple[float, float, float, float]
 NodeKind = Literal["group", "object", "human"]
-ClaimKind = Literal["slot", "handTarget"]
-ClaimState = Literal["free", "claimed", "occupied"]
-_E = TypeVar("_E", bound="Event")
-
-#: Quaternions closer than this in dot product are interpolated linearly (slerp's sine
-#: denominator vanishes); the result is renormalised.
-_SLERP_LINEAR_DOT: Final = 0.9995
-
-# ---- rotations and transforms ----------------------------------------------------------
-
-
-def quat_to_matrix(q: Sequence[float]) -> FloatArray:
-    """(3, 3) rotation of the unit quaternion ``q = (x, y, z, w)``.
-
-    Examples
-    --------
-    >>> (quat_to_matrix(quat_from_axis_angle((0, 0, 1), math.pi / 2)) @ [1, 0, 0]).round(12) + 0
-    array([0., 1., 0.])
-    """
-    x, y, z, w = (float(v) for v in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def quat_from_matrix(m: npt.ArrayLike) -> Quat:
-    """The unit quaternion ``(x, y, z, w)``, ``w >= 0``, of a rotation matrix (3, 3) or the
-    rotation part of a (4, 4) transform (Shepperd's method)."""
-    r = np.asarray(m, dtype=np.float64)[:3, :3]
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = (
-            (r[2, 1] - r[1, 2]) / s,
-            (r[0, 2] - r[2, 0]) / s,
-            (r[1, 0] - r[0, 1]) / s,
-            0.25 * s,
-        )
-    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = (0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s)
-    elif r[1, 1] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = ((r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = ((r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s)
-    n = math.sqrt(sum(c * c for c in q))
-    sign = -1.0 if q[3] < 0 else 1.0
-    x, y, z, w = (float(sign * c / n) for c in q)
-    return (x, y, z, w)
-
-
-def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
-    """The rotation ``a`` after ``b`` (Hamilton product ``a * b``), both ``x y z w``."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def quat_from_axis_angle(axis: Sequence[float], angle_rad: float) -> Quat:
-    """The rotation by ``angle_rad`` about ``axis`` (any non-zero length)."""
-    a = np.asarray(axis, dtype=np.float64)
-    a = a / np.linalg.norm(a)
-    s = math.sin(0.5 * angle_rad)
-    return (float(a[0] * s), float(a[1] * s), float(a[2] * s), math.cos(0.5 * angle_rad))
-
-
-def quat_slerp(a: Sequence[float], b: Sequence[float], u: float) -> Quat:
-    """Spherical interpolation from ``a`` (u = 0) to ``b`` (u = 1), the short way round."""
-    qa = np.asarray(a, dtype=np.float64)
-    qb = np.asarray(b, dtype=np.float64)
-    dot = float(qa @ qb)
-    if dot < 0:
-        qb, dot = -qb, -dot
-    if dot > _SLERP_LINEAR_DOT:
-        q = qa + u * (qb - qa)
-    else:
-        theta = math.acos(min(1.0, dot))
-        q = (math.sin((1 - u) * theta) * qa + math.sin(u * theta) * qb) / math.sin(theta)
-    q = q / np.linalg.norm(q)
-    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
-
-
-def transform_matrix(
-    position: Sequence[float] = (0.0, 0.0, 0.0), rotation: Sequence[float] = (0, 0, 0, 1)
-) -> FloatArray:
-    """(4, 4) rigid transform: rotate by ``rotation`` (x y z w), then translate."""
-    m = np.eye(4)
-    m[:3, :3] = quat_to_matrix(rotation)
-    m[:3, 3] = np.asarray(position, dtype=np.float64)
-    return m
-
-
-def _rigid_inverse(m: FloatArray) -> FloatArray:
-    out = np.eye(4)
-    out[:3, :3] = m[:3, :3].T
-    out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
-    return out
-
-
-# ---- events ----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Event:
-    """Something that happened in the scene at ``time_s``."""
-
-    time_s: float
-
-
-@dataclass(frozen=True)
-class Claim:
-    """A handle on a claimed slot or hand target.
-
-    Attributes
-    ----------
-    id : int
-        Unique in the scene, increasing.
-    user : str
-        Who holds it (a virtual human's node name, or any id).
-    object : str
-        The instance.
-    kind : {'slot', 'handTarget'}
-    target : str
-        The slot's or hand target's name.
-    """
-
-    id: int
-    user: str
-    object: str
-    kind: ClaimKind
-    target: str
-
-    def __str__(self) -> str:
-        what = "slot" if self.kind == "slot" else "hand target"
-        return f"claim {self.id} ({what} {self.target!r} of {self.object!r} by {self.user!r})"
-
-
-@dataclass(frozen=True)
-class ClaimChanged(Event):
-    """A claim went from ``old`` to ``new``: ``free`` -> ``claimed`` -> ``occupied`` -> ``free``."""
-
-    claim: Claim
-    old: ClaimState
-    new: ClaimState
-
-
-@dataclass(frozen=True)
-class AttribChanged(Event):
-    """An attribute of an instance changed.
-
-    Attributes
-    ----------
-    object : str
-    attribute : str
-        A property's name, or the name of a hand target or position that an animation
-        moved (the paper's ``AttribChanged(Wheel.LeftHand)``).
-    kind : {'property', 'handTarget', 'position'}
-    value : property value or None
-        The new value of a property; None for a moved frame (query it at ``time_s``).
-    """
-
-    object: str
-    attribute: str
-    kind: Literal["property", "handTarget", "position"]
-    value: PropertyValue | None = None
-
-
-@dataclass(frozen=True)
-class AnimStarted(Event):
-    """Animation ``animation`` of instance ``object`` started."""
-
-    object: str
-    animation: str
-
-
-@dataclass(frozen=True)
-class AnimFinished(Event):
-    """Animation ``animation`` of instance ``object`` reached its end (at ``time_s``)."""
-
-    object: str
-    animation: str
-
-
-class EventBus:
-    """Delivers events to subscribers and keeps them all, in order.
-
-    Examples
-    --------
-    >>> bus = EventBus()
-    >>> seen = []
-    >>> cancel = bus.subscribe(seen.append, AnimFinished)
-    >>> bus.emit(AnimStarted(0.0, "wheel", "Turn")); bus.emit(AnimFinished(4.0, "wheel", "Turn"))
-    >>> [type(e).__name__ for e in seen], len(bus.history)
-    (['AnimFinished'], 2)
-    """
-
-    def __init__(self) -> None:
-        self._subscribers: list[tuple[int, tuple[type[Event], ...], Callable[[Any], None]]] = []
-        self._history: list[Event] = []
-        self._next = 0
-
-    def subscribe(self, callback: Callable[[_E], None], *types: type[_E]) -> Callable[[], None]:
-        """Call ``callback(event)`` for every later event of one of ``types`` (all events
-        when none is given), in emission order. Returns a function that unsubscribes."""
-        token = self._next
-        self._next += 1
-        self._subscribers.append((token, tuple(types) or (Event,), callback))
-
-        def cancel() -> None:
-            self._subscribers = [s for s in self._subscribers if s[0] != token]
-
-        return cancel
-
-    def emit(self, event: Event) -> None:
-        """Record ``event`` and deliver it (an exception in a callback propagates)."""
-        self._history.append(event)
-        for _, types, callback in list(self._subscribers):
-            if isinstance(event, types):
-                callback(event)
-
-    @property
-    def history(self) -> tuple[Event, ...]:
-        """Every event emitted so far, oldest first."""
-        return tuple(self._history)
-
-    def since(self, index: int) -> tuple[Event, ...]:
-        """The events after the first ``index`` ones."""
-        return tuple(self._history[index:])
 
 
 class ClaimError(RuntimeError):
@@ -627,7 +390,7 @@ class Scene:
         now = self.time_s if t is None else t
         moved = self._part_in_object(inst, part, now)
         rest = self._part_in_object(inst, part, None)
-        out: FloatArray = world @ moved @ _rigid_inverse(rest)
+        out: FloatArray = world @ moved @ rigid_inverse(rest)
         return out
 
     def part_matrix(self, obj: str, part: str, *, t: float | None = None) -> FloatArray:

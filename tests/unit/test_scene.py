@@ -7,22 +7,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from handhold.scene import (
-    AnimFinished,
-    AnimStarted,
-    AttribChanged,
-    Claim,
-    ClaimChanged,
-    ClaimError,
-    Scene,
+from handhold.scene import ClaimError, Scene
+from handhold.sim import AnimFinished, AnimStarted, AttribChanged, Claim, ClaimChanged, Clock
+from handhold.smartobject import Features, Geometry, Rotate, SmartObject, Translate
+from handhold.transforms import (
     quat_from_axis_angle,
     quat_from_matrix,
     quat_multiply,
     quat_slerp,
     quat_to_matrix,
+    rigid_inverse,
     transform_matrix,
 )
-from handhold.smartobject import Features, Geometry, Rotate, SmartObject, Translate
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -83,6 +79,20 @@ def test_slerp_halves_the_angle() -> None:
     np.testing.assert_allclose(q, quat_from_axis_angle((0, 1, 0), 0.6), atol=1e-15)
     m = transform_matrix((1, 2, 3), quat_from_axis_angle((0, 0, 1), math.pi / 2))
     assert position_of(m @ transform_matrix((1, 0, 0))) == [1.0, 3.0, 3.0]
+    np.testing.assert_allclose(rigid_inverse(m) @ m, np.eye(4), atol=1e-15)
+    np.testing.assert_allclose(rigid_inverse(m) @ [1.0, 3.0, 3.0, 1.0], [1, 0, 0, 1], atol=1e-15)
+
+
+def test_clock_counts_frames_without_drift() -> None:
+    clock = Clock()
+    for _ in range(60 * 3600):
+        clock.tick()
+    assert clock.frame == 216000
+    assert clock.time_s == 3600.0  # a running sum of 1/60 would be off by ~1e-9
+    with pytest.raises(ValueError, match=r"positive number of seconds: 0\.0"):
+        Clock(0.0)
+    with pytest.raises(ValueError, match="positive number of seconds: nan"):
+        Clock(float("nan"))
 
 
 # ---- transforms and animated parts -----------------------------------------------------

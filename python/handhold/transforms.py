@@ -1,0 +1,137 @@
+"""Rotations and rigid transforms: quaternions ``x y z w`` and (4, 4) matrices.
+
+One place for the small geometry every moving thing needs: the scene graph, the virtual
+humans, the exporters. Conventions: right-handed, +Y up, quaternions ``x y z w``, (4, 4)
+float64 matrices with the translation in the last column.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Final, TypeAlias
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "Quat",
+    "Vec3",
+    "quat_from_axis_angle",
+    "quat_from_matrix",
+    "quat_multiply",
+    "quat_slerp",
+    "quat_to_matrix",
+    "rigid_inverse",
+    "transform_matrix",
+]
+
+FloatArray = npt.NDArray[np.float64]
+Vec3: TypeAlias = tuple[float, float, float]
+Quat: TypeAlias = tuple[float, float, float, float]
+
+#: Quaternions closer than this in dot product are interpolated linearly (slerp's sine
+#: denominator vanishes); the result is renormalised.
+_SLERP_LINEAR_DOT: Final = 0.9995
+
+
+def quat_to_matrix(q: Sequence[float]) -> FloatArray:
+    """(3, 3) rotation of the unit quaternion ``q = (x, y, z, w)``.
+
+    Examples
+    --------
+    >>> (quat_to_matrix(quat_from_axis_angle((0, 0, 1), math.pi / 2)) @ [1, 0, 0]).round(12) + 0
+    array([0., 1., 0.])
+    """
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def quat_from_matrix(m: npt.ArrayLike) -> Quat:
+    """The unit quaternion ``(x, y, z, w)``, ``w >= 0``, of a rotation matrix (3, 3) or the
+    rotation part of a (4, 4) transform (Shepperd's method)."""
+    r = np.asarray(m, dtype=np.float64)[:3, :3]
+    tr = float(np.trace(r))
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = (
+            (r[2, 1] - r[1, 2]) / s,
+            (r[0, 2] - r[2, 0]) / s,
+            (r[1, 0] - r[0, 1]) / s,
+            0.25 * s,
+        )
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        q = (0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s)
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        q = ((r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        q = ((r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s)
+    n = math.sqrt(sum(c * c for c in q))
+    sign = -1.0 if q[3] < 0 else 1.0
+    x, y, z, w = (float(sign * c / n) for c in q)
+    return (x, y, z, w)
+
+
+def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
+    """The rotation ``a`` after ``b`` (Hamilton product ``a * b``), both ``x y z w``."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def quat_from_axis_angle(axis: Sequence[float], angle_rad: float) -> Quat:
+    """The rotation by ``angle_rad`` about ``axis`` (any non-zero length)."""
+    a = np.asarray(axis, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    s = math.sin(0.5 * angle_rad)
+    return (float(a[0] * s), float(a[1] * s), float(a[2] * s), math.cos(0.5 * angle_rad))
+
+
+def quat_slerp(a: Sequence[float], b: Sequence[float], u: float) -> Quat:
+    """Spherical interpolation from ``a`` (u = 0) to ``b`` (u = 1), the short way round."""
+    qa = np.asarray(a, dtype=np.float64)
+    qb = np.asarray(b, dtype=np.float64)
+    dot = float(qa @ qb)
+    if dot < 0:
+        qb, dot = -qb, -dot
+    if dot > _SLERP_LINEAR_DOT:
+        q = qa + u * (qb - qa)
+    else:
+        theta = math.acos(min(1.0, dot))
+        q = (math.sin((1 - u) * theta) * qa + math.sin(u * theta) * qb) / math.sin(theta)
+    q = q / np.linalg.norm(q)
+    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+
+
+def transform_matrix(
+    position: Sequence[float] = (0.0, 0.0, 0.0), rotation: Sequence[float] = (0, 0, 0, 1)
+) -> FloatArray:
+    """(4, 4) rigid transform: rotate by ``rotation`` (x y z w), then translate."""
+    m = np.eye(4)
+    m[:3, :3] = quat_to_matrix(rotation)
+    m[:3, 3] = np.asarray(position, dtype=np.float64)
+    return m
+
+
+def rigid_inverse(m: FloatArray) -> FloatArray:
+    """The inverse of a (4, 4) rigid transform (rotation transposed, translation undone)."""
+    out = np.eye(4)
+    out[:3, :3] = m[:3, :3].T
+    out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
+    return out
