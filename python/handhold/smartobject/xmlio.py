@@ -43,6 +43,7 @@ import math
 import os
 import re
 import stat
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, Final, TypeVar, cast
@@ -81,6 +82,9 @@ from handhold.smartobject.model import (
 
 __all__ = [
     "MAX_ATTRIBUTES",
+    "MAX_ELEMENTS",
+    "MAX_ELEMENTS_OF_ONE_NAME",
+    "MAX_ELEMENTS_TOTAL",
     "MAX_FILE_BYTES",
     "MAX_PROBLEMS",
     "NAMESPACE",
@@ -332,6 +336,7 @@ def _check(data: bytes, where: str) -> tuple[SmartObject | None, list[Problem], 
     try:
         _check_prolog(data, where)
         _check_attribute_counts(data, where)
+        _check_element_counts(data, where)
         root, schema_errors = _parse_valid(data, where)
         _check_root(root, where)
     except SmartObjectError as exc:
@@ -477,6 +482,48 @@ def _check_prolog(data: bytes, where: str) -> None:
 MAX_ATTRIBUTES: Final = 32
 _LONG_TAG = re.compile(rb"<[^<>]{2048,}")
 _ATTRIBUTE_START = re.compile(rb"""\s[^\s=<>/]+\s*=\s*["']""")
+
+
+#: How many elements of one name a file may hold, and in all. A smart object describes one
+#: object: the largest example has 57 sections and 3 hand targets, a Plumber analysis of a
+#: 200k-face mesh a few thousand sections. The bounds are far above any real object and
+#: keep checking a hostile file, every element of it an error, under 2 s.
+MAX_ELEMENTS: Final = {"section": 20_000, "key": 10_000, "end": 4_000}
+#: The bound for every element name not in :data:`MAX_ELEMENTS`.
+MAX_ELEMENTS_OF_ONE_NAME: Final = 2_000
+#: The bound on all elements of a file together.
+MAX_ELEMENTS_TOTAL: Final = 40_000
+_START_TAG = re.compile(rb"<(?:[A-Za-z_][\w.-]*:)?([A-Za-z_][\w.-]*)")
+
+
+def _check_element_counts(data: bytes, where: str) -> None:
+    """Refuse a file with more elements of one name than :data:`MAX_ELEMENTS` allows, or
+    more than :data:`MAX_ELEMENTS_TOTAL` in all, before parsing it (start tags are counted
+    as written, in one pass over the bytes)."""
+    counts = Counter(_START_TAG.findall(data))
+    problems = []
+    for name, n in counts.most_common():
+        text = name.decode("utf-8", "replace")[:40]
+        limit = MAX_ELEMENTS.get(text, MAX_ELEMENTS_OF_ONE_NAME)
+        if n > limit:
+            problems.append(
+                Problem(
+                    f"the file has {n} <{text}> elements; a smart object may have at most "
+                    f"{limit}: the file is damaged or hostile",
+                    where,
+                )
+            )
+    total = sum(counts.values())
+    if total > MAX_ELEMENTS_TOTAL:
+        problems.append(
+            Problem(
+                f"the file has {total} elements; a smart object may have at most "
+                f"{MAX_ELEMENTS_TOTAL}: the file is damaged or hostile",
+                where,
+            )
+        )
+    if problems:
+        raise SmartObjectError(problems)
 
 
 def _check_attribute_counts(data: bytes, where: str) -> None:
