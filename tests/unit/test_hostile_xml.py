@@ -131,3 +131,20 @@ def test_a_file_at_every_limit_is_checked_in_seconds() -> None:
     _, problems = check_bytes(data, where="h.xml")
     assert time.process_time() - t0 < 10  # 0.8 s of CPU here; bench/xml_refusal.py measures
     assert len(problems) == MAX_PROBLEMS + 1
+
+
+def test_the_writer_refuses_what_the_reader_would() -> None:
+    from dataclasses import replace
+
+    from handhold.smartobject import SmartObject, SmartObjectError
+    from handhold.smartobject.xmlio import to_bytes
+
+    obj = SmartObject.load(cases.MUG)
+    extra = (replace(obj.positions[0], name=f"P{i}") for i in range(2_001 - len(obj.positions)))
+    many = (*obj.positions, *extra)
+    with pytest.raises(SmartObjectError) as exc:
+        to_bytes(replace(obj, positions=many))
+    assert str(exc.value).endswith(
+        "cannot write 'Mug': it has 2001 <position> elements; a smart object may have at most "
+        "2000: the file is damaged or hostile"
+    )

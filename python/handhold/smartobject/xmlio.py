@@ -1409,7 +1409,8 @@ def to_bytes(obj: SmartObject) -> bytes:
     Raises
     ------
     SmartObjectError
-        If ``obj`` fails :meth:`SmartObject.check` or the schema.
+        If ``obj`` fails :meth:`SmartObject.check`, the schema or the element limits
+        (:data:`MAX_ELEMENTS`) that the reader enforces.
     """
     obj.validate()
     root = _tree(obj)
@@ -1422,7 +1423,17 @@ def to_bytes(obj: SmartObject) -> bytes:
             ]
         )
     body: bytes = etree.tostring(root, encoding="UTF-8", xml_declaration=False, pretty_print=True)
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
+    data = b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
+    try:
+        _check_element_counts(data, f"cannot write {obj.name!r}")
+    except SmartObjectError as exc:  # the reader would refuse it: never write such a file
+        raise SmartObjectError(
+            [
+                Problem(f"{p.path}: {p.message.replace('the file has', 'it has')}")
+                for p in exc.problems
+            ]
+        ) from None
+    return data
 
 
 def write(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
