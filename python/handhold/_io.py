@@ -29,11 +29,14 @@ from pathlib import Path
 
 __all__ = [
     "STALE_TEMPORARY_S",
+    "FileTooLargeError",
     "OutsideFolderError",
     "UnsafeDestinationError",
     "atomic_write_bytes",
     "atomic_write_text",
+    "read_capped",
     "resolve_inside",
+    "size_text",
     "writing_through_symlinks",
 ]
 
@@ -53,6 +56,68 @@ class UnsafeDestinationError(OSError):
 
 class OutsideFolderError(ValueError):
     """A file refers to a path outside its own folder; nothing was opened."""
+
+
+class FileTooLargeError(ValueError):
+    """A file is larger than the reader's limit; it was not read (or not to its end).
+
+    Attributes
+    ----------
+    size : str
+        The file's size in words (``"17.0 MiB"``), or ``"more than 16.0 MiB"`` for a file
+        whose size its ``stat`` does not tell (a pipe).
+    limit : str
+        The limit in words.
+    """
+
+    def __init__(self, size: str, limit: str) -> None:
+        super().__init__(f"the file is {size}, over the {limit} limit")
+        self.size = size
+        self.limit = limit
+
+
+#: Bytes read at a time by :func:`read_capped`.
+_READ_CHUNK = 1 << 20
+
+
+def size_text(n: int) -> str:
+    """A byte count in words.
+
+    Examples
+    --------
+    >>> size_text(16 * 2**20), size_text(1536), size_text(7)
+    ('16.0 MiB', '1.5 KiB', '7 bytes')
+    """
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n} bytes"
+
+
+def read_capped(path: Path, max_bytes: int) -> bytes:
+    """The bytes of ``path``, refusing more than ``max_bytes`` without reading them all:
+    a regular file from its ``stat`` size, anything else (a pipe) as soon as the read
+    passes the cap.
+
+    Raises
+    ------
+    FileTooLargeError
+        Over the cap.
+    OSError
+        The file cannot be opened or read.
+    """
+    st = path.stat()
+    if stat.S_ISREG(st.st_mode) and st.st_size > max_bytes:
+        raise FileTooLargeError(size_text(st.st_size), size_text(max_bytes))
+    chunks: list[bytes] = []
+    total = 0
+    with path.open("rb") as handle:
+        while chunk := handle.read(min(_READ_CHUNK, max_bytes + 1 - total)):
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > max_bytes:
+                raise FileTooLargeError(f"more than {size_text(max_bytes)}", size_text(max_bytes))
+    return b"".join(chunks)
 
 
 @contextlib.contextmanager

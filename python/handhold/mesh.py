@@ -23,9 +23,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from handhold._io import size_text
+
 __all__ = [
     "IMPLAUSIBLE_SIZE_M",
     "MAX_ABS_COORDINATE",
+    "MAX_MESH_BYTES",
     "SUPPORTED_SUFFIXES",
     "UNIT_SCALE_M",
     "UP_AXES",
@@ -178,7 +181,13 @@ def size_hint(mesh: Mesh) -> str | None:
     return None
 
 
-def load_mesh(path: str | os.PathLike[str], *, unit: str | None = None, up: str = "+Y") -> Mesh:
+def load_mesh(
+    path: str | os.PathLike[str],
+    *,
+    unit: str | None = None,
+    up: str = "+Y",
+    max_bytes: int | None = None,
+) -> Mesh:
     """Read a triangle mesh file, merge its duplicate vertices, and bring it to object
     space (metres, +Y up).
 
@@ -192,6 +201,9 @@ def load_mesh(path: str | os.PathLike[str], *, unit: str | None = None, up: str 
         :func:`size_hint` says when that looks wrong).
     up : {'+Y', '+Z'}, default '+Y'
         The file's up axis.
+    max_bytes : int, optional
+        Refuse a larger file without reading it; default :data:`MAX_MESH_BYTES` (or the
+        environment variable ``HANDHOLD_MAX_MESH_BYTES``).
 
     Returns
     -------
@@ -202,7 +214,8 @@ def load_mesh(path: str | os.PathLike[str], *, unit: str | None = None, up: str 
     Raises
     ------
     MeshError
-        If the file is missing, not a regular file, empty, of an unknown kind, of another
+        If the file is missing, not a regular file, empty, over ``max_bytes``, of an
+        unknown kind, of another
         kind than its name says, unreadable, has no faces, a face index out of range,
         non-finite coordinates or coordinates beyond :data:`MAX_ABS_COORDINATE`. The
         message names the file and the format and says what is wrong.
@@ -219,7 +232,7 @@ def load_mesh(path: str | os.PathLike[str], *, unit: str | None = None, up: str 
     import trimesh
 
     p = Path(path)
-    kind = _file_kind(p)
+    kind = _file_kind(p, _mesh_byte_limit(max_bytes))
     if unit is not None and unit not in UNIT_SCALE_M:
         raise MeshError(f"{p}: unknown unit {unit!r}; use one of {', '.join(UNIT_SCALE_M)}")
     if up not in UP_AXES:
@@ -295,9 +308,29 @@ def coordinates_in_range(vertices: npt.NDArray[np.float64]) -> bool:
         return bool(np.isfinite(vertices).all() and (np.abs(vertices) <= MAX_ABS_COORDINATE).all())
 
 
-def _file_kind(p: Path) -> str:
+#: Largest mesh file read, in bytes: 512 MiB is a binary STL of 11 million triangles or an
+#: OBJ of about 5 million, beyond what Plumber analyses in minutes; trimesh holds several
+#: times the file's size in memory while reading. ``load_mesh(max_bytes=...)`` (or the
+#: environment variable ``HANDHOLD_MAX_MESH_BYTES`` for the CLI) raises it.
+MAX_MESH_BYTES = 512 * 2**20
+
+
+def _mesh_byte_limit(max_bytes: int | None) -> int:
+    if max_bytes is not None:
+        return max_bytes
+    env = os.environ.get("HANDHOLD_MAX_MESH_BYTES")
+    if env is None:
+        return MAX_MESH_BYTES
+    try:
+        return int(env)
+    except ValueError:
+        raise MeshError(f"HANDHOLD_MAX_MESH_BYTES={env!r} is not a whole number of bytes") from None
+
+
+def _file_kind(p: Path, max_bytes: int = MAX_MESH_BYTES) -> str:
     """The format name of ``p`` from its suffix, after checking that it is a regular,
-    non-empty file whose first bytes do not say it is another format."""
+    non-empty file, not over ``max_bytes``, whose first bytes do not say it is another
+    format."""
     try:
         st = p.stat()
     except FileNotFoundError:
@@ -316,6 +349,12 @@ def _file_kind(p: Path) -> str:
                         f"{kind} file")  # fmt: skip
     if st.st_size == 0:
         raise MeshError(f"{p}: the file is empty")
+    if st.st_size > max_bytes:
+        raise MeshError(
+            f"{p}: the file is {size_text(st.st_size)}, over the {size_text(max_bytes)} limit "
+            "for a mesh file; it is not read (if you trust it, pass a larger max_bytes to "
+            "load_mesh, or set HANDHOLD_MAX_MESH_BYTES for the command line)"
+        )
     try:
         with p.open("rb") as handle:
             head = handle.read(_HEAD_BYTES)

@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from handhold._io import atomic_write_text
+from handhold._io import FileTooLargeError, atomic_write_text, read_capped
 from handhold.mesh import (
     UNIT_SCALE_M,
     UP_AXES,
@@ -39,6 +39,7 @@ __all__ = [
     "DEFAULT_RELATIVE_RADII",
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "MAX_ANALYSIS_BYTES",
     "Analyzer",
     "Body",
     "Bubble",
@@ -57,6 +58,9 @@ __all__ = [
 
 FORMAT_NAME = "handhold.shape-analysis"
 FORMAT_VERSION = 2
+#: Largest analysis file read: an analysis takes ~13 bytes per mesh face (the demo mug's
+#: 11,638 faces make 148 kB), so 256 MiB holds a 20-million-face mesh's; larger is a blob.
+MAX_ANALYSIS_BYTES = 256 * 2**20
 #: Versions :meth:`ShapeAnalysis.load` reads. Version 1 had no unit, up axis or notes, and
 #: its ``source`` was relative to the working directory of the run that wrote it.
 READABLE_VERSIONS = (1, 2)
@@ -685,8 +689,9 @@ class ShapeAnalysis:
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> ShapeAnalysis:
-        """Read a file written by :meth:`save`.
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> ShapeAnalysis:
+        """Read a file written by :meth:`save`; one larger than ``max_bytes`` (default
+        :data:`MAX_ANALYSIS_BYTES`) is refused without being read.
 
         Raises
         ------
@@ -698,12 +703,21 @@ class ShapeAnalysis:
         if p.exists() and not (p.is_file() or p.is_dir()):
             # A FIFO or a device would block the read or never end.
             raise ValueError(f"{p}: is not a regular file (a pipe, device or socket)")
+        if p.is_dir():
+            raise ValueError(f"{p}: is a folder, not an analysis file")
         try:
-            text = p.read_text(encoding="utf-8")
+            text = read_capped(p, MAX_ANALYSIS_BYTES if max_bytes is None else max_bytes).decode(
+                "utf-8"
+            )
         except FileNotFoundError:
             raise ValueError(f"{p}: no such file") from None
-        except IsADirectoryError:
-            raise ValueError(f"{p}: is a folder, not an analysis file") from None
+        except FileTooLargeError as exc:
+            raise ValueError(
+                f"{p}: the file is {exc.size}, over the {exc.limit} limit for an analysis "
+                "file; it is not read (if you trust it, pass a larger max_bytes)"
+            ) from None
+        except OSError as exc:
+            raise ValueError(f"{p}: cannot read it: {exc.strerror}") from None
         except UnicodeDecodeError as exc:
             raise ValueError(f"{p}: not a UTF-8 text file ({exc})") from exc
         try:

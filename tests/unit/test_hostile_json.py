@@ -70,3 +70,16 @@ def test_special_files_are_refused(tmp_path: Path) -> None:
         os.mkfifo(tmp_path / "fifo.json")
         with pytest.raises(ValueError, match="is not a regular file"):
             ShapeAnalysis.load(tmp_path / "fifo.json")
+
+
+def test_an_analysis_over_the_size_limit_is_refused(tmp_path: Path) -> None:
+    p = tmp_path / "a.json"
+    p.write_text(" " * 2000 + "{}", encoding="utf-8")
+    with pytest.raises(ValueError) as exc:
+        ShapeAnalysis.load(p, max_bytes=1024)
+    assert str(exc.value) == (
+        f"{p}: the file is 2.0 KiB, over the 1.0 KiB limit for an analysis file; it is not read "
+        "(if you trust it, pass a larger max_bytes)"
+    )
+    with pytest.raises(ValueError, match=r"format: expected 'handhold\.shape-analysis', got None"):
+        ShapeAnalysis.load(p, max_bytes=4096)  # read, then refused for what it holds

@@ -223,3 +223,24 @@ def test_gltf_buffer_outside_its_folder_is_not_read(tmp_path: Path) -> None:
     ):
         load_mesh(evil)
     assert load_mesh(tmp_path / "in" / "box.gltf").faces.shape == (12, 3)
+
+
+def test_a_mesh_over_the_size_limit_is_refused_without_being_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    p = tmp_path / "big.stl"
+    trimesh.creation.box().export(p)  # 684 bytes of binary STL
+    with pytest.raises(MeshError) as exc:
+        load_mesh(p, max_bytes=600)
+    assert str(exc.value) == (
+        f"{p}: the file is 684 bytes, over the 600 bytes limit for a mesh file; it is not read "
+        "(if you trust it, pass a larger max_bytes to load_mesh, or set HANDHOLD_MAX_MESH_BYTES "
+        "for the command line)"
+    )
+    assert load_mesh(p, max_bytes=684).faces.shape == (12, 3)
+    monkeypatch.setenv("HANDHOLD_MAX_MESH_BYTES", "100")
+    with pytest.raises(MeshError, match="over the 100 bytes limit"):
+        load_mesh(p)
+    monkeypatch.setenv("HANDHOLD_MAX_MESH_BYTES", "lots")
+    with pytest.raises(MeshError, match="HANDHOLD_MAX_MESH_BYTES='lots' is not a whole number"):
+        load_mesh(p)

@@ -42,7 +42,6 @@ import importlib.resources
 import math
 import os
 import re
-import stat
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -50,7 +49,13 @@ from typing import Any, Final, TypeVar, cast
 
 from lxml import etree
 
-from handhold._io import OutsideFolderError, atomic_write_bytes, resolve_inside
+from handhold._io import (
+    FileTooLargeError,
+    OutsideFolderError,
+    atomic_write_bytes,
+    read_capped,
+    resolve_inside,
+)
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 from handhold.smartobject.model import (
     WELL_KNOWN_PROPERTIES,
@@ -104,12 +109,10 @@ NAMESPACE: Final = "urn:handhold:smartobject:1"
 _NAMESPACE_STEM: Final = "urn:handhold:smartobject:"
 #: The schema file shipped in this package.
 SCHEMA_FILE: Final = "smartobject-1.xsd"
-#: Default size cap: the largest example is ~40 kB; a file with a thousand tubes of a
-#: hundred sections each is ~20 MB, so 16 MiB leaves room for any object a designer makes
-#: while refusing blobs. ``max_bytes`` raises it.
+#: Default size cap: the largest example is ~18 kB; a file at the element limits
+#: (:data:`MAX_ELEMENTS`: 20,000 sections) is ~5 MB, so 16 MiB leaves room for any object
+#: a designer makes while refusing blobs. ``max_bytes`` raises it.
 MAX_FILE_BYTES: Final = 16 * 1024 * 1024
-#: Bytes read at a time while enforcing the cap.
-_READ_CHUNK: Final = 1 << 20
 
 _Q = "{" + NAMESPACE + "}"
 _T = TypeVar("_T")
@@ -380,49 +383,26 @@ def _capped(problems: Iterable[Problem], where: str, extra: int = 0) -> list[Pro
     return out
 
 
-def _size_text(n: int) -> str:
-    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if n >= size:
-            return f"{n / size:.1f} {unit}"
-    return f"{n} bytes"
-
-
 def _read_capped(path: Path, where: str, max_bytes: int) -> bytes:
     """The file's bytes, refusing more than ``max_bytes`` without reading them all."""
-
-    def refuse(size: str) -> SmartObjectError:
-        return SmartObjectError(
+    try:
+        if path.is_dir():
+            raise SmartObjectError([Problem("is a folder, not a smart object file", where)])
+        return read_capped(path, max_bytes)
+    except FileTooLargeError as exc:
+        raise SmartObjectError(
             [
                 Problem(
-                    f"the file is {size}, over the {_size_text(max_bytes)} limit for a smart "
+                    f"the file is {exc.size}, over the {exc.limit} limit for a smart "
                     "object file; it is not read (if you trust it, pass a larger max_bytes)",
                     where,
                 )
             ]
-        )
-
-    try:
-        st = path.stat()
+        ) from None
     except FileNotFoundError:
         raise SmartObjectError([Problem("no such file", where)]) from None
     except OSError as exc:
         raise SmartObjectError([Problem(f"cannot read it: {exc.strerror}", where)]) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise SmartObjectError([Problem("is a folder, not a smart object file", where)])
-    if stat.S_ISREG(st.st_mode) and st.st_size > max_bytes:
-        raise refuse(_size_text(st.st_size))
-    chunks: list[bytes] = []
-    total = 0
-    try:
-        with path.open("rb") as handle:
-            while chunk := handle.read(min(_READ_CHUNK, max_bytes + 1 - total)):
-                chunks.append(chunk)
-                total += len(chunk)
-                if total > max_bytes:
-                    raise refuse(f"more than {_size_text(max_bytes)}")
-    except OSError as exc:
-        raise SmartObjectError([Problem(f"cannot read it: {exc.strerror}", where)]) from None
-    return b"".join(chunks)
 
 
 def _line_col(data: bytes, offset: int) -> tuple[int, int]:
