@@ -80,6 +80,11 @@ class PlumberParams:
     """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
     chosen on the synthetic shapes and the PSB models, with the reason given.
 
+    These defaults are the one source: :meth:`Analyzer.run` passes every field to the
+    core, and the Rust ``PlumberParams::default()`` (used only by Rust callers, the Rust
+    tests and :meth:`Analyzer.loop_counts`) is asserted equal to them by
+    ``tests/unit/test_plumber.py``. A new threshold goes here and into the core's struct.
+
     Attributes
     ----------
     max_loop_factor : float, default 1.3
@@ -109,6 +114,10 @@ class PlumberParams:
         centred on the last section (radius halving towards the section's radius this many
         times), so the tube reaches its junction instead of ending up to one step ``R``
         short of it. 0 gives the paper's plain sweep. Ours, not the paper's.
+    max_edge_factor : float, default 1.0
+        Before the sweep, edges longer than this times the smallest radius are split
+        (CAD meshes with long thin triangles), and the results are given on the original
+        faces; 0 turns it off. Python-only: it acts before the core runs.
     """
 
     max_loop_factor: float = 1.3

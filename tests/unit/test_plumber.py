@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
-from handhold import Mesh, PlumberParams, ShapeAnalysis, analyze, synthetic
+from handhold import Mesh, PlumberParams, ShapeAnalysis, _core, analyze, synthetic
+from handhold.shape import _CORE_PARAMS
 from handhold.synthetic import SyntheticShape, TrueTube, polyline_distance
 
 LEVELS = (0, 1)
@@ -174,6 +177,15 @@ def test_too_small_radius_finds_nothing_and_min_cluster_matters() -> None:
 def test_bad_params(kwargs: dict[str, float], message: str) -> None:
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         PlumberParams(**kwargs)  # type: ignore[arg-type]
+
+
+def test_rust_defaults_are_the_python_defaults() -> None:
+    """``shape.PlumberParams`` is the one source of the defaults: the run passes every field
+    to the core, and the core's ``Default`` (Rust callers, the Rust tests, the exact
+    ``loop_counts``) must hold the same values, field for field."""
+    python = {f.name: f.default for f in fields(PlumberParams) if f.name in _CORE_PARAMS}
+    assert set(python) == _CORE_PARAMS
+    assert _core.plumber_defaults() == python
 
 
 @pytest.mark.parametrize("radius", [0.0, -1.0, float("inf")])

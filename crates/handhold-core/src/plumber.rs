@@ -26,6 +26,11 @@ use crate::mesh::{face_of, Mesh, NONE};
 
 /// All of Plumber's thresholds. Lengths are relative to the sphere radius `R` so one set
 /// of defaults serves every scale.
+///
+/// The defaults users see and set are those of Python's `handhold.shape.PlumberParams`,
+/// which passes every value to the core (`Analyzer.start`). [`Default`] serves Rust
+/// callers, the Rust tests and the exact per-vertex query (`Analyzer.classify`);
+/// `tests/unit/test_plumber.py` asserts it equals the Python defaults field by field.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlumberParams {
     /// A loop may be a tube section only if its length is at most this times `π R`.

@@ -316,9 +316,27 @@ impl Analyzer {
     }
 }
 
+/// The Rust defaults of [`PlumberParams`], by field name, so that a Python test can check
+/// they are the values of `handhold.shape.PlumberParams` (the one place users see).
+#[pyfunction]
+fn plumber_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let p = PlumberParams::default();
+    let d = PyDict::new(py);
+    d.set_item("max_loop_factor", p.max_loop_factor)?;
+    d.set_item("seed_loop_ratio", p.seed_loop_ratio)?;
+    d.set_item("min_seed_cluster", p.min_seed_cluster)?;
+    d.set_item("growth_factor", p.growth_factor)?;
+    d.set_item("max_steps", p.max_steps)?;
+    d.set_item("min_length_factor", p.min_length_factor)?;
+    d.set_item("sample_spacing_factor", p.sample_spacing_factor)?;
+    d.set_item("end_refinements", p.end_refinements)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Analyzer>()?;
+    m.add_function(wrap_pyfunction!(plumber_defaults, m)?)?;
     capsule::register(m)?;
     grasp::register(m)?;
     field::register(m)?;
