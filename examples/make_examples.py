@@ -166,8 +166,8 @@ def _hand_target(
     # since the search puts fingers through a handle's opening).
     for obstacle in (sdf, None):
         for roll in ROLL_CANDIDATES:
-            params = replace(base, wrist_position=0.5, wrist_roll_rad=roll)
-            result = grasp(capsules, hand, params.to_grasp_params(), obstacle=obstacle)
+            params = replace(base.params, wrist_position=0.5, wrist_roll_rad=roll)
+            result = grasp(capsules, hand, params, obstacle=obstacle)
             if not result.success:
                 continue
             wrist = result.wrist_in_object
@@ -185,7 +185,8 @@ def _hand_target(
     if best is None:
         raise RuntimeError(f"no grasp of region {region!r} for a {side} {HAND_PRESET} hand")
     _, roll, wrist = best
-    chosen = replace(base, wrist_roll_rad=(roll - ROLL_HALF_RANGE_RAD, roll + ROLL_HALF_RANGE_RAD))
+    roll_range = (roll - ROLL_HALF_RANGE_RAD, roll + ROLL_HALF_RANGE_RAD)
+    chosen = replace(base, params=replace(base.params, wrist_roll_rad=roll_range))
     return chosen, wrist
 
 
@@ -258,7 +259,7 @@ def build_wheel(folder: Path) -> Path:
             tube=tube.id,
             sections=_sections_where(so, tube.id, near),
             activities=["turn"],
-            params=GraspParamSet("turn", hands=(side,), wrist_position=(0.3, 0.7)),  # type: ignore[arg-type]
+            params=GraspParamSet.of("turn", hands=(side,), wrist_position=(0.3, 0.7)),  # type: ignore[arg-type]
             target=target,
             stand="FrontPosition",
             sdf=sdf,
@@ -309,7 +310,7 @@ def build_door_handle(folder: Path) -> Path:
         tube=tube.id,
         sections=_sections_where(so, tube.id, on_lever),
         activities=["open"],
-        params=GraspParamSet("press", hands=("right",), wrist_position=(0.3, 0.7)),
+        params=GraspParamSet.of("press", hands=("right",), wrist_position=(0.3, 0.7)),
         target="RightHand",
         stand="Front",
         sdf=sdf,
@@ -360,7 +361,7 @@ def build_teapot(folder: Path) -> Path:
         tube=handle.id,
         sections=(1, n - 1),
         activities=["pour", "carry"],
-        params=GraspParamSet("pour", hands=("right",), wrist_position=(0.4, 0.6)),
+        params=GraspParamSet.of("pour", hands=("right",), wrist_position=(0.4, 0.6)),
         target="RightHand",
         stand="Front",
         sdf=sdf,
@@ -368,7 +369,7 @@ def build_teapot(folder: Path) -> Path:
     )
     so.add_grasp_params(
         "Handle",
-        GraspParamSet(
+        GraspParamSet.of(
             "carry",
             hands=("right", "left"),
             thumb="side",
@@ -408,7 +409,7 @@ def build_mug(folder: Path) -> Path:
         tube=handle.id,
         sections=(1, n - 1),
         activities=["drink", "carry"],
-        params=GraspParamSet("drink", hands=("right",), wrist_position=(0.4, 0.6)),
+        params=GraspParamSet.of("drink", hands=("right",), wrist_position=(0.4, 0.6)),
         target="RightHand",
         stand="Front",
         sdf=sdf,

@@ -129,7 +129,7 @@ def crank() -> SmartObject:
         node="grip",
         activities=["turn"],
         params=[
-            GraspParamSet("power", hands=("right",), wrist_roll_rad=(-0.5, 0.5), fingers=DIGITS)
+            GraspParamSet.of("power", hands=("right",), wrist_roll_rad=(-0.5, 0.5), fingers=DIGITS)
         ],
     )
     so.add_position("Front", position=(0.0, 0.0, 0.5), facing=(0.0, 0.0, -1.0))
@@ -236,49 +236,85 @@ def test_description_and_strings_keep_whitespace_and_markup() -> None:
 
 
 def test_every_grasp_param_round_trips_and_maps_to_grasp_params() -> None:
-    p = GraspParamSet(
-        "side",
-        hands=("left", "right"),
+    params = GraspParams(
         wrist_position=0.25,
         wrist_roll_rad=(-1.0, 2.0),
         wrist_tilt_rad=(0.0, 0.1),
-        spread_rad=0.2,
         touch_tolerance_m=0.003,
         thumb="side",
+        spread_rad=0.2,
         fingers=("thumb", "index"),
         max_postures=12,
         seed=7,
+        depth=0.4,
+        grasp_type="power",
     )
+    p = GraspParamSet("side", hands=("left", "right"), params=params)
     so = crank()
     so.add_grasp_params("Grip", p)
     back = SmartObject.from_xml(so.to_xml()).grasp_region("Grip").param_set("side")
     assert back == p
-    assert back.to_grasp_params() == GraspParams(
-        wrist_position=0.25,
-        wrist_roll_rad=(-1.0, 2.0),
-        wrist_tilt_rad=(0.0, 0.1),
-        touch_tolerance_m=0.003,
-        thumb="side",
-        spread_rad=0.2,
-        fingers=("thumb", "index"),
-        max_postures=12,
-        seed=7,
-    )
+    assert back.to_grasp_params() == params
     assert GraspParamSet.from_grasp_params("d", GraspParams()) == GraspParamSet("d")
+    assert GraspParamSet("d").params == GraspParams()
 
 
 def test_grasp_type_depth_and_auto_fingers_round_trip() -> None:
     """``graspType`` and ``depth`` are stored; ``fingers='auto'`` is the absent element."""
-    hook = GraspParamSet("hook", grasp_type="hook", depth=(0.8, 1.0))
+    hook = GraspParamSet.of("hook", grasp_type="hook", depth=(0.8, 1.0))
     so = crank()
     so.add_grasp_params("Grip", hook)
     text = so.to_xml()
     assert b'graspType="hook"' in text and b'<depth min="0.8" max="1.0"/>' in text
     back = SmartObject.from_xml(text).grasp_region("Grip").param_set("hook")
-    assert back == hook and back.fingers == "auto"
+    assert back == hook and back.params.fingers == "auto"
     assert back.to_grasp_params() == GraspParams(grasp_type="hook", depth=(0.8, 1.0))
-    with pytest.raises(FieldError, match="graspType 'grip' is not allowed"):
-        GraspParamSet("bad", grasp_type="grip")  # type: ignore[arg-type]
+    with pytest.raises(FieldError, match="graspType must be one of auto, power, hook, pinch"):
+        GraspParamSet.of("bad", grasp_type="grip")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "attribute", "message"),
+    [
+        (
+            {"wrist_roll_rad": (-7.0, 0.0)},
+            "wristRoll",
+            "graspParams 'g': wristRoll must lie in [-6.28319, 6.28319] rad, got (-7.0, 0.0)",
+        ),
+        (
+            {"spread_rad": 1.0},
+            "spread",
+            "graspParams 'g': spread must lie in [0, 0.523599] rad, got 1.0",
+        ),
+        (
+            {"touch_tolerance_m": 0.05},
+            "touchTolerance",
+            "graspParams 'g': touchTolerance must be in (0, 0.02] m, got 0.05",
+        ),
+        (
+            {"max_postures": 200_000},
+            "maxPostures",
+            "graspParams 'g': maxPostures must be an integer from 1 to 100000, got 200000",
+        ),
+        (
+            {"fingers": ("thumb", "thumb")},
+            "fingers",
+            "graspParams 'g': fingers must be 'auto' or name each of some of thumb, index, "
+            "middle, ring, little once; got ('thumb', 'thumb')",
+        ),
+    ],
+)
+def test_param_set_refusals_are_grasp_params_own(
+    kwargs: dict[str, object], attribute: str, message: str
+) -> None:
+    """One validator: a set refuses exactly what GraspParams refuses (bounds the set's own
+    copy of the checks used to miss: a roll of 7 rad, a 5 cm tolerance), naming the XML
+    attribute."""
+    with pytest.raises(ValueError):
+        GraspParams(**kwargs)  # type: ignore[arg-type]
+    with pytest.raises(FieldError) as info:
+        GraspParamSet.of("g", **kwargs)
+    assert (info.value.attribute, str(info.value)) == (attribute, message)
 
 
 def test_every_motion_round_trips() -> None:
@@ -495,8 +531,8 @@ CASES = [
         "range upside down",
         ('min="-0.5" max="0.5"', 'min="0.5" max="-0.5"'),
         [
-            "crank.xml:24:9: graspParams 'power': wristRoll range 0.5..-0.5 has min > max; "
-            "expected min <= max"
+            "crank.xml:24:9: graspParams 'power': wristRoll must be a finite value or a range "
+            "(lo <= hi), got (0.5, -0.5)"
         ],
     ),
     (
@@ -570,7 +606,10 @@ CASES = [
     (
         "a digit twice",
         ("<fingers>thumb index middle ring little</fingers>", "<fingers>thumb thumb</fingers>"),
-        ["crank.xml:28:9: graspParams 'power': fingers lists 'thumb' twice"],
+        [
+            "crank.xml:28:9: graspParams 'power': fingers must be 'auto' or name each of some "
+            "of thumb, index, middle, ring, little once; got ('thumb', 'thumb')"
+        ],
     ),
     (
         "an unknown digit",
@@ -585,7 +624,7 @@ CASES = [
         ('maxPostures="64"', 'maxPostures="0"'),
         [
             "crank.xml:22:62: <graspParams> attribute maxPostures: '0' is not an integer in "
-            "[1, 1000000]."
+            "[1, 100000]."
         ],
     ),
     (
@@ -913,14 +952,15 @@ def test_builder_refuses_and_leaves_the_object_unchanged(build: object, message:
             "handTarget 'h': params 'x' needs a region; add region=...",
         ),
         (
-            lambda: GraspParamSet("g", wrist_position=(0.2, 1.5)),
+            lambda: GraspParamSet.of("g", wrist_position=(0.2, 1.5)),
             "wristPosition",
-            "graspParams 'g': wristPosition (0.2, 1.5) must lie in [0, 1]",
+            "graspParams 'g': wristPosition must lie in [0, 1] (fraction of the region), "
+            "got (0.2, 1.5)",
         ),
         (
-            lambda: GraspParamSet("g", touch_tolerance_m=0),
+            lambda: GraspParamSet.of("g", touch_tolerance_m=0),
             "touchTolerance",
-            "graspParams 'g': touchTolerance must be positive, got 0.0",
+            "graspParams 'g': touchTolerance must be in (0, 0.02] m, got 0",
         ),
         (
             lambda: GraspParamSet("g", hands=()),

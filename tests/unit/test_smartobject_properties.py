@@ -6,6 +6,14 @@ import itertools
 import math
 from pathlib import Path
 
+from handhold.grasp import (
+    MAX_POSTURES_LIMIT,
+    ROLL_BOUNDS_RAD,
+    SPREAD_BOUNDS_RAD,
+    TILT_BOUNDS_RAD,
+    TOLERANCE_MAX_M,
+    GraspParams,
+)
 from handhold.smartobject import (
     Features,
     FeatureSection,
@@ -68,15 +76,17 @@ def param_sets(draw: st.DrawFn, name: str) -> GraspParamSet:
     return GraspParamSet(
         name,
         hands=hands,
-        wrist_position=draw(value_or_range(0.0, 1.0)),  # type: ignore[arg-type]
-        wrist_roll_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        wrist_tilt_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        spread_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        touch_tolerance_m=draw(POSITIVE),
-        thumb=draw(st.sampled_from(["closed", "side"])),
-        fingers=tuple(fingers),
-        max_postures=draw(st.integers(1, 1_000_000)),
-        seed=draw(st.integers(0, 2**32 - 1)),
+        params=GraspParams(
+            wrist_position=draw(value_or_range(0.0, 1.0)),  # type: ignore[arg-type]
+            wrist_roll_rad=draw(value_or_range(*ROLL_BOUNDS_RAD)),  # type: ignore[arg-type]
+            wrist_tilt_rad=draw(value_or_range(*TILT_BOUNDS_RAD)),  # type: ignore[arg-type]
+            spread_rad=draw(value_or_range(*SPREAD_BOUNDS_RAD)),  # type: ignore[arg-type]
+            touch_tolerance_m=draw(st.floats(5e-324, TOLERANCE_MAX_M)),
+            thumb=draw(st.sampled_from(["closed", "side"])),
+            fingers=tuple(fingers),
+            max_postures=draw(st.integers(1, MAX_POSTURES_LIMIT)),
+            seed=draw(st.integers(0, 2**32 - 1)),
+        ),
     )
 
 

@@ -279,10 +279,14 @@ def summary(obj: SmartObject, where: str = "") -> str:
                 f"    {r.name}  tube {r.tube} sections {r.sections[0]}:{r.sections[1]}"
                 f"{where_}{acts}"
             )
-            for p in r.params:
-                fingers = "all" if len(p.fingers) == 5 else " ".join(p.fingers)
+            for ps in r.params:
+                p = ps.params
+                if p.fingers == "auto":
+                    fingers = "auto"
+                else:
+                    fingers = "all" if len(p.fingers) == 5 else " ".join(p.fingers)
                 out.append(
-                    f"      {p.name}: hands {' '.join(p.hands)}, thumb {p.thumb}, wrist at "
+                    f"      {ps.name}: hands {' '.join(ps.hands)}, thumb {p.thumb}, wrist at "
                     f"{_span(p.wrist_position)}, roll {_span(p.wrist_roll_rad, ' rad')}, "
                     f"tilt {_span(p.wrist_tilt_rad, ' rad')}, spread "
                     f"{_span(p.spread_rad, ' rad')}, tolerance {_g(p.touch_tolerance_m)} m, "

@@ -30,14 +30,13 @@ import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Final, Literal, Protocol, TypeAlias, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Final, Literal, Protocol, TypeAlias, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from handhold._io import resolve_inside
-from handhold.grasp import GRASP_TYPES, GraspParams, GraspRegion, GraspType
-from handhold.hand import DIGITS
+from handhold.grasp import MAX_POSTURES_LIMIT, GraspParams, GraspRegion
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 
 if TYPE_CHECKING:
@@ -78,7 +77,6 @@ Vec3: TypeAlias = tuple[float, float, float]
 Quat: TypeAlias = tuple[float, float, float, float]
 ValueOrRange: TypeAlias = float | tuple[float, float]
 Hand = Literal["left", "right"]
-ThumbMode = Literal["closed", "side"]
 MeshUnit = Literal["m", "cm", "mm", "in"]
 UpAxis = Literal["+Y", "+Z"]
 TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
@@ -102,8 +100,6 @@ QUATERNION_NORM_TOLERANCE: Final = 1e-6
 MIN_DIRECTION_NORM: Final = 1e-9
 #: Longest name (the schema's Identifier maxLength).
 IDENTIFIER_MAX_LENGTH: Final = 64
-#: Largest ``maxPostures`` the schema accepts.
-MAX_POSTURES_LIMIT: Final = 1_000_000
 #: ``seed`` must be below this (the schema's xs:unsignedInt).
 SEED_LIMIT: Final = 2**32
 #: Metres per mesh-file unit.
@@ -124,7 +120,6 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _RELATIVE_PATH = re.compile(r"[^/\\:\s][^\\:]*\Z")
 # Characters XML 1.0 cannot carry (a file holding them would not parse).
 _NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
-_DEFAULTS: Final = GraspParams()
 _STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
 _NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
 _KINDS = ("protrusion", "handle", "tunnel", "well")
@@ -213,26 +208,6 @@ def _quaternion(what: str, attribute: str, value: object) -> Quat:
             f"{QUATERNION_NORM_TOLERANCE:g})",
         )
     return (x, y, z, w)
-
-
-def _value_or_range(
-    what: str, attribute: str, value: object, lo: float = -math.inf, hi: float = math.inf
-) -> ValueOrRange:
-    if isinstance(value, tuple | list):
-        a, b = _vector(what, attribute, value, 2)
-        if b < a:
-            raise FieldError(
-                attribute,
-                f"{what}: {attribute} range {a!r}..{b!r} has min > max; expected min <= max",
-            )
-        out: ValueOrRange = (a, b)
-        bounds = (a, b)
-    else:
-        out = _real(what, attribute, value)
-        bounds = (out, out)
-    if bounds[0] < lo or bounds[1] > hi:
-        raise FieldError(attribute, f"{what}: {attribute} {value!r} must lie in [{lo:g}, {hi:g}]")
-    return out
 
 
 def _xml_text(what: str, attribute: str, text: object) -> str:
@@ -562,47 +537,53 @@ def _list_ids(features: Features) -> str:
 # ---- grasp regions ---------------------------------------------------------------------
 
 
+#: The XML name (attribute or child element of ``<graspParams>``) of each
+#: :class:`~handhold.grasp.GraspParams` field: the reader, the writer and the error
+#: locations use it.
+GRASP_PARAM_XML: Final[dict[str, str]] = {
+    "wrist_position": "wristPosition",
+    "wrist_roll_rad": "wristRoll",
+    "wrist_tilt_rad": "wristTilt",
+    "spread_rad": "spread",
+    "touch_tolerance_m": "touchTolerance",
+    "thumb": "thumb",
+    "fingers": "fingers",
+    "max_postures": "maxPostures",
+    "seed": "seed",
+    "depth": "depth",
+    "grasp_type": "graspType",
+}
+_GRASP_FIELD = re.compile(r"GraspParams\.(\w+) (.*)", re.S)
+
+
 @dataclass(frozen=True)
 class GraspParamSet:
-    """One named set of grasp parameters (every field of :class:`handhold.grasp.GraspParams`)
-    and the hands it is for.
+    """One named set of grasp parameters and the hands it is for.
 
     Attributes
     ----------
     name : str
         Unique within its region.
     hands : tuple of {'left', 'right'}
-    wrist_position : float or (float, float)
-        Fraction of the region's length, in [0, 1].
-    wrist_roll_rad, wrist_tilt_rad, spread_rad : float or (float, float)
-    touch_tolerance_m : float
-    thumb : {'closed', 'side'}
-    fingers : 'auto' or tuple of str
-        'auto' (the fingers that fit take part), or digits that must touch, from
-        ``handhold.hand.DIGITS``.
-    depth : float or (float, float) or None
-        Where the tube sits in the hand (0 palm, 1 proximal phalanges); None: the grasp
-        type's range.
-    grasp_type : {'auto', 'power', 'hook', 'pinch'}
-    max_postures : int
-    seed : int
+    params : handhold.grasp.GraspParams
+        The parameters, checked by :class:`~handhold.grasp.GraspParams` itself (the one
+        validator); default ``GraspParams()``. :meth:`of` builds one from keywords with
+        the refusal naming the XML attribute.
 
-    Defaults are those of :class:`~handhold.grasp.GraspParams` (right hand).
+    Examples
+    --------
+    >>> GraspParamSet.of("pour", wrist_position=(0.4, 0.6)).params.wrist_position
+    (0.4, 0.6)
+    >>> try:
+    ...     GraspParamSet.of("g", wrist_position=1.5)
+    ... except FieldError as e:
+    ...     print(e.attribute, "|", str(e).removeprefix("graspParams 'g': "))
+    wristPosition | wristPosition must lie in [0, 1] (fraction of the region), got 1.5
     """
 
     name: str
     hands: tuple[Hand, ...] = ("right",)
-    wrist_position: ValueOrRange = _DEFAULTS.wrist_position
-    wrist_roll_rad: ValueOrRange = _DEFAULTS.wrist_roll_rad
-    wrist_tilt_rad: ValueOrRange = _DEFAULTS.wrist_tilt_rad
-    spread_rad: ValueOrRange = _DEFAULTS.spread_rad
-    touch_tolerance_m: float = _DEFAULTS.touch_tolerance_m
-    thumb: ThumbMode = _DEFAULTS.thumb
-    fingers: tuple[str, ...] | Literal["auto"] = _DEFAULTS.fingers
-    max_postures: int = _DEFAULTS.max_postures
-    seed: int = _DEFAULTS.seed
-    depth: ValueOrRange | None = _DEFAULTS.depth
-    grasp_type: GraspType = _DEFAULTS.grasp_type
+    params: GraspParams = field(default_factory=GraspParams)
 
     def __post_init__(self) -> None:
         what = f"graspParams {self.name!r}"
@@ -615,72 +596,37 @@ class GraspParamSet:
         if len(set(hands)) != len(hands):
             raise FieldError("hands", f"{what}: hands lists {hands[0]!r} twice")
         _set(self, "hands", hands)
-        _set(
-            self,
-            "wrist_position",
-            _value_or_range(what, "wristPosition", self.wrist_position, 0.0, 1.0),
-        )
-        _set(self, "wrist_roll_rad", _value_or_range(what, "wristRoll", self.wrist_roll_rad))
-        _set(self, "wrist_tilt_rad", _value_or_range(what, "wristTilt", self.wrist_tilt_rad))
-        _set(self, "spread_rad", _value_or_range(what, "spread", self.spread_rad))
-        _set(self, "touch_tolerance_m", _positive(what, "touchTolerance", self.touch_tolerance_m))
-        _choice(what, "thumb", self.thumb, ("closed", "side"))
-        _choice(what, "graspType", self.grasp_type, GRASP_TYPES)
-        if self.depth is not None:
-            _set(self, "depth", _value_or_range(what, "depth", self.depth, 0.0, 1.0))
-        if self.fingers != "auto":
-            fingers = tuple(self.fingers)
-            if not fingers:
-                raise FieldError("fingers", f"{what}: fingers is empty; expected some of {DIGITS}")
-            for f in fingers:
-                _choice(what, "fingers", f, DIGITS)
-            twice = [f for i, f in enumerate(fingers) if f in fingers[:i]]
-            if twice:
-                raise FieldError("fingers", f"{what}: fingers lists {twice[0]!r} twice")
-            _set(self, "fingers", fingers)
-        _set(
-            self,
-            "max_postures",
-            _integer(what, "maxPostures", self.max_postures, 1, MAX_POSTURES_LIMIT),
-        )
-        _set(self, "seed", _integer(what, "seed", self.seed, 0, SEED_LIMIT - 1))
+        if not isinstance(self.params, GraspParams):
+            raise FieldError(
+                "graspParams", f"{what}: params must be a GraspParams, got {self.params!r}"
+            )
+        # The file format's own limit (the schema's xs:unsignedInt), below GraspParams'.
+        _integer(what, "seed", self.params.seed, 0, SEED_LIMIT - 1)
+
+    @classmethod
+    def of(cls, name: str, *, hands: Sequence[Hand] = ("right",), **params: Any) -> GraspParamSet:
+        """A set of ``GraspParams(**params)``; a refused value is a
+        :class:`~handhold.smartobject.errors.FieldError` naming its XML attribute."""
+        try:
+            grasp_params = GraspParams(**params)
+        except ValueError as exc:
+            m = _GRASP_FIELD.match(str(exc))
+            if m is None or m[1] not in GRASP_PARAM_XML:
+                raise
+            xml = GRASP_PARAM_XML[m[1]]
+            raise FieldError(xml, f"graspParams {name!r}: {xml} {m[2]}") from None
+        return cls(name, tuple(hands), grasp_params)
 
     def to_grasp_params(self) -> GraspParams:
         """The :class:`~handhold.grasp.GraspParams` for :func:`handhold.grasp.grasp`."""
-        return GraspParams(
-            wrist_position=self.wrist_position,
-            wrist_roll_rad=self.wrist_roll_rad,
-            wrist_tilt_rad=self.wrist_tilt_rad,
-            touch_tolerance_m=self.touch_tolerance_m,
-            thumb=self.thumb,
-            spread_rad=self.spread_rad,
-            fingers=self.fingers,
-            max_postures=self.max_postures,
-            seed=self.seed,
-            depth=self.depth,
-            grasp_type=self.grasp_type,
-        )
+        return self.params
 
     @classmethod
     def from_grasp_params(
         cls, name: str, params: GraspParams, *, hands: Sequence[Hand] = ("right",)
     ) -> GraspParamSet:
-        """A named set holding every value of ``params``."""
-        return cls(
-            name=name,
-            hands=tuple(hands),
-            wrist_position=params.wrist_position,
-            wrist_roll_rad=params.wrist_roll_rad,
-            wrist_tilt_rad=params.wrist_tilt_rad,
-            spread_rad=params.spread_rad,
-            touch_tolerance_m=params.touch_tolerance_m,
-            thumb=params.thumb,
-            fingers=params.fingers,
-            max_postures=params.max_postures,
-            seed=params.seed,
-            depth=params.depth,
-            grasp_type=params.grasp_type,
-        )
+        """A named set holding ``params``."""
+        return cls(name=name, hands=tuple(hands), params=params)
 
 
 @dataclass(frozen=True)

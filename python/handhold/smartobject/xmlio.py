@@ -52,6 +52,7 @@ from lxml import etree
 from handhold._io import OutsideFolderError, atomic_write_bytes, resolve_inside
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 from handhold.smartobject.model import (
+    GRASP_PARAM_XML,
     WELL_KNOWN_PROPERTIES,
     Animation,
     Behaviour,
@@ -108,6 +109,8 @@ MAX_FILE_BYTES: Final = 16 * 1024 * 1024
 _READ_CHUNK: Final = 1 << 20
 
 _Q = "{" + NAMESPACE + "}"
+#: XML name -> GraspParams field.
+_GRASP_FIELD: Final = {xml: name for name, xml in GRASP_PARAM_XML.items()}
 _T = TypeVar("_T")
 _PATTERN_TEXT: Final = {
     r"[+\-]?(\d+(\.\d*)?|\.\d+)([eE][+\-]?\d+)?": "a finite number (such as 0.25 or -1e-3; "
@@ -132,7 +135,7 @@ _TYPE_TEXT: Final = {
     "IndexRangeList": "a list of ranges START:STOP",
     "HandList": "one or two hands (left, right)",
     "DigitList": "a list of digits (thumb, index, middle, ring, little)",
-    "PostureCount": "an integer in [1, 1000000]",
+    "PostureCount": "an integer in [1, 100000]",
     "xs:nonNegativeInteger": "an integer >= 0",
     "xs:positiveInteger": "an integer >= 1",
     "xs:integer": "an integer",
@@ -941,10 +944,8 @@ class _Builder:
             ),
         )
 
-    def value_or_range(self, el: Any, name: str, default: ValueOrRange) -> ValueOrRange:
+    def value_or_range(self, el: Any, name: str) -> ValueOrRange:
         child = _child(el, name)
-        if child is None:
-            return default
         value, lo, hi = child.get("value"), child.get("min"), child.get("max")
         if value is not None and lo is None and hi is None:
             return float(value)
@@ -959,28 +960,27 @@ class _Builder:
 
     def param_set(self, el: Any, region: str) -> GraspParamSet | None:
         self.register(el, (region, str(el.get("name"))))
-        d = GraspParamSet("defaults")
 
         def build() -> GraspParamSet:
-            fingers = _child(el, "fingers")
+            # Only what the file gives: GraspParams holds the defaults and the checks.
+            given: dict[str, Any] = {}
+            for name in ("wristPosition", "wristRoll", "wristTilt", "spread", "depth"):
+                if _child(el, name) is not None:
+                    given[_GRASP_FIELD[name]] = self.value_or_range(el, name)
             tol = _child(el, "touchTolerance")
-            return GraspParamSet(
-                name=el.get("name"),
-                hands=tuple(el.get("hands").split()),
-                wrist_position=self.value_or_range(el, "wristPosition", d.wrist_position),
-                wrist_roll_rad=self.value_or_range(el, "wristRoll", d.wrist_roll_rad),
-                wrist_tilt_rad=self.value_or_range(el, "wristTilt", d.wrist_tilt_rad),
-                spread_rad=self.value_or_range(el, "spread", d.spread_rad),
-                touch_tolerance_m=(d.touch_tolerance_m if tol is None else float(tol.get("value"))),
-                thumb=el.get("thumb", d.thumb),
-                fingers=d.fingers if fingers is None else tuple((fingers.text or "").split()),
-                max_postures=int(el.get("maxPostures", str(d.max_postures))),
-                seed=int(el.get("seed", str(d.seed))),
-                depth=None
-                if _child(el, "depth") is None
-                else self.value_or_range(el, "depth", 0.0),
-                grasp_type=el.get("graspType", d.grasp_type),
-            )
+            if tol is not None:
+                given["touch_tolerance_m"] = float(tol.get("value"))
+            fingers = _child(el, "fingers")
+            if fingers is not None:
+                given["fingers"] = tuple((fingers.text or "").split())
+            for name in ("thumb", "graspType"):
+                if el.get(name) is not None:
+                    given[_GRASP_FIELD[name]] = el.get(name)
+            for name in ("maxPostures", "seed"):
+                if el.get(name) is not None:
+                    given[_GRASP_FIELD[name]] = int(el.get(name))
+            hands = tuple(el.get("hands").split())
+            return GraspParamSet.of(el.get("name"), hands=hands, **given)
 
         return self.make(el, build)
 
@@ -1251,12 +1251,13 @@ def _tree(obj: SmartObject) -> Any:
                 ("node", r.node),
                 ("activities", _words(r.activities)),
             )
-            for p in r.params:
+            for ps in r.params:
+                p = ps.params
                 pe = _sub(
                     re_,
                     "graspParams",
-                    ("name", p.name),
-                    ("hands", " ".join(p.hands)),
+                    ("name", ps.name),
+                    ("hands", " ".join(ps.hands)),
                     ("thumb", p.thumb),
                     ("maxPostures", str(p.max_postures)),
                     ("seed", str(p.seed)),
