@@ -19,12 +19,21 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
+from handhold.kinds import (
+    CONVEX_KINDS,
+    NEIGHBOUR_KINDS,
+    STOP_RULES,
+    TUBE_KINDS,
+    NeighbourKind,
+    StopRule,
+    TubeKind,
+)
 from handhold.mesh import (
     UNIT_SCALE_M,
     UP_AXES,
@@ -70,9 +79,6 @@ READABLE_VERSIONS = (1, 2)
 #: 1 - Rand Index over our 36-model subset was 0.184 instead of 0.172.
 DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.04, 0.05, 0.065, 0.08, 0.1, 0.12)
 
-TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
-StopRule = Literal["cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled"]
-NeighbourKind = Literal["body", "tube", "cap", "itself", "nothing"]
 
 
 @dataclass(frozen=True)
@@ -341,7 +347,7 @@ class Tube:
     @property
     def is_convex(self) -> bool:
         """True for protrusions and handles."""
-        return self.kind in ("protrusion", "handle")
+        return self.kind in CONVEX_KINDS
 
 
 @dataclass(frozen=True)
@@ -630,8 +636,8 @@ class ShapeAnalysis:
                 ep = f"{p}ends[{ei}]."
                 ends.append(
                     TubeEnd(
-                        stop=r.choice(e, "stop", _STOPS, ep),  # type: ignore[arg-type]
-                        touches=r.choice(e, "touches", _NEIGHBOURS, ep),  # type: ignore[arg-type]
+                        stop=r.choice(e, "stop", STOP_RULES, ep),  # type: ignore[arg-type]
+                        touches=r.choice(e, "touches", NEIGHBOUR_KINDS, ep),  # type: ignore[arg-type]
                         touches_id=r.integer(e, "touches_id", ep),
                     )
                 )
@@ -647,7 +653,7 @@ class ShapeAnalysis:
             tubes.append(
                 Tube(
                     id=ti,
-                    kind=r.choice(t, "kind", _KINDS, p),  # type: ignore[arg-type]
+                    kind=r.choice(t, "kind", TUBE_KINDS, p),  # type: ignore[arg-type]
                     scale_index=r.integer(t, "scale_index", p),
                     scale_radius_m=r.num(t, "scale_radius_m", p),
                     sections=tuple(secs),
@@ -669,7 +675,7 @@ class ShapeAnalysis:
             GraphEdge(
                 tube=r.integer(e, "tube", f"graph[{i}]."),
                 end=r.integer(e, "end", f"graph[{i}]."),
-                kind=r.choice(e, "kind", _NEIGHBOURS, f"graph[{i}]."),  # type: ignore[arg-type]
+                kind=r.choice(e, "kind", NEIGHBOUR_KINDS, f"graph[{i}]."),  # type: ignore[arg-type]
                 target=r.integer(e, "target", f"graph[{i}]."),
             )
             for i, e in enumerate(r.items(data, "graph"))
@@ -728,9 +734,6 @@ class ShapeAnalysis:
         return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
-_KINDS = ("protrusion", "handle", "tunnel", "well")
-_STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
-_NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
 
 
 def _end_text(e: TubeEnd) -> str:

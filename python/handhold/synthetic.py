@@ -86,17 +86,14 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from handhold.kinds import TUBE_KINDS, TubeKind
+
 __all__ = [
     "AXIS_SAMPLE_SPACING_M",
-    "KIND_HANDLE",
-    "KIND_PROTRUSION",
-    "KIND_TUNNEL",
-    "KIND_WELL",
     "LEVEL_EDGE_LENGTH_M",
     "MAX_EDGE_LENGTH_M",
     "MIN_EDGE_LENGTH_M",
     "SHAPES",
-    "TUBE_KINDS",
     "ShapeFunction",
     "SyntheticShape",
     "TrueTube",
@@ -118,16 +115,6 @@ BoolArray = npt.NDArray[np.bool_]
 # --------------------------------------------------------------------------------------
 # Public constants
 # --------------------------------------------------------------------------------------
-
-KIND_PROTRUSION: Final = "protrusion"
-"""Convex tube with one free, capped end (the other on the body) or, for ``snake``, two."""
-KIND_HANDLE: Final = "handle"
-"""Convex tube whose two ends both join the body."""
-KIND_TUNNEL: Final = "tunnel"
-"""Concave tube (axis outside the solid) open at both ends: a through-hole."""
-KIND_WELL: Final = "well"
-"""Concave tube with one open end and a bottom: a blind hole."""
-TUBE_KINDS: Final = (KIND_PROTRUSION, KIND_HANDLE, KIND_TUNNEL, KIND_WELL)
 
 LEVEL_EDGE_LENGTH_M: Final[tuple[float, ...]] = (0.004, 0.0025)
 """Maximum edge length (m) per resolution level. Level 0 (4 mm) still puts 10 segments
@@ -263,7 +250,7 @@ class TrueTube:
     Parameters
     ----------
     kind : str
-        One of :data:`TUBE_KINDS`: ``"protrusion"``, ``"handle"``, ``"tunnel"``, ``"well"``.
+        One of :data:`handhold.kinds.TUBE_KINDS`.
     radius_m : float
         Tube radius (m).
     length_m : float
@@ -278,7 +265,7 @@ class TrueTube:
     Arrays are copied and made read-only.
     """
 
-    kind: str
+    kind: TubeKind
     radius_m: float
     length_m: float
     axis: FloatArray
@@ -1257,7 +1244,7 @@ def protrusions(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShap
     vertices, faces = _finish(vertices, faces, edge, surfaces, seam)
     label = _face_labels(vertices, faces, surfaces)
     tubes = tuple(
-        TrueTube(KIND_PROTRUSION, spec[0], _polyline_length(axis), axis, label == k + 1)
+        TrueTube("protrusion", spec[0], _polyline_length(axis), axis, label == k + 1)
         for k, (axis, spec) in enumerate(zip(axes, _PROTRUSION_SPECS, strict=True))
     )
     return SyntheticShape("protrusions", vertices, faces, tubes, 0, edge)
@@ -1380,7 +1367,7 @@ def mug(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
     label = _face_labels(vertices, faces, surfaces)
     axis = _dense_axis(arc)
     tube = TrueTube(
-        KIND_HANDLE, _MUG_HANDLE_TUBE_RADIUS_M, _polyline_length(axis), axis, label == 1
+        "handle", _MUG_HANDLE_TUBE_RADIUS_M, _polyline_length(axis), axis, label == 1
     )
     return SyntheticShape("mug", vertices, faces, (tube,), 1, edge)
 
@@ -1474,7 +1461,7 @@ def snake(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
     vertices, faces = _finish(*builder.mesh(), edge, [_TubeSurface(dense, _SNAKE_TUBE_RADIUS_M)])
     axis = _dense_axis(dense)
     tube = TrueTube(
-        KIND_PROTRUSION,
+        "protrusion",
         _SNAKE_TUBE_RADIUS_M,
         _polyline_length(axis),
         axis,
@@ -1709,8 +1696,8 @@ def holed_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShap
     vertices, faces = _finish(vertices, faces, edge, surfaces)
     label = _face_labels(vertices, faces, surfaces)
     tubes = (
-        TrueTube(KIND_TUNNEL, r, _polyline_length(tunnel_axis), tunnel_axis, label == 1),
-        TrueTube(KIND_WELL, r, _polyline_length(well_axis), well_axis, label == 2),
+        TrueTube("tunnel", r, _polyline_length(tunnel_axis), tunnel_axis, label == 1),
+        TrueTube("well", r, _polyline_length(well_axis), well_axis, label == 2),
     )
     return SyntheticShape("holed_block", vertices, faces, tubes, 1, edge)
 

@@ -14,6 +14,7 @@ from handhold.grasp import (
     TOLERANCE_MAX_M,
     GraspParams,
 )
+from handhold.kinds import NEIGHBOUR_KINDS, STOP_RULES, TUBE_KINDS
 from handhold.smartobject import (
     Features,
     FeatureSection,
@@ -105,14 +106,14 @@ def smart_objects(draw: st.DrawFn) -> SmartObject:
         )
         end = st.builds(
             TubeEndInfo,
-            st.sampled_from(["cap", "body", "wide", "bifurcation", "tube", "joined"]),
-            st.sampled_from(["body", "tube", "cap", "itself", "nothing"]),
+            st.sampled_from(STOP_RULES),
+            st.sampled_from(NEIGHBOUR_KINDS),
             st.integers(-1, 99),
         )
         tubes.append(
             FeatureTube(
                 tid,
-                draw(st.sampled_from(["protrusion", "handle", "tunnel", "well"])),
+                draw(st.sampled_from(TUBE_KINDS)),
                 draw(POSITIVE),
                 draw(FINITE),
                 (draw(end), draw(end)),

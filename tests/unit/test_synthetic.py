@@ -4,39 +4,17 @@ ground-truth tubes are where they claim to be."""
 from __future__ import annotations
 
 import functools
-import importlib.util
 import math
-import sys
 import time
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
+from handhold import synthetic as syn
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
-
-
-def _load_synthetic() -> ModuleType:
-    """Import handhold.synthetic, or load it by file path if the package cannot be imported
-    (e.g. the compiled Rust extension is not built yet)."""
-    try:
-        from handhold import synthetic
-
-        return synthetic
-    except ImportError:
-        path = Path(__file__).resolve().parents[2] / "python" / "handhold" / "synthetic.py"
-        spec = importlib.util.spec_from_file_location("handhold_synthetic_standalone", path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module  # dataclasses look their module up by name
-        spec.loader.exec_module(module)
-        return module
-
-
-syn = _load_synthetic()
 
 NAMES = ["protrusions", "mug", "snake", "holed_block", "sphere"]
 LEVELS = [0, 1]

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from handhold.kinds import CONVEX_KINDS
 from handhold.smartobject.errors import SmartObjectError
 from handhold.smartobject.model import (
     GraspParamSet,
@@ -160,7 +161,7 @@ def cmd_new(args: argparse.Namespace) -> int:
     )
     if args.suggest_regions:
         for t in obj.features.tubes:
-            if t.kind in ("handle", "protrusion") and len(t.sections) >= 2:
+            if t.kind in CONVEX_KINDS and len(t.sections) >= 2:
                 obj.add_grasp_region(
                     f"Tube{t.id}", tube=t.id, params=[GraspParamSet("default", hands=("right",))]
                 )

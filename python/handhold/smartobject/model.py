@@ -37,6 +37,7 @@ import numpy.typing as npt
 
 from handhold._io import resolve_inside
 from handhold.grasp import MAX_POSTURES_LIMIT, GraspParams, GraspRegion
+from handhold.kinds import NEIGHBOUR_KINDS, STOP_RULES, TUBE_KINDS, TubeKind
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 
 if TYPE_CHECKING:
@@ -79,7 +80,6 @@ ValueOrRange: TypeAlias = float | tuple[float, float]
 Hand = Literal["left", "right"]
 MeshUnit = Literal["m", "cm", "mm", "in"]
 UpAxis = Literal["+Y", "+Z"]
-TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
 PropertyType = Literal["string", "float", "integer", "boolean", "vec3"]
 PropertyValue: TypeAlias = str | float | int | bool | Vec3
 
@@ -120,9 +120,6 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _RELATIVE_PATH = re.compile(r"[^/\\:\s][^\\:]*\Z")
 # Characters XML 1.0 cannot carry (a file holding them would not parse).
 _NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
-_STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
-_NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
-_KINDS = ("protrusion", "handle", "tunnel", "well")
 
 # ---- value helpers ---------------------------------------------------------------------
 
@@ -398,8 +395,8 @@ class TubeEndInfo:
     touches_id: int = -1
 
     def __post_init__(self) -> None:
-        _choice("tube end", "stop", self.stop, _STOPS)
-        _choice("tube end", "touches", self.touches, _NEIGHBOURS)
+        _choice("tube end", "stop", self.stop, STOP_RULES)
+        _choice("tube end", "touches", self.touches, NEIGHBOUR_KINDS)
         _set(self, "touches_id", _integer("tube end", "touchesId", self.touches_id, -(2**62)))
 
 
@@ -430,7 +427,7 @@ class FeatureTube:
     def __post_init__(self) -> None:
         what = f"tube {self.id}"
         _set(self, "id", _integer(what, "id", self.id, 0))
-        _choice(what, "kind", self.kind, _KINDS)
+        _choice(what, "kind", self.kind, TUBE_KINDS)
         _set(self, "scale_radius_m", _positive(what, "scaleRadius", self.scale_radius_m))
         _set(self, "convexity", _real(what, "convexity", self.convexity))
         ends = tuple(self.ends)
