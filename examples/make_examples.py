@@ -5,7 +5,7 @@ Run from the repository root::
     .venv/bin/python examples/make_examples.py            # writes examples/<name>/
     .venv/bin/python examples/make_examples.py --out DIR  # somewhere else
 
-For each object this script generates its mesh (:mod:`handhold.smartobject.shapes`),
+For each object this script generates its mesh (:mod:`handhold.example_meshes`),
 writes it as OBJ, reads it back as a user would (:func:`handhold.load_mesh`), runs Plumber
 on it, and then says what a designer would say: which sections of which tube are grasp
 regions and with which parameters, where to stand, the hand targets, the moving parts
@@ -28,9 +28,10 @@ from pathlib import Path
 
 import numpy as np
 from handhold import ShapeAnalysis, analyze, load_mesh
+from handhold import example_meshes as shapes
 from handhold.grasp import ObjectSdf, grasp
 from handhold.hand import HandModel
-from handhold.smartobject import GraspParamSet, Key, Keyframes, Rotate, SmartObject, shapes
+from handhold.smartobject import GraspParamSet, Key, Keyframes, Rotate, SmartObject
 from handhold.transforms import quat_from_matrix
 
 HERE = Path(__file__).resolve().parent

@@ -12,7 +12,8 @@ from types import ModuleType
 import numpy as np
 import pytest
 from handhold import analyze, check_mesh, load_mesh
-from handhold.smartobject import Rotate, SmartObject, check_file, shapes
+from handhold import example_meshes as shapes
+from handhold.smartobject import Rotate, SmartObject, check_file
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("mug", "wheel", "door_handle", "teapot")

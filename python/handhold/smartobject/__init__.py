@@ -6,8 +6,7 @@ parts and their animations, typed properties, slots and behaviour scripts. The s
 (``smartobject-1.xsd``, namespace :data:`NAMESPACE`) ships in this package and is the
 single source of truth; :mod:`~handhold.smartobject.model` holds the typed dataclasses,
 :mod:`~handhold.smartobject.xmlio` the hardened reader and the canonical, atomic writer,
-:mod:`~handhold.smartobject.shapes` the procedural meshes of the examples and
-:mod:`~handhold.smartobject.cli` the ``new``, ``validate`` and ``info`` commands. The
+and :mod:`~handhold.smartobject.cli` the ``new``, ``validate`` and ``info`` commands. The
 format is described in ``docs/smartobject-format.md``.
 
 Examples
