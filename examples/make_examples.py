@@ -27,7 +27,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from handhold import ShapeAnalysis, analyze, load_mesh
+from handhold import ShapeAnalysis, analyze, load_mesh, smartobject
 from handhold import example_meshes as shapes
 from handhold.grasp import ObjectSdf, grasp
 from handhold.hand import HandModel
@@ -280,7 +280,7 @@ def build_wheel(folder: Path) -> Path:
         activities=["turn"],
     )
     so.add_behaviour("TurnWheel", WHEEL_SCRIPT, activity="turn")
-    return so.save(folder / "wheel.xml")
+    return smartobject.save(so, folder / "wheel.xml")
 
 
 def build_door_handle(folder: Path) -> Path:
@@ -331,7 +331,7 @@ def build_door_handle(folder: Path) -> Path:
     so.set_property("Unlatched", False)
     so.add_slot("opener", positions=["Front"], hand_targets=["RightHand"], activities=["open"])
     so.add_behaviour("OpenDoor", DOOR_SCRIPT, activity="open")
-    return so.save(folder / "door_handle.xml")
+    return smartobject.save(so, folder / "door_handle.xml")
 
 
 def _axis_quat(axis: Sequence[float], angle: float) -> tuple[float, float, float, float]:
@@ -387,7 +387,7 @@ def build_teapot(folder: Path) -> Path:
     so.set_property("capacity", 0.0012, unit="m3")
     so.add_slot("pourer", positions=["Front"], hand_targets=["RightHand"], activities=["pour"])
     so.add_behaviour("PourTea", TEAPOT_SCRIPT, activity="pour")
-    return so.save(folder / "teapot.xml")
+    return smartobject.save(so, folder / "teapot.xml")
 
 
 def build_mug(folder: Path) -> Path:
@@ -420,7 +420,7 @@ def build_mug(folder: Path) -> Path:
     so.set_property("Contents", "coffee")
     so.add_slot("drinker", positions=["Front"], hand_targets=["RightHand"], activities=["drink"])
     so.add_behaviour("Drink", MUG_SCRIPT, activity="drink")
-    return so.save(folder / "mug.xml")
+    return smartobject.save(so, folder / "mug.xml")
 
 
 BUILDERS: dict[str, Callable[[Path], Path]] = {
@@ -444,7 +444,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         folder = Path(args.out) / name
         folder.mkdir(parents=True, exist_ok=True)
         written = BUILDERS[name](folder)
-        obj = SmartObject.load(written)
+        obj = smartobject.load(written)
         print(
             f"{written}: {len(obj.features.tubes)} tubes, {len(obj.grasp_regions)} grasp "
             f"regions, {len(obj.hand_targets)} hand targets, {len(obj.animations)} animations"

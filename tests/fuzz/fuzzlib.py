@@ -322,7 +322,7 @@ def make_xml(rng: random.Random) -> Case:
 
 def _run_xml(path: Path) -> str:
     from handhold.smartobject.errors import SmartObjectError
-    from handhold.smartobject.xmlio import check_bytes
+    from handhold.smartobject.xmlio import check_bytes, to_xml
 
     data = path.read_bytes()
     obj, problems = check_bytes(data, where=str(path))
@@ -331,7 +331,7 @@ def _run_xml(path: Path) -> str:
             raise TracebackError(f"refusal without a located problem: {problems[:2]}")
         return "refused"
     try:
-        obj.to_xml()
+        to_xml(obj)
     except SmartObjectError:
         return "refused"
     return "accepted"

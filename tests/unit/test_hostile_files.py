@@ -10,10 +10,9 @@ import stat
 from pathlib import Path
 
 import pytest
-from handhold import synthetic
+from handhold import smartobject, synthetic
 from handhold._io import OutsideFolderError
 from handhold.cli import main
-from handhold.smartobject import SmartObject
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -48,7 +47,7 @@ def test_validate_does_not_open_a_mesh_outside(
     assert f"geometry: mesh {mesh_attr!r} is outside the folder {xml.parent} ({why}" in out
     assert "vertices" not in out  # the secret mesh was not read
     assert main(["validate", "--allow-outside", str(xml)]) == 0, capsys.readouterr().out
-    obj = SmartObject.load(xml)
+    obj = smartobject.load(xml)
     with pytest.raises(OutsideFolderError, match="outside the folder"):
         obj.load_mesh()
     with pytest.raises(OutsideFolderError):
@@ -113,9 +112,9 @@ def test_outputs_never_replace_special_files(
     assert real.read_text() == "keep" and link.is_symlink()
     assert main([*grasp, "-o", str(link), "--follow-symlinks"]) in (0, 1)
     assert json.loads(real.read_text())["format"] == "handhold.grasp" and link.is_symlink()
-    obj = SmartObject.load(EXAMPLES / "mug" / "mug.xml")
+    obj = smartobject.load(EXAMPLES / "mug" / "mug.xml")
     with pytest.raises(OSError, match="it is a FIFO"):
-        obj.save(fifo)
+        smartobject.save(obj, fifo)
 
 
 def test_new_refuses_a_mesh_outside_the_objects_folder(

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 import trimesh
-from handhold import ShapeAnalysis, synthetic
+from handhold import ShapeAnalysis, smartobject, synthetic
 from handhold.cli import main
 from handhold.mesh import check_mesh, load_mesh
 
@@ -185,14 +185,13 @@ def test_cad_handle_from_new_is_a_valid_smart_object(
 def test_new_in_millimetres_and_z_up_matches_the_clean_mug(
     folder: Path, clean: ShapeAnalysis, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from handhold.smartobject import SmartObject
 
     xml = folder / "mug_zup_mm.xml"
     rc = main(
         ["new", str(folder / "mug_zup_mm.off"), "--unit", "mm", "--up", "+Z", "-o", str(xml), "-q"]
     )
     assert rc == 0
-    obj = SmartObject.load(xml)
+    obj = smartobject.load(xml)
     assert (obj.geometry.unit, obj.geometry.up) == ("mm", "+Z")
     tube = obj.features.tubes[0]
     radius = float(np.mean([s.radius_m for s in tube.sections]))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from handhold import smartobject
 from handhold.scene import ClaimError, Scene
 from handhold.sim import AnimFinished, AnimStarted, AttribChanged, Claim, ClaimChanged, Clock
 from handhold.smartobject import Features, Geometry, Rotate, SmartObject, Translate
@@ -173,7 +174,7 @@ def test_advance_emits_moves_then_ends(scene: Scene) -> None:
 
 
 def test_figure_5_turn_loop_on_the_example_wheel() -> None:
-    wheel = SmartObject.load(EXAMPLES / "wheel" / "wheel.xml")
+    wheel = smartobject.load(EXAMPLES / "wheel" / "wheel.xml")
     scene = Scene()
     scene.add_object("Wheel", wheel, position=(0.0, 1.05, 0.0))
     front = scene.position_in_world("Wheel", "FrontPosition")
@@ -208,7 +209,7 @@ def test_figure_5_turn_loop_on_the_example_wheel() -> None:
 @pytest.fixture(scope="module")
 def examples() -> dict[str, SmartObject]:
     return {
-        name: SmartObject.load(EXAMPLES / name / f"{name}.xml")
+        name: smartobject.load(EXAMPLES / name / f"{name}.xml")
         for name in ("mug", "wheel", "door_handle", "teapot")
     }
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from handhold import Mesh, analyze, synthetic
+from handhold import Mesh, analyze, smartobject, synthetic
 from handhold.grasp import GraspParams, GraspRegion
 from handhold.hand import DIGITS
 from handhold.smartobject import (
@@ -168,20 +168,20 @@ def test_schema_ships_with_the_package() -> None:
 
 
 def test_api_object_writes_the_canonical_text() -> None:
-    assert crank().to_xml().decode("utf-8") == BASE
+    assert smartobject.to_xml(crank()).decode("utf-8") == BASE
 
 
 def test_base_reads_back_to_the_api_object() -> None:
-    assert SmartObject.from_xml(BASE.encode()) == crank()
+    assert smartobject.from_xml(BASE.encode()) == crank()
     assert problems(BASE) == []
 
 
 def test_save_load_save_is_lossless_and_byte_identical(tmp_path: Path) -> None:
     so = crank()
-    first = so.save(tmp_path / "a.xml")
-    loaded = SmartObject.load(first)
+    first = smartobject.save(so, tmp_path / "a.xml")
+    loaded = smartobject.load(first)
     assert loaded == so and loaded.source == first
-    second = loaded.save(tmp_path / "b.xml")
+    second = smartobject.save(loaded, tmp_path / "b.xml")
     assert second.read_bytes() == first.read_bytes() == BASE.encode()
 
 
@@ -207,11 +207,11 @@ def test_hand_written_file_is_canonical_after_the_first_save(tmp_path: Path) -> 
     assert text != BASE
     path = tmp_path / "hand.xml"
     path.write_text(text, encoding="utf-8")
-    once = SmartObject.load(path)
+    once = smartobject.load(path)
     assert once == crank()
-    once.save(path)
+    smartobject.save(once, path)
     assert path.read_text(encoding="utf-8") == BASE
-    SmartObject.load(path).save(path)
+    smartobject.save(smartobject.load(path), path)
     assert path.read_text(encoding="utf-8") == BASE
 
 
@@ -219,10 +219,10 @@ def test_scripts_with_cdata_terminator_and_carriage_returns_round_trip() -> None
     so = crank()
     for script in ["a ]]> b < c & d", "line\r\nnext\r", "", "  leading and trailing  \n\n"]:
         so.behaviours[0] = Behaviour("Use", script, "turn")
-        data = so.to_xml()
-        back = SmartObject.from_xml(data)
+        data = smartobject.to_xml(so)
+        back = smartobject.from_xml(data)
         assert back.behaviours[0].script == script
-        assert back.to_xml() == data
+        assert smartobject.to_xml(back) == data
 
 
 def test_description_and_strings_keep_whitespace_and_markup() -> None:
@@ -230,7 +230,7 @@ def test_description_and_strings_keep_whitespace_and_markup() -> None:
     so.description = " two\n  lines <b>&amp; </b>\t"
     so.set_property("note", "")
     so.set_property("label", " x ]]> <y/> ")
-    back = SmartObject.from_xml(so.to_xml())
+    back = smartobject.from_xml(smartobject.to_xml(so))
     assert back == so
     assert back.get_property("note").value == ""
 
@@ -252,7 +252,7 @@ def test_every_grasp_param_round_trips_and_maps_to_grasp_params() -> None:
     p = GraspParamSet("side", hands=("left", "right"), params=params)
     so = crank()
     so.add_grasp_params("Grip", p)
-    back = SmartObject.from_xml(so.to_xml()).grasp_region("Grip").param_set("side")
+    back = smartobject.from_xml(smartobject.to_xml(so)).grasp_region("Grip").param_set("side")
     assert back == p
     assert back.to_grasp_params() == params
     assert GraspParamSet.from_grasp_params("d", GraspParams()) == GraspParamSet("d")
@@ -264,9 +264,9 @@ def test_grasp_type_depth_and_auto_fingers_round_trip() -> None:
     hook = GraspParamSet.of("hook", grasp_type="hook", depth=(0.8, 1.0))
     so = crank()
     so.add_grasp_params("Grip", hook)
-    text = so.to_xml()
+    text = smartobject.to_xml(so)
     assert b'graspType="hook"' in text and b'<depth min="0.8" max="1.0"/>' in text
-    back = SmartObject.from_xml(text).grasp_region("Grip").param_set("hook")
+    back = smartobject.from_xml(text).grasp_region("Grip").param_set("hook")
     assert back == hook and back.params.fingers == "auto"
     assert back.to_grasp_params() == GraspParams(grasp_type="hook", depth=(0.8, 1.0))
     with pytest.raises(FieldError, match="graspType must be one of auto, power, hook, pinch"):
@@ -322,7 +322,7 @@ def test_every_motion_round_trips() -> None:
     so.add_animation("Slide", node="grip", duration_s=0.5, motion=Translate((1, 0, 0), 0.1))
     keys = (Key(0.0), Key(0.25, (0.0, 0.01, 0.0), (0.0, 0.0, math.sin(0.1), math.cos(0.1))))
     so.add_animation("Wobble", node="grip", duration_s=0.25, motion=Keyframes(keys))
-    back = SmartObject.from_xml(so.to_xml())
+    back = smartobject.from_xml(smartobject.to_xml(so))
     assert back.animations == so.animations
     assert isinstance(back.animation("Slide").motion, Translate)
 
@@ -331,7 +331,7 @@ def test_written_files_are_validated_against_the_schema() -> None:
     doc = schema()
     from lxml import etree
 
-    assert doc.validate(etree.fromstring(crank().to_xml()).getroottree())
+    assert doc.validate(etree.fromstring(smartobject.to_xml(crank())).getroottree())
 
 
 # ---- from an analysis -------------------------------------------------------------------
@@ -360,7 +360,7 @@ def test_from_analysis_keeps_every_tube_and_section(mug_analysis: object) -> Non
     np.testing.assert_array_equal(mine.segments, theirs.segments)
     np.testing.assert_array_equal(mine.radii, theirs.radii)
     assert (mine.tube, mine.sections) == (0, (2, 9))
-    assert SmartObject.from_xml(so.to_xml()) == so
+    assert smartobject.from_xml(smartobject.to_xml(so)) == so
 
 
 def test_mesh_in_object_space_applies_unit_and_up_axis(tmp_path: Path) -> None:
@@ -368,8 +368,8 @@ def test_mesh_in_object_space_applies_unit_and_up_axis(tmp_path: Path) -> None:
     so = SmartObject("M", Geometry("m.obj", unit="mm", up="+Z"), Features(3, 1, 1.0, ()))
     mesh = so.load_mesh(tmp_path)
     np.testing.assert_allclose(mesh.vertices, [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-15)
-    saved = so.save(tmp_path / "m.xml")
-    assert SmartObject.load(saved).mesh_path == tmp_path / "m.obj"
+    saved = smartobject.save(so, tmp_path / "m.xml")
+    assert smartobject.load(saved).mesh_path == tmp_path / "m.obj"
 
 
 # ---- errors in files: (change to BASE, every problem printed) ----------------------------
@@ -717,7 +717,7 @@ def test_load_raises_with_every_problem(tmp_path: Path) -> None:
     path = tmp_path / "crank.xml"
     path.write_text(BASE.replace('hand="right"', 'hand="left"').replace('"1:4"', '"1:9"'))
     with pytest.raises(SmartObjectError) as err:
-        SmartObject.load(path)
+        smartobject.load(path)
     assert [(p.line, p.column) for p in err.value.problems] == [(21, 39), (36, 34)]
     assert str(err.value).startswith(f"{path}:21:39: graspRegion 'Grip': sections 1:9")
     assert isinstance(err.value, ValueError)
@@ -792,7 +792,7 @@ def test_a_one_gigabyte_file_is_refused_without_reading_it(tmp_path: Path) -> No
         f.truncate(2**30)  # sparse: no gigabyte is written
     t0 = time.perf_counter()
     with pytest.raises(SmartObjectError) as err:
-        SmartObject.load(path)
+        smartobject.load(path)
     assert time.perf_counter() - t0 < 1.0
     assert str(err.value) == (
         f"{path}: the file is 1.0 GiB, over the 16.0 MiB limit for a smart object file; it is "
@@ -912,11 +912,11 @@ def test_missing_file_and_folder(tmp_path: Path) -> None:
 )
 def test_builder_refuses_and_leaves_the_object_unchanged(build: object, message: str) -> None:
     so = crank()
-    before = so.to_xml()
+    before = smartobject.to_xml(so)
     with pytest.raises(SmartObjectError) as err:
         build(so)  # type: ignore[operator]
     assert str(err.value) == message
-    assert so.to_xml() == before
+    assert smartobject.to_xml(so) == before
 
 
 @pytest.mark.parametrize(
@@ -1038,7 +1038,7 @@ def test_property_types_are_inferred_and_kept_in_canonical_order() -> None:
     ]  # fmt: skip
     so.set_property("mass", 2)  # replaced in place, an int mass becomes a float
     assert so.get_property("mass") == Property("mass", 2.0, "float", "kg")
-    assert SmartObject.from_xml(so.to_xml()) == so
+    assert smartobject.from_xml(smartobject.to_xml(so)) == so
 
 
 def test_nodes_stay_depth_first_whatever_the_order_they_are_added_in() -> None:
@@ -1049,16 +1049,16 @@ def test_nodes_stay_depth_first_whatever_the_order_they_are_added_in() -> None:
     assert [(n.name, n.parent) for n in so.nodes] == [
         ("arm", None), ("grip", "arm"), ("cap", "grip"), ("knob", "arm"), ("base", None),
     ]  # fmt: skip
-    assert SmartObject.from_xml(so.to_xml()) == so
+    assert smartobject.from_xml(smartobject.to_xml(so)) == so
     assert [n.name for n in so.node_chain("cap")] == ["arm", "grip", "cap"]
 
 
 def test_an_invalid_object_is_not_written_and_the_old_file_survives(tmp_path: Path) -> None:
-    path = crank().save(tmp_path / "crank.xml")
+    path = smartobject.save(crank(), tmp_path / "crank.xml")
     bad = crank()
     bad.hand_targets[0] = HandTarget("RightHand", "right", (0, 0, 0), node="nowhere")
     with pytest.raises(SmartObjectError, match="node 'nowhere' does not exist"):
-        bad.save(path)
+        smartobject.save(bad, path)
     assert path.read_text() == BASE
     assert sorted(p.name for p in tmp_path.iterdir()) == ["crank.xml"]
 
@@ -1066,7 +1066,7 @@ def test_an_invalid_object_is_not_written_and_the_old_file_survives(tmp_path: Pa
 def test_a_crash_mid_write_leaves_the_old_file_whole(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    path = crank().save(tmp_path / "crank.xml")
+    path = smartobject.save(crank(), tmp_path / "crank.xml")
 
     def crash(src: object, dst: object) -> None:
         raise OSError("disk pulled out")
@@ -1075,7 +1075,7 @@ def test_a_crash_mid_write_leaves_the_old_file_whole(
     changed = crank()
     changed.set_property("mass", 9.0)
     with pytest.raises(OSError, match="disk pulled out"):
-        changed.save(path)
+        smartobject.save(changed, path)
     assert path.read_text() == BASE
     assert sorted(p.name for p in tmp_path.iterdir()) == ["crank.xml"]
 
@@ -1091,3 +1091,20 @@ def test_look_ups_name_what_exists() -> None:
         "node", "node", "graspRegion", "position", "handTarget", "animation", "property",
         "property", "property", "slot", "behaviour",
     ]  # fmt: skip
+
+
+def test_the_model_does_not_import_the_reader_or_writer() -> None:
+    """model.py <- xmlio.py only: load/save live with the reader and writer."""
+    import ast
+
+    from handhold.smartobject import model
+
+    tree = ast.parse(Path(model.__file__).read_text(encoding="utf-8"))
+    imported = {
+        (node.module or "") + "." + alias.name if isinstance(node, ast.ImportFrom) else alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Import | ast.ImportFrom)
+        for alias in node.names
+    }
+    assert not [name for name in imported if "xmlio" in name]
+    assert not hasattr(model.SmartObject, "load") and not hasattr(model.SmartObject, "save")

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from handhold import synthetic
-from handhold.smartobject import SmartObject, cli
+from handhold import smartobject, synthetic
+from handhold.smartobject import cli
 
 
 def run(argv: Sequence[str]) -> int:
@@ -47,7 +47,7 @@ def test_new_writes_every_tube_then_validate_and_info(
     text = capsys.readouterr().out
     assert "1 tubes in" in text and "suggested grasp regions: Tube0" in text
     assert f"smart object 'mug': {out}" in text
-    so = SmartObject.load(out)
+    so = smartobject.load(out)
     rel = Path(os.path.relpath(mug_obj, out.parent)).as_posix()
     assert so.geometry.mesh == rel and rel.startswith("../")
     [tube] = so.features.tubes
@@ -79,8 +79,8 @@ def test_new_converts_millimetres_and_z_up(
     assert run(["new", str(mm), "-o", str(out), "-q", "--unit", "mm", "--up", "+Z",
                 "--name", "MugMM"]) == 0  # fmt: skip
     capsys.readouterr()
-    so = SmartObject.load(out)
-    metres = SmartObject.load(_new_in_metres(mug_obj, tmp_path, capsys))
+    so = smartobject.load(out)
+    metres = smartobject.load(_new_in_metres(mug_obj, tmp_path, capsys))
     assert (so.name, so.geometry.unit, so.geometry.up) == ("MugMM", "mm", "+Z")
     assert so.features.diagonal_m == pytest.approx(metres.features.diagonal_m, rel=1e-9)
     a, b = so.features.tubes[0], metres.features.tubes[0]

@@ -11,9 +11,9 @@ from types import ModuleType
 
 import numpy as np
 import pytest
-from handhold import analyze, check_mesh, load_mesh
+from handhold import analyze, check_mesh, load_mesh, smartobject
 from handhold import example_meshes as shapes
-from handhold.smartobject import Rotate, SmartObject, check_file
+from handhold.smartobject import Rotate, check_file
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAMES = ("mug", "wheel", "door_handle", "teapot")
@@ -61,8 +61,8 @@ def test_examples_are_valid_canonical_and_small(name: str) -> None:
     folder = EXAMPLES / name
     xml, mesh = folder / f"{name}.xml", folder / f"{name}.obj"
     assert check_file(xml, check_mesh=True) == []
-    so = SmartObject.load(xml)
-    assert so.to_xml() == xml.read_bytes()  # the committed file is the canonical form
+    so = smartobject.load(xml)
+    assert smartobject.to_xml(so) == xml.read_bytes()  # the committed file is the canonical form
     assert mesh.stat().st_size < 1_000_000
     assert so.load_mesh().faces.shape == (so.features.n_faces, 3)
     assert so.grasp_regions and so.hand_targets and so.positions and so.behaviours
@@ -70,7 +70,7 @@ def test_examples_are_valid_canonical_and_small(name: str) -> None:
 
 
 def test_the_wheel_example_is_the_papers_wheel() -> None:
-    so = SmartObject.load(EXAMPLES / "wheel" / "wheel.xml")
+    so = smartobject.load(EXAMPLES / "wheel" / "wheel.xml")
     assert [r.name for r in so.grasp_regions] == ["RimLeft", "RimRight"]
     assert {h.name: (h.hand, h.node) for h in so.hand_targets} == {
         "LeftHand": ("left", "wheel"),
@@ -89,7 +89,7 @@ def test_the_wheel_example_is_the_papers_wheel() -> None:
 
 
 def test_the_door_handle_region_is_on_the_lever_not_the_neck() -> None:
-    so = SmartObject.load(EXAMPLES / "door_handle" / "door_handle.xml")
+    so = smartobject.load(EXAMPLES / "door_handle" / "door_handle.xml")
     r = so.grasp_region("Lever")
     centres = so.features.tube(r.tube).centres[r.sections[0] : r.sections[1]]
     np.testing.assert_allclose(centres[:, 2], shapes.DOOR_LEVER_HEIGHT_M, atol=0.004)
@@ -97,7 +97,7 @@ def test_the_door_handle_region_is_on_the_lever_not_the_neck() -> None:
 
 
 def test_the_teapot_region_is_the_handle_not_the_spout() -> None:
-    so = SmartObject.load(EXAMPLES / "teapot" / "teapot.xml")
+    so = smartobject.load(EXAMPLES / "teapot" / "teapot.xml")
     kinds = {t.id: t.kind for t in so.features.tubes}
     assert sorted(kinds.values()) == ["handle", "protrusion"]
     [region] = so.grasp_regions
@@ -120,4 +120,4 @@ def test_the_script_rebuilds_the_committed_examples(name: str, tmp_path: Path) -
     assert written.read_bytes() == (EXAMPLES / name / f"{name}.xml").read_bytes()
     mesh = tmp_path / f"{name}.obj"
     assert mesh.read_bytes() == (EXAMPLES / name / f"{name}.obj").read_bytes()
-    assert len(load_mesh(mesh).faces) == SmartObject.load(written).features.n_faces
+    assert len(load_mesh(mesh).faces) == smartobject.load(written).features.n_faces

@@ -6,6 +6,7 @@ import itertools
 import math
 from pathlib import Path
 
+from handhold import smartobject
 from handhold.grasp import (
     MAX_POSTURES_LIMIT,
     ROLL_BOUNDS_RAD,
@@ -237,10 +238,10 @@ def smart_objects(draw: st.DrawFn) -> SmartObject:
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(smart_objects())
 def test_random_valid_objects_round_trip(so: SmartObject) -> None:
-    data = so.to_xml()
-    back = SmartObject.from_xml(data)
+    data = smartobject.to_xml(so)
+    back = smartobject.from_xml(data)
     assert back == so
-    assert back.to_xml() == data
+    assert smartobject.to_xml(back) == data
 
 
 @settings(
@@ -250,11 +251,11 @@ def test_random_valid_objects_round_trip(so: SmartObject) -> None:
 )
 @given(so=smart_objects())
 def test_random_objects_round_trip_through_files(so: SmartObject, tmp_path: Path) -> None:
-    path = so.save(tmp_path / "so.xml")
+    path = smartobject.save(so, tmp_path / "so.xml")
     first = path.read_bytes()
-    again = SmartObject.load(path)
+    again = smartobject.load(path)
     assert again == so
-    assert again.save(path).read_bytes() == first
+    assert smartobject.save(again, path).read_bytes() == first
 
 
 BASE = (

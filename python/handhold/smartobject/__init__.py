@@ -5,15 +5,18 @@ to, grasp regions with named parameter sets, standing positions, hand targets, m
 parts and their animations, typed properties, slots and behaviour scripts. The schema
 (``smartobject-1.xsd``, namespace :data:`NAMESPACE`) ships in this package and is the
 single source of truth; :mod:`~handhold.smartobject.model` holds the typed dataclasses,
-:mod:`~handhold.smartobject.xmlio` the hardened reader and the canonical, atomic writer,
+:mod:`~handhold.smartobject.xmlio` the hardened reader and the canonical, atomic writer
+(:func:`load`, :func:`save`, :func:`from_xml`, :func:`to_xml`),
 and :mod:`~handhold.smartobject.cli` the ``new``, ``validate`` and ``info`` commands. The
 format is described in ``docs/smartobject-format.md``.
 
 Examples
 --------
->>> from handhold.smartobject import SmartObject, schema_path
->>> schema_path().name
+>>> from handhold import smartobject
+>>> smartobject.schema_path().name
 'smartobject-1.xsd'
+>>> obj = smartobject.load("examples/mug/mug.xml")    # doctest: +SKIP
+>>> smartobject.save(obj, "copy.xml")                # doctest: +SKIP
 """
 
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
@@ -43,8 +46,12 @@ from handhold.smartobject.xmlio import (
     MAX_FILE_BYTES,
     NAMESPACE,
     check_file,
+    from_xml,
+    load,
+    save,
     schema,
     schema_path,
+    to_xml,
 )
 
 __all__ = [
@@ -74,6 +81,10 @@ __all__ = [
     "Translate",
     "TubeEndInfo",
     "check_file",
+    "from_xml",
+    "load",
+    "save",
     "schema",
     "schema_path",
+    "to_xml",
 ]

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from handhold.kinds import CONVEX_KINDS
+from handhold.smartobject import xmlio
 from handhold.smartobject.errors import SmartObjectError
 from handhold.smartobject.model import (
     GraspParamSet,
@@ -165,7 +166,7 @@ def cmd_new(args: argparse.Namespace) -> int:
                 obj.add_grasp_region(
                     f"Tube{t.id}", tube=t.id, params=[GraspParamSet("default", hands=("right",))]
                 )
-    written = obj.save(out)
+    written = xmlio.save(obj, out)
     print(
         f"{mesh.where}: {analysis.n_vertices} vertices, {analysis.n_faces} faces; "
         f"{len(analysis.tubes)} tubes in {seconds:.2f} s"
@@ -363,7 +364,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         )
         return 1
     try:
-        obj = SmartObject.load(args.file)
+        obj = xmlio.load(args.file)
     except SmartObjectError as exc:
         for p in exc.problems:
             print(p, file=sys.stderr)

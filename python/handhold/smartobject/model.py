@@ -8,8 +8,9 @@ refers to (:class:`FeatureTube` with :class:`FeatureSection` s), the grasp regio
 :class:`Translate` or :class:`Keyframes`), typed :class:`Property` s, :class:`Slot` s and
 :class:`Behaviour` s (scripts kept as text). Build one from an analysis with
 :meth:`SmartObject.from_analysis` and the ``add_*`` methods, or read one with
-:meth:`SmartObject.load`; :meth:`SmartObject.save` writes it (``handhold.smartobject.xmlio``
-is the reader and writer).
+:func:`handhold.smartobject.load`; :func:`handhold.smartobject.save` writes it (both live
+with the reader and writer in :mod:`handhold.smartobject.xmlio`, which imports this
+module, never the other way round).
 
 Two layers of checks: each dataclass checks its own values when built (a
 :class:`~handhold.smartobject.errors.FieldError` naming the XML attribute), and
@@ -1382,7 +1383,8 @@ class SmartObject:
     ...                     params=[GraspParamSet("power", hands=("right",))]).sections
     (2, 9)
     >>> so.set_property("mass", 0.35)
-    >>> SmartObject.from_xml(so.to_xml()) == so
+    >>> from handhold import smartobject
+    >>> smartobject.from_xml(smartobject.to_xml(so)) == so
     True
     """
 
@@ -1730,43 +1732,3 @@ class SmartObject:
         m = self.geometry.mesh_to_object()
         vertices = mesh.vertices @ m[:3, :3].T + m[:3, 3]
         return Mesh(vertices, mesh.faces, mesh.path)
-
-    # ---- files ----------------------------------------------------------------------
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SmartObject:
-        """Read and check a smart object file (see :func:`handhold.smartobject.xmlio.read`).
-
-        Raises
-        ------
-        SmartObjectError
-            Listing every problem as ``file:line:column: message``.
-        """
-        from handhold.smartobject import xmlio
-
-        return xmlio.read(path, max_bytes=max_bytes)
-
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the canonical XML atomically; returns the resolved path.
-
-        Raises
-        ------
-        SmartObjectError
-            If the object is not valid (nothing is written then).
-        """
-        from handhold.smartobject import xmlio
-
-        return xmlio.write(self, path)
-
-    def to_xml(self) -> bytes:
-        """The canonical XML document (UTF-8)."""
-        from handhold.smartobject import xmlio
-
-        return xmlio.to_bytes(self)
-
-    @classmethod
-    def from_xml(cls, data: bytes, *, where: str = "<bytes>") -> SmartObject:
-        """Parse and check an XML document held in memory (see :meth:`load`)."""
-        from handhold.smartobject import xmlio
-
-        return xmlio.from_bytes(data, where=where)

@@ -1,6 +1,6 @@
 """Reading and writing smart object XML: hardened against hostile files, canonical on output.
 
-Reading (:func:`read`, :func:`from_bytes`, :func:`check_file`) goes through these gates, in
+Reading (:func:`load`, :func:`from_xml`, :func:`check_file`) goes through these gates, in
 order, and reports every problem as ``file:line:column: message``:
 
 1. **Size**: a file larger than ``max_bytes`` (default :data:`MAX_FILE_BYTES`) is refused
@@ -27,7 +27,7 @@ Columns: lxml gives line numbers for elements and for schema errors but no colum
 reader finds each element's start tag in the source text itself; a problem with an
 attribute points at the attribute's name. Syntax errors carry libxml2's own column.
 
-Writing (:func:`to_bytes`, :func:`write`) is canonical: fixed element and attribute order,
+Writing (:func:`to_xml`, :func:`save`) is canonical: fixed element and attribute order,
 floats as ``repr`` (shortest round-trip form), two-space indentation, scripts in CDATA when
 they can be, UTF-8; the result is validated against the schema before it is written, and
 it is written atomically (:func:`handhold._io.atomic_write_bytes`). So load -> save ->
@@ -88,12 +88,12 @@ __all__ = [
     "SCHEMA_FILE",
     "check_bytes",
     "check_file",
-    "from_bytes",
-    "read",
+    "from_xml",
+    "load",
+    "save",
     "schema",
     "schema_path",
-    "to_bytes",
-    "write",
+    "to_xml",
 ]
 
 #: The format's namespace; a new major version gets a new one.
@@ -191,7 +191,7 @@ def schema() -> etree.XMLSchema:
 # ---- reading ---------------------------------------------------------------------------
 
 
-def read(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SmartObject:
+def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SmartObject:
     """Read, validate and check a smart object file.
 
     Parameters
@@ -305,13 +305,13 @@ def _check_path(
     return obj, problems, builder
 
 
-def from_bytes(data: bytes, *, where: str = "<bytes>") -> SmartObject:
+def from_xml(data: bytes, *, where: str = "<bytes>") -> SmartObject:
     """Parse, validate and check an XML document held in memory.
 
     Parameters
     ----------
     data : bytes
-        The document (UTF-8). Its size is not capped here: :func:`read` caps files.
+        The document (UTF-8). Its size is not capped here: :func:`load` caps files.
     where : str
         How messages name the document.
 
@@ -799,7 +799,13 @@ def _opt(el: Any, name: str) -> str | None:
 
 
 class _Builder:
-    """Turns a schema-valid tree into a :class:`SmartObject`, collecting problems."""
+    """Turns a schema-valid tree into a :class:`SmartObject`, collecting problems, and a
+    :class:`SmartObject` back into a tree.
+
+    Each element's reader (the method named after it) stands right before its writer
+    (``write_<element>``, a static method), so a change to one shows the other: a new
+    attribute is read and written in one place.
+    """
 
     def __init__(self, loc: _Locator) -> None:
         self.loc = loc
@@ -872,6 +878,47 @@ class _Builder:
         obj.behaviours = _present(behaviours)
         return obj
 
+    @staticmethod
+    def write(obj: SmartObject) -> Any:
+        """The ``<smartObject>`` tree of ``obj`` (the writer of :meth:`build`)."""
+        root = etree.Element(_Q + "smartObject", nsmap={None: NAMESPACE})  # type: ignore[dict-item]
+        root.set("name", obj.name)
+        if obj.description is not None:
+            _sub(root, "description").text = obj.description
+        g = obj.geometry
+        geo = _sub(root, "geometry", ("mesh", g.mesh), ("unit", g.unit), ("up", g.up))
+        _Builder.write_nodes(geo, obj.nodes)
+        _Builder.write_features(root, obj.features)
+        if obj.grasp_regions:
+            regions = _sub(root, "graspRegions")
+            for r in obj.grasp_regions:
+                _Builder.write_region(regions, r)
+        if obj.positions:
+            positions = _sub(root, "positions")
+            for pos in obj.positions:
+                _Builder.write_position(positions, pos)
+        if obj.hand_targets:
+            targets = _sub(root, "handTargets")
+            for h in obj.hand_targets:
+                _Builder.write_hand_target(targets, h)
+        if obj.animations:
+            animations = _sub(root, "animations")
+            for a in obj.animations:
+                _Builder.write_animation(animations, a)
+        if obj.properties:
+            props = _sub(root, "properties")
+            for prop in sorted(obj.properties, key=lambda p: _property_rank(p.name)):
+                _Builder.write_prop(props, prop)
+        if obj.slots:
+            slots = _sub(root, "slots")
+            for slot in obj.slots:
+                _Builder.write_slot(slots, slot)
+        if obj.behaviours:
+            behaviours = _sub(root, "behaviours")
+            for b in obj.behaviours:
+                _Builder.write_behaviour(behaviours, b)
+        return root
+
     def nodes(self, parent_el: Any, parent: str | None, out: list[Node | None]) -> None:
         for el in _children(parent_el, "node"):
             out.append(self.node(el, parent))
@@ -891,9 +938,30 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_nodes(geometry: Any, nodes: Iterable[Node]) -> None:
+        """Each node nested under its parent (nodes come parents first)."""
+        parents: dict[str | None, Any] = {None: geometry}
+        for n in nodes:
+            faces = " ".join(f"{a}:{b}" for a, b in n.faces) or None
+            parents[n.name] = _sub(
+                parents[n.parent],
+                "node",
+                ("name", n.name),
+                ("position", _nums(n.position)),
+                ("rotation", _nums(n.rotation)),
+                ("faces", faces),
+            )
+
     def end(self, el: Any) -> TubeEndInfo | None:
         return self.make(
             el, lambda: TubeEndInfo(el.get("stop"), el.get("touches"), int(el.get("touchesId")))
+        )
+
+    @staticmethod
+    def write_end(tube: Any, e: TubeEndInfo) -> None:
+        _sub(
+            tube, "end", ("stop", e.stop), ("touches", e.touches), ("touchesId", str(e.touches_id))
         )
 
     def section(self, el: Any, key: tuple[str, str]) -> FeatureSection | None:
@@ -908,6 +976,19 @@ class _Builder:
                 axis=_vec3(el.get("axis")),
                 is_medial=_bool(el.get("medial", "false")),
             ),
+        )
+
+    @staticmethod
+    def write_section(tube: Any, s: FeatureSection) -> None:
+        _sub(
+            tube,
+            "section",
+            ("index", str(s.index)),
+            ("centre", _nums(s.centre)),
+            ("radius", _num(s.radius_m)),
+            ("perimeter", _num(s.perimeter_m)),
+            ("axis", _nums(s.axis)),
+            ("medial", "true" if s.is_medial else None),
         )
 
     def tube(self, el: Any) -> FeatureTube | None:
@@ -930,6 +1011,21 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_tube(features: Any, t: FeatureTube) -> None:
+        te = _sub(
+            features,
+            "tube",
+            ("id", str(t.id)),
+            ("kind", t.kind),
+            ("scaleRadius", _num(t.scale_radius_m)),
+            ("convexity", _num(t.convexity)),
+        )
+        for e in t.ends:
+            _Builder.write_end(te, e)
+        for s in t.sections:
+            _Builder.write_section(te, s)
+
     def features(self, el: Any) -> Features | None:
         self.register(el, ())
         tubes = [self.tube(t) for t in _children(el, "tube")]
@@ -943,6 +1039,19 @@ class _Builder:
                 tubes=tuple(_present(tubes)),
             ),
         )
+
+    @staticmethod
+    def write_features(root: Any, f: Features) -> None:
+        fe = _sub(
+            root,
+            "features",
+            ("nVertices", str(f.n_vertices)),
+            ("nFaces", str(f.n_faces)),
+            ("diagonal", _num(f.diagonal_m)),
+            ("radii", _nums(f.radii_m)),
+        )
+        for t in f.tubes:
+            _Builder.write_tube(fe, t)
 
     def value_or_range(self, el: Any, name: str) -> ValueOrRange:
         child = _child(el, name)
@@ -984,6 +1093,30 @@ class _Builder:
 
         return self.make(el, build)
 
+    @staticmethod
+    def write_param_set(region: Any, ps: GraspParamSet) -> None:
+        p = ps.params
+        pe = _sub(
+            region,
+            "graspParams",
+            ("name", ps.name),
+            ("hands", " ".join(ps.hands)),
+            ("thumb", p.thumb),
+            ("maxPostures", str(p.max_postures)),
+            ("seed", str(p.seed)),
+        )
+        if p.grasp_type != "auto":
+            pe.set("graspType", p.grasp_type)
+        _value_or_range_el(pe, "wristPosition", p.wrist_position, None)
+        _value_or_range_el(pe, "wristRoll", p.wrist_roll_rad, "rad")
+        _value_or_range_el(pe, "wristTilt", p.wrist_tilt_rad, "rad")
+        _value_or_range_el(pe, "spread", p.spread_rad, "rad")
+        _sub(pe, "touchTolerance", ("unit", "m"), ("value", _num(p.touch_tolerance_m)))
+        if p.depth is not None:
+            _value_or_range_el(pe, "depth", p.depth, None)
+        if p.fingers != "auto":
+            _sub(pe, "fingers").text = " ".join(p.fingers)
+
     def region(self, el: Any) -> GraspRegionSpec | None:
         name = str(el.get("name"))
         self.register(el, (name,))
@@ -1003,6 +1136,20 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_region(regions: Any, r: GraspRegionSpec) -> None:
+        re_ = _sub(
+            regions,
+            "graspRegion",
+            ("name", r.name),
+            ("tube", str(r.tube)),
+            ("sections", f"{r.sections[0]}:{r.sections[1]}"),
+            ("node", r.node),
+            ("activities", _words(r.activities)),
+        )
+        for ps in r.params:
+            _Builder.write_param_set(re_, ps)
+
     def position(self, el: Any) -> Position | None:
         self.register(el, (str(el.get("name")),))
         return self.make(
@@ -1013,6 +1160,17 @@ class _Builder:
                 facing=_vec3(el.get("facing")),
                 node=_opt(el, "node"),
             ),
+        )
+
+    @staticmethod
+    def write_position(positions: Any, pos: Position) -> None:
+        _sub(
+            positions,
+            "position",
+            ("name", pos.name),
+            ("position", _nums(pos.position)),
+            ("facing", _nums(pos.facing)),
+            ("node", pos.node),
         )
 
     def hand_target(self, el: Any) -> HandTarget | None:
@@ -1030,6 +1188,20 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_hand_target(targets: Any, h: HandTarget) -> None:
+        _sub(
+            targets,
+            "handTarget",
+            ("name", h.name),
+            ("hand", h.hand),
+            ("position", _nums(h.position)),
+            ("rotation", _nums(h.rotation)),
+            ("node", h.node),
+            ("region", h.region),
+            ("params", h.params),
+        )
+
     def key(self, el: Any, key: tuple[str, str]) -> Key | None:
         self.register(el, key)
         return self.make(
@@ -1039,6 +1211,16 @@ class _Builder:
                 _vec3(el.get("position", "0 0 0")),
                 _quat(el.get("rotation", "0 0 0 1")),
             ),
+        )
+
+    @staticmethod
+    def write_key(keyframes: Any, k: Key) -> None:
+        _sub(
+            keyframes,
+            "key",
+            ("time", _num(k.time_s)),
+            ("position", _nums(k.position)),
+            ("rotation", _nums(k.rotation)),
         )
 
     def motion(self, el: Any, name: str) -> Rotate | Translate | Keyframes | None:
@@ -1054,6 +1236,19 @@ class _Builder:
             return None
         return self.make(el, lambda: Keyframes(tuple(_present(keys))))
 
+    @staticmethod
+    def write_motion(animation: Any, m: Rotate | Translate | Keyframes) -> None:
+        if isinstance(m, Rotate):
+            _sub(animation, "rotate", ("axis", _nums(m.axis)), ("angle", _num(m.angle_rad)),
+                 ("unit", "rad"))  # fmt: skip
+        elif isinstance(m, Translate):
+            _sub(animation, "translate", ("axis", _nums(m.axis)),
+                 ("distance", _num(m.distance_m)), ("unit", "m"))  # fmt: skip
+        else:
+            ke = _sub(animation, "keyframes")
+            for k in m.keys:
+                _Builder.write_key(ke, k)
+
     def animation(self, el: Any) -> Animation | None:
         name = str(el.get("name"))
         self.register(el, (name,))
@@ -1066,6 +1261,17 @@ class _Builder:
                 name=name, node=el.get("node"), duration_s=float(el.get("duration")), motion=motion
             ),
         )
+
+    @staticmethod
+    def write_animation(animations: Any, a: Animation) -> None:
+        ae = _sub(
+            animations,
+            "animation",
+            ("name", a.name),
+            ("node", a.node),
+            ("duration", _num(a.duration_s)),
+        )
+        _Builder.write_motion(ae, a.motion)
 
     def prop(self, el: Any) -> Property | None:
         tag = _local(el)
@@ -1088,6 +1294,21 @@ class _Builder:
             return None
         return self.make(el, lambda: Property(name, value, cast(Any, ptype), _opt(el, "unit")))
 
+    @staticmethod
+    def write_prop(properties: Any, prop: Property) -> None:
+        tag = property_element(prop.name)
+        if tag == "property":
+            pe = _sub(
+                properties,
+                "property",
+                ("name", prop.name),
+                ("type", prop.type),
+                ("unit", prop.unit),
+            )
+        else:
+            pe = _sub(properties, tag, ("unit", prop.unit))
+        pe.text = _property_text(prop)
+
     def slot(self, el: Any) -> Slot | None:
         self.register(el, (str(el.get("name")),))
 
@@ -1102,9 +1323,24 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_slot(slots: Any, slot: Slot) -> None:
+        _sub(
+            slots,
+            "slot",
+            ("name", slot.name),
+            ("positions", _words(slot.positions)),
+            ("handTargets", _words(slot.hand_targets)),
+            ("activities", _words(slot.activities)),
+        )
+
     def behaviour(self, el: Any) -> Behaviour | None:
         self.register(el, (str(el.get("name")),))
         return self.make(el, lambda: Behaviour(el.get("name"), el.text or "", _opt(el, "activity")))
+
+    @staticmethod
+    def write_behaviour(behaviours: Any, b: Behaviour) -> None:
+        _text(_sub(behaviours, "behaviour", ("name", b.name), ("activity", b.activity)), b.script)
 
 
 _EXPECTED_VALUE: Final = {
@@ -1184,180 +1420,7 @@ def _text(el: Any, text: str) -> None:
     el.text = etree.CDATA(text) if text and "]]>" not in text and "\r" not in text else text
 
 
-def _tree(obj: SmartObject) -> Any:
-    root = etree.Element(_Q + "smartObject", nsmap={None: NAMESPACE})  # type: ignore[dict-item]
-    root.set("name", obj.name)
-    if obj.description is not None:
-        _sub(root, "description").text = obj.description
-    g = obj.geometry
-    geo = _sub(root, "geometry", ("mesh", g.mesh), ("unit", g.unit), ("up", g.up))
-    parents: dict[str | None, Any] = {None: geo}
-    for n in obj.nodes:
-        faces = " ".join(f"{a}:{b}" for a, b in n.faces) or None
-        parents[n.name] = _sub(
-            parents[n.parent],
-            "node",
-            ("name", n.name),
-            ("position", _nums(n.position)),
-            ("rotation", _nums(n.rotation)),
-            ("faces", faces),
-        )
-    f = obj.features
-    fe = _sub(
-        root,
-        "features",
-        ("nVertices", str(f.n_vertices)),
-        ("nFaces", str(f.n_faces)),
-        ("diagonal", _num(f.diagonal_m)),
-        ("radii", _nums(f.radii_m)),
-    )
-    for t in f.tubes:
-        te = _sub(
-            fe,
-            "tube",
-            ("id", str(t.id)),
-            ("kind", t.kind),
-            ("scaleRadius", _num(t.scale_radius_m)),
-            ("convexity", _num(t.convexity)),
-        )
-        for e in t.ends:
-            _sub(
-                te,
-                "end",
-                ("stop", e.stop),
-                ("touches", e.touches),
-                ("touchesId", str(e.touches_id)),
-            )
-        for s in t.sections:
-            _sub(
-                te,
-                "section",
-                ("index", str(s.index)),
-                ("centre", _nums(s.centre)),
-                ("radius", _num(s.radius_m)),
-                ("perimeter", _num(s.perimeter_m)),
-                ("axis", _nums(s.axis)),
-                ("medial", "true" if s.is_medial else None),
-            )
-    if obj.grasp_regions:
-        regions = _sub(root, "graspRegions")
-        for r in obj.grasp_regions:
-            re_ = _sub(
-                regions,
-                "graspRegion",
-                ("name", r.name),
-                ("tube", str(r.tube)),
-                ("sections", f"{r.sections[0]}:{r.sections[1]}"),
-                ("node", r.node),
-                ("activities", _words(r.activities)),
-            )
-            for ps in r.params:
-                p = ps.params
-                pe = _sub(
-                    re_,
-                    "graspParams",
-                    ("name", ps.name),
-                    ("hands", " ".join(ps.hands)),
-                    ("thumb", p.thumb),
-                    ("maxPostures", str(p.max_postures)),
-                    ("seed", str(p.seed)),
-                )
-                if p.grasp_type != "auto":
-                    pe.set("graspType", p.grasp_type)
-                _value_or_range_el(pe, "wristPosition", p.wrist_position, None)
-                _value_or_range_el(pe, "wristRoll", p.wrist_roll_rad, "rad")
-                _value_or_range_el(pe, "wristTilt", p.wrist_tilt_rad, "rad")
-                _value_or_range_el(pe, "spread", p.spread_rad, "rad")
-                _sub(pe, "touchTolerance", ("unit", "m"), ("value", _num(p.touch_tolerance_m)))
-                if p.depth is not None:
-                    _value_or_range_el(pe, "depth", p.depth, None)
-                if p.fingers != "auto":
-                    _sub(pe, "fingers").text = " ".join(p.fingers)
-    if obj.positions:
-        positions = _sub(root, "positions")
-        for pos in obj.positions:
-            _sub(
-                positions,
-                "position",
-                ("name", pos.name),
-                ("position", _nums(pos.position)),
-                ("facing", _nums(pos.facing)),
-                ("node", pos.node),
-            )
-    if obj.hand_targets:
-        targets = _sub(root, "handTargets")
-        for h in obj.hand_targets:
-            _sub(
-                targets,
-                "handTarget",
-                ("name", h.name),
-                ("hand", h.hand),
-                ("position", _nums(h.position)),
-                ("rotation", _nums(h.rotation)),
-                ("node", h.node),
-                ("region", h.region),
-                ("params", h.params),
-            )
-    if obj.animations:
-        animations = _sub(root, "animations")
-        for a in obj.animations:
-            ae = _sub(
-                animations,
-                "animation",
-                ("name", a.name),
-                ("node", a.node),
-                ("duration", _num(a.duration_s)),
-            )
-            m = a.motion
-            if isinstance(m, Rotate):
-                _sub(ae, "rotate", ("axis", _nums(m.axis)), ("angle", _num(m.angle_rad)),
-                     ("unit", "rad"))  # fmt: skip
-            elif isinstance(m, Translate):
-                _sub(ae, "translate", ("axis", _nums(m.axis)), ("distance", _num(m.distance_m)),
-                     ("unit", "m"))  # fmt: skip
-            else:
-                ke = _sub(ae, "keyframes")
-                for k in m.keys:
-                    _sub(
-                        ke,
-                        "key",
-                        ("time", _num(k.time_s)),
-                        ("position", _nums(k.position)),
-                        ("rotation", _nums(k.rotation)),
-                    )
-    if obj.properties:
-        props = _sub(root, "properties")
-        ordered = sorted(obj.properties, key=lambda p: _property_rank(p.name))
-        for prop in ordered:
-            tag = property_element(prop.name)
-            if tag == "property":
-                pe = _sub(
-                    props, "property", ("name", prop.name), ("type", prop.type), ("unit", prop.unit)
-                )
-            else:
-                pe = _sub(props, tag, ("unit", prop.unit))
-            pe.text = _property_text(prop)
-    if obj.slots:
-        slots = _sub(root, "slots")
-        for slot in obj.slots:
-            _sub(
-                slots,
-                "slot",
-                ("name", slot.name),
-                ("positions", _words(slot.positions)),
-                ("handTargets", _words(slot.hand_targets)),
-                ("activities", _words(slot.activities)),
-            )
-    if obj.behaviours:
-        behaviours = _sub(root, "behaviours")
-        for b in obj.behaviours:
-            _text(
-                _sub(behaviours, "behaviour", ("name", b.name), ("activity", b.activity)), b.script
-            )
-    return root
-
-
-def to_bytes(obj: SmartObject) -> bytes:
+def to_xml(obj: SmartObject) -> bytes:
     """The canonical XML document of ``obj`` (UTF-8).
 
     Raises
@@ -1366,7 +1429,7 @@ def to_bytes(obj: SmartObject) -> bytes:
         If ``obj`` fails :meth:`SmartObject.check` or the schema.
     """
     obj.validate()
-    root = _tree(obj)
+    root = _Builder.write(obj)
     s = schema()
     if not s.validate(root.getroottree()):
         raise SmartObjectError(
@@ -1379,7 +1442,7 @@ def to_bytes(obj: SmartObject) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
 
 
-def write(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
+def save(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
     """Write ``obj`` to ``path`` atomically (nothing is written if it is invalid).
 
     Returns
@@ -1394,4 +1457,4 @@ def write(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
     FileNotFoundError
         If the destination folder does not exist.
     """
-    return atomic_write_bytes(path, to_bytes(obj))
+    return atomic_write_bytes(path, to_xml(obj))
