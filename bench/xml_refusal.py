@@ -95,7 +95,8 @@ def at_the_limits(size: int) -> bytes:
     key = '        <key time="{t}" position="0 0 0" rotation="0 0 0 0"/>\n'
     keys = "".join(key.format(t=i) for i in range(MAX_ELEMENTS["key"] - 10))
     animation = (
-        '  <animations>\n    <animation name="Hostile" node="none" duration="1">\n      <keyframes>\n'
+        '  <animations>\n    <animation name="Hostile" node="none" duration="1">\n'
+        "      <keyframes>\n"
         f"{keys}      </keyframes>\n    </animation>\n  </animations>\n"
     )
     pos = '    <position name="Same" position="0 0 0" facing="0 0 1"/>\n'

@@ -19,12 +19,21 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from handhold._io import FileTooLargeError, atomic_write_text, read_capped
+from handhold.kinds import (
+    CONVEX_KINDS,
+    NEIGHBOUR_KINDS,
+    STOP_RULES,
+    TUBE_KINDS,
+    NeighbourKind,
+    StopRule,
+    TubeKind,
+)
 from handhold.mesh import (
     UNIT_SCALE_M,
     UP_AXES,
@@ -74,15 +83,17 @@ READABLE_VERSIONS = (1, 2)
 #: 1 - Rand Index over our 36-model subset was 0.184 instead of 0.172.
 DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.04, 0.05, 0.065, 0.08, 0.1, 0.12)
 
-TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
-StopRule = Literal["cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled"]
-NeighbourKind = Literal["body", "tube", "cap", "itself", "nothing"]
 
 
 @dataclass(frozen=True)
 class PlumberParams:
     """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
     chosen on the synthetic shapes and the PSB models, with the reason given.
+
+    These defaults are the one source: :meth:`Analyzer.run` passes every field to the
+    core, and the Rust ``PlumberParams::default()`` (used only by Rust callers, the Rust
+    tests and :meth:`Analyzer.loop_counts`) is asserted equal to them by
+    ``tests/unit/test_plumber.py``. A new threshold goes here and into the core's struct.
 
     Attributes
     ----------
@@ -113,6 +124,10 @@ class PlumberParams:
         centred on the last section (radius halving towards the section's radius this many
         times), so the tube reaches its junction instead of ending up to one step ``R``
         short of it. 0 gives the paper's plain sweep. Ours, not the paper's.
+    max_edge_factor : float, default 1.0
+        Before the sweep, edges longer than this times the smallest radius are split
+        (CAD meshes with long thin triangles), and the results are given on the original
+        faces; 0 turns it off. Python-only: it acts before the core runs.
     """
 
     max_loop_factor: float = 1.3
@@ -336,7 +351,7 @@ class Tube:
     @property
     def is_convex(self) -> bool:
         """True for protrusions and handles."""
-        return self.kind in ("protrusion", "handle")
+        return self.kind in CONVEX_KINDS
 
 
 @dataclass(frozen=True)
@@ -625,8 +640,8 @@ class ShapeAnalysis:
                 ep = f"{p}ends[{ei}]."
                 ends.append(
                     TubeEnd(
-                        stop=r.choice(e, "stop", _STOPS, ep),  # type: ignore[arg-type]
-                        touches=r.choice(e, "touches", _NEIGHBOURS, ep),  # type: ignore[arg-type]
+                        stop=r.choice(e, "stop", STOP_RULES, ep),  # type: ignore[arg-type]
+                        touches=r.choice(e, "touches", NEIGHBOUR_KINDS, ep),  # type: ignore[arg-type]
                         touches_id=r.integer(e, "touches_id", ep),
                     )
                 )
@@ -642,7 +657,7 @@ class ShapeAnalysis:
             tubes.append(
                 Tube(
                     id=ti,
-                    kind=r.choice(t, "kind", _KINDS, p),  # type: ignore[arg-type]
+                    kind=r.choice(t, "kind", TUBE_KINDS, p),  # type: ignore[arg-type]
                     scale_index=r.integer(t, "scale_index", p),
                     scale_radius_m=r.num(t, "scale_radius_m", p),
                     sections=tuple(secs),
@@ -664,7 +679,7 @@ class ShapeAnalysis:
             GraphEdge(
                 tube=r.integer(e, "tube", f"graph[{i}]."),
                 end=r.integer(e, "end", f"graph[{i}]."),
-                kind=r.choice(e, "kind", _NEIGHBOURS, f"graph[{i}]."),  # type: ignore[arg-type]
+                kind=r.choice(e, "kind", NEIGHBOUR_KINDS, f"graph[{i}]."),  # type: ignore[arg-type]
                 target=r.integer(e, "target", f"graph[{i}]."),
             )
             for i, e in enumerate(r.items(data, "graph"))
@@ -733,9 +748,6 @@ class ShapeAnalysis:
         return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
-_KINDS = ("protrusion", "handle", "tunnel", "well")
-_STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
-_NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
 
 
 def _end_text(e: TubeEnd) -> str:
