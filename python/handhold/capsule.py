@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold import _core
+from handhold._typing import FloatArray
 
 __all__ = [
     "Capsule",
@@ -58,7 +59,6 @@ __all__ = [
     "touch_matrix",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 
 
 class TouchState(enum.IntEnum):

@@ -40,9 +40,9 @@ from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
-import numpy.typing as npt
 
 from handhold._io import atomic_write_bytes
+from handhold._typing import FloatArray, IndexArray
 from handhold.mesh import Mesh
 
 __all__ = [
@@ -54,8 +54,6 @@ __all__ = [
     "wheel",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-IndexArray = npt.NDArray[np.int64]
 
 #: Decimals of the coordinates in written OBJ files: 1 micrometre, far below any edge
 #: (millimetres) and enough to keep every example mesh under 1 MB.

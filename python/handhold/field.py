@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._progress import run_with_progress
+from handhold._typing import FloatArray
 
 if TYPE_CHECKING:
     from handhold.grasp import GraspResult
@@ -36,7 +37,6 @@ __all__ = [
     "measure_against_mesh",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 
 #: Default signed-distance grid resolution: this fraction of the object's bounding-box
 #: diagonal, within [0.5 mm, 3 mm]. The search lets a capsule sink into the object by at

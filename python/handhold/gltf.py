@@ -25,10 +25,10 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_bytes
+from handhold._typing import FloatArray
 
 __all__ = ["GlbBuilder", "Material", "matrix_to_trs"]
 
-FloatArray = npt.NDArray[np.float64]
 
 _ARRAY_BUFFER: Final = 34962
 _ELEMENT_ARRAY_BUFFER: Final = 34963

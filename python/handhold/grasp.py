@@ -28,8 +28,9 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_text
+from handhold._typing import FloatArray
 from handhold.field import MeshQuality, ObjectSdf, measure_against_mesh
-from handhold.hand import DIGITS, SEGMENT_NAMES, HandModel, Posture
+from handhold.hand import DIGITS, HandModel, Posture, capsule_name
 from handhold.shape import ShapeAnalysis
 
 __all__ = [
@@ -49,7 +50,6 @@ __all__ = [
     "measure_against_mesh",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 ValueOrRange = float | tuple[float, float]
 ThumbMode = Literal["closed", "side"]
 
@@ -373,10 +373,6 @@ class RealismScore:
     wrist: float
 
 
-def _segment_name(digit: int, k: int) -> str:
-    return f"palm.{k}" if digit < 0 else SEGMENT_NAMES[3 * digit + k]
-
-
 _REASONS = {
     "empty_region": "the region has no capsule",
     "off_region": "the {digit}'s finger plane does not meet the region (it lies beyond its ends)",
@@ -505,7 +501,7 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
     wrist[:3, 3] = np.asarray(raw["wrist_origin"])
     segments = tuple(
         SegmentState(
-            name=_segment_name(int(d), int(k)),
+            name=capsule_name(int(d), int(k)),
             state=state,
             clearance_m=float(c),
             start=tuple(float(x) for x in a),  # type: ignore[arg-type]

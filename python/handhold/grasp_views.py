@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import atomic_write_bytes
+from handhold._typing import FloatArray, IndexArray
 from handhold.grasp import GraspResult
 from handhold.hand import HandModel, forward_kinematics
 from handhold.hand_mesh import CAPSULE_NAMES, HandMesh
@@ -40,8 +41,6 @@ __all__ = [
     "posed_hand",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
 
 SKIN_RGB: Final = np.array([0.93, 0.76, 0.64])
 TOUCH_RGB: Final = np.array([0.30, 0.69, 0.31])
@@ -145,7 +144,7 @@ def _check_same_hand(result: GraspResult, hand: HandModel) -> None:
 
 def posed_hand(
     result: GraspResult, hand: HandModel | None = None, *, capsules: bool = False
-) -> tuple[FloatArray, IntArray, FloatArray]:
+) -> tuple[FloatArray, IndexArray, FloatArray]:
     """The hand of ``result`` as one coloured triangle mesh in object space.
 
     Parameters
@@ -197,7 +196,7 @@ def grasp_scene(
     hand: HandModel | None = None,
     region_faces: npt.ArrayLike | None = None,
     capsules: bool = False,
-) -> tuple[FloatArray, IntArray, FloatArray, int]:
+) -> tuple[FloatArray, IndexArray, FloatArray, int]:
     """The object (region faces orange) and the posed hand as one coloured mesh.
 
     Returns
@@ -231,7 +230,7 @@ def _camera_rotation(back: FloatArray, hint_up: FloatArray) -> FloatArray:
 
 def _focus_points(
     scene_vertices: FloatArray,
-    scene_faces: IntArray,
+    scene_faces: IndexArray,
     first_hand_vertex: int,
     region_faces: npt.ArrayLike | None,
     reach_m: float,

@@ -135,23 +135,27 @@ from typing import Any, Final, Literal, TypedDict
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
+
 __all__ = [
+    "CAPSULE_NAMES",
     "DEFAULT_DIP_PIP_RATIO",
     "DIGITS",
     "FINGERS",
     "JOINT_NAMES",
+    "PALM_CAPSULE_NAMES",
     "PRESETS",
     "SEGMENT_NAMES",
     "HandArrays",
     "HandModel",
     "Posture",
     "Side",
+    "capsule_name",
     "forward_kinematics",
     "joint_positions",
     "segment_frames",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 Side = Literal["right", "left"]
 Capsule = tuple[str, FloatArray, FloatArray, float]
 
@@ -186,6 +190,24 @@ SEGMENT_NAMES: Final[tuple[str, ...]] = tuple(
 )
 """The 15 digit capsule names in (5, 3) row-major order (the order of
 :func:`forward_kinematics` after the palm)."""
+PALM_CAPSULE_NAMES: Final[tuple[str, ...]] = tuple(f"palm.{k}" for k in range(5))
+"""The palm's capsules (:meth:`HandModel.palm_capsules`): ``palm.0..3`` the index..little
+metacarpals, ``palm.4`` the MCP-head capsule."""
+CAPSULE_NAMES: Final[tuple[str, ...]] = (*PALM_CAPSULE_NAMES, *SEGMENT_NAMES)
+"""Every capsule of the hand in :func:`forward_kinematics` order (and the order of a grasp
+result's segments): the palm, then ``thumb.metacarpal`` ... ``little.distal``."""
+
+
+def capsule_name(digit: int, k: int) -> str:
+    """The name of capsule ``k`` of ``digit`` (an index into :data:`DIGITS`; -1: the palm).
+
+    Examples
+    --------
+    >>> capsule_name(-1, 4), capsule_name(1, 2)
+    ('palm.4', 'index.distal')
+    """
+    return PALM_CAPSULE_NAMES[k] if digit < 0 else SEGMENT_NAMES[3 * digit + k]
+
 
 # --------------------------------------------------------------------------------------
 # Anthropometric constants (cited from the research notes)
@@ -1071,7 +1093,12 @@ def forward_kinematics(
     joints = joint_positions(hand, posture, t)
     radii = hand.radii
     out: list[Capsule] = [
-        (f"palm.{k}", palm_world[k, 0].copy(), palm_world[k, 1].copy(), float(palm_radii[k]))
+        (
+            capsule_name(-1, k),
+            palm_world[k, 0].copy(),
+            palm_world[k, 1].copy(),
+            float(palm_radii[k]),
+        )
         for k in range(palm_world.shape[0])
     ]
     for d, digit in enumerate(DIGITS):

@@ -60,9 +60,10 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
+from handhold._typing import FloatArray, IndexArray
 from handhold.hand import (
+    CAPSULE_NAMES,
     DIGITS,
-    SEGMENT_NAMES,
     HandModel,
     Posture,
     Side,
@@ -80,8 +81,6 @@ __all__ = [
     "bone_names",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
 
 # --------------------------------------------------------------------------------------
 # Parameters (one place; lengths as fractions of the hand's own size)
@@ -129,12 +128,6 @@ BIND_POSTURE: Final = Posture(
 """The posture the mesh is modelled and rigged in (glTF's bind pose): straight digits,
 thumb at rest, fingers fanned by :data:`BIND_SPREAD_DEG`."""
 
-CAPSULE_NAMES: Final[tuple[str, ...]] = (
-    *(f"palm.{k}" for k in range(5)),
-    *SEGMENT_NAMES,
-)
-"""The hand's capsules in :func:`~handhold.hand.forward_kinematics` order (and the order
-of a grasp result's segments): ``palm.0..4``, then ``thumb.metacarpal`` ... ``little.distal``."""
 
 _VRM_DIGIT: Final = {
     "thumb": "Thumb",
@@ -259,7 +252,7 @@ def _cutoff(caps: _Capsules, pitch: float) -> float:
     return 4.0 * pitch + THUMB_WEB_BLEND_FRACTION * caps.breadth_m
 
 
-def _surface(caps: _Capsules, pitch: float) -> tuple[FloatArray, IntArray]:
+def _surface(caps: _Capsules, pitch: float) -> tuple[FloatArray, IndexArray]:
     """Marching cubes of the smooth union, vertices snapped to the zero level."""
     from skimage.measure import marching_cubes
 
@@ -308,7 +301,7 @@ def _bind_bones(hand: HandModel) -> FloatArray:
     return out
 
 
-def _one_hot_bones(nearest_capsule: IntArray) -> IntArray:
+def _one_hot_bones(nearest_capsule: IndexArray) -> IndexArray:
     """Bone of each vertex: the bone of its nearest capsule (a palm capsule: the hand)."""
     return np.asarray(_CAPSULE_BONE[nearest_capsule], dtype=np.int64)
 
@@ -316,7 +309,7 @@ def _one_hot_bones(nearest_capsule: IntArray) -> IntArray:
 def _blurred_weights(
     verts: FloatArray,
     normals: FloatArray,
-    vertex_capsule: IntArray,
+    vertex_capsule: IndexArray,
     sigma: float,
     pitch: float,
 ) -> FloatArray:
@@ -360,7 +353,7 @@ def _blurred_weights(
     return np.asarray(blurred / blurred.sum(axis=1, keepdims=True), dtype=np.float64)
 
 
-def _top_influences(w: FloatArray) -> tuple[IntArray, FloatArray]:
+def _top_influences(w: FloatArray) -> tuple[IndexArray, FloatArray]:
     """The MAX_INFLUENCES largest weights per vertex (descending), renormalised."""
     order = np.argsort(-w, axis=1, kind="stable")[:, :MAX_INFLUENCES]
     top = np.take_along_axis(w, order, axis=1)
@@ -376,11 +369,11 @@ def _top_influences(w: FloatArray) -> tuple[IntArray, FloatArray]:
 @dataclass(frozen=True)
 class _RightGeometry:
     vertices: FloatArray
-    faces: IntArray
+    faces: IndexArray
     normals: FloatArray
-    joints: IntArray
+    joints: IndexArray
     weights: FloatArray
-    vertex_capsule: IntArray
+    vertex_capsule: IndexArray
     bind_bones: FloatArray
 
 
@@ -441,14 +434,14 @@ class HandMesh:
 
     hand: HandModel
     vertices: FloatArray
-    faces: IntArray
+    faces: IndexArray
     normals: FloatArray
     bones: tuple[str, ...]
     parents: tuple[int, ...]
     bind_matrices: FloatArray
-    joints: IntArray
+    joints: IndexArray
     weights: FloatArray
-    vertex_capsule: IntArray
+    vertex_capsule: IndexArray
 
     @classmethod
     def from_model(cls, hand: HandModel) -> HandMesh:
@@ -550,6 +543,6 @@ class HandMesh:
         np.add.at(w, (np.arange(len(self.vertices))[:, None], self.joints), self.weights)
         return w
 
-    def dominant_bone(self) -> IntArray:
+    def dominant_bone(self) -> IndexArray:
         """(n,) the bone with the largest weight on each vertex."""
         return np.asarray(self.joints[:, 0], dtype=np.int64)

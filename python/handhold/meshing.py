@@ -37,9 +37,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-FloatArray = npt.NDArray[np.float64]
-IndexArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
+from handhold._typing import BoolArray, FloatArray, IndexArray
 
 SPACING_SAFETY: Final = 0.95
 """Target point spacing as a fraction of the requested edge length: 5 % slack for

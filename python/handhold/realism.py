@@ -20,11 +20,11 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.hand import DIGITS, HandModel, Posture, forward_kinematics
 
 __all__ = ["cylinder_wrap_angles", "fingertip_path", "winding_rad", "wrap_model_error_deg"]
 
-FloatArray = npt.NDArray[np.float64]
 
 #: Angle step of the wrap model's sweep before bisection (rad): 0.5 deg.
 _WRAP_STEP_RAD = math.radians(0.5)

@@ -39,6 +39,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from handhold._typing import FloatArray, IndexArray
+
 try:  # normal case: the package is importable
     from handhold._io import atomic_write_bytes
 except ImportError:  # pragma: no cover - handhold not installed/built: load _io.py by path
@@ -69,8 +71,6 @@ __all__ = [
     "shade_faces",
 ]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 Polyline = tuple[Any, ...]  # (points (k, 3), rgb (3,), closed: bool[, width_px: float])
 
 # --------------------------------------------------------------------------- colours
@@ -450,7 +450,7 @@ def _as_point(value: Any, name: str) -> FloatArray:
 
 def _check_mesh(
     vertices: ArrayLike, faces: ArrayLike, face_rgb: ArrayLike
-) -> tuple[FloatArray, IntArray, FloatArray]:
+) -> tuple[FloatArray, IndexArray, FloatArray]:
     verts = np.asarray(vertices)
     if verts.ndim != 2 or verts.shape[1] != 3:
         raise ValueError(f"vertices must have shape (n_vertices, 3), got shape {verts.shape}")

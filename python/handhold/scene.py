@@ -39,6 +39,7 @@ from typing import Final, Literal
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.sim import (
     AnimFinished,
     AnimStarted,
@@ -60,7 +61,6 @@ from handhold.smartobject.model import (
     Translate,
 )
 from handhold.transforms import (
-    FloatArray,
     Quat,
     Vec3,
     quat_from_axis_angle,

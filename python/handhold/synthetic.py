@@ -73,8 +73,9 @@ import numpy.typing as npt
 
 from handhold import meshing as mh
 from handhold._io import atomic_write_bytes
+from handhold._typing import BoolArray, FloatArray, IndexArray
 from handhold.kinds import TUBE_KINDS, TubeKind
-from handhold.meshing import BoolArray, FloatArray, IndexArray, polyline_distance
+from handhold.meshing import polyline_distance
 
 __all__ = [
     "AXIS_SAMPLE_SPACING_M",

@@ -14,6 +14,8 @@ from typing import Final, TypeAlias
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
+
 __all__ = [
     "Quat",
     "Vec3",
@@ -26,7 +28,6 @@ __all__ = [
     "transform_matrix",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 Vec3: TypeAlias = tuple[float, float, float]
 Quat: TypeAlias = tuple[float, float, float, float]
 

@@ -130,33 +130,16 @@ impl Mesh {
     fn build(positions: Vec<V3>, faces: Vec<[u32; 3]>) -> Self {
         let n = positions.len();
         let nh = faces.len() * 3;
-        // Twins: sort half-edges by their undirected key.
-        let mut keyed: Vec<(u64, u32)> = (0..nh as u32)
-            .map(|h| {
-                let (a, b) = endpoints(&faces, h);
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                (((lo as u64) << 32) | hi as u64, h)
-            })
-            .collect();
-        keyed.sort_unstable();
+        // Twins: the two oppositely oriented half-edges of a manifold edge.
         let mut twin = vec![NONE; nh];
-        let mut i = 0;
-        while i < keyed.len() {
-            let mut j = i + 1;
-            while j < keyed.len() && keyed[j].0 == keyed[i].0 {
-                j += 1;
-            }
-            if j - i == 2 {
-                let (h0, h1) = (keyed[i].1, keyed[i + 1].1);
-                let (a0, _) = endpoints(&faces, h0);
-                let (a1, _) = endpoints(&faces, h1);
-                if a0 != a1 {
+        for_each_edge(&faces, |_, run| {
+            if let [(_, h0), (_, h1)] = *run {
+                if endpoints(&faces, h0).0 != endpoints(&faces, h1).0 {
                     twin[h0 as usize] = h1;
                     twin[h1 as usize] = h0;
                 }
             }
-            i = j;
-        }
+        });
         // Vertex stars (outgoing half-edges).
         let mut count = vec![0u32; n + 1];
         for f in &faces {
@@ -253,37 +236,20 @@ impl Mesh {
 
     /// Count every defect Plumber cares about.
     pub fn check(&self) -> MeshReport {
-        let nh = self.faces.len() * 3;
         let mut r = MeshReport {
             n_vertices: self.n_vertices(),
             n_faces: self.n_faces(),
             ..Default::default()
         };
-        let mut keyed: Vec<(u64, u32)> = (0..nh as u32)
-            .map(|h| {
-                let (a, b) = self.he(h);
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                (((lo as u64) << 32) | hi as u64, h)
-            })
-            .collect();
-        keyed.sort_unstable();
-        let mut i = 0;
-        while i < keyed.len() {
-            let mut j = i + 1;
-            while j < keyed.len() && keyed[j].0 == keyed[i].0 {
-                j += 1;
-            }
+        for_each_edge(&self.faces, |edge, run| {
             r.n_edges += 1;
-            let edge = ((keyed[i].0 >> 32) as u32, keyed[i].0 as u32);
-            match j - i {
-                1 => {
+            match *run {
+                [_] => {
                     r.boundary_edges += 1;
                     r.first_boundary_edge.get_or_insert(edge);
                 }
-                2 => {
-                    let (a0, _) = self.he(keyed[i].1);
-                    let (a1, _) = self.he(keyed[i + 1].1);
-                    if a0 == a1 {
+                [(_, h0), (_, h1)] => {
+                    if self.he(h0).0 == self.he(h1).0 {
                         r.inconsistent_edges += 1;
                         r.first_inconsistent_edge.get_or_insert(edge);
                     }
@@ -293,8 +259,7 @@ impl Mesh {
                     r.first_non_manifold_edge.get_or_insert(edge);
                 }
             }
-            i = j;
-        }
+        });
         // Degenerate faces: a repeated index or (numerically) zero area.
         let tiny = (self.diagonal * 1e-12).powi(2);
         for (fi, f) in self.faces.iter().enumerate() {
@@ -371,6 +336,24 @@ impl Mesh {
         let referenced = (n - r.unreferenced_vertices) as i64;
         r.euler = referenced - r.n_edges as i64 + r.n_faces as i64;
         r
+    }
+}
+
+/// Visits every undirected edge once, in (lo, hi) vertex order, with the half-edges along
+/// it (one on a boundary, two on a manifold edge, more on a non-manifold one), each as
+/// `(key, half-edge)`. `build` pairs twins and `check` counts defects from this one
+/// grouping, so they agree on what an edge is.
+fn for_each_edge(faces: &[[u32; 3]], mut visit: impl FnMut((u32, u32), &[(u64, u32)])) {
+    let mut keyed: Vec<(u64, u32)> = (0..(faces.len() * 3) as u32)
+        .map(|h| {
+            let (a, b) = endpoints(faces, h);
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            (((lo as u64) << 32) | hi as u64, h)
+        })
+        .collect();
+    keyed.sort_unstable();
+    for run in keyed.chunk_by(|x, y| x.0 == y.0) {
+        visit(((run[0].0 >> 32) as u32, run[0].0 as u32), run);
     }
 }
 
