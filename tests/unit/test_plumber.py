@@ -13,6 +13,17 @@ from handhold.synthetic import SyntheticShape, TrueTube, polyline_distance
 LEVELS = (0, 1)
 SHAPES = ("protrusions", "mug", "snake", "holed_block", "sphere")
 
+#: How each true tube's sweep stops, sorted per tube, in the shape's tube order: a tube
+#: reaching the body stops at ``body`` (the loop grows by more than ``growth_factor``),
+#: not at ``wide`` (longer than any section), and a free end at ``cap``.
+EXPECTED_STOPS = {
+    "protrusions": [["body", "cap"]] * 3,
+    "mug": [["body", "body"]],
+    "snake": [["cap", "cap"]],
+    "holed_block": [["body", "body"], ["body", "cap"]],
+    "sphere": [],
+}
+
 #: A section "lies on the tube wall" when every loop point is this close (relative to
 #: the true radius) to the true tube surface; junction loops flare onto the body.
 ON_WALL = 0.10
@@ -86,9 +97,10 @@ def test_sections_and_skeleton(case: tuple[SyntheticShape, ShapeAnalysis]) -> No
 def test_graph_and_ends(case: tuple[SyntheticShape, ShapeAnalysis]) -> None:
     shape, a = case
     g = a.graph.to_networkx()
-    for tt in shape.tubes:
+    for i, tt in enumerate(shape.tubes):
         tube = a.tubes[_match(shape, a, tt)]
         stops = sorted(e.stop for e in tube.ends)
+        assert stops == EXPECTED_STOPS[shape.name][i], f"{tt.kind}: stops {stops}"
         if tt.kind in ("protrusion", "well"):
             assert "cap" in stops
             assert len(tube.caps) == stops.count("cap")
@@ -118,15 +130,28 @@ def test_json_round_trip(case: tuple[SyntheticShape, ShapeAnalysis], tmp_path) -
 
 
 def test_growth_factor_decides_where_a_tube_ends() -> None:
-    """With growth_factor 1 every longer loop stops a sweep; the default lets the handle
-    run from wall to wall."""
+    """A tighter growth bound (1.1) still finds the mug's handle, but the first loops that
+    flare towards the wall stop its sweeps there: the handle ends short of the walls the
+    default (1.5) lets it reach, both ends still stopping at the body."""
     shape = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
     mesh = Mesh(shape.vertices, shape.faces)
-    loose = analyze(mesh, params=PlumberParams(growth_factor=1.5))
-    strict = analyze(mesh, params=PlumberParams(growth_factor=1.0, end_refinements=0))
-    loose_len = max(t.length_m for t in loose.tubes)
-    strict_len = max((t.length_m for t in strict.tubes), default=0.0)
-    assert strict_len < 0.8 * loose_len
+    [loose] = analyze(mesh).tubes
+    [strict] = analyze(mesh, params=PlumberParams(growth_factor=1.1)).tubes
+    assert loose.kind == strict.kind == "handle"
+    assert [e.stop for e in strict.ends] == [e.stop for e in loose.ends] == ["body", "body"]
+    assert loose.length_m > 0.98 * shape.tubes[0].length_m
+    assert len(strict.sections) < len(loose.sections)
+    assert strict.length_m < 0.97 * loose.length_m
+
+
+def test_a_doubled_growth_factor_stops_at_wide_not_body() -> None:
+    """The body-stop threshold matters: at twice the default the junction loops pass the
+    growth test and the sweeps stop only where a loop is longer than any section."""
+    shape = synthetic.mug(edge_length=synthetic.edge_length_for_level(0))
+    mesh = Mesh(shape.vertices, shape.faces)
+    doubled = PlumberParams(growth_factor=2 * PlumberParams().growth_factor)
+    [tube] = analyze(mesh, params=doubled).tubes
+    assert [e.stop for e in tube.ends] == ["wide", "wide"]
 
 
 def test_end_refinement_reaches_the_junction() -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import functools
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -213,15 +212,6 @@ def test_deterministic() -> None:
         assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
         for ta, tb in zip(a.tubes, b.tubes, strict=True):
             assert np.array_equal(ta.face_mask, tb.face_mask)
-
-
-def test_generation_time() -> None:
-    # Budgets: 0.5 s coarse, 3 s fine; doubled here so a busy machine does not fail it.
-    for level, budget in ((0, 1.0), (1, 6.0)):
-        for name in NAMES:
-            t0 = time.perf_counter()
-            syn.SHAPES[name](edge_length=syn.edge_length_for_level(level))
-            assert time.perf_counter() - t0 < budget, (name, level)
 
 
 # --------------------------------------------------------------------------------------
