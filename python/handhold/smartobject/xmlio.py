@@ -43,7 +43,7 @@ import math
 import os
 import re
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Final, TypeVar, cast
 
@@ -916,34 +916,14 @@ class _Builder:
         geo = _sub(root, "geometry", ("mesh", g.mesh), ("unit", g.unit), ("up", g.up))
         _Builder.write_nodes(geo, obj.nodes)
         _Builder.write_features(root, obj.features)
-        if obj.grasp_regions:
-            regions = _sub(root, "graspRegions")
-            for r in obj.grasp_regions:
-                _Builder.write_region(regions, r)
-        if obj.positions:
-            positions = _sub(root, "positions")
-            for pos in obj.positions:
-                _Builder.write_position(positions, pos)
-        if obj.hand_targets:
-            targets = _sub(root, "handTargets")
-            for h in obj.hand_targets:
-                _Builder.write_hand_target(targets, h)
-        if obj.animations:
-            animations = _sub(root, "animations")
-            for a in obj.animations:
-                _Builder.write_animation(animations, a)
-        if obj.properties:
-            props = _sub(root, "properties")
-            for prop in sorted(obj.properties, key=lambda p: _property_rank(p.name)):
-                _Builder.write_prop(props, prop)
-        if obj.slots:
-            slots = _sub(root, "slots")
-            for slot in obj.slots:
-                _Builder.write_slot(slots, slot)
-        if obj.behaviours:
-            behaviours = _sub(root, "behaviours")
-            for b in obj.behaviours:
-                _Builder.write_behaviour(behaviours, b)
+        _write_all(root, "graspRegions", obj.grasp_regions, _Builder.write_region)
+        _write_all(root, "positions", obj.positions, _Builder.write_position)
+        _write_all(root, "handTargets", obj.hand_targets, _Builder.write_hand_target)
+        _write_all(root, "animations", obj.animations, _Builder.write_animation)
+        ordered = sorted(obj.properties, key=lambda p: _property_rank(p.name))
+        _write_all(root, "properties", ordered, _Builder.write_prop)
+        _write_all(root, "slots", obj.slots, _Builder.write_slot)
+        _write_all(root, "behaviours", obj.behaviours, _Builder.write_behaviour)
         return root
 
     def nodes(self, parent_el: Any, parent: str | None, out: list[Node | None]) -> None:
@@ -1424,6 +1404,16 @@ def _value_or_range_el(parent: Any, tag: str, v: ValueOrRange, unit: str | None)
         _sub(parent, tag, ("unit", unit), ("min", _num(v[0])), ("max", _num(v[1])))
     else:
         _sub(parent, tag, ("unit", unit), ("value", _num(v)))
+
+
+def _write_all(
+    parent: Any, tag: str, items: Sequence[_T], write: Callable[[Any, _T], None]
+) -> None:
+    """``<tag>`` holding each item as ``write`` writes it; nothing when there are none."""
+    if items:
+        group = _sub(parent, tag)
+        for item in items:
+            write(group, item)
 
 
 def _words(items: tuple[str, ...]) -> str | None:
