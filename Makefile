@@ -10,8 +10,12 @@ DEPS     := $(VENV)/.handhold-deps
 # The Khronos glTF validator (npm), for the GLB tests; skipped with a note without node.
 GLTF_VALIDATOR := $(VENV)/node/node_modules/gltf-validator/package.json
 RUST_SRC := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
+# The design tool's page (web/: TypeScript + three.js, built by vite into the package).
+WEB_DEPS  := web/node_modules/.handhold-npm
+WEB_BUILT := python/handhold/server/static/index.html
+WEB_SRC   := $(shell find web/src -type f) web/index.html web/vite.config.ts web/tsconfig.json web/package.json
 
-.PHONY: help setup build demo test test-rust lint pytest bench fuzz clean
+.PHONY: help setup build web test-web browser demo test test-rust lint pytest bench fuzz clean
 
 help:
 	@echo "make demo   set everything up, analyse the bundled mug, print where the outputs are"
@@ -26,7 +30,8 @@ $(PY):
 $(DEPS): pyproject.toml | $(PY)
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q "maturin>=1.7,<2" numpy "trimesh>=4" scipy networkx manifold3d scikit-image pygltflib \
-	    matplotlib tqdm lxml lxml-stubs rtree charset-normalizer pytest hypothesis ruff mypy
+	    matplotlib tqdm lxml lxml-stubs rtree charset-normalizer pytest hypothesis ruff mypy \
+	    starlette uvicorn httpx2 playwright
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup)"; exit 1; }
 	@cargo clippy --version >/dev/null 2>&1 || rustup component add clippy
 	touch $@
@@ -43,8 +48,31 @@ $(GLTF_VALIDATOR): | $(PY)
 	    npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10; \
 	else echo "node/npm not found: the glTF validator tests will be skipped"; fi
 
-demo: $(BUILT)
+# npm ci installs exactly web/package-lock.json.
+$(WEB_DEPS): web/package-lock.json
+	@command -v npm >/dev/null || { echo "npm not found: install Node.js 20.19+ (vite builds the design tool's page)"; exit 1; }
+	cd web && npm ci --no-audit --no-fund --silent
+	touch $@
+
+$(WEB_BUILT): $(WEB_DEPS) $(WEB_SRC)
+	cd web && npm run -s build
+
+web: $(WEB_BUILT)
+
+# Type check, lint and unit tests of the TypeScript.
+test-web: $(WEB_DEPS)
+	cd web && npx tsc --noEmit && npx eslint . && npx vitest run
+
+# The end-to-end tests drive Debian's chromium with Playwright; installed when missing.
+browser:
+	@command -v chromium >/dev/null || { \
+	    if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	        apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; \
+	    else echo "chromium not found (apt-get install chromium as root): the browser tests will be skipped"; fi; }
+
+demo: $(BUILT) $(WEB_BUILT)
 	$(VENV)/bin/handhold demo --out out/demo
+	@echo "open the demo mug in the design tool:  $(VENV)/bin/handhold design examples/mug/mug.xml"
 
 test-rust: $(DEPS)
 	@cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
@@ -56,10 +84,10 @@ lint: $(BUILT)
 	$(VENV)/bin/ruff check python tests bench examples
 	$(VENV)/bin/mypy
 
-pytest: $(BUILT) $(GLTF_VALIDATOR)
+pytest: $(BUILT) $(GLTF_VALIDATOR) $(WEB_BUILT) browser
 	$(VENV)/bin/pytest -q -m "not slow"
 
-test: test-rust lint pytest
+test: test-rust lint test-web pytest
 
 bench: $(BUILT)
 	$(PY) bench/psb_eval.py
@@ -70,4 +98,4 @@ fuzz: $(BUILT)
 	$(PY) tests/fuzz/campaign.py --budget $(FUZZ_SECONDS)
 
 clean:
-	rm -rf target $(VENV) out python/handhold/_core*.so
+	rm -rf target $(VENV) out python/handhold/_core*.so web/node_modules python/handhold/server/static

@@ -604,6 +604,10 @@ def _parser() -> argparse.ArgumentParser:
 
     add_parsers(sub)  # new, validate, info
 
+    from handhold.server.cli import add_parsers as add_server_parsers
+
+    add_server_parsers(sub)  # design, view
+
     d = _sub(sub, "demo", "analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     d.add_argument("-q", "--quiet", action="store_true")

@@ -1,0 +1,841 @@
+// The design page: the mesh coloured by part with its tubes (skeletons, sections), a
+// legend and hover info; select a tube, drag along it to choose a section range, make
+// named grasp regions with named parameter sets, edit every parameter in degrees and
+// millimetres, preview the grasp live for a hand size, re-run Plumber, save the XML.
+
+import * as THREE from "three";
+import { acceleratedRaycast, computeBoundsTree } from "three-mesh-bvh";
+import { ApiError, getBytes, getJson, postJson, session as fetchSession } from "./api";
+import { el, section, setStatus } from "./dom";
+import { History } from "./history";
+import { freeName, isIdentifier, nearestSection, rangeFromDrag, type Vec3 } from "./sections";
+import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
+import type { ParamSetJson, PreviewJson, Problem, RegionJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
+import { formatNumber, formatValueOrRange, parsePositive, parseValueOrRange, type ScreenUnit } from "./units";
+import { decodeMesh, f32, u32, u8, type MeshData } from "./wire";
+
+THREE.Mesh.prototype.raycast = acceleratedRaycast;
+(THREE.BufferGeometry.prototype as unknown as { computeBoundsTree: typeof computeBoundsTree }).computeBoundsTree =
+  computeBoundsTree;
+
+const DIGITS = ["thumb", "index", "middle", "ring", "little"];
+const SELECT_RGB = new THREE.Color(0xffc400);
+/** Milliseconds between two preview requests while the designer types or drags. */
+const PREVIEW_GAP_MS = 30;
+
+export const DEFAULT_SET: ParamSetJson = {
+  name: "default",
+  hands: ["right"],
+  wrist_position: [0, 1],
+  wrist_roll_rad: [-Math.PI / 2, Math.PI / 2],
+  wrist_tilt_rad: 0,
+  spread_rad: 0,
+  touch_tolerance_m: 0.002,
+  thumb: "closed",
+  fingers: "auto",
+  max_postures: 64,
+  seed: 0,
+  depth: null,
+  grasp_type: "auto",
+};
+
+interface HandChoice {
+  preset: string | null;
+  length_m: number;
+  breadth_m: number;
+}
+
+export class DesignPage {
+  private obj: SmartObjectJson;
+  private history: History<SmartObjectJson>;
+  private mesh!: THREE.Mesh;
+  private meshData!: MeshData;
+  private overlay = new THREE.Group();
+  private rangeMarks = new THREE.Group();
+  private handMesh: THREE.Mesh | null = null;
+  private handFaces = new Map<string, Uint32Array>();
+  private selectedTube: number | null = null;
+  private pendingRange: [number, number] | null = null;
+  private region: string | null = null;
+  private setIndex = 0;
+  private hand: HandChoice;
+  private seedOffset = 0;
+  private previewBusy = false;
+  private previewAgain = false;
+  private lastPreview: PreviewJson | null = null;
+  private drag: { tube: number; from: number; to: number } | null = null;
+  readonly previewTimes: number[] = [];
+
+  constructor(
+    private readonly stage: Stage,
+    private s: SessionJson,
+    private readonly panel: HTMLElement,
+  ) {
+    this.obj = s.object!;
+    this.history = new History(this.obj);
+    const presets = Object.keys(s.hand_presets);
+    const first = presets.includes("p50-male") ? "p50-male" : presets[0];
+    const [l, b] = s.hand_presets[first];
+    this.hand = { preset: first, length_m: l, breadth_m: b };
+    this.region = this.obj.grasp_regions[0]?.name ?? null;
+    stage.scene.add(this.overlay, this.rangeMarks);
+  }
+
+  async start(): Promise<void> {
+    await this.loadMesh();
+    this.drawTubes();
+    this.bindPointer();
+    this.bindKeys();
+    window.addEventListener("beforeunload", (ev) => {
+      if (this.history.dirty) {
+        ev.preventDefault();
+        ev.returnValue = "";
+      }
+    });
+    this.render();
+    const tube = this.currentRegion()?.tube;
+    if (tube !== undefined) this.selectTube(tube);
+    document.body.dataset.ready = "1";
+    if (this.currentRegion()) this.requestPreview();
+  }
+
+  // ---- mesh and tubes -------------------------------------------------------------
+
+  private async loadMesh(): Promise<void> {
+    this.meshData = decodeMesh(await getBytes("api/mesh"));
+    const d = this.meshData;
+    const geo = faceColouredGeometry(d.positions, d.indices, d.rgb);
+    srgbToLinear(geo);
+    (geo as unknown as { computeBoundsTree: () => void }).computeBoundsTree();
+    const mat = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.75, metalness: 0.0, side: THREE.DoubleSide });
+    if (this.mesh) {
+      this.mesh.geometry.dispose();
+      this.mesh.geometry = geo;
+    } else {
+      this.mesh = new THREE.Mesh(geo, mat);
+      this.mesh.name = "object";
+      this.stage.scene.add(this.mesh);
+      this.stage.frame(geo.boundingBox!);
+    }
+    this.stage.requestRender();
+  }
+
+  private drawTubes(): void {
+    this.overlay.clear();
+    for (const t of this.s.tubes) {
+      const skeleton = t.sections.map((x) => new THREE.Vector3(...x.centre));
+      if (skeleton.length > 1) {
+        const line = new THREE.Line(
+          new THREE.BufferGeometry().setFromPoints(skeleton),
+          new THREE.LineBasicMaterial({ color: 0x141414, depthTest: false, transparent: true, opacity: 0.85 }),
+        );
+        line.renderOrder = 2;
+        this.overlay.add(line);
+      }
+      const ring = new THREE.Color(t.colour).multiplyScalar(0.6);
+      for (const sec of t.sections) {
+        if (sec.points.length < 6) continue;
+        const g = new THREE.BufferGeometry();
+        g.setAttribute("position", new THREE.Float32BufferAttribute(sec.points, 3));
+        const loop = new THREE.LineLoop(g, new THREE.LineBasicMaterial({ color: ring }));
+        loop.userData = { tube: t.id, section: sec.index };
+        this.overlay.add(loop);
+      }
+    }
+    this.stage.requestRender();
+  }
+
+  private drawRange(): void {
+    this.rangeMarks.clear();
+    const t = this.tube(this.selectedTube);
+    if (!t) return;
+    const range = this.drag ? rangeFromDrag(this.drag.from, this.drag.to, t.sections.length) : this.shownRange();
+    const r = t.average_radius_m;
+    t.sections.forEach((sec, i) => {
+      const inside = range !== null && i >= range[0] && i < range[1];
+      const ball = new THREE.Mesh(
+        new THREE.SphereGeometry(r * (inside ? 0.28 : 0.16), 12, 8),
+        new THREE.MeshBasicMaterial({ color: inside ? SELECT_RGB : 0x333333, depthTest: false }),
+      );
+      ball.position.set(...sec.centre);
+      ball.renderOrder = 3;
+      this.rangeMarks.add(ball);
+      if (inside && sec.points.length >= 6) {
+        const g = new THREE.BufferGeometry();
+        g.setAttribute("position", new THREE.Float32BufferAttribute(sec.points, 3));
+        const loop = new THREE.LineLoop(g, new THREE.LineBasicMaterial({ color: SELECT_RGB, depthTest: false }));
+        loop.renderOrder = 3;
+        this.rangeMarks.add(loop);
+      }
+    });
+    this.stage.requestRender();
+  }
+
+  private shownRange(): [number, number] | null {
+    const reg = this.currentRegion();
+    if (reg && reg.tube === this.selectedTube) return reg.sections;
+    return this.pendingRange;
+  }
+
+  private tube(id: number | null): TubeJson | undefined {
+    return id === null ? undefined : this.s.tubes.find((t) => t.id === id);
+  }
+
+  private selectTube(id: number | null): void {
+    this.selectedTube = id;
+    const t = this.tube(id);
+    this.pendingRange = t && t.sections.length >= 2 ? [0, t.sections.length] : null;
+    this.drawRange();
+    this.render();
+  }
+
+  // ---- pointer: hover, select, drag a range ---------------------------------------
+
+  private pick(ev: PointerEvent): { face: number; point: THREE.Vector3 } | null {
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(this.stage.ndc(ev), this.stage.camera);
+    (ray as unknown as { firstHitOnly: boolean }).firstHitOnly = true;
+    const hit = ray.intersectObject(this.mesh, false)[0];
+    if (!hit || hit.faceIndex === undefined || hit.faceIndex === null) return null;
+    return { face: hit.faceIndex, point: hit.point };
+  }
+
+  private sectionAt(tube: TubeJson, p: THREE.Vector3): number {
+    return nearestSection([p.x, p.y, p.z], tube.sections.map((s) => s.centre as Vec3));
+  }
+
+  private bindPointer(): void {
+    const canvas = this.stage.canvas;
+    const tip = document.getElementById("tip")!;
+    let down: { x: number; y: number } | null = null;
+    canvas.parentElement!.addEventListener(
+      "pointerdown",
+      (ev) => {
+        down = { x: ev.clientX, y: ev.clientY };
+        const hit = this.pick(ev);
+        const t = this.tube(this.selectedTube);
+        if (hit && t && this.meshData.part[hit.face] === t.id && t.sections.length >= 2) {
+          const i = this.sectionAt(t, hit.point);
+          this.drag = { tube: t.id, from: i, to: i };
+          this.stage.controls.enabled = false;
+          canvas.setPointerCapture(ev.pointerId);
+          this.drawRange();
+        }
+      },
+      { capture: true },
+    );
+    canvas.addEventListener("pointermove", (ev) => {
+      const hit = this.pick(ev);
+      if (this.drag) {
+        const t = this.tube(this.drag.tube)!;
+        if (hit) {
+          this.drag.to = this.sectionAt(t, hit.point);
+          this.drawRange();
+        }
+        return;
+      }
+      if (!hit) {
+        tip.hidden = true;
+        return;
+      }
+      tip.hidden = false;
+      tip.style.left = `${ev.offsetX + 14}px`;
+      tip.style.top = `${ev.offsetY + 14}px`;
+      tip.textContent = this.describe(this.meshData.part[hit.face]);
+    });
+    canvas.addEventListener("pointerleave", () => (tip.hidden = true));
+    canvas.addEventListener("pointerup", (ev) => {
+      const moved = down ? Math.hypot(ev.clientX - down.x, ev.clientY - down.y) : 0;
+      if (this.drag) {
+        const d = this.drag;
+        this.drag = null;
+        this.stage.controls.enabled = true;
+        const t = this.tube(d.tube)!;
+        if (d.from !== d.to || moved < 4) {
+          const range = d.from === d.to ? this.pendingRange ?? rangeFromDrag(d.from, d.to, t.sections.length) : rangeFromDrag(d.from, d.to, t.sections.length);
+          this.setRange(range);
+        }
+        this.drawRange();
+        return;
+      }
+      if (moved < 4) {
+        const hit = this.pick(ev);
+        const part = hit ? this.meshData.part[hit.face] : -1;
+        this.selectTube(part >= 0 ? part : null);
+      }
+    });
+  }
+
+  /** Hover text of a part: kind, radius, length, sections, ends. */
+  describe(part: number): string {
+    const t = this.tube(part);
+    if (!t) return "body";
+    const ends = t.ends.map((e) => (e.touches === "body" ? `body ${e.touches_id}` : e.touches)).join(" / ");
+    return (
+      `tube ${t.id}: ${t.kind} · r ${formatNumber(t.average_radius_m * 1000)} mm · ` +
+      `length ${formatNumber(t.length_m * 1000)} mm · ${t.sections.length} sections · ends ${ends}`
+    );
+  }
+
+  private setRange(range: [number, number]): void {
+    const reg = this.currentRegion();
+    if (reg && reg.tube === this.selectedTube) {
+      this.edit((o) => {
+        this.regionIn(o)!.sections = range;
+      });
+    } else {
+      this.pendingRange = range;
+      this.render();
+    }
+  }
+
+  // ---- keys, undo, save -------------------------------------------------------------
+
+  private bindKeys(): void {
+    window.addEventListener("keydown", (ev) => {
+      const mod = ev.ctrlKey || ev.metaKey;
+      if (mod && ev.key.toLowerCase() === "s") {
+        ev.preventDefault();
+        void this.save();
+      } else if (mod && ev.key.toLowerCase() === "z" && !(ev.target instanceof HTMLInputElement)) {
+        ev.preventDefault();
+        if (ev.shiftKey) this.redo();
+        else this.undo();
+      }
+    });
+  }
+
+  private edit(change: (o: SmartObjectJson) => void): void {
+    const next = structuredClone(this.obj);
+    change(next);
+    this.obj = next;
+    this.history.push(next);
+    this.render();
+    this.drawRange();
+    this.requestPreview();
+  }
+
+  undo(): void {
+    this.obj = this.history.undo();
+    this.afterHistory();
+  }
+
+  redo(): void {
+    this.obj = this.history.redo();
+    this.afterHistory();
+  }
+
+  private afterHistory(): void {
+    if (this.region && !this.obj.grasp_regions.some((r) => r.name === this.region)) {
+      this.region = this.obj.grasp_regions[0]?.name ?? null;
+    }
+    this.setIndex = 0;
+    this.render();
+    this.drawRange();
+    this.requestPreview();
+  }
+
+  async save(): Promise<boolean> {
+    setStatus("saving…");
+    const r = await postJson<{ ok: boolean; path: string; problems: Problem[]; xml: string | null }>(
+      "api/save",
+      { object: this.obj },
+      [422],
+    );
+    const box = document.getElementById("problems");
+    if (box) box.replaceChildren();
+    if (r.ok) {
+      this.history.markSaved();
+      setStatus(`saved ${r.path}`, "ok");
+      this.render();
+      return true;
+    }
+    setStatus(`not saved: ${r.problems.length} problem(s)`, "error");
+    this.showProblems(r.problems, r.xml);
+    return false;
+  }
+
+  private showProblems(problems: Problem[], xml: string | null): void {
+    const box = document.getElementById("problems")!;
+    const lines = xml ? xml.split("\n") : [];
+    box.replaceChildren(
+      ...problems.map((p) =>
+        el(
+          "div",
+          { class: "problem" },
+          el("b", { text: p.line > 0 ? `line ${p.line}, column ${p.column}: ` : "" }),
+          p.message,
+          p.line > 0 && lines[p.line - 1] ? el("pre", { text: lines[p.line - 1].trim() }) : null,
+        ),
+      ),
+    );
+  }
+
+  // ---- regions and parameter sets -----------------------------------------------------
+
+  private currentRegion(): RegionJson | undefined {
+    return this.regionIn(this.obj);
+  }
+
+  private regionIn(o: SmartObjectJson): RegionJson | undefined {
+    return o.grasp_regions.find((r) => r.name === this.region);
+  }
+
+  private currentSet(): ParamSetJson | undefined {
+    const reg = this.currentRegion();
+    return reg?.params[Math.min(this.setIndex, reg.params.length - 1)];
+  }
+
+  addRegion(name: string): void {
+    const t = this.tube(this.selectedTube);
+    if (!t) throw new Error("select a tube first (click it)");
+    if (!isIdentifier(name)) throw new Error(`${JSON.stringify(name)} is not a name (a letter or _, then letters, digits, _)`);
+    if (this.obj.grasp_regions.some((r) => r.name === name)) throw new Error(`a region ${name} exists already`);
+    const range = this.pendingRange ?? [0, t.sections.length];
+    this.region = name;
+    this.setIndex = 0;
+    this.edit((o) => {
+      o.grasp_regions.push({ name, tube: t.id, sections: range, params: [structuredClone(DEFAULT_SET)], node: null, activities: [] });
+    });
+  }
+
+  // ---- the live preview ----------------------------------------------------------------
+
+  requestPreview(): void {
+    if (this.previewBusy) {
+      this.previewAgain = true;
+      return;
+    }
+    void this.preview();
+  }
+
+  private async preview(): Promise<void> {
+    const reg = this.currentRegion();
+    const set = this.currentSet();
+    if (!reg || !set) {
+      this.showHand();
+      return;
+    }
+    this.previewBusy = true;
+    const side = set.hands[0] ?? "right";
+    const hand = this.hand.preset ? { preset: this.hand.preset } : { length_m: this.hand.length_m, breadth_m: this.hand.breadth_m };
+    const t0 = performance.now();
+    const out = document.getElementById("preview-result");
+    try {
+      const r = await postJson<PreviewJson>("api/grasp", {
+        tube: reg.tube,
+        sections: reg.sections,
+        params: set,
+        hand,
+        side,
+        seed: set.seed + this.seedOffset,
+      });
+      if (r.success) await this.placeHand(r);
+      else this.showHand();
+      const ms = performance.now() - t0;
+      this.previewTimes.push(ms);
+      this.lastPreview = r;
+      document.body.dataset.previews = String(this.previewTimes.length);
+      if (out) out.replaceChildren(...this.previewLines(r, ms));
+    } catch (e) {
+      this.showHand();
+      if (out) out.replaceChildren(el("div", { class: "error", text: (e as Error).message }));
+    } finally {
+      this.previewBusy = false;
+      if (this.previewAgain) {
+        this.previewAgain = false;
+        setTimeout(() => this.requestPreview(), PREVIEW_GAP_MS);
+      }
+    }
+  }
+
+  private previewLines(r: PreviewJson, ms: number): HTMLElement[] {
+    const lines: HTMLElement[] = [];
+    if (r.success) {
+      lines.push(el("div", { class: "ok", id: "preview-verdict", text: `${r.grasp_type} grasp · score ${r.score?.toFixed(2) ?? "–"}` }));
+      lines.push(el("div", { text: `touching: ${r.touching.join(", ") || "none"}` }));
+    } else {
+      lines.push(el("div", { class: "error", id: "preview-verdict", text: `no grasp: ${r.reason ?? "unknown"}` }));
+    }
+    lines.push(el("div", { class: "dim", text: `${r.postures_tried} postures · search ${r.search_ms.toFixed(0)} ms · round trip ${ms.toFixed(0)} ms` }));
+    return lines;
+  }
+
+  private async placeHand(r: PreviewJson): Promise<void> {
+    const key = `${r.hand.length_m}|${r.hand.breadth_m}|${r.hand.side}`;
+    let faces = this.handFaces.get(key);
+    if (!faces) {
+      const q = `length_m=${r.hand.length_m}&breadth_m=${r.hand.breadth_m}&side=${r.hand.side}`;
+      const h = await getJson<{ faces: string }>(`api/hand?${q}`);
+      faces = u32(h.faces);
+      this.handFaces.set(key, faces);
+    }
+    const pos = f32(r.vertices!);
+    const rgb = u8(r.vertex_rgb!);
+    const col = new Float32Array(rgb.length);
+    const c = new THREE.Color();
+    for (let i = 0; i < rgb.length; i += 3) {
+      c.setRGB(rgb[i] / 255, rgb[i + 1] / 255, rgb[i + 2] / 255, THREE.SRGBColorSpace);
+      col[i] = c.r;
+      col[i + 1] = c.g;
+      col[i + 2] = c.b;
+    }
+    const geo = new THREE.BufferGeometry();
+    geo.setAttribute("position", new THREE.BufferAttribute(pos, 3));
+    geo.setAttribute("color", new THREE.BufferAttribute(col, 3));
+    geo.setIndex(new THREE.BufferAttribute(faces, 1));
+    geo.computeVertexNormals();
+    if (!this.handMesh) {
+      this.handMesh = new THREE.Mesh(geo, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.6 }));
+      this.handMesh.name = "hand";
+      this.stage.scene.add(this.handMesh);
+    } else {
+      this.handMesh.geometry.dispose();
+      this.handMesh.geometry = geo;
+      this.handMesh.visible = true;
+    }
+    this.stage.requestRender();
+  }
+
+  private showHand(): void {
+    if (this.handMesh) this.handMesh.visible = false;
+    this.stage.requestRender();
+  }
+
+  // ---- re-running Plumber ----------------------------------------------------------------
+
+  private async rerun(text: string): Promise<void> {
+    const radii = text.split(/[ ,;]+/).filter((x) => x !== "").map((x) => parsePositive(x, "mm", "radius"));
+    await postJson("api/analyze", { radii_m: radii });
+    const bar = document.getElementById("analysis-progress") as HTMLProgressElement;
+    for (;;) {
+      await new Promise((r) => setTimeout(r, 200));
+      const j = await getJson<{ state: string; done: number; total: number; message: string; error: string | null; session?: SessionJson }>(
+        "api/analyze",
+      );
+      bar.max = Math.max(1, j.total);
+      bar.value = j.done;
+      setStatus(`Plumber: ${j.message} (${j.done}/${j.total})`);
+      if (j.state === "failed") throw new Error(j.error ?? "the analysis failed");
+      if (j.state === "done" && j.session) {
+        this.s = j.session;
+        const features = j.session.object!.features;
+        this.edit((o) => {
+          o.features = features;
+        });
+        await this.loadMesh();
+        this.drawTubes();
+        this.selectTube(null);
+        setStatus(`Plumber found ${this.s.tubes.length} tube(s)`, "ok");
+        return;
+      }
+    }
+  }
+
+  // ---- the panel ---------------------------------------------------------------------------
+
+  render(): void {
+    const p = this.panel;
+    const keepScroll = p.scrollTop;
+    p.replaceChildren(
+      this.fileBox(),
+      this.legendBox(),
+      this.regionBox(),
+      this.paramsBox(),
+      this.previewBox(),
+      this.radiiBox(),
+    );
+    p.scrollTop = keepScroll;
+    document.getElementById("title")!.textContent = `Handhold design · ${this.s.target}${this.history.dirty ? " •" : ""}`;
+  }
+
+  private fileBox(): HTMLElement {
+    const save = el("button", { id: "save", text: "Save", title: "Ctrl+S" });
+    save.onclick = () => void this.save();
+    const undo = el("button", { id: "undo", text: "Undo", disabled: !this.history.canUndo });
+    undo.onclick = () => this.undo();
+    const redo = el("button", { id: "redo", text: "Redo", disabled: !this.history.canRedo });
+    redo.onclick = () => this.redo();
+    return section(
+      `${this.obj.name} → ${this.s.target}`,
+      el("div", { class: "row" }, save, undo, redo, el("span", { class: "dim", text: this.history.dirty ? "unsaved changes" : "saved" })),
+      el("div", { id: "problems" }),
+    );
+  }
+
+  private legendBox(): HTMLElement {
+    const rows: HTMLElement[] = this.s.tubes.map((t) => {
+      const b = el(
+        "button",
+        { class: `legend${t.id === this.selectedTube ? " on" : ""}`, "data-tube": t.id, title: this.describe(t.id) },
+        el("span", { class: "swatch", style: `background:${t.colour}` }),
+        `tube ${t.id}: ${t.kind}, r ${formatNumber(t.average_radius_m * 1000)} mm`,
+      );
+      b.onclick = () => this.selectTube(t.id);
+      return b;
+    });
+    rows.push(el("div", { class: "legend" }, el("span", { class: "swatch", style: `background:${this.s.body_colour}` }), "body"));
+    const t = this.tube(this.selectedTube);
+    const hint = t
+      ? `Selected: ${this.describe(t.id)}. Drag along it to choose sections.`
+      : "Click a tube (on the mesh or here) to select it.";
+    return section("Parts", ...rows, el("p", { class: "dim", id: "selection", text: hint }));
+  }
+
+  private regionBox(): HTMLElement {
+    const items = this.obj.grasp_regions.map((r) => {
+      const b = el("button", { class: `chip${r.name === this.region ? " on" : ""}`, "data-region": r.name, text: `${r.name} (tube ${r.tube}, ${r.sections[0]}:${r.sections[1]})` });
+      b.onclick = () => {
+        this.region = r.name;
+        this.setIndex = 0;
+        this.selectTube(r.tube);
+        this.requestPreview();
+      };
+      return b;
+    });
+    const name = el("input", { id: "region-name", placeholder: "name", value: freeName("Region", this.obj.grasp_regions.map((r) => r.name)), size: 10 });
+    const add = el("button", { id: "add-region", text: "New region from selection" });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        this.addRegion(name.value.trim());
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    const reg = this.currentRegion();
+    const sel = this.pendingRange && this.selectedTube !== null && (!reg || reg.tube !== this.selectedTube) ? ` · selection ${this.pendingRange[0]}:${this.pendingRange[1]}` : "";
+    const body: (HTMLElement | null)[] = [el("div", { class: "chips" }, ...items), el("div", { class: "row" }, name, add), msg, el("div", { class: "dim", text: `Regions: ${this.obj.grasp_regions.length}${sel}` })];
+    if (reg) {
+      const t = this.tube(reg.tube);
+      const secs = el("input", { id: "region-sections", value: `${reg.sections[0]}:${reg.sections[1]}`, size: 6 });
+      const err = el("span", { class: "error" });
+      secs.onchange = () => {
+        const m = /^\s*(\d+)\s*:\s*(\d+)\s*$/.exec(secs.value);
+        const n = t?.sections.length ?? 0;
+        if (!m || +m[1] >= +m[2] || +m[2] > n || +m[2] - +m[1] < 2) {
+          err.textContent = `sections: expected START:STOP within 0:${n}, at least two`;
+          return;
+        }
+        this.edit((o) => {
+          this.regionIn(o)!.sections = [+m[1], +m[2]];
+        });
+      };
+      const del = el("button", { text: "Delete region" });
+      del.onclick = () => {
+        const gone = reg.name;
+        this.region = this.obj.grasp_regions.find((r) => r.name !== gone)?.name ?? null;
+        this.edit((o) => {
+          o.grasp_regions = o.grasp_regions.filter((r) => r.name !== gone);
+        });
+      };
+      body.push(el("div", { class: "row" }, el("label", { text: "sections " }), secs, err, del));
+    }
+    return section("Grasp regions", ...body);
+  }
+
+  private field(
+    label: string,
+    id: string,
+    text: string,
+    apply: (value: string, set: ParamSetJson) => void,
+    hint = "",
+  ): HTMLElement {
+    const input = el("input", { id, value: text, size: 12 });
+    const err = el("span", { class: "error" });
+    input.onchange = () => {
+      try {
+        const probe = structuredClone(this.currentSet()!);
+        apply(input.value, probe);
+        err.textContent = "";
+        this.edit((o) => {
+          const reg = this.regionIn(o)!;
+          apply(input.value, reg.params[Math.min(this.setIndex, reg.params.length - 1)]);
+        });
+      } catch (e) {
+        err.textContent = (e as Error).message;
+        input.classList.add("bad");
+      }
+    };
+    return el("label", { class: "field" }, el("span", { text: label }), input, el("span", { class: "dim", text: hint }), err);
+  }
+
+  private rangeField(label: string, id: string, key: "wrist_roll_rad" | "wrist_tilt_rad" | "spread_rad" | "wrist_position", unit: ScreenUnit, lo?: number, hi?: number): HTMLElement {
+    const set = this.currentSet()!;
+    return this.field(
+      label,
+      id,
+      formatValueOrRange(set[key], unit),
+      (v, s) => {
+        s[key] = parseValueOrRange(v, unit, label, lo, hi);
+      },
+      unit === "1" ? "0..1" : unit === "deg" ? "°, or min..max" : unit,
+    );
+  }
+
+  private choice<T extends string>(label: string, id: string, options: T[], value: T, apply: (v: T, s: ParamSetJson) => void): HTMLElement {
+    const sel = el("select", { id }, ...options.map((o) => el("option", { value: o, text: o, selected: o === value })));
+    sel.onchange = () =>
+      this.edit((o) => {
+        const reg = this.regionIn(o)!;
+        apply(sel.value as T, reg.params[Math.min(this.setIndex, reg.params.length - 1)]);
+      });
+    return el("label", { class: "field" }, el("span", { text: label }), sel);
+  }
+
+  private paramsBox(): HTMLElement {
+    const reg = this.currentRegion();
+    const set = this.currentSet();
+    if (!reg || !set) return section("Grasp parameters", el("p", { class: "dim", text: "Make or pick a region first." }));
+    const tabs = reg.params.map((p, i) => {
+      const b = el("button", { class: `chip${i === this.setIndex ? " on" : ""}`, text: p.name });
+      b.onclick = () => {
+        this.setIndex = i;
+        this.render();
+        this.requestPreview();
+      };
+      return b;
+    });
+    const addSet = el("button", { id: "add-set", text: "+ set" });
+    addSet.onclick = () => {
+      const name = freeName("set", reg.params.map((p) => p.name));
+      this.edit((o) => {
+        const r = this.regionIn(o)!;
+        r.params.push({ ...structuredClone(set), name });
+      });
+      this.setIndex = reg.params.length;
+      this.render();
+    };
+    const depth = this.field(
+      "depth",
+      "p-depth",
+      set.depth === null ? "" : formatValueOrRange(set.depth, "1"),
+      (v, s) => {
+        s.depth = v.trim() === "" ? null : parseValueOrRange(v, "1", "depth", 0, 1);
+      },
+      "0 palm … 1 hook; empty: by grasp type",
+    );
+    const digits = DIGITS.map((d) => {
+      const on = set.fingers !== "auto" && set.fingers.includes(d);
+      const box = el("input", { type: "checkbox", "data-digit": d, checked: on, disabled: set.fingers === "auto" });
+      box.onchange = () =>
+        this.edit((o) => {
+          const s = this.regionIn(o)!.params[this.setIndex];
+          const now = s.fingers === "auto" ? [] : s.fingers.filter((x) => x !== d);
+          if (box.checked) now.push(d);
+          s.fingers = DIGITS.filter((x) => now.includes(x));
+          if (s.fingers.length === 0) s.fingers = "auto";
+        });
+      return el("label", { class: "check" }, box, d);
+    });
+    const auto = el("input", { type: "checkbox", id: "p-fingers-auto", checked: set.fingers === "auto" });
+    auto.onchange = () =>
+      this.edit((o) => {
+        this.regionIn(o)!.params[this.setIndex].fingers = auto.checked ? "auto" : ["thumb", "index", "middle", "ring", "little"];
+      });
+    const hands = (["left", "right"] as const).map((h) => {
+      const box = el("input", { type: "checkbox", "data-hand": h, checked: set.hands.includes(h) });
+      box.onchange = () =>
+        this.edit((o) => {
+          const s = this.regionIn(o)!.params[this.setIndex];
+          const now = s.hands.filter((x) => x !== h);
+          if (box.checked) now.push(h);
+          s.hands = now.length ? (["left", "right"] as const).filter((x) => now.includes(x)) : [h === "left" ? "right" : "left"];
+        });
+      return el("label", { class: "check" }, box, h);
+    });
+    return section(
+      `Grasp parameters · ${reg.name}`,
+      el("div", { class: "chips" }, ...tabs, addSet),
+      this.field("name", "p-name", set.name, (v, s) => {
+        if (!isIdentifier(v)) throw new Error(`name: ${JSON.stringify(v)} is not a name`);
+        if (reg.params.some((p, i) => p.name === v && i !== this.setIndex)) throw new Error(`name: ${v} is taken`);
+        s.name = v;
+      }),
+      el("div", { class: "field" }, el("span", { text: "hands" }), ...hands),
+      this.rangeField("wrist position", "p-wrist-position", "wrist_position", "1", 0, 1),
+      this.rangeField("roll", "p-roll", "wrist_roll_rad", "deg"),
+      this.rangeField("tilt", "p-tilt", "wrist_tilt_rad", "deg"),
+      this.rangeField("spread", "p-spread", "spread_rad", "deg"),
+      depth,
+      this.field("touch tolerance", "p-tolerance", formatNumber(set.touch_tolerance_m * 1000), (v, s) => {
+        s.touch_tolerance_m = parsePositive(v, "mm", "touch tolerance");
+      }, "mm"),
+      this.choice("thumb", "p-thumb", ["closed", "side"], set.thumb, (v, s) => (s.thumb = v)),
+      this.choice("grasp type", "p-grasp-type", ["auto", "power", "hook", "pinch"], set.grasp_type, (v, s) => (s.grasp_type = v)),
+      el("div", { class: "field" }, el("span", { text: "fingers" }), el("label", { class: "check" }, auto, "auto"), ...digits),
+      this.field("max postures", "p-max-postures", String(set.max_postures), (v, s) => {
+        const n = Number(v);
+        if (!Number.isInteger(n) || n < 1) throw new Error("max postures: a whole number >= 1");
+        s.max_postures = n;
+      }),
+      this.field("seed", "p-seed", String(set.seed), (v, s) => {
+        const n = Number(v);
+        if (!Number.isInteger(n) || n < 0 || n >= 2 ** 32) throw new Error("seed: a whole number 0 … 2^32-1");
+        s.seed = n;
+      }),
+    );
+  }
+
+  private previewBox(): HTMLElement {
+    const presets = Object.keys(this.s.hand_presets);
+    const sel = el("select", { id: "hand-preset" }, ...presets.map((p) => el("option", { value: p, text: p, selected: p === this.hand.preset })), el("option", { value: "", text: "custom size", selected: this.hand.preset === null }));
+    const len = el("input", { id: "hand-length", value: formatNumber(this.hand.length_m * 1000), size: 5 });
+    const br = el("input", { id: "hand-breadth", value: formatNumber(this.hand.breadth_m * 1000), size: 5 });
+    const err = el("span", { class: "error" });
+    sel.onchange = () => {
+      if (sel.value) {
+        const [l, b] = this.s.hand_presets[sel.value];
+        this.hand = { preset: sel.value, length_m: l, breadth_m: b };
+      } else this.hand = { ...this.hand, preset: null };
+      this.render();
+      this.requestPreview();
+    };
+    const size = () => {
+      try {
+        this.hand = { preset: null, length_m: parsePositive(len.value, "mm", "hand length"), breadth_m: parsePositive(br.value, "mm", "hand breadth") };
+        this.render();
+        this.requestPreview();
+      } catch (e) {
+        err.textContent = (e as Error).message;
+      }
+    };
+    len.onchange = size;
+    br.onchange = size;
+    const another = el("button", { id: "another", text: "Another one" });
+    another.onclick = () => {
+      this.seedOffset += 1;
+      this.requestPreview();
+    };
+    const result = el("div", { id: "preview-result" });
+    if (this.lastPreview) result.append(...this.previewLines(this.lastPreview, this.previewTimes.at(-1) ?? 0));
+    return section(
+      "Live grasp preview",
+      el("div", { class: "row" }, sel, len, el("span", { text: "×" }), br, el("span", { class: "dim", text: "mm" }), err),
+      el("div", { class: "row" }, another, el("span", { class: "dim", text: `seed +${this.seedOffset}` })),
+      result,
+    );
+  }
+
+  private radiiBox(): HTMLElement {
+    const text = el("input", { id: "radii", value: this.s.radii_m.map((r) => formatNumber(r * 1000)).join(", "), size: 28 });
+    const run = el("button", { id: "rerun", text: "Re-run Plumber" });
+    const err = el("div", { class: "error" });
+    run.onclick = () => {
+      err.textContent = "";
+      this.rerun(text.value).catch((e: unknown) => {
+        err.textContent = e instanceof ApiError || e instanceof Error ? e.message : String(e);
+        setStatus("Plumber failed", "error");
+      });
+    };
+    return section("Plumber radii (mm)", el("div", { class: "row" }, text, run), el("progress", { id: "analysis-progress", value: 0, max: 1 }), err);
+  }
+}
+
+export async function startDesign(stage: Stage, panel: HTMLElement): Promise<DesignPage> {
+  const s = await fetchSession();
+  const page = new DesignPage(stage, s, panel);
+  (window as unknown as { handhold: DesignPage }).handhold = page;
+  await page.start();
+  return page;
+}
