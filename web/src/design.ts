@@ -172,8 +172,6 @@ export class DesignPage {
   }
 
   private shownRange(): [number, number] | null {
-    const reg = this.currentRegion();
-    if (reg && reg.tube === this.selectedTube) return reg.sections;
     return this.pendingRange;
   }
 
@@ -182,9 +180,15 @@ export class DesignPage {
   }
 
   private selectTube(id: number | null): void {
+    if (id === this.selectedTube && this.pendingRange !== null) {
+      this.render();
+      return;
+    }
     this.selectedTube = id;
     const t = this.tube(id);
-    this.pendingRange = t && t.sections.length >= 2 ? [0, t.sections.length] : null;
+    const reg = this.currentRegion();
+    if (reg && reg.tube === id) this.pendingRange = [...reg.sections];
+    else this.pendingRange = t && t.sections.length >= 2 ? [0, t.sections.length] : null;
     this.drawRange();
     this.render();
   }
@@ -251,9 +255,9 @@ export class DesignPage {
         this.drag = null;
         this.stage.controls.enabled = true;
         const t = this.tube(d.tube)!;
-        if (d.from !== d.to || moved < 4) {
-          const range = d.from === d.to ? this.pendingRange ?? rangeFromDrag(d.from, d.to, t.sections.length) : rangeFromDrag(d.from, d.to, t.sections.length);
-          this.setRange(range);
+        if (d.from !== d.to) {
+          this.pendingRange = rangeFromDrag(d.from, d.to, t.sections.length);
+          this.render();
         }
         this.drawRange();
         return;
@@ -266,6 +270,14 @@ export class DesignPage {
     });
   }
 
+  /** Where section `index` of tube `id` is on the page, in CSS pixels (for scripted use). */
+  screenOf(id: number, index: number): { x: number; y: number } {
+    const c = this.tube(id)!.sections[index].centre;
+    const p = new THREE.Vector3(...c).project(this.stage.camera);
+    const r = this.stage.canvas.getBoundingClientRect();
+    return { x: r.left + ((p.x + 1) / 2) * r.width, y: r.top + ((1 - p.y) / 2) * r.height };
+  }
+
   /** Hover text of a part: kind, radius, length, sections, ends. */
   describe(part: number): string {
     const t = this.tube(part);
@@ -275,18 +287,6 @@ export class DesignPage {
       `tube ${t.id}: ${t.kind} · r ${formatNumber(t.average_radius_m * 1000)} mm · ` +
       `length ${formatNumber(t.length_m * 1000)} mm · ${t.sections.length} sections · ends ${ends}`
     );
-  }
-
-  private setRange(range: [number, number]): void {
-    const reg = this.currentRegion();
-    if (reg && reg.tube === this.selectedTube) {
-      this.edit((o) => {
-        this.regionIn(o)!.sections = range;
-      });
-    } else {
-      this.pendingRange = range;
-      this.render();
-    }
   }
 
   // ---- keys, undo, save -------------------------------------------------------------
@@ -588,6 +588,7 @@ export class DesignPage {
       b.onclick = () => {
         this.region = r.name;
         this.setIndex = 0;
+        this.selectedTube = null;
         this.selectTube(r.tube);
         this.requestPreview();
       };
@@ -604,12 +605,26 @@ export class DesignPage {
       }
     };
     const reg = this.currentRegion();
-    const sel = this.pendingRange && this.selectedTube !== null && (!reg || reg.tube !== this.selectedTube) ? ` · selection ${this.pendingRange[0]}:${this.pendingRange[1]}` : "";
-    const body: (HTMLElement | null)[] = [el("div", { class: "chips" }, ...items), el("div", { class: "row" }, name, add), msg, el("div", { class: "dim", text: `Regions: ${this.obj.grasp_regions.length}${sel}` })];
+    const range = this.pendingRange;
+    const sel = range && this.selectedTube !== null ? `selection: tube ${this.selectedTube}, sections ${range[0]}:${range[1]}` : "no selection";
+    const body: (HTMLElement | null)[] = [
+      el("div", { class: "chips" }, ...items),
+      el("div", { class: "dim", id: "selection-range", text: sel }),
+      el("div", { class: "row" }, name, add),
+      msg,
+    ];
+    if (reg && range && reg.tube === this.selectedTube && (range[0] !== reg.sections[0] || range[1] !== reg.sections[1])) {
+      const apply = el("button", { id: "apply-range", text: `Give ${reg.name} sections ${range[0]}:${range[1]}` });
+      apply.onclick = () =>
+        this.edit((o) => {
+          this.regionIn(o)!.sections = [...range];
+        });
+      body.push(apply);
+    }
     if (reg) {
       const t = this.tube(reg.tube);
       const secs = el("input", { id: "region-sections", value: `${reg.sections[0]}:${reg.sections[1]}`, size: 6 });
-      const err = el("span", { class: "error" });
+      const err = el("span", { class: "error", id: "region-sections-error" });
       secs.onchange = () => {
         const m = /^\s*(\d+)\s*:\s*(\d+)\s*$/.exec(secs.value);
         const n = t?.sections.length ?? 0;
@@ -617,11 +632,12 @@ export class DesignPage {
           err.textContent = `sections: expected START:STOP within 0:${n}, at least two`;
           return;
         }
+        this.pendingRange = [+m[1], +m[2]];
         this.edit((o) => {
           this.regionIn(o)!.sections = [+m[1], +m[2]];
         });
       };
-      const del = el("button", { text: "Delete region" });
+      const del = el("button", { id: "delete-region", text: "Delete region" });
       del.onclick = () => {
         const gone = reg.name;
         this.region = this.obj.grasp_regions.find((r) => r.name !== gone)?.name ?? null;

@@ -1,0 +1,277 @@
+"""The design tool and viewer in a real headless Chromium (Debian's), driven by Playwright.
+
+Design: open the mug, select the handle, drag along it to make a region, change its roll
+range and see the preview update, save, and compare the file with the expected XML made
+in Python. Viewer: play the wheel's ``Turn``; open a run GLB and scrub to an event.
+One browser serves the whole module (starting Chromium is the slow part)."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from handhold.server import Session, running
+from handhold.smartobject import GraspParamSet, SmartObject
+
+REPO = Path(__file__).resolve().parents[2]
+#: Software WebGL (no GPU on CI): SwiftShader through ANGLE.
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
+#: Longest wait for the page (a cold Chromium on 2 busy cores).
+PAGE_TIMEOUT_MS = 30_000
+
+
+def chromium_path() -> str:
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        msg = "chromium not found: `make test` installs Debian's chromium (apt-get install)"
+        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+            pytest.fail(msg + " (CI=true: the browser tests must run)")
+        pytest.skip(msg)
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture()
+def page(browser: Any) -> Iterator[Any]:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    ctx.close()
+    assert errors == []
+
+
+def _copy(example: str, tmp: Path) -> Path:
+    for f in (REPO / "examples" / example).iterdir():
+        shutil.copy(f, tmp / f.name)
+    return tmp / f"{example}.xml"
+
+
+def _ready(page: Any, url: str) -> None:
+    page.goto(url)
+    page.wait_for_selector("body[data-ready='1']", timeout=PAGE_TIMEOUT_MS)
+
+
+def test_design_a_region_preview_and_save(page: Any, tmp_path: Path) -> None:
+    xml = _copy("mug", tmp_path)
+    session = Session.for_design(xml)
+    with running(session) as url:
+        _ready(page, url)
+        page.wait_for_selector("#preview-verdict", timeout=PAGE_TIMEOUT_MS)
+        # Select the handle by clicking it on the mesh.
+        at = page.evaluate("window.handhold.screenOf(0, 5)")
+        page.mouse.click(at["x"], at["y"])
+        page.wait_for_function(
+            "document.querySelector('#selection').textContent.startsWith('Selected: tube 0')"
+        )
+        assert "tube 0: handle" in page.text_content("#selection")
+        # Drag along its skeleton from section 2 to section 8: sections 2:9.
+        a = page.evaluate("window.handhold.screenOf(0, 2)")
+        b = page.evaluate("window.handhold.screenOf(0, 8)")
+        page.mouse.move(a["x"], a["y"])
+        page.mouse.down()
+        for k in range(1, 11):
+            f = k / 10
+            page.mouse.move(a["x"] + (b["x"] - a["x"]) * f, a["y"] + (b["y"] - a["y"]) * f)
+        page.mouse.up()
+        page.fill("#region-name", "Grip")
+        page.click("#add-region")
+        page.wait_for_selector("[data-region='Grip']")
+        assert page.input_value("#region-sections") == "2:9"
+        # Change the roll range: the preview runs again.
+        before = int(page.get_attribute("body", "data-previews") or 0)
+        page.fill("#p-roll", "-100..-60")
+        page.press("#p-roll", "Enter")
+        page.wait_for_function(f"Number(document.body.dataset.previews) > {before}")
+        page.wait_for_selector("#preview-verdict")
+        assert page.input_value("#p-roll") == "-100..-60"
+        assert page.text_content("#title").endswith("•")  # unsaved changes
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        assert page.text_content("#status") == "saved mug.xml"
+    expected = SmartObject.load(REPO / "examples" / "mug" / "mug.xml")
+    expected.add_grasp_region(
+        "Grip",
+        tube=0,
+        sections=(2, 9),
+        params=[
+            replace(
+                GraspParamSet("default", wrist_position=(0.0, 1.0)),
+                wrist_roll_rad=(math.radians(-100), math.radians(-60)),
+                wrist_tilt_rad=0.0,
+                spread_rad=0.0,
+            )
+        ],
+    )
+    assert xml.read_bytes() == expected.to_xml()
+
+
+def test_a_save_shows_the_problem_with_its_line(page: Any, tmp_path: Path) -> None:
+    xml = _copy("mug", tmp_path)
+    before = xml.read_bytes()
+    with running(Session.for_design(xml)) as url:
+        _ready(page, url)
+        # Checks the page makes itself, next to the field:
+        page.click("#add-set")
+        page.fill("#p-name", "drink")
+        page.press("#p-name", "Enter")
+        assert page.text_content("label:has(#p-name) .error") == "name: drink is taken"
+        page.fill("#region-sections", "1:40")
+        page.press("#region-sections", "Enter")
+        assert page.text_content("#region-sections-error") == (
+            "sections: expected START:STOP within 0:11, at least two"
+        )
+        # A rule of the file, checked by the server on save: the hand target names the
+        # region that is deleted here.
+        page.click("#delete-region")
+        page.click("#save")
+        page.wait_for_selector("#status.error")
+        assert page.text_content("#status") == "not saved: 1 problem(s)"
+        assert page.text_content(".problem") == (
+            "line 26, column 174: handTarget 'RightHand': region 'Handle' does not exist; the "
+            "object has no grasp regions"
+            '<handTarget name="RightHand" hand="right" position="0.081991 0.04169 0.114651" '
+            'rotation="0.07442355198090365 0.7031793083655654 -0.07442355126600157 '
+            '0.7031793016109247" region="Handle" params="drink"/>'
+        )
+        # Undo brings the region back; the save goes through.
+        page.click("#undo")
+        page.click("#save")
+        page.wait_for_selector("#status.ok")
+    # What was saved: the mug with the copied parameter set "set1".
+    expected = SmartObject.load(REPO / "examples" / "mug" / "mug.xml")
+    drink = expected.grasp_region("Handle").param_set("drink")
+    expected.add_grasp_params("Handle", replace(drink, name="set1"))
+    assert xml.read_bytes() == expected.to_xml() != before
+
+
+def test_viewer_plays_the_wheel_turn(page: Any, tmp_path: Path) -> None:
+    xml = _copy("wheel", tmp_path)
+    with running(Session.for_view(xml)) as url:
+        _ready(page, url)
+        assert "Turn" in page.text_content("#clip")
+        angle = (
+            "(() => { let q; window.handhold.root.traverse(o => { if (o.name === 'wheel') "
+            "q = o.quaternion; }); return 2 * Math.acos(Math.min(1, Math.abs(q.w))); })()"
+        )
+        assert page.evaluate(angle) == 0
+        page.click("#play")
+        page.wait_for_function("Number(document.body.dataset.time) > 0.3")
+        page.click("#play")  # pause
+        t = float(page.get_attribute("body", "data-time"))
+        obj = SmartObject.load(xml)
+        turn = obj.animation("Turn")
+        expected = abs(turn.motion.angle_rad) * t / turn.duration_s  # type: ignore[union-attr]
+        assert page.evaluate(angle) == pytest.approx(expected, abs=0.02)
+
+
+def _run_glb(path: Path) -> None:
+    """A tiny run: a box node 'Anna' walking 1 m along x in 3 s, with events in extras."""
+    import pygltflib as g
+
+    box_v = np.array(
+        [[x, y, z] for x in (-0.1, 0.1) for y in (0, 0.2) for z in (-0.1, 0.1)], dtype="<f4"
+    )
+    box_f = np.array(
+        [0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1, 2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6,
+         4, 1, 5, 7, 1, 7, 3], dtype="<u2",
+    )  # fmt: skip
+    times = np.array([0.0, 3.0], dtype="<f4")
+    moves = np.array([[0, 0, 0], [1, 0, 0]], dtype="<f4")
+    blob = box_v.tobytes() + box_f.tobytes() + times.tobytes() + moves.tobytes()
+    o1 = len(box_v.tobytes())
+    o2 = o1 + len(box_f.tobytes())
+    o3 = o2 + len(times.tobytes())
+    gl = g.GLTF2(
+        asset=g.Asset(version="2.0"),
+        scene=0,
+        scenes=[
+            g.Scene(
+                name="run",
+                nodes=[0],
+                extras={
+                    "events": [
+                        {"name": "WalkReached", "time": 1.5, "actor": "Anna"},
+                        {"name": "GraspClosed", "time": 2.25, "actor": "Anna"},
+                    ]
+                },
+            )
+        ],
+        nodes=[g.Node(name="Anna", mesh=0)],
+        meshes=[g.Mesh(primitives=[g.Primitive(attributes=g.Attributes(POSITION=0), indices=1)])],
+        buffers=[g.Buffer(byteLength=len(blob))],
+        bufferViews=[
+            g.BufferView(buffer=0, byteOffset=0, byteLength=o1),
+            g.BufferView(buffer=0, byteOffset=o1, byteLength=o2 - o1),
+            g.BufferView(buffer=0, byteOffset=o2, byteLength=o3 - o2),
+            g.BufferView(buffer=0, byteOffset=o3, byteLength=len(blob) - o3),
+        ],
+        accessors=[
+            g.Accessor(
+                bufferView=0,
+                componentType=g.FLOAT,
+                count=8,
+                type="VEC3",
+                min=box_v.min(0).tolist(),
+                max=box_v.max(0).tolist(),
+            ),
+            g.Accessor(bufferView=1, componentType=g.UNSIGNED_SHORT, count=36, type="SCALAR"),
+            g.Accessor(
+                bufferView=2, componentType=g.FLOAT, count=2, type="SCALAR", min=[0.0], max=[3.0]
+            ),
+            g.Accessor(bufferView=3, componentType=g.FLOAT, count=2, type="VEC3"),
+        ],
+        animations=[
+            g.Animation(
+                name="run",
+                samplers=[g.AnimationSampler(input=2, output=3)],
+                channels=[
+                    g.AnimationChannel(
+                        sampler=0, target=g.AnimationChannelTarget(node=0, path="translation")
+                    )
+                ],
+            )
+        ],
+    )
+    gl.set_binary_blob(blob)
+    gl.save_binary(str(path))
+
+
+def test_viewer_scrubs_a_run_to_an_event(page: Any, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    _run_glb(run / "run.glb")
+    with running(Session.for_view(run)) as url:
+        _ready(page, url)
+        markers = page.locator(".marker")
+        assert markers.all_text_contents() == ["WalkReached", "GraspClosed"]
+        assert page.get_attribute(".marker[data-event='WalkReached']", "style") == "left:50.000%"
+        page.click(".marker[data-event='GraspClosed']")
+        assert float(page.get_attribute("body", "data-time")) == pytest.approx(2.25, abs=1e-3)
+        assert page.text_content("#clock") == "0:02.25 / 0:03.00"
+        x = page.evaluate(
+            "(() => { let p; window.handhold.root.traverse(o => { if (o.name === 'Anna') "
+            "p = o.position.x; }); return p; })()"
+        )
+        assert x == pytest.approx(0.75, abs=1e-4)
+        # The camera follows Anna when asked.
+        page.select_option("#follow", label="Anna")
+        page.fill("#scrub", "0")
+        page.dispatch_event("#scrub", "input")
+        assert page.get_attribute("body", "data-time") == "0.000"
