@@ -336,22 +336,43 @@ def test_concurrent_saves_never_leave_a_partial_or_invalid_file(
 
 
 def test_the_preview_grasps_the_mug_handle(client: TestClient, session: Session) -> None:
-    region = _mug_json(session)["grasp_regions"][0]
-    req = {"tube": region["tube"], "sections": region["sections"], "params": region["params"][0],
-           "hand": {"preset": "p50-male"}}  # fmt: skip
+    region_json = _mug_json(session)["grasp_regions"][0]
+    req = {"tube": region_json["tube"], "sections": region_json["sections"],
+           "params": region_json["params"][0], "hand": {"preset": "p50-male"}}  # fmt: skip
     r = client.post(f"/{TOKEN}/api/grasp", json=req).json()
     assert r["success"] is True and r["reason"] is None
     hand = client.get(f"/{TOKEN}/api/hand", params=r["hand"]).json()
     import base64
 
     import numpy as np
+    from handhold.hand_mesh import CAPSULE_NAMES
 
-    verts = np.frombuffer(base64.b64decode(r["vertices"]), dtype="<f4").reshape(-1, 3)
-    rgb = np.frombuffer(base64.b64decode(r["vertex_rgb"]), dtype=np.uint8).reshape(-1, 3)
-    faces = np.frombuffer(base64.b64decode(hand["faces"]), dtype="<u4").reshape(-1, 3)
-    assert len(verts) == len(rgb) == hand["n_vertices"] and faces.max() == len(verts) - 1
-    # Touching phalanges are green (the PNG's TOUCH_RGB), and some touch the handle.
-    assert r["touching"] and (rgb == [76, 176, 79]).all(axis=1).any()
+    def arr(key: str, dtype: str, width: int) -> Any:
+        return np.frombuffer(base64.b64decode(hand[key]), dtype=dtype).reshape(-1, width)
+
+    bind, joints, weights = (
+        arr("vertices", "<f4", 3),
+        arr("joints", "<u2", 4),
+        arr("weights", "<f4", 4),
+    )
+    skin = np.transpose(np.array(r["skin_matrices"]).reshape(16, 4, 4), (0, 2, 1))
+    # The page's linear blend skinning of the bind pose is the posed hand of the PNGs.
+    hb = np.c_[bind, np.ones(len(bind))]
+    posed = np.einsum("vi,vijk,vk->vj", weights, skin[joints], hb)[:, :3]
+    model, hmesh = session.hand(
+        side="right", **{k: r["hand"][k] for k in ("length_m", "breadth_m")}
+    )
+    region = session.region(0, tuple(region_json["sections"]))
+    from handhold.grasp import grasp
+
+    expected = grasp(region, model, session.obj.grasp_regions[0].params[0].to_grasp_params(),
+                     obstacle=session.obstacle())  # fmt: skip
+    assert np.abs(posed - hmesh.pose(expected.posture, expected.wrist_in_object)).max() < 1e-5
+    assert len(bind) == hand["n_vertices"] and hand["capsules"] == list(CAPSULE_NAMES)
+    states = dict(zip(CAPSULE_NAMES, r["capsule_states"], strict=True))
+    touching = {n.split(".")[0] for n, state in states.items() if state == "touching"}
+    assert r["touching"] and set(r["touching"]) <= touching
+    assert hand["rgb"]["touching"] == "#4cb04f"
 
 
 @pytest.mark.parametrize(

@@ -5,14 +5,14 @@
 
 import * as THREE from "three";
 import { acceleratedRaycast, computeBoundsTree } from "three-mesh-bvh";
-import { ApiError, getBytes, getJson, postJson, session as fetchSession } from "./api";
+import { ApiError, getBytes, getJson, postJson } from "./api";
 import { el, section, setStatus } from "./dom";
 import { History } from "./history";
 import { freeName, isIdentifier, nearestSection, rangeFromDrag, type Vec3 } from "./sections";
 import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
-import type { ParamSetJson, PreviewJson, Problem, RegionJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
-import { formatNumber, formatValueOrRange, parsePositive, parseValueOrRange, type ScreenUnit } from "./units";
-import { decodeMesh, f32, u32, u8, type MeshData } from "./wire";
+import type { HandJson, ParamSetJson, PreviewJson, Problem, RegionJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
+import { formatNumber, formatReading, formatValueOrRange, parsePositive, parseValueOrRange, type ScreenUnit } from "./units";
+import { decodeMesh, f32, i8, u16, u32, type MeshData } from "./wire";
 
 THREE.Mesh.prototype.raycast = acceleratedRaycast;
 (THREE.BufferGeometry.prototype as unknown as { computeBoundsTree: typeof computeBoundsTree }).computeBoundsTree =
@@ -45,6 +45,73 @@ interface HandChoice {
   breadth_m: number;
 }
 
+/**
+ * The hand as a three.js SkinnedMesh (linear blend skinning on the GPU, as
+ * HandMesh.pose does): 16 bones whose matrices are the server's skin matrices (bind-pose
+ * hand frame -> object), so a preview sends 16 matrices, not the vertices.
+ */
+export class SkinnedHand {
+  readonly root = new THREE.Group();
+  private readonly mesh: THREE.SkinnedMesh;
+  private readonly bones: THREE.Bone[] = [];
+  private readonly group: Int8Array;
+  private readonly colours: Record<string, THREE.Color>;
+
+  constructor(readonly data: HandJson) {
+    const geo = new THREE.BufferGeometry();
+    geo.setAttribute("position", new THREE.BufferAttribute(f32(data.vertices), 3));
+    geo.setIndex(new THREE.BufferAttribute(u32(data.faces), 1));
+    geo.setAttribute("skinIndex", new THREE.Uint16BufferAttribute(u16(data.joints), 4));
+    geo.setAttribute("skinWeight", new THREE.BufferAttribute(f32(data.weights), 4));
+    geo.setAttribute("color", new THREE.BufferAttribute(new Float32Array(data.n_vertices * 3), 3));
+    geo.computeVertexNormals();
+    this.group = i8(data.colour_group);
+    this.colours = {
+      outside: new THREE.Color(data.rgb.skin),
+      touching: new THREE.Color(data.rgb.touching),
+      inside: new THREE.Color(data.rgb.inside),
+    };
+    for (let b = 0; b < 16; b++) {
+      const bone = new THREE.Bone();
+      bone.matrixAutoUpdate = false;
+      this.bones.push(bone);
+      this.root.add(bone);
+    }
+    this.mesh = new THREE.SkinnedMesh(geo, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.6 }));
+    this.mesh.name = "hand";
+    this.mesh.frustumCulled = false;
+    this.root.add(this.mesh);
+    this.mesh.bind(new THREE.Skeleton(this.bones, this.bones.map(() => new THREE.Matrix4())), new THREE.Matrix4());
+  }
+
+  /** The posed hand's bounds (skinned on the CPU, for framing). */
+  box(): THREE.Box3 {
+    const b = new THREE.Box3();
+    const v = new THREE.Vector3();
+    const pos = this.mesh.geometry.getAttribute("position");
+    this.mesh.skeleton.update();
+    for (let i = 0; i < pos.count; i += 7) b.expandByPoint(this.mesh.getVertexPosition(i, v));
+    return b;
+  }
+
+  /** Bend the hand: 16 column-major skin matrices, and each capsule's state. */
+  pose(skin: number[], states: string[]): void {
+    this.bones.forEach((b, i) => {
+      b.matrix.fromArray(skin, 16 * i);
+      b.matrixWorldNeedsUpdate = true;
+    });
+    const col = this.mesh.geometry.getAttribute("color") as THREE.BufferAttribute;
+    const skinRgb = this.colours.outside;
+    for (let v = 0; v < this.group.length; v++) {
+      const g = this.group[v];
+      const c = g < 0 ? skinRgb : this.colours[states[g]] ?? skinRgb;
+      col.setXYZ(v, c.r, c.g, c.b);
+    }
+    col.needsUpdate = true;
+    this.root.visible = true;
+  }
+}
+
 export class DesignPage {
   private obj: SmartObjectJson;
   private history: History<SmartObjectJson>;
@@ -52,8 +119,8 @@ export class DesignPage {
   private meshData!: MeshData;
   private overlay = new THREE.Group();
   private rangeMarks = new THREE.Group();
-  private handMesh: THREE.Mesh | null = null;
-  private handFaces = new Map<string, Uint32Array>();
+  private handMesh: SkinnedHand | null = null;
+  private hands = new Map<string, SkinnedHand>();
   private selectedTube: number | null = null;
   private pendingRange: [number, number] | null = null;
   private region: string | null = null;
@@ -70,6 +137,7 @@ export class DesignPage {
     private readonly stage: Stage,
     private s: SessionJson,
     private readonly panel: HTMLElement,
+    private meshBytes: Promise<ArrayBuffer | null>,
   ) {
     this.obj = s.object!;
     this.history = new History(this.obj);
@@ -95,6 +163,9 @@ export class DesignPage {
     this.render();
     const tube = this.currentRegion()?.tube;
     if (tube !== undefined) this.selectTube(tube);
+    await drawn();
+    // Milliseconds from the start of navigation to the mesh and tubes on screen.
+    document.body.dataset.readyMs = performance.now().toFixed(0);
     document.body.dataset.ready = "1";
     if (this.currentRegion()) this.requestPreview();
   }
@@ -102,7 +173,9 @@ export class DesignPage {
   // ---- mesh and tubes -------------------------------------------------------------
 
   private async loadMesh(): Promise<void> {
-    this.meshData = decodeMesh(await getBytes("api/mesh"));
+    const bytes = await this.meshBytes;
+    this.meshBytes = Promise.resolve(null); // a re-run fetches the new colours
+    this.meshData = decodeMesh(bytes ?? (await getBytes("api/mesh")));
     const d = this.meshData;
     const geo = faceColouredGeometry(d.positions, d.indices, d.rgb);
     srgbToLinear(geo);
@@ -284,8 +357,8 @@ export class DesignPage {
     if (!t) return "body";
     const ends = t.ends.map((e) => (e.touches === "body" ? `body ${e.touches_id}` : e.touches)).join(" / ");
     return (
-      `tube ${t.id}: ${t.kind} · r ${formatNumber(t.average_radius_m * 1000)} mm · ` +
-      `length ${formatNumber(t.length_m * 1000)} mm · ${t.sections.length} sections · ends ${ends}`
+      `tube ${t.id}: ${t.kind} · r ${formatReading(t.average_radius_m * 1000)} mm · ` +
+      `length ${formatReading(t.length_m * 1000)} mm · ${t.sections.length} sections · ends ${ends}`
     );
   }
 
@@ -461,44 +534,35 @@ export class DesignPage {
     return lines;
   }
 
-  private async placeHand(r: PreviewJson): Promise<void> {
+  /** The skinned hand of a size: built once, then only its 16 bone matrices change. */
+  private async handFor(r: PreviewJson): Promise<SkinnedHand> {
     const key = `${r.hand.length_m}|${r.hand.breadth_m}|${r.hand.side}`;
-    let faces = this.handFaces.get(key);
-    if (!faces) {
+    let hand = this.hands.get(key);
+    if (!hand) {
       const q = `length_m=${r.hand.length_m}&breadth_m=${r.hand.breadth_m}&side=${r.hand.side}`;
-      const h = await getJson<{ faces: string }>(`api/hand?${q}`);
-      faces = u32(h.faces);
-      this.handFaces.set(key, faces);
+      hand = new SkinnedHand(await getJson<HandJson>(`api/hand?${q}`));
+      this.hands.set(key, hand);
+      this.stage.scene.add(hand.root);
     }
-    const pos = f32(r.vertices!);
-    const rgb = u8(r.vertex_rgb!);
-    const col = new Float32Array(rgb.length);
-    const c = new THREE.Color();
-    for (let i = 0; i < rgb.length; i += 3) {
-      c.setRGB(rgb[i] / 255, rgb[i + 1] / 255, rgb[i + 2] / 255, THREE.SRGBColorSpace);
-      col[i] = c.r;
-      col[i + 1] = c.g;
-      col[i + 2] = c.b;
+    return hand;
+  }
+
+  private async placeHand(r: PreviewJson): Promise<void> {
+    const hand = await this.handFor(r);
+    for (const h of this.hands.values()) h.root.visible = h === hand;
+    hand.pose(r.skin_matrices!, r.capsule_states);
+    if (this.handMesh === null) {
+      // The first hand: frame the object and the hand together.
+      this.stage.scene.updateMatrixWorld(true);
+      const box = new THREE.Box3().setFromObject(this.mesh).union(hand.box());
+      this.stage.frame(box);
     }
-    const geo = new THREE.BufferGeometry();
-    geo.setAttribute("position", new THREE.BufferAttribute(pos, 3));
-    geo.setAttribute("color", new THREE.BufferAttribute(col, 3));
-    geo.setIndex(new THREE.BufferAttribute(faces, 1));
-    geo.computeVertexNormals();
-    if (!this.handMesh) {
-      this.handMesh = new THREE.Mesh(geo, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.6 }));
-      this.handMesh.name = "hand";
-      this.stage.scene.add(this.handMesh);
-    } else {
-      this.handMesh.geometry.dispose();
-      this.handMesh.geometry = geo;
-      this.handMesh.visible = true;
-    }
+    this.handMesh = hand;
     this.stage.requestRender();
   }
 
   private showHand(): void {
-    if (this.handMesh) this.handMesh.visible = false;
+    if (this.handMesh) this.handMesh.root.visible = false;
     this.stage.requestRender();
   }
 
@@ -569,7 +633,7 @@ export class DesignPage {
         "button",
         { class: `legend${t.id === this.selectedTube ? " on" : ""}`, "data-tube": t.id, title: this.describe(t.id) },
         el("span", { class: "swatch", style: `background:${t.colour}` }),
-        `tube ${t.id}: ${t.kind}, r ${formatNumber(t.average_radius_m * 1000)} mm`,
+        `tube ${t.id}: ${t.kind}, r ${formatReading(t.average_radius_m * 1000)} mm`,
       );
       b.onclick = () => this.selectTube(t.id);
       return b;
@@ -848,9 +912,18 @@ export class DesignPage {
   }
 }
 
-export async function startDesign(stage: Stage, panel: HTMLElement): Promise<DesignPage> {
-  const s = await fetchSession();
-  const page = new DesignPage(stage, s, panel);
+/** Resolves once the frame requested now has been drawn. */
+export function drawn(): Promise<void> {
+  return new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => r())));
+}
+
+export async function startDesign(
+  stage: Stage,
+  panel: HTMLElement,
+  s: SessionJson,
+  mesh: Promise<ArrayBuffer | null>,
+): Promise<DesignPage> {
+  const page = new DesignPage(stage, s, panel, mesh);
   (window as unknown as { handhold: DesignPage }).handhold = page;
   await page.start();
   return page;

@@ -1,20 +1,24 @@
 // Entry point: ask the server which page this launch is (design or view) and start it.
 
 import "./style.css";
-import { session } from "./api";
+import { getBytes, session } from "./api";
 import { setStatus } from "./dom";
 import { startDesign } from "./design";
 import { Stage } from "./stage";
 import { startViewer } from "./viewer";
 
 async function main(): Promise<void> {
+  // Both downloads start before WebGL is set up (the slow part of a cold start).
+  const sessionP = session();
+  const meshP = sessionP.then((s) => (s.has_mesh ? getBytes("api/mesh") : null));
+  meshP.catch(() => undefined);
   const canvas = document.getElementById("view") as HTMLCanvasElement;
   const panel = document.getElementById("panel")!;
   const stage = new Stage(canvas);
-  const s = await session();
+  const s = await sessionP;
   document.body.dataset.mode = s.mode;
-  if (s.mode === "design") await startDesign(stage, panel);
-  else await startViewer(stage, panel, document.getElementById("timeline")!);
+  if (s.mode === "design") await startDesign(stage, panel, s, meshP);
+  else await startViewer(stage, panel, document.getElementById("timeline")!, s, meshP);
 }
 
 main().catch((e: unknown) => {

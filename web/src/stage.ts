@@ -44,7 +44,7 @@ export class Stage {
   }
 
   /** Look at `box` from the product-shot angle (front-right, a little above). */
-  frame(box: THREE.Box3): void {
+  frame(box: THREE.Box3, floorY = box.min.y): void {
     const size = box.getSize(new THREE.Vector3()).length() || 1;
     const centre = box.getCenter(new THREE.Vector3());
     const dir = new THREE.Vector3(0.55, 0.45, 0.75).normalize();
@@ -57,7 +57,7 @@ export class Stage {
     this.controls.update();
     const step = 10 ** Math.floor(Math.log10(size / 2));
     this.grid.scale.setScalar(step * 10);
-    this.grid.position.set(centre.x, box.min.y, centre.z);
+    this.grid.position.set(centre.x, floorY, centre.z);
     this.requestRender();
   }
 

@@ -115,8 +115,19 @@ export interface PreviewJson {
   postures_tried: number;
   search_ms: number;
   hand: { length_m: number; breadth_m: number; side: string };
-  vertices?: string;
-  vertex_rgb?: string;
+  capsule_states: string[];
+  skin_matrices?: number[];
+}
+
+export interface HandJson {
+  vertices: string;
+  faces: string;
+  joints: string;
+  weights: string;
+  colour_group: string;
+  n_vertices: number;
+  capsules: string[];
+  rgb: { skin: string; touching: string; inside: string };
 }
 
 export interface Problem {

@@ -23,6 +23,11 @@ export function formatNumber(x: number): string {
   return Object.is(r, -0) ? "0" : String(r);
 }
 
+/** Three significant digits for reading, not editing: 6.2919 -> "6.29", 94.33 -> "94.3". */
+export function formatReading(x: number): string {
+  return x === 0 ? "0" : String(Number(x.toPrecision(3)));
+}
+
 /** The text a field shows for an SI value or range. */
 export function formatValueOrRange(v: ValueOrRange, unit: ScreenUnit): string {
   if (Array.isArray(v)) {

@@ -4,7 +4,7 @@
 
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
-import { fileUrl, getBytes, session as fetchSession } from "./api";
+import { fileUrl, getBytes } from "./api";
 import { el, section, setStatus } from "./dom";
 import { buildNodes, faceOwners, objectClips } from "./objanim";
 import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
@@ -32,6 +32,7 @@ export class Viewer {
     private readonly s: SessionJson,
     private readonly panel: HTMLElement,
     private readonly bar: HTMLElement,
+    private readonly meshBytes: Promise<ArrayBuffer | null>,
   ) {
     stage.scene.add(this.root);
     stage.onFrame((dt) => this.tick(dt));
@@ -53,7 +54,7 @@ export class Viewer {
   private async openObject(): Promise<void> {
     this.reset();
     const obj = this.s.object!;
-    const d = decodeMesh(await getBytes("api/mesh"));
+    const d = decodeMesh((await this.meshBytes) ?? (await getBytes("api/mesh")));
     const owners = faceOwners(obj, d.indices.length / 3);
     const nodes = buildNodes(obj, this.root);
     this.root.updateMatrixWorld(true);
@@ -76,6 +77,28 @@ export class Viewer {
       mesh.name = owner === "" ? "object" : `${owner}-mesh`;
       parent.add(mesh);
     }
+    // Hand targets (wrist frames) and standing positions ride on their nodes.
+    this.root.updateMatrixWorld(true);
+    for (const h of obj.hand_targets) {
+      const parent = h.node === null ? this.root : nodes.get(h.node)!;
+      const axes = new THREE.AxesHelper(0.06);
+      axes.name = `handTarget ${h.name}`;
+      const frame = new THREE.Matrix4().compose(
+        new THREE.Vector3(...h.position),
+        new THREE.Quaternion(...h.rotation),
+        new THREE.Vector3(1, 1, 1),
+      );
+      axes.applyMatrix4(parent.matrixWorld.clone().invert().multiply(frame));
+      (axes.material as THREE.Material).depthTest = false;
+      axes.renderOrder = 2;
+      parent.add(axes);
+    }
+    for (const p of obj.positions) {
+      const dir = new THREE.Vector3(...p.facing).normalize();
+      const arrow = new THREE.ArrowHelper(dir, new THREE.Vector3(...p.position), 0.25, 0x2e7d32, 0.07, 0.05);
+      arrow.name = `position ${p.name}`;
+      (p.node === null ? this.root : nodes.get(p.node)!).add(arrow);
+    }
     this.file = this.s.target;
     this.clips = objectClips(obj);
     this.events = [];
@@ -96,8 +119,13 @@ export class Viewer {
   private afterLoad(): void {
     this.mixer = new THREE.AnimationMixer(this.root);
     this.root.updateMatrixWorld(true);
-    const box = new THREE.Box3().setFromObject(this.root);
-    if (!box.isEmpty()) this.stage.frame(box);
+    // Frame what has a surface (not the helpers); the grid goes at the floor.
+    const box = new THREE.Box3();
+    this.root.traverse((o) => {
+      if ((o as THREE.Mesh).isMesh && !o.parent?.name.startsWith("position ")) box.expandByObject(o);
+    });
+    const floor = Math.min(box.min.y, ...(this.s.object?.positions.map((p) => p.position[1]) ?? []));
+    if (!box.isEmpty()) this.stage.frame(box, floor);
     this.choose(0);
     setStatus(`${this.file}: ${this.clips.length} animation(s), ${this.events.length} event(s)`, "ok");
     document.body.dataset.ready = "1";
@@ -235,9 +263,14 @@ export class Viewer {
   }
 }
 
-export async function startViewer(stage: Stage, panel: HTMLElement, bar: HTMLElement): Promise<Viewer> {
-  const s = await fetchSession();
-  const v = new Viewer(stage, s, panel, bar);
+export async function startViewer(
+  stage: Stage,
+  panel: HTMLElement,
+  bar: HTMLElement,
+  s: SessionJson,
+  mesh: Promise<ArrayBuffer | null>,
+): Promise<Viewer> {
+  const v = new Viewer(stage, s, panel, bar, mesh);
   (window as unknown as { handhold: Viewer }).handhold = v;
   await v.start();
   return v;

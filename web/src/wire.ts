@@ -44,6 +44,11 @@ export function u32(b64: string): Uint32Array {
   return new Uint32Array(bytesOf(b64));
 }
 
-export function u8(b64: string): Uint8Array {
-  return new Uint8Array(bytesOf(b64));
+
+export function u16(b64: string): Uint16Array {
+  return new Uint16Array(bytesOf(b64));
+}
+
+export function i8(b64: string): Int8Array {
+  return new Int8Array(bytesOf(b64));
 }

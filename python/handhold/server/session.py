@@ -457,9 +457,33 @@ class Session:
         return _preview_json(result, model, hmesh)
 
     def hand_json(self, *, length_m: float, breadth_m: float, side: str) -> dict[str, Any]:
-        """The hand mesh's faces and each vertex's capsule (sent once per hand size)."""
+        """The skinned hand for the page, sent once per hand size: bind-pose vertices
+        (hand frame), faces, the four bone influences of each vertex, and each vertex's
+        colour group (its capsule in :data:`~handhold.hand_mesh.CAPSULE_NAMES`, or -1 for
+        the back of the palm and thenar, which stays skin, as in the PNGs)."""
+        from handhold.grasp_views import INSIDE_RGB, SKIN_RGB, TOUCH_RGB, _vertex_rgb
+        from handhold.hand_mesh import CAPSULE_NAMES
+
         _, hmesh = self.hand(length_m=length_m, breadth_m=breadth_m, side=side)
-        return {"faces": _b64(hmesh.faces, "<u4"), "n_vertices": len(hmesh.vertex_capsule)}
+        # The PNG's rule for which vertices take their capsule's colour, read off by
+        # colouring every capsule "touching" once.
+        probe = _AllTouching()
+        coloured = np.all(np.isclose(_vertex_rgb(hmesh, probe), TOUCH_RGB), axis=1)  # type: ignore[arg-type]
+        group = np.where(coloured, hmesh.vertex_capsule, -1)
+        return {
+            "vertices": _b64(hmesh.vertices, "<f4"),
+            "faces": _b64(hmesh.faces, "<u4"),
+            "joints": _b64(hmesh.joints, "<u2"),
+            "weights": _b64(hmesh.weights, "<f4"),
+            "colour_group": _b64(group, "<i1"),
+            "n_vertices": len(hmesh.vertices),
+            "capsules": list(CAPSULE_NAMES),
+            "rgb": {
+                "skin": _hex(SKIN_RGB),
+                "touching": _hex(TOUCH_RGB),
+                "inside": _hex(INSIDE_RGB),
+            },
+        }
 
     # ---- re-running Plumber -----------------------------------------------------------
 
@@ -515,9 +539,25 @@ def _object_name(path: Path) -> str:
     return name[:1].upper() + name[1:64]
 
 
-def _preview_json(result: GraspResult, model: HandModel, hmesh: HandMesh) -> dict[str, Any]:
-    from handhold.grasp_views import _vertex_rgb
+class _AllTouching:
+    """Stands in for a GraspResult whose every capsule touches (see :meth:`hand_json`)."""
 
+    def __init__(self) -> None:
+        from handhold.hand_mesh import CAPSULE_NAMES
+
+        self.segments = [_Touching(n) for n in CAPSULE_NAMES]
+
+
+@dataclass(frozen=True)
+class _Touching:
+    name: str
+    state: str = "touching"
+
+
+def _preview_json(result: GraspResult, model: HandModel, hmesh: HandMesh) -> dict[str, Any]:
+    from handhold.hand_mesh import CAPSULE_NAMES
+
+    states = {s.name: s.state for s in result.segments}
     out: dict[str, Any] = {
         "success": bool(result.success),
         "reason": result.reason,
@@ -527,6 +567,7 @@ def _preview_json(result: GraspResult, model: HandModel, hmesh: HandMesh) -> dic
         "score": None if result.score is None else float(result.score.total),
         "postures_tried": int(result.postures_tried),
         "search_ms": float(result.seconds * 1e3),
+        "capsule_states": [states.get(n, "outside") for n in CAPSULE_NAMES],
         "hand": {
             "length_m": model.hand_length_m,
             "breadth_m": model.hand_breadth_m,
@@ -534,9 +575,9 @@ def _preview_json(result: GraspResult, model: HandModel, hmesh: HandMesh) -> dic
         },
     }
     if result.success:
-        out["vertices"] = _b64(hmesh.pose(result.posture, result.wrist_in_object), "<f4")
-        # The PNG's colours: skin, green where a phalanx touches, red where one is inside.
-        rgb = np.clip(np.round(_vertex_rgb(hmesh, result) * 255), 0, 255)
-        out["vertex_rgb"] = _b64(rgb, "<u1")
+        # The page skins the hand itself (linear blend, as HandMesh.pose): 16 matrices,
+        # bind-pose hand frame -> object, each column-major as three.js reads them.
+        skin = hmesh.skin_matrices(result.posture, result.wrist_in_object)
+        out["skin_matrices"] = np.transpose(skin, (0, 2, 1)).reshape(-1).tolist()
         out["wrist_in_object"] = np.asarray(result.wrist_in_object).reshape(-1).tolist()
     return out

@@ -1,0 +1,150 @@
+"""How fast the design tool is in a real browser (Debian's chromium, driven by Playwright).
+
+Measures, on this machine:
+
+* **page ready**: from the start of navigation to the mesh and its tubes drawn (the page
+  sets ``body[data-ready-ms]`` after the first frame with them), for the bundled mug and
+  for a ~200k-face mug (``synthetic.mug`` with a finer edge; made once into
+  ``bench/results/``). Plumber runs before the server starts (``handhold design`` prints
+  that time: it is the launch, not the page) and is reported apart;
+* **grasp preview round trip**: from the roll field's change to the posed hand drawn
+  (the page's own timing of request + response + hand placement), over many changes,
+  with the server's search time beside it.
+
+Goals (issue 13): mug ready < 2 s, 200k faces ready < 5 s, preview median < 100 ms.
+
+Run: ``.venv/bin/python bench/web_speed.py [--loads 5] [--previews 40] [--no-big]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "bench" / "results"
+BIG_EDGE_M = 0.00093  # gives ~211k faces
+CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+def _big_mug() -> Path:
+    from handhold import synthetic
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / "mug-200k.obj"
+    if not path.exists():
+        print(f"making {path} (once; about a minute)…", flush=True)
+        synthetic.save_mug(path, edge_length=BIG_EDGE_M)
+    return path
+
+
+def _loads(browser: Any, url: str, n: int) -> list[float]:
+    out = []
+    for _ in range(n):
+        ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+        page = ctx.new_page()
+        page.goto(url)
+        page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+        out.append(float(page.get_attribute("body", "data-ready-ms") or "nan") / 1000)
+        ctx.close()
+    return out
+
+
+def _previews(browser: Any, url: str, n: int) -> tuple[list[float], list[float]]:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = ctx.new_page()
+    page.goto(url)
+    page.wait_for_selector("body[data-ready='1']", timeout=120_000)
+    page.wait_for_selector("#preview-verdict", timeout=60_000)
+    page.evaluate("window.handhold.previewTimes.length = 0")
+    searches = []
+    for i in range(n):
+        lo = -100 + (i % 10) * 2  # never the file's -110..-70: every fill is a change
+        page.fill("#p-roll", f"{lo}..{lo + 40}")
+        page.press("#p-roll", "Enter")
+        page.wait_for_function(f"window.handhold.previewTimes.length >= {i + 1}", timeout=60_000)
+        text = page.text_content("#preview-result .dim") or ""
+        searches.append(float(text.split("search ")[1].split(" ms")[0]))
+    times: list[float] = page.evaluate("window.handhold.previewTimes")
+    ctx.close()
+    return times[:n], searches
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--loads", type=int, default=5, help="page loads per mesh")
+    ap.add_argument("--previews", type=int, default=40, help="preview changes")
+    ap.add_argument("--no-big", action="store_true", help="skip the 200k-face mesh")
+    args = ap.parse_args(argv)
+    from playwright.sync_api import sync_playwright
+
+    from handhold.server import Session, running
+
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        print("chromium not found: apt-get install chromium", file=sys.stderr)
+        return 1
+    work = Path(tempfile.mkdtemp(prefix="handhold-web-bench-"))
+    for f in (REPO / "examples" / "mug").iterdir():
+        shutil.copy(f, work / f.name)
+    cases: list[tuple[str, Path, Path | None]] = [("mug (examples/mug)", work / "mug.xml", None)]
+    if not args.no_big:
+        big = _big_mug()
+        cases.append(("mug, ~200k faces", big, work / "mug-200k.xml"))
+    rows = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
+        preview: tuple[list[float], list[float]] | None = None
+        for label, path, out in cases:
+            t0 = time.perf_counter()
+            session = Session.for_design(path, output=out)
+            launch_s = time.perf_counter() - t0
+            faces = len(session.mesh.faces) if session.mesh is not None else 0
+            with running(session) as url:
+                loads = _loads(browser, url, args.loads)
+                if preview is None:
+                    preview = _previews(browser, url, args.previews)
+            rows.append((label, faces, launch_s, loads))
+        browser.close()
+    shutil.rmtree(work, ignore_errors=True)
+    print(f"\nmachine: {_machine()}; chromium {chromium} (software WebGL, SwiftShader)\n")
+    print(f"{'mesh':<22} {'faces':>8} {'Plumber at launch':>18} {'page ready median':>18} "
+          f"{'min':>6} {'max':>6}  goal")  # fmt: skip
+    for (label, faces, launch_s, loads), goal in zip(rows, ("< 2 s", "< 5 s"), strict=False):
+        print(
+            f"{label:<22} {faces:>8} {launch_s:>16.1f} s {statistics.median(loads):>16.2f} s "
+            f"{min(loads):>6.2f} {max(loads):>6.2f}  {goal}"
+        )
+    assert preview is not None
+    times, searches = preview
+    print(
+        f"\ngrasp preview, mug handle, p50-male, {len(times)} roll changes: round trip median "
+        f"{statistics.median(times):.0f} ms (p90 {sorted(times)[int(0.9 * len(times))]:.0f}, "
+        f"max {max(times):.0f}); server search median {statistics.median(searches):.0f} ms; "
+        "goal < 100 ms median"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
