@@ -96,9 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--previews", type=int, default=40, help="preview changes")
     ap.add_argument("--no-big", action="store_true", help="skip the 200k-face mesh")
     args = ap.parse_args(argv)
-    from playwright.sync_api import sync_playwright
-
     from handhold.server import Session, running
+    from playwright.sync_api import sync_playwright
 
     chromium = shutil.which("chromium")
     if chromium is None:

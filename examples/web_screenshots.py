@@ -21,9 +21,8 @@ CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no
 
 
 def main() -> int:
-    from playwright.sync_api import sync_playwright
-
     from handhold.server import Session, running
+    from playwright.sync_api import sync_playwright
 
     chromium = shutil.which("chromium")
     if chromium is None:
