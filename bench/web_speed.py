@@ -126,7 +126,10 @@ def main(argv: list[str] | None = None) -> int:
             rows.append((label, faces, launch_s, loads))
         browser.close()
     shutil.rmtree(work, ignore_errors=True)
-    print(f"\nmachine: {_machine()}; chromium {chromium} (software WebGL, SwiftShader)\n")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"\nmachine: {_machine()}; chromium {chromium} (software WebGL, SwiftShader)")
+    print(f"load average at the end (1, 5, 15 min): {load}; on a shared machine the times grow")
+    print("with it: compare runs at similar load\n")
     print(f"{'mesh':<22} {'faces':>8} {'Plumber at launch':>18} {'page ready median':>18} "
           f"{'min':>6} {'max':>6}  goal")  # fmt: skip
     for (label, faces, launch_s, loads), goal in zip(rows, ("< 2 s", "< 5 s"), strict=False):

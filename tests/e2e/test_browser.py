@@ -122,6 +122,30 @@ def test_design_a_region_preview_and_save(page: Any, tmp_path: Path) -> None:
     assert xml.read_bytes() == expected.to_xml()
 
 
+def test_hand_target_from_the_preview_and_a_property(page: Any, tmp_path: Path) -> None:
+    xml = _copy("mug", tmp_path)
+    with running(Session.for_design(xml)) as url:
+        _ready(page, url)
+        page.wait_for_selector("#preview-verdict.ok", timeout=PAGE_TIMEOUT_MS)
+        wrist = page.evaluate("window.handhold.lastPreview.wrist_in_object")
+        page.fill("#target-name", "Sip")
+        page.click("#add-target")
+        page.wait_for_selector("[data-placed='handTarget:Sip']")
+        page.fill("[data-property='mass']", "0.4")
+        page.press("[data-property='mass']", "Enter")
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+    saved = SmartObject.load(xml)
+    target = saved.hand_target("Sip")
+    assert (target.hand, target.region, target.params) == ("right", "Handle", "drink")
+    m = np.array(wrist).reshape(4, 4)
+    assert np.allclose(target.position, m[:3, 3], atol=1e-6)
+    from scipy.spatial.transform import Rotation
+
+    assert np.allclose(Rotation.from_quat(target.rotation).as_matrix(), m[:3, :3], atol=1e-5)
+    assert saved.get_property("mass").value == 0.4
+
+
 def test_a_save_shows_the_problem_with_its_line(page: Any, tmp_path: Path) -> None:
     xml = _copy("mug", tmp_path)
     before = xml.read_bytes()

@@ -4,6 +4,7 @@
 // millimetres, preview the grasp live for a hand size, re-run Plumber, save the XML.
 
 import * as THREE from "three";
+import { TransformControls } from "three/examples/jsm/controls/TransformControls.js";
 import { acceleratedRaycast, computeBoundsTree } from "three-mesh-bvh";
 import { ApiError, getBytes, getJson, postJson } from "./api";
 import { el, section, setStatus } from "./dom";
@@ -132,6 +133,10 @@ export class DesignPage {
   private lastPreview: PreviewJson | null = null;
   private drag: { tube: number; from: number; to: number } | null = null;
   readonly previewTimes: number[] = [];
+  private gizmo: TransformControls;
+  private markers = new THREE.Group();
+  /** The hand target or position the gizmo moves: ["handTarget" | "position", name]. */
+  private placed: ["handTarget" | "position", string] | null = null;
 
   constructor(
     private readonly stage: Stage,
@@ -146,12 +151,199 @@ export class DesignPage {
     const [l, b] = s.hand_presets[first];
     this.hand = { preset: first, length_m: l, breadth_m: b };
     this.region = this.obj.grasp_regions[0]?.name ?? null;
-    stage.scene.add(this.overlay, this.rangeMarks);
+    stage.scene.add(this.overlay, this.rangeMarks, this.markers);
+    this.gizmo = new TransformControls(stage.camera, stage.canvas);
+    this.gizmo.setSize(0.8);
+    this.gizmo.addEventListener("dragging-changed", (e) => {
+      stage.controls.enabled = !(e as unknown as { value: boolean }).value;
+    });
+    this.gizmo.addEventListener("change", () => stage.requestRender());
+    this.gizmo.addEventListener("mouseUp", () => this.gizmoMoved());
+    stage.scene.add(this.gizmo.getHelper());
+  }
+
+  // ---- hand targets and positions: markers and the transform gizmo -------------------
+
+  private drawMarkers(): void {
+    this.gizmo.detach();
+    this.markers.clear();
+    const size = (this.mesh?.geometry.boundingSphere?.radius ?? 0.1) * 0.5;
+    for (const h of this.obj.hand_targets) {
+      const g = new THREE.Group();
+      g.name = `handTarget:${h.name}`;
+      g.position.set(...h.position);
+      g.quaternion.set(...h.rotation);
+      const axes = new THREE.AxesHelper(size);
+      (axes.material as THREE.Material).depthTest = false;
+      axes.renderOrder = 4;
+      g.add(axes);
+      this.markers.add(g);
+    }
+    for (const p of this.obj.positions) {
+      const g = new THREE.Group();
+      g.name = `position:${p.name}`;
+      g.position.set(...p.position);
+      const f = new THREE.Vector3(...p.facing);
+      g.rotation.y = Math.atan2(f.x, f.z);
+      g.add(new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), size * 2, 0x2e7d32, size * 0.5, size * 0.35));
+      this.markers.add(g);
+    }
+    if (this.placed) {
+      const o = this.markers.getObjectByName(`${this.placed[0]}:${this.placed[1]}`);
+      if (o) {
+        this.gizmo.attach(o);
+        this.gizmo.showX = this.gizmo.showZ = this.placed[0] === "handTarget" || this.gizmo.mode === "translate";
+      }
+    }
+    this.stage.requestRender();
+  }
+
+  private gizmoMoved(): void {
+    const o = this.gizmo.object;
+    if (!o || !this.placed) return;
+    const [kind, name] = this.placed;
+    const pos = o.position.toArray() as Vec3;
+    this.edit((obj) => {
+      if (kind === "handTarget") {
+        const h = obj.hand_targets.find((x) => x.name === name)!;
+        h.position = pos;
+        const q = o.quaternion.clone().normalize();
+        h.rotation = [q.x, q.y, q.z, q.w];
+      } else {
+        const p = obj.positions.find((x) => x.name === name)!;
+        p.position = pos;
+        const f = new THREE.Vector3(0, 0, 1).applyQuaternion(o.quaternion);
+        p.facing = [f.x, 0, f.z];
+      }
+    });
+  }
+
+  /** A hand target where the previewed grasp puts the wrist (for the region's set). */
+  addHandTargetFromPreview(name: string): void {
+    const r = this.lastPreview as (PreviewJson & { wrist_in_object?: number[] }) | null;
+    const reg = this.currentRegion();
+    const set = this.currentSet();
+    if (!r?.success || !r.wrist_in_object || !reg || !set) throw new Error("preview a grasp first");
+    if (!isIdentifier(name)) throw new Error(`${JSON.stringify(name)} is not a name`);
+    const m = new THREE.Matrix4().fromArray(r.wrist_in_object).transpose();
+    const p = new THREE.Vector3();
+    const q = new THREE.Quaternion();
+    m.decompose(p, q, new THREE.Vector3());
+    this.placed = ["handTarget", name];
+    this.edit((o) => {
+      o.hand_targets.push({ name, hand: (r.hand.side as "left" | "right"), position: p.toArray() as Vec3, rotation: [q.x, q.y, q.z, q.w], node: reg.node, region: reg.name, params: set.name });
+    });
+  }
+
+  private targetsBox(): HTMLElement {
+    const chips = [
+      ...this.obj.hand_targets.map((h) => ["handTarget", h.name] as const),
+      ...this.obj.positions.map((p) => ["position", p.name] as const),
+    ].map(([kind, name]) => {
+      const on = this.placed?.[0] === kind && this.placed[1] === name;
+      const b = el("button", { class: `chip${on ? " on" : ""}`, "data-placed": `${kind}:${name}`, text: `${kind === "handTarget" ? "✋" : "⬆"} ${name}` });
+      b.onclick = () => {
+        this.placed = on ? null : [kind, name];
+        this.drawMarkers();
+        this.render();
+      };
+      return b;
+    });
+    const move = el("button", { id: "gizmo-move", text: "move", class: `chip${this.gizmo.mode === "translate" ? " on" : ""}` });
+    move.onclick = () => {
+      this.gizmo.setMode("translate");
+      this.drawMarkers();
+      this.render();
+    };
+    const turn = el("button", { id: "gizmo-rotate", text: "rotate", class: `chip${this.gizmo.mode === "rotate" ? " on" : ""}` });
+    turn.onclick = () => {
+      this.gizmo.setMode("rotate");
+      this.drawMarkers();
+      this.render();
+    };
+    const name = el("input", { id: "target-name", value: freeName("HandTarget", this.obj.hand_targets.map((h) => h.name)), size: 12 });
+    const add = el("button", { id: "add-target", text: "Hand target from preview" });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        this.addHandTargetFromPreview(name.value.trim());
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    const del = el("button", { id: "delete-placed", text: "Delete", disabled: this.placed === null });
+    del.onclick = () => {
+      const [kind, n] = this.placed!;
+      this.placed = null;
+      this.edit((o) => {
+        if (kind === "handTarget") o.hand_targets = o.hand_targets.filter((h) => h.name !== n);
+        else o.positions = o.positions.filter((p) => p.name !== n);
+      });
+    };
+    return section(
+      "Hand targets and positions",
+      el("div", { class: "chips" }, ...chips),
+      el("div", { class: "row" }, el("span", { class: "dim", text: "gizmo:" }), move, turn, del),
+      el("div", { class: "row" }, name, add),
+      msg,
+    );
+  }
+
+  // ---- properties and behaviours ----------------------------------------------------------
+
+  private propertiesBox(): HTMLElement {
+    const rows = this.obj.properties.map((p, i) => {
+      const shown = Array.isArray(p.value) ? (p.value as number[]).join(" ") : String(p.value);
+      const input = el("input", { "data-property": p.name, value: shown, size: 14 });
+      const err = el("span", { class: "error" });
+      input.onchange = () => {
+        const t = input.value.trim();
+        let value: unknown = t;
+        if (p.type === "float" || p.type === "integer") value = Number(t);
+        else if (p.type === "boolean") value = t === "true";
+        else if (p.type === "vec3") value = t.split(/\s+/).map(Number);
+        if ((p.type === "float" || p.type === "integer") && !Number.isFinite(value as number)) {
+          err.textContent = `${p.name}: expected a number`;
+          return;
+        }
+        this.edit((o) => {
+          o.properties[i].value = value;
+        });
+      };
+      return el("label", { class: "field" }, el("span", { text: `${p.name}${p.unit ? ` (${p.unit})` : ""}` }), input, err);
+    });
+    const pname = el("input", { id: "property-name", placeholder: "name", size: 8 });
+    const pvalue = el("input", { id: "property-value", placeholder: "value", size: 8 });
+    const add = el("button", { id: "add-property", text: "Add property" });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      const n = pname.value.trim();
+      if (!isIdentifier(n)) {
+        msg.textContent = `${JSON.stringify(n)} is not a name`;
+        return;
+      }
+      const num = Number(pvalue.value);
+      const value = pvalue.value.trim() !== "" && Number.isFinite(num) ? num : pvalue.value;
+      this.edit((o) => {
+        o.properties.push({ name: n, value, type: typeof value === "number" ? "float" : "string", unit: null });
+      });
+    };
+    const scripts = this.obj.behaviours.map((b, i) => {
+      const area = el("textarea", { "data-behaviour": b.name, rows: 5, cols: 40 });
+      area.value = b.script;
+      area.onchange = () =>
+        this.edit((o) => {
+          o.behaviours[i].script = area.value;
+        });
+      return el("div", {}, el("div", { class: "dim", text: `behaviour ${b.name}${b.activity ? ` (${b.activity})` : ""}` }), area);
+    });
+    return section("Properties and behaviours", ...rows, el("div", { class: "row" }, pname, pvalue, add), msg, ...scripts);
   }
 
   async start(): Promise<void> {
     await this.loadMesh();
     this.drawTubes();
+    this.drawMarkers();
     this.bindPointer();
     this.bindKeys();
     window.addEventListener("beforeunload", (ev) => {
@@ -289,6 +481,7 @@ export class DesignPage {
       "pointerdown",
       (ev) => {
         down = { x: ev.clientX, y: ev.clientY };
+        if (this.gizmo.axis !== null || this.gizmo.dragging) return; // the gizmo's drag
         const hit = this.pick(ev);
         const t = this.tube(this.selectedTube);
         if (hit && t && this.meshData.part[hit.face] === t.id && t.sections.length >= 2) {
@@ -335,7 +528,7 @@ export class DesignPage {
         this.drawRange();
         return;
       }
-      if (moved < 4) {
+      if (moved < 4 && this.gizmo.axis === null) {
         const hit = this.pick(ev);
         const part = hit ? this.meshData.part[hit.face] : -1;
         this.selectTube(part >= 0 ? part : null);
@@ -385,6 +578,7 @@ export class DesignPage {
     this.history.push(next);
     this.render();
     this.drawRange();
+    this.drawMarkers();
     this.requestPreview();
   }
 
@@ -399,6 +593,7 @@ export class DesignPage {
   }
 
   private afterHistory(): void {
+    this.drawMarkers();
     if (this.region && !this.obj.grasp_regions.some((r) => r.name === this.region)) {
       this.region = this.obj.grasp_regions[0]?.name ?? null;
     }
@@ -607,6 +802,8 @@ export class DesignPage {
       this.regionBox(),
       this.paramsBox(),
       this.previewBox(),
+      this.targetsBox(),
+      this.propertiesBox(),
       this.radiiBox(),
     );
     p.scrollTop = keepScroll;
