@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import pytest
 from handhold.server import Session, running
-from handhold.smartobject import GraspParamSet, SmartObject
+from handhold.smartobject import GraspParamSet, to_xml
+from handhold.smartobject import load as load_object
 
 REPO = Path(__file__).resolve().parents[2]
 #: Software WebGL (no GPU on CI): SwiftShader through ANGLE.
@@ -105,21 +106,16 @@ def test_design_a_region_preview_and_save(page: Any, tmp_path: Path) -> None:
         page.click("#save")
         page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
         assert page.text_content("#status") == "saved mug.xml"
-    expected = SmartObject.load(REPO / "examples" / "mug" / "mug.xml")
+    expected = load_object(REPO / "examples" / "mug" / "mug.xml")
     expected.add_grasp_region(
         "Grip",
         tube=0,
         sections=(2, 9),
         params=[
-            replace(
-                GraspParamSet("default", wrist_position=(0.0, 1.0)),
-                wrist_roll_rad=(math.radians(-100), math.radians(-60)),
-                wrist_tilt_rad=0.0,
-                spread_rad=0.0,
-            )
+            GraspParamSet.of("default", wrist_roll_rad=(math.radians(-100), math.radians(-60)))
         ],
     )
-    assert xml.read_bytes() == expected.to_xml()
+    assert xml.read_bytes() == to_xml(expected)
 
 
 def test_hand_target_from_the_preview_and_a_property(page: Any, tmp_path: Path) -> None:
@@ -135,7 +131,7 @@ def test_hand_target_from_the_preview_and_a_property(page: Any, tmp_path: Path) 
         page.press("[data-property='mass']", "Enter")
         page.click("#save")
         page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
-    saved = SmartObject.load(xml)
+    saved = load_object(xml)
     target = saved.hand_target("Sip")
     assert (target.hand, target.region, target.params) == ("right", "Handle", "drink")
     m = np.array(wrist).reshape(4, 4)
@@ -179,10 +175,10 @@ def test_a_save_shows_the_problem_with_its_line(page: Any, tmp_path: Path) -> No
         page.click("#save")
         page.wait_for_selector("#status.ok")
     # What was saved: the mug with the copied parameter set "set1".
-    expected = SmartObject.load(REPO / "examples" / "mug" / "mug.xml")
+    expected = load_object(REPO / "examples" / "mug" / "mug.xml")
     drink = expected.grasp_region("Handle").param_set("drink")
     expected.add_grasp_params("Handle", replace(drink, name="set1"))
-    assert xml.read_bytes() == expected.to_xml() != before
+    assert xml.read_bytes() == to_xml(expected) != before
 
 
 def test_viewer_plays_the_wheel_turn(page: Any, tmp_path: Path) -> None:
@@ -199,7 +195,7 @@ def test_viewer_plays_the_wheel_turn(page: Any, tmp_path: Path) -> None:
         page.wait_for_function("Number(document.body.dataset.time) > 0.3")
         page.click("#play")  # pause
         t = float(page.get_attribute("body", "data-time"))
-        obj = SmartObject.load(xml)
+        obj = load_object(xml)
         turn = obj.animation("Turn")
         expected = abs(turn.motion.angle_rad) * t / turn.duration_s  # type: ignore[union-attr]
         assert page.evaluate(angle) == pytest.approx(expected, abs=0.02)

@@ -18,7 +18,8 @@ import pytest
 from handhold.cli import main
 from handhold.server import MAX_BODY_BYTES, Session, create_app, running
 from handhold.server.convert import object_from_json, object_to_json
-from handhold.smartobject import SmartObject
+from handhold.smartobject import from_xml, to_xml
+from handhold.smartobject import load as load_object
 from handhold.smartobject.xmlio import check_bytes
 from starlette.testclient import TestClient
 
@@ -49,7 +50,7 @@ def client(session: Session) -> TestClient:
 
 def _mug_json(session: Session) -> dict[str, Any]:
     assert session.obj is not None
-    return object_to_json(SmartObject.load(REPO / "examples" / "mug" / "mug.xml"))
+    return object_to_json(load_object(REPO / "examples" / "mug" / "mug.xml"))
 
 
 # ---- the token ------------------------------------------------------------------------
@@ -192,10 +193,10 @@ def test_an_oversize_body_is_refused(client: TestClient, mug_dir: Path) -> None:
 
 def test_json_round_trips_every_example() -> None:
     for xml in sorted((REPO / "examples").glob("*/*.xml")):
-        obj = SmartObject.load(xml)
+        obj = load_object(xml)
         again = object_from_json(json.loads(json.dumps(object_to_json(obj))))
         assert again == obj, xml.name
-        assert again.to_xml() == obj.to_xml()
+        assert to_xml(again) == to_xml(obj)
 
 
 def test_a_save_writes_the_canonical_xml(
@@ -211,14 +212,20 @@ def test_a_save_writes_the_canonical_xml(
         "xml": None,
     }
     written = (mug_dir / "edited.xml").read_bytes()
-    expected = SmartObject.load(REPO / "examples" / "mug" / "mug.xml")
+    expected = load_object(REPO / "examples" / "mug" / "mug.xml")
     region = expected.grasp_regions[0]
     from dataclasses import replace
 
     expected.grasp_regions[0] = replace(
-        region, params=(replace(region.params[0], wrist_roll_rad=(-1.0, 0.5)),)
+        region,
+        params=(
+            replace(
+                region.params[0],
+                params=replace(region.params[0].params, wrist_roll_rad=(-1.0, 0.5)),
+            ),
+        ),
     )
-    assert written == expected.to_xml()
+    assert written == to_xml(expected)
     assert b'<wristRoll unit="rad" min="-1.0" max="0.5"/>' in written
 
 
@@ -234,8 +241,8 @@ def test_a_save_writes_the_canonical_xml(
         (
             lambda d: d["grasp_regions"][0]["params"][0].update(wrist_roll_rad=[1, 0]),
             (0, 0),
-            "object.grasp_regions[0].params[0]: graspParams 'drink': wristRoll range 1.0..0.0 "
-            "has min > max; expected min <= max",
+            "object.grasp_regions[0].params[0]: graspParams 'drink': wristRoll must be a finite "
+            "value or a range (lo <= hi), got (1, 0)",
         ),
         (
             lambda d: d["grasp_regions"][0].pop("tube"),
@@ -328,7 +335,7 @@ def test_concurrent_saves_never_leave_a_partial_or_invalid_file(
     assert codes == [200] * 18
     assert bad == []
     final = (mug_dir / "race.xml").read_bytes()
-    assert final == SmartObject.from_xml(final).to_xml() and final in seen | {final}
+    assert final == to_xml(from_xml(final)) and final in seen | {final}
     assert not list(mug_dir.glob(".race.xml.*.tmp"))
 
 
@@ -365,7 +372,7 @@ def test_the_preview_grasps_the_mug_handle(client: TestClient, session: Session)
     region = session.region(0, tuple(region_json["sections"]))
     from handhold.grasp import grasp
 
-    expected = grasp(region, model, session.obj.grasp_regions[0].params[0].to_grasp_params(),
+    expected = grasp(region, model, session.obj.grasp_regions[0].params[0].params,
                      obstacle=session.obstacle())  # fmt: skip
     assert np.abs(posed - hmesh.pose(expected.posture, expected.wrist_in_object)).max() < 1e-5
     assert len(bind) == hand["n_vertices"] and hand["capsules"] == list(CAPSULE_NAMES)

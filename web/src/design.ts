@@ -24,21 +24,6 @@ const SELECT_RGB = new THREE.Color(0xffc400);
 /** Milliseconds between two preview requests while the designer types or drags. */
 const PREVIEW_GAP_MS = 30;
 
-export const DEFAULT_SET: ParamSetJson = {
-  name: "default",
-  hands: ["right"],
-  wrist_position: [0, 1],
-  wrist_roll_rad: [-Math.PI / 2, Math.PI / 2],
-  wrist_tilt_rad: 0,
-  spread_rad: 0,
-  touch_tolerance_m: 0.002,
-  thumb: "closed",
-  fingers: "auto",
-  max_postures: 64,
-  seed: 0,
-  depth: null,
-  grasp_type: "auto",
-};
 
 interface HandChoice {
   preset: string | null;
@@ -663,7 +648,7 @@ export class DesignPage {
     this.region = name;
     this.setIndex = 0;
     this.edit((o) => {
-      o.grasp_regions.push({ name, tube: t.id, sections: range, params: [structuredClone(DEFAULT_SET)], node: null, activities: [] });
+      o.grasp_regions.push({ name, tube: t.id, sections: range, params: [structuredClone(this.s.default_param_set)], node: null, activities: [] });
     });
   }
 

@@ -102,6 +102,7 @@ export interface SessionJson {
   body_colour: string;
   radii_m: number[];
   hand_presets: Record<string, [number, number]>;
+  default_param_set: ParamSetJson;
   files: string[];
 }
 

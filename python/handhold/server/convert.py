@@ -14,6 +14,7 @@ import dataclasses
 import math
 from typing import Any, Final
 
+from handhold.grasp import GraspParams
 from handhold.smartobject import (
     Animation,
     Behaviour,
@@ -37,7 +38,13 @@ from handhold.smartobject import (
     TubeEndInfo,
 )
 
-__all__ = ["JsonFieldError", "object_from_json", "object_to_json", "param_set_from_json"]
+__all__ = [
+    "JsonFieldError",
+    "object_from_json",
+    "object_to_json",
+    "param_set_from_json",
+    "param_set_to_json",
+]
 
 _MOTIONS: Final[dict[str, type]] = {
     "rotate": Rotate,
@@ -76,6 +83,9 @@ class JsonFieldError(ValueError):
 
 
 def _plain(value: Any) -> Any:
+    if isinstance(value, GraspParamSet):
+        # The page sees one flat set: its name and hands beside every GraspParams field.
+        return {"name": value.name, "hands": list(value.hands), **_plain(value.params)}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         out: dict[str, Any] = {}
         if type(value) in _MOTION_NAMES:
@@ -113,7 +123,28 @@ def _tuples(value: Any) -> Any:
     return value
 
 
+def _param_set(data: Any, where: str) -> GraspParamSet:
+    if not isinstance(data, dict):
+        raise JsonFieldError(f"{where}: expected an object, got {type(data).__name__}")
+    known = {f.name for f in dataclasses.fields(GraspParams)}
+    unknown = sorted(set(data) - known - {"name", "hands"})
+    if unknown:
+        raise JsonFieldError(
+            f"{where}: unknown field {unknown[0]!r}; a parameter set has name, hands, "
+            + ", ".join(sorted(known))
+        )
+    if "name" not in data:
+        raise JsonFieldError(f"{where}: missing field 'name' (GraspParamSet)")
+    params = {k: _tuples(v) for k, v in data.items() if k in known}
+    try:
+        return GraspParamSet.of(data["name"], hands=tuple(data.get("hands", ("right",))), **params)
+    except (TypeError, ValueError) as exc:
+        raise JsonFieldError(f"{where}: {exc}") from None
+
+
 def _build(cls: type, data: Any, where: str) -> Any:
+    if cls is GraspParamSet:
+        return _param_set(data, where)
     if not isinstance(data, dict):
         raise JsonFieldError(f"{where}: expected an object, got {type(data).__name__}")
     names = {f.name for f in dataclasses.fields(cls)} - _SKIPPED
@@ -179,6 +210,12 @@ def object_from_json(data: Any) -> SmartObject:
     return obj
 
 
+def param_set_to_json(params: GraspParamSet) -> dict[str, Any]:
+    """One parameter set as the page edits it: name, hands and every GraspParams field."""
+    out: dict[str, Any] = _plain(params)
+    return out
+
+
 def param_set_from_json(data: Any) -> GraspParamSet:
     """One grasp parameter set (the live preview's request).
 
@@ -186,5 +223,4 @@ def param_set_from_json(data: Any) -> GraspParamSet:
     ------
     JsonFieldError
     """
-    params: GraspParamSet = _build(GraspParamSet, data, "params")
-    return params
+    return _param_set(data, "params")

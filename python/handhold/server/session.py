@@ -39,10 +39,16 @@ from handhold.grasp import GraspRegion, GraspResult, grasp
 from handhold.hand import PRESETS, HandModel
 from handhold.hand_mesh import HandMesh
 from handhold.mesh import Mesh
-from handhold.server.convert import object_from_json, object_to_json, param_set_from_json
+from handhold.server.convert import (
+    object_from_json,
+    object_to_json,
+    param_set_from_json,
+    param_set_to_json,
+)
 from handhold.shape import ShapeAnalysis, analyze
 from handhold.shape_views import face_colours
-from handhold.smartobject import Problem, SmartObject, xmlio
+from handhold.smartobject import GraspParamSet, Problem, SmartObject, xmlio
+from handhold.smartobject import load as load_object
 from handhold.smartobject.errors import SmartObjectError
 
 __all__ = [
@@ -162,7 +168,7 @@ class Session:
         if not src.exists():
             raise FileNotFoundError(f"{src}: no such file")
         if src.suffix.lower() == ".xml":
-            obj = SmartObject.load(src)
+            obj = load_object(src)
             mesh = obj.load_mesh()
             radii = list(obj.features.radii_m) or None
             analysis = analyze(mesh, radii=radii, allow_defects=True)
@@ -215,7 +221,7 @@ class Session:
         if src.suffix.lower() in GLB_SUFFIXES:
             return cls(mode="view", root=root, target=src)
         if src.suffix.lower() == ".xml":
-            obj = SmartObject.load(src)
+            obj = load_object(src)
             return cls(mode="view", root=root, target=src, obj=obj, mesh=obj.load_mesh())
         raise ValueError(
             f"{src}: handhold view plays a .glb/.gltf file, a smart object (.xml) or a folder "
@@ -317,6 +323,8 @@ class Session:
             "body_colour": _hex(BODY_RGB),
             "radii_m": list(self.analysis.radii_m) if self.analysis is not None else [],
             "hand_presets": {k: [v[0], v[1]] for k, v in PRESETS.items()},
+            # A new region's first set: GraspParams' defaults, as Python makes them.
+            "default_param_set": param_set_to_json(GraspParamSet("default")),
             "files": self.files() if self.mode == "view" else [],
         }
 
@@ -344,13 +352,13 @@ class Session:
         # The document exactly as the canonical writer lays it out, checked as a file so
         # every problem has its line and column in what would have been written.
         draft: bytes = b'<?xml version="1.0" encoding="UTF-8"?>\n' + etree.tostring(
-            xmlio._tree(obj), encoding="UTF-8", pretty_print=True
+            xmlio._Builder.write(obj), encoding="UTF-8", pretty_print=True
         )
         _, problems = xmlio.check_bytes(draft, where=name)
         if problems:
             return SaveResult(False, name, problems, draft.decode("utf-8"))
         try:
-            xml = obj.to_xml()
+            xml = xmlio.to_xml(obj)
         except SmartObjectError as exc:
             return SaveResult(False, name, list(exc.problems))
         with self._save_lock:
@@ -445,7 +453,7 @@ class Session:
             raise ValueError(f"side {side!r}: expected left or right")
         model, hmesh = self.hand(length_m=length_m, breadth_m=breadth_m, side=side)
         params_set = param_set_from_json(request.get("params", {"name": "preview"}))
-        params = params_set.to_grasp_params()
+        params = params_set.params
         if "seed" in request:
             from dataclasses import replace
 
