@@ -437,3 +437,32 @@ def test_the_commands_refuse_bad_files(
     monkeypatch.chdir(REPO)
     assert main([*args, "--no-browser"]) == 1
     assert capsys.readouterr().err.strip() == f"handhold: error: {message}"
+
+
+# ---- re-running Plumber from the page ---------------------------------------------------------
+
+
+def test_plumber_re_runs_with_new_radii_and_reports_progress(mug_dir: Path) -> None:
+    import time
+
+    session = Session.for_design(mug_dir / "mug.xml")
+    c = TestClient(create_app(session, token=TOKEN))
+    bad = c.post(f"/{TOKEN}/api/analyze", json={"radii_m": [0.01, -1]})
+    assert bad.status_code == 400
+    assert bad.json()["error"] == "radii must be positive numbers (metres), got [0.01, -1]"
+    r = c.post(f"/{TOKEN}/api/analyze", json={"radii_m": [0.012, 0.008]})
+    assert r.status_code == 200 and r.json()["state"] == "running"
+    states = set()
+    deadline = time.monotonic() + 120
+    while True:
+        job = c.get(f"/{TOKEN}/api/analyze").json()
+        states.add(job["state"])
+        if job["state"] in ("done", "failed") or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    assert job["state"] == "done", job
+    assert job["total"] > 0 and job["done"] == job["total"]
+    new = job["session"]
+    assert new["radii_m"] == [0.008, 0.012]
+    assert new["object"]["features"]["radii_m"] == [0.008, 0.012]
+    assert [t["kind"] for t in new["tubes"]] == ["handle"]
