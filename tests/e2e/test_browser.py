@@ -273,6 +273,36 @@ def _run_glb(path: Path) -> None:
     gl.save_binary(str(path))
 
 
+def test_design_page_previews_the_wheel_turn_with_its_hand_targets(
+    page: Any, tmp_path: Path
+) -> None:
+    xml = _copy("wheel", tmp_path)
+    with running(Session.for_design(xml)) as url:
+        _ready(page, url)
+        page.click("[data-animation='Turn']")
+        page.wait_for_function("window.handhold.anim !== null")
+        where = (
+            "(() => { const p = {}; window.handhold.anim.root.traverse(o => { if (o.name === "
+            "'handTarget LeftHand' || o.name === 'wheel') { const v = o.getWorldPosition(new "
+            "o.position.constructor()); p[o.name] = [v.x, v.y, v.z, o.quaternion.w]; } }); "
+            "return [window.handhold.anim.mixer.time, p]; })()"
+        )
+        page.wait_for_function("window.handhold.anim.mixer.time > 0.5")
+        t, p = page.evaluate(where)
+        # The hand target turns with the wheel about +z through the wheel's centre.
+        obj = load_object(xml)
+        turn = obj.animation("Turn")
+        angle = turn.motion.angle_rad * (t % turn.duration_s) / turn.duration_s  # type: ignore[union-attr]
+        x, y, z = obj.hand_target("LeftHand").position
+        c, s_ = math.cos(angle), math.sin(angle)
+        # (tolerance: the frame may advance between reading the time and the positions)
+        assert p["handTarget LeftHand"][:3] == pytest.approx(
+            [c * x - s_ * y, s_ * x + c * y, z], abs=0.03
+        )
+        page.click("[data-animation='Turn']")  # stop: the design view comes back
+        assert page.evaluate("window.handhold.anim") is None
+
+
 def test_viewer_scrubs_a_run_to_an_event(page: Any, tmp_path: Path) -> None:
     run = tmp_path / "run"
     run.mkdir()

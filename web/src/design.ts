@@ -9,6 +9,8 @@ import { acceleratedRaycast, computeBoundsTree } from "three-mesh-bvh";
 import { ApiError, getBytes, getJson, postJson } from "./api";
 import { el, section, setStatus } from "./dom";
 import { History } from "./history";
+import { objectClips } from "./objanim";
+import { buildObjectScene } from "./objscene";
 import { freeName, isIdentifier, nearestSection, rangeFromDrag, type Vec3 } from "./sections";
 import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
 import type { HandJson, ParamSetJson, PreviewJson, Problem, RegionJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
@@ -145,6 +147,7 @@ export class DesignPage {
     this.gizmo.addEventListener("change", () => stage.requestRender());
     this.gizmo.addEventListener("mouseUp", () => this.gizmoMoved());
     stage.scene.add(this.gizmo.getHelper());
+    stage.onFrame((dt) => this.anim?.mixer.update(dt));
   }
 
   // ---- hand targets and positions: markers and the transform gizmo -------------------
@@ -272,6 +275,43 @@ export class DesignPage {
       el("div", { class: "row" }, name, add),
       msg,
     );
+  }
+
+  // ---- animations: previewed on their nodes, hand targets following ----------------------
+
+  private anim: { root: THREE.Group; mixer: THREE.AnimationMixer; name: string } | null = null;
+
+  /** Play animation `name` of the edited object (unsaved edits included); null stops. */
+  previewAnimation(name: string | null): void {
+    if (this.anim) {
+      this.stage.scene.remove(this.anim.root);
+      this.anim = null;
+    }
+    const shown = name === null;
+    this.mesh.visible = this.overlay.visible = this.rangeMarks.visible = this.markers.visible = shown;
+    if (this.handMesh) this.handMesh.root.visible = shown && this.lastPreview?.success === true;
+    this.stage.animating = !shown;
+    if (name !== null) {
+      const root = new THREE.Group();
+      buildObjectScene(this.obj, this.meshData, root, this.meshData.rgb);
+      const clip = objectClips(this.obj).find((c) => c.name === name)!;
+      const mixer = new THREE.AnimationMixer(root);
+      mixer.clipAction(clip).play();
+      this.stage.scene.add(root);
+      this.anim = { root, mixer, name };
+    }
+    this.render();
+    this.stage.requestRender();
+  }
+
+  private animationsBox(): HTMLElement {
+    const rows = this.obj.animations.map((a) => {
+      const on = this.anim?.name === a.name;
+      const b = el("button", { class: `chip${on ? " on" : ""}`, "data-animation": a.name, text: `${on ? "■" : "▶"} ${a.name} (${a.motion.type} ${a.node}, ${formatReading(a.duration_s)} s)` });
+      b.onclick = () => this.previewAnimation(on ? null : a.name);
+      return b;
+    });
+    return section("Animations", ...(rows.length ? rows : [el("p", { class: "dim", text: "this object has no animations" })]));
   }
 
   // ---- properties and behaviours ----------------------------------------------------------
@@ -788,6 +828,7 @@ export class DesignPage {
       this.paramsBox(),
       this.previewBox(),
       this.targetsBox(),
+      this.animationsBox(),
       this.propertiesBox(),
       this.radiiBox(),
     );

@@ -6,8 +6,9 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { fileUrl, getBytes } from "./api";
 import { el, section, setStatus } from "./dom";
-import { buildNodes, faceOwners, objectClips } from "./objanim";
-import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
+import { objectClips } from "./objanim";
+import { buildObjectScene } from "./objscene";
+import { Stage } from "./stage";
 import { eventsFromGltf, formatTime, markerFraction, type TimelineEvent } from "./timeline";
 import type { SessionJson } from "./types";
 import { decodeMesh } from "./wire";
@@ -55,50 +56,7 @@ export class Viewer {
     this.reset();
     const obj = this.s.object!;
     const d = decodeMesh((await this.meshBytes) ?? (await getBytes("api/mesh")));
-    const owners = faceOwners(obj, d.indices.length / 3);
-    const nodes = buildNodes(obj, this.root);
-    this.root.updateMatrixWorld(true);
-    const byOwner = new Map<string, number[]>();
-    owners.forEach((o, f) => {
-      const list = byOwner.get(o) ?? [];
-      list.push(f);
-      byOwner.set(o, list);
-    });
-    for (const [owner, faces] of byOwner) {
-      const idx = new Uint32Array(faces.length * 3);
-      faces.forEach((f, i) => idx.set(d.indices.subarray(3 * f, 3 * f + 3), 3 * i));
-      const rgb = new Uint8Array(faces.length * 3).fill(205);
-      const geo = faceColouredGeometry(d.positions, idx, rgb);
-      srgbToLinear(geo);
-      const parent = owner === "" ? this.root : nodes.get(owner)!;
-      // The file's vertices are in object space at rest: bring them into the node's frame.
-      geo.applyMatrix4(parent.matrixWorld.clone().invert());
-      const mesh = new THREE.Mesh(geo, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.7 }));
-      mesh.name = owner === "" ? "object" : `${owner}-mesh`;
-      parent.add(mesh);
-    }
-    // Hand targets (wrist frames) and standing positions ride on their nodes.
-    this.root.updateMatrixWorld(true);
-    for (const h of obj.hand_targets) {
-      const parent = h.node === null ? this.root : nodes.get(h.node)!;
-      const axes = new THREE.AxesHelper(0.06);
-      axes.name = `handTarget ${h.name}`;
-      const frame = new THREE.Matrix4().compose(
-        new THREE.Vector3(...h.position),
-        new THREE.Quaternion(...h.rotation),
-        new THREE.Vector3(1, 1, 1),
-      );
-      axes.applyMatrix4(parent.matrixWorld.clone().invert().multiply(frame));
-      (axes.material as THREE.Material).depthTest = false;
-      axes.renderOrder = 2;
-      parent.add(axes);
-    }
-    for (const p of obj.positions) {
-      const dir = new THREE.Vector3(...p.facing).normalize();
-      const arrow = new THREE.ArrowHelper(dir, new THREE.Vector3(...p.position), 0.25, 0x2e7d32, 0.07, 0.05);
-      arrow.name = `position ${p.name}`;
-      (p.node === null ? this.root : nodes.get(p.node)!).add(arrow);
-    }
+    buildObjectScene(obj, d, this.root);
     this.file = this.s.target;
     this.clips = objectClips(obj);
     this.events = [];
