@@ -32,7 +32,12 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"
 BIG_EDGE_M = 0.00093  # gives ~211k faces
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
+CHROMIUM_ARGS = [
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--no-sandbox",
+    "--in-process-gpu",
+]
 
 
 def _machine() -> str:
@@ -58,7 +63,22 @@ def _big_mug() -> Path:
     return path
 
 
-def _loads(browser: Any, url: str, n: int) -> list[float]:
+#: The page's performance marks, in order (web/src/main.ts, design.ts).
+MARKS = (
+    "script",
+    "stage-start",
+    "renderer",
+    "webgl",
+    "session",
+    "mesh",
+    "geometry",
+    "bvh",
+    "panel",
+    "drawn",
+)
+
+
+def _loads(browser: Any, url: str, n: int, phases: list[dict[str, float]]) -> list[float]:
     out = []
     for _ in range(n):
         ctx = browser.new_context(viewport={"width": 1280, "height": 800})
@@ -66,6 +86,12 @@ def _loads(browser: Any, url: str, n: int) -> list[float]:
         page.goto(url)
         page.wait_for_selector("body[data-ready='1']", timeout=120_000)
         out.append(float(page.get_attribute("body", "data-ready-ms") or "nan") / 1000)
+        phases.append(
+            page.evaluate(
+                "Object.fromEntries(performance.getEntriesByType('mark')"
+                ".map(m => [m.name, m.startTime]))"
+            )
+        )
         ctx.close()
     return out
 
@@ -90,6 +116,23 @@ def _previews(browser: Any, url: str, n: int) -> tuple[list[float], list[float]]
     return times[:n], searches
 
 
+def _server_alone(session: Any, n: int) -> list[float]:
+    """The preview request handled in Python with no browser drawing beside it (ms)."""
+    assert session.obj is not None
+    from handhold.server.convert import param_set_to_json
+
+    region = session.obj.grasp_regions[0]
+    params = param_set_to_json(region.params[0])
+    req = {"tube": region.tube, "sections": list(region.sections), "params": params,
+           "hand": {"preset": "p50-male"}}  # fmt: skip
+    out = []
+    for i in range(n):
+        t0 = time.perf_counter()
+        session.preview(dict(req, seed=i))
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--loads", type=int, default=5, help="page loads per mesh")
@@ -111,19 +154,26 @@ def main(argv: list[str] | None = None) -> int:
         big = _big_mug()
         cases.append(("mug, ~200k faces", big, work / "mug-200k.xml"))
     rows = []
+    marks: list[tuple[str, dict[str, float]]] = []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
         preview: tuple[list[float], list[float]] | None = None
+        alone: list[float] = []
         for label, path, out in cases:
             t0 = time.perf_counter()
             session = Session.for_design(path, output=out)
             launch_s = time.perf_counter() - t0
             faces = len(session.mesh.faces) if session.mesh is not None else 0
+            phases: list[dict[str, float]] = []
             with running(session) as url:
-                loads = _loads(browser, url, args.loads)
+                loads = _loads(browser, url, args.loads, phases)
                 if preview is None:
                     preview = _previews(browser, url, args.previews)
+                    alone = _server_alone(session, args.previews)
             rows.append((label, faces, launch_s, loads))
+            marks.append(
+                (label, {m: statistics.median(p.get(m, 0) for p in phases) for m in MARKS})
+            )
         browser.close()
     shutil.rmtree(work, ignore_errors=True)
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
@@ -137,6 +187,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{label:<22} {faces:>8} {launch_s:>16.1f} s {statistics.median(loads):>16.2f} s "
             f"{min(loads):>6.2f} {max(loads):>6.2f}  {goal}"
         )
+    print("\nwhere the page time goes (median ms from the start of navigation):")
+    print(f"{'mesh':<22} " + " ".join(f"{m:>8}" for m in MARKS))
+    for label, med in marks:
+        print(f"{label:<22} " + " ".join(f"{med[m]:>8.0f}" for m in MARKS))
     assert preview is not None
     times, searches = preview
     print(
@@ -144,6 +198,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{statistics.median(times):.0f} ms (p90 {sorted(times)[int(0.9 * len(times))]:.0f}, "
         f"max {max(times):.0f}); server search median {statistics.median(searches):.0f} ms; "
         "goal < 100 ms median"
+    )
+    print(
+        f"the same request in Python with no browser beside it: median "
+        f"{statistics.median(alone):.0f} ms (the browser's software WebGL shares the 2 cores "
+        "with the search while it draws)"
     )
     return 0
 

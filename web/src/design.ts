@@ -380,7 +380,9 @@ export class DesignPage {
     this.render();
     const tube = this.currentRegion()?.tube;
     if (tube !== undefined) this.selectTube(tube);
+    performance.mark("panel");
     await drawn();
+    performance.mark("drawn");
     // Milliseconds from the start of navigation to the mesh and tubes on screen.
     document.body.dataset.readyMs = performance.now().toFixed(0);
     document.body.dataset.ready = "1";
@@ -393,10 +395,13 @@ export class DesignPage {
     const bytes = await this.meshBytes;
     this.meshBytes = Promise.resolve(null); // a re-run fetches the new colours
     this.meshData = decodeMesh(bytes ?? (await getBytes("api/mesh")));
+    performance.mark("mesh");
     const d = this.meshData;
     const geo = faceColouredGeometry(d.positions, d.indices, d.rgb);
     srgbToLinear(geo);
+    performance.mark("geometry");
     (geo as unknown as { computeBoundsTree: () => void }).computeBoundsTree();
+    performance.mark("bvh");
     const mat = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.75, metalness: 0.0, side: THREE.DoubleSide });
     if (this.mesh) {
       this.mesh.geometry.dispose();

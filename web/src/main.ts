@@ -8,6 +8,7 @@ import { Stage } from "./stage";
 import { startViewer } from "./viewer";
 
 async function main(): Promise<void> {
+  performance.mark("script");
   // Both downloads start before WebGL is set up (the slow part of a cold start).
   const sessionP = session();
   const meshP = sessionP.then((s) => (s.has_mesh ? getBytes("api/mesh") : null));
@@ -15,7 +16,9 @@ async function main(): Promise<void> {
   const canvas = document.getElementById("view") as HTMLCanvasElement;
   const panel = document.getElementById("panel")!;
   const stage = new Stage(canvas);
+  performance.mark("webgl");
   const s = await sessionP;
+  performance.mark("session");
   document.body.dataset.mode = s.mode;
   if (s.mode === "design") await startDesign(stage, panel, s, meshP);
   else await startViewer(stage, panel, document.getElementById("timeline")!, s, meshP);

@@ -16,7 +16,9 @@ export class Stage {
   animating = false;
 
   constructor(readonly canvas: HTMLCanvasElement) {
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    performance.mark("stage-start");
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
+    performance.mark("renderer");
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.scene.background = new THREE.Color(0xf4f3f0);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8d8a85, 1.6));
