@@ -424,7 +424,30 @@ pub fn solve_arm(
                 }
                 p + ok
             }
-            None => least.1,
+            None => {
+                // Nothing feasible on the samples: refine the least-bad swivel between its
+                // neighbours (golden-section search on the same score).
+                let score = |p: f64| {
+                    let c = candidate(&g, limits, p);
+                    c.shoulder_excess * 10.0 + c.wrist_excess
+                };
+                let (mut a, mut b) = (least.1 - step, least.1 + step);
+                let r = 0.5 * (5f64.sqrt() - 1.0);
+                for _ in 0..40 {
+                    let (c1, c2) = (b - r * (b - a), a + r * (b - a));
+                    if score(c1) < score(c2) {
+                        b = c2;
+                    } else {
+                        a = c1;
+                    }
+                }
+                let mid = 0.5 * (a + b);
+                if score(mid) < least.0 {
+                    mid
+                } else {
+                    least.1
+                }
+            }
         };
     }
     let elbow = g.elbow;

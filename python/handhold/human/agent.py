@@ -49,7 +49,13 @@ from handhold.sim import (
     Released,
     WalkReached,
 )
-from handhold.transforms import FloatArray, rigid_inverse
+from handhold.transforms import (
+    FloatArray,
+    quat_from_matrix,
+    quat_slerp,
+    quat_to_matrix,
+    rigid_inverse,
+)
 
 if TYPE_CHECKING:
     from handhold.grasp import GraspResult
@@ -70,6 +76,8 @@ REACH_BASE_S: Final = 0.5
 """Shortest reach duration (s)."""
 REACH_SPEED_M_S: Final = 0.8
 """Reach duration grows by distance / this (m/s): about 1.1 s for half a metre."""
+POSTURE_CHECK_S: Final = 0.2
+"""A held target near the arm's full reach re-plans the trunk's bend this often (s)."""
 SETTLE_S: Final = 0.5
 """How long after its approach a reach may take to settle on its target before failing."""
 CLOSE_S: Final = 0.35
@@ -111,7 +119,7 @@ def _rot_z(t: float) -> FloatArray:
 
 def _min_jerk(u: float) -> float:
     u = min(max(u, 0.0), 1.0)
-    return u**3 * (10 - 15 * u + 6 * u * u)
+    return min(1.0, u**3 * (10 - 15 * u + 6 * u * u))
 
 
 def _angle_between(a: FloatArray, b: FloatArray) -> float:
@@ -120,11 +128,8 @@ def _angle_between(a: FloatArray, b: FloatArray) -> float:
 
 
 def _slerp_m(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
-    from scipy.spatial.transform import Rotation, Slerp
-
-    rots = Rotation.from_matrix(np.stack([a, b]))
-    out: FloatArray = Slerp([0.0, 1.0], rots)(u).as_matrix()
-    return out
+    qa, qb = quat_from_matrix(a), quat_from_matrix(b)
+    return quat_to_matrix(quat_slerp(qa, qb, min(max(u, 0.0), 1.0)))
 
 
 @dataclass
@@ -146,6 +151,8 @@ class _Arm:
     carried: str | None = None
     object_in_hand: FloatArray | None = None
     last_frame: FloatArray | None = None  # the hand frame reached last step (world)
+    posture_checked_s: float = -math.inf
+    need: tuple[float, float] = (0.0, 0.0)  # the trunk bend and crouch this arm asked for
 
 
 class SimHuman:
@@ -394,6 +401,7 @@ class SimHuman:
                 f"with the trunk bent {math.degrees(LEAN_MAX_RAD):.0f} deg (walk closer)",
             )
         lean, crouch = found
+        arm.need = found
         others = [a for s, a in self.arms.items() if s != hand and a.mode != "rest"]
         self.lean_target = max([lean] + [self.lean_target] * bool(others))
         self.crouch_target = max([crouch] + [self.crouch_target] * bool(others))
@@ -609,10 +617,26 @@ class SimHuman:
         for name in ("spine", "chest", "upperChest"):
             self.rotations[BODY_JOINTS.index(name)] = _rot_x(self.lean / 3)
 
-    def _still_approaching(self, side: str, t: float) -> bool:
-        """The arm is on its way, or the trunk is still bending for it."""
+    def _near_full_reach(self, side: str, goal: FloatArray, t: float) -> None:
+        """A held target drifting towards the arm's full reach: bend and crouch for it
+        (checked at most every POSTURE_CHECK_S)."""
+        from handhold.human.stepper import posture_for
+
         arm = self.arms[side]
-        on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
+        if t - arm.posture_checked_s < POSTURE_CHECK_S:
+            return
+        arm.posture_checked_s = t
+        found = posture_for(self, side, goal, exact_orientation=False)
+        if found is not None:
+            arm.need = found
+            needs = [a.need for a in self.arms.values() if a.mode == "hold"]
+            self.lean_target = max(n[0] for n in needs)
+            self.crouch_target = max(n[1] for n in needs)
+
+    def _still_approaching(self, side: str, t: float) -> bool:
+        """The arm is on its way, holding, or the trunk is still bending for it."""
+        arm = self.arms[side]
+        on_way = arm.mode in ("reach", "hold") and t < arm.start_s + arm.duration_s
         return (
             on_way
             or abs(self.lean - self.lean_target) > 1e-9

@@ -154,7 +154,11 @@ JOINT_LIMITS_DEG: Final[Mapping[str, Mapping[str, tuple[float, float]]]] = Mappi
         "hand": {"pronation": (-80.0, 80.0), "flexion": (-70.0, 80.0), "deviation": (-30.0, 20.0)},
         "upperLeg": {"flexion": (-30.0, 120.0), "abduction": (-30.0, 45.0), "twist": (-45.0, 45.0)},
         "lowerLeg": {"flexion": (0.0, 135.0)},
-        "foot": {"dorsiflexion": (-50.0, 20.0), "inversion": (-15.0, 35.0)},
+        "foot": {
+            "dorsiflexion": (-50.0, 20.0),
+            "inversion": (-15.0, 35.0),
+            "abduction": (-10.0, 10.0),
+        },
         "toes": {"extension": (-45.0, 70.0)},
     }
 )
@@ -168,8 +172,9 @@ _ARM_FORBIDDEN: Final = (
     ((0.0, 0.287, -0.958), 45.0),
 )
 
-_ONE_DOF_TOLERANCE_DEG: Final = 1.0
-"""A hinge (elbow, knee, toe) may turn about its other axes by at most this (numerical)."""
+_ONE_DOF_TOLERANCE_DEG: Final = 0.5
+"""A joint with fewer than three degrees of freedom (elbow, knee, toe: one; eye,
+clavicle: two) may turn about its missing axes by at most this (numerical noise)."""
 
 _MIRROR: Final = np.diag([-1.0, 1.0, 1.0])
 
@@ -523,7 +528,9 @@ def joint_angles(name: str, rotation: npt.ArrayLike) -> dict[str, float]:
     - hand: pronation ``a``, flexion ``-b``, deviation ``-c`` (radial +).
     - upperLeg: flexion ``-a``, abduction ``b``, twist ``c``.
     - lowerLeg: flexion ``a``; foot: dorsiflexion ``-a``, inversion ``b``; toes:
-      extension ``-a``.
+      extension ``-a``. The foot's ``abduction`` ``c`` (the forefoot's turn in or out
+      at the transverse tarsal joint, +-10 degrees: ours, AAOS lists none) takes the
+      small twist a lifted heel leaves on turning steps.
 
     Examples
     --------
@@ -563,7 +570,7 @@ def joint_angles(name: str, rotation: npt.ArrayLike) -> dict[str, float]:
     if kind == "lowerLeg":
         return {"flexion": a, "off_axis": math.hypot(b, c)}
     if kind == "foot":
-        return {"dorsiflexion": -a, "inversion": b, "off_axis": abs(c)}
+        return {"dorsiflexion": -a, "inversion": b, "abduction": c}
     return {"extension": -a, "off_axis": math.hypot(b, c)}  # toes
 
 

@@ -14,13 +14,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE
+from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE, JOINT_LIMITS_DEG
 from handhold.human.ik import body_matrices, solve_arms, solve_legs
 from handhold.transforms import FloatArray
 
 if TYPE_CHECKING:
     from handhold.human.agent import SimHuman
     from handhold.sim import Simulation
+
+ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
+LOOKAHEAD_S = 0.6
+"""How far ahead (s) a held, moving target is checked against the arm's reach."""
+FULL_REACH = 0.97
+"""Fraction of the arm's length beyond which a held target makes the trunk bend."""
 
 __all__ = ["fk_all", "step_humans"]
 
@@ -88,16 +94,34 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         )
         # While the trunk is still bending towards a far target the wrist goal may be a
         # little out of reach: aim at the nearest reachable point on the way instead.
+        # A held target that moves (a turning wheel) is looked at LOOKAHEAD_S ahead: if it
+        # will be near the arm's full reach, the trunk starts bending for it now.
+        for k, (i, side) in enumerate(rows):
+            arm = humans[i].arms[side]
+            if arm.mode != "hold" or arm.target is None:
+                continue
+            ahead = arm.target(t + LOOKAHEAD_S)
+            j = _J[f"{side}UpperArm"]
+            far = np.linalg.norm(ahead[:3, 3] - m[i, j, :3, 3]) > FULL_REACH * (
+                uppers[k] + lowers[k]
+            )
+            if far:
+                humans[i]._near_full_reach(side, ahead, t)
+        # A held target a little out of reach (the trunk still bending for it) is also
+        # aimed at the nearest reachable point.
         short = [
             k
             for k, (i, side) in enumerate(rows)
             if sol.error[k] is not None
             and np.isfinite(sol.short_m[k])
-            and humans[i]._still_approaching(side, t)
+            and (humans[i]._still_approaching(side, t) or humans[i].arms[side].mode == "hold")
         ]
         if short:
-            reach = np.array([uppers[k] + lowers[k] for k in short]) * (1 - 1e-9)
-            w_short = w_arr[short] * (reach / np.linalg.norm(w_arr[short], axis=1))[:, None]
+            l1, l2 = np.array(uppers)[short], np.array(lowers)[short]
+            reach = (l1 + l2) * (1 - 1e-9)
+            folded = np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * math.cos(ELBOW_MAX_RAD)) * (1 + 1e-9)
+            d = np.linalg.norm(w_arr[short], axis=1)
+            w_short = w_arr[short] * (np.clip(d, folded, reach) / d)[:, None]
             w_arr[short] = w_short
             sol = solve_arms(
                 upper_m=uppers,
@@ -176,10 +200,15 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         h._after_arms(t, reached, errors.get(i, {}))
 
 
-def posture_for(h: SimHuman, side: str, goal: FloatArray) -> tuple[float, float] | None:
+def posture_for(
+    h: SimHuman, side: str, goal: FloatArray, *, exact_orientation: bool = True
+) -> tuple[float, float] | None:
     """The least trunk bend and knee crouch ``(lean_rad, crouch_m)`` with which ``side``'s
     arm meets ``goal`` exactly within its limits (or, failing that, reaches its position
     with the least orientation error); None when no bend and crouch bring it within reach.
+
+    With ``exact_orientation`` False only the wrist's position counts (a held, moving
+    target near full reach), and the posture leaves the arm some slack.
 
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
     2 % steps; the cost is degrees of lean + centimetres of crouch, so a low target is met
@@ -214,10 +243,19 @@ def posture_for(h: SimHuman, side: str, goal: FloatArray) -> tuple[float, float]
     )
     cost = np.array([math.degrees(a) + 100 * c for a, c in cands])
     ok = np.array([e is None for e in sol.error])
-    exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
-    if exact.any():
-        return cands[int(np.argmin(np.where(exact, cost, np.inf)))]
-    if ok.any():
-        score = np.where(ok, sol.orientation_error + 10 * sol.limit_excess + 1e-4 * cost, np.inf)
-        return cands[int(np.argmin(score))]
-    return None
+    if not ok.any():
+        return None
+    if exact_orientation:
+        exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
+        if exact.any():
+            return cands[int(np.argmin(np.where(exact, cost, np.inf)))]
+        # The orientation cannot be met: the cheapest posture within 5 degrees of the best.
+        err = sol.orientation_error + 10 * sol.limit_excess
+        best = float(np.min(np.where(ok, err, np.inf)))
+        near = ok & (err <= best + math.radians(5.0))
+        return cands[int(np.argmin(np.where(near, cost, np.inf)))]
+    # Reach only: the cheapest posture that leaves some slack in the arm.
+    dist = np.linalg.norm(np.array(wrists), axis=1)
+    slack = ok & (dist <= FULL_REACH * (h.body.upper_arm_m + h.body.forearm_m))
+    pick = slack if slack.any() else ok
+    return cands[int(np.argmin(np.where(pick, cost, np.inf)))]

@@ -46,7 +46,7 @@ class WalkParams:
     Attributes
     ----------
     stride : float
-        Stride (two steps) / stature: 0.45. Shorter than a brisk walk's ~0.8 because the
+        Stride (two steps) / stature: 0.42. Shorter than a brisk walk's ~0.8 because the
         model has no heel strike or toe-off, so the legs reach less far.
     cadence_hz : float
         Strides per second (0.9: an unhurried walk, ~108 steps a minute).
@@ -58,7 +58,7 @@ class WalkParams:
     bob, sway : float
         Pelvis vertical bob and lateral sway amplitudes / stature (0.006, 0.012).
     crouch : float
-        How much lower than at rest the pelvis rides while walking / stature (0.025), so
+        How much lower than at rest the pelvis rides while walking / stature (0.03), so
         the legs reach the plants with bent knees.
     arm_swing_rad : float
         Shoulder swing amplitude (0.3 rad, counter to the legs).
@@ -70,13 +70,13 @@ class WalkParams:
         Planner cell (0.05 m) and the walker's radius added to every footprint (0.30 m).
     """
 
-    stride: float = 0.45
+    stride: float = 0.42
     cadence_hz: float = 0.9
     swing_fraction: float = 0.4
     step_height: float = 0.035
     bob: float = 0.006
     sway: float = 0.012
-    crouch: float = 0.025
+    crouch: float = 0.03
     arm_swing_rad: float = 0.3
     turn_rate_rad_s: float = 2.5
     accel_s: float = 0.6
@@ -222,6 +222,12 @@ def plan_path(
     return np.stack(out)
 
 
+MAX_HIP_YAW = math.radians(35.0)
+"""Largest angle between the pelvis' heading and a foot's (the hip's rotation is 45)."""
+START_LEAD = 0.2
+"""How far (cycles) the stride wheel runs ahead of the distance walked (see Gait)."""
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -260,7 +266,7 @@ class Gait:
         # Arc length s(t): smooth ramps up and down (a minimum-jerk-like profile).
         self._ramp = min(p.accel_s, self.length_m / max(self.speed_m_s, 1e-9))
         self._travel_s = (self.length_m / self.speed_m_s + self._ramp) if self.length_m else 0.0
-        self._arrive_phase = self.length_m / self.stride_m
+        self._arrive_phase = self._phase_at(self.length_m)
         # After arriving the phase runs on in time until both feet stepped to the end.
         end = self._arrive_phase + 1.0
         self.end_phase = math.floor(end) + 0.95 if end % 1.0 <= 0.95 else math.floor(end) + 1.95
@@ -299,9 +305,17 @@ class Gait:
             return ramp_area(r) + v * (t - r)
         return self.length_m - ramp_area(total - t)
 
+    def _phase_at(self, s: float) -> float:
+        """The stride wheel: one cycle per stride, run a fifth of a cycle ahead once
+        walking (the first fifth of a stride spins it twice as fast), so that each foot
+        lands 0.3 stride ahead of the pelvis and leaves 0.3 stride behind it, from the
+        first step on."""
+        lead = START_LEAD * _smooth(s / (START_LEAD * self.stride_m))
+        return s / self.stride_m + lead
+
     def _phase(self, t: float) -> float:
         if t <= self._travel_s:
-            return self._distance(t) / self.stride_m
+            return self._phase_at(self._distance(t))
         return min(
             self._arrive_phase + (t - self._travel_s) * self.params.cadence_hz, self.end_phase
         )
@@ -336,7 +350,7 @@ class Gait:
         """Ankle position of ``side`` (0 left, 1 right) during its stance ``k``."""
         if k < 0:
             return np.array(self.start_plants[side], dtype=np.float64)
-        s = (k + 0.5 * side + 0.2) * self.stride_m + 0.25 * self.stride_m
+        s = (k + 0.5 * side + 0.5) * self.stride_m
         final = s >= self.length_m - 0.05 * self.stride_m
         if final:
             p, yaw = self.path[-1], self.end_yaw
@@ -380,6 +394,27 @@ class Gait:
                 ankles[side] = self._plant(side, kk)
                 ankle_yaw[side] = self._plant_yaw(side, kk)
                 stance[side] = True
+        # A swing foot passes its stance foot no closer than the feet's spacing (on a
+        # turn the straight line between two plants may cross the stance leg).
+        for side in (0, 1):
+            other = 1 - side
+            if stance[side] or not stance[other]:
+                continue
+            d = ankles[side, [0, 2]] - ankles[other, [0, 2]]
+            dist = float(np.linalg.norm(d))
+            if dist < self.foot_spacing_m:
+                yaw_o = ankle_yaw[other]
+                out = np.array([math.cos(yaw_o), -math.sin(yaw_o)]) * (1.0 if side == 0 else -1.0)
+                along = d - out * float(d @ out)
+                need = math.sqrt(max(self.foot_spacing_m**2 - float(along @ along), 0.0))
+                lateral = max(float(d @ out), need)
+                ankles[side, [0, 2]] = ankles[other, [0, 2]] + along + out * lateral
+        # The pelvis turns no further than MAX_HIP_YAW from where the feet point (a turn
+        # on the spot is made in steps, not by twisting the hips).
+        mid = ankle_yaw[0] + _wrap(ankle_yaw[1] - ankle_yaw[0]) / 2
+        spread = abs(_wrap(ankle_yaw[1] - ankle_yaw[0])) / 2
+        room = max(MAX_HIP_YAW - spread, 0.0)
+        yaw = mid + min(max(_wrap(yaw - mid), -room), room)
         moving = min(1.0, s / max(0.25 * self.stride_m, 1e-9)) * min(
             1.0, max(0.0, self.end_phase - phase) / 0.5
         )
@@ -402,7 +437,7 @@ class Gait:
     def _plant_yaw(self, side: int, k: int) -> float:
         if k < 0:
             return self.start_yaw
-        s = (k + 0.5 * side + 0.2) * self.stride_m + 0.25 * self.stride_m
+        s = (k + 0.5 * side + 0.5) * self.stride_m
         if s >= self.length_m - 0.05 * self.stride_m:
             return self.end_yaw
         return self._point(s)[1]
