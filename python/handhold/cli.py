@@ -11,6 +11,7 @@ new       analyse a mesh and write a smart object XML with its tubular features
 validate  check smart object files against the schema and the semantic rules
 info      a readable summary of a smart object
 demo      make the bundled mug, analyse it, and write all outputs to a folder
+simulate  a virtual human walks, reaches and grasps (mug, wheel); writes GLB, BVH, PNG, GIF
 ========  ==============================================================================
 """
 
@@ -607,6 +608,10 @@ def _parser() -> argparse.ArgumentParser:
     from handhold.server.cli import add_parsers as add_server_parsers
 
     add_server_parsers(sub)  # design, view
+
+    from handhold.human.scenarios import add_parser as add_simulate
+
+    add_simulate(sub)
 
     d = _sub(sub, "demo", "analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

@@ -111,6 +111,8 @@ class GlbBuilder:
         self._nodes: list[_Node] = []
         self._roots: list[int] = []
         self._skins: list[dict[str, Any]] = []
+        self._animations: list[dict[str, Any]] = []
+        self.extras: dict[str, Any] = {}
 
     # ----------------------------------------------------------------- buffers
 
@@ -292,6 +294,36 @@ class GlbBuilder:
         )
         return len(self._skins) - 1
 
+    def add_animation(
+        self,
+        name: str,
+        channels: list[tuple[int, str, npt.ArrayLike, npt.ArrayLike]],
+        *,
+        extras: dict[str, Any] | None = None,
+    ) -> int:
+        """Add an animation: ``(node, path, times (k,), values (k, 3 or 4))`` channels,
+        ``path`` one of ``translation`` / ``rotation`` / ``scale``, linear interpolation.
+        Channels with the same times share one input accessor. Returns its index."""
+        inputs: dict[bytes, int] = {}
+        samplers: list[dict[str, Any]] = []
+        chans: list[dict[str, Any]] = []
+        for node, path, times, values in channels:
+            t = np.ascontiguousarray(times, dtype=np.float32).ravel()
+            v = np.ascontiguousarray(values, dtype=np.float32)
+            if v.ndim != 2 or len(v) != len(t) or v.shape[1] != (4 if path == "rotation" else 3):
+                raise ValueError(f"{name}: channel {path} of node {node} has values {v.shape}")
+            key = t.tobytes()
+            if key not in inputs:
+                inputs[key] = self._accessor(t, "SCALAR", _FLOAT, target=None, bounds=True)
+            kind = "VEC4" if path == "rotation" else "VEC3"
+            out = self._accessor(v, kind, _FLOAT, target=None)
+            samplers.append({"input": inputs[key], "output": out, "interpolation": "LINEAR"})
+            chans.append({"sampler": len(samplers) - 1, "target": {"node": node, "path": path}})
+        self._animations.append(
+            {"name": name, "samplers": samplers, "channels": chans, "extras": extras or {}}
+        )
+        return len(self._animations) - 1
+
     # ----------------------------------------------------------------- output
 
     def to_bytes(self) -> bytes:
@@ -311,6 +343,7 @@ class GlbBuilder:
             nodes.append(node)
         doc = g.GLTF2(
             asset=g.Asset(version="2.0", generator="handhold"),
+            extras=self.extras,
             scene=0,
             scenes=[g.Scene(name="scene", nodes=list(self._roots))],
             nodes=nodes,
@@ -342,6 +375,21 @@ class GlbBuilder:
                 for m in self._materials
             ],
             skins=[g.Skin(**s) for s in self._skins],
+            animations=[
+                g.Animation(
+                    name=a["name"],
+                    samplers=[g.AnimationSampler(**x) for x in a["samplers"]],
+                    channels=[
+                        g.AnimationChannel(
+                            sampler=c["sampler"],
+                            target=g.AnimationChannelTarget(**c["target"]),
+                        )
+                        for c in a["channels"]
+                    ],
+                    extras=a["extras"],
+                )
+                for a in self._animations
+            ],
             accessors=[g.Accessor(**a) for a in self._accessors],
             bufferViews=[g.BufferView(buffer=0, **v) for v in self._views],
             buffers=[g.Buffer(byteLength=len(self._blob))],

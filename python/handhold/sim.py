@@ -467,16 +467,24 @@ class Simulation:
                 )
 
     def add_obstacle(
-        self, name: str, *, min_xz: tuple[float, float], max_xz: tuple[float, float]
+        self,
+        name: str,
+        *,
+        min_xz: tuple[float, float],
+        max_xz: tuple[float, float],
+        height_m: float = 0.0,
     ) -> None:
-        """Add a floor footprint (x-z rectangle, world) that walks go around."""
+        """Add a floor footprint (x-z rectangle, world) that walks go around; with a
+        ``height_m`` the pictures draw it as a box (a table)."""
         from handhold.human.walk import Footprint
 
-        self.obstacles.append(
-            Footprint(
-                name, (float(min_xz[0]), float(min_xz[1])), (float(max_xz[0]), float(max_xz[1]))
+        lo = (float(min_xz[0]), float(min_xz[1]))
+        hi = (float(max_xz[0]), float(max_xz[1]))
+        if not all(np.isfinite([*lo, *hi, height_m])) or lo[0] >= hi[0] or lo[1] >= hi[1]:
+            raise ValueError(
+                f"obstacle {name!r}: min_xz {min_xz} must be below max_xz {max_xz} on both axes"
             )
-        )
+        self.obstacles.append(Footprint(name, lo, hi, float(height_m)))
 
     def object_mesh(self, name: str) -> tuple[Any, Any] | None:
         """(vertices, faces) of an object in object space, if known."""

@@ -23,6 +23,9 @@ if TYPE_CHECKING:
     from handhold.sim import Simulation
 
 ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
+CROUCH_COST = 400.0
+"""Degrees of trunk bend a metre of knee crouch costs when choosing a posture: a 5 cm
+crouch weighs as much as a 20 degree bend (people bend before they squat)."""
 LOOKAHEAD_S = 0.6
 """How far ahead (s) a held, moving target is checked against the arm's reach."""
 FULL_REACH = 0.97
@@ -211,8 +214,7 @@ def posture_for(
     target near full reach), and the posture leaves the arm some slack.
 
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
-    2 % steps; the cost is degrees of lean + centimetres of crouch, so a low target is met
-    by bending the knees and the trunk together.
+    2 % steps; the cost is degrees of lean + CROUCH_COST x metres of crouch.
     """
     from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD, _rot_x
 
@@ -241,7 +243,7 @@ def posture_for(
         wrist_in_shoulder=np.array(wrists),
         hand_in_shoulder=np.array(hands),
     )
-    cost = np.array([math.degrees(a) + 100 * c for a, c in cands])
+    cost = np.array([math.degrees(a) + CROUCH_COST * c for a, c in cands])
     ok = np.array([e is None for e in sol.error])
     if not ok.any():
         return None

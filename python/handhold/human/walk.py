@@ -37,6 +37,7 @@ class Footprint:
     name: str
     min_xz: tuple[float, float]
     max_xz: tuple[float, float]
+    height_m: float = 0.0  # for pictures only (a table's top); walks go round it anyway
 
 
 @dataclass(frozen=True)
