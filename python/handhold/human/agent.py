@@ -570,6 +570,8 @@ class SimHuman:
     def _update_look(self, dt: float, t: float) -> None:
         from handhold.human.body import JOINT_LIMITS_DEG
 
+        if self.look is None and not self.gaze.any():
+            return  # looking ahead, at rest: nothing to move
         want = np.zeros(2)
         if self.look is not None:
             fn, _ = self.look
@@ -651,6 +653,8 @@ class SimHuman:
         goal = arm.target(t)
         if arm.mode == "reach" and arm.start_frame is not None:
             u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
+            if u >= 1.0:
+                return goal
             out = np.eye(4)
             out[:3, 3] = arm.start_frame[:3, 3] + (goal[:3, 3] - arm.start_frame[:3, 3]) * u
             out[:3, :3] = _slerp_m(arm.start_frame[:3, :3], goal[:3, :3], u)

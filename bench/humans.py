@@ -1,0 +1,170 @@
+"""Simulation frame time with 1, 10, 100 and 1,000 virtual humans, and the arm solver
+against a numerical IK library (ikpy) on the same reaches.
+
+Scene: N p50 humans on a grid 2 m apart, each walking 3 m forward while its right hand
+reaches a target that circles in front of it (so the arm IK runs every frame for every
+human, and the legs' IK too). Timed: ``Simulation.step()`` at 60 Hz with recording off,
+after a warm-up; the table gives the median and 90th-percentile milliseconds per frame,
+per human, and whether the frame fits the 16.7 ms budget of 60 Hz.
+
+Peer: the same reach (shoulder frame targets of a feasible 7-DOF arm: wrist position and
+hand orientation) solved by our analytic solver (batched, one Rust call) and by ikpy's
+numerical optimiser (URDF-style chain of seven revolute joints, full-pose target), for
+accuracy (position mm, orientation degrees) and time per solve.
+
+Run: ``.venv/bin/python bench/humans.py [--frames 60] [--counts 1 10 100 1000]``
+(ikpy: ``.venv/bin/pip install ikpy``; without it the peer row says so).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import time
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from handhold.human import Human
+from handhold.human.ik import solve_arms
+from handhold.sim import Simulation
+
+
+_PALM_IN = Rotation.from_euler("z", -90, degrees=True).as_matrix()
+
+
+def scene(n: int) -> Simulation:
+    sim = Simulation(record=False)
+    body = Human.preset("p50-male")
+    side = math.ceil(math.sqrt(n))
+    for k in range(n):
+        x, z = 2.0 * (k % side), 2.0 * (k // side)
+        h = sim.add_human(f"h{k}", body, position=(x, 0.0, z), facing=(0, 0, 1))
+        h.walk_to((x, 0.0, z + 3.0), (0.0, 0.0, 1.0))
+
+        def target(t: float, h: object = h) -> np.ndarray:
+            root = h.root_matrix()  # type: ignore[attr-defined]
+            m = np.eye(4)
+            local = np.array([-0.25 + 0.08 * math.cos(2 * t), 1.05 + 0.08 * math.sin(2 * t), 0.35])
+            m[:3, :3] = root[:3, :3] @ _PALM_IN
+            m[:3, 3] = root[:3, :3] @ local + root[:3, 3]
+            return m
+
+        h.reach("right", target, duration_s=0.5)
+    return sim
+
+
+def time_frames(n: int, frames: int) -> tuple[float, float]:
+    sim = scene(n)
+    for _ in range(10):
+        sim.step()
+    times = []
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        sim.step()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) * 1e3, float(np.percentile(times, 90)) * 1e3
+
+
+def peer(n: int) -> None:
+    rng = np.random.default_rng(0)
+    l1, l2 = 0.327, 0.256
+    wrists, hands = [], []
+    for _ in range(n):
+        s = Rotation.from_euler(
+            "yz", [rng.uniform(-80, -20), rng.uniform(-70, 10)], degrees=True
+        ).as_matrix()
+        e = Rotation.from_euler("y", -rng.uniform(20, 120), degrees=True).as_matrix()
+        w = Rotation.from_euler(
+            "xz", [rng.uniform(-40, 40), rng.uniform(-30, 30)], degrees=True
+        ).as_matrix()
+        x = np.array([1.0, 0, 0])
+        wrists.append(s @ x * l1 + s @ e @ x * l2)
+        hands.append(s @ e @ w)
+    wrists_a, hands_a = np.array(wrists), np.array(hands)
+    t0 = time.perf_counter()
+    sol = solve_arms(
+        upper_m=np.full(n, l1),
+        lower_m=np.full(n, l2),
+        right=np.zeros(n, bool),
+        wrist_in_shoulder=wrists_a,
+        hand_in_shoulder=hands_a,
+    )
+    ours_s = (time.perf_counter() - t0) / n
+    x = np.array([1.0, 0, 0])
+    got = (
+        np.einsum("nij,j->ni", sol.shoulder, x) * l1
+        + np.einsum("nij,j->ni", sol.shoulder @ sol.elbow, x) * l2
+    )
+    pos = np.linalg.norm(got - wrists_a, axis=1) * 1e3
+    ori = np.degrees(
+        Rotation.from_matrix(
+            np.swapaxes(sol.shoulder @ sol.elbow @ sol.wrist, 1, 2) @ hands_a
+        ).magnitude()
+    )
+    print(
+        f"| handhold analytic (Rust, batched) | {n} | {ours_s * 1e6:.1f} us | "
+        f"{np.median(pos):.2e} / {pos.max():.2e} | {np.median(ori):.2e} / {ori.max():.2e} |"
+    )
+    try:
+        from ikpy.chain import Chain
+        from ikpy.link import OriginLink, URDFLink
+    except ImportError:
+        print("| ikpy | - | not installed (.venv/bin/pip install ikpy) | | |")
+        return
+    links = [OriginLink()]
+    axes = [(0, 1, 0), (0, 0, 1), (1, 0, 0), (0, 1, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0)]
+    offsets = [(0, 0, 0), (0, 0, 0), (0, 0, 0), (l1, 0, 0), (0, 0, 0), (l2, 0, 0), (0, 0, 0)]
+    for k, (ax, off) in enumerate(zip(axes, offsets, strict=True)):
+        links.append(
+            URDFLink(
+                name=f"j{k}", origin_translation=off, origin_orientation=(0, 0, 0), rotation=ax
+            )
+        )
+    chain = Chain(links, active_links_mask=[False] + [True] * 7)
+    m = min(n, 100)
+    errs_p, errs_o = [], []
+    t0 = time.perf_counter()
+    for k in range(m):
+        goal = np.eye(4)
+        goal[:3, :3], goal[:3, 3] = hands_a[k], wrists_a[k]
+        q = chain.inverse_kinematics_frame(goal, orientation_mode="all")
+        fk = chain.forward_kinematics(q)
+        errs_p.append(np.linalg.norm(fk[:3, 3] - wrists_a[k]) * 1e3)
+        errs_o.append(np.degrees(Rotation.from_matrix(fk[:3, :3].T @ hands_a[k]).magnitude()))
+    ik_s = (time.perf_counter() - t0) / m
+    print(
+        f"| ikpy {__import__('ikpy').__version__} (scipy optimiser, one by one) | {m} | "
+        f"{ik_s * 1e3:.1f} ms | {np.median(errs_p):.2e} / {max(errs_p):.2e} | "
+        f"{np.median(errs_o):.2e} / {max(errs_o):.2e} |"
+    )
+    print(f"\nanalytic / ikpy time per solve: 1 : {ik_s / ours_s:.0f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 100, 1000])
+    args = ap.parse_args()
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}\n"
+    )
+    print("| humans | median ms / frame | p90 ms / frame | ms per human | fits 60 Hz (16.7 ms) |")
+    print("|---|---|---|---|---|")
+    for n in args.counts:
+        frames = args.frames if n <= 100 else max(5, args.frames // 10)
+        med, p90 = time_frames(n, frames)
+        print(f"| {n} | {med:.2f} | {p90:.2f} | {med / n:.3f} | {'yes' if p90 <= 16.7 else 'no'} |")
+    print(
+        "\n| arm IK | solves | time per solve | position error mm (median / max) | "
+        "orientation error deg (median / max) |"
+    )
+    print("|---|---|---|---|---|")
+    peer(1000)
+
+
+if __name__ == "__main__":
+    main()
