@@ -25,12 +25,10 @@ import platform
 import time
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from handhold.human import Human
 from handhold.human.ik import solve_arms
 from handhold.sim import Simulation
-
+from scipy.spatial.transform import Rotation
 
 _PALM_IN = Rotation.from_euler("z", -90, degrees=True).as_matrix()
 

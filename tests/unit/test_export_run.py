@@ -17,7 +17,7 @@ from handhold.export.pictures import animated_gif, contact_sheet
 from handhold.human import Human
 from handhold.human.body import BODY_JOINTS
 from handhold.sim import Simulation
-from handhold.smartobject.xmlio import read
+from handhold.smartobject.xmlio import load as read
 from PIL import Image
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

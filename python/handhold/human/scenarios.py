@@ -41,7 +41,7 @@ def run_scenario(name: str, preset: str = "p50-male", *, objects: Path | None = 
         For an unknown scenario or preset, a missing smart object, or an action that
         failed (the message says which and why).
     """
-    from handhold.smartobject.xmlio import read
+    from handhold.smartobject.xmlio import load as read
 
     if name not in SCENARIOS:
         raise ValueError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
