@@ -8,6 +8,7 @@ does not say why.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from pathlib import Path
@@ -464,3 +465,39 @@ def test_grasped_mug_is_not_penetrated(mug_run: dict[str, object]) -> None:
     u = np.linspace(0.0, 1.0, 9)[:, None]
     depth = max(float(r - sdf.sample(p0 + u * (p1 - p0)).min()) for _, p0, p1, r in caps)
     assert depth <= tol + 0.001
+
+
+def test_look_tracks_a_moving_point_smoothly_within_limits() -> None:
+    from handhold.human.agent import LOOK_MAX_RATE
+
+    sim = Simulation()
+    h = sim.add_human("ann", Human.preset("p50-female"))
+
+    def point(t: float) -> np.ndarray:  # a point sweeping from the left to the right
+        return np.array([1.5 * math.cos(0.6 * t), 1.5, 2.0])
+
+    look = h.look_at(point)
+    gaze, errors = [], []
+    for _ in range(240):
+        sim.step()
+        m = h.body.body_matrices(h.pose(), h.root_matrix())
+        eye = m[BODY_JOINTS.index("leftEye")]
+        direction = eye[:3, :3] @ [0.0, 0.0, 1.0]
+        to = point(sim.time_s) - eye[:3, 3]
+        errors.append(math.degrees(math.acos(np.clip(direction @ to / np.linalg.norm(to), -1, 1))))
+        gaze.append(h.gaze.copy())
+        assert limit_violations(h.pose()) == []
+    steps = [float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(gaze)]
+    assert max(steps) <= LOOK_MAX_RATE * sim.clock.step_s + 1e-12  # no snapping
+    assert max(errors[60:]) < 5.0  # tracked once it caught up
+    h.stop_looking()
+    assert look.status == "done"
+
+
+def test_small_and_large_hands_grasp_the_handle_differently(mug_run: dict[str, object]) -> None:
+    sim = mug_run["sim"]
+    small = sim.grasp_for(Human.preset("p5-female").right_hand, "mug", "Handle", None)  # type: ignore[attr-defined]
+    large = sim.grasp_for(Human.preset("p95-male").right_hand, "mug", "Handle", None)  # type: ignore[attr-defined]
+    assert small.success and large.success
+    assert not np.allclose(small.posture.angles, large.posture.angles, atol=1e-3)
+    assert not np.allclose(small.wrist_in_object, large.wrist_in_object, atol=1e-4)

@@ -23,9 +23,9 @@ if TYPE_CHECKING:
     from handhold.sim import Simulation
 
 ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
-CROUCH_COST = 400.0
-"""Degrees of trunk bend a metre of knee crouch costs when choosing a posture: a 5 cm
-crouch weighs as much as a 20 degree bend (people bend before they squat)."""
+CROUCH_COST = 100.0
+"""Degrees of trunk bend a metre of knee crouch costs when choosing a posture: a 10 cm
+crouch weighs as much as a 10 degree bend."""
 LOOKAHEAD_S = 0.6
 """How far ahead (s) a held, moving target is checked against the arm's reach."""
 FULL_REACH = 0.97
