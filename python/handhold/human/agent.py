@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any, Final, Literal
 import numpy as np
 import numpy.typing as npt
 
-from handhold.hand import Posture
+from handhold.hand import Posture, _rot_x, _rot_y, _rot_z
 from handhold.human.body import BODY_JOINTS, Human, Pose
 from handhold.human.walk import Gait, PathBlockedError, WalkParams, heading_of, plan_path
 from handhold.sim import (
@@ -100,21 +100,6 @@ ELBOW_REST_RAD: Final = math.radians(12.0)
 """... with the elbows slightly bent."""
 
 _SIDES: Final = ("left", "right")
-
-
-def _rot_x(t: float) -> FloatArray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_y(t: float) -> FloatArray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
-
-
-def _rot_z(t: float) -> FloatArray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
 
 
 def _min_jerk(u: float) -> float:

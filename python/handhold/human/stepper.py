@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE, JOINT_LIMITS_DEG
-from handhold.human.ik import body_matrices, solve_arms, solve_legs
+from handhold.human.ik import ArmSolutions, body_matrices, solve_arms, solve_legs
 from handhold.transforms import FloatArray
 
 if TYPE_CHECKING:
@@ -87,16 +87,18 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
     errors: dict[int, dict[str, str]] = {}
     if rows:
         w_arr = np.array(wrists)
-        sol = solve_arms(
-            upper_m=uppers,
-            lower_m=lowers,
-            right=rights,
-            wrist_in_shoulder=w_arr,
-            hand_in_shoulder=np.array(hands),
-            swivel_hint=np.array(hints),
-        )
-        # While the trunk is still bending towards a far target the wrist goal may be a
-        # little out of reach: aim at the nearest reachable point on the way instead.
+
+        def solve() -> ArmSolutions:
+            return solve_arms(
+                upper_m=uppers,
+                lower_m=lowers,
+                right=rights,
+                wrist_in_shoulder=w_arr,
+                hand_in_shoulder=np.array(hands),
+                swivel_hint=np.array(hints),
+            )
+
+        sol = solve()
         # A held target that moves (a turning wheel) is looked at LOOKAHEAD_S ahead: if it
         # will be near the arm's full reach, the trunk starts bending for it now.
         for k, (i, side) in enumerate(rows):
@@ -110,8 +112,8 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             )
             if far:
                 humans[i]._near_full_reach(side, ahead, t)
-        # A held target a little out of reach (the trunk still bending for it) is also
-        # aimed at the nearest reachable point.
+        # While the trunk is still bending towards a far target, or a held target moves a
+        # little out of reach, aim at the nearest reachable point on the way instead.
         short = [
             k
             for k, (i, side) in enumerate(rows)
@@ -126,14 +128,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             d = np.linalg.norm(w_arr[short], axis=1)
             w_short = w_arr[short] * (np.clip(d, folded, reach) / d)[:, None]
             w_arr[short] = w_short
-            sol = solve_arms(
-                upper_m=uppers,
-                lower_m=lowers,
-                right=rights,
-                wrist_in_shoulder=w_arr,
-                hand_in_shoulder=np.array(hands),
-                swivel_hint=np.array(hints),
-            )
+            sol = solve()
         for k, (i, side) in enumerate(rows):
             h = humans[i]
             err = sol.error[k]
@@ -216,7 +211,8 @@ def posture_for(
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
     2 % steps; the cost is degrees of lean + CROUCH_COST x metres of crouch.
     """
-    from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD, _rot_x
+    from handhold.hand import _rot_x
+    from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD
 
     leans = np.arange(0.0, LEAN_MAX_RAD + 1e-9, math.radians(5.0))
     crouches = np.arange(0.0, CROUCH_MAX + 1e-9, 0.02) * h.body.stature_m
