@@ -21,10 +21,10 @@ from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
+from handhold._typing import FloatArray
 from handhold.gltf import GlbBuilder, Material
 from handhold.hand import Posture
 from handhold.human.body import BODY_JOINTS, Human, Pose
-from handhold.transforms import FloatArray
 
 if TYPE_CHECKING:
     from handhold.sim import Simulation

@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 
 from handhold._io import atomic_write_bytes
+from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS
-from handhold.transforms import FloatArray
 
 if TYPE_CHECKING:
     from handhold.sim import Frame, Simulation

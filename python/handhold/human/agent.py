@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any, Final, Literal
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.hand import Posture, _rot_x, _rot_y, _rot_z
 from handhold.human.body import BODY_JOINTS, Human, Pose
 from handhold.human.walk import Gait, PathBlockedError, WalkParams, heading_of, plan_path
@@ -50,7 +51,6 @@ from handhold.sim import (
     WalkReached,
 )
 from handhold.transforms import (
-    FloatArray,
     quat_from_matrix,
     quat_slerp,
     quat_to_matrix,

@@ -18,8 +18,8 @@ from typing import Final
 
 import numpy as np
 
+from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS
-from handhold.transforms import FloatArray
 
 __all__ = ["CAPSULES", "SELF_COLLISION_PAIRS", "body_capsules", "self_penetration"]
 

@@ -23,10 +23,10 @@ from typing import Final
 
 import numpy as np
 
+from handhold._typing import FloatArray
 from handhold.hand_mesh import _capsule_distance, _smin
 from handhold.human.body import BODY_JOINTS, BODY_PARENTS, Human
 from handhold.human.capsules import CAPSULES, body_capsules
-from handhold.transforms import FloatArray
 
 __all__ = ["SKIN_SIGMA", "BodyMesh", "body_mesh"]
 
