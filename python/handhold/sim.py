@@ -5,14 +5,29 @@ never a running float sum, so the same inputs give the same frames. :class:`Even
 delivers time-stamped :class:`Event` values to subscribers and keeps every one, in order.
 The scene graph's events are defined here too, so a script or a virtual human imports the
 events without the scene: :class:`ClaimChanged`, :class:`AttribChanged`,
-:class:`AnimStarted` and :class:`AnimFinished` (the paper's names).
+:class:`AnimStarted` and :class:`AnimFinished` (the paper's names), and the events scripts
+add: :class:`UserEvent` (any name, any flat fields), :class:`ScriptFailed`,
+:class:`ScriptPrinted`.
+
+Every event flattens to one record of plain values (:func:`event_record`): its type name,
+its time and its fields, a human or a claim given by name. That record is what the event
+log holds (:class:`EventLog`, JSON lines), what :class:`EventPattern` matches and what a
+Lua script sees. :class:`Scheduler` runs tasks — Lua scripts, Python generators — that wait
+for events (with a timeout), for actions to end, for several of those at once, or for a
+time; see its docstring for the delivery rules.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, Final, Literal, TypeVar
+import dataclasses
+import heapq
+import json
+import math
+import os
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import IO, Any, Final, Literal, Protocol, TypeAlias, TypeVar
 
 from handhold.smartobject.model import PropertyValue
 
@@ -27,6 +42,15 @@ __all__ = [
     "Clock",
     "Event",
     "EventBus",
+    "EventLog",
+    "EventPattern",
+    "Scheduler",
+    "ScriptFailed",
+    "ScriptPrinted",
+    "Task",
+    "UserEvent",
+    "Wait",
+    "event_record",
 ]
 
 ClaimKind = Literal["slot", "handTarget"]
@@ -190,3 +214,566 @@ class EventBus:
     def since(self, index: int) -> tuple[Event, ...]:
         """The events after the first ``index`` ones."""
         return tuple(self._history[index:])
+
+
+# ---- events that scripts add -------------------------------------------------------------
+
+#: A plain value of an event record: what a field of a pattern or a log line can hold.
+Plain: TypeAlias = str | int | float | bool | None
+
+_RESERVED_FIELDS: Final = frozenset({"type", "time_s"})
+
+
+@dataclass(frozen=True)
+class UserEvent(Event):
+    """An event a script made up (``SendEvent("DoorOpened", {door = "front"})`` in Lua).
+
+    Attributes
+    ----------
+    name : str
+        What happened, e.g. ``DoorOpened``.
+    fields : tuple of (str, plain value)
+        Flat fields, sorted by key; ``type`` and ``time_s`` are reserved.
+    """
+
+    name: str
+    fields: tuple[tuple[str, Plain], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ValueError("a user event needs a name")
+        for key, value in self.fields:
+            if key in _RESERVED_FIELDS or key == "name":
+                raise ValueError(f"user event {self.name!r}: the field name {key!r} is reserved")
+            if not (value is None or isinstance(value, str | int | float | bool)):
+                raise ValueError(
+                    f"user event {self.name!r}: field {key!r} must be a string, number or "
+                    f"boolean, not {type(value).__name__}"
+                )
+        object.__setattr__(self, "fields", tuple(sorted(self.fields)))
+
+
+@dataclass(frozen=True)
+class ScriptFailed(Event):
+    """A script stopped with an error (``script.lua:line: message``); the others go on."""
+
+    script: str
+    message: str
+
+
+@dataclass(frozen=True)
+class ScriptPrinted(Event):
+    """A line a script printed (``print`` in Lua), kept in the log."""
+
+    script: str
+    text: str
+
+
+# ---- records and patterns ----------------------------------------------------------------
+
+
+def _plain(value: object) -> Any:
+    if value is None or isinstance(value, str | bool | int | float):
+        return value
+    if isinstance(value, tuple | list) and all(isinstance(v, int | float) for v in value):
+        return [float(v) for v in value]
+    name = getattr(value, "name", None)
+    if isinstance(name, str):
+        return name
+    return str(value)
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def event_record(event: Event) -> dict[str, Any]:
+    """One event as a flat dict of plain values: ``type`` (the class name), ``time_s``, then
+    its fields. A human or any value with a ``name`` is given by that name; a
+    :class:`ClaimChanged` gives its claim as ``claim`` (id), ``user``, ``object``, ``kind``
+    and ``target``; a :class:`UserEvent` gives ``name`` and its own fields.
+
+    Examples
+    --------
+    >>> event_record(AnimFinished(4.0, "wheel", "Turn"))
+    {'type': 'AnimFinished', 'time_s': 4.0, 'object': 'wheel', 'animation': 'Turn'}
+    >>> event_record(UserEvent(1.5, "Alarm", (("level", 3),)))
+    {'type': 'UserEvent', 'time_s': 1.5, 'name': 'Alarm', 'level': 3}
+    """
+    rec: dict[str, Any] = {"type": type(event).__name__, "time_s": event.time_s}
+    if isinstance(event, UserEvent):
+        rec["name"] = event.name
+        rec.update(event.fields)
+        return rec
+    if isinstance(event, ClaimChanged):
+        c = event.claim
+        rec.update(
+            claim=c.id, user=c.user, object=c.object, kind=c.kind, target=c.target,
+            old=event.old, new=event.new,
+        )  # fmt: skip
+        return rec
+    names = _FIELDS.get(type(event))
+    if names is None:
+        names = tuple(f.name for f in dataclasses.fields(event) if f.name != "time_s")
+        _FIELDS[type(event)] = names
+    for n in names:
+        rec[n] = _plain(getattr(event, n))
+    return rec
+
+
+#: The record fields that name who or what an event is about (see :class:`Scheduler`).
+SUBJECT_FIELDS: Final = ("human", "object", "user")
+
+
+@dataclass(frozen=True)
+class EventPattern:
+    """Matches events of one type whose record has the given field values.
+
+    Examples
+    --------
+    >>> p = EventPattern("AnimFinished", (("object", "wheel"),))
+    >>> p.matches(AnimFinished(4.0, "wheel", "Turn")), p.matches(AnimFinished(4.0, "door", "Turn"))
+    (True, False)
+    """
+
+    type: str
+    fields: tuple[tuple[str, Plain], ...] = ()
+
+    def matches(self, event: Event) -> bool:
+        """Whether ``event`` is of this type and has these field values."""
+        return self.matches_record(event_record(event))
+
+    def matches_record(self, rec: Mapping[str, Any]) -> bool:
+        """Like :meth:`matches` on an :func:`event_record`."""
+        return rec["type"] == self.type and all(rec.get(k) == v for k, v in self.fields)
+
+    @property
+    def subjects(self) -> tuple[str, ...]:
+        """The names this pattern is about (its ``human``, ``object`` or ``user`` fields)."""
+        return tuple(str(v) for k, v in self.fields if k in SUBJECT_FIELDS and v is not None)
+
+    def __str__(self) -> str:
+        inner = ", ".join(f"{k}={v!r}" for k, v in self.fields)
+        return f"{self.type}({inner})"
+
+
+class EventLog:
+    """Every event of a run as JSON lines: one :func:`event_record` per line, in order.
+
+    Examples
+    --------
+    >>> print(EventLog.dumps([AnimStarted(0.0, "wheel", "Turn")]), end="")
+    {"type": "AnimStarted", "time_s": 0.0, "object": "wheel", "animation": "Turn"}
+    """
+
+    @staticmethod
+    def records(events: Iterable[Event]) -> list[dict[str, Any]]:
+        """The records of ``events``, in order."""
+        return [event_record(e) for e in events]
+
+    @staticmethod
+    def dumps(events: Iterable[Event]) -> str:
+        """The JSON-lines text of ``events`` (one line each, ``\\n`` after each)."""
+        return "".join(json.dumps(r, allow_nan=False) + "\n" for r in EventLog.records(events))
+
+    @staticmethod
+    def write(path: str | os.PathLike[str], events: Iterable[Event]) -> None:
+        """Write ``events`` to ``path`` atomically (JSON lines)."""
+        from handhold._io import atomic_write_text
+
+        atomic_write_text(path, EventLog.dumps(events))
+
+    @staticmethod
+    def read(stream: IO[str]) -> list[dict[str, Any]]:
+        """The records of a JSON-lines log."""
+        return [json.loads(line) for line in stream if line.strip()]
+
+
+# ---- waiting -----------------------------------------------------------------------------
+
+
+class ActionLike(Protocol):
+    """What a wait needs of an action handle: its ``status``."""
+
+    @property
+    def status(self) -> str: ...
+
+
+Waitable: TypeAlias = "EventPattern | ActionLike"
+
+
+@dataclass(frozen=True, eq=False)
+class Wait:
+    """What a task waits for; a task yields one and is resumed with the result.
+
+    Attributes
+    ----------
+    items : tuple of EventPattern or action handle
+        Events to wait for (the next matching one) and actions to wait the end of.
+    mode : {'any', 'all'}
+        Resume at the first item that happens (result ``(index, event or action)``), or
+        once every item has happened (result: the list of events and actions, in order).
+    timeout_s : float or None
+        Give up after this many simulated seconds: the result is then ``(None, None)``
+        (``any``) or ``None`` (``all``). With no items it is a plain wait (result ``True``).
+    next_event : bool
+        Take the next event about anything the task follows (the paper's
+        ``WaitAndReceiveEvent``); the result is ``(0, event)``.
+    """
+
+    items: tuple[Any, ...] = ()
+    mode: Literal["any", "all"] = "any"
+    timeout_s: float | None = None
+    next_event: bool = False
+
+    def __post_init__(self) -> None:
+        if self.timeout_s is not None and not (self.timeout_s >= 0 and self.timeout_s < math.inf):
+            raise ValueError(f"a timeout is a number of seconds >= 0, got {self.timeout_s!r}")
+        if not self.items and self.timeout_s is None and not self.next_event:
+            raise ValueError("a wait needs something to wait for: events, actions or a time")
+        for item in self.items:
+            if not isinstance(item, EventPattern) and not hasattr(item, "status"):
+                raise ValueError(f"cannot wait for {item!r}: not an event pattern or an action")
+
+    @classmethod
+    def event(cls, *patterns: EventPattern, timeout_s: float | None = None) -> Wait:
+        """The next event matching one of ``patterns``."""
+        return cls(tuple(patterns), "any", timeout_s)
+
+    @classmethod
+    def time(cls, seconds: float) -> Wait:
+        """``seconds`` of simulated time."""
+        return cls((), "any", seconds)
+
+
+class Task(Protocol):
+    """Something the scheduler runs: a Lua script or a Python generator.
+
+    ``resume(result)`` runs it until it waits again (returns the :class:`Wait`) or ends
+    (returns None); it raises :class:`TaskFailed` when the task stops with an error.
+    ``begin_step()`` is called once per simulation step before any resume (budgets)."""
+
+    name: str
+
+    def resume(self, result: Any) -> Wait | None: ...
+
+    def begin_step(self) -> None: ...
+
+
+class TaskFailed(Exception):
+    """A task stopped with an error; the message is ``script.lua:line: what``."""
+
+
+@dataclass(eq=False)
+class _State:
+    id: int
+    task: Task
+    interest: set[str]
+    pinned: frozenset[str]
+    inbox: deque[tuple[dict[str, Any], Event]] = field(default_factory=deque)
+    wait: Wait | None = None
+    wait_seq: int = 0
+    got: list[Any] | None = None
+    ready: bool = True
+    result: Any = None
+    done: bool = False
+    on_end: Callable[[str | None], None] | None = None
+
+
+#: Events kept for a task that follows a busy subject but has not waited for a while.
+MAX_INBOX: Final = 100_000
+
+
+class Scheduler:
+    """Runs tasks that wait for events, actions and time, over an :class:`EventBus`.
+
+    Delivery rules (what a reader of a script can rely on):
+
+    - A task *follows* subjects (names of humans and objects): the ones it was started with
+      (its human, its object), every one it waits for by name, and every one its script
+      layer adds with :meth:`follow` (an object it used) until :meth:`unfollow`.
+    - Every event about a followed subject (its record's ``human``, ``object`` or ``user``)
+      goes into the task's inbox in emission order, also while the task runs or waits for
+      something else, so an event that happens before the task waits for it is not lost
+      (``WalkTo`` then ``WaitUntilEvent(WalkReached(Human))`` never misses a walk that ends
+      at once). A wait takes the first matching event of the inbox and drops the events
+      before it; ``WaitAndReceiveEvent`` takes the first one.
+    - An event pattern about no subject (a :class:`UserEvent` by name) sees the events
+      emitted while the task waits for it.
+    - Actions are checked once per step (an action that ended resumes its waiter).
+    - A time or timeout is met at the first step whose time reaches it.
+    - :meth:`run_ready` resumes ready tasks in rounds, in the order they were added; a task
+      made ready by another's events in the same step runs in the next round, at most
+      ``max_rounds`` rounds per step (then the next step).
+    """
+
+    def __init__(
+        self, bus: EventBus, *, now: Callable[[], float], max_rounds: int = 16
+    ) -> None:
+        self.bus = bus
+        self.now = now
+        self.max_rounds = max_rounds
+        self._tasks: dict[int, _State] = {}
+        self._interest: dict[str, set[int]] = {}
+        self._global: dict[str, set[int]] = {}
+        self._action_waiters: set[int] = set()
+        self._timers: list[tuple[float, int, int, int]] = []
+        self._ready: list[int] = []
+        self._next = 0
+        self._seq = 0
+        self._cancel = bus.subscribe(self._on_event)
+
+    # ---- tasks -------------------------------------------------------------------------
+
+    def add(
+        self,
+        task: Task,
+        *,
+        follows: Iterable[str] = (),
+        on_end: Callable[[str | None], None] | None = None,
+    ) -> int:
+        """Add ``task`` (it starts at the next :meth:`run_ready`); returns its id.
+
+        ``on_end(message)`` is called when it ends: None when it finished, the error
+        message when it failed."""
+        tid = self._next
+        self._next += 1
+        names = frozenset(follows)
+        st = _State(tid, task, set(names), names, on_end=on_end)
+        self._tasks[tid] = st
+        for n in names:
+            self._interest.setdefault(n, set()).add(tid)
+        self._ready.append(tid)
+        return tid
+
+    def follow(self, tid: int, subject: str) -> None:
+        """Task ``tid`` follows ``subject`` from now on."""
+        st = self._tasks[tid]
+        if subject not in st.interest:
+            st.interest.add(subject)
+            self._interest.setdefault(subject, set()).add(tid)
+
+    def unfollow(self, tid: int, subject: str) -> None:
+        """Task ``tid`` stops following ``subject`` (not one it was started with)."""
+        st = self._tasks[tid]
+        if subject in st.interest and subject not in st.pinned:
+            st.interest.discard(subject)
+            self._interest[subject].discard(tid)
+
+    @property
+    def running(self) -> int:
+        """How many tasks have not ended."""
+        return sum(1 for st in self._tasks.values() if not st.done)
+
+    def waiting_for(self, tid: int) -> Wait | None:
+        """What task ``tid`` waits for now (None when it is ready or ended)."""
+        st = self._tasks[tid]
+        return None if st.done or st.ready else st.wait
+
+    def is_done(self, tid: int) -> bool:
+        """Whether task ``tid`` has ended."""
+        return self._tasks[tid].done
+
+    # ---- events ------------------------------------------------------------------------
+
+    def _on_event(self, event: Event) -> None:
+        rec = event_record(event)
+        seen: set[int] = set()
+        for key in SUBJECT_FIELDS:
+            name = rec.get(key)
+            if not isinstance(name, str):
+                continue
+            for tid in self._interest.get(name, ()):
+                if tid in seen:
+                    continue
+                seen.add(tid)
+                st = self._tasks[tid]
+                st.inbox.append((rec, event))
+                if len(st.inbox) > MAX_INBOX:
+                    st.inbox.popleft()
+                if not st.ready and st.wait is not None:
+                    self._drain(st)
+        for tid in list(self._global.get(rec["type"], ())):
+            st = self._tasks[tid]
+            if tid not in seen and not st.ready and st.wait is not None:
+                self._offer(st, rec, event)
+
+    def _offer(self, st: _State, rec: dict[str, Any], event: Event) -> bool:
+        """Give one event to a waiting task; True when it made the task ready."""
+        w = st.wait
+        assert w is not None
+        if w.next_event:
+            self._deliver(st, (0, event))
+            return True
+        for i, item in enumerate(w.items):
+            if isinstance(item, EventPattern) and item.matches_record(rec):
+                if w.mode == "any":
+                    self._deliver(st, (i, event))
+                    return True
+                assert st.got is not None
+                if st.got[i] is None:
+                    st.got[i] = event
+                    break
+        if w.mode == "all" and st.got is not None and all(g is not None for g in st.got):
+            self._deliver(st, list(st.got))
+            return True
+        return False
+
+    def _drain(self, st: _State) -> None:
+        while st.inbox and not st.ready:
+            rec, event = st.inbox.popleft()
+            self._offer(st, rec, event)
+
+    def _deliver(self, st: _State, result: Any) -> None:
+        w = st.wait
+        if w is not None:
+            for item in w.items:
+                if isinstance(item, EventPattern) and not item.subjects:
+                    self._global.get(item.type, set()).discard(st.id)
+        self._action_waiters.discard(st.id)
+        st.ready = True
+        st.result = result
+        st.wait = None
+        st.got = None
+        self._ready.append(st.id)
+
+    def _check_actions(self, st: _State) -> None:
+        w = st.wait
+        if w is None or st.ready:
+            return
+        for i, item in enumerate(w.items):
+            if isinstance(item, EventPattern) or item.status == "running":
+                continue
+            if w.mode == "any":
+                self._deliver(st, (i, item))
+                return
+            assert st.got is not None
+            st.got[i] = item
+        if w.mode == "all" and st.got is not None and all(g is not None for g in st.got):
+            self._deliver(st, list(st.got))
+
+    def _register(self, st: _State, w: Wait) -> None:
+        st.wait = w
+        st.ready = False
+        st.wait_seq += 1
+        st.got = [None] * len(w.items) if w.mode == "all" else None
+        has_actions = False
+        for item in w.items:
+            if isinstance(item, EventPattern):
+                if item.subjects:
+                    for s in item.subjects:
+                        self.follow(st.id, s)
+                else:
+                    self._global.setdefault(item.type, set()).add(st.id)
+            else:
+                has_actions = True
+        if w.timeout_s is not None:
+            self._seq += 1
+            heapq.heappush(
+                self._timers, (self.now() + w.timeout_s, self._seq, st.id, st.wait_seq)
+            )
+        self._drain(st)
+        if has_actions and not st.ready:
+            self._action_waiters.add(st.id)
+            self._check_actions(st)
+
+    # ---- running -----------------------------------------------------------------------
+
+    def _timeouts(self) -> None:
+        now = self.now() + 1e-9
+        while self._timers and self._timers[0][0] <= now:
+            _, _, tid, seq = heapq.heappop(self._timers)
+            st = self._tasks[tid]
+            if st.done or st.ready or st.wait_seq != seq or st.wait is None:
+                continue
+            w = st.wait
+            if not w.items and not w.next_event:
+                self._deliver(st, True)
+            else:
+                self._deliver(st, None if w.mode == "all" else (None, None))
+
+    def _end(self, st: _State, message: str | None) -> None:
+        st.done = True
+        st.ready = False
+        st.wait = None
+        st.inbox.clear()
+        for n in st.interest:
+            self._interest.get(n, set()).discard(st.id)
+        for waiting in self._global.values():
+            waiting.discard(st.id)
+        self._action_waiters.discard(st.id)
+        if message is not None:
+            self.bus.emit(ScriptFailed(self.now(), st.task.name, message))
+        if st.on_end is not None:
+            st.on_end(message)
+
+    def run_ready(self) -> int:
+        """Resume every task that can go on now; returns how many resumes ran.
+
+        Call once per simulation step, after the step's events were emitted."""
+        for st in self._tasks.values():
+            if not st.done:
+                st.task.begin_step()
+        for tid in sorted(self._action_waiters):
+            self._check_actions(self._tasks[tid])
+        self._timeouts()
+        resumed = 0
+        for _ in range(self.max_rounds):
+            if not self._ready:
+                break
+            batch, self._ready = sorted(set(self._ready)), []
+            for tid in batch:
+                st = self._tasks[tid]
+                if st.done or not st.ready:
+                    continue
+                result, st.result = st.result, None
+                resumed += 1
+                try:
+                    w = st.task.resume(result)
+                except TaskFailed as exc:
+                    self._end(st, str(exc))
+                    continue
+                if w is None:
+                    self._end(st, None)
+                else:
+                    self._register(st, w)
+        return resumed
+
+    def close(self) -> None:
+        """Stop listening to the bus."""
+        self._cancel()
+
+
+def generator_task(name: str, gen: Iterator[Any] | Any) -> Task:
+    """A :class:`Task` from a Python generator that yields :class:`Wait` values and gets
+    each wait's result back (trusted code: its exceptions are reported as
+    ``file:line: message`` of the innermost frame)."""
+    return _GeneratorTask(name, gen)
+
+
+class _GeneratorTask:
+    def __init__(self, name: str, gen: Any) -> None:
+        self.name = name
+        self._gen = gen
+        self._started = False
+
+    def begin_step(self) -> None:
+        pass
+
+    def resume(self, result: Any) -> Wait | None:
+        try:
+            if not self._started:
+                self._started = True
+                w = next(self._gen)
+            else:
+                w = self._gen.send(result)
+        except StopIteration:
+            return None
+        except Exception as exc:
+            import traceback
+
+            frames: Sequence[traceback.FrameSummary] = traceback.extract_tb(exc.__traceback__)
+            where = f"{os.path.basename(frames[-1].filename)}:{frames[-1].lineno}: " if frames else ""
+            raise TaskFailed(f"{where}{type(exc).__name__}: {exc}") from exc
+        if not isinstance(w, Wait):
+            raise TaskFailed(f"{self.name}: a script task must yield a Wait, got {w!r}")
+        return w
