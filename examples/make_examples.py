@@ -45,55 +45,68 @@ SHOULDER_HEIGHT_M = 1.4
 SHOULDER_HALF_WIDTH_M = 0.18
 
 WHEEL_SCRIPT = """
-Human.WalkTo(Wheel.FrontPosition)
+-- The paper's Figure 5 in Lua, with both hands on the rim and the wheel claimed while in
+-- use: walk to the wheel, reach the rim, turn it, keep the hands on the rim, mark it turned.
+local claim = Human:Claim(Wheel.operator)
+Human:WalkTo(Wheel.FrontPosition)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(Wheel.LeftHand)
-Wheel.StartAnim(Wheel.Turn)
-Repeat
+Human:Reach(Wheel.LeftHand)
+Human:Reach(Wheel.RightHand)
+WaitAll({ReachReached(Human, "left"), ReachReached(Human, "right")})
+Wheel:StartAnim(Wheel.Turn)
+repeat
   Event = WaitAndReceiveEvent()
-  If Event.Is(AttribChanged(Wheel.LeftHand))
-    Human.NewReachTarget(Wheel.LeftHand)
-Until Event.Is(AnimFinished(Wheel.Turn))
-Wheel.Turned = True
+  if Event:Is(AttribChanged(Wheel.LeftHand)) then
+    Human:NewReachTarget(Wheel.LeftHand)
+  elseif Event:Is(AttribChanged(Wheel.RightHand)) then
+    Human:NewReachTarget(Wheel.RightHand)
+  end
+until Event:Is(AnimFinished(Wheel.Turn))
+Wheel.Turned = true
+claim:Release()
 """
 
 DOOR_SCRIPT = """
-Human.WalkTo(DoorHandle.Front)
+local claim = Human:Claim(DoorHandle.opener)
+Human:WalkTo(DoorHandle.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(DoorHandle.RightHand)
+Human:Reach(DoorHandle.RightHand)
 WaitUntilEvent(ReachReached(Human))
-DoorHandle.StartAnim(DoorHandle.Press)
-Repeat
+DoorHandle:StartAnim(DoorHandle.Press)
+repeat
   Event = WaitAndReceiveEvent()
-  If Event.Is(AttribChanged(DoorHandle.RightHand))
-    Human.NewReachTarget(DoorHandle.RightHand)
-Until Event.Is(AnimFinished(DoorHandle.Press))
-Human.Release(DoorHandle.RightHand)
-DoorHandle.Unlatched = True
+  if Event:Is(AttribChanged(DoorHandle.RightHand)) then
+    Human:NewReachTarget(DoorHandle.RightHand)
+  end
+until Event:Is(AnimFinished(DoorHandle.Press))
+DoorHandle.Unlatched = true
+claim:Release()
 """
 
 TEAPOT_SCRIPT = """
-Human.WalkTo(Teapot.Front)
+local claim = Human:Claim(Teapot.pourer)
+Human:WalkTo(Teapot.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(Teapot.RightHand)
-WaitUntilEvent(ReachReached(Human))
-Human.Grasp(Teapot.Handle)
-Teapot.StartAnim(Teapot.Pour)
-Repeat
+Human:Grasp(Teapot.Handle)
+WaitUntilEvent(GraspClosed(Human))
+Teapot:StartAnim(Teapot.Pour)
+repeat
   Event = WaitAndReceiveEvent()
-  If Event.Is(AttribChanged(Teapot.RightHand))
-    Human.NewReachTarget(Teapot.RightHand)
-Until Event.Is(AnimFinished(Teapot.Pour))
+until Event:Is(AnimFinished(Teapot.Pour))
+Human:Release("right")
 Teapot.Contents = "empty"
+claim:Release()
 """
 
 MUG_SCRIPT = """
-Human.WalkTo(Mug.Front)
+local claim = Human:Claim(Mug.drinker)
+Human:WalkTo(Mug.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(Mug.RightHand)
-WaitUntilEvent(ReachReached(Human))
-Human.Grasp(Mug.Handle)
+Human:Grasp(Mug.Handle)
+WaitUntilEvent(GraspClosed(Human))
 Mug.Contents = "empty"
+Human:Release("right")
+claim:Release()
 """
 
 

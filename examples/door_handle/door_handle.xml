@@ -56,18 +56,20 @@
   </slots>
   <behaviours>
     <behaviour name="OpenDoor" activity="open"><![CDATA[
-Human.WalkTo(DoorHandle.Front)
+local claim = Human:Claim(DoorHandle.opener)
+Human:WalkTo(DoorHandle.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(DoorHandle.RightHand)
+Human:Reach(DoorHandle.RightHand)
 WaitUntilEvent(ReachReached(Human))
-DoorHandle.StartAnim(DoorHandle.Press)
-Repeat
+DoorHandle:StartAnim(DoorHandle.Press)
+repeat
   Event = WaitAndReceiveEvent()
-  If Event.Is(AttribChanged(DoorHandle.RightHand))
-    Human.NewReachTarget(DoorHandle.RightHand)
-Until Event.Is(AnimFinished(DoorHandle.Press))
-Human.Release(DoorHandle.RightHand)
-DoorHandle.Unlatched = True
+  if Event:Is(AttribChanged(DoorHandle.RightHand)) then
+    Human:NewReachTarget(DoorHandle.RightHand)
+  end
+until Event:Is(AnimFinished(DoorHandle.Press))
+DoorHandle.Unlatched = true
+claim:Release()
 ]]></behaviour>
   </behaviours>
 </smartObject>

@@ -46,12 +46,14 @@
   </slots>
   <behaviours>
     <behaviour name="Drink" activity="drink"><![CDATA[
-Human.WalkTo(Mug.Front)
+local claim = Human:Claim(Mug.drinker)
+Human:WalkTo(Mug.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(Mug.RightHand)
-WaitUntilEvent(ReachReached(Human))
-Human.Grasp(Mug.Handle)
+Human:Grasp(Mug.Handle)
+WaitUntilEvent(GraspClosed(Human))
 Mug.Contents = "empty"
+Human:Release("right")
+claim:Release()
 ]]></behaviour>
   </behaviours>
 </smartObject>

@@ -70,18 +70,18 @@
   </slots>
   <behaviours>
     <behaviour name="PourTea" activity="pour"><![CDATA[
-Human.WalkTo(Teapot.Front)
+local claim = Human:Claim(Teapot.pourer)
+Human:WalkTo(Teapot.Front)
 WaitUntilEvent(WalkReached(Human))
-Human.Reach(Teapot.RightHand)
-WaitUntilEvent(ReachReached(Human))
-Human.Grasp(Teapot.Handle)
-Teapot.StartAnim(Teapot.Pour)
-Repeat
+Human:Grasp(Teapot.Handle)
+WaitUntilEvent(GraspClosed(Human))
+Teapot:StartAnim(Teapot.Pour)
+repeat
   Event = WaitAndReceiveEvent()
-  If Event.Is(AttribChanged(Teapot.RightHand))
-    Human.NewReachTarget(Teapot.RightHand)
-Until Event.Is(AnimFinished(Teapot.Pour))
+until Event:Is(AnimFinished(Teapot.Pour))
+Human:Release("right")
 Teapot.Contents = "empty"
+claim:Release()
 ]]></behaviour>
   </behaviours>
 </smartObject>

@@ -244,9 +244,36 @@ def check_file(
     1 1 <smartObject>: Missing child element(s). Expected is one of ( description, geometry ).
     """
     obj, problems, builder = _check_path(path, max_bytes)
-    if check_mesh and obj is not None and builder is not None:
+    if obj is not None and builder is not None:
+        problems = problems + _behaviour_problems(obj, builder)
+    if check_mesh and obj is not None and builder is not None and not problems:
         problems = _mesh_problems(obj, Path(path), builder, allow_outside)
     return problems
+
+
+def _behaviour_problems(obj: SmartObject, builder: _Builder) -> list[Problem]:
+    """A problem for every behaviour whose Lua script does not parse, at its file line."""
+    from handhold.script import check_syntax
+
+    out = []
+    for b in obj.behaviours:
+        err = check_syntax(b.script, name=b.name)
+        if err is None:
+            continue
+        el = builder.elements[("behaviour", (b.name,))][0]
+        line, _ = builder.loc.at(el)
+        m = re.match(rf"{re.escape(b.name)}:(\d+): (.*)", err, re.S)
+        script_line, message = (int(m.group(1)), m.group(2)) if m else (1, err)
+        out.append(
+            Problem(
+                f"behaviour {b.name!r}: the Lua script does not parse (script line "
+                f"{script_line}): {message}",
+                builder.loc.where,
+                line + script_line - 1,
+                0,
+            )
+        )
+    return out
 
 
 def _mesh_problems(
