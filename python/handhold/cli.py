@@ -10,6 +10,7 @@ grasp     find a hand posture that grasps a tube of an analysis (a region of sec
 new       analyse a mesh and write a smart object XML with its tubular features
 validate  check smart object files against the schema and the semantic rules
 info      a readable summary of a smart object
+run       run a scene file's scripts; write the glTF, a GIF and the event log
 demo      make the bundled mug, analyse it, and write all outputs to a folder
 ========  ==============================================================================
 """
@@ -603,6 +604,10 @@ def _parser() -> argparse.ArgumentParser:
     from handhold.smartobject.cli import add_parsers
 
     add_parsers(sub)  # new, validate, info
+
+    from handhold.script.cli import add_parser as add_run
+
+    add_run(sub)
 
     d = _sub(sub, "demo", "analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

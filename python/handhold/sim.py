@@ -459,7 +459,7 @@ class Task(Protocol):
     def begin_step(self) -> None: ...
 
 
-class TaskFailed(Exception):
+class TaskFailed(Exception):  # noqa: N818 - "a task failed" reads as the event it is
     """A task stopped with an error; the message is ``script.lua:line: what``."""
 
 
@@ -506,9 +506,7 @@ class Scheduler:
       ``max_rounds`` rounds per step (then the next step).
     """
 
-    def __init__(
-        self, bus: EventBus, *, now: Callable[[], float], max_rounds: int = 16
-    ) -> None:
+    def __init__(self, bus: EventBus, *, now: Callable[[], float], max_rounds: int = 16) -> None:
         self.bus = bus
         self.now = now
         self.max_rounds = max_rounds
@@ -668,9 +666,7 @@ class Scheduler:
                 has_actions = True
         if w.timeout_s is not None:
             self._seq += 1
-            heapq.heappush(
-                self._timers, (self.now() + w.timeout_s, self._seq, st.id, st.wait_seq)
-            )
+            heapq.heappush(self._timers, (self.now() + w.timeout_s, self._seq, st.id, st.wait_seq))
         self._drain(st)
         if has_actions and not st.ready:
             self._action_waiters.add(st.id)
@@ -772,7 +768,9 @@ class _GeneratorTask:
             import traceback
 
             frames: Sequence[traceback.FrameSummary] = traceback.extract_tb(exc.__traceback__)
-            where = f"{os.path.basename(frames[-1].filename)}:{frames[-1].lineno}: " if frames else ""
+            where = (
+                f"{os.path.basename(frames[-1].filename)}:{frames[-1].lineno}: " if frames else ""
+            )
             raise TaskFailed(f"{where}{type(exc).__name__}: {exc}") from exc
         if not isinstance(w, Wait):
             raise TaskFailed(f"{self.name}: a script task must yield a Wait, got {w!r}")

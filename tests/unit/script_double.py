@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
 from handhold.scene import Scene
 from handhold.sim import Clock, Event
 
@@ -53,8 +52,8 @@ class Human:
         sim.scene.add_human(name, position=position)
         self.walk: tuple[np.ndarray, Handle] | None = None
         self.hands: dict[str, np.ndarray] = {
-            "left": np.array(position) + (-0.2, 1.0, 0.0),
-            "right": np.array(position) + (0.2, 1.0, 0.0),
+            "left": np.add(position, (-0.2, 1.0, 0.0)),
+            "right": np.add(position, (0.2, 1.0, 0.0)),
         }
         self.reaches: dict[str, tuple[tuple[str, str], Handle, bool]] = {}
 

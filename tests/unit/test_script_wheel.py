@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from handhold.scene import Scene
 from handhold.script.runner import PyScript, ScriptRunner
 from handhold.sim import EventLog, ScriptFailed
@@ -67,11 +66,23 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
     assert runner.failures == []
     assert runner.running == 0
     assert order(records, "bob") == [
-        "claim:claimed", "WalkReached", "ReachReached:left", "ReachReached:right",
-        "AnimStarted", "AnimFinished", "Turned=True", "claim:free",
+        "claim:claimed",
+        "WalkReached",
+        "ReachReached:left",
+        "ReachReached:right",
+        "AnimStarted",
+        "AnimFinished",
+        "Turned=True",
+        "claim:free",
     ] or order(records, "bob") == [
-        "claim:claimed", "WalkReached", "ReachReached:right", "ReachReached:left",
-        "AnimStarted", "AnimFinished", "Turned=True", "claim:free",
+        "claim:claimed",
+        "WalkReached",
+        "ReachReached:right",
+        "ReachReached:left",
+        "AnimStarted",
+        "AnimFinished",
+        "Turned=True",
+        "claim:free",
     ]
     assert sim.scene.instance("wheel").attributes["Turned"] is True
     # the hands followed the rim all through the turn (4 s at 60 Hz, both hands)
@@ -89,7 +100,10 @@ def test_two_humans_share_one_wheel_by_its_claim() -> None:
     records = EventLog.records(sim.scene.events.history)
     claims = [(r["user"], r["new"], r["time_s"]) for r in records if r["type"] == "ClaimChanged"]
     assert [c[:2] for c in claims] == [
-        ("ann", "claimed"), ("ann", "free"), ("bob", "claimed"), ("bob", "free")
+        ("ann", "claimed"),
+        ("ann", "free"),
+        ("bob", "claimed"),
+        ("bob", "free"),
     ]
     anim = [(r["type"], r["time_s"]) for r in records if r["type"].startswith("Anim")]
     assert [a[0] for a in anim] == ["AnimStarted", "AnimFinished"] * 2
@@ -129,8 +143,11 @@ def test_the_same_scene_from_trusted_python() -> None:
 @pytest.mark.parametrize(
     ("source", "message"),
     [
-        ("local e = WaitUntilEvent(AnimFinished(Wheel.Turn), 0.5)\nprint(e)\nWheel.Turned = e ~= nil",
-         None),
+        (
+            "local e = WaitUntilEvent(AnimFinished(Wheel.Turn), 0.5)\nprint(e)\n"
+            "Wheel.Turned = e ~= nil",
+            None,
+        ),
         ("Wheel.FrontPosition = 3", "s.lua:1: wheel.FrontPosition is a position, not an attribute"),
         ("Human:Reach(Wheel.FrontPosition)", "s.lua:1: Reach: expected a hand target"),
         ("Other = Object('nothing')", "s.lua:1: the scene has no smart object 'nothing'"),

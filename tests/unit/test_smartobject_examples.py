@@ -79,7 +79,7 @@ def test_the_wheel_example_is_the_papers_wheel() -> None:
     assert turn.node == "wheel" and isinstance(turn.motion, Rotate)
     assert turn.motion.angle_rad == -2 * math.pi
     assert so.position("FrontPosition").facing == (0.0, 0.0, -1.0)
-    assert "Until Event.Is(AnimFinished(Wheel.Turn))" in so.behaviour("TurnWheel").script
+    assert "until Event:Is(AnimFinished(Wheel.Turn))" in so.behaviour("TurnWheel").script
     # Each rim region lies on its side of the wheel (left: x < 0), away from the spokes.
     for region, sign in (("RimLeft", -1), ("RimRight", 1)):
         r = so.grasp_region(region)

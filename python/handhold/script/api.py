@@ -55,7 +55,7 @@ class SimulationLike(Protocol):
     def step(self) -> Any: ...
 
 
-class _Fail(Exception):
+class _CallError(Exception):
     """A bad call from a script: becomes ``script:line: message`` on the script's side."""
 
 
@@ -110,7 +110,7 @@ class ScriptHost:
             return (False, f"unknown operation {op!r}")
         try:
             out = fn(*args)
-        except (_Fail, ClaimError, ValueError, KeyError, TypeError) as exc:
+        except (_CallError, ClaimError, ValueError, KeyError, TypeError) as exc:
             msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             return (False, str(msg))
         if isinstance(out, tuple):
@@ -125,13 +125,13 @@ class ScriptHost:
 
     def _human(self, name: str) -> HumanLike:
         if name not in self.actors:
-            raise _Fail(
+            raise _CallError(
                 f"{self.script} may command only its own human{'s' if len(self.actors) > 1 else ''}"
                 f" ({', '.join(self.actors) or 'none'}), not {name!r}"
             )
         humans = self.sim.humans
         if name not in humans:
-            raise _Fail(f"the scene has no human {name!r}")
+            raise _CallError(f"the scene has no human {name!r}")
         return humans[name]
 
     def _action(self, handle: Any) -> int:
@@ -149,7 +149,7 @@ class ScriptHost:
         if kind == "point":
             xyz = tuple(float(v) for v in str(obj).split())
             if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
-                raise _Fail("a point is three finite numbers {x, y, z}")
+                raise _CallError("a point is three finite numbers {x, y, z}")
             return xyz
         if kind == "human":
             self.scene.node(obj)
@@ -161,15 +161,15 @@ class ScriptHost:
             return (obj, name)
         if kind == "object":
             return self.scene.world_matrix(obj)[:3, 3].copy()
-        raise _Fail(f"{obj}.{name} is a {kind}: walk to or look at a position, a hand target, "
+        raise _CallError(f"{obj}.{name} is a {kind}: walk to or look at a position, a hand target, "
                     "an object, a human or {x, y, z}")  # fmt: skip
 
     def _hand_target(self, obj: str, name: str, hand: str) -> tuple[str, str]:
         h = self.scene.instance(obj).definition.hand_target(name)
         if hand not in ("left", "right"):
-            raise _Fail(f"a hand is 'left' or 'right', not {hand!r}")
+            raise _CallError(f"a hand is 'left' or 'right', not {hand!r}")
         if h.hand != hand:
-            raise _Fail(f"{obj}.{name} is for the {h.hand} hand, not the {hand} hand")
+            raise _CallError(f"{obj}.{name} is for the {h.hand} hand, not the {hand} hand")
         self._follow(obj)
         return (obj, name)
 
@@ -186,7 +186,7 @@ class ScriptHost:
         if name not in inst.attributes:
             if maybe:
                 return None
-            raise _Fail(f"{obj} has no attribute {name!r}")
+            raise _CallError(f"{obj} has no attribute {name!r}")
         value = inst.attributes[name]
         if isinstance(value, tuple):
             assert self.table_from is not None
@@ -220,7 +220,7 @@ class ScriptHost:
         if not hand:
             hand = spec.params[0].hands[0] if spec.params else "right"
         if hand not in ("left", "right"):
-            raise _Fail(f"a hand is 'left' or 'right', not {hand!r}")
+            raise _CallError(f"a hand is 'left' or 'right', not {hand!r}")
         self._follow(str(obj))
         return self._action(self._human(human).grasp(hand, (str(obj), str(region))))
 
@@ -230,7 +230,7 @@ class ScriptHost:
     def op_action_status(self, aid: int) -> tuple[str, str | None]:
         handle = self.actions.get(int(aid))
         if handle is None:
-            raise _Fail(f"no action {aid}")
+            raise _CallError(f"no action {aid}")
         return str(handle.status), getattr(handle, "reason", None)
 
     def op_try_claim(self, human: str, obj: str, kind: str, name: str) -> Any:
@@ -249,7 +249,7 @@ class ScriptHost:
     def _claim(self, cid: int) -> Claim:
         claim = self.claims.get(int(cid))
         if claim is None:
-            raise _Fail(f"claim {cid} is not one of this script's")
+            raise _CallError(f"claim {cid} is not one of this script's")
         return claim
 
     def op_release_claim(self, cid: int) -> None:
@@ -294,7 +294,11 @@ class ScriptHost:
             free = self.scene.free_slots(inst.name)
             if not free:
                 continue
-            d = 0.0 if here is None else float(((self.scene.world_matrix(inst.name)[:3, 3] - here) ** 2).sum())
+            d = (
+                0.0
+                if here is None
+                else float(((self.scene.world_matrix(inst.name)[:3, 3] - here) ** 2).sum())
+            )
             for s in so.slots:
                 if s.name in free and (not activity or activity in s.activities):
                     hits.append((d, inst.name, s.name))
@@ -322,7 +326,7 @@ class ScriptHost:
                 if item["kind"] == "action":
                     handle = self.actions.get(int(item["id"]))
                     if handle is None:
-                        raise _Fail(f"no action {item['id']}")
+                        raise _CallError(f"no action {item['id']}")
                     out.append(handle)
                 else:
                     fields = tuple(sorted((str(k), _plain(v)) for k, v in item["fields"].items()))

@@ -79,7 +79,9 @@ class ScriptRunner:
         """
         actors, follows = self._check_bindings(bindings, name)
         host = ScriptHost(self.sim, self.scheduler, script=name, actors=actors)
-        task = LuaScript(source, name=name, host=host, bindings=bindings, limits=limits or self.limits)
+        task = LuaScript(
+            source, name=name, host=host, bindings=bindings, limits=limits or self.limits
+        )
         return self._add(task, host, follows)
 
     def _check_bindings(self, bindings: dict[str, str], name: str) -> tuple[list[str], list[str]]:
@@ -93,7 +95,9 @@ class ScriptRunner:
             elif kind == "object":
                 self.scene.instance(target)
             else:
-                raise ValueError(f"{name}: binding {glob}={what!r} must be human:NAME or object:NAME")
+                raise ValueError(
+                    f"{name}: binding {glob}={what!r} must be human:NAME or object:NAME"
+                )
             follows.append(target)
         return actors, follows
 
@@ -125,7 +129,7 @@ class ScriptRunner:
         name: str | None = None,
     ) -> int:
         """Add a trusted Python script: ``fn(PyScript)`` returning a generator."""
-        label = name or getattr(fn, "__name__", "script")
+        label = str(name or getattr(fn, "__name__", "script"))
         actors, follows = self._check_bindings({"Human": f"human:{human}"}, label)
         host = ScriptHost(self.sim, self.scheduler, script=label, actors=actors)
         return self._add(generator_task(label, fn(PyScript(host, human))), host, follows)
@@ -143,9 +147,7 @@ class ScriptRunner:
         """How many scripts have not ended."""
         return self.scheduler.running
 
-    def run(
-        self, until_s: float, *, progress: Callable[[float], None] | None = None
-    ) -> float:
+    def run(self, until_s: float, *, progress: Callable[[float], None] | None = None) -> float:
         """Step until every script has ended or the scene reaches ``until_s``; returns the
         time reached. ``progress(t)`` is called after each step."""
         if not self._started:
@@ -195,7 +197,7 @@ class PyObject:
 
 def _parts(host: ScriptHost, name: str) -> list[tuple[str, str, str]]:
     text = _ok(host("describe", name))[0]
-    return [tuple(line.split(" ")) for line in text.splitlines()]  # type: ignore[misc]
+    return [(a, b, c) for a, b, c in (line.split(" ") for line in text.splitlines())]
 
 
 def _ok(r: tuple[Any, ...]) -> tuple[Any, ...]:
@@ -232,7 +234,9 @@ class PyHuman:
         return self._act("reach", self.name, target.object, target.name, hand or target.hand)
 
     def new_reach_target(self, target: PyRef, hand: str | None = None) -> Any:
-        return self._act("new_reach_target", self.name, target.object, target.name, hand or target.hand)
+        return self._act(
+            "new_reach_target", self.name, target.object, target.name, hand or target.hand
+        )
 
     def grasp(self, region: PyRef, hand: str | None = None) -> Any:
         return self._act("grasp", self.name, region.object, region.name, hand or "")
@@ -280,7 +284,9 @@ class PyScript:
         _, event = yield Wait.event(*patterns, timeout_s=timeout_s)
         return event  # type: ignore[no-any-return]
 
-    def wait_and_receive_event(self, timeout_s: float | None = None) -> Generator[Wait, Any, Event | None]:
+    def wait_and_receive_event(
+        self, timeout_s: float | None = None
+    ) -> Generator[Wait, Any, Event | None]:
         """The next event about the script's human or the objects it uses."""
         _, event = yield Wait((), "any", timeout_s, next_event=True)
         return event  # type: ignore[no-any-return]
@@ -289,16 +295,23 @@ class PyScript:
         """``seconds`` of simulated time."""
         yield Wait.time(seconds)
 
-    def wait_all(self, *items: Any, timeout_s: float | None = None) -> Generator[Wait, Any, list[Any] | None]:
-        """Every event pattern and action of ``items`` (their events and actions; None at the timeout)."""
+    def wait_all(
+        self, *items: Any, timeout_s: float | None = None
+    ) -> Generator[Wait, Any, list[Any] | None]:
+        """Every event pattern and action of ``items`` (their events and actions; None at
+        the timeout)."""
         return (yield Wait(tuple(items), "all", timeout_s))  # type: ignore[no-any-return]
 
-    def wait_any(self, *items: Any, timeout_s: float | None = None) -> Generator[Wait, Any, tuple[int | None, Any]]:
-        """The first of ``items`` to happen: (index, event or action), (None, None) at the timeout."""
+    def wait_any(
+        self, *items: Any, timeout_s: float | None = None
+    ) -> Generator[Wait, Any, tuple[int | None, Any]]:
+        """The first of ``items`` to happen: (index, event or action); (None, None) at the
+        timeout."""
         return (yield Wait(tuple(items), "any", timeout_s))  # type: ignore[no-any-return]
 
     def claim(self, ref: PyRef, timeout_s: float | None = None) -> Generator[Wait, Any, Any]:
-        """Wait until ``ref`` (a slot or hand target) is free, then claim it (None at the timeout)."""
+        """Wait until ``ref`` (a slot or hand target) is free, then claim it (None at the
+        timeout)."""
         start = self.now
         while (claim := self.human.try_claim(ref)) is None:
             left = None if timeout_s is None else timeout_s - (self.now - start)

@@ -30,6 +30,7 @@ escapes Luau closes by design are closed here by the prelude and tested one by o
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 from importlib import resources
@@ -110,7 +111,9 @@ def check_syntax(source: str, *, name: str = "script.lua") -> str | None:
     "turn.lua:3: 'until' expected (to close 'repeat' at line 1) near <eof>"
     """
     lua = _runtime(16 << 20)
-    compile_ = lua.eval('function(src, name) local f, err = load(src, "@" .. name, "t", {}) return err end')
+    compile_ = lua.eval(
+        'function(src, name) local f, err = load(src, "@" .. name, "t", {}) return err end'
+    )
     try:
         err = compile_(source, name)
     except lua54.LuaMemoryError:
@@ -226,14 +229,13 @@ class LuaScript:
             self._close()
             raise TaskFailed(message)
         try:
-            return self._host.wait_from_lua(*r[1:5])
+            wait: Wait = self._host.wait_from_lua(*r[1:5])
+            return wait
         except ValueError as exc:
             self.error = f"{self.name}: {exc}"
             raise TaskFailed(self.error) from exc
 
     def _close(self) -> None:
         # Lift the cap so that tearing down cannot fail, and let the state go.
-        try:
+        with contextlib.suppress(Exception):  # a runtime without a cap: nothing to lift
             self._lua.set_max_memory(0)
-        except Exception:  # noqa: BLE001 - a runtime without a cap: nothing to lift
-            pass

@@ -1,0 +1,122 @@
+"""Crowd benchmark: N scripted humans share N/2 wheels by claims (issue 12).
+
+Each human runs one Lua script (in its own sandboxed Lua state): pick a free wheel by a
+semantic query (``FreeSlots("turn", Human)``, nearest first), claim it, walk to it, reach
+its rim, turn it (its 4 s animation), release the claim and pick the next. Measured for
+N = 10, 100, 1000 over 10 simulated seconds at 60 Hz: the median and 95th-percentile wall
+time of one step (simulation + scripts), events per wall second, and the checks that no
+event was lost (every claim released or still held by a running script, every action ended
+or running, no script failure).
+
+The humans are the kinematic stand-in of the script tests (``tests/unit/script_double.py``)
+until the virtual humans' simulation lands, so the numbers are the cost of the scripts,
+the scheduler, the scene's claims, queries and animations, not of the bodies and their IK.
+
+    .venv/bin/python bench/crowd.py [--n 10 100 1000] [--seconds 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from handhold.scene import Scene  # noqa: E402
+from handhold.script.runner import ScriptRunner  # noqa: E402
+from handhold.sim import ClaimChanged  # noqa: E402
+from handhold.smartobject import SmartObject  # noqa: E402
+
+from tests.unit.script_double import DoubleSim  # noqa: E402
+
+SCRIPT = """
+while true do
+  local slot = FreeSlots("turn", Human)[1]
+  local claim = slot and Human:TryClaim(slot)
+  if claim then
+    local wheel = Object(slot.object)
+    Human:WalkTo(wheel.FrontPosition)
+    WaitUntilEvent(WalkReached(Human), 20)
+    Human:Reach(wheel.LeftHand)
+    WaitUntilEvent(ReachReached(Human), 5)
+    wheel:StartAnim(wheel.Turn)
+    WaitUntilEvent(AnimFinished(wheel.Turn), 10)
+    claim:Release()
+  else
+    Wait(0.5)
+  end
+end
+"""
+
+
+def one(n: int, seconds: float) -> dict[str, float]:
+    so = SmartObject.load(REPO / "examples" / "wheel" / "wheel.xml")
+    scene = Scene()
+    wheels = max(1, n // 2)
+    side = int(wheels**0.5) + 1
+    for i in range(wheels):
+        scene.add_object(f"wheel{i}", so, position=(3.0 * (i % side), 1.05, 3.0 * (i // side)))
+    sim = DoubleSim(scene)
+    for i in range(n):
+        sim.add_human(f"h{i}", (3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5))
+    runner = ScriptRunner(sim)
+    for i in range(n):
+        runner.add_lua(SCRIPT, name=f"crowd{i}.lua", bindings={"Human": f"human:h{i}"})
+    frames = []
+    start_all = time.perf_counter()
+    steps = round(seconds * 60)
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        runner.step()
+        frames.append(time.perf_counter() - t0)
+    wall = time.perf_counter() - start_all
+    hist = scene.events.history
+    claims = [e for e in hist if isinstance(e, ClaimChanged)]
+    taken = sum(1 for e in claims if e.new == "claimed")
+    freed = sum(1 for e in claims if e.new == "free")
+    held = len(scene.claims())
+    actions = [a for h in runner.hosts.values() for a in h.actions.values()]
+    ended_wrong = sum(1 for a in actions if a.status == "failed" and not a.reason)
+    frames.sort()
+    return {
+        "n": n,
+        "median_ms": statistics.median(frames) * 1e3,
+        "p95_ms": frames[int(0.95 * (len(frames) - 1))] * 1e3,
+        "events_per_s": len(hist) / wall,
+        "realtime": (seconds / wall),
+        "uses": freed,
+        "lost": (taken - freed - held) + ended_wrong + len(runner.failures),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[10, 100, 1000])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    args = ap.parse_args()
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}; {args.seconds:g} simulated s at 60 Hz"
+    )
+    print(
+        f"{'N':>5}  {'step median':>11}  {'step p95':>9}  {'events/s':>9}  "
+        f"{'x real time':>11}  {'uses':>5}  {'lost':>4}"
+    )
+    for n in args.n:
+        r = one(n, args.seconds)
+        print(
+            f"{r['n']:>5}  {r['median_ms']:>8.2f} ms  {r['p95_ms']:>6.2f} ms  "
+            f"{r['events_per_s']:>9.0f}  {r['realtime']:>11.2f}  "
+            f"{r['uses']:>5.0f}  {r['lost']:>4.0f}"
+        )
+    print("goal: N = 100 at 60 Hz in real time (step under 16.7 ms, x real time >= 1), lost = 0")
+
+
+if __name__ == "__main__":
+    main()
