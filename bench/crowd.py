@@ -68,13 +68,19 @@ def one(n: int, seconds: float) -> dict[str, float]:
     runner = ScriptRunner(sim)
     for i in range(n):
         runner.add_lua(SCRIPT, name=f"crowd{i}.lua", bindings={"Human": f"human:h{i}"})
-    frames = []
+    frames, script_s = [], []
     start_all = time.perf_counter()
     steps = round(seconds * 60)
+    runner.scheduler.run_ready()  # the scripts' first resume (their first query) at t = 0
+    runner._started = True
     for _ in range(steps):
         t0 = time.perf_counter()
-        runner.step()
-        frames.append(time.perf_counter() - t0)
+        sim.step()
+        t1 = time.perf_counter()
+        runner.scheduler.run_ready()
+        t2 = time.perf_counter()
+        frames.append(t2 - t0)
+        script_s.append(t2 - t1)
     wall = time.perf_counter() - start_all
     hist = scene.events.history
     claims = [e for e in hist if isinstance(e, ClaimChanged)]
@@ -88,6 +94,7 @@ def one(n: int, seconds: float) -> dict[str, float]:
         "n": n,
         "median_ms": statistics.median(frames) * 1e3,
         "p95_ms": frames[int(0.95 * (len(frames) - 1))] * 1e3,
+        "scripts_ms": statistics.mean(script_s) * 1e3,
         "events_per_s": len(hist) / wall,
         "realtime": (seconds / wall),
         "uses": freed,
@@ -105,13 +112,14 @@ def main() -> None:
         f"Python {platform.python_version()}; {args.seconds:g} simulated s at 60 Hz"
     )
     print(
-        f"{'N':>5}  {'step median':>11}  {'step p95':>9}  {'events/s':>9}  "
+        f"{'N':>5}  {'step median':>11}  {'step p95':>9}  {'scripts mean':>12}  {'events/s':>9}  "
         f"{'x real time':>11}  {'uses':>5}  {'lost':>4}"
     )
     for n in args.n:
         r = one(n, args.seconds)
         print(
             f"{r['n']:>5}  {r['median_ms']:>8.2f} ms  {r['p95_ms']:>6.2f} ms  "
+            f"{r['scripts_ms']:>9.2f} ms  "
             f"{r['events_per_s']:>9.0f}  {r['realtime']:>11.2f}  "
             f"{r['uses']:>5.0f}  {r['lost']:>4.0f}"
         )

@@ -479,7 +479,7 @@ class Scene:
         t0 = self.time_s
         if not t >= t0:
             raise ValueError(f"time runs forward: the scene is at {t0!r} s, asked for {t!r} s")
-        first = len(self.events.history)
+        first = len(self.events)
         moved: dict[str, set[str]] = {}
         finished: list[tuple[float, str, str]] = []
         for (obj, name), start in self._starts.items():

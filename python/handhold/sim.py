@@ -206,6 +206,10 @@ class EventBus:
             if isinstance(event, types):
                 callback(event)
 
+    def __len__(self) -> int:
+        """How many events were emitted so far."""
+        return len(self._history)
+
     @property
     def history(self) -> tuple[Event, ...]:
         """Every event emitted so far, oldest first."""

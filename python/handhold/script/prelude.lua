@@ -606,9 +606,12 @@ return function(host, clock, source, chunkname, limits)
   main = co_create(f)
   sethook(main, hook, "", every)
 
-  local function step(result)
+  local frame = -1
+  -- step(result, n): resume the script in simulation step n; the instruction budget and
+  -- the wall clock start again at the first resume of each step.
+  local function step(result, n)
     if killed then return "error", killed end
-    if deadline == math.huge then deadline = clock() + wall_s end
+    if n ~= frame then frame = n; used = 0; deadline = clock() + wall_s end
     local r = t_pack(co_resume(main, result))
     if not r[1] then
       local msg = r[2]
@@ -628,9 +631,8 @@ return function(host, clock, source, chunkname, limits)
     return "wait", r[3], r[4], r[5], r[6]
   end
 
-  local function begin_step() used = 0; deadline = math.huge end
 
   local function mkevent(t) return t end
 
-  return step, begin_step
+  return step
 end

@@ -171,16 +171,16 @@ class LuaScript:
         self._host = host
         host.table_from = self._lua.table_from
         got = build(host, time.monotonic, source, name, table)
-        if got[0] is None:
+        if isinstance(got, tuple):  # nil, the syntax error
             raise ValueError(str(got[1]))
-        self._step, self._begin_step = got
+        self._step = got
+        self._frame = 0
         self._table_from = self._lua.table_from
         self._started = False
 
     def begin_step(self) -> None:
         """A new simulation step: the instruction budget and the wall clock start again."""
-        if self.error is None:
-            self._begin_step()
+        self._frame += 1
 
     def _lua_result(self, result: Any) -> Any:
         """A scheduler result as the Lua side wants it (see prelude.lua's waits)."""
@@ -209,7 +209,7 @@ class LuaScript:
         if self.error is not None:
             raise TaskFailed(self.error)
         try:
-            r = self._step(self._lua_result(result) if self._started else None)
+            r = self._step(self._lua_result(result) if self._started else None, self._frame)
         except lua54.LuaMemoryError:
             r = ("error", f"{self.name}: not enough memory")
         except lua54.LuaError as exc:
