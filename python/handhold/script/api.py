@@ -144,8 +144,10 @@ class ScriptHost:
         """The script's id of an action handle (None for anything else)."""
         return self._ids.get(id(value))
 
-    def _target(self, kind: str, obj: str, name: str) -> Any:
-        """Where to walk or look: a stand pose, a hand target, an object, a human, a point."""
+    def _target(self, kind: str, obj: str, name: str, *, walking: bool) -> Any:
+        """Where to walk or look, as the humans' verbs take it: a walk goes to a standing
+        position as ``(object, position)`` (its facing too) or to a world point; a look
+        follows a hand target as ``(object, hand target)`` or looks at a world point."""
         if kind == "point":
             xyz = tuple(float(v) for v in str(obj).split())
             if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
@@ -156,8 +158,12 @@ class ScriptHost:
             return self.scene.world_matrix(obj)[:3, 3].copy()
         self._follow(obj)
         if kind == "position":
-            return (obj, name)
+            if walking:
+                return (obj, name)
+            return self.scene.position_in_world(obj, name).position
         if kind == "handTarget":
+            if walking:
+                return self.scene.hand_target_in_world(obj, name)[:3, 3].copy()
             return (obj, name)
         if kind == "object":
             return self.scene.world_matrix(obj)[:3, 3].copy()
@@ -202,10 +208,10 @@ class ScriptHost:
         self.scene.start_animation(str(obj), str(name))
 
     def op_walk_to(self, human: str, kind: str, obj: str, name: str) -> int:
-        return self._action(self._human(human).walk_to(self._target(kind, obj, name)))
+        return self._action(self._human(human).walk_to(self._target(kind, obj, name, walking=True)))
 
     def op_look_at(self, human: str, kind: str, obj: str, name: str) -> int:
-        return self._action(self._human(human).look_at(self._target(kind, obj, name)))
+        return self._action(self._human(human).look_at(self._target(kind, obj, name, walking=False)))
 
     def op_reach(self, human: str, obj: str, name: str, hand: str) -> int:
         target = self._hand_target(obj, name, hand)
