@@ -117,8 +117,13 @@ def test_next_event_takes_every_event_about_the_followed_in_order() -> None:
 
     w.sched.add(generator_task("t", task()), follows=["wheel"])
     w.sched.run_ready()
-    w.step(0.25, AnimStarted(0.25, "wheel", "Turn"), AnimStarted(0.25, "door", "Open"),
-           AnimFinished(0.25, "wheel", "Turn"), AnimStarted(0.25, "wheel", "Turn"))
+    w.step(
+        0.25,
+        AnimStarted(0.25, "wheel", "Turn"),
+        AnimStarted(0.25, "door", "Open"),
+        AnimFinished(0.25, "wheel", "Turn"),
+        AnimStarted(0.25, "wheel", "Turn"),
+    )
     assert got == ["AnimStarted:wheel", "AnimFinished:wheel", "AnimStarted:wheel"]
 
 

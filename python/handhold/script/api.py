@@ -211,7 +211,9 @@ class ScriptHost:
         return self._action(self._human(human).walk_to(self._target(kind, obj, name, walking=True)))
 
     def op_look_at(self, human: str, kind: str, obj: str, name: str) -> int:
-        return self._action(self._human(human).look_at(self._target(kind, obj, name, walking=False)))
+        return self._action(
+            self._human(human).look_at(self._target(kind, obj, name, walking=False))
+        )
 
     def op_reach(self, human: str, obj: str, name: str, hand: str) -> int:
         target = self._hand_target(obj, name, hand)
