@@ -6,7 +6,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from handhold.cli import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
