@@ -216,3 +216,12 @@ def test_a_failed_script_is_an_event_with_its_message() -> None:
     assert [(round(e.time_s, 3), e.message) for e in failed] == [
         (0.2, "evil.lua:2: attempt to perform arithmetic on a nil value")
     ]
+
+
+def test_the_papers_dot_calls_work_as_lua_method_calls() -> None:
+    runner, failures = run_one(
+        "local a = Human.WalkTo({1, 0, 1})\nlocal b = Human:WalkTo({1, 0, 1})\n"
+        "print(a:Status(), b:Status(), Human.Position[1])"
+    )
+    assert failures == []
+    assert printed(runner) == ["failed\trunning\t0.0"]

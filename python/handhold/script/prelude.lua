@@ -227,6 +227,16 @@ return function(host, clock, source, chunkname, limits)
   function ClaimMethods:Occupy() call("occupy", self.id) end
 
   local object -- forward
+  -- A method of a handle: Human:WalkTo(x) and the paper's Human.WalkTo(x) both work.
+  local function method(methods, t, k)
+    local m = methods[k]
+    if not m then return nil end
+    return function(a, ...)
+      if a == t then return m(t, ...) end
+      return m(t, a, ...)
+    end
+  end
+
   local human_methods = {}
   local function human(name)
     local h = humans[name]
@@ -235,14 +245,8 @@ return function(host, clock, source, chunkname, limits)
       __metatable = "locked",
       __tostring = function() return name end,
       __index = function(t, k)
-        local m = human_methods[k]
-        if m then
-          -- Human:WalkTo(x) and the paper's Human.WalkTo(x) both work.
-          return function(a, ...)
-            if a == t then return m(t, ...) end
-            return m(t, a, ...)
-          end
-        end
+        local m = method(human_methods, t, k)
+        if m then return m end
         if k == "Position" then return { call("human_position", name) } end
         return nil
       end,
@@ -357,13 +361,8 @@ return function(host, clock, source, chunkname, limits)
       __metatable = "locked",
       __tostring = function() return name end,
       __index = function(t, k)
-        local m = object_methods[k]
-        if m then
-          return function(a, ...)
-            if a == t then return m(t, ...) end
-            return m(t, a, ...)
-          end
-        end
+        local m = method(object_methods, t, k)
+        if m then return m end
         local p = parts[k]
         if p ~= nil and p ~= "property" then return p end
         if type(k) ~= "string" then return nil end
