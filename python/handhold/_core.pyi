@@ -95,3 +95,14 @@ def distance_matrix(
 def classify_touch(
     d: npt.NDArray[np.float64], radius_sum: float | npt.NDArray[np.float64], tolerance: float
 ) -> npt.NDArray[np.int8]: ...
+
+def solve_arms(
+    upper_m: npt.NDArray[np.float64],
+    lower_m: npt.NDArray[np.float64],
+    right: npt.NDArray[np.bool_],
+    wrist: npt.NDArray[np.float64],
+    hand: npt.NDArray[np.float64],
+    swivel_hint: npt.NDArray[np.float64],
+    ranges: npt.NDArray[np.float64],
+    cones: npt.NDArray[np.float64],
+) -> dict[str, Any]: ...

@@ -7,6 +7,7 @@
 //! - [`plumber`]: Plumber's seeds, medial loops, sweeps, tubes, caps, bodies and graph.
 //! - [`bvh`]: exact point-to-mesh distances and inside tests; [`sdf`]: the object's
 //!   signed distance field on a grid, built from them with a bounded number of nodes.
+//! - [`ik`]: analytic 7-DOF arm inverse kinematics (Tolani, Goswami & Badler), batched.
 
 pub mod bubble;
 pub mod bvh;
@@ -15,6 +16,7 @@ pub mod error;
 pub mod geom;
 pub mod grasp;
 pub mod hand;
+pub mod ik;
 pub mod mesh;
 pub mod plumber;
 pub mod sdf;

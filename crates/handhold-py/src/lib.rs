@@ -14,6 +14,7 @@ use pyo3::types::{PyDict, PyList};
 mod capsule;
 mod field;
 mod grasp;
+mod ik;
 
 fn err(e: CoreError) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -322,6 +323,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     capsule::register(m)?;
     grasp::register(m)?;
     field::register(m)?;
+    ik::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,687 @@
+"""A virtual human inside a :class:`~handhold.sim.Simulation`: its state and its actions.
+
+:class:`SimHuman` is what :meth:`Simulation.add_human <handhold.sim.Simulation.add_human>`
+returns. Its action methods (``walk_to``, ``look_at``, ``reach``, ``new_reach_target``,
+``grasp``, ``release``, ``pick_up``, ``put_down``) start an action and return an
+:class:`~handhold.sim.ActionHandle`; the simulation advances every action one fixed step
+at a time and emits the events of :mod:`handhold.sim` when they end or fail.
+
+Decisions where the issue is silent:
+
+- One action per channel: the root (walk), the gaze (look), each hand (reach / grasp /
+  carry). A new action on a busy channel replaces the old one, whose handle fails with
+  the reason ``"replaced by <action>"``. Look while walking, and two hands at once, work.
+- A reach ends (``ReachReached``, handle done) when the hand frame is on its target within
+  :data:`REACH_TOLERANCE_M` and :data:`REACH_TOLERANCE_RAD`; the hand then *holds* the
+  target (follows it if it moves) until released or sent elsewhere.
+- The approach is minimum-jerk: ``s = 10u^3 - 15u^4 + 6u^5`` over a duration that grows
+  with the distance (:data:`REACH_BASE_S` + distance / :data:`REACH_SPEED_M_S`); the
+  interpolation runs towards the target's *current* frame, so a moving target is met.
+- A target out of the arm's reach is first approached by bending the trunk forward
+  (spine, chest, upper chest, up to their limits); if even that is not enough the reach
+  fails with the distance short. A target the wrist cannot meet within its limits fails
+  with the orientation error.
+- ``grasp`` computes :func:`handhold.grasp.grasp` for *this* human's hand on the region
+  (so a small and a large hand grasp a handle differently), moves the hand to that wrist
+  frame, then closes the fingers from open to the posture over :data:`CLOSE_S`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Final, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from handhold.hand import Posture
+from handhold.human.body import BODY_JOINTS, Human, Pose
+from handhold.human.walk import Gait, PathBlockedError, WalkParams, heading_of, plan_path
+from handhold.sim import (
+    ActionFailed,
+    ActionHandle,
+    GraspClosed,
+    LookEnded,
+    LookStarted,
+    ReachReached,
+    Released,
+    WalkReached,
+)
+from handhold.transforms import FloatArray, rigid_inverse
+
+if TYPE_CHECKING:
+    from handhold.grasp import GraspResult
+    from handhold.sim import Simulation
+
+__all__ = ["CLOSE_S", "REACH_TOLERANCE_M", "REACH_TOLERANCE_RAD", "SimHuman", "TargetSpec"]
+
+Side = Literal["left", "right"]
+#: A hand target: a fixed (4, 4) world frame, an ``(object, hand target)`` pair of the
+#: scene (followed as it moves), or a function of time giving a (4, 4) frame.
+TargetSpec = Any
+
+REACH_TOLERANCE_M: Final = 0.001
+"""A reach has arrived when the wrist is this close to its target (m) ..."""
+REACH_TOLERANCE_RAD: Final = math.radians(1.0)
+"""... and the hand frame this close in angle."""
+REACH_BASE_S: Final = 0.5
+"""Shortest reach duration (s)."""
+REACH_SPEED_M_S: Final = 0.8
+"""Reach duration grows by distance / this (m/s): about 1.1 s for half a metre."""
+SETTLE_S: Final = 0.5
+"""How long after its approach a reach may take to settle on its target before failing."""
+CLOSE_S: Final = 0.35
+"""Time for the fingers to close from open to the grasp posture (s)."""
+LOOK_TIME_S: Final = 0.15
+"""Time constant of the gaze's smooth pursuit of its target (s)."""
+LOOK_MAX_RATE: Final = 4.0
+"""Fastest gaze turn (rad/s)."""
+EYE_SHARE: Final = 0.3
+"""Share of a gaze turn the eyes take (the rest goes to the neck and head)."""
+LEAN_MAX_RAD: Final = math.radians(60.0)
+"""Deepest trunk bend for a far reach (within the three spine joints' 80 degrees)."""
+CROUCH_MAX: Final = 0.10
+"""Deepest knee crouch for a low reach, as a fraction of stature (the pelvis lowered)."""
+CROUCH_RATE: Final = 0.25
+"""How fast the pelvis lowers or rises for a crouch (m/s)."""
+ARM_REST_DOWN_RAD: Final = math.radians(80.0)
+"""Arms hang 10 degrees out from the body at rest ..."""
+ELBOW_REST_RAD: Final = math.radians(12.0)
+"""... with the elbows slightly bent."""
+
+_SIDES: Final = ("left", "right")
+
+
+def _rot_x(t: float) -> FloatArray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(t: float) -> FloatArray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def _rot_z(t: float) -> FloatArray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _min_jerk(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u**3 * (10 - 15 * u + 6 * u * u)
+
+
+def _angle_between(a: FloatArray, b: FloatArray) -> float:
+    c = (np.trace(a.T @ b) - 1.0) / 2.0
+    return math.acos(min(1.0, max(-1.0, float(c))))
+
+
+def _slerp_m(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
+    from scipy.spatial.transform import Rotation, Slerp
+
+    rots = Rotation.from_matrix(np.stack([a, b]))
+    out: FloatArray = Slerp([0.0, 1.0], rots)(u).as_matrix()
+    return out
+
+
+@dataclass
+class _Arm:
+    """What one hand is doing."""
+
+    mode: Literal["rest", "reach", "hold"] = "rest"
+    target: Callable[[float], FloatArray] | None = None
+    start_frame: FloatArray | None = None
+    start_s: float = 0.0
+    duration_s: float = 1.0
+    handle: ActionHandle | None = None
+    swivel: float = math.nan
+    after: Callable[[float], None] | None = None  # called once on arrival
+    # Grasp state
+    posture: Posture = field(default_factory=Posture.open)
+    closing: tuple[Posture, Posture, float, ActionHandle] | None = None
+    holding: tuple[str, str] | None = None  # (object, region)
+    carried: str | None = None
+    object_in_hand: FloatArray | None = None
+    last_frame: FloatArray | None = None  # the hand frame reached last step (world)
+
+
+class SimHuman:
+    """A virtual human in a simulation (see the module docstring for its actions).
+
+    Attributes
+    ----------
+    name : str
+        Its scene node.
+    body : Human
+    yaw : float
+        Heading (rad): 0 faces +z.
+    """
+
+    def __init__(
+        self,
+        sim: Simulation,
+        name: str,
+        body: Human,
+        *,
+        position: npt.ArrayLike,
+        facing: npt.ArrayLike,
+        walk_params: WalkParams | None = None,
+    ) -> None:
+        self.sim = sim
+        self.name = name
+        self.body = body
+        self.walk_params = walk_params or WalkParams()
+        p = np.asarray(position, dtype=np.float64)
+        self.root_xz = np.array([p[0], p[2]])
+        self.floor_y = float(p[1])
+        self.yaw = heading_of(facing)
+        self.hips_offset = np.array([0.0, -0.004 * body.stature_m, 0.0])
+        self.rotations = np.tile(np.eye(3), (len(BODY_JOINTS), 1, 1))
+        self.arms = {s: _Arm() for s in _SIDES}
+        self.lean = 0.0
+        self.lean_target = 0.0
+        self.crouch = 0.0
+        self.crouch_target = 0.0
+        self.arm_swing = 0.0
+        self.gaze = np.zeros(2)  # yaw, pitch of the whole gaze (rad), relative to the chest
+        self.look: tuple[Callable[[float], FloatArray], ActionHandle] | None = None
+        self.gait: tuple[Gait, float, ActionHandle] | None = None
+        ankles = self._standing_ankles()
+        self.ankles = ankles
+        self.ankle_yaw = np.full(2, self.yaw)
+        self.stance = np.ones(2, dtype=bool)
+        self._rest_arms()
+
+    # ---- geometry helpers ---------------------------------------------------------------
+
+    def root_matrix(self) -> FloatArray:
+        """(4, 4) world transform of the human node (on the floor, facing ``yaw``)."""
+        m = np.eye(4)
+        m[:3, :3] = _rot_y(self.yaw)
+        m[:3, 3] = (self.root_xz[0], self.floor_y, self.root_xz[1])
+        return m
+
+    def _standing_ankles(self) -> FloatArray:
+        off = self.body.offsets
+        x = abs(off[BODY_JOINTS.index("leftUpperLeg")][0])
+        ankle_y = 0.039 * self.body.stature_m
+        m = self.root_matrix()
+        pts = np.array([[x, ankle_y, 0.0], [-x, ankle_y, 0.0]])
+        out: FloatArray = pts @ m[:3, :3].T + m[:3, 3]
+        return out
+
+    def pose(self) -> Pose:
+        """The current :class:`~handhold.human.body.Pose` (copies)."""
+        return Pose(
+            self.body.offsets[0] + self.hips_offset,
+            self.rotations.copy(),
+            self.arms["left"].posture,
+            self.arms["right"].posture,
+        )
+
+    def joint_matrices(self) -> FloatArray:
+        """(J + 30, 4, 4) every joint's world matrix now (body, then fingers)."""
+        return self.body.joint_matrices(self.pose(), self.root_matrix())
+
+    def hand_frame(self, side: str) -> FloatArray:
+        """(4, 4) the world hand frame (:class:`~handhold.hand.HandModel` axes) now."""
+        m = self.body.body_matrices(self.pose(), self.root_matrix())
+        return np.asarray(m[BODY_JOINTS.index(f"{side}Hand")])
+
+    def _rest_arms(self) -> None:
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            if self.arms[side].mode != "rest":
+                continue
+            j = BODY_JOINTS.index(f"{side}UpperArm")
+            swing = self.arm_swing * (1.0 if side == "right" else -1.0)
+            self.rotations[j] = _rot_x(-swing) @ _rot_z(-sign * ARM_REST_DOWN_RAD)
+            self.rotations[j + 1] = _rot_y(-sign * ELBOW_REST_RAD)
+            self.rotations[j + 2] = np.eye(3)
+
+    # ---- actions ------------------------------------------------------------------------
+
+    def _handle(self, action: str) -> ActionHandle:
+        return ActionHandle(action=action, human=self.name, started_s=self.sim.time_s)
+
+    def _fail(self, handle: ActionHandle, reason: str) -> ActionHandle:
+        if handle.status == "running":
+            handle._finish("failed", self.sim.time_s, reason)
+            self.sim.events.emit(ActionFailed(self.sim.time_s, self.name, handle.action, reason))
+        return handle
+
+    def _done(self, handle: ActionHandle) -> None:
+        if handle.status == "running":
+            handle._finish("done", self.sim.time_s, None)
+
+    def walk_to(self, position: Any, facing: npt.ArrayLike | None = None) -> ActionHandle:
+        """Walk to ``position`` (world (3,) point, or a :class:`~handhold.scene.StandPose`
+        / ``(object, position name)`` of the scene) and turn to ``facing`` (default: the
+        stand pose's, else the direction walked). Ends with ``WalkReached``."""
+        handle = self._handle("walk_to")
+        if isinstance(position, tuple) and len(position) == 2 and isinstance(position[0], str):
+            position = self.sim.scene.position_in_world(position[0], position[1])
+        if hasattr(position, "facing") and hasattr(position, "position"):
+            facing = position.facing if facing is None else facing
+            position = position.position
+        goal = np.asarray(position, dtype=np.float64)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            return self._fail(handle, f"walk_to needs a finite (x, y, z) point, got {position!r}")
+        goal_xz = np.array([goal[0], goal[2]])
+        try:
+            path = plan_path(self.root_xz, goal_xz, self.sim.obstacles, params=self.walk_params)
+        except PathBlockedError as e:
+            return self._fail(handle, str(e))
+        if facing is None:
+            d = goal_xz - self.root_xz
+            end_yaw = math.atan2(float(d[0]), float(d[1])) if np.linalg.norm(d) > 1e-6 else self.yaw
+        else:
+            f = np.asarray(facing, dtype=np.float64)
+            if f.shape != (3,) or math.hypot(f[0], f[2]) < 1e-9:
+                return self._fail(handle, f"facing must be a horizontal direction, got {facing!r}")
+            end_yaw = heading_of(f)
+        if self.gait is not None:
+            self._fail(self.gait[2], "replaced by walk_to")
+        spacing = 2 * abs(self.body.offsets[BODY_JOINTS.index("leftUpperLeg")][0])
+        gait = Gait(
+            path=path,
+            end_yaw=end_yaw,
+            start_yaw=self.yaw,
+            stature_m=self.body.stature_m,
+            foot_spacing_m=spacing,
+            start_plants=self.ankles.copy(),
+            params=self.walk_params,
+        )
+        self.gait = (gait, self.sim.time_s, handle)
+        return handle
+
+    def _target_fn(self, target: TargetSpec) -> Callable[[float], FloatArray]:
+        scene = self.sim.scene
+        if callable(target):
+            return target  # type: ignore[no-any-return]
+        if isinstance(target, tuple) and len(target) == 2 and isinstance(target[0], str):
+            obj, name = target
+            scene.instance(obj).definition.hand_target(name)  # KeyError if unknown
+            return lambda t: scene.hand_target_in_world(obj, name, t=t)
+        if hasattr(target, "matrix"):
+            m = np.asarray(target.matrix, dtype=np.float64)
+            return lambda t: m
+        m = np.asarray(target, dtype=np.float64)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise ValueError(
+                "a reach target is a (4, 4) world frame, an (object, hand target) pair or a "
+                f"function of time; got {type(target).__name__}"
+            )
+        return lambda t: m
+
+    def look_at(self, target: Any) -> ActionHandle:
+        """Track ``target`` with the eyes, head and neck until :meth:`stop_looking` (or
+        another look): a world point (3,), an ``(object, hand target)`` pair, a hand
+        (``'left'`` / ``'right'``), or a function of time giving a point. ``LookStarted``
+        now, ``LookEnded`` when it stops (the handle is then done)."""
+        handle = self._handle("look_at")
+        scene = self.sim.scene
+        fn: Callable[[float], FloatArray]
+        if isinstance(target, str) and target in _SIDES:
+            side = target
+            fn = lambda t: self.hand_frame(side)[:3, 3]  # noqa: E731
+        elif callable(target):
+            fn = target
+        elif isinstance(target, tuple) and len(target) == 2 and isinstance(target[0], str):
+            obj, name = target
+            if any(h.name == name for h in scene.instance(obj).definition.hand_targets):
+                fn = lambda t: scene.hand_target_in_world(obj, name, t=t)[:3, 3]  # noqa: E731
+            else:
+                fn = lambda t: scene.part_matrix(obj, name, t=t)[:3, 3]  # noqa: E731
+        else:
+            p = np.asarray(target, dtype=np.float64)
+            if p.shape != (3,) or not np.all(np.isfinite(p)):
+                return self._fail(
+                    handle, f"look_at needs a point, a hand or a frame, got {target!r}"
+                )
+            fn = lambda t: p  # noqa: E731
+        if self.look is not None:
+            self.stop_looking()
+        self.look = (fn, handle)
+        self.sim.events.emit(LookStarted(self.sim.time_s, self.name, str(target)))
+        return handle
+
+    def stop_looking(self) -> None:
+        """End the current look (``LookEnded``); the gaze returns ahead smoothly."""
+        if self.look is not None:
+            _, handle = self.look
+            self.look = None
+            self._done(handle)
+            self.sim.events.emit(LookEnded(self.sim.time_s, self.name))
+
+    def reach(
+        self,
+        hand: str,
+        target: TargetSpec,
+        *,
+        duration_s: float | None = None,
+        action: str = "reach",
+    ) -> ActionHandle:
+        """Move ``hand`` to ``target`` (:data:`TargetSpec`) with a minimum-jerk approach;
+        ``ReachReached`` on arrival, then the hand holds (follows) the target."""
+        handle = self._handle(action)
+        if hand not in _SIDES:
+            return self._fail(handle, f"a hand is 'left' or 'right', got {hand!r}")
+        try:
+            fn = self._target_fn(target)
+        except (KeyError, ValueError) as e:
+            return self._fail(handle, str(e).strip('"'))
+        arm = self.arms[hand]
+        if arm.handle is not None and arm.handle.status == "running":
+            self._fail(arm.handle, f"replaced by {action}")
+        start = self.hand_frame(hand) if arm.last_frame is None else arm.last_frame
+        goal = fn(self.sim.time_s)
+        if not np.all(np.isfinite(goal)):
+            return self._fail(handle, "the reach target is not finite")
+        from handhold.human.stepper import posture_for
+
+        found = posture_for(self, hand, goal)
+        if found is None:
+            shoulder = self._shoulder_at_lean(hand, LEAN_MAX_RAD)
+            short = float(np.linalg.norm(goal[:3, 3] - shoulder)) - (
+                self.body.upper_arm_m + self.body.forearm_m
+            )
+            return self._fail(
+                handle,
+                f"the {hand} hand target is out of reach: {short:.3f} m beyond the arm even "
+                f"with the trunk bent {math.degrees(LEAN_MAX_RAD):.0f} deg (walk closer)",
+            )
+        lean, crouch = found
+        others = [a for s, a in self.arms.items() if s != hand and a.mode != "rest"]
+        self.lean_target = max([lean] + [self.lean_target] * bool(others))
+        self.crouch_target = max([crouch] + [self.crouch_target] * bool(others))
+        dist = float(np.linalg.norm(goal[:3, 3] - start[:3, 3]))
+        arm.mode = "reach"
+        arm.target = fn
+        arm.start_frame = start.copy()
+        arm.start_s = self.sim.time_s
+        arm.duration_s = (
+            duration_s if duration_s is not None else REACH_BASE_S + dist / REACH_SPEED_M_S
+        )
+        arm.handle = handle
+        arm.after = None
+        return handle
+
+    def new_reach_target(self, hand: str, target: TargetSpec) -> ActionHandle:
+        """Send ``hand`` to a new target (the paper's NewReachTarget): a short reach when
+        it moved away, or straight on when it is already there."""
+        return self.reach(hand, target, action="new_reach_target")
+
+    def _shoulder_at_lean(self, side: str, lean: float) -> FloatArray:
+        saved = self.rotations.copy()
+        for name in ("spine", "chest", "upperChest"):
+            self.rotations[BODY_JOINTS.index(name)] = _rot_x(lean / 3)
+        try:
+            m = self.body.body_matrices(self.pose(), self.root_matrix())
+            return np.asarray(m[BODY_JOINTS.index(f"{side}UpperArm"), :3, 3])
+        finally:
+            self.rotations[:] = saved
+
+    def _grasp_result(self, hand: str, obj: str, region: str, params: str | None) -> GraspResult:
+        return self.sim.grasp_for(self.body.hand(hand), obj, region, params)
+
+    def grasp(self, hand: str, region: tuple[str, str], params: str | None = None) -> ActionHandle:
+        """Grasp ``region = (object, region name)`` with ``hand`` using parameter set
+        ``params`` (default: the region's first for this hand): the hand moves to this
+        hand's grasp frame, then the fingers close; ``GraspClosed`` when they have."""
+        handle = self._handle("grasp")
+        if hand not in _SIDES:
+            return self._fail(handle, f"a hand is 'left' or 'right', got {hand!r}")
+        obj, name = region
+        try:
+            result = self._grasp_result(hand, obj, name, params)
+        except (KeyError, ValueError) as e:
+            return self._fail(handle, str(e).strip('"'))
+        if not result.success:
+            return self._fail(handle, f"no grasp of {obj}.{name} for this hand: {result.reason}")
+        scene = self.sim.scene
+        node = scene.instance(obj).definition.grasp_region(name).node
+        wrist_in_object = result.wrist_in_object
+
+        def frame(t: float) -> FloatArray:
+            out: FloatArray = scene._follow(obj, node, t) @ wrist_in_object
+            return out
+
+        reach = self.reach(hand, frame, action="grasp")
+        arm = self.arms[hand]
+        # The grasp handle is the reach's: it ends when the fingers have closed.
+        arm.handle = None
+
+        def close(t: float) -> None:
+            arm.closing = (arm.posture, result.posture, t, reach)
+            arm.holding = (obj, name)
+
+        arm.after = close
+        arm.handle = reach
+        reach._keep_running = True
+        return reach
+
+    def release(self, hand: str) -> ActionHandle:
+        """Open ``hand`` and let go (``Released``); a carried object stays where it is."""
+        handle = self._handle("release")
+        arm = self.arms.get(hand)
+        if arm is None:
+            return self._fail(handle, f"a hand is 'left' or 'right', got {hand!r}")
+        if arm.holding is None:
+            return self._fail(handle, f"the {hand} hand holds nothing")
+        obj = arm.holding[0]
+        arm.holding = None
+        arm.carried = None
+        arm.object_in_hand = None
+        arm.closing = None
+        arm.posture = Posture.open()
+        if arm.handle is not None and arm.handle.status == "running":
+            self._fail(arm.handle, "replaced by release")
+        arm.mode, arm.target, arm.handle, arm.last_frame = "rest", None, None, None
+        if all(a.mode == "rest" for a in self.arms.values()):
+            self.lean_target = 0.0
+            self.crouch_target = 0.0
+        self.sim.events.emit(Released(self.sim.time_s, self.name, hand, obj))
+        self._done(handle)
+        return handle
+
+    def pick_up(
+        self, hand: str, region: tuple[str, str], params: str | None = None, *, lift_m: float = 0.15
+    ) -> ActionHandle:
+        """Grasp ``region``, attach its object to the hand and lift it by ``lift_m``; done
+        when lifted. The object then moves with the hand until :meth:`put_down`."""
+        handle = self._handle("pick_up")
+        g = self.grasp(hand, region, params)
+        if g.status == "failed":
+            return self._fail(handle, g.reason or "grasp failed")
+        obj = region[0]
+        arm = self.arms[hand]
+
+        def lifted_frame(start: FloatArray) -> Callable[[float], FloatArray]:
+            goal = start.copy()
+            goal[1, 3] += lift_m
+            return lambda t: goal
+
+        def on_closed(t: float) -> None:
+            hand_w = arm.last_frame if arm.last_frame is not None else self.hand_frame(hand)
+            arm.carried = obj
+            arm.object_in_hand = rigid_inverse(hand_w) @ self.sim.scene.world_matrix(obj)
+            lift = self.reach(hand, lifted_frame(hand_w), action="pick_up")
+            arm.handle = handle
+            lift.status = "done"
+            lift.ended_s = t
+
+        g._on_done = on_closed
+        return handle
+
+    def put_down(self, hand: str, position: npt.ArrayLike) -> ActionHandle:
+        """Carry the held object so its origin lands on ``position`` (world (3,), the
+        object upright as picked) or at a (4, 4) world frame; done when it is there (the
+        hand still holds it: :meth:`release` lets go)."""
+        handle = self._handle("put_down")
+        arm = self.arms.get(hand)
+        if arm is None or arm.carried is None or arm.object_in_hand is None:
+            return self._fail(handle, f"the {hand} hand carries nothing to put down")
+        where = np.asarray(position, dtype=np.float64)
+        goal_obj = self.sim.scene.world_matrix(arm.carried)
+        if where.shape == (3,):
+            goal_obj[:3, 3] = where
+        elif where.shape == (4, 4):
+            goal_obj = where
+        else:
+            return self._fail(
+                handle, f"put_down needs a point (3,) or a frame (4, 4), got {where.shape}"
+            )
+        goal_hand = goal_obj @ rigid_inverse(arm.object_in_hand)
+        self.reach(hand, goal_hand, action="put_down")
+        arm.handle = handle
+        return handle
+
+    # ---- the step -----------------------------------------------------------------------
+
+    def _update_walk(self, t: float) -> None:
+        if self.gait is None:
+            self.arm_swing = 0.0
+            return
+        gait, t0, handle = self.gait
+        g = gait.at(t - t0)
+        self.root_xz = np.asarray(g["root_xz"], dtype=np.float64)
+        self.yaw = float(g["yaw"])  # type: ignore[arg-type]
+        self.ankles = np.asarray(g["ankles"], dtype=np.float64)
+        self.ankle_yaw = np.asarray(g["ankle_yaw"], dtype=np.float64)
+        self.stance = np.asarray(g["stance"], dtype=bool)
+        self.hips_offset = np.asarray(g["hips_offset"], dtype=np.float64)
+        self.arm_swing = float(g["arm_swing"])  # type: ignore[arg-type]
+        if g["done"]:
+            self.gait = None
+            self._done(handle)
+            self.sim.events.emit(WalkReached(t, self.name))
+
+    def _update_look(self, dt: float, t: float) -> None:
+        from handhold.human.body import JOINT_LIMITS_DEG
+
+        want = np.zeros(2)
+        if self.look is not None:
+            fn, _ = self.look
+            point = np.asarray(fn(t), dtype=np.float64)
+            # The direction in the upper chest's frame (the spine's lean included).
+            m = self.body.body_matrices(self.pose(), self.root_matrix())
+            chest = m[BODY_JOINTS.index("upperChest")]
+            eyes = 0.5 * (
+                m[BODY_JOINTS.index("leftEye"), :3, 3] + m[BODY_JOINTS.index("rightEye"), :3, 3]
+            )
+            d = chest[:3, :3].T @ (point - eyes)
+            if np.linalg.norm(d) > 1e-6:
+                want = np.array([math.atan2(d[0], d[2]), math.atan2(-d[1], math.hypot(d[0], d[2]))])
+        # Smooth pursuit: first order with a rate limit (no snapping).
+        step = (want - self.gaze) * min(1.0, dt / LOOK_TIME_S)
+        rate = float(np.linalg.norm(step)) / dt
+        if rate > LOOK_MAX_RATE:
+            step *= LOOK_MAX_RATE / rate
+        self.gaze = self.gaze + step
+        lim = JOINT_LIMITS_DEG
+        yaw, pitch = self.gaze
+        eye_yaw = float(np.clip(EYE_SHARE * yaw, *np.radians(lim["eye"]["yaw"])))
+        eye_pitch = float(np.clip(EYE_SHARE * pitch, *np.radians(lim["eye"]["pitch"])))
+        rest_yaw, rest_pitch = yaw - eye_yaw, pitch - eye_pitch
+        tw = np.radians(lim["neck"]["twist"])
+        fl = np.radians(lim["neck"]["flexion"])
+        head_yaw = float(np.clip(rest_yaw / 2, *tw))
+        head_pitch = float(np.clip(rest_pitch / 2, *fl))
+        for name in ("neck", "head"):
+            self.rotations[BODY_JOINTS.index(name)] = _rot_x(head_pitch) @ _rot_y(head_yaw)
+        # What the neck and head could not take, the eyes take up to their limits.
+        eye_yaw = float(np.clip(yaw - 2 * head_yaw, *np.radians(lim["eye"]["yaw"])))
+        eye_pitch = float(np.clip(pitch - 2 * head_pitch, *np.radians(lim["eye"]["pitch"])))
+        eye = _rot_x(eye_pitch) @ _rot_y(eye_yaw)
+        self.rotations[BODY_JOINTS.index("leftEye")] = eye
+        self.rotations[BODY_JOINTS.index("rightEye")] = eye
+
+    def _update_lean(self, dt: float) -> None:
+        rate = math.radians(60.0) * dt
+        self.lean += float(np.clip(self.lean_target - self.lean, -rate, rate))
+        step = CROUCH_RATE * dt
+        self.crouch += float(np.clip(self.crouch_target - self.crouch, -step, step))
+        if self.gait is None:
+            self.hips_offset = np.array([0.0, -0.004 * self.body.stature_m - self.crouch, 0.0])
+        for name in ("spine", "chest", "upperChest"):
+            self.rotations[BODY_JOINTS.index(name)] = _rot_x(self.lean / 3)
+
+    def _still_approaching(self, side: str, t: float) -> bool:
+        """The arm is on its way, or the trunk is still bending for it."""
+        arm = self.arms[side]
+        on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
+        return (
+            on_way
+            or abs(self.lean - self.lean_target) > 1e-9
+            or abs(self.crouch - self.crouch_target) > 1e-9
+        )
+
+    def _arm_goal(self, side: str, t: float) -> FloatArray | None:
+        """The hand frame the arm should take this step (None: at rest)."""
+        arm = self.arms[side]
+        if arm.mode == "rest" or arm.target is None:
+            return None
+        goal = arm.target(t)
+        if arm.mode == "reach" and arm.start_frame is not None:
+            u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
+            out = np.eye(4)
+            out[:3, 3] = arm.start_frame[:3, 3] + (goal[:3, 3] - arm.start_frame[:3, 3]) * u
+            out[:3, :3] = _slerp_m(arm.start_frame[:3, :3], goal[:3, :3], u)
+            return out
+        return goal
+
+    def _after_arms(self, t: float, reached: dict[str, FloatArray], errors: dict[str, str]) -> None:
+        for side in _SIDES:
+            arm = self.arms[side]
+            if side in errors and arm.handle is not None:
+                reason = errors[side]
+                self._fail(arm.handle, reason)
+                arm.mode, arm.target, arm.handle = "rest", None, None
+                continue
+            if side in reached:
+                arm.last_frame = reached[side]
+            if arm.mode == "reach" and t >= arm.start_s + arm.duration_s and arm.target is not None:
+                goal = arm.target(t)
+                got = reached.get(side)
+                if got is None:
+                    continue
+                dp = float(np.linalg.norm(got[:3, 3] - goal[:3, 3]))
+                da = _angle_between(got[:3, :3], goal[:3, :3])
+                if dp <= REACH_TOLERANCE_M and da <= REACH_TOLERANCE_RAD:
+                    arm.mode = "hold"
+                    self.sim.events.emit(ReachReached(t, self.name, side))
+                    if arm.handle is not None and not arm.handle._keep_running:
+                        self._done(arm.handle)
+                        if arm.handle._on_done is not None:
+                            arm.handle._on_done(t)
+                    if arm.after is not None:
+                        after, arm.after = arm.after, None
+                        after(t)
+                elif (
+                    self._still_approaching(side, t) or t < arm.start_s + arm.duration_s + SETTLE_S
+                ):
+                    pass  # the trunk is still bending, or the wrist settling: wait
+                elif arm.handle is not None:
+                    self._fail(
+                        arm.handle,
+                        f"the {side} hand stopped {dp * 1000:.1f} mm and {math.degrees(da):.1f}"
+                        " deg from its target (beyond the wrist's or shoulder's limits)",
+                    )
+                    arm.mode = "hold"
+            if arm.closing is not None:
+                a, b, t0, handle = arm.closing
+                u = _min_jerk((t - t0) / CLOSE_S)
+                arm.posture = Posture(angles=a.angles + (b.angles - a.angles) * u)
+                if u >= 1.0:
+                    arm.closing = None
+                    obj = arm.holding[0] if arm.holding else ""
+                    self.sim.events.emit(GraspClosed(t, self.name, side, obj))
+                    handle._keep_running = False
+                    self._done(handle)
+                    if handle._on_done is not None:
+                        handle._on_done(t)
+            if arm.carried is not None and arm.object_in_hand is not None and side in reached:
+                self.sim.scene_set_world(arm.carried, reached[side] @ arm.object_in_hand)

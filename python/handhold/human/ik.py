@@ -1,0 +1,240 @@
+"""The limbs' inverse kinematics front: arms through the Rust core, legs and FK in numpy.
+
+:func:`solve_arms` solves many 7-DOF arms in one call of the core's analytic
+Tolani-Goswami-Badler solver (``crates/handhold-core/src/ik.rs``: the elbow swivel is
+chosen within the joint limits of :data:`~handhold.human.body.JOINT_LIMITS_DEG`, nearest
+the previous frame's). :func:`solve_legs` is the analytic two-bone leg (hip, knee, ankle;
+the knee in the plane of the hip-ankle line and the foot's forward direction) for many
+legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once.
+Every function is vectorised over its first axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from handhold.human.body import _ARM_FORBIDDEN, BODY_PARENTS, JOINT_LIMITS_DEG
+from handhold.transforms import FloatArray
+
+__all__ = ["ArmSolutions", "body_matrices", "solve_arms", "solve_legs"]
+
+
+def _limit_arrays() -> tuple[FloatArray, FloatArray]:
+    lim = JOINT_LIMITS_DEG
+    ranges = [
+        *lim["upperArm"]["twist"],
+        *lim["lowerArm"]["flexion"],
+        *lim["hand"]["pronation"],
+        *lim["hand"]["flexion"],
+        *lim["hand"]["deviation"],
+    ]
+    cones = [(*axis, math.radians(half)) for axis, half in _ARM_FORBIDDEN]
+    return np.radians(np.array(ranges, dtype=np.float64)), np.array(cones, dtype=np.float64)
+
+
+_RANGES, _CONES = _limit_arrays()
+_X: Final = np.array([1.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True, eq=False)
+class ArmSolutions:
+    """The core's answer for ``n`` arms (rows in request order).
+
+    Attributes
+    ----------
+    shoulder, elbow, wrist : (n, 3, 3) float64
+        Pose rotations of ``<side>UpperArm``, ``<side>LowerArm`` and ``<side>Hand``.
+    swivel : (n,) float64
+        The elbow swivel angle (radians; 0 elbow down, + outward).
+    orientation_error : (n,) float64
+        Radians between the reached and the asked hand orientation (0 unless the wrist
+        had to be clamped to its limits).
+    limit_excess : (n,) float64
+        Radians by which the shoulder stays outside its limits (0 when all hold).
+    short_m : (n,) float64
+        How far the wrist is out of reach (NaN where solved).
+    error : list of (str or None)
+        Why an arm could not be solved.
+    """
+
+    shoulder: FloatArray
+    elbow: FloatArray
+    wrist: FloatArray
+    swivel: FloatArray
+    orientation_error: FloatArray
+    limit_excess: FloatArray
+    short_m: FloatArray
+    error: list[str | None]
+
+
+def solve_arms(
+    *,
+    upper_m: npt.ArrayLike,
+    lower_m: npt.ArrayLike,
+    right: npt.ArrayLike,
+    wrist_in_shoulder: npt.ArrayLike,
+    hand_in_shoulder: npt.ArrayLike,
+    swivel_hint: npt.ArrayLike | None = None,
+) -> ArmSolutions:
+    """Solve ``n`` arms at once.
+
+    Parameters
+    ----------
+    upper_m, lower_m : (n,) float
+        Upper arm and forearm lengths.
+    right : (n,) bool
+        Which side each arm is.
+    wrist_in_shoulder : (n, 3) float
+        The wrist joint centre in the shoulder frame (origin at the glenohumeral joint,
+        axes of the clavicle joint's world frame).
+    hand_in_shoulder : (n, 3, 3) float
+        The hand *bone*'s goal rotation in the same frame (identity = T-pose, palm down).
+    swivel_hint : (n,) float, optional
+        The swivel to stay near (NaN: the preferred one).
+
+    Examples
+    --------
+    >>> s = solve_arms(upper_m=[0.33], lower_m=[0.26], right=[False],
+    ...                wrist_in_shoulder=[[0.0, 0.0, 0.7]], hand_in_shoulder=[np.eye(3)])
+    >>> s.error[0].split(" (")[0]
+    "the target is 0.1100 m beyond the arm's reach"
+    """
+    from handhold import _core
+
+    up = np.ascontiguousarray(upper_m, dtype=np.float64).ravel()
+    n = len(up)
+    hint = np.full(n, np.nan) if swivel_hint is None else np.asarray(swivel_hint, np.float64)
+    raw = _core.solve_arms(
+        up,
+        np.ascontiguousarray(lower_m, dtype=np.float64).ravel(),
+        np.ascontiguousarray(right, dtype=np.bool_).ravel(),
+        np.ascontiguousarray(wrist_in_shoulder, dtype=np.float64).reshape(n, 3),
+        np.ascontiguousarray(hand_in_shoulder, dtype=np.float64).reshape(n, 3, 3),
+        np.ascontiguousarray(hint, dtype=np.float64).ravel(),
+        _RANGES,
+        _CONES,
+    )
+    return ArmSolutions(
+        shoulder=raw["shoulder"],
+        elbow=raw["elbow"],
+        wrist=raw["wrist"],
+        swivel=raw["swivel"],
+        orientation_error=raw["orientation_error"],
+        limit_excess=raw["limit_excess"],
+        short_m=raw["short_m"],
+        error=list(raw["error"]),
+    )
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    out: FloatArray = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    return out
+
+
+def solve_legs(
+    *,
+    hip: FloatArray,
+    ankle: FloatArray,
+    forward: FloatArray,
+    pelvis: FloatArray,
+    thigh_m: FloatArray,
+    shank_m: FloatArray,
+    foot_pitch: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Two-bone legs with flat feet, ``n`` at once (all in one frame, e.g. the world).
+
+    Parameters
+    ----------
+    hip, ankle : (n, 3)
+        Hip joint centres and the ankles' goals.
+    forward : (n, 3)
+        Each foot's horizontal forward direction (the knee bends towards it).
+    pelvis : (n, 3, 3)
+        The hips joint's world rotation (the thigh's parent).
+    thigh_m, shank_m : (n,)
+    foot_pitch : (n,), optional
+        Each foot's pitch about its lateral axis (rad, + toes down: a heel lifted off the
+        floor); 0 (flat) when None.
+
+    Returns
+    -------
+    thigh, knee, foot : (n, 3, 3)
+        Pose rotations of ``UpperLeg``, ``LowerLeg``, ``Foot``.
+    reached : (n, 3)
+        Where the ankle is (the goal, or the nearest point of a straight leg).
+    """
+    d_vec = ankle - hip
+    d = np.linalg.norm(d_vec, axis=1)
+    l1, l2 = thigh_m, shank_m
+    dd = np.clip(d, np.abs(l1 - l2) + 1e-9, (l1 + l2) * (1 - 1e-12))
+    n = _unit(d_vec)
+    f = _unit(forward)
+    pole = _unit(f - np.sum(f * n, axis=1, keepdims=True) * n)
+    cos_a = np.clip((l1**2 + dd**2 - l2**2) / (2 * l1 * dd), -1, 1)
+    sin_a = np.sqrt(1 - cos_a**2)
+    d1 = _unit(cos_a[:, None] * n + sin_a[:, None] * pole)
+    knee_p = hip + l1[:, None] * d1
+    reached = hip + dd[:, None] * n
+    d2 = _unit(reached - knee_p)
+    h = _unit(np.cross(pole, n))
+    thigh_w = np.stack([h, -d1, np.cross(h, -d1)], axis=2)
+    flex = np.arccos(np.clip(np.sum(d1 * d2, axis=1), -1, 1))
+    c, s = np.cos(flex), np.sin(flex)
+    knee = np.zeros((len(d), 3, 3))
+    knee[:, 0, 0] = 1.0
+    knee[:, 1, 1], knee[:, 1, 2], knee[:, 2, 1], knee[:, 2, 2] = c, -s, s, c
+    up = np.broadcast_to([0.0, 1.0, 0.0], f.shape)
+    foot_w = np.stack([np.cross(up, f), up, f], axis=2)
+    if foot_pitch is not None:
+        c, s = np.cos(foot_pitch), np.sin(foot_pitch)
+        pitch = np.zeros((len(d), 3, 3))
+        pitch[:, 0, 0] = 1.0
+        pitch[:, 1, 1], pitch[:, 1, 2], pitch[:, 2, 1], pitch[:, 2, 2] = c, -s, s, c
+        foot_w = foot_w @ pitch
+    thigh = np.einsum("nji,njk->nik", pelvis, thigh_w)
+    shank_w = thigh_w @ knee
+    foot = np.einsum("nji,njk->nik", shank_w, foot_w)
+    return thigh, knee, foot, reached
+
+
+def body_matrices(
+    offsets: FloatArray,
+    rotations: FloatArray,
+    hips_position: FloatArray,
+    roots: FloatArray,
+    rest: FloatArray,
+) -> FloatArray:
+    """(n, J, 4, 4) world matrices of ``n`` bodies at once (module docstring of
+    :mod:`handhold.human.body`).
+
+    Parameters
+    ----------
+    offsets : (n, J, 3)
+    rotations : (n, J, 3, 3)
+        Pose rotations.
+    hips_position : (n, 3)
+    roots : (n, 4, 4)
+        Each human node's world transform.
+    rest : (J, 3, 3)
+        Rest rotations (the hands' frames).
+    """
+    n, j = rotations.shape[:2]
+    out = np.empty((n, j, 4, 4))
+    axes = np.empty((n, j, 3, 3))  # world rotation without the rest rotation
+    pos = np.empty((n, j, 3))
+    for k, p in enumerate(BODY_PARENTS):
+        if p < 0:
+            axes[:, k] = roots[:, :3, :3] @ rotations[:, k]
+            pos[:, k] = np.einsum("nij,nj->ni", roots[:, :3, :3], hips_position) + roots[:, :3, 3]
+        else:
+            axes[:, k] = axes[:, p] @ rotations[:, k]
+            pos[:, k] = pos[:, p] + np.einsum("nij,nj->ni", axes[:, p], offsets[:, k])
+    out[:, :, :3, :3] = axes @ rest
+    out[:, :, :3, 3] = pos
+    out[:, :, 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return out

@@ -1,0 +1,223 @@
+"""One simulation step of every virtual human, with the limbs solved in batches.
+
+Order within a step (all humans at once where it says *batch*): each human's walk, trunk
+lean and resting arms; the bodies' forward kinematics (*batch*, numpy); the gaze; every
+arm that has a target, in one call of the Rust arm solver (*batch*); every leg
+(*batch*, numpy two-bone IK); the forward kinematics again to read where the hands are;
+then each human's arrivals, finger closing and carried objects.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE
+from handhold.human.ik import body_matrices, solve_arms, solve_legs
+from handhold.transforms import FloatArray
+
+if TYPE_CHECKING:
+    from handhold.human.agent import SimHuman
+    from handhold.sim import Simulation
+
+__all__ = ["fk_all", "step_humans"]
+
+_J = {name: k for k, name in enumerate(BODY_JOINTS)}
+HEEL_OFF_RAD = math.radians(15.0)
+"""Ankle dorsiflexion beyond which a stance foot lifts its heel (the limit is 20 deg)."""
+
+
+def fk_all(humans: list[SimHuman]) -> FloatArray:
+    """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass)."""
+    if not humans:
+        return np.zeros((0, len(BODY_JOINTS), 4, 4))
+    offsets = np.stack([h.body.offsets for h in humans])
+    rotations = np.stack([h.rotations for h in humans])
+    hips = np.stack([h.body.offsets[0] + h.hips_offset for h in humans])
+    roots = np.stack([h.root_matrix() for h in humans])
+    rest = humans[0].body.rest_rotations()
+    return body_matrices(offsets, rotations, hips, roots, rest)
+
+
+def _foot_forward(yaw: FloatArray) -> FloatArray:
+    return np.stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)], axis=-1)
+
+
+def step_humans(sim: Simulation, t: float, dt: float) -> None:
+    """Advance every human of ``sim`` to time ``t`` (module docstring)."""
+    humans = list(sim.humans.values())
+    if not humans:
+        return
+    for h in humans:
+        h._update_walk(t)
+        h._update_lean(dt)
+        h._rest_arms()
+    for h in humans:
+        h._update_look(dt, t)
+    m = fk_all(humans)
+    # ---- arms, one batch
+    rows: list[tuple[int, str]] = []
+    wrists, hands, uppers, lowers, rights, hints = [], [], [], [], [], []
+    for i, h in enumerate(humans):
+        for side in ("left", "right"):
+            goal = h._arm_goal(side, t)
+            if goal is None:
+                continue
+            parent = m[i, _J[f"{side}Shoulder"]]
+            shoulder = m[i, _J[f"{side}UpperArm"], :3, 3]
+            r = parent[:3, :3]
+            rows.append((i, side))
+            wrists.append(r.T @ (goal[:3, 3] - shoulder))
+            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
+            uppers.append(h.body.upper_arm_m)
+            lowers.append(h.body.forearm_m)
+            rights.append(side == "right")
+            hints.append(h.arms[side].swivel)
+    errors: dict[int, dict[str, str]] = {}
+    if rows:
+        w_arr = np.array(wrists)
+        sol = solve_arms(
+            upper_m=uppers,
+            lower_m=lowers,
+            right=rights,
+            wrist_in_shoulder=w_arr,
+            hand_in_shoulder=np.array(hands),
+            swivel_hint=np.array(hints),
+        )
+        # While the trunk is still bending towards a far target the wrist goal may be a
+        # little out of reach: aim at the nearest reachable point on the way instead.
+        short = [
+            k
+            for k, (i, side) in enumerate(rows)
+            if sol.error[k] is not None
+            and np.isfinite(sol.short_m[k])
+            and humans[i]._still_approaching(side, t)
+        ]
+        if short:
+            reach = np.array([uppers[k] + lowers[k] for k in short]) * (1 - 1e-9)
+            w_short = w_arr[short] * (reach / np.linalg.norm(w_arr[short], axis=1))[:, None]
+            w_arr[short] = w_short
+            sol = solve_arms(
+                upper_m=uppers,
+                lower_m=lowers,
+                right=rights,
+                wrist_in_shoulder=w_arr,
+                hand_in_shoulder=np.array(hands),
+                swivel_hint=np.array(hints),
+            )
+        for k, (i, side) in enumerate(rows):
+            h = humans[i]
+            err = sol.error[k]
+            if err is not None:
+                errors.setdefault(i, {})[side] = f"the {side} hand cannot reach: {err}"
+                continue
+            j = _J[f"{side}UpperArm"]
+            h.rotations[j] = sol.shoulder[k]
+            h.rotations[j + 1] = sol.elbow[k]
+            h.rotations[j + 2] = sol.wrist[k]
+            h.arms[side].swivel = float(sol.swivel[k])
+    # ---- legs, one batch
+    hip_pts, ankle_goals, forwards, pelvis, thighs, shanks = [], [], [], [], [], []
+    for i, h in enumerate(humans):
+        for s, side in enumerate(("left", "right")):
+            hip_pts.append(m[i, _J[f"{side}UpperLeg"], :3, 3])
+            ankle_goals.append(h.ankles[s])
+            forwards.append(_foot_forward(np.array(h.ankle_yaw[s])))
+            pelvis.append(m[i, _J["hips"], :3, :3])
+            thighs.append(h.body.thigh_m)
+            shanks.append(h.body.shank_m)
+    legs = {
+        "hip": np.array(hip_pts),
+        "forward": np.array(forwards),
+        "pelvis": np.array(pelvis),
+        "thigh_m": np.array(thighs),
+        "shank_m": np.array(shanks),
+    }
+    ankles = np.array(ankle_goals)
+    thigh, knee, foot, _ = solve_legs(ankle=ankles, **legs)
+    # Heel-off: a foot whose ankle would dorsiflex past HEEL_OFF_RAD pivots about its
+    # ball (which stays planted) so the heel lifts, as in the push-off of a step.
+    ball = np.array(
+        [h.body.offsets[_J[f"{side}Toes"]] for h in humans for side in ("left", "right")]
+    )
+    pitch = np.zeros(len(ankles))
+    for _ in range(3):
+        dorsi = -np.arctan2(foot[:, 2, 1], foot[:, 1, 1])
+        pitch = np.maximum(0.0, pitch + dorsi - HEEL_OFF_RAD)
+        if not np.any(pitch > 0.0):
+            break
+        f = legs["forward"]
+        up = np.broadcast_to([0.0, 1.0, 0.0], f.shape)
+        ball_w = ankles + ball[:, 1:2] * up + ball[:, 2:3] * f  # the ball when flat
+        c, sn = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+        # The ankle relative to the ball, (0, -dy, -dz) in the flat foot, turned by pitch.
+        dy, dz = -ball[:, 1:2], -ball[:, 2:3]
+        rel = (dy * c - dz * sn) * up + (dy * sn + dz * c) * f
+        thigh, knee, foot, _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch, **legs)
+    toes_pitch = pitch
+    k = 0
+    for h in humans:
+        for side in ("left", "right"):
+            j = _J[f"{side}UpperLeg"]
+            h.rotations[j], h.rotations[j + 1], h.rotations[j + 2] = thigh[k], knee[k], foot[k]
+            cp, sp = math.cos(toes_pitch[k]), math.sin(toes_pitch[k])
+            h.rotations[j + 3] = np.array([[1.0, 0, 0], [0, cp, sp], [0, -sp, cp]])  # toes flat
+            k += 1
+    # ---- where the hands are now
+    m = fk_all(humans)
+    for i, h in enumerate(humans):
+        reached = {
+            side: m[i, _J[f"{side}Hand"]]
+            for side in ("left", "right")
+            if h.arms[side].mode != "rest"
+        }
+        h._after_arms(t, reached, errors.get(i, {}))
+
+
+def posture_for(h: SimHuman, side: str, goal: FloatArray) -> tuple[float, float] | None:
+    """The least trunk bend and knee crouch ``(lean_rad, crouch_m)`` with which ``side``'s
+    arm meets ``goal`` exactly within its limits (or, failing that, reaches its position
+    with the least orientation error); None when no bend and crouch bring it within reach.
+
+    Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
+    2 % steps; the cost is degrees of lean + centimetres of crouch, so a low target is met
+    by bending the knees and the trunk together.
+    """
+    from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD, _rot_x
+
+    leans = np.arange(0.0, LEAN_MAX_RAD + 1e-9, math.radians(5.0))
+    crouches = np.arange(0.0, CROUCH_MAX + 1e-9, 0.02) * h.body.stature_m
+    cands = [(float(a), float(c)) for a in leans for c in crouches]
+    saved_r, saved_h = h.rotations.copy(), h.hips_offset.copy()
+    wrists, hands = [], []
+    try:
+        for lean, crouch in cands:
+            for name in ("spine", "chest", "upperChest"):
+                h.rotations[_J[name]] = _rot_x(lean / 3)
+            h.hips_offset = saved_h - [0.0, crouch - h.crouch, 0.0]
+            m = fk_all([h])[0]
+            r = m[_J[f"{side}Shoulder"], :3, :3]
+            wrists.append(r.T @ (goal[:3, 3] - m[_J[f"{side}UpperArm"], :3, 3]))
+            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
+    finally:
+        h.rotations[:] = saved_r
+        h.hips_offset = saved_h
+    n = len(cands)
+    sol = solve_arms(
+        upper_m=np.full(n, h.body.upper_arm_m),
+        lower_m=np.full(n, h.body.forearm_m),
+        right=np.full(n, side == "right"),
+        wrist_in_shoulder=np.array(wrists),
+        hand_in_shoulder=np.array(hands),
+    )
+    cost = np.array([math.degrees(a) + 100 * c for a, c in cands])
+    ok = np.array([e is None for e in sol.error])
+    exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
+    if exact.any():
+        return cands[int(np.argmin(np.where(exact, cost, np.inf)))]
+    if ok.any():
+        score = np.where(ok, sol.orientation_error + 10 * sol.limit_excess + 1e-4 * cost, np.inf)
+        return cands[int(np.argmin(score))]
+    return None

@@ -1,0 +1,346 @@
+"""Virtual humans: body sizes, joint limits, the arm IK, and the simulation's actions.
+
+The scenario tests run the issue's canned scenes (a mug on a table, the paper's wheel)
+and check what a person would see go wrong: the hand off its target, a joint beyond its
+limit, a stance foot sliding, a walk ending in the wrong place, an impossible reach that
+does not say why.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from handhold.human import Human, limit_violations
+from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE, joint_angles
+from handhold.human.ik import solve_arms
+from handhold.sim import (
+    ActionFailed,
+    GraspClosed,
+    ReachReached,
+    Released,
+    Simulation,
+    WalkReached,
+)
+from handhold.smartobject.xmlio import read
+from scipy.spatial.transform import Rotation
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+# ---- the body ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("preset", "stature", "hand_length"),
+    [
+        ("p5-female", 1.525, 0.165),
+        ("p50-female", 1.629, 0.180),
+        ("p50-male", 1.756, 0.193),
+        ("p95-male", 1.869, 0.210),
+    ],
+)
+def test_presets_scale_the_segments_with_stature(
+    preset: str, stature: float, hand_length: float
+) -> None:
+    body = Human.preset(preset)
+    assert body.stature_m == stature and body.hand_length_m == hand_length
+    # Drillis & Contini: upper arm 0.186 H, forearm 0.146 H, thigh 0.245 H, shank 0.246 H.
+    assert body.upper_arm_m == pytest.approx(0.186 * stature)
+    assert body.forearm_m == pytest.approx(0.146 * stature)
+    assert body.thigh_m == pytest.approx(0.245 * stature)
+    assert body.shank_m == pytest.approx(0.246 * stature)
+    m = body.body_matrices(body.rest_pose())
+    head = m[BODY_JOINTS.index("head"), 1, 3]
+    assert head == pytest.approx(0.89 * stature)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"stature_m": 0.3}, "stature_m must be within [1.0, 2.5] m, got 0.3"),
+        ({"stature_m": float("nan")}, "stature_m must be within [1.0, 2.5] m, got nan"),
+        ({"stature_m": "tall"}, "stature_m must be a number of metres, got 'tall'"),
+    ],
+)
+def test_bad_statures_are_refused(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        Human.from_anthropometry(**kwargs)  # type: ignore[arg-type]
+
+
+def test_unknown_preset_names_the_choices() -> None:
+    with pytest.raises(
+        ValueError, match="unknown body preset 'p99-male'; choose one of 'p5-female'"
+    ):
+        Human.preset("p99-male")
+
+
+def test_vrm_bone_names() -> None:
+    names = Human.preset("p50-male").joint_names
+    for n in (
+        "hips",
+        "spine",
+        "chest",
+        "neck",
+        "head",
+        "leftUpperArm",
+        "leftLowerArm",
+        "leftHand",
+        "leftIndexProximal",
+        "rightThumbDistal",
+        "leftToes",
+        "rightEye",
+    ):
+        assert n in names
+    assert len(set(names)) == len(names)
+
+
+@pytest.mark.parametrize(
+    ("joint", "rotation", "angle", "value_deg"),
+    [
+        ("leftLowerArm", Rotation.from_euler("y", -60, degrees=True), "flexion", 60.0),
+        ("rightLowerArm", Rotation.from_euler("y", 60, degrees=True), "flexion", 60.0),
+        ("leftLowerLeg", Rotation.from_euler("x", 45, degrees=True), "flexion", 45.0),
+        ("leftUpperLeg", Rotation.from_euler("x", -30, degrees=True), "flexion", 30.0),
+        ("spine", Rotation.from_euler("x", 10, degrees=True), "flexion", 10.0),
+        # The arm hanging at the side (palm to the thigh) is the humeral zero ...
+        ("leftUpperArm", Rotation.from_euler("z", -90, degrees=True), "twist", 0.0),
+        # ... and turning it about its own axis (-y) inwards is internal rotation (+).
+        (
+            "leftUpperArm",
+            Rotation.from_euler("y", -30, degrees=True)
+            * Rotation.from_euler("z", -90, degrees=True),
+            "twist",
+            30.0,
+        ),
+    ],
+)
+def test_anatomical_angles(joint: str, rotation: Rotation, angle: str, value_deg: float) -> None:
+    got = joint_angles(joint, rotation.as_matrix())[angle]
+    assert math.degrees(got) == pytest.approx(value_deg, abs=1e-9)
+
+
+def test_limits_catch_a_hyperextended_knee() -> None:
+    body = Human.preset("p50-male")
+    pose = body.rest_pose()
+    pose.rotations[BODY_JOINTS.index("leftLowerLeg")] = Rotation.from_euler(
+        "x", -10, degrees=True
+    ).as_matrix()
+    assert limit_violations(pose) == ["leftLowerLeg.flexion = -10.00 deg outside [0.0, 135.0]"]
+
+
+# ---- the arm solver ---------------------------------------------------------------------
+
+
+def _forward_target(
+    body: Human, side: str, shoulder: Rotation, elbow_deg: float, wrist: Rotation
+) -> tuple[np.ndarray, np.ndarray]:
+    """A wrist goal made by FK of known angles (in the shoulder frame)."""
+    sign = 1.0 if side == "left" else -1.0
+    s = shoulder.as_matrix()
+    e = Rotation.from_euler("y", -sign * elbow_deg, degrees=True).as_matrix()
+    axis = np.array([sign, 0.0, 0.0])
+    w = s @ axis * body.upper_arm_m + s @ e @ axis * body.forearm_m
+    return w, s @ e @ wrist.as_matrix()
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+@pytest.mark.parametrize("seed", range(6))
+def test_arm_ik_meets_feasible_targets_exactly(side: str, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    body = Human.preset("p50-female")
+    sign = 1.0 if side == "left" else -1.0
+    shoulder = Rotation.from_euler(
+        "yz", [sign * rng.uniform(-80, -20), sign * rng.uniform(-70, 10)], degrees=True
+    )
+    wrist = Rotation.from_euler("xz", [rng.uniform(-40, 40), rng.uniform(-30, 30)], degrees=True)
+    w, hand = _forward_target(body, side, shoulder, rng.uniform(20, 120), wrist)
+    sol = solve_arms(
+        upper_m=[body.upper_arm_m],
+        lower_m=[body.forearm_m],
+        right=[side == "right"],
+        wrist_in_shoulder=[w],
+        hand_in_shoulder=[hand],
+    )
+    assert sol.error == [None]
+    s, e, wr = sol.shoulder[0], sol.elbow[0], sol.wrist[0]
+    axis = np.array([sign, 0.0, 0.0])
+    got = s @ axis * body.upper_arm_m + s @ e @ axis * body.forearm_m
+    assert np.linalg.norm(got - w) < 1e-9
+    err = Rotation.from_matrix((s @ e @ wr).T @ hand).magnitude()
+    assert err < 1e-6 and sol.orientation_error[0] == 0.0
+    names = [f"{side}UpperArm", f"{side}LowerArm", f"{side}Hand"]
+    pose = body.rest_pose()
+    for n, r in zip(names, (s, e, wr), strict=True):
+        pose.rotations[BODY_JOINTS.index(n)] = r
+    assert [v for v in limit_violations(pose) if side in v.lower()] == []
+
+
+def test_swivel_stays_continuous_along_a_moving_target() -> None:
+    body = Human.preset("p50-male")
+    hint = math.nan
+    last = None
+    for k in range(60):
+        a = k / 59 * math.pi / 2
+        w = np.array([0.15 + 0.1 * math.cos(a), -0.25, 0.35 + 0.1 * math.sin(a)])
+        sol = solve_arms(
+            upper_m=[body.upper_arm_m],
+            lower_m=[body.forearm_m],
+            right=[False],
+            wrist_in_shoulder=[w],
+            hand_in_shoulder=[Rotation.from_euler("y", -60, degrees=True).as_matrix()],
+            swivel_hint=[hint],
+        )
+        assert sol.error == [None]
+        hint = float(sol.swivel[0])
+        if last is not None:
+            assert abs(hint - last) < math.radians(5)
+        last = hint
+
+
+# ---- the simulation: the mug -----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def mug_run() -> dict[str, object]:
+    so = read(EXAMPLES / "mug" / "mug.xml")
+    sim = Simulation()
+    sim.add_object("mug", so, position=(0, 0.75, 0))
+    sim.add_obstacle("table", min_xz=(-0.4, -0.3), max_xz=(0.4, 0.3))
+    h = sim.add_human("bob", Human.preset("p50-male"), position=(0.0, 0.0, 4.45), facing=(0, 0, -1))
+    out: dict[str, object] = {"sim": sim, "human": h}
+    hand_errors: list[tuple[float, float]] = []
+    violations: list[str] = []
+
+    def watch() -> None:
+        for side in ("left", "right"):
+            arm = h.arms[side]
+            if arm.mode == "hold" and arm.target is not None:
+                got, want = h.hand_frame(side), arm.target(sim.time_s)
+                hand_errors.append(
+                    (
+                        float(np.linalg.norm(got[:3, 3] - want[:3, 3])),
+                        Rotation.from_matrix(got[:3, :3].T @ want[:3, :3]).magnitude(),
+                    )
+                )
+        violations.extend(limit_violations(h.pose()))
+
+    def run(handle: object, max_s: float) -> None:
+        end = sim.time_s + max_s
+        while handle.status == "running" and sim.time_s < end:  # type: ignore[attr-defined]
+            sim.step()
+            watch()
+
+    out["walk"] = w = h.walk_to(("mug", "Front"))
+    run(w, 20)
+    out["walk_end"] = (h.root_xz.copy(), h.yaw)
+    out["reach"] = r = h.reach("right", ("mug", "RightHand"))
+    run(r, 5)
+    out["pick"] = g = h.pick_up("right", ("mug", "Handle"))
+    run(g, 5)
+    out["lifted"] = sim.scene.world_matrix("mug")[:3, 3].copy()
+    out["put"] = p = h.put_down("right", (0.0, 0.75, 0.0))
+    run(p, 5)
+    out["placed"] = sim.scene.world_matrix("mug")[:3, 3].copy()
+    out["release"] = h.release("right")
+    sim.run(sim.time_s + 0.5)
+    out["hand_errors"], out["violations"] = hand_errors, violations
+    return out
+
+
+def test_mug_every_action_succeeds_in_order(mug_run: dict[str, object]) -> None:
+    sim = mug_run["sim"]
+    for k in ("walk", "reach", "pick", "put", "release"):
+        assert mug_run[k].status == "done", mug_run[k]  # type: ignore[attr-defined]
+    kinds = [
+        type(e)
+        for e in sim.events.history  # type: ignore[attr-defined]
+        if isinstance(e, WalkReached | ReachReached | GraspClosed | Released | ActionFailed)
+    ]
+    assert kinds[0] is WalkReached and ActionFailed not in kinds
+    assert kinds.index(GraspClosed) < kinds.index(Released)
+
+
+def test_mug_walk_ends_on_the_stand_position(mug_run: dict[str, object]) -> None:
+    xz, yaw = mug_run["walk_end"]  # type: ignore[misc]
+    assert np.linalg.norm(xz - [0.0, 0.45]) <= 0.02
+    assert abs(math.remainder(yaw - math.pi, 2 * math.pi)) <= math.radians(5)
+
+
+def test_mug_is_lifted_and_put_back(mug_run: dict[str, object]) -> None:
+    lifted, placed = mug_run["lifted"], mug_run["placed"]
+    assert lifted[1] == pytest.approx(0.90, abs=0.002)  # type: ignore[index]
+    assert np.linalg.norm(placed - [0.0, 0.75, 0.0]) <= 0.002  # type: ignore[operator]
+
+
+def test_mug_hand_on_target_and_limits_hold(mug_run: dict[str, object]) -> None:
+    errors = np.array(mug_run["hand_errors"])
+    assert len(errors) > 10
+    assert errors[:, 0].max() <= 0.001 and errors[:, 1].max() <= math.radians(1)
+    assert mug_run["violations"] == []
+
+
+# ---- failures say why -------------------------------------------------------------------
+
+
+def test_unreachable_target_fails_with_the_distance_short() -> None:
+    sim = Simulation()
+    h = sim.add_human("ann", Human.preset("p5-female"))
+    far = np.eye(4)
+    far[:3, 3] = (0.0, 1.2, 2.0)
+    r = h.reach("right", far)
+    assert r.status == "failed"
+    assert r.reason is not None and r.reason.startswith("the right hand target is out of reach: ")
+    assert "m beyond the arm even with the trunk bent 60 deg (walk closer)" in r.reason
+    assert isinstance(sim.events.history[-1], ActionFailed)
+
+
+def test_blocked_walk_fails_naming_the_obstacle() -> None:
+    sim = Simulation()
+    sim.add_obstacle("table", min_xz=(-0.5, 1.0), max_xz=(0.5, 2.0))
+    h = sim.add_human("ann", Human.preset("p5-female"))
+    w = h.walk_to((0.0, 0.0, 1.5))
+    assert w.status == "failed"
+    assert (
+        w.reason == "the goal (0.000, 1.500) is 0.000 m from obstacle 'table'; a walker needs 0.1 m"
+    )
+
+
+@pytest.mark.parametrize(
+    ("call", "reason"),
+    [
+        (lambda h: h.reach("middle", np.eye(4)), "a hand is 'left' or 'right', got 'middle'"),
+        (lambda h: h.release("left"), "the left hand holds nothing"),
+        (lambda h: h.put_down("left", (0, 0, 0)), "the left hand carries nothing to put down"),
+        (
+            lambda h: h.walk_to((0, float("nan"), 0)),
+            "walk_to needs a finite (x, y, z) point, got (0, nan, 0)",
+        ),
+    ],
+)
+def test_bad_actions_fail_at_once_with_a_reason(call: object, reason: str) -> None:
+    sim = Simulation()
+    h = sim.add_human("ann", Human.preset("p50-female"))
+    handle = call(h)  # type: ignore[operator]
+    assert (handle.status, handle.reason) == ("failed", reason)
+
+
+def test_same_inputs_same_frames() -> None:
+    def run() -> list[np.ndarray]:
+        sim = Simulation()
+        h = sim.add_human("ann", Human.preset("p50-female"))
+        h.walk_to((1.0, 0.0, 1.5), (1.0, 0.0, 0.0))
+        h.look_at((2.0, 1.5, 2.0))
+        sim.run(2.0)
+        return [f.humans["ann"][2] for f in sim.frames]
+
+    a, b = run(), run()
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_hand_frame_constant_is_a_rotation() -> None:
+    for m in HAND_FRAME_IN_BONE.values():
+        assert np.allclose(m @ m.T, np.eye(3)) and np.linalg.det(m) == pytest.approx(1.0)
