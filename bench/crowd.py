@@ -64,7 +64,7 @@ def one(n: int, seconds: float) -> dict[str, float]:
         scene.add_object(f"wheel{i}", so, position=(3.0 * (i % side), 1.05, 3.0 * (i // side)))
     sim = DoubleSim(scene)
     for i in range(n):
-        sim.add_human(f"h{i}", (3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5))
+        sim.add_human(f"h{i}", position=(3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5))
     runner = ScriptRunner(sim)
     for i in range(n):
         runner.add_lua(SCRIPT, name=f"crowd{i}.lua", bindings={"Human": f"human:h{i}"})

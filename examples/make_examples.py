@@ -277,8 +277,11 @@ def build_wheel(folder: Path) -> Path:
             sdf=sdf,
             node="wheel",
         )
+    # Half a turn: as far as a person turns a wheel with both hands kept on the rim (a
+    # full turn brings the right-hand target 0.17 m from the shoulder, inside the folded
+    # arm's reach, and would need a regrip).
     so.add_animation(
-        "Turn", node="wheel", duration_s=4.0, motion=Rotate((0.0, 0.0, 1.0), -2.0 * math.pi)
+        "Turn", node="wheel", duration_s=4.0, motion=Rotate((0.0, 0.0, 1.0), -math.pi)
     )
     so.set_property("mass", 4.5)
     so.set_property("material", "steel")

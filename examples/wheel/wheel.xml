@@ -118,7 +118,7 @@
   </handTargets>
   <animations>
     <animation name="Turn" node="wheel" duration="4.0">
-      <rotate axis="0.0 0.0 1.0" angle="-6.283185307179586" unit="rad"/>
+      <rotate axis="0.0 0.0 1.0" angle="-3.141592653589793" unit="rad"/>
     </animation>
   </animations>
   <properties>

@@ -140,8 +140,15 @@ class DoubleSim:
         self.clock = Clock(step_s)
         self.humans: dict[str, Human] = {}
 
-    def add_human(self, name: str, position: tuple[float, float, float] = (0, 0, 0)) -> Human:
-        h = Human(self, name, position)
+    def add_human(
+        self,
+        name: str,
+        body: object = None,
+        *,
+        position: tuple[float, float, float] = (0, 0, 0),
+        facing: object = None,
+    ) -> Human:
+        h = Human(self, name, tuple(position))  # type: ignore[arg-type]
         self.humans[name] = h
         return h
 

@@ -193,12 +193,15 @@ def test_figure_5_turn_loop_on_the_example_wheel() -> None:
     scene.set_attribute("Wheel", "Turned", True)
     assert retargets == 8 and t == 4.0
     assert scene.events.history[-1] == AttribChanged(4.0, "Wheel", "Turned", "property", True)
-    # Half way, the hand target is mirrored through the wheel's axis; at the end, back.
-    half = scene.hand_target_in_world("Wheel", "LeftHand", t=2.0)
+    # The wheel turns half a turn: at the end the hand target is mirrored through its axis,
+    # half way it has turned a quarter (clockwise about +Z: x, y -> y, -x).
     centre = np.array([0.0, 1.05, 0.0])
-    mirrored = (start[:3, 3] - centre) * [-1, -1, 1] + centre
-    np.testing.assert_allclose(half[:3, 3], mirrored, atol=1e-12)
-    np.testing.assert_allclose(scene.hand_target_in_world("Wheel", "LeftHand"), start, atol=1e-12)
+    rel = start[:3, 3] - centre
+    quarter = scene.hand_target_in_world("Wheel", "LeftHand", t=2.0)
+    turned = np.array([rel[1], -rel[0], rel[2]]) + centre
+    np.testing.assert_allclose(quarter[:3, 3], turned, atol=1e-12)
+    end = scene.hand_target_in_world("Wheel", "LeftHand")
+    np.testing.assert_allclose(end[:3, 3], rel * [-1, -1, 1] + centre, atol=1e-12)
     scene.release(claim)
 
 
@@ -259,13 +262,15 @@ def test_grasp_regions_by_activity_near_a_point_sorted_by_distance(kitchen: Scen
         "RimRight",
     ]
     assert kitchen.grasp_regions_near(left_of_wheel, activity="fly") == []
-    # Half a turn later the right rim is where the left one was.
+    # Half a turn later (the whole Turn) the right rim is where the left one was.
     kitchen.start_animation("wheel", "Turn")
-    assert kitchen.grasp_regions_near(left_of_wheel, activity="turn", t=2.0)[0].region == (
+    assert kitchen.grasp_regions_near(left_of_wheel, activity="turn", t=4.0)[0].region == (
         "RimRight"
     )
     line = kitchen.region_centre_line("wheel", "RimLeft", t=4.0)
-    np.testing.assert_allclose(line, kitchen.region_centre_line("wheel", "RimLeft"), atol=1e-12)
+    centre = kitchen.world_matrix("wheel")[:3, 3]
+    rest = kitchen.region_centre_line("wheel", "RimLeft")
+    np.testing.assert_allclose(line, (rest - centre) * [-1, -1, 1] + centre, atol=1e-12)
 
 
 def test_door_handle_press_keyframes_move_the_hand_target(kitchen: Scene) -> None:

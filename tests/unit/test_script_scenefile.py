@@ -14,8 +14,13 @@ from .script_double import DoubleSim
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "wheel"
 
 
-def double(scene, step_s):  # type: ignore[no-untyped-def]
-    return DoubleSim(scene, step_s=step_s)
+class DoubleWithObjects(DoubleSim):
+    def add_object(self, name, definition, **where):  # type: ignore[no-untyped-def]
+        self.scene.add_object(name, definition, **where)
+
+
+def double(step_s):  # type: ignore[no-untyped-def]
+    return DoubleWithObjects(step_s=step_s)
 
 
 def test_the_wheel_scene_runs_both_operators(tmp_path: Path) -> None:

@@ -21,7 +21,7 @@ def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> DoubleSim
     scene.add_object("wheel", SmartObject.load(WHEEL), position=(0, 1.05, 0))
     sim = DoubleSim(scene)
     for name, at in humans:
-        sim.add_human(name, at)
+        sim.add_human(name, position=at)
     return sim
 
 

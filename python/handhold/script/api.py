@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
+
+import numpy as np
 
 from handhold.scene import ClaimError, Scene
 from handhold.sim import (
     Claim,
+    Clock,
     Event,
     EventPattern,
     Scheduler,
@@ -30,7 +33,11 @@ from handhold.sim import (
     event_record,
 )
 
-__all__ = ["HumanLike", "ScriptHost", "SimulationLike"]
+__all__ = ["FOLLOW_DISTANCE_M", "HumanLike", "ScriptHost", "SimulationLike"]
+
+#: A hand this close to its new reach target follows it within one step (m): a rim point
+#: of a wheel turning once in 4 s moves about 5 mm a frame; 5 cm covers ten frames of lag.
+FOLLOW_DISTANCE_M: Final = 0.05
 
 
 class HumanLike(Protocol):
@@ -48,6 +55,7 @@ class SimulationLike(Protocol):
     """What scripts need of a simulation: its scene, humans by name and a step."""
 
     scene: Scene
+    clock: Clock
 
     @property
     def humans(self) -> Mapping[str, HumanLike]: ...
@@ -220,8 +228,21 @@ class ScriptHost:
         return self._action(self._human(human).reach(hand, target))
 
     def op_new_reach_target(self, human: str, obj: str, name: str, hand: str) -> int:
+        """The paper's NewReachTarget: a hand that is already on (or next to) its target
+        follows it within one step, so a hand on a turning wheel stays on the rim; a hand
+        farther away makes a new reach of its normal duration."""
         target = self._hand_target(obj, name, hand)
-        return self._action(self._human(human).new_reach_target(hand, target))
+        h = self._human(human)
+        frame = getattr(h, "hand_frame", None)
+        if frame is not None:
+            here = np.asarray(frame(hand))[:3, 3]
+            goal = self.scene.hand_target_in_world(obj, name)[:3, 3]
+            if float(np.linalg.norm(goal - here)) <= FOLLOW_DISTANCE_M:
+                step_s = self.sim.clock.step_s
+                return self._action(
+                    h.reach(hand, target, duration_s=step_s, action="new_reach_target")  # type: ignore[call-arg]
+                )
+        return self._action(h.new_reach_target(hand, target))
 
     def op_grasp(self, human: str, obj: str, region: str, hand: str) -> int:
         spec = self.scene.instance(str(obj)).definition.grasp_region(str(region))

@@ -178,15 +178,23 @@ return function(host, clock, source, chunkname, limits)
     local parts = {}
     for i = 1, n do parts[i] = tostring((select(i, ...))) end
     printed = printed + 1
-    if printed <= limits.max_prints then host("print", t_concat(parts, "\t"):sub(1, 2000)) end
+    if printed <= limits.max_prints then
+      local t0 = clock()
+      host("print", t_concat(parts, "\t"):sub(1, 2000))
+      deadline = deadline + (clock() - t0)
+    end
   end
 
   -- ---- calling Python -----------------------------------------------------------------
 
   -- host(op, ...) returns true, results... or false, message; a false becomes a script
   -- error at the script's line.
+  -- The wall-time limit is the script's own: time spent in Handhold's side (an IK solve
+  -- for a reach) moves the deadline on.
   local function call(op, ...)
+    local t0 = clock()
     local r = t_pack(host(op, ...))
+    deadline = deadline + (clock() - t0)
     if not r[1] then fail(r[2]) end
     return t_unpack(r, 2, r.n)
   end

@@ -12,8 +12,10 @@ Format (``*.scene.toml``, all lengths in metres, rotations ``x y z w``)::
     rotation = [0.0, 0.0, 0.0, 1.0]
 
     [humans.ann]
-    position = [0.3, 0.0, 2.0]
-    stature_m = 1.75           # optional
+    position = [0.3, 0.0, 2.0] # on the floor
+    facing = [0.0, 0.0, -1.0]  # optional (default +Z)
+    body = "p50-female"        # a body preset (handhold.human.PRESETS), or
+    # stature_m = 1.75         # a body of this stature
     behaviour = "wheel.TurnWheel"   # run an object's behaviour with ann as its Human ...
 
     [humans.bob]
@@ -66,6 +68,8 @@ class HumanSpec:
     name: str
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     stature_m: float | None = None
+    body: str | None = None
+    facing: tuple[float, float, float] | None = None
     behaviour: tuple[str, str] | None = None
     script: Path | None = None
     source: str | None = None
@@ -174,7 +178,13 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
         f"{where}: [humans]", doc.get("humans", {}), set(doc.get("humans", {}))
     ).items():
         w = f"{where}: [humans.{name}]"
-        _keys(w, t, {"position", "stature_m", "behaviour", "script", "bindings"})
+        _keys(w, t, {"position", "facing", "body", "stature_m", "behaviour", "script", "bindings"})
+        body = t.get("body")
+        if body is not None and not isinstance(body, str):
+            raise SceneFileError(f"{w} body: expected a body preset name, got {body!r}")
+        if body is not None and "stature_m" in t:
+            raise SceneFileError(f"{w}: give body or stature_m, not both")
+        facing = None if "facing" not in t else _floats(f"{w} facing", t["facing"], 3)
         if name in names:
             raise SceneFileError(f"{w}: the name {name!r} is already an object's; names are unique")
         stature = t.get("stature_m")
@@ -207,6 +217,8 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
                 name,
                 _floats(f"{w} position", t.get("position", [0, 0, 0]), 3),  # type: ignore[arg-type]
                 None if stature is None else float(stature),
+                body,
+                facing,  # type: ignore[arg-type]
                 behaviour,
                 script,
                 source,
@@ -216,23 +228,29 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
     return SceneSpec(p, float(duration), float(step), objects, humans)
 
 
-def build_runner(spec: SceneSpec, make_sim: Any, *, limits: Any = None) -> Any:
+def build_runner(spec: SceneSpec, make_sim: Any = None, *, limits: Any = None) -> Any:
     """Place the scene's objects and humans in a new simulation and add their scripts.
 
-    ``make_sim(scene, step_s)`` makes the simulation; its ``add_human(name, position=...,
-    [stature_m=...])`` adds a human. Returns the :class:`~handhold.script.runner.ScriptRunner`.
+    ``make_sim(step_s)`` makes the simulation (default :class:`handhold.sim.Simulation`);
+    its ``add_object(name, definition, position=, rotation=)`` and ``add_human(name, body,
+    position=, facing=)`` place them. Returns the
+    :class:`~handhold.script.runner.ScriptRunner`.
     """
-    from handhold.scene import Scene
+    from handhold.human import Human
     from handhold.script.runner import ScriptRunner
+    from handhold.sim import Simulation
     from handhold.smartobject import SmartObject
 
-    scene = Scene()
+    sim = Simulation(step_s=spec.step_s) if make_sim is None else make_sim(spec.step_s)
     for o in spec.objects:
-        scene.add_object(o.name, SmartObject.load(o.file), position=o.position, rotation=o.rotation)
-    sim = make_sim(scene, spec.step_s)
+        sim.add_object(o.name, SmartObject.load(o.file), position=o.position, rotation=o.rotation)
     for h in spec.humans:
-        extra = {} if h.stature_m is None else {"stature_m": h.stature_m}
-        sim.add_human(h.name, position=h.position, **extra)
+        if h.stature_m is not None:
+            body = Human.from_anthropometry(stature_m=h.stature_m)
+        else:
+            body = Human.preset(h.body or "p50-male")
+        facing = {} if h.facing is None else {"facing": h.facing}
+        sim.add_human(h.name, body, position=h.position, **facing)
     runner = ScriptRunner(sim, limits=limits)
     for h in spec.humans:
         if h.behaviour is not None:

@@ -1,0 +1,73 @@
+"""Figure 5 with the real virtual humans: event order, both hands on the rim, Turned."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from handhold.human import Human
+from handhold.script.runner import ScriptRunner
+from handhold.sim import EventLog, Simulation
+from handhold.smartobject import SmartObject
+
+WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
+
+
+def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> Simulation:
+    sim = Simulation(record=False)
+    sim.add_object("wheel", SmartObject.load(WHEEL), position=(0.0, 1.05, 0.0))
+    for name, at in humans:
+        sim.add_human(name, Human.preset("p50-male"), position=at, facing=(0.0, 0.0, -1.0))
+    return sim
+
+
+def milestones(records: list[dict[str, object]], human: str) -> list[str]:
+    out: list[str] = []
+    for r in records:
+        key = None
+        turning = "AnimStarted" in out
+        if r["type"] in ("WalkReached", "ReachReached") and r["human"] == human and not turning:
+            key = str(r["type"]) + (f":{r['hand']}" if "hand" in r else "")
+        elif r["type"] in ("AnimStarted", "AnimFinished"):
+            key = str(r["type"])
+        elif r["type"] == "AttribChanged" and r["attribute"] == "Turned":
+            key = f"Turned={r['value']}"
+        elif r["type"] == "ClaimChanged" and r["user"] == human:
+            key = f"claim:{r['new']}"
+        if key and (not out or out[-1] != key):
+            out.append(key)
+    return out
+
+
+def test_figure5_with_real_humans() -> None:
+    sim = wheel_sim([("bob", (0.3, 0.0, 1.6))])
+    runner = ScriptRunner(sim)
+    runner.add_behaviour("wheel", "TurnWheel", human="bob")
+    gaps: list[float] = []
+
+    def watch(t: float) -> None:
+        p = sim.scene.animation_progress("wheel", "Turn")
+        if p is not None and 0.0 < p < 1.0:
+            h = sim.humans["bob"]
+            for side, target in (("left", "LeftHand"), ("right", "RightHand")):
+                goal = sim.scene.hand_target_in_world("wheel", target)[:3, 3]
+                gaps.append(float(np.linalg.norm(h.hand_frame(side)[:3, 3] - goal)))
+
+    runner.run(30.0, progress=watch)
+    records = EventLog.records(sim.events.history)
+    # each NewReachTarget replaces the follow reach of the frame before (the humans'
+    # one-action-per-hand rule): those end as failed with that reason, nothing else fails
+    failed = [
+        r
+        for r in records
+        if r["type"] == "ActionFailed" and r["reason"] != "replaced by new_reach_target"
+    ]
+    assert runner.failures == [], runner.failures
+    assert failed == []
+    got = milestones(records, "bob")
+    hands = {"ReachReached:left", "ReachReached:right"}
+    assert got[:2] == ["claim:claimed", "WalkReached"] and set(got[2:4]) == hands
+    assert got[4:] == ["AnimStarted", "AnimFinished", "Turned=True", "claim:free"]
+    assert sim.scene.instance("wheel").attributes["Turned"] is True
+    assert len(gaps) >= 2 * 230
+    assert max(gaps) <= 0.005, f"hands left the rim by up to {max(gaps) * 1000:.1f} mm"
