@@ -8,11 +8,13 @@ time of one step (simulation + scripts), events per wall second, and the checks 
 event was lost (every claim released or still held by a running script, every action ended
 or running, no script failure).
 
-The humans are the kinematic stand-in of the script tests (``tests/unit/script_double.py``)
-until the virtual humans' simulation lands, so the numbers are the cost of the scripts,
-the scheduler, the scene's claims, queries and animations, not of the bodies and their IK.
+``--humans double`` (the default) uses the kinematic stand-in of the script tests
+(``tests/unit/script_double.py``): the numbers are then the cost of the scripts, the
+scheduler, the scene's claims, queries and animations, not of bodies and IK.
+``--humans real`` uses the virtual humans (``handhold.sim.Simulation``: skeletons, walking,
+arm IK); the column "scripts" is the scripts' share in both.
 
-    .venv/bin/python bench/crowd.py [--n 10 100 1000] [--seconds 10]
+    .venv/bin/python bench/crowd.py [--n 10 100 1000] [--seconds 10] [--humans real]
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -55,16 +58,28 @@ end
 """
 
 
-def one(n: int, seconds: float) -> dict[str, float]:
+def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
     so = SmartObject.load(REPO / "examples" / "wheel" / "wheel.xml")
     scene = Scene()
     wheels = max(1, n // 2)
     side = int(wheels**0.5) + 1
     for i in range(wheels):
         scene.add_object(f"wheel{i}", so, position=(3.0 * (i % side), 1.05, 3.0 * (i // side)))
-    sim = DoubleSim(scene)
-    for i in range(n):
-        sim.add_human(f"h{i}", position=(3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5))
+    sim: Any
+    if humans == "real":
+        from handhold.human import Human
+        from handhold.sim import Simulation
+
+        sim = Simulation(scene, record=False)
+        body = Human.preset("p50-male")
+        for i in range(n):
+            at = (3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5)
+            sim.add_human(f"h{i}", body, position=at)
+    else:
+        sim = DoubleSim(scene)
+        for i in range(n):
+            at = (3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5)
+            sim.add_human(f"h{i}", position=at)
     runner = ScriptRunner(sim)
     for i in range(n):
         runner.add_lua(SCRIPT, name=f"crowd{i}.lua", bindings={"Human": f"human:h{i}"})
@@ -106,17 +121,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[10, 100, 1000])
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--humans", choices=["double", "real"], default="double")
     args = ap.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}; {args.seconds:g} simulated s at 60 Hz"
+        f"Python {platform.python_version()}; {args.seconds:g} simulated s at 60 Hz; "
+        f"humans: {args.humans}"
     )
     print(
         f"{'N':>5}  {'step median':>11}  {'step p95':>9}  {'scripts mean':>12}  {'events/s':>9}  "
         f"{'x real time':>11}  {'uses':>5}  {'lost':>4}"
     )
     for n in args.n:
-        r = one(n, args.seconds)
+        r = one(n, args.seconds, args.humans)
         print(
             f"{r['n']:>5}  {r['median_ms']:>8.2f} ms  {r['p95_ms']:>6.2f} ms  "
             f"{r['scripts_ms']:>9.2f} ms  "

@@ -758,6 +758,12 @@ class EventLog:
         atomic_write_text(path, EventLog.dumps(events))
 
     @staticmethod
+    def gltf_extras(events: Iterable[Event]) -> dict[str, Any]:
+        """The events as a glTF ``extras`` value (on the scene): ``{"handhold:events":
+        [record, ...]}``, for the exporter to put in the file."""
+        return {"handhold:events": EventLog.records(events)}
+
+    @staticmethod
     def read(stream: IO[str]) -> list[dict[str, Any]]:
         """The records of a JSON-lines log."""
         return [json.loads(line) for line in stream if line.strip()]

@@ -52,7 +52,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         disable=args.quiet,
         file=sys.stderr,
         desc="simulating",
-        bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {elapsed} [{postfix}]",
+        bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {elapsed}{postfix}",
     ) as bar:
 
         def progress(t: float) -> None:
