@@ -5,7 +5,7 @@ Run from the repository root::
     .venv/bin/python examples/make_examples.py            # writes examples/<name>/
     .venv/bin/python examples/make_examples.py --out DIR  # somewhere else
 
-For each object this script generates its mesh (:mod:`handhold.smartobject.shapes`),
+For each object this script generates its mesh (:mod:`handhold.example_meshes`),
 writes it as OBJ, reads it back as a user would (:func:`handhold.load_mesh`), runs Plumber
 on it, and then says what a designer would say: which sections of which tube are grasp
 regions and with which parameters, where to stand, the hand targets, the moving parts
@@ -27,10 +27,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from handhold import ShapeAnalysis, analyze, load_mesh
+from handhold import ShapeAnalysis, analyze, load_mesh, smartobject
+from handhold import example_meshes as shapes
 from handhold.grasp import ObjectSdf, grasp
 from handhold.hand import HandModel
-from handhold.smartobject import GraspParamSet, Key, Keyframes, Rotate, SmartObject, shapes
+from handhold.smartobject import GraspParamSet, Key, Keyframes, Rotate, SmartObject
 from handhold.transforms import quat_from_matrix
 
 HERE = Path(__file__).resolve().parent
@@ -179,8 +180,8 @@ def _hand_target(
     # since the search puts fingers through a handle's opening).
     for obstacle in (sdf, None):
         for roll in ROLL_CANDIDATES:
-            params = replace(base, wrist_position=0.5, wrist_roll_rad=roll)
-            result = grasp(capsules, hand, params.to_grasp_params(), obstacle=obstacle)
+            params = replace(base.params, wrist_position=0.5, wrist_roll_rad=roll)
+            result = grasp(capsules, hand, params, obstacle=obstacle)
             if not result.success:
                 continue
             wrist = result.wrist_in_object
@@ -198,7 +199,8 @@ def _hand_target(
     if best is None:
         raise RuntimeError(f"no grasp of region {region!r} for a {side} {HAND_PRESET} hand")
     _, roll, wrist = best
-    chosen = replace(base, wrist_roll_rad=(roll - ROLL_HALF_RANGE_RAD, roll + ROLL_HALF_RANGE_RAD))
+    roll_range = (roll - ROLL_HALF_RANGE_RAD, roll + ROLL_HALF_RANGE_RAD)
+    chosen = replace(base, params=replace(base.params, wrist_roll_rad=roll_range))
     return chosen, wrist
 
 
@@ -271,7 +273,7 @@ def build_wheel(folder: Path) -> Path:
             tube=tube.id,
             sections=_sections_where(so, tube.id, near),
             activities=["turn"],
-            params=GraspParamSet("turn", hands=(side,), wrist_position=(0.3, 0.7)),  # type: ignore[arg-type]
+            params=GraspParamSet.of("turn", hands=(side,), wrist_position=(0.3, 0.7)),  # type: ignore[arg-type]
             target=target,
             stand="FrontPosition",
             sdf=sdf,
@@ -294,7 +296,7 @@ def build_wheel(folder: Path) -> Path:
         activities=["turn"],
     )
     so.add_behaviour("TurnWheel", WHEEL_SCRIPT, activity="turn")
-    return so.save(folder / "wheel.xml")
+    return smartobject.save(so, folder / "wheel.xml")
 
 
 def build_door_handle(folder: Path) -> Path:
@@ -325,7 +327,7 @@ def build_door_handle(folder: Path) -> Path:
         tube=tube.id,
         sections=_sections_where(so, tube.id, on_lever),
         activities=["open"],
-        params=GraspParamSet("press", hands=("right",), wrist_position=(0.3, 0.7)),
+        params=GraspParamSet.of("press", hands=("right",), wrist_position=(0.3, 0.7)),
         target="RightHand",
         stand="Front",
         sdf=sdf,
@@ -345,7 +347,7 @@ def build_door_handle(folder: Path) -> Path:
     so.set_property("Unlatched", False)
     so.add_slot("opener", positions=["Front"], hand_targets=["RightHand"], activities=["open"])
     so.add_behaviour("OpenDoor", DOOR_SCRIPT, activity="open")
-    return so.save(folder / "door_handle.xml")
+    return smartobject.save(so, folder / "door_handle.xml")
 
 
 def _axis_quat(axis: Sequence[float], angle: float) -> tuple[float, float, float, float]:
@@ -376,7 +378,7 @@ def build_teapot(folder: Path) -> Path:
         tube=handle.id,
         sections=(1, n - 1),
         activities=["pour", "carry"],
-        params=GraspParamSet("pour", hands=("right",), wrist_position=(0.4, 0.6)),
+        params=GraspParamSet.of("pour", hands=("right",), wrist_position=(0.4, 0.6)),
         target="RightHand",
         stand="Front",
         sdf=sdf,
@@ -384,7 +386,7 @@ def build_teapot(folder: Path) -> Path:
     )
     so.add_grasp_params(
         "Handle",
-        GraspParamSet(
+        GraspParamSet.of(
             "carry",
             hands=("right", "left"),
             thumb="side",
@@ -401,7 +403,7 @@ def build_teapot(folder: Path) -> Path:
     so.set_property("capacity", 0.0012, unit="m3")
     so.add_slot("pourer", positions=["Front"], hand_targets=["RightHand"], activities=["pour"])
     so.add_behaviour("PourTea", TEAPOT_SCRIPT, activity="pour")
-    return so.save(folder / "teapot.xml")
+    return smartobject.save(so, folder / "teapot.xml")
 
 
 def build_mug(folder: Path) -> Path:
@@ -424,7 +426,7 @@ def build_mug(folder: Path) -> Path:
         tube=handle.id,
         sections=(1, n - 1),
         activities=["drink", "carry"],
-        params=GraspParamSet("drink", hands=("right",), wrist_position=(0.4, 0.6)),
+        params=GraspParamSet.of("drink", hands=("right",), wrist_position=(0.4, 0.6)),
         target="RightHand",
         stand="Front",
         sdf=sdf,
@@ -434,7 +436,7 @@ def build_mug(folder: Path) -> Path:
     so.set_property("Contents", "coffee")
     so.add_slot("drinker", positions=["Front"], hand_targets=["RightHand"], activities=["drink"])
     so.add_behaviour("Drink", MUG_SCRIPT, activity="drink")
-    return so.save(folder / "mug.xml")
+    return smartobject.save(so, folder / "mug.xml")
 
 
 BUILDERS: dict[str, Callable[[Path], Path]] = {
@@ -458,7 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         folder = Path(args.out) / name
         folder.mkdir(parents=True, exist_ok=True)
         written = BUILDERS[name](folder)
-        obj = SmartObject.load(written)
+        obj = smartobject.load(written)
         print(
             f"{written}: {len(obj.features.tubes)} tubes, {len(obj.grasp_regions)} grasp "
             f"regions, {len(obj.hand_targets)} hand targets, {len(obj.animations)} animations"

@@ -19,12 +19,21 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from handhold._io import atomic_write_text
+from handhold._io import FileTooLargeError, atomic_write_text, read_capped
+from handhold.kinds import (
+    CONVEX_KINDS,
+    NEIGHBOUR_KINDS,
+    STOP_RULES,
+    TUBE_KINDS,
+    NeighbourKind,
+    StopRule,
+    TubeKind,
+)
 from handhold.mesh import (
     UNIT_SCALE_M,
     UP_AXES,
@@ -39,6 +48,7 @@ __all__ = [
     "DEFAULT_RELATIVE_RADII",
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "MAX_ANALYSIS_BYTES",
     "Analyzer",
     "Body",
     "Bubble",
@@ -57,6 +67,9 @@ __all__ = [
 
 FORMAT_NAME = "handhold.shape-analysis"
 FORMAT_VERSION = 2
+#: Largest analysis file read: an analysis takes ~13 bytes per mesh face (the demo mug's
+#: 11,638 faces make 148 kB), so 256 MiB holds a 20-million-face mesh's; larger is a blob.
+MAX_ANALYSIS_BYTES = 256 * 2**20
 #: Versions :meth:`ShapeAnalysis.load` reads. Version 1 had no unit, up axis or notes, and
 #: its ``source`` was relative to the working directory of the run that wrote it.
 READABLE_VERSIONS = (1, 2)
@@ -70,15 +83,17 @@ READABLE_VERSIONS = (1, 2)
 #: 1 - Rand Index over our 36-model subset was 0.184 instead of 0.172.
 DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.04, 0.05, 0.065, 0.08, 0.1, 0.12)
 
-TubeKind = Literal["protrusion", "handle", "tunnel", "well"]
-StopRule = Literal["cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled"]
-NeighbourKind = Literal["body", "tube", "cap", "itself", "nothing"]
 
 
 @dataclass(frozen=True)
 class PlumberParams:
     """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
     chosen on the synthetic shapes and the PSB models, with the reason given.
+
+    These defaults are the one source: :meth:`Analyzer.run` passes every field to the
+    core, and the Rust ``PlumberParams::default()`` (used only by Rust callers, the Rust
+    tests and :meth:`Analyzer.loop_counts`) is asserted equal to them by
+    ``tests/unit/test_plumber.py``. A new threshold goes here and into the core's struct.
 
     Attributes
     ----------
@@ -109,6 +124,10 @@ class PlumberParams:
         centred on the last section (radius halving towards the section's radius this many
         times), so the tube reaches its junction instead of ending up to one step ``R``
         short of it. 0 gives the paper's plain sweep. Ours, not the paper's.
+    max_edge_factor : float, default 1.0
+        Before the sweep, edges longer than this times the smallest radius are split
+        (CAD meshes with long thin triangles), and the results are given on the original
+        faces; 0 turns it off. Python-only: it acts before the core runs.
     """
 
     max_loop_factor: float = 1.3
@@ -332,7 +351,7 @@ class Tube:
     @property
     def is_convex(self) -> bool:
         """True for protrusions and handles."""
-        return self.kind in ("protrusion", "handle")
+        return self.kind in CONVEX_KINDS
 
 
 @dataclass(frozen=True)
@@ -621,8 +640,8 @@ class ShapeAnalysis:
                 ep = f"{p}ends[{ei}]."
                 ends.append(
                     TubeEnd(
-                        stop=r.choice(e, "stop", _STOPS, ep),  # type: ignore[arg-type]
-                        touches=r.choice(e, "touches", _NEIGHBOURS, ep),  # type: ignore[arg-type]
+                        stop=r.choice(e, "stop", STOP_RULES, ep),  # type: ignore[arg-type]
+                        touches=r.choice(e, "touches", NEIGHBOUR_KINDS, ep),  # type: ignore[arg-type]
                         touches_id=r.integer(e, "touches_id", ep),
                     )
                 )
@@ -638,7 +657,7 @@ class ShapeAnalysis:
             tubes.append(
                 Tube(
                     id=ti,
-                    kind=r.choice(t, "kind", _KINDS, p),  # type: ignore[arg-type]
+                    kind=r.choice(t, "kind", TUBE_KINDS, p),  # type: ignore[arg-type]
                     scale_index=r.integer(t, "scale_index", p),
                     scale_radius_m=r.num(t, "scale_radius_m", p),
                     sections=tuple(secs),
@@ -660,7 +679,7 @@ class ShapeAnalysis:
             GraphEdge(
                 tube=r.integer(e, "tube", f"graph[{i}]."),
                 end=r.integer(e, "end", f"graph[{i}]."),
-                kind=r.choice(e, "kind", _NEIGHBOURS, f"graph[{i}]."),  # type: ignore[arg-type]
+                kind=r.choice(e, "kind", NEIGHBOUR_KINDS, f"graph[{i}]."),  # type: ignore[arg-type]
                 target=r.integer(e, "target", f"graph[{i}]."),
             )
             for i, e in enumerate(r.items(data, "graph"))
@@ -685,8 +704,9 @@ class ShapeAnalysis:
         )
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> ShapeAnalysis:
-        """Read a file written by :meth:`save`.
+    def load(cls, path: str | os.PathLike[str], *, max_bytes: int | None = None) -> ShapeAnalysis:
+        """Read a file written by :meth:`save`; one larger than ``max_bytes`` (default
+        :data:`MAX_ANALYSIS_BYTES`) is refused without being read.
 
         Raises
         ------
@@ -698,12 +718,21 @@ class ShapeAnalysis:
         if p.exists() and not (p.is_file() or p.is_dir()):
             # A FIFO or a device would block the read or never end.
             raise ValueError(f"{p}: is not a regular file (a pipe, device or socket)")
+        if p.is_dir():
+            raise ValueError(f"{p}: is a folder, not an analysis file")
         try:
-            text = p.read_text(encoding="utf-8")
+            text = read_capped(p, MAX_ANALYSIS_BYTES if max_bytes is None else max_bytes).decode(
+                "utf-8"
+            )
         except FileNotFoundError:
             raise ValueError(f"{p}: no such file") from None
-        except IsADirectoryError:
-            raise ValueError(f"{p}: is a folder, not an analysis file") from None
+        except FileTooLargeError as exc:
+            raise ValueError(
+                f"{p}: the file is {exc.size}, over the {exc.limit} limit for an analysis "
+                "file; it is not read (if you trust it, pass a larger max_bytes)"
+            ) from None
+        except OSError as exc:
+            raise ValueError(f"{p}: cannot read it: {exc.strerror}") from None
         except UnicodeDecodeError as exc:
             raise ValueError(f"{p}: not a UTF-8 text file ({exc})") from exc
         try:
@@ -719,9 +748,6 @@ class ShapeAnalysis:
         return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
-_KINDS = ("protrusion", "handle", "tunnel", "well")
-_STOPS = ("cap", "body", "wide", "bifurcation", "tube", "joined", "open", "stalled")
-_NEIGHBOURS = ("body", "tube", "cap", "itself", "nothing")
 
 
 def _end_text(e: TubeEnd) -> str:

@@ -6,6 +6,16 @@ import itertools
 import math
 from pathlib import Path
 
+from handhold import smartobject
+from handhold.grasp import (
+    MAX_POSTURES_LIMIT,
+    ROLL_BOUNDS_RAD,
+    SPREAD_BOUNDS_RAD,
+    TILT_BOUNDS_RAD,
+    TOLERANCE_MAX_M,
+    GraspParams,
+)
+from handhold.kinds import NEIGHBOUR_KINDS, STOP_RULES, TUBE_KINDS
 from handhold.smartobject import (
     Features,
     FeatureSection,
@@ -68,15 +78,17 @@ def param_sets(draw: st.DrawFn, name: str) -> GraspParamSet:
     return GraspParamSet(
         name,
         hands=hands,
-        wrist_position=draw(value_or_range(0.0, 1.0)),  # type: ignore[arg-type]
-        wrist_roll_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        wrist_tilt_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        spread_rad=draw(value_or_range()),  # type: ignore[arg-type]
-        touch_tolerance_m=draw(POSITIVE),
-        thumb=draw(st.sampled_from(["closed", "side"])),
-        fingers=tuple(fingers),
-        max_postures=draw(st.integers(1, 1_000_000)),
-        seed=draw(st.integers(0, 2**32 - 1)),
+        params=GraspParams(
+            wrist_position=draw(value_or_range(0.0, 1.0)),  # type: ignore[arg-type]
+            wrist_roll_rad=draw(value_or_range(*ROLL_BOUNDS_RAD)),  # type: ignore[arg-type]
+            wrist_tilt_rad=draw(value_or_range(*TILT_BOUNDS_RAD)),  # type: ignore[arg-type]
+            spread_rad=draw(value_or_range(*SPREAD_BOUNDS_RAD)),  # type: ignore[arg-type]
+            touch_tolerance_m=draw(st.floats(5e-324, TOLERANCE_MAX_M)),
+            thumb=draw(st.sampled_from(["closed", "side"])),
+            fingers=tuple(fingers),
+            max_postures=draw(st.integers(1, MAX_POSTURES_LIMIT)),
+            seed=draw(st.integers(0, 2**32 - 1)),
+        ),
     )
 
 
@@ -95,14 +107,14 @@ def smart_objects(draw: st.DrawFn) -> SmartObject:
         )
         end = st.builds(
             TubeEndInfo,
-            st.sampled_from(["cap", "body", "wide", "bifurcation", "tube", "joined"]),
-            st.sampled_from(["body", "tube", "cap", "itself", "nothing"]),
+            st.sampled_from(STOP_RULES),
+            st.sampled_from(NEIGHBOUR_KINDS),
             st.integers(-1, 99),
         )
         tubes.append(
             FeatureTube(
                 tid,
-                draw(st.sampled_from(["protrusion", "handle", "tunnel", "well"])),
+                draw(st.sampled_from(TUBE_KINDS)),
                 draw(POSITIVE),
                 draw(FINITE),
                 (draw(end), draw(end)),
@@ -226,10 +238,10 @@ def smart_objects(draw: st.DrawFn) -> SmartObject:
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(smart_objects())
 def test_random_valid_objects_round_trip(so: SmartObject) -> None:
-    data = so.to_xml()
-    back = SmartObject.from_xml(data)
+    data = smartobject.to_xml(so)
+    back = smartobject.from_xml(data)
     assert back == so
-    assert back.to_xml() == data
+    assert smartobject.to_xml(back) == data
 
 
 @settings(
@@ -239,11 +251,11 @@ def test_random_valid_objects_round_trip(so: SmartObject) -> None:
 )
 @given(so=smart_objects())
 def test_random_objects_round_trip_through_files(so: SmartObject, tmp_path: Path) -> None:
-    path = so.save(tmp_path / "so.xml")
+    path = smartobject.save(so, tmp_path / "so.xml")
     first = path.read_bytes()
-    again = SmartObject.load(path)
+    again = smartobject.load(path)
     assert again == so
-    assert again.save(path).read_bytes() == first
+    assert smartobject.save(again, path).read_bytes() == first
 
 
 BASE = (

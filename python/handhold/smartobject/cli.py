@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from handhold.kinds import CONVEX_KINDS
+from handhold.smartobject import xmlio
 from handhold.smartobject.errors import SmartObjectError
 from handhold.smartobject.model import (
     GraspParamSet,
@@ -160,11 +162,11 @@ def cmd_new(args: argparse.Namespace) -> int:
     )
     if args.suggest_regions:
         for t in obj.features.tubes:
-            if t.kind in ("handle", "protrusion") and len(t.sections) >= 2:
+            if t.kind in CONVEX_KINDS and len(t.sections) >= 2:
                 obj.add_grasp_region(
                     f"Tube{t.id}", tube=t.id, params=[GraspParamSet("default", hands=("right",))]
                 )
-    written = obj.save(out)
+    written = xmlio.save(obj, out)
     print(
         f"{mesh.where}: {analysis.n_vertices} vertices, {analysis.n_faces} faces; "
         f"{len(analysis.tubes)} tubes in {seconds:.2f} s"
@@ -279,10 +281,14 @@ def summary(obj: SmartObject, where: str = "") -> str:
                 f"    {r.name}  tube {r.tube} sections {r.sections[0]}:{r.sections[1]}"
                 f"{where_}{acts}"
             )
-            for p in r.params:
-                fingers = "all" if len(p.fingers) == 5 else " ".join(p.fingers)
+            for ps in r.params:
+                p = ps.params
+                if p.fingers == "auto":
+                    fingers = "auto"
+                else:
+                    fingers = "all" if len(p.fingers) == 5 else " ".join(p.fingers)
                 out.append(
-                    f"      {p.name}: hands {' '.join(p.hands)}, thumb {p.thumb}, wrist at "
+                    f"      {ps.name}: hands {' '.join(ps.hands)}, thumb {p.thumb}, wrist at "
                     f"{_span(p.wrist_position)}, roll {_span(p.wrist_roll_rad, ' rad')}, "
                     f"tilt {_span(p.wrist_tilt_rad, ' rad')}, spread "
                     f"{_span(p.spread_rad, ' rad')}, tolerance {_g(p.touch_tolerance_m)} m, "
@@ -358,7 +364,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         )
         return 1
     try:
-        obj = SmartObject.load(args.file)
+        obj = xmlio.load(args.file)
     except SmartObjectError as exc:
         for p in exc.problems:
             print(p, file=sys.stderr)

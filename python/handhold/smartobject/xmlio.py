@@ -1,6 +1,6 @@
 """Reading and writing smart object XML: hardened against hostile files, canonical on output.
 
-Reading (:func:`read`, :func:`from_bytes`, :func:`check_file`) goes through these gates, in
+Reading (:func:`load`, :func:`from_xml`, :func:`check_file`) goes through these gates, in
 order, and reports every problem as ``file:line:column: message``:
 
 1. **Size**: a file larger than ``max_bytes`` (default :data:`MAX_FILE_BYTES`) is refused
@@ -27,7 +27,7 @@ Columns: lxml gives line numbers for elements and for schema errors but no colum
 reader finds each element's start tag in the source text itself; a problem with an
 attribute points at the attribute's name. Syntax errors carry libxml2's own column.
 
-Writing (:func:`to_bytes`, :func:`write`) is canonical: fixed element and attribute order,
+Writing (:func:`to_xml`, :func:`save`) is canonical: fixed element and attribute order,
 floats as ``repr`` (shortest round-trip form), two-space indentation, scripts in CDATA when
 they can be, UTF-8; the result is validated against the schema before it is written, and
 it is written atomically (:func:`handhold._io.atomic_write_bytes`). So load -> save ->
@@ -42,16 +42,23 @@ import importlib.resources
 import math
 import os
 import re
-import stat
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, Final, TypeVar, cast
 
 from lxml import etree
 
-from handhold._io import OutsideFolderError, atomic_write_bytes, resolve_inside
+from handhold._io import (
+    FileTooLargeError,
+    OutsideFolderError,
+    atomic_write_bytes,
+    read_capped,
+    resolve_inside,
+)
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
 from handhold.smartobject.model import (
+    GRASP_PARAM_XML,
     WELL_KNOWN_PROPERTIES,
     Animation,
     Behaviour,
@@ -81,18 +88,21 @@ from handhold.smartobject.model import (
 
 __all__ = [
     "MAX_ATTRIBUTES",
+    "MAX_ELEMENTS",
+    "MAX_ELEMENTS_OF_ONE_NAME",
+    "MAX_ELEMENTS_TOTAL",
     "MAX_FILE_BYTES",
     "MAX_PROBLEMS",
     "NAMESPACE",
     "SCHEMA_FILE",
     "check_bytes",
     "check_file",
-    "from_bytes",
-    "read",
+    "from_xml",
+    "load",
+    "save",
     "schema",
     "schema_path",
-    "to_bytes",
-    "write",
+    "to_xml",
 ]
 
 #: The format's namespace; a new major version gets a new one.
@@ -100,14 +110,14 @@ NAMESPACE: Final = "urn:handhold:smartobject:1"
 _NAMESPACE_STEM: Final = "urn:handhold:smartobject:"
 #: The schema file shipped in this package.
 SCHEMA_FILE: Final = "smartobject-1.xsd"
-#: Default size cap: the largest example is ~40 kB; a file with a thousand tubes of a
-#: hundred sections each is ~20 MB, so 16 MiB leaves room for any object a designer makes
-#: while refusing blobs. ``max_bytes`` raises it.
+#: Default size cap: the largest example is ~18 kB; a file at the element limits
+#: (:data:`MAX_ELEMENTS`: 20,000 sections) is ~5 MB, so 16 MiB leaves room for any object
+#: a designer makes while refusing blobs. ``max_bytes`` raises it.
 MAX_FILE_BYTES: Final = 16 * 1024 * 1024
-#: Bytes read at a time while enforcing the cap.
-_READ_CHUNK: Final = 1 << 20
 
 _Q = "{" + NAMESPACE + "}"
+#: XML name -> GraspParams field.
+_GRASP_FIELD: Final = {xml: name for name, xml in GRASP_PARAM_XML.items()}
 _T = TypeVar("_T")
 _PATTERN_TEXT: Final = {
     r"[+\-]?(\d+(\.\d*)?|\.\d+)([eE][+\-]?\d+)?": "a finite number (such as 0.25 or -1e-3; "
@@ -132,7 +142,7 @@ _TYPE_TEXT: Final = {
     "IndexRangeList": "a list of ranges START:STOP",
     "HandList": "one or two hands (left, right)",
     "DigitList": "a list of digits (thumb, index, middle, ring, little)",
-    "PostureCount": "an integer in [1, 1000000]",
+    "PostureCount": "an integer in [1, 100000]",
     "xs:nonNegativeInteger": "an integer >= 0",
     "xs:positiveInteger": "an integer >= 1",
     "xs:integer": "an integer",
@@ -188,7 +198,7 @@ def schema() -> etree.XMLSchema:
 # ---- reading ---------------------------------------------------------------------------
 
 
-def read(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SmartObject:
+def load(path: str | os.PathLike[str], *, max_bytes: int | None = None) -> SmartObject:
     """Read, validate and check a smart object file.
 
     Parameters
@@ -329,13 +339,13 @@ def _check_path(
     return obj, problems, builder
 
 
-def from_bytes(data: bytes, *, where: str = "<bytes>") -> SmartObject:
+def from_xml(data: bytes, *, where: str = "<bytes>") -> SmartObject:
     """Parse, validate and check an XML document held in memory.
 
     Parameters
     ----------
     data : bytes
-        The document (UTF-8). Its size is not capped here: :func:`read` caps files.
+        The document (UTF-8). Its size is not capped here: :func:`load` caps files.
     where : str
         How messages name the document.
 
@@ -359,6 +369,7 @@ def _check(data: bytes, where: str) -> tuple[SmartObject | None, list[Problem], 
     try:
         _check_prolog(data, where)
         _check_attribute_counts(data, where)
+        _check_element_counts(data, where)
         root, schema_errors = _parse_valid(data, where)
         _check_root(root, where)
     except SmartObjectError as exc:
@@ -402,49 +413,26 @@ def _capped(problems: Iterable[Problem], where: str, extra: int = 0) -> list[Pro
     return out
 
 
-def _size_text(n: int) -> str:
-    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if n >= size:
-            return f"{n / size:.1f} {unit}"
-    return f"{n} bytes"
-
-
 def _read_capped(path: Path, where: str, max_bytes: int) -> bytes:
     """The file's bytes, refusing more than ``max_bytes`` without reading them all."""
-
-    def refuse(size: str) -> SmartObjectError:
-        return SmartObjectError(
+    try:
+        if path.is_dir():
+            raise SmartObjectError([Problem("is a folder, not a smart object file", where)])
+        return read_capped(path, max_bytes)
+    except FileTooLargeError as exc:
+        raise SmartObjectError(
             [
                 Problem(
-                    f"the file is {size}, over the {_size_text(max_bytes)} limit for a smart "
+                    f"the file is {exc.size}, over the {exc.limit} limit for a smart "
                     "object file; it is not read (if you trust it, pass a larger max_bytes)",
                     where,
                 )
             ]
-        )
-
-    try:
-        st = path.stat()
+        ) from None
     except FileNotFoundError:
         raise SmartObjectError([Problem("no such file", where)]) from None
     except OSError as exc:
         raise SmartObjectError([Problem(f"cannot read it: {exc.strerror}", where)]) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise SmartObjectError([Problem("is a folder, not a smart object file", where)])
-    if stat.S_ISREG(st.st_mode) and st.st_size > max_bytes:
-        raise refuse(_size_text(st.st_size))
-    chunks: list[bytes] = []
-    total = 0
-    try:
-        with path.open("rb") as handle:
-            while chunk := handle.read(min(_READ_CHUNK, max_bytes + 1 - total)):
-                chunks.append(chunk)
-                total += len(chunk)
-                if total > max_bytes:
-                    raise refuse(f"more than {_size_text(max_bytes)}")
-    except OSError as exc:
-        raise SmartObjectError([Problem(f"cannot read it: {exc.strerror}", where)]) from None
-    return b"".join(chunks)
 
 
 def _line_col(data: bytes, offset: int) -> tuple[int, int]:
@@ -504,6 +492,48 @@ def _check_prolog(data: bytes, where: str) -> None:
 MAX_ATTRIBUTES: Final = 32
 _LONG_TAG = re.compile(rb"<[^<>]{2048,}")
 _ATTRIBUTE_START = re.compile(rb"""\s[^\s=<>/]+\s*=\s*["']""")
+
+
+#: How many elements of one name a file may hold, and in all. A smart object describes one
+#: object: the largest example has 57 sections and 3 hand targets, a Plumber analysis of a
+#: 200k-face mesh a few thousand sections. The bounds are far above any real object and
+#: keep checking a hostile file, every element of it an error, under 2 s.
+MAX_ELEMENTS: Final = {"section": 20_000, "key": 10_000, "end": 4_000}
+#: The bound for every element name not in :data:`MAX_ELEMENTS`.
+MAX_ELEMENTS_OF_ONE_NAME: Final = 2_000
+#: The bound on all elements of a file together.
+MAX_ELEMENTS_TOTAL: Final = 40_000
+_START_TAG = re.compile(rb"<(?:[A-Za-z_][\w.-]*:)?([A-Za-z_][\w.-]*)")
+
+
+def _check_element_counts(data: bytes, where: str) -> None:
+    """Refuse a file with more elements of one name than :data:`MAX_ELEMENTS` allows, or
+    more than :data:`MAX_ELEMENTS_TOTAL` in all, before parsing it (start tags are counted
+    as written, in one pass over the bytes)."""
+    counts = Counter(_START_TAG.findall(data))
+    problems = []
+    for name, n in counts.most_common():
+        text = name.decode("utf-8", "replace")[:40]
+        limit = MAX_ELEMENTS.get(text, MAX_ELEMENTS_OF_ONE_NAME)
+        if n > limit:
+            problems.append(
+                Problem(
+                    f"the file has {n} <{text}> elements; a smart object may have at most "
+                    f"{limit}: the file is damaged or hostile",
+                    where,
+                )
+            )
+    total = sum(counts.values())
+    if total > MAX_ELEMENTS_TOTAL:
+        problems.append(
+            Problem(
+                f"the file has {total} elements; a smart object may have at most "
+                f"{MAX_ELEMENTS_TOTAL}: the file is damaged or hostile",
+                where,
+            )
+        )
+    if problems:
+        raise SmartObjectError(problems)
 
 
 def _check_attribute_counts(data: bytes, where: str) -> None:
@@ -823,7 +853,13 @@ def _opt(el: Any, name: str) -> str | None:
 
 
 class _Builder:
-    """Turns a schema-valid tree into a :class:`SmartObject`, collecting problems."""
+    """Turns a schema-valid tree into a :class:`SmartObject`, collecting problems, and a
+    :class:`SmartObject` back into a tree.
+
+    Each element's reader (the method named after it) stands right before its writer
+    (``write_<element>``, a static method), so a change to one shows the other: a new
+    attribute is read and written in one place.
+    """
 
     def __init__(self, loc: _Locator) -> None:
         self.loc = loc
@@ -896,6 +932,47 @@ class _Builder:
         obj.behaviours = _present(behaviours)
         return obj
 
+    @staticmethod
+    def write(obj: SmartObject) -> Any:
+        """The ``<smartObject>`` tree of ``obj`` (the writer of :meth:`build`)."""
+        root = etree.Element(_Q + "smartObject", nsmap={None: NAMESPACE})  # type: ignore[dict-item]
+        root.set("name", obj.name)
+        if obj.description is not None:
+            _sub(root, "description").text = obj.description
+        g = obj.geometry
+        geo = _sub(root, "geometry", ("mesh", g.mesh), ("unit", g.unit), ("up", g.up))
+        _Builder.write_nodes(geo, obj.nodes)
+        _Builder.write_features(root, obj.features)
+        if obj.grasp_regions:
+            regions = _sub(root, "graspRegions")
+            for r in obj.grasp_regions:
+                _Builder.write_region(regions, r)
+        if obj.positions:
+            positions = _sub(root, "positions")
+            for pos in obj.positions:
+                _Builder.write_position(positions, pos)
+        if obj.hand_targets:
+            targets = _sub(root, "handTargets")
+            for h in obj.hand_targets:
+                _Builder.write_hand_target(targets, h)
+        if obj.animations:
+            animations = _sub(root, "animations")
+            for a in obj.animations:
+                _Builder.write_animation(animations, a)
+        if obj.properties:
+            props = _sub(root, "properties")
+            for prop in sorted(obj.properties, key=lambda p: _property_rank(p.name)):
+                _Builder.write_prop(props, prop)
+        if obj.slots:
+            slots = _sub(root, "slots")
+            for slot in obj.slots:
+                _Builder.write_slot(slots, slot)
+        if obj.behaviours:
+            behaviours = _sub(root, "behaviours")
+            for b in obj.behaviours:
+                _Builder.write_behaviour(behaviours, b)
+        return root
+
     def nodes(self, parent_el: Any, parent: str | None, out: list[Node | None]) -> None:
         for el in _children(parent_el, "node"):
             out.append(self.node(el, parent))
@@ -915,9 +992,30 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_nodes(geometry: Any, nodes: Iterable[Node]) -> None:
+        """Each node nested under its parent (nodes come parents first)."""
+        parents: dict[str | None, Any] = {None: geometry}
+        for n in nodes:
+            faces = " ".join(f"{a}:{b}" for a, b in n.faces) or None
+            parents[n.name] = _sub(
+                parents[n.parent],
+                "node",
+                ("name", n.name),
+                ("position", _nums(n.position)),
+                ("rotation", _nums(n.rotation)),
+                ("faces", faces),
+            )
+
     def end(self, el: Any) -> TubeEndInfo | None:
         return self.make(
             el, lambda: TubeEndInfo(el.get("stop"), el.get("touches"), int(el.get("touchesId")))
+        )
+
+    @staticmethod
+    def write_end(tube: Any, e: TubeEndInfo) -> None:
+        _sub(
+            tube, "end", ("stop", e.stop), ("touches", e.touches), ("touchesId", str(e.touches_id))
         )
 
     def section(self, el: Any, key: tuple[str, str]) -> FeatureSection | None:
@@ -932,6 +1030,19 @@ class _Builder:
                 axis=_vec3(el.get("axis")),
                 is_medial=_bool(el.get("medial", "false")),
             ),
+        )
+
+    @staticmethod
+    def write_section(tube: Any, s: FeatureSection) -> None:
+        _sub(
+            tube,
+            "section",
+            ("index", str(s.index)),
+            ("centre", _nums(s.centre)),
+            ("radius", _num(s.radius_m)),
+            ("perimeter", _num(s.perimeter_m)),
+            ("axis", _nums(s.axis)),
+            ("medial", "true" if s.is_medial else None),
         )
 
     def tube(self, el: Any) -> FeatureTube | None:
@@ -954,6 +1065,21 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_tube(features: Any, t: FeatureTube) -> None:
+        te = _sub(
+            features,
+            "tube",
+            ("id", str(t.id)),
+            ("kind", t.kind),
+            ("scaleRadius", _num(t.scale_radius_m)),
+            ("convexity", _num(t.convexity)),
+        )
+        for e in t.ends:
+            _Builder.write_end(te, e)
+        for s in t.sections:
+            _Builder.write_section(te, s)
+
     def features(self, el: Any) -> Features | None:
         self.register(el, ())
         tubes = [self.tube(t) for t in _children(el, "tube")]
@@ -968,10 +1094,21 @@ class _Builder:
             ),
         )
 
-    def value_or_range(self, el: Any, name: str, default: ValueOrRange) -> ValueOrRange:
+    @staticmethod
+    def write_features(root: Any, f: Features) -> None:
+        fe = _sub(
+            root,
+            "features",
+            ("nVertices", str(f.n_vertices)),
+            ("nFaces", str(f.n_faces)),
+            ("diagonal", _num(f.diagonal_m)),
+            ("radii", _nums(f.radii_m)),
+        )
+        for t in f.tubes:
+            _Builder.write_tube(fe, t)
+
+    def value_or_range(self, el: Any, name: str) -> ValueOrRange:
         child = _child(el, name)
-        if child is None:
-            return default
         value, lo, hi = child.get("value"), child.get("min"), child.get("max")
         if value is not None and lo is None and hi is None:
             return float(value)
@@ -986,30 +1123,53 @@ class _Builder:
 
     def param_set(self, el: Any, region: str) -> GraspParamSet | None:
         self.register(el, (region, str(el.get("name"))))
-        d = GraspParamSet("defaults")
 
         def build() -> GraspParamSet:
-            fingers = _child(el, "fingers")
+            # Only what the file gives: GraspParams holds the defaults and the checks.
+            given: dict[str, Any] = {}
+            for name in ("wristPosition", "wristRoll", "wristTilt", "spread", "depth"):
+                if _child(el, name) is not None:
+                    given[_GRASP_FIELD[name]] = self.value_or_range(el, name)
             tol = _child(el, "touchTolerance")
-            return GraspParamSet(
-                name=el.get("name"),
-                hands=tuple(el.get("hands").split()),
-                wrist_position=self.value_or_range(el, "wristPosition", d.wrist_position),
-                wrist_roll_rad=self.value_or_range(el, "wristRoll", d.wrist_roll_rad),
-                wrist_tilt_rad=self.value_or_range(el, "wristTilt", d.wrist_tilt_rad),
-                spread_rad=self.value_or_range(el, "spread", d.spread_rad),
-                touch_tolerance_m=(d.touch_tolerance_m if tol is None else float(tol.get("value"))),
-                thumb=el.get("thumb", d.thumb),
-                fingers=d.fingers if fingers is None else tuple((fingers.text or "").split()),
-                max_postures=int(el.get("maxPostures", str(d.max_postures))),
-                seed=int(el.get("seed", str(d.seed))),
-                depth=None
-                if _child(el, "depth") is None
-                else self.value_or_range(el, "depth", 0.0),
-                grasp_type=el.get("graspType", d.grasp_type),
-            )
+            if tol is not None:
+                given["touch_tolerance_m"] = float(tol.get("value"))
+            fingers = _child(el, "fingers")
+            if fingers is not None:
+                given["fingers"] = tuple((fingers.text or "").split())
+            for name in ("thumb", "graspType"):
+                if el.get(name) is not None:
+                    given[_GRASP_FIELD[name]] = el.get(name)
+            for name in ("maxPostures", "seed"):
+                if el.get(name) is not None:
+                    given[_GRASP_FIELD[name]] = int(el.get(name))
+            hands = tuple(el.get("hands").split())
+            return GraspParamSet.of(el.get("name"), hands=hands, **given)
 
         return self.make(el, build)
+
+    @staticmethod
+    def write_param_set(region: Any, ps: GraspParamSet) -> None:
+        p = ps.params
+        pe = _sub(
+            region,
+            "graspParams",
+            ("name", ps.name),
+            ("hands", " ".join(ps.hands)),
+            ("thumb", p.thumb),
+            ("maxPostures", str(p.max_postures)),
+            ("seed", str(p.seed)),
+        )
+        if p.grasp_type != "auto":
+            pe.set("graspType", p.grasp_type)
+        _value_or_range_el(pe, "wristPosition", p.wrist_position, None)
+        _value_or_range_el(pe, "wristRoll", p.wrist_roll_rad, "rad")
+        _value_or_range_el(pe, "wristTilt", p.wrist_tilt_rad, "rad")
+        _value_or_range_el(pe, "spread", p.spread_rad, "rad")
+        _sub(pe, "touchTolerance", ("unit", "m"), ("value", _num(p.touch_tolerance_m)))
+        if p.depth is not None:
+            _value_or_range_el(pe, "depth", p.depth, None)
+        if p.fingers != "auto":
+            _sub(pe, "fingers").text = " ".join(p.fingers)
 
     def region(self, el: Any) -> GraspRegionSpec | None:
         name = str(el.get("name"))
@@ -1030,6 +1190,20 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_region(regions: Any, r: GraspRegionSpec) -> None:
+        re_ = _sub(
+            regions,
+            "graspRegion",
+            ("name", r.name),
+            ("tube", str(r.tube)),
+            ("sections", f"{r.sections[0]}:{r.sections[1]}"),
+            ("node", r.node),
+            ("activities", _words(r.activities)),
+        )
+        for ps in r.params:
+            _Builder.write_param_set(re_, ps)
+
     def position(self, el: Any) -> Position | None:
         self.register(el, (str(el.get("name")),))
         return self.make(
@@ -1040,6 +1214,17 @@ class _Builder:
                 facing=_vec3(el.get("facing")),
                 node=_opt(el, "node"),
             ),
+        )
+
+    @staticmethod
+    def write_position(positions: Any, pos: Position) -> None:
+        _sub(
+            positions,
+            "position",
+            ("name", pos.name),
+            ("position", _nums(pos.position)),
+            ("facing", _nums(pos.facing)),
+            ("node", pos.node),
         )
 
     def hand_target(self, el: Any) -> HandTarget | None:
@@ -1057,6 +1242,20 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_hand_target(targets: Any, h: HandTarget) -> None:
+        _sub(
+            targets,
+            "handTarget",
+            ("name", h.name),
+            ("hand", h.hand),
+            ("position", _nums(h.position)),
+            ("rotation", _nums(h.rotation)),
+            ("node", h.node),
+            ("region", h.region),
+            ("params", h.params),
+        )
+
     def key(self, el: Any, key: tuple[str, str]) -> Key | None:
         self.register(el, key)
         return self.make(
@@ -1066,6 +1265,16 @@ class _Builder:
                 _vec3(el.get("position", "0 0 0")),
                 _quat(el.get("rotation", "0 0 0 1")),
             ),
+        )
+
+    @staticmethod
+    def write_key(keyframes: Any, k: Key) -> None:
+        _sub(
+            keyframes,
+            "key",
+            ("time", _num(k.time_s)),
+            ("position", _nums(k.position)),
+            ("rotation", _nums(k.rotation)),
         )
 
     def motion(self, el: Any, name: str) -> Rotate | Translate | Keyframes | None:
@@ -1081,6 +1290,19 @@ class _Builder:
             return None
         return self.make(el, lambda: Keyframes(tuple(_present(keys))))
 
+    @staticmethod
+    def write_motion(animation: Any, m: Rotate | Translate | Keyframes) -> None:
+        if isinstance(m, Rotate):
+            _sub(animation, "rotate", ("axis", _nums(m.axis)), ("angle", _num(m.angle_rad)),
+                 ("unit", "rad"))  # fmt: skip
+        elif isinstance(m, Translate):
+            _sub(animation, "translate", ("axis", _nums(m.axis)),
+                 ("distance", _num(m.distance_m)), ("unit", "m"))  # fmt: skip
+        else:
+            ke = _sub(animation, "keyframes")
+            for k in m.keys:
+                _Builder.write_key(ke, k)
+
     def animation(self, el: Any) -> Animation | None:
         name = str(el.get("name"))
         self.register(el, (name,))
@@ -1093,6 +1315,17 @@ class _Builder:
                 name=name, node=el.get("node"), duration_s=float(el.get("duration")), motion=motion
             ),
         )
+
+    @staticmethod
+    def write_animation(animations: Any, a: Animation) -> None:
+        ae = _sub(
+            animations,
+            "animation",
+            ("name", a.name),
+            ("node", a.node),
+            ("duration", _num(a.duration_s)),
+        )
+        _Builder.write_motion(ae, a.motion)
 
     def prop(self, el: Any) -> Property | None:
         tag = _local(el)
@@ -1115,6 +1348,21 @@ class _Builder:
             return None
         return self.make(el, lambda: Property(name, value, cast(Any, ptype), _opt(el, "unit")))
 
+    @staticmethod
+    def write_prop(properties: Any, prop: Property) -> None:
+        tag = property_element(prop.name)
+        if tag == "property":
+            pe = _sub(
+                properties,
+                "property",
+                ("name", prop.name),
+                ("type", prop.type),
+                ("unit", prop.unit),
+            )
+        else:
+            pe = _sub(properties, tag, ("unit", prop.unit))
+        pe.text = _property_text(prop)
+
     def slot(self, el: Any) -> Slot | None:
         self.register(el, (str(el.get("name")),))
 
@@ -1129,9 +1377,24 @@ class _Builder:
             ),
         )
 
+    @staticmethod
+    def write_slot(slots: Any, slot: Slot) -> None:
+        _sub(
+            slots,
+            "slot",
+            ("name", slot.name),
+            ("positions", _words(slot.positions)),
+            ("handTargets", _words(slot.hand_targets)),
+            ("activities", _words(slot.activities)),
+        )
+
     def behaviour(self, el: Any) -> Behaviour | None:
         self.register(el, (str(el.get("name")),))
         return self.make(el, lambda: Behaviour(el.get("name"), el.text or "", _opt(el, "activity")))
+
+    @staticmethod
+    def write_behaviour(behaviours: Any, b: Behaviour) -> None:
+        _text(_sub(behaviours, "behaviour", ("name", b.name), ("activity", b.activity)), b.script)
 
 
 _EXPECTED_VALUE: Final = {
@@ -1211,188 +1474,17 @@ def _text(el: Any, text: str) -> None:
     el.text = etree.CDATA(text) if text and "]]>" not in text and "\r" not in text else text
 
 
-def _tree(obj: SmartObject) -> Any:
-    root = etree.Element(_Q + "smartObject", nsmap={None: NAMESPACE})  # type: ignore[dict-item]
-    root.set("name", obj.name)
-    if obj.description is not None:
-        _sub(root, "description").text = obj.description
-    g = obj.geometry
-    geo = _sub(root, "geometry", ("mesh", g.mesh), ("unit", g.unit), ("up", g.up))
-    parents: dict[str | None, Any] = {None: geo}
-    for n in obj.nodes:
-        faces = " ".join(f"{a}:{b}" for a, b in n.faces) or None
-        parents[n.name] = _sub(
-            parents[n.parent],
-            "node",
-            ("name", n.name),
-            ("position", _nums(n.position)),
-            ("rotation", _nums(n.rotation)),
-            ("faces", faces),
-        )
-    f = obj.features
-    fe = _sub(
-        root,
-        "features",
-        ("nVertices", str(f.n_vertices)),
-        ("nFaces", str(f.n_faces)),
-        ("diagonal", _num(f.diagonal_m)),
-        ("radii", _nums(f.radii_m)),
-    )
-    for t in f.tubes:
-        te = _sub(
-            fe,
-            "tube",
-            ("id", str(t.id)),
-            ("kind", t.kind),
-            ("scaleRadius", _num(t.scale_radius_m)),
-            ("convexity", _num(t.convexity)),
-        )
-        for e in t.ends:
-            _sub(
-                te,
-                "end",
-                ("stop", e.stop),
-                ("touches", e.touches),
-                ("touchesId", str(e.touches_id)),
-            )
-        for s in t.sections:
-            _sub(
-                te,
-                "section",
-                ("index", str(s.index)),
-                ("centre", _nums(s.centre)),
-                ("radius", _num(s.radius_m)),
-                ("perimeter", _num(s.perimeter_m)),
-                ("axis", _nums(s.axis)),
-                ("medial", "true" if s.is_medial else None),
-            )
-    if obj.grasp_regions:
-        regions = _sub(root, "graspRegions")
-        for r in obj.grasp_regions:
-            re_ = _sub(
-                regions,
-                "graspRegion",
-                ("name", r.name),
-                ("tube", str(r.tube)),
-                ("sections", f"{r.sections[0]}:{r.sections[1]}"),
-                ("node", r.node),
-                ("activities", _words(r.activities)),
-            )
-            for p in r.params:
-                pe = _sub(
-                    re_,
-                    "graspParams",
-                    ("name", p.name),
-                    ("hands", " ".join(p.hands)),
-                    ("thumb", p.thumb),
-                    ("maxPostures", str(p.max_postures)),
-                    ("seed", str(p.seed)),
-                )
-                if p.grasp_type != "auto":
-                    pe.set("graspType", p.grasp_type)
-                _value_or_range_el(pe, "wristPosition", p.wrist_position, None)
-                _value_or_range_el(pe, "wristRoll", p.wrist_roll_rad, "rad")
-                _value_or_range_el(pe, "wristTilt", p.wrist_tilt_rad, "rad")
-                _value_or_range_el(pe, "spread", p.spread_rad, "rad")
-                _sub(pe, "touchTolerance", ("unit", "m"), ("value", _num(p.touch_tolerance_m)))
-                if p.depth is not None:
-                    _value_or_range_el(pe, "depth", p.depth, None)
-                if p.fingers != "auto":
-                    _sub(pe, "fingers").text = " ".join(p.fingers)
-    if obj.positions:
-        positions = _sub(root, "positions")
-        for pos in obj.positions:
-            _sub(
-                positions,
-                "position",
-                ("name", pos.name),
-                ("position", _nums(pos.position)),
-                ("facing", _nums(pos.facing)),
-                ("node", pos.node),
-            )
-    if obj.hand_targets:
-        targets = _sub(root, "handTargets")
-        for h in obj.hand_targets:
-            _sub(
-                targets,
-                "handTarget",
-                ("name", h.name),
-                ("hand", h.hand),
-                ("position", _nums(h.position)),
-                ("rotation", _nums(h.rotation)),
-                ("node", h.node),
-                ("region", h.region),
-                ("params", h.params),
-            )
-    if obj.animations:
-        animations = _sub(root, "animations")
-        for a in obj.animations:
-            ae = _sub(
-                animations,
-                "animation",
-                ("name", a.name),
-                ("node", a.node),
-                ("duration", _num(a.duration_s)),
-            )
-            m = a.motion
-            if isinstance(m, Rotate):
-                _sub(ae, "rotate", ("axis", _nums(m.axis)), ("angle", _num(m.angle_rad)),
-                     ("unit", "rad"))  # fmt: skip
-            elif isinstance(m, Translate):
-                _sub(ae, "translate", ("axis", _nums(m.axis)), ("distance", _num(m.distance_m)),
-                     ("unit", "m"))  # fmt: skip
-            else:
-                ke = _sub(ae, "keyframes")
-                for k in m.keys:
-                    _sub(
-                        ke,
-                        "key",
-                        ("time", _num(k.time_s)),
-                        ("position", _nums(k.position)),
-                        ("rotation", _nums(k.rotation)),
-                    )
-    if obj.properties:
-        props = _sub(root, "properties")
-        ordered = sorted(obj.properties, key=lambda p: _property_rank(p.name))
-        for prop in ordered:
-            tag = property_element(prop.name)
-            if tag == "property":
-                pe = _sub(
-                    props, "property", ("name", prop.name), ("type", prop.type), ("unit", prop.unit)
-                )
-            else:
-                pe = _sub(props, tag, ("unit", prop.unit))
-            pe.text = _property_text(prop)
-    if obj.slots:
-        slots = _sub(root, "slots")
-        for slot in obj.slots:
-            _sub(
-                slots,
-                "slot",
-                ("name", slot.name),
-                ("positions", _words(slot.positions)),
-                ("handTargets", _words(slot.hand_targets)),
-                ("activities", _words(slot.activities)),
-            )
-    if obj.behaviours:
-        behaviours = _sub(root, "behaviours")
-        for b in obj.behaviours:
-            _text(
-                _sub(behaviours, "behaviour", ("name", b.name), ("activity", b.activity)), b.script
-            )
-    return root
-
-
-def to_bytes(obj: SmartObject) -> bytes:
+def to_xml(obj: SmartObject) -> bytes:
     """The canonical XML document of ``obj`` (UTF-8).
 
     Raises
     ------
     SmartObjectError
-        If ``obj`` fails :meth:`SmartObject.check` or the schema.
+        If ``obj`` fails :meth:`SmartObject.check`, the schema or the element limits
+        (:data:`MAX_ELEMENTS`) that the reader enforces.
     """
     obj.validate()
-    root = _tree(obj)
+    root = _Builder.write(obj)
     s = schema()
     if not s.validate(root.getroottree()):
         raise SmartObjectError(
@@ -1402,10 +1494,20 @@ def to_bytes(obj: SmartObject) -> bytes:
             ]
         )
     body: bytes = etree.tostring(root, encoding="UTF-8", xml_declaration=False, pretty_print=True)
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
+    data = b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
+    try:
+        _check_element_counts(data, f"cannot write {obj.name!r}")
+    except SmartObjectError as exc:  # the reader would refuse it: never write such a file
+        raise SmartObjectError(
+            [
+                Problem(f"{p.path}: {p.message.replace('the file has', 'it has')}")
+                for p in exc.problems
+            ]
+        ) from None
+    return data
 
 
-def write(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
+def save(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
     """Write ``obj`` to ``path`` atomically (nothing is written if it is invalid).
 
     Returns
@@ -1420,4 +1522,4 @@ def write(obj: SmartObject, path: str | os.PathLike[str]) -> Path:
     FileNotFoundError
         If the destination folder does not exist.
     """
-    return atomic_write_bytes(path, to_bytes(obj))
+    return atomic_write_bytes(path, to_xml(obj))
