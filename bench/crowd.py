@@ -34,7 +34,7 @@ sys.path.insert(0, str(REPO))
 from handhold.scene import Scene  # noqa: E402
 from handhold.script.runner import ScriptRunner  # noqa: E402
 from handhold.sim import ClaimChanged  # noqa: E402
-from handhold.smartobject import SmartObject  # noqa: E402
+from handhold.smartobject import load as load_smart_object  # noqa: E402
 
 from tests.unit.script_double import DoubleSim  # noqa: E402
 
@@ -59,7 +59,7 @@ end
 
 
 def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
-    so = SmartObject.load(REPO / "examples" / "wheel" / "wheel.xml")
+    so = load_smart_object(REPO / "examples" / "wheel" / "wheel.xml")
     scene = Scene()
     wheels = max(1, n // 2)
     side = int(wheels**0.5) + 1

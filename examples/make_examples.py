@@ -47,7 +47,9 @@ SHOULDER_HALF_WIDTH_M = 0.18
 
 WHEEL_SCRIPT = """
 -- The paper's Figure 5 in Lua, with both hands on the rim and the wheel claimed while in
--- use: walk to the wheel, reach the rim, turn it, keep the hands on the rim, mark it turned.
+-- use: walk to the wheel, reach the rim, turn it, keep the hands on the rim, mark it turned,
+-- then step back to where the human came from and leave the wheel to the next.
+local home = Human.Position
 local claim = Human:Claim(Wheel.operator)
 Human:WalkTo(Wheel.FrontPosition)
 WaitUntilEvent(WalkReached(Human))
@@ -65,6 +67,8 @@ repeat
 until Event:Is(AnimFinished(Wheel.Turn))
 Wheel.Turned = true
 claim:Release()
+Human:WalkTo(home)
+WaitUntilEvent(WalkReached(Human), 10)
 """
 
 DOOR_SCRIPT = """

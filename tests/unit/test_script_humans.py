@@ -8,14 +8,14 @@ import numpy as np
 from handhold.human import Human
 from handhold.script.runner import ScriptRunner
 from handhold.sim import EventLog, Simulation
-from handhold.smartobject import SmartObject
+from handhold.smartobject import load as load_smart_object
 
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
 
 def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> Simulation:
     sim = Simulation(record=False)
-    sim.add_object("wheel", SmartObject.load(WHEEL), position=(0.0, 1.05, 0.0))
+    sim.add_object("wheel", load_smart_object(WHEEL), position=(0.0, 1.05, 0.0))
     for name, at in humans:
         sim.add_human(name, Human.preset("p50-male"), position=at, facing=(0.0, 0.0, -1.0))
     return sim

@@ -9,7 +9,7 @@ import pytest
 from handhold.scene import Scene
 from handhold.script.runner import PyScript, ScriptRunner
 from handhold.sim import EventLog, ScriptFailed
-from handhold.smartobject import SmartObject
+from handhold.smartobject import load as load_smart_object
 
 from .script_double import DoubleSim
 
@@ -18,7 +18,7 @@ WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
 def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> DoubleSim:
     scene = Scene()
-    scene.add_object("wheel", SmartObject.load(WHEEL), position=(0, 1.05, 0))
+    scene.add_object("wheel", load_smart_object(WHEEL), position=(0, 1.05, 0))
     sim = DoubleSim(scene)
     for name, at in humans:
         sim.add_human(name, position=at)

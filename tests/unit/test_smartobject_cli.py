@@ -160,7 +160,7 @@ def test_info_on_the_wheel_example(capsys: pytest.CaptureFixture[str]) -> None:
         "    Turn  on wheel, 4 s: rotate -3.142 rad (-180 deg) about (0, 0, 1)",
         "    mass = 4.5 kg  (float)",
         "    operator  positions FrontPosition; hand targets LeftHand RightHand; activities turn",
-        "    TurnWheel (turn): 19 lines, first: -- The paper's Figure 5 in Lua, with both "
+        "    TurnWheel (turn): 23 lines, first: -- The paper's Figure 5 in Lua, with both "
         "hands on the rim and the wheel claimed while in",
     ]:
         assert line in out

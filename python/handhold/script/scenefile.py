@@ -239,11 +239,11 @@ def build_runner(spec: SceneSpec, make_sim: Any = None, *, limits: Any = None) -
     from handhold.human import Human
     from handhold.script.runner import ScriptRunner
     from handhold.sim import Simulation
-    from handhold.smartobject import SmartObject
+    from handhold.smartobject import load as load_smart_object
 
     sim = Simulation(step_s=spec.step_s) if make_sim is None else make_sim(spec.step_s)
     for o in spec.objects:
-        sim.add_object(o.name, SmartObject.load(o.file), position=o.position, rotation=o.rotation)
+        sim.add_object(o.name, load_smart_object(o.file), position=o.position, rotation=o.rotation)
     for h in spec.humans:
         if h.stature_m is not None:
             body = Human.from_anthropometry(stature_m=h.stature_m)
