@@ -25,7 +25,7 @@ from handhold.sim import (
     Simulation,
     WalkReached,
 )
-from handhold.smartobject.xmlio import read
+from handhold.smartobject.xmlio import load as read
 from scipy.spatial.transform import Rotation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
