@@ -55,12 +55,17 @@ def test_figure5_with_real_humans() -> None:
 
     runner.run(30.0, progress=watch)
     records = EventLog.records(sim.events.history)
-    # each NewReachTarget replaces the follow reach of the frame before (the humans'
+    # Each NewReachTarget replaces the follow reach of the frame before (the humans'
     # one-action-per-hand rule): those end as failed with that reason, nothing else fails
+    # while bob uses the wheel. When he steps back after the claim, his hands let go of
+    # the rim by failing their holds (the humans have no verb to let go of a reach).
+    freed = next(r["time_s"] for r in records if r["type"] == "ClaimChanged" and r["new"] == "free")
     failed = [
         r
         for r in records
-        if r["type"] == "ActionFailed" and r["reason"] != "replaced by new_reach_target"
+        if r["type"] == "ActionFailed"
+        and r["reason"] != "replaced by new_reach_target"
+        and r["time_s"] < freed
     ]
     assert runner.failures == [], runner.failures
     assert failed == []
@@ -68,6 +73,8 @@ def test_figure5_with_real_humans() -> None:
     hands = {"ReachReached:left", "ReachReached:right"}
     assert got[:2] == ["claim:claimed", "WalkReached"] and set(got[2:4]) == hands
     assert got[4:] == ["AnimStarted", "AnimFinished", "Turned=True", "claim:free"]
+    walks = [r["time_s"] for r in records if r["type"] == "WalkReached"]
+    assert len(walks) == 2 and walks[1] > freed  # he stepped back home
     assert sim.scene.instance("wheel").attributes["Turned"] is True
     assert len(gaps) >= 2 * 230
     assert max(gaps) <= 0.005, f"hands left the rim by up to {max(gaps) * 1000:.1f} mm"
