@@ -2,39 +2,21 @@
 
 Kinematic humans: a walk moves the root straight to the goal at WALK_M_S, a reach moves the
 hand frame straight to the target at REACH_M_S, then the hand holds the target (follows it
-as it moves), as the humans issue's contract says. Events are named as theirs (the script
-layer matches events by type name and fields, so the real humans drop in unchanged).
+as it moves), with the real humans' verbs and events (``handhold.sim``). Cheap enough for
+the script tests and the crowd benchmark's script costs. Also :func:`milestones`, the
+Figure 5 steps of one human in a run's event records.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from handhold.scene import Scene
-from handhold.sim import Clock, Event
+from handhold.sim import Clock, ReachReached, WalkReached
 
 WALK_M_S = 1.2
 REACH_M_S = 0.8
-
-
-@dataclass(frozen=True)
-class WalkReached(Event):
-    human: str
-
-
-@dataclass(frozen=True)
-class ReachReached(Event):
-    human: str
-    hand: str
-
-
-@dataclass(frozen=True)
-class ActionFailed(Event):
-    human: str
-    action: str
-    reason: str
 
 
 class Handle:
@@ -157,3 +139,24 @@ class DoubleSim:
         self.scene.advance_to(t)
         for h in self.humans.values():
             h.update(t, self.clock.step_s)
+
+
+def milestones(records: list[dict[str, Any]], human: str) -> list[str]:
+    """The Figure 5 steps of ``human`` in event records, in order, repeats folded: claim,
+    walk, the two reaches (not the follow reaches once the wheel turns), the animation,
+    ``Turned``, the claim's release."""
+    out: list[str] = []
+    for r in records:
+        key = None
+        following = "AnimStarted" in out  # NewReachTarget reaches while the wheel turns
+        if r["type"] in ("WalkReached", "ReachReached") and r["human"] == human and not following:
+            key = str(r["type"]) + (f":{r['hand']}" if "hand" in r else "")
+        elif r["type"] in ("AnimStarted", "AnimFinished"):
+            key = str(r["type"])
+        elif r["type"] == "AttribChanged" and r["attribute"] == "Turned":
+            key = f"Turned={r['value']}"
+        elif r["type"] == "ClaimChanged" and r["user"] == human:
+            key = f"claim:{r['new']}"
+        if key and (not out or out[-1] != key):
+            out.append(key)
+    return out

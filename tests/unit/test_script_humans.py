@@ -10,6 +10,8 @@ from handhold.script.runner import ScriptRunner
 from handhold.sim import EventLog, Simulation
 from handhold.smartobject import load as load_smart_object
 
+from .script_double import milestones
+
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
 
@@ -19,24 +21,6 @@ def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> Simulatio
     for name, at in humans:
         sim.add_human(name, Human.preset("p50-male"), position=at, facing=(0.0, 0.0, -1.0))
     return sim
-
-
-def milestones(records: list[dict[str, object]], human: str) -> list[str]:
-    out: list[str] = []
-    for r in records:
-        key = None
-        turning = "AnimStarted" in out
-        if r["type"] in ("WalkReached", "ReachReached") and r["human"] == human and not turning:
-            key = str(r["type"]) + (f":{r['hand']}" if "hand" in r else "")
-        elif r["type"] in ("AnimStarted", "AnimFinished"):
-            key = str(r["type"])
-        elif r["type"] == "AttribChanged" and r["attribute"] == "Turned":
-            key = f"Turned={r['value']}"
-        elif r["type"] == "ClaimChanged" and r["user"] == human:
-            key = f"claim:{r['new']}"
-        if key and (not out or out[-1] != key):
-            out.append(key)
-    return out
 
 
 def test_figure5_with_real_humans() -> None:

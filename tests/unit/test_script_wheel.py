@@ -11,7 +11,7 @@ from handhold.script.runner import PyScript, ScriptRunner
 from handhold.sim import EventLog, ScriptFailed
 from handhold.smartobject import load as load_smart_object
 
-from .script_double import DoubleSim
+from .script_double import DoubleSim, milestones
 
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
@@ -23,25 +23,6 @@ def wheel_sim(humans: list[tuple[str, tuple[float, float, float]]]) -> DoubleSim
     for name, at in humans:
         sim.add_human(name, position=at)
     return sim
-
-
-def order(events: list[dict[str, object]], human: str) -> list[str]:
-    """The Figure 5 milestones of one human, in the order they happened."""
-    out: list[str] = []
-    for r in events:
-        key = None
-        following = "AnimStarted" in out  # NewReachTarget reaches while the wheel turns
-        if r["type"] in ("WalkReached", "ReachReached") and r["human"] == human and not following:
-            key = r["type"] + (f":{r['hand']}" if "hand" in r else "")
-        elif r["type"] in ("AnimStarted", "AnimFinished"):
-            key = str(r["type"])
-        elif r["type"] == "AttribChanged" and r["attribute"] == "Turned":
-            key = f"Turned={r['value']}"
-        elif r["type"] == "ClaimChanged" and r["user"] == human:
-            key = f"claim:{r['new']}"
-        if key and (not out or out[-1] != key):
-            out.append(key)
-    return out
 
 
 def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
@@ -65,7 +46,7 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
     records = EventLog.records(sim.scene.events.history)
     assert runner.failures == []
     assert runner.running == 0
-    assert order(records, "bob") == [
+    assert milestones(records, "bob") == [
         "claim:claimed",
         "WalkReached",
         "ReachReached:left",
@@ -74,7 +55,7 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
         "AnimFinished",
         "Turned=True",
         "claim:free",
-    ] or order(records, "bob") == [
+    ] or milestones(records, "bob") == [
         "claim:claimed",
         "WalkReached",
         "ReachReached:right",
