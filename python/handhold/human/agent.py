@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any, Final, Literal
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.hand import Posture
 from handhold.human.body import BODY_JOINTS, Human, Pose
 from handhold.human.walk import Gait, PathBlockedError, WalkParams, heading_of, plan_path
@@ -49,7 +50,7 @@ from handhold.sim import (
     Released,
     WalkReached,
 )
-from handhold.transforms import FloatArray, rigid_inverse
+from handhold.transforms import rigid_inverse
 
 if TYPE_CHECKING:
     from handhold.grasp import GraspResult

@@ -69,10 +69,10 @@ from typing import Final, Literal
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.hand import PRESETS as HAND_PRESETS
 from handhold.hand import HandModel, Posture, segment_frames
 from handhold.hand_mesh import bone_names as hand_bone_names
-from handhold.transforms import FloatArray
 
 __all__ = [
     "ANSUR_II_STATURE_M",

@@ -18,8 +18,8 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from handhold._typing import FloatArray
 from handhold.human.body import _ARM_FORBIDDEN, BODY_PARENTS, JOINT_LIMITS_DEG
-from handhold.transforms import FloatArray
 
 __all__ = ["ArmSolutions", "body_matrices", "solve_arms", "solve_legs"]
 

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE
 from handhold.human.ik import body_matrices, solve_arms, solve_legs
-from handhold.transforms import FloatArray
 
 if TYPE_CHECKING:
     from handhold.human.agent import SimHuman

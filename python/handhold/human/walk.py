@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from handhold.transforms import FloatArray
+from handhold._typing import FloatArray
 
 __all__ = ["Footprint", "Gait", "PathBlockedError", "WalkParams", "plan_path"]
 
