@@ -114,6 +114,33 @@ return function(host, clock, source, chunkname, limits)
     end
   end
 
+  -- One library call on a long string (s:upper() of 16 MiB) takes milliseconds between two
+  -- instructions: such calls check the wall clock themselves, before they run.
+  local LONG = 1 << 16
+  local function check_wall()
+    if killed then error(killed, 0) end
+    if clock() > deadline then
+      kill(s_format("stopped: ran for more than %.2f s of wall time in one simulation step", wall_s))
+    end
+  end
+  local script_string = {}
+  for k, f in pairs(safe_string) do
+    if k == "rep" then
+      script_string[k] = function(s, n, sep)
+        if type(n) == "number" and type(s) == "string" and #s * n > LONG then check_wall() end
+        return f(s, n, sep)
+      end
+    elseif k ~= "len" and k ~= "char" then
+      script_string[k] = function(s, ...)
+        if type(s) == "string" and #s > LONG then check_wall() end
+        return f(s, ...)
+      end
+    else
+      script_string[k] = f
+    end
+  end
+  string_mt.__index = script_string
+
   local function rethrow_if_killed(...)
     if killed then error(killed, 0) end
     return ...
@@ -125,7 +152,7 @@ return function(host, clock, source, chunkname, limits)
     assert = assert, error = error, ipairs = ipairs, next = next, pairs = pairs,
     rawequal = rawequal, rawget = rawget, rawlen = rawlen, rawset = rawset, select = select,
     tonumber = tonumber, tostring = tostring, type = type, _VERSION = _VERSION,
-    string = safe_string, table = copy(table), math = copy(math, { randomseed = true }),
+    string = script_string, table = copy(table), math = copy(math, { randomseed = true }),
     utf8 = copy(utf8),
   }
   math_randomseed(limits.seed)
