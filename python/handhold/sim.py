@@ -759,9 +759,20 @@ class EventLog:
 
     @staticmethod
     def gltf_extras(events: Iterable[Event]) -> dict[str, Any]:
-        """The events as a glTF ``extras`` value (on the scene): ``{"handhold:events":
-        [record, ...]}``, for the exporter to put in the file."""
-        return {"handhold:events": EventLog.records(events)}
+        """The events as a glTF ``extras`` value, as the viewer reads it (``handhold
+        view`` puts them on the timeline): ``{"events": [{"name": type, "time": seconds,
+        ...the record's other fields}, ...]}``.
+
+        Examples
+        --------
+        >>> EventLog.gltf_extras([AnimFinished(4.0, "wheel", "Turn")])
+        {'events': [{'name': 'AnimFinished', 'time': 4.0, 'object': 'wheel', 'animation': 'Turn'}]}
+        """
+        out = []
+        for rec in EventLog.records(events):
+            name, time_s = rec.pop("type"), rec.pop("time_s")
+            out.append({"name": name, "time": time_s, **rec})
+        return {"events": out}
 
     @staticmethod
     def read(stream: IO[str]) -> list[dict[str, Any]]:
