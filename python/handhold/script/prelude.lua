@@ -110,17 +110,17 @@ return function(host, clock, source, chunkname, limits)
       kill(s_format("stopped: more than %d instructions in one simulation step (an endless loop?)", budget))
     end
     if clock() > deadline then
-      kill(s_format("stopped: ran for more than %.2f s of wall time in one simulation step", wall_s))
+      kill(s_format("stopped: ran for more than %.2f s of CPU time in one simulation step", wall_s))
     end
   end
 
   -- One library call on a long string (s:upper() of 16 MiB) takes milliseconds between two
-  -- instructions: such calls check the wall clock themselves, before they run.
+  -- instructions: such calls check the clock themselves, before they run.
   local LONG = 1 << 16
   local function check_wall()
     if killed then error(killed, 0) end
     if clock() > deadline then
-      kill(s_format("stopped: ran for more than %.2f s of wall time in one simulation step", wall_s))
+      kill(s_format("stopped: ran for more than %.2f s of CPU time in one simulation step", wall_s))
     end
   end
   local script_string = {}
@@ -216,7 +216,7 @@ return function(host, clock, source, chunkname, limits)
 
   -- host(op, ...) returns true, results... or false, message; a false becomes a script
   -- error at the script's line.
-  -- The wall-time limit is the script's own: time spent in Handhold's side (an IK solve
+  -- The time limit is the script's own: time spent in Handhold's side (an IK solve
   -- for a reach) moves the deadline on.
   local function call(op, ...)
     local t0 = clock()
@@ -642,7 +642,7 @@ return function(host, clock, source, chunkname, limits)
 
   local frame = -1
   -- step(result, n): resume the script in simulation step n; the instruction budget and
-  -- the wall clock start again at the first resume of each step.
+  -- the time limit start again at the first resume of each step.
   local function step(result, n)
     if killed then return "error", killed end
     if n ~= frame then frame = n; used = 0; deadline = clock() + wall_s end

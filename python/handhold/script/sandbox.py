@@ -10,8 +10,9 @@ and the safe parts of the base, ``string``, ``table``, ``math`` and ``utf8`` lib
 see, which takes and returns plain values: no Python object ever enters the script's
 world, and lupa's attribute access to Python objects is switched off besides.
 
-Limits (:class:`ScriptLimits`): an instruction budget per simulation step and a wall-time
-limit per step, checked by a count hook set on the script's coroutine and on every
+Limits (:class:`ScriptLimits`): an instruction budget per simulation step and a time
+limit per step (the CPU time of the simulation's thread, less the time spent in Handhold's
+own calls: a busy machine that preempts the simulation does not stop its scripts), checked by a count hook set on the script's coroutine and on every
 coroutine it creates; a memory cap for the whole state; a bound on the cost of a Lua
 pattern search (backtracking patterns run inside one C call, where no hook can stop them).
 A script that passes a limit or raises an error stops with ``name:line: message`` (a
@@ -53,9 +54,11 @@ class ScriptLimits:
         Lua VM instructions one script may run in one simulation step (1 000 000, about
         10-30 ms of pure Lua: far above what a behaviour needs between two waits, far
         below a frame's worth of a hung loop at 60 Hz).
-    wall_s_per_step : float
-        Wall-clock seconds one script may run in one step (0.25 s: stops loops made of
-        slow library calls, which use few instructions, well within a second).
+    cpu_s_per_step : float
+        CPU seconds one script may run in one step (0.25 s: stops loops made of slow
+        library calls, which use few instructions, well within a second). Measured on the
+        simulation's thread, so time the machine gives to other processes does not count
+        (on a loaded 2-core machine a wall clock stopped healthy scripts).
     memory_bytes : int
         The Lua state's memory cap (32 MiB; the API and the libraries need about 0.1 MiB).
     hook_every : int
@@ -69,7 +72,7 @@ class ScriptLimits:
     """
 
     instructions_per_step: int = 1_000_000
-    wall_s_per_step: float = 0.25
+    cpu_s_per_step: float = 0.25
     memory_bytes: int = 32 << 20
     hook_every: int = 100
     max_prints: int = 1000
@@ -78,8 +81,8 @@ class ScriptLimits:
     def __post_init__(self) -> None:
         if self.instructions_per_step < self.hook_every or self.hook_every < 1:
             raise ValueError("instructions_per_step must be at least hook_every (>= 1)")
-        if not self.wall_s_per_step > 0:
-            raise ValueError("wall_s_per_step must be > 0")
+        if not self.cpu_s_per_step > 0:
+            raise ValueError("cpu_s_per_step must be > 0")
         if self.memory_bytes < 1 << 20:
             raise ValueError("memory_bytes must be at least 1 MiB (the API needs room)")
 
@@ -162,7 +165,7 @@ class LuaScript:
             {
                 "instructions": lim.instructions_per_step,
                 "hook_every": lim.hook_every,
-                "wall_s": lim.wall_s_per_step,
+                "wall_s": lim.cpu_s_per_step,
                 "max_prints": lim.max_prints,
                 "seed": lim.seed,
                 "bindings": self._lua.table_from(bindings),
@@ -170,7 +173,7 @@ class LuaScript:
         )
         self._host = host
         host.table_from = self._lua.table_from
-        got = build(host, time.monotonic, source, name, table)
+        got = build(host, time.thread_time, source, name, table)
         if isinstance(got, tuple):  # nil, the syntax error
             raise ValueError(str(got[1]))
         self._step = got
@@ -179,7 +182,7 @@ class LuaScript:
         self._started = False
 
     def begin_step(self) -> None:
-        """A new simulation step: the instruction budget and the wall clock start again."""
+        """A new simulation step: the instruction budget and the time limit start again."""
         self._frame += 1
 
     def _lua_result(self, result: Any) -> Any:
