@@ -160,7 +160,7 @@ def test_an_endless_loop_stops_within_a_second_and_the_others_go_on() -> None:
     )
     start = time.thread_time()
     runner.run(5.0)
-    assert time.thread_time() - start < 1.0 + 1.0  # CPU s; the loop itself is stopped in well under 1 s
+    assert time.thread_time() - start < 1.0 + 1.0  # CPU s; the loop stops well under 1 s
     assert [(f.script, f.message) for f in runner.failures] == [
         (
             "hang.lua",

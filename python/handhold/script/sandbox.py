@@ -12,9 +12,10 @@ world, and lupa's attribute access to Python objects is switched off besides.
 
 Limits (:class:`ScriptLimits`): an instruction budget per simulation step and a time
 limit per step (the CPU time of the simulation's thread, less the time spent in Handhold's
-own calls: a busy machine that preempts the simulation does not stop its scripts), checked by a count hook set on the script's coroutine and on every
-coroutine it creates; a memory cap for the whole state; a bound on the cost of a Lua
-pattern search (backtracking patterns run inside one C call, where no hook can stop them).
+own calls: a busy machine that preempts the simulation does not stop its scripts),
+checked by a count hook set on the script's coroutine and on every coroutine it creates;
+a memory cap for the whole state; a bound on the cost of a Lua pattern search
+(backtracking patterns run inside one C call, where no hook can stop them).
 A script that passes a limit or raises an error stops with ``name:line: message`` (a
 :class:`~handhold.sim.TaskFailed`); the simulation and the other scripts go on.
 
