@@ -10,6 +10,7 @@ grasp     find a hand posture that grasps a tube of an analysis (a region of sec
 new       analyse a mesh and write a smart object XML with its tubular features
 validate  check smart object files against the schema and the semantic rules
 info      a readable summary of a smart object
+run       run a scene file's scripts; write the glTF, a GIF and the event log
 demo      make the bundled mug, analyse it, and write all outputs to a folder
 simulate  a virtual human walks, reaches and grasps (mug, wheel); writes GLB, BVH, PNG, GIF
 ========  ==============================================================================
@@ -604,6 +605,10 @@ def _parser() -> argparse.ArgumentParser:
     from handhold.smartobject.cli import add_parsers
 
     add_parsers(sub)  # new, validate, info
+
+    from handhold.script.cli import add_parser as add_run
+
+    add_run(sub)
 
     from handhold.server.cli import add_parsers as add_server_parsers
 
