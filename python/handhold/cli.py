@@ -11,6 +11,7 @@ new       analyse a mesh and write a smart object XML with its tubular features
 validate  check smart object files against the schema and the semantic rules
 info      a readable summary of a smart object
 run       run a scene file's scripts; write the glTF, a GIF and the event log
+batch     analyse many meshes into a folder (a local Dask cluster, or a remote one)
 demo      make the bundled mug, analyse it, and write all outputs to a folder
 ========  ==============================================================================
 """
@@ -612,6 +613,10 @@ def _parser() -> argparse.ArgumentParser:
     from handhold.server.cli import add_parsers as add_server_parsers
 
     add_server_parsers(sub)  # design, view
+
+    from handhold.batch import add_parser as add_batch_parser
+
+    add_batch_parser(sub)
 
     d = _sub(sub, "demo", "analyse the bundled mug and write every output")
     d.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
