@@ -102,7 +102,7 @@ PICTURE_SIZE = (800, 600)
 #: How long connecting to a remote scheduler may take.
 CONNECT_TIMEOUT_S = 10
 
-Status = Literal["ok", "failed"]
+Status = Literal["ok", "failed", "not run"]
 
 
 # ---- parameters and tasks ----------------------------------------------------------------
@@ -331,7 +331,7 @@ def process(task: Task) -> dict[str, Any]:
     its record (``status`` 'ok' or 'failed' with ``error``; never raises for bad input).
     """
     rec = _base_record(task)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -341,6 +341,7 @@ def process(task: Task) -> dict[str, Any]:
     except Exception as exc:
         rec["error"] = _error_text(exc)
     rec["seconds"]["total"] = time.perf_counter() - t_start
+    rec["seconds"]["cpu"] = time.process_time() - cpu_start  # every thread of the worker
     return rec
 
 
@@ -501,6 +502,11 @@ def _died(task: Task, rec: dict[str, Any] | None = None) -> dict[str, Any]:
 
 
 def _threads_per_worker(workers: int) -> int:
+    """The Rust core's threads in each local worker: ``RAYON_NUM_THREADS`` when set,
+    else the cores shared out between the workers."""
+    given = os.environ.get("RAYON_NUM_THREADS", "")
+    if given.isdigit() and int(given) > 0:
+        return int(given)
     return max(1, _cores() // max(workers, 1))
 
 
@@ -512,7 +518,11 @@ def _cores() -> int:
 
 
 def _init_worker(threads: int) -> None:
-    """Before a worker process imports the Rust core: its thread pool's size."""
+    """Before a worker process imports the Rust core: its thread pool's size; Ctrl-C is
+    the parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ["RAYON_NUM_THREADS"] = str(threads)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -546,7 +556,14 @@ def _run_futures(
             while (batch or running) and not broken:
                 while batch and len(running) < n:
                     t = batch.pop()
-                    running[pool.submit(work, t)] = t
+                    try:
+                        running[pool.submit(work, t)] = t
+                    except BrokenProcessPool:  # a worker died since the last wait
+                        batch.append(t)
+                        broken = True
+                        break
+                if broken:
+                    break
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 for f in done:
                     t = running.pop(f)
@@ -586,12 +603,25 @@ def _local_cluster(workers: int, memory_limit: str | float) -> tuple[Any, Any]:
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            # The scheduler's HTTP server (health, metrics; the dashboard when bokeh is
+            # there) on a free loopback port: another cluster may hold Dask's 8787.
+            dashboard_address="127.0.0.1:0",
             memory_limit=memory_limit,
             silence_logs=logging.ERROR,
+            preload=["handhold.batch"],  # dask_setup: Ctrl-C is the client's to handle
             env={"RAYON_NUM_THREADS": threads, "OMP_NUM_THREADS": "1"},
         )
     return cluster, Client(cluster)  # type: ignore[no-untyped-call]
+
+
+def dask_setup(worker: Any) -> None:
+    """Run by each local Dask worker process as it starts (its ``preload``): Ctrl-C in
+    the terminal reaches the whole process group; the client stops the cluster itself,
+    so a worker ignores it instead of dying with a traceback."""
+    import signal
+
+    with contextlib.suppress(ValueError):  # not the main thread: nothing to do
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _remote_client(address: str) -> Any:
@@ -673,6 +703,11 @@ class BatchResult:
     def failed(self) -> int:
         """Inputs that failed."""
         return sum(r["status"] == "failed" for r in self.rows)
+
+    @property
+    def not_run(self) -> int:
+        """Inputs not reached before an interruption."""
+        return sum(r["status"] == "not run" for r in self.rows)
 
     @property
     def done(self) -> int:
@@ -817,7 +852,7 @@ def run_batch(
         rec = records.get(t.folder)
         if rec is None:
             rec = _base_record(t)
-            rec.update(stage="not run", error="not analysed: the batch was interrupted")
+            rec.update(status="not run", stage="not run", error="the batch was interrupted first")
         row = dict(rec, input=t.shown, folder=Path(t.folder).name)
         row["resumed"] = t.folder in records and t.folder not in ran
         rows.append(row)
@@ -865,6 +900,7 @@ class _Bar:
         self.total, self.done, self.failed, self.ran = total, done, failed, 0
         self.bar = tqdm(
             total=total,
+            desc=f"{done - failed} done, {failed} failed, {total - done} left",
             initial=done,
             unit="mesh",
             disable=not enabled,
@@ -942,6 +978,8 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tr.failed td { background: #fff1f0; }
 td.error { color: #a8071a; max-width: 40em; }
 img { width: 200px; display: block; }
+td.regions { white-space: nowrap; }
+td.regions .small { white-space: normal; max-width: 18em; }
 .small { color: #666; font-size: 12px; }
 """
 
@@ -990,7 +1028,7 @@ def _html_row(r: dict[str, Any]) -> str:
         thumb = f'<img loading="lazy" alt="{e(r["input"])}" src="{src}">'
 
     regions = "<br>".join(
-        f"{e(g['name'])} ({e(g['kind'])}, {e(g['grasp_type'])}, score {g['score']:.2f})"
+        f"{e(g['name'])} {e(g['kind'])}: {e(g['grasp_type'])} {g['score']:.2f}"
         for g in r["regions"]
     )
     not_suggested = [t for t in r.get("tried", []) if t.get("outcome") != "suggested"]
@@ -1021,7 +1059,7 @@ def _html_row(r: dict[str, Any]) -> str:
         _cell(mesh.get("faces", ""), cls="num"),
         _cell(n_tubes, cls="num", sort=n_tubes if n_tubes != "" else -1),
         *(_cell(tubes.get(k, ""), cls="num", sort=tubes.get(k, -1)) for k in _KINDS),
-        _cell(regions, sort=len(r["regions"])),
+        _cell(regions, sort=len(r["regions"]), cls="regions"),
         _cell(f"{seconds:.2f}" if seconds is not None else "", cls="num"),
         _cell(e(message), cls="error" if not ok else "small"),
         _cell(links),
@@ -1050,7 +1088,8 @@ def _write_index(path: Path, rows: list[dict[str, Any]], params: BatchParams, en
 <body>
 <h1>handhold batch</h1>
 <p id="counts">{len(rows)} inputs: {ok} analysed, {len(rows) - ok} failed; {regions} grasp
-regions suggested. {e(opts)}; {e(engine)}. Click a column header to sort.</p>
+regions suggested (region tube-kind: grasp type and realism score). {e(opts)}; {e(engine)}.
+Click a column header to sort.</p>
 <table id="results"><thead><tr>{"".join(f"<th>{e(h)}</th>" for h in head)}</tr></thead>
 <tbody>
 {chr(10).join(_html_row(r) for r in rows)}
@@ -1138,14 +1177,14 @@ def cmd_batch(args: Any) -> int:
         f"{time.perf_counter() - t0:.1f} s"
     )
     for r in res.rows:
-        if r["status"] == "failed" and r["stage"] != "not run":
+        if r["status"] == "failed":
             print(f"  failed: {r['error']}")
     print(f"report:  {res.index}")
     print(f"summary: {res.summary}")
     if res.interrupted:
         print(
-            f"handhold: interrupted: {res.done + res.failed} of {n} finished; run the same "
-            "command with --resume to go on",
+            f"handhold: interrupted: {res.done + res.failed} of {n} finished, {res.not_run} "
+            "not run; run the same command with --resume to go on",
             file=sys.stderr,
         )
         return 130

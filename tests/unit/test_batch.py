@@ -182,7 +182,7 @@ def test_report_lists_every_input_with_its_reason(batch_run: Any) -> None:
     body = page.split("<tbody>")[1].split("</tbody>")[0]
     assert body.count("<tr ") == len(res.rows) == 8
     assert body.count('<tr class="failed">') == 4
-    assert "the file is empty" in page and "Tube0 (handle" in page
+    assert "the file is empty" in page and "Tube0 handle: " in page
 
 
 def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, shared_data: Path) -> None:
@@ -253,7 +253,7 @@ def test_a_dead_worker_is_retried_once_then_the_file_fails(
     lib.mkdir()
     for name in ("crash", "flaky", "good"):
         _save(lib / f"{name}.obj", trimesh.creation.torus(0.05, 0.012))
-    # the same content under three names: three folders, three tasks
+    # the same content under three names: three folders, three tasks (one crashes)
     work = batch_work.die_on_crash_files
     res = run_batch([lib], tmp_path / "out", workers=2, engine=engine,  # type: ignore[arg-type]
                     memory_limit=WORKER_MEMORY, progress=False, work=work)  # fmt: skip
@@ -264,6 +264,8 @@ def test_a_dead_worker_is_retried_once_then_the_file_fails(
         "marked failed; --resume tries it again"
     )
     assert rows["good"]["status"] == rows["flaky"]["status"] == "ok"
+    if engine == "dask":
+        return  # resuming is the same for both engines; a second cluster costs 10 s
     res = run_batch([lib], tmp_path / "out", workers=2, engine=engine,  # type: ignore[arg-type]
                     memory_limit=WORKER_MEMORY, progress=False, resume=True,
                     work=batch_work.die_once_on_flaky_files)  # fmt: skip

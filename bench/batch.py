@@ -1,0 +1,186 @@
+"""Throughput of ``handhold batch``: meshes per minute with 1 and 2 local Dask workers,
+against the same work in a plain loop, and the scheduler's overhead per file.
+
+Meshes: every PSB model in ``../shared/data/psb/off`` and the shared meshes (the open
+teapot fails fast, as in a real library). Each task does what ``handhold batch`` does per
+mesh: read, check, analyse at the default radii, write the analysis JSON, a copy of the
+mesh and an 800 x 600 picture (no ``--suggest-regions``).
+
+Runs, each in a fresh process and into a fresh output folder, ``--repeat`` times:
+
+- ``loop``: one Python process calling :func:`handhold.batch.process` on each task in
+  turn: the same work without any scheduler (what a script would do);
+- ``dask 1`` and ``dask 2``: ``run_batch`` on a local cluster of 1 and 2 worker processes
+  (cluster start, worker imports, report writing and shutdown included).
+
+Every run uses one Rust thread per process (``RAYON_NUM_THREADS=1``), so 2 workers can
+only be faster by running two meshes at once; ``dask 1 (default)`` is what ``handhold
+batch --workers 1`` does by default (its one worker gets both cores' Rust threads).
+
+Overhead per file = (dask 1 wall - loop wall) / files; scheduler overhead per file =
+(dask 1 wall - cluster start - sum of the task times measured inside the worker) / files.
+The machine is shared with other engineers' builds and tests while this runs: figures
+are medians over the repeats, and the load average is printed with them.
+
+Run: ``.venv/bin/python bench/batch.py [--repeat 3] [--psb N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _peers
+
+SHARED = Path(__file__).resolve().parent.parent / ".." / "shared" / "data"
+#: Goals of issue 14.
+GOAL_SPEEDUP = 1.8
+GOAL_OVERHEAD_S = 0.050
+
+_LOOP = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from pathlib import Path
+from handhold.batch import BatchParams, make_task, process
+paths, out = [Path(p) for p in json.loads(sys.argv[1])], Path(sys.argv[2])
+tasks = [make_task(p, str(p), out, BatchParams()) for p in paths]
+busy = analysed = task_cpu = 0.0
+for t in tasks:
+    s = time.perf_counter()
+    rec = process(t)
+    busy += time.perf_counter() - s
+    analysed += rec["seconds"].get("analyse", 0.0)
+    task_cpu += rec["seconds"]["cpu"]
+print(json.dumps({"wall": time.perf_counter() - t0, "busy": busy, "analyse": analysed,
+                  "task_cpu": task_cpu}))
+"""
+
+_DASK = r"""
+import json, sys, time
+t0 = time.perf_counter()
+from pathlib import Path
+from handhold import batch
+workers = int(sys.argv[3])
+if __name__ == "__main__":
+    s = time.perf_counter()
+    cluster, client = batch._local_cluster(workers, "auto")
+    start = time.perf_counter() - s
+    client.close(); cluster.close()
+    s = time.perf_counter()
+    res = batch.run_batch(json.loads(sys.argv[1]), sys.argv[2], workers=workers,
+                          progress=False, engine="dask")
+    wall = time.perf_counter() - s
+    busy = sum(r["seconds"]["total"] for r in res.rows)
+    per_worker = {}
+    for r in res.rows:
+        pid = r["worker"]["pid"]
+        per_worker[pid] = per_worker.get(pid, 0.0) + r["seconds"]["cpu"]
+    print(json.dumps({"wall": wall, "busy": busy, "start": start, "ok": res.done,
+                      "failed": res.failed, "task_cpu": sum(per_worker.values()),
+                      "busiest_worker_cpu": max(per_worker.values())}))
+"""
+
+
+def _run(code: str, args: list[str], threads: int | None) -> dict[str, float]:
+    """Run ``code`` in a fresh interpreter; its JSON line, plus ``cpu``: the CPU seconds
+    of it and every process it started (the cluster's too: each is waited for)."""
+    env = dict(os.environ)
+    env.pop("RAYON_NUM_THREADS", None)
+    if threads is not None:
+        env["RAYON_NUM_THREADS"] = str(threads)
+    with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
+        f.write(code)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    try:
+        out = subprocess.run([sys.executable, f.name, *args], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+    finally:
+        os.unlink(f.name)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    result: dict[str, float] = json.loads(out.stdout.strip().splitlines()[-1])
+    result["cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--psb", type=int, help="only the first N PSB models by id (default all)")
+    args = ap.parse_args()
+    meshes = sorted((SHARED / "psb" / "off").glob("*.off"), key=lambda p: int(p.stem))
+    meshes = meshes[: args.psb] if args.psb else meshes
+    meshes += sorted((SHARED / "meshes").iterdir())
+    files = json.dumps([str(p.resolve()) for p in meshes])
+    n = len(meshes)
+    print(f"machine: {_peers.machine_description()}")
+    print(f"{n} meshes ({sum(1 for p in meshes if p.suffix == '.off')} PSB), "
+          f"{args.repeat} repeats, load average at start {os.getloadavg()[0]:.1f}")  # fmt: skip
+    runs: dict[str, list[dict[str, float]]] = {}
+    plan = [
+        ("loop", _LOOP, ["loop"], 1),
+        ("dask 1", _DASK, ["1"], 1),
+        ("dask 2", _DASK, ["2"], 1),
+        ("dask 1 (default)", _DASK, ["1"], None),
+    ]
+    for rep in range(args.repeat):
+        for name, code, extra, threads in plan:
+            with tempfile.TemporaryDirectory() as out:
+                r = _run(code, [files, out, *extra], threads)
+            r["load"] = os.getloadavg()[0]
+            runs.setdefault(name, []).append(r)
+            print(f"  repeat {rep + 1} {name:17s} {r['wall']:7.1f} s wall {r['cpu']:7.1f} s CPU"
+                  f"  (load {r['load']:.1f})", flush=True)  # fmt: skip
+
+    def med(name: str, key: str) -> float:
+        return statistics.median(r[key] for r in runs[name])
+
+    print()
+    print(f"{'run':18s} {'wall s':>8s} {'meshes/min':>11s} {'vs loop':>8s} {'CPU s':>8s} "
+          f"{'load':>5s}")  # fmt: skip
+    for name, *_ in plan:
+        wall = med(name, "wall")
+        print(f"{name:18s} {wall:8.1f} {60 * n / wall:11.1f} {med('loop', 'wall') / wall:8.2f}"
+              f" {med(name, 'cpu'):8.1f} {med(name, 'load'):5.1f}")  # fmt: skip
+    speedup = statistics.median(
+        a["wall"] / b["wall"] for a, b in zip(runs["dask 1"], runs["dask 2"], strict=True)
+    )
+    overhead = (med("dask 1", "wall") - med("loop", "wall")) / n
+    sched = statistics.median(
+        (r["wall"] - r["start"] - r["busy"]) / n for r in runs["dask 1"]
+    )
+    print()
+    print(f"2 workers / 1 worker: {speedup:.2f}x (goal >= {GOAL_SPEEDUP}x): "
+          f"{'met' if speedup >= GOAL_SPEEDUP else 'NOT met'}")  # fmt: skip
+    cpu_overhead = (med("dask 1", "cpu") - med("loop", "cpu")) / n
+    print(f"overhead vs the plain loop: {1e3 * overhead:.0f} ms per file of wall time "
+          f"(cluster start {med('dask 1', 'start'):.1f} s included), {1e3 * cpu_overhead:.0f} "
+          "ms per file of CPU time (every process of the run: the load of other work on the "
+          "machine does not change it)")
+    print(f"scheduler overhead: {1e3 * sched:.0f} ms per file (wall - cluster start - task "
+          f"times; goal < {1e3 * GOAL_OVERHEAD_S:.0f} ms): "
+          f"{'met' if sched < GOAL_OVERHEAD_S else 'NOT met'}")  # fmt: skip
+    print(f"analysis is {med('loop', 'analyse') / med('loop', 'busy'):.0%} of a task's time "
+          "(the rest: reading, the picture, the JSON, the mesh copy)")
+    # On a loaded machine wall times measure the other work too. CPU seconds do not: the
+    # tasks' own CPU time (one Rust thread each) says how long each worker would be busy
+    # on idle cores, and the busiest worker bounds the 2-worker run.
+    one = med("dask 1", "task_cpu") + med("dask 1", "start")
+    two = med("dask 2", "busiest_worker_cpu") + med("dask 2", "start")
+    print(f"on idle cores (from CPU times): 1 worker {one:.0f} s, 2 workers {two:.0f} s "
+          f"(busiest worker {med('dask 2', 'busiest_worker_cpu'):.0f} s of "
+          f"{med('dask 2', 'task_cpu'):.0f} s of tasks): {one / two:.2f}x")
+    sched_cpu = (med("dask 1", "cpu") - med("dask 1", "task_cpu")) / n
+    print(f"scheduler CPU per file: {1e3 * sched_cpu:.0f} ms (all CPU of the run but the "
+          "tasks': client, scheduler, nanny, imports, report)")
+
+
+if __name__ == "__main__":
+    main()
