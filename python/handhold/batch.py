@@ -206,12 +206,6 @@ def _safe_stem(path: Path) -> str:
     return re.sub(r"[^A-Za-z0-9._-]", "_", path.stem).lstrip(".")[:60] or "mesh"
 
 
-def _object_name(stem: str) -> str:
-    """A smart object name (a script identifier) from a stem."""
-    name = re.sub(r"[^A-Za-z0-9_]", "_", stem)[:64] or "Object"
-    return name if not name[0].isdigit() else "_" + name[:63]
-
-
 def _sha256(path: Path) -> str | None:
     """The content hash of a regular file, or None (missing, unreadable, a pipe...)."""
     try:
@@ -422,6 +416,7 @@ def _suggest(task: Task, mesh: Any, analysis: Any, mesh_name: str, rec: dict[str
     from handhold.cli import MAX_GRASP_RADIUS_HAND_FRACTION
     from handhold.grasp import GraspParams, GraspRegion, ObjectSdf, grasp
     from handhold.hand import HandModel
+    from handhold.smartobject.cli import _object_name
     from handhold.smartobject.model import GraspParamSet, SmartObject
 
     p = task.params
@@ -430,7 +425,7 @@ def _suggest(task: Task, mesh: Any, analysis: Any, mesh_name: str, rec: dict[str
     min_length = MIN_REGION_FINGERS * hand.hand_breadth_m / 4
     obj = SmartObject.from_analysis(
         analysis,
-        name=_object_name(task.stem),
+        name=_object_name(Path(task.path)),
         mesh=mesh_name,
         unit=p.unit or "m",  # type: ignore[arg-type]
         up=p.up,  # type: ignore[arg-type]
@@ -814,6 +809,7 @@ def run_batch(
     bar = _Bar(len(unique), skipped, sum(r["status"] == "failed" for r in records.values()),
                enabled=progress)  # fmt: skip
     cluster = client = None
+    label = "not started"
     try:
         if not todo:
             label = "nothing to do"
