@@ -110,11 +110,66 @@ def _run(code: str, args: list[str], threads: int | None) -> dict[str, float]:
     return result
 
 
+_EMPTY = r"""
+import json, sys, time
+from pathlib import Path
+from handhold import batch
+if __name__ == "__main__":
+    files, out, workers = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    s = time.perf_counter()
+    cluster, client = batch._local_cluster(workers, "auto")
+    start = time.perf_counter() - s
+    s = time.perf_counter()
+    res = batch.run_batch([files], out, workers=workers, progress=False, engine="dask")
+    wall = time.perf_counter() - s
+    n = len(res.rows)
+    client.close(); cluster.close()
+    # the same tasks in a loop, no scheduler
+    tasks = [batch.make_task(Path(r["input"]), r["input"], Path(out) / "loop",
+                             batch.BatchParams()) for r in res.rows]
+    s = time.perf_counter()
+    for t in tasks:
+        batch.process(t)
+    loop = time.perf_counter() - s
+    print(json.dumps({"wall": wall, "start": start, "n": n, "loop": loop}))
+"""
+
+
+def scheduler_overhead(n: int, repeat: int) -> None:
+    """Per-file cost of the batch machinery alone: ``n`` empty files, each a task that
+    fails at once (a stat), through ``run_batch`` on a local cluster of 1 worker: client
+    hashing, submit, the scheduler's round trip, the record and the report."""
+    with tempfile.TemporaryDirectory() as d:
+        lib = Path(d) / "empty"
+        lib.mkdir()
+        for i in range(n):
+            (lib / f"e{i:04d}.obj").write_bytes(b"")
+        rows = []
+        for _ in range(repeat):
+            with tempfile.TemporaryDirectory() as out:
+                r = _run(_EMPTY, [str(lib), out, "1"], 1)
+            r["load"] = os.getloadavg()[0]
+            rows.append(r)
+            print(f"  {n} empty files: run_batch {r['wall']:.2f} s (cluster start "
+                  f"{r['start']:.2f} s measured apart), plain loop {r['loop']:.3f} s, load "
+                  f"{r['load']:.1f}", flush=True)  # fmt: skip
+    per = statistics.median((r["wall"] - r["start"] - r["loop"]) / n for r in rows)
+    print(f"scheduler overhead per file (median of {repeat}; run_batch wall - cluster start - "
+          f"the same tasks in a loop, over {n} files): {1e3 * per:.1f} ms (goal < "
+          f"{1e3 * GOAL_OVERHEAD_S:.0f} ms): {'met' if per < GOAL_OVERHEAD_S else 'NOT met'}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--psb", type=int, help="only the first N PSB models by id (default all)")
+    ap.add_argument("--overhead-files", type=int, default=200)
+    ap.add_argument("--overhead-only", action="store_true", help="only the empty-file runs")
     args = ap.parse_args()
+    if args.overhead_only:
+        print(f"machine: {_peers.machine_description()}")
+        scheduler_overhead(args.overhead_files, args.repeat)
+        return
     meshes = sorted((SHARED / "psb" / "off").glob("*.off"), key=lambda p: int(p.stem))
     meshes = meshes[: args.psb] if args.psb else meshes
     meshes += sorted((SHARED / "meshes").iterdir())
@@ -167,6 +222,7 @@ def main() -> None:
     print(f"scheduler overhead: {1e3 * sched:.0f} ms per file (wall - cluster start - task "
           f"times; goal < {1e3 * GOAL_OVERHEAD_S:.0f} ms): "
           f"{'met' if sched < GOAL_OVERHEAD_S else 'NOT met'}")  # fmt: skip
+    scheduler_overhead(args.overhead_files, args.repeat)
     print(f"analysis is {med('loop', 'analyse') / med('loop', 'busy'):.0%} of a task's time "
           "(the rest: reading, the picture, the JSON, the mesh copy)")
     # On a loaded machine wall times measure the other work too. CPU seconds do not: the

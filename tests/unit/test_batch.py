@@ -5,6 +5,7 @@ scheduler, the process-pool fallback, and the HTML report in Chromium."""
 from __future__ import annotations
 
 import csv
+import importlib
 import json
 import os
 import re
@@ -19,7 +20,6 @@ from typing import Any
 import numpy as np
 import pytest
 import trimesh
-
 from handhold import batch, cli, synthetic
 from handhold.batch import BatchParams, expand_inputs, run_batch
 from handhold.grasp import ObjectSdf, grasp
@@ -31,7 +31,8 @@ from handhold.smartobject import SmartObject
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 sys.path.insert(0, str(HERE))
-import batch_work  # noqa: E402  (workers import it through PYTHONPATH too)
+# task functions that kill their worker; the workers import them through PYTHONPATH
+batch_work = importlib.import_module("batch_work")
 
 #: A Dask worker of the tests: small, as a CI machine's share.
 WORKER_MEMORY = "1.5GiB"
@@ -214,7 +215,7 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, shared_
     before = {p.parent.name: p.read_bytes() for p in out.glob("*/record.json")}
     assert 3 <= len(before) < n, "the run finished before it could be killed"
 
-    resumed = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 1, resumed.stderr  # the empty file
     assert f"({len(before)} done before, {n - len(before)} run now" in resumed.stdout
     after = {p.parent.name: p.read_bytes() for p in out.glob("*/record.json")}
