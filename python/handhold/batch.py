@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from urllib.parse import quote
 
 if TYPE_CHECKING:
-    from handhold.shape import TubeKind
+    from handhold.kinds import TubeKind
 
 __all__ = [
     "GRASPABLE_KINDS",
@@ -416,6 +416,7 @@ def _suggest(task: Task, mesh: Any, analysis: Any, mesh_name: str, rec: dict[str
     from handhold.cli import MAX_GRASP_RADIUS_HAND_FRACTION
     from handhold.grasp import GraspParams, GraspRegion, ObjectSdf, grasp
     from handhold.hand import HandModel
+    from handhold.smartobject import xmlio
     from handhold.smartobject.cli import _object_name
     from handhold.smartobject.model import GraspParamSet, SmartObject
 
@@ -478,7 +479,7 @@ def _suggest(task: Task, mesh: Any, analysis: Any, mesh_name: str, rec: dict[str
                 "accepted": result.accepted,
             }
         )
-    return obj.save(Path(task.folder) / f"{task.stem}.xml")
+    return xmlio.save(obj, Path(task.folder) / f"{task.stem}.xml")
 
 
 # ---- running tasks -------------------------------------------------------------------------

@@ -20,13 +20,12 @@ from typing import Any
 import numpy as np
 import pytest
 import trimesh
-from handhold import batch, cli, synthetic
+from handhold import batch, cli, smartobject, synthetic
 from handhold.batch import BatchParams, expand_inputs, run_batch
 from handhold.grasp import ObjectSdf, grasp
 from handhold.hand import HandModel
 from handhold.mesh import load_mesh
 from handhold.shape import ShapeAnalysis
-from handhold.smartobject import SmartObject
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
@@ -123,7 +122,7 @@ def test_every_good_file_has_its_outputs_and_every_bad_one_its_check_error(
         assert (folder / r["files"]["mesh"]).read_bytes() == library[name].read_bytes()
         assert sum(r["tubes"].values()) == len(analysis.tubes)
         assert (folder / r["files"]["picture"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert SmartObject.load(folder / r["files"]["object"]).name == name
+        assert smartobject.load(folder / r["files"]["object"]).name == name
     assert rows["snake.obj"]["tubes"] == {"handle": 0, "protrusion": 1, "tunnel": 0, "well": 0}
     assert rows["mug.obj"]["tubes"]["handle"] == 1
     for name in ("open", "nan", "empty", "garbage"):
@@ -145,7 +144,7 @@ def test_suggested_region_is_a_grasp_that_was_tried_and_holds(
     mug = next(r for r in res.rows if r["input"].endswith("mug.obj"))
     assert [(g["name"], g["kind"]) for g in mug["regions"]] == [("Tube0", "handle")]
     assert mug["regions"][0]["score"] >= batch.MIN_REALISM_SCORE
-    obj = SmartObject.load(out / mug["folder"] / mug["files"]["object"])
+    obj = smartobject.load(out / mug["folder"] / mug["files"]["object"])
     (region,) = obj.grasp_regions
     (param_set,) = region.params
     assert (region.tube, param_set.name, param_set.hands) == (0, "p50_male", ("right",))
