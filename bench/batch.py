@@ -135,6 +135,33 @@ if __name__ == "__main__":
 """
 
 
+_IDLE = r"""
+import json, sys, time
+import psutil
+from handhold import batch
+if __name__ == "__main__":
+    cluster, client = batch._local_cluster(1, "auto")
+    procs = [psutil.Process(), *psutil.Process().children(recursive=True)]
+    def cpu():
+        return sum(p.cpu_times().user + p.cpu_times().system for p in procs)
+    time.sleep(3)
+    c0, t0 = cpu(), time.perf_counter()
+    time.sleep(float(sys.argv[1]))
+    print(json.dumps({"share": (cpu() - c0) / (time.perf_counter() - t0),
+                      "processes": len(procs)}))
+    client.close(); cluster.close()
+"""
+
+
+def idle_cluster_cpu(seconds: float = 20.0) -> float:
+    """The share of a core a local cluster of one worker uses while it waits (heartbeats,
+    the memory monitor): CPU that grows with the run's wall time, not with its files."""
+    r = _run(_IDLE, [str(seconds)], 1)
+    print(f"an idle local cluster ({r['processes']:.0f} processes) uses {100 * r['share']:.1f}% "
+          f"of a core (over {seconds:.0f} s, load {os.getloadavg()[0]:.1f})")  # fmt: skip
+    return r["share"]
+
+
 def scheduler_overhead(n: int, repeat: int) -> None:
     """Per-file cost of the batch machinery alone: ``n`` empty files, each a task that
     fails at once (a stat), through ``run_batch`` on a local cluster of 1 worker: client
@@ -223,6 +250,9 @@ def main() -> None:
           f"times; goal < {1e3 * GOAL_OVERHEAD_S:.0f} ms): "
           f"{'met' if sched < GOAL_OVERHEAD_S else 'NOT met'}")  # fmt: skip
     scheduler_overhead(args.overhead_files, args.repeat)
+    idle = idle_cluster_cpu()
+    print(f"  of which waiting: {idle * med('dask 1', 'wall'):.0f} s of the dask 1 run's CPU "
+          f"({1e3 * idle * med('dask 1', 'wall') / n:.0f} ms per file at this run's wall time)")
     print(f"analysis is {med('loop', 'analyse') / med('loop', 'busy'):.0%} of a task's time "
           "(the rest: reading, the picture, the JSON, the mesh copy)")
     # On a loaded machine wall times measure the other work too. CPU seconds do not: the
