@@ -17,8 +17,10 @@ Every run uses one Rust thread per process (``RAYON_NUM_THREADS=1``), so 2 worke
 only be faster by running two meshes at once; ``dask 1 (default)`` is what ``handhold
 batch --workers 1`` does by default (its one worker gets both cores' Rust threads).
 
-Overhead per file = (dask 1 wall - loop wall) / files; scheduler overhead per file =
-(dask 1 wall - cluster start - sum of the task times measured inside the worker) / files.
+Overhead per file = (dask 1 wall - loop wall) / files, and the same in CPU seconds of
+every process of the run. The scheduler's own overhead per file is measured on 200 empty
+files (tasks that fail at once at a stat): run_batch's wall time less the cluster's start
+and less the same tasks in a plain loop, over the files.
 The machine is shared with other engineers' builds and tests while this runs: figures
 are medians over the repeats, and the load average is printed with them.
 
@@ -235,9 +237,6 @@ def main() -> None:
         a["wall"] / b["wall"] for a, b in zip(runs["dask 1"], runs["dask 2"], strict=True)
     )
     overhead = (med("dask 1", "wall") - med("loop", "wall")) / n
-    sched = statistics.median(
-        (r["wall"] - r["start"] - r["busy"]) / n for r in runs["dask 1"]
-    )
     print()
     print(f"2 workers / 1 worker: {speedup:.2f}x (goal >= {GOAL_SPEEDUP}x): "
           f"{'met' if speedup >= GOAL_SPEEDUP else 'NOT met'}")  # fmt: skip
@@ -246,9 +245,6 @@ def main() -> None:
           f"(cluster start {med('dask 1', 'start'):.1f} s included), {1e3 * cpu_overhead:.0f} "
           "ms per file of CPU time (every process of the run: the load of other work on the "
           "machine does not change it)")
-    print(f"scheduler overhead: {1e3 * sched:.0f} ms per file (wall - cluster start - task "
-          f"times; goal < {1e3 * GOAL_OVERHEAD_S:.0f} ms): "
-          f"{'met' if sched < GOAL_OVERHEAD_S else 'NOT met'}")  # fmt: skip
     scheduler_overhead(args.overhead_files, args.repeat)
     idle = idle_cluster_cpu()
     print(f"  of which waiting: {idle * med('dask 1', 'wall'):.0f} s of the dask 1 run's CPU "
@@ -262,7 +258,8 @@ def main() -> None:
     two = med("dask 2", "busiest_worker_cpu") + med("dask 2", "start")
     print(f"on idle cores (from CPU times): 1 worker {one:.0f} s, 2 workers {two:.0f} s "
           f"(busiest worker {med('dask 2', 'busiest_worker_cpu'):.0f} s of "
-          f"{med('dask 2', 'task_cpu'):.0f} s of tasks): {one / two:.2f}x")
+          f"{med('dask 2', 'task_cpu'):.0f} s of tasks): {one / two:.2f}x; the task work "
+          f"alone splits {med('dask 2', 'task_cpu') / med('dask 2', 'busiest_worker_cpu'):.2f}x")
     sched_cpu = (med("dask 1", "cpu") - med("dask 1", "task_cpu")) / n
     print(f"scheduler CPU per file: {1e3 * sched_cpu:.0f} ms (all CPU of the run but the "
           "tasks': client, scheduler, nanny, imports, report)")
