@@ -124,6 +124,9 @@ class BatchParams:
     hand : str
         A preset of :data:`handhold.hand.PRESETS` (the hand the grasps are tried with).
     side : {'right', 'left'}
+    follow_symlinks : bool
+        Outputs that are symbolic links are written through (``--follow-symlinks``);
+        not part of the key.
     """
 
     unit: str | None = None
@@ -131,6 +134,7 @@ class BatchParams:
     suggest_regions: bool = False
     hand: str = "p50-male"
     side: Literal["right", "left"] = "right"
+    follow_symlinks: bool = False
 
     def __post_init__(self) -> None:
         from handhold.hand import PRESETS
@@ -327,7 +331,12 @@ def process(task: Task) -> dict[str, Any]:
     rec = _base_record(task)
     t_start, cpu_start = time.perf_counter(), time.process_time()
     try:
-        with warnings.catch_warnings(record=True) as caught:
+        from handhold._io import writing_through_symlinks
+
+        with (
+            warnings.catch_warnings(record=True) as caught,
+            writing_through_symlinks(task.params.follow_symlinks),
+        ):
             warnings.simplefilter("always")
             _process(task, rec)
         rec["notes"] += sorted({str(w.message) for w in caught})
@@ -634,23 +643,39 @@ def _remote_client(address: str) -> Any:
 
 
 def _run_dask(client: Any, tasks: list[Task], work: Work) -> Iterator[tuple[Task, dict[str, Any]]]:
-    """Submit every task to the cluster; yield each record as it ends."""
+    """Run ``tasks`` on the cluster; yield each record as it ends.
+
+    No more tasks are in flight than the cluster has worker threads, so a task is only
+    ever on a worker while it runs: when a worker dies, the scheduler suspects the one
+    task it was running, never the ones that would have queued behind it.
+    """
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    futures = {
-        client.submit(work, t, key=f"handhold-batch-{t.key[:KEY_DIGITS]}-{t.stem}", pure=False): t
-        for t in tasks
-    }
+    todo = list(reversed(tasks))
+    running: dict[Any, Task] = {}
+    finished = as_completed()  # type: ignore[no-untyped-call]
+
+    def top_up() -> None:
+        slots = max(1, sum(client.nthreads().values()))
+        while todo and len(running) < slots:
+            t = todo.pop()
+            key = f"handhold-batch-{t.key[:KEY_DIGITS]}-{t.stem}"
+            f = client.submit(work, t, key=key, pure=False)
+            running[f] = t
+            finished.add(f)  # type: ignore[no-untyped-call]
+
+    top_up()
     try:
-        for f in as_completed(futures):  # type: ignore[no-untyped-call]
-            t = futures[f]
+        for f in finished:
+            t = running.pop(f)
             try:
                 yield t, f.result()
             except KilledWorker:
                 yield t, _died(t)
+            top_up()
     finally:
-        for f in futures:
+        for f in running:
             f.cancel()
 
 
@@ -1157,6 +1182,7 @@ def cmd_batch(args: Any) -> int:
                 suggest_regions=args.suggest_regions,
                 hand=args.hand,
                 side=args.side,
+                follow_symlinks=args.follow_symlinks,
             ),
             workers=args.workers,
             scheduler=args.scheduler,
