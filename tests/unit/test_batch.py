@@ -333,17 +333,19 @@ def test_cli_prints_the_failures_and_exits_1(
 def test_report_in_chromium(batch_run: Any) -> None:
     """The page opens in a real Chromium: one row per input, thumbnails load, a header
     click sorts."""
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        pytest.skip("playwright is not installed: the report's browser test is skipped")
+    sync_api = pytest.importorskip("playwright.sync_api")  # make test installs it
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        pytest.skip("chromium is not installed: the report's browser test is skipped")
+    if chromium is None:  # as tests/e2e: make test installs Debian's chromium
+        missing = "chromium not found: the batch report's browser test is skipped"
+        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+            pytest.fail(missing + " (CI=true: it must run)")
+        pytest.skip(missing)
     res, out = batch_run
-    with sync_playwright() as pw:
+    with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
         page = browser.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto((out / "index.html").as_uri())
         page.wait_for_load_state("load")
         assert page.locator("#results tbody tr").count() == len(res.rows)
@@ -358,3 +360,4 @@ def test_report_in_chromium(batch_run: Any) -> None:
         numbers = [int(x) for x in faces if x]
         assert numbers == sorted(numbers) and len(numbers) == 5  # 4 good + the open teapot
         browser.close()
+    assert errors == []
