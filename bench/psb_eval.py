@@ -37,8 +37,10 @@ GOALS = {
     "ant": ("matched parts", 6),
     "plier": ("matched parts", 2),
 }
-#: Categories where our 1 - RI must be below CGAL SDF's.
-BEAT_CGAL = ("cup", "octopus", "hand", "plier")
+#: Our 1 - RI must be below CGAL SDF's in every category of the subset (issue 15).
+BEAT_CGAL = tuple(_psb.CATEGORIES.values())
+#: Plumber must run at least this many times faster than CGAL SDF (median per model).
+MIN_SPEEDUP = 10.0
 
 
 def matched_parts(labels: np.ndarray, n_tubes: int, humans: list[np.ndarray]) -> int:
@@ -160,6 +162,11 @@ def main() -> int:
                 f"{'pass' if ours < cgal else 'FAIL'}: {cat} 1-RI {ours:.3f} below CGAL SDF "
                 f"{cgal:.3f}"
             )
+        speedup = float(np.median([r["cgal_s"] / r["ours_s"] for r in allrows]))
+        print(
+            f"{'pass' if speedup >= MIN_SPEEDUP else 'FAIL'}: median speed-up {speedup:.0f}x "
+            f">= {MIN_SPEEDUP:.0f}x CGAL SDF"
+        )
     return 0
 
 

@@ -84,6 +84,14 @@ def hand_segments(
     hand: dict[str, Any], angles: npt.NDArray[np.float64]
 ) -> list[tuple[list[float], list[float], float]]: ...
 
+# Body splitting (crates/handhold-core/src/merge_tree.rs).
+def merge_tree(
+    f: npt.NDArray[np.float64],
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    min_persistence: float,
+) -> tuple[npt.NDArray[np.int64], list[tuple[int, float]]]: ...
+
 # Capsules (crates/handhold-py/src/capsule.rs).
 def segment_distance(
     p0: list[float], p1: list[float], q0: list[float], q1: list[float]

@@ -128,6 +128,10 @@ class PlumberParams:
         Before the sweep, edges longer than this times the smallest radius are split
         (CAD meshes with long thin triangles), and the results are given on the original
         faces; 0 turns it off. Python-only: it acts before the core runs.
+    split_bodies : bool, default True
+        Split every body where it narrows (neck, waist, the junction of a stubby limb):
+        :mod:`handhold.constrictions`. False keeps the paper's bodies (connected
+        components of the faces no tube claimed).
     """
 
     max_loop_factor: float = 1.3
@@ -139,6 +143,7 @@ class PlumberParams:
     sample_spacing_factor: float = 0.25
     end_refinements: int = 3
     max_edge_factor: float = 1.0
+    split_bodies: bool = True
 
     def __post_init__(self) -> None:
         checks = {
@@ -151,6 +156,7 @@ class PlumberParams:
             "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
             "end_refinements": self.end_refinements >= 0,
             "max_edge_factor": self.max_edge_factor >= 0,
+            "split_bodies": isinstance(self.split_bodies, bool),
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -373,11 +379,15 @@ class ShapeGraph:
     n_tubes, n_bodies : int
     edges : tuple of GraphEdge
         One per tube end, sorted by (tube, end).
+    body_links : tuple of (int, int)
+        Bodies that touch (parts of one body split at a constriction), sorted pairs
+        ``(a, b)`` with ``a < b``, sorted.
     """
 
     n_tubes: int
     n_bodies: int
     edges: tuple[GraphEdge, ...]
+    body_links: tuple[tuple[int, int], ...] = ()
 
     def to_networkx(self) -> Any:
         """The graph as a :class:`networkx.MultiGraph` with nodes ``("tube", i)``,
@@ -395,6 +405,8 @@ class ShapeGraph:
                 g.add_edge(a, ("cap", e.tube, e.end), end=e.end)
             elif e.kind == "itself":
                 g.add_edge(a, a, end=e.end)
+        for b0, b1 in self.body_links:
+            g.add_edge(("body", b0), ("body", b1), end=-1)
         return g
 
 
@@ -541,6 +553,7 @@ class ShapeAnalysis:
             ],
             "n_bodies": len(self.bodies),
             "graph": [asdict(e) for e in self.graph.edges],
+            "body_links": [list(b) for b in self.graph.body_links],
             "face_labels": self.face_labels.tolist(),
             "face_part": self.face_part.tolist(),
             "stats": list(self.stats),
@@ -684,6 +697,20 @@ class ShapeAnalysis:
             )
             for i, e in enumerate(r.items(data, "graph"))
         )
+        links = data.get("body_links", [])
+        r.expect(
+            isinstance(links, list)
+            and all(
+                isinstance(b, list)
+                and len(b) == 2
+                and all(isinstance(x, int) and not isinstance(x, bool) for x in b)
+                and 0 <= b[0] < b[1] < n_bodies
+                for b in links
+            ),
+            "body_links",
+            f"expected a list of [a, b] body id pairs with 0 <= a < b < {n_bodies}",
+            links,
+        )
         return cls(
             n_vertices=n_vertices,
             n_faces=n_faces,
@@ -692,7 +719,9 @@ class ShapeAnalysis:
             params=params,
             tubes=tuple(tubes),
             bodies=bodies,
-            graph=ShapeGraph(len(tubes), n_bodies, edges),
+            graph=ShapeGraph(
+                len(tubes), n_bodies, edges, tuple((int(a), int(b)) for a, b in links)
+            ),
             face_labels=labels,
             face_part=part,
             stats=r.stats(data),
@@ -1033,7 +1062,10 @@ class Analyzer:
 
 
 #: PlumberParams fields the core's sweep takes (the others act before it).
-_CORE_PARAMS = frozenset(f.name for f in fields(PlumberParams)) - {"max_edge_factor"}
+_CORE_PARAMS = frozenset(f.name for f in fields(PlumberParams)) - {
+    "max_edge_factor",
+    "split_bodies",
+}
 
 
 def _majority(parent: npt.NDArray[np.int64], value: npt.NDArray[np.int64], n: int) -> Any:
@@ -1107,10 +1139,14 @@ def _build_analysis(
     face_body = np.asarray(raw["face_body"], dtype=np.int64)
     is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8)
     n_tubes = len(raw["tubes"])
+    n_bodies = int(raw["n_bodies"])
+    graph = raw["graph"]
+    links: list[tuple[int, int]] = []
+    if params.split_bodies:
+        face_body, n_bodies, graph, links = _split(mesh, face_body, n_bodies, graph, raw)
     labels = np.where(face_tube >= 0, face_tube, n_tubes + face_body).astype(np.int64)
     part = np.where(face_tube >= 0, np.where(is_cap > 0, 2, 1), 0).astype(np.uint8)
     tubes = []
-    graph = raw["graph"]
     for ti, t in enumerate(raw["tubes"]):
         centres = np.array([s["barycentre"] for s in t["sections"]], dtype=np.float64)
         axes = _tangents(centres)
@@ -1135,7 +1171,7 @@ def _build_analysis(
             for e in (0, 1)
             if t["ends"][e][0] == "cap"
         )
-        kind = _kind(ti, float(t["convexity"]), graph)
+        kind = _kind(ti, float(t["convexity"]), raw["graph"])
         tubes.append(
             Tube(
                 id=ti,
@@ -1149,7 +1185,6 @@ def _build_analysis(
                 convexity=float(t["convexity"]),
             )
         )
-    n_bodies = int(raw["n_bodies"])
     bodies = tuple(
         Body(j, np.flatnonzero(face_body == j).astype(np.int64)) for j in range(n_bodies)
     )
@@ -1166,7 +1201,7 @@ def _build_analysis(
         params=params,
         tubes=tuple(tubes),
         bodies=bodies,
-        graph=ShapeGraph(n_tubes, n_bodies, edges),
+        graph=ShapeGraph(n_tubes, n_bodies, edges, tuple(links)),
         face_labels=labels,
         face_part=part,
         stats=tuple(raw["stats"]),
@@ -1174,6 +1209,41 @@ def _build_analysis(
         unit=mesh.unit,
         up=mesh.up,
     )
+
+
+def _split(
+    mesh: Mesh, face_body: npt.NDArray[np.int64], n_bodies: int, graph: list[Any], raw: Any
+) -> tuple[npt.NDArray[np.int64], int, list[Any], list[tuple[int, int]]]:
+    """Bodies split at their constrictions (:func:`handhold.constrictions.split_bodies`),
+    with every tube end that touched a body moved to the part of it nearest the end's
+    last section."""
+    from scipy.spatial import cKDTree
+
+    from handhold.constrictions import split_bodies
+
+    new_body, n_new, links = split_bodies(mesh.vertices, mesh.faces, face_body, n_bodies)
+    if n_new == n_bodies:
+        return new_body, n_new, graph, links
+    centroids = mesh.vertices[mesh.faces].mean(axis=1)
+    trees: dict[int, tuple[Any, npt.NDArray[np.int64]]] = {}
+    out = []
+    for ti, ends in enumerate(graph):
+        new_ends = []
+        for e, (kind, target) in enumerate(ends):
+            if kind == "body":
+                j = int(target)
+                if j not in trees:
+                    fj = np.flatnonzero(face_body == j)
+                    trees[j] = (cKDTree(centroids[fj]), new_body[fj])
+                tree, parts = trees[j]
+                secs = raw["tubes"][ti]["sections"]
+                pts = np.asarray(secs[0 if e == 0 else -1]["points"], dtype=np.float64)
+                _, near = tree.query(pts.reshape(-1, 3))
+                vals, counts = np.unique(parts[near], return_counts=True)
+                target = int(vals[np.argmax(counts)])
+            new_ends.append((kind, target))
+        out.append(new_ends)
+    return new_body, n_new, out, links
 
 
 def _kind(tube: int, convexity: float, graph: list[Any]) -> TubeKind:

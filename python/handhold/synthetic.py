@@ -342,6 +342,42 @@ def _dense_axis(curve_points: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------------------
 
 
+def _ball_with_limbs(
+    name: str,
+    specs: tuple[tuple[float, float, tuple[float, float, float]], ...],
+    edge_length: float,
+) -> SyntheticShape:
+    """The 5 cm ball with capsule-ended limbs ``(radius, length, direction)`` buried
+    to half its radius: :func:`protrusions` and :func:`stubby_body`."""
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    body_r = _PROTRUSION_BODY_RADIUS_M
+    origin = np.zeros(3)
+    parts = [mh.geodesic_sphere(origin, body_r, spacing)]
+    surfaces: list[mh.Surface] = [mh.SphereSurface(origin, body_r)]
+    axes: list[FloatArray] = []
+    for radius, length, direction in specs:
+        d = mh.unit(direction)
+        start = _PROTRUSION_BURY_FRACTION * body_r * d
+        tip_centre = (body_r + length) * d
+        dense = mh.resample(np.stack([start, tip_centre]), mh.DENSE_CURVE_SPACING_M)
+        builder = mh.Builder()
+        builder.add_rings(
+            mh.tube_rings(mh.Curve(dense), radius, spacing, ("flat", "hemi")), closed=True
+        )
+        parts.append(mh.orient_outward(*builder.mesh()))
+        surfaces.append(mh.TubeSurface(np.stack([start, tip_centre]), radius))
+        axes.append(_dense_axis(np.stack([body_r * d, tip_centre])))
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    tubes = tuple(
+        TrueTube("protrusion", spec[0], mh.polyline_length(axis), axis, label == k + 1)
+        for k, (axis, spec) in enumerate(zip(axes, specs, strict=True))
+    )
+    return SyntheticShape(name, vertices, faces, tubes, 0, edge)
+
+
 def protrusions(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
     """A 10 cm ball with three capsule-ended cylindrical protrusions.
 
@@ -362,33 +398,7 @@ def protrusions(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShap
         6, 9, 12 mm). Face mask rule: nearest primitive surface among the body sphere and
         each capsule (see the module docstring).
     """
-    edge = _check_edge_length(edge_length)
-    spacing = edge * mh.SPACING_SAFETY
-    body_r = _PROTRUSION_BODY_RADIUS_M
-    origin = np.zeros(3)
-    parts = [mh.geodesic_sphere(origin, body_r, spacing)]
-    surfaces: list[mh.Surface] = [mh.SphereSurface(origin, body_r)]
-    axes: list[FloatArray] = []
-    for radius, length, direction in _PROTRUSION_SPECS:
-        d = mh.unit(direction)
-        start = _PROTRUSION_BURY_FRACTION * body_r * d
-        tip_centre = (body_r + length) * d
-        dense = mh.resample(np.stack([start, tip_centre]), mh.DENSE_CURVE_SPACING_M)
-        builder = mh.Builder()
-        builder.add_rings(
-            mh.tube_rings(mh.Curve(dense), radius, spacing, ("flat", "hemi")), closed=True
-        )
-        parts.append(mh.orient_outward(*builder.mesh()))
-        surfaces.append(mh.TubeSurface(np.stack([start, tip_centre]), radius))
-        axes.append(_dense_axis(np.stack([body_r * d, tip_centre])))
-    vertices, faces, seam = mh.union(parts)
-    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
-    label = mh.face_labels(vertices, faces, surfaces)
-    tubes = tuple(
-        TrueTube("protrusion", spec[0], mh.polyline_length(axis), axis, label == k + 1)
-        for k, (axis, spec) in enumerate(zip(axes, _PROTRUSION_SPECS, strict=True))
-    )
-    return SyntheticShape("protrusions", vertices, faces, tubes, 0, edge)
+    return _ball_with_limbs("protrusions", _PROTRUSION_SPECS, edge_length)
 
 
 def _mug_profile() -> FloatArray:
@@ -761,3 +771,83 @@ def all_shapes(level: int = 0) -> list[SyntheticShape]:
     """
     edge = edge_length_for_level(level)
     return [make(edge_length=edge) for make in SHAPES.values()]
+
+
+# ---------------------------------------------------------------------------------------
+# Shapes for body parts (issue 15): parts a person names that Plumber's sweep cannot find
+# (limbs as short as they are wide), and a plate that must not be cut. Kept apart from the
+# registry above (:data:`SHAPES`): their ground truth is a segmentation, not a tube list.
+# ---------------------------------------------------------------------------------------
+
+#: Stubby limbs of :func:`stubby_body`: (radius (m), axis length beyond the ball (m),
+#: direction). Each is about as long as it is wide, like a teddy bear's arm or leg.
+_STUB_SPECS: Final = (
+    (0.016, 0.018, (1.0, -0.25, 0.0)),
+    (0.016, 0.018, (-1.0, -0.25, 0.0)),
+    (0.018, 0.016, (0.3, -1.0, 0.35)),
+    (0.018, 0.016, (-0.3, -1.0, -0.35)),
+)
+#: Half sizes (m) of the plate of :func:`plate_on_legs`, and its legs' radius and length.
+_PLATE_HALF_M: Final = (0.09, 0.008, 0.06)
+_LEG_RADIUS_M: Final = 0.008
+_LEG_LENGTH_M: Final = 0.07
+
+
+def stubby_body(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A ball of radius 5 cm with four stubby limbs (radius 16-18 mm, 16-18 mm long).
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="stubby_body"``, genus 0; the limbs as four ``"protrusion"`` tubes (face
+        mask: nearest primitive surface). Their length is about their radius, so the sweep
+        finds none of them; body splitting (:mod:`handhold.constrictions`) must.
+    """
+    return _ball_with_limbs("stubby_body", _STUB_SPECS, edge_length)
+
+
+def plate_on_legs(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A table: an 18 x 12 cm plate, 16 mm thick, on four legs of radius 8 mm and 7 cm.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="plate_on_legs"``, genus 0; the legs as four ``"protrusion"`` tubes. The
+        plate is a body that must stay whole: not a tube (its sections are flat), not cut
+        into parts (it narrows nowhere).
+    """
+    import manifold3d
+
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    half = np.array(_PLATE_HALF_M, dtype=np.float64)
+    box = manifold3d.Manifold.cube(tuple(2 * half), True)
+    parts = [mh.from_manifold(box)]
+    surfaces: list[mh.Surface] = [mh.BoxSurface(half)]
+    axes: list[FloatArray] = []
+    for sx, sz in ((1, 1), (-1, 1), (1, -1), (-1, -1)):
+        top = np.array([sx * (half[0] - 0.02), 0.0, sz * (half[2] - 0.02)])
+        tip = top - np.array([0.0, half[1] + _LEG_LENGTH_M, 0.0])
+        dense = mh.resample(np.stack([top, tip]), mh.DENSE_CURVE_SPACING_M)
+        builder = mh.Builder()
+        builder.add_rings(
+            mh.tube_rings(mh.Curve(dense), _LEG_RADIUS_M, spacing, ("flat", "hemi")), closed=True
+        )
+        parts.append(mh.orient_outward(*builder.mesh()))
+        surfaces.append(mh.TubeSurface(np.stack([top, tip]), _LEG_RADIUS_M))
+        axes.append(_dense_axis(np.stack([top - np.array([0.0, half[1], 0.0]), tip])))
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    tubes = tuple(
+        TrueTube("protrusion", _LEG_RADIUS_M, mh.polyline_length(axis), axis, label == k + 1)
+        for k, axis in enumerate(axes)
+    )
+    return SyntheticShape("plate_on_legs", vertices, faces, tubes, 0, edge)
+
+
+PART_SHAPES: Final[dict[str, ShapeFunction]] = {
+    "stubby_body": stubby_body,
+    "plate_on_legs": plate_on_legs,
+}
+"""Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

@@ -6,7 +6,7 @@ use handhold_core::bubble::{self, Loop, Scratch};
 use handhold_core::mesh::{Mesh, MeshReport, NONE};
 use handhold_core::plumber::{EndKind, Neighbour, Plumber, PlumberParams, ScaleStats, Tube};
 use handhold_core::CoreError;
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -334,10 +334,48 @@ fn plumber_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// The merge tree of `f`'s superlevel sets on a CSR graph (see
+/// `handhold_core::merge_tree`): per vertex its branch's maximum, and the persistent
+/// maxima with their death levels.
+type MergeTreeOut<'py> = (Bound<'py, PyAny>, Vec<(usize, f64)>);
+
+#[pyfunction]
+fn merge_tree<'py>(
+    py: Python<'py>,
+    f: PyReadonlyArray1<'_, f64>,
+    indptr: PyReadonlyArray1<'_, i64>,
+    indices: PyReadonlyArray1<'_, i64>,
+    min_persistence: f64,
+) -> PyResult<MergeTreeOut<'py>> {
+    let f = f.as_slice()?;
+    let to_usize = |a: &[i64], name: &str, bound: usize| -> PyResult<Vec<usize>> {
+        a.iter()
+            .map(|&x| {
+                usize::try_from(x)
+                    .ok()
+                    .filter(|&u| u <= bound)
+                    .ok_or_else(|| PyValueError::new_err(format!("{name}: {x} out of range")))
+            })
+            .collect()
+    };
+    let ix = to_usize(indices.as_slice()?, "indices", f.len().saturating_sub(1))?;
+    let ip = to_usize(indptr.as_slice()?, "indptr", ix.len())?;
+    if ip.len() != f.len() + 1 || ip.windows(2).any(|w| w[0] > w[1]) {
+        return Err(PyValueError::new_err(
+            "indptr must be non-decreasing with one entry per vertex plus one",
+        ));
+    }
+    let (label, pers) =
+        py.detach(|| handhold_core::merge_tree::merge_tree(f, &ip, &ix, min_persistence));
+    let label: Vec<i64> = label.into_iter().map(|x| x as i64).collect();
+    Ok((PyArray1::from_vec(py, label).into_any(), pers))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Analyzer>()?;
     m.add_function(wrap_pyfunction!(plumber_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_tree, m)?)?;
     capsule::register(m)?;
     grasp::register(m)?;
     field::register(m)?;

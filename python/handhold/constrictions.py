@@ -1,0 +1,468 @@
+"""Body parts: split Plumber's bodies where they narrow (a neck, a waist, a stubby limb's
+junction), so a body gets the parts a person would name.
+
+Plumber's sweep finds tubes at least about as long as they are wide; a teddy bear's arm, a
+bust's head or an ant's abdomen is shorter, or not tubular at all, and stays in the body.
+Here each body is cut along level sets of its *average geodesic distance* (AGD: the mean
+distance along the surface to a spread of sample points; low in the middle of a shape, high
+at its tips, the same on both sides of a limb). Every tip of the body is a maximum of the
+AGD; a tip whose branch of the merge tree (``crates/handhold-core/src/merge_tree.rs``) is
+tall enough (:attr:`BodySplitParams.min_persistence`) may be a part. Walking down from the
+tip, the area of the branch per unit AGD is its level-set perimeter; it bends upwards where
+a limb meets a wider body and at a neck, and only downwards over a round end or a plate.
+The part ends at the strongest upward bend (:attr:`BodySplitParams.min_kink`), if the cut
+there is a round loop across the part (:attr:`BodySplitParams.min_roundness`,
+:attr:`BodySplitParams.min_facing`) and the part is big enough. What is left is the core;
+it is split again the same way (a head is a part of the core once the ears are off),
+:attr:`BodySplitParams.depth` times, never from a tip on an earlier cut.
+
+The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
+the links of the shape graph between bodies. Every threshold is ours, tuned on the
+Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+__all__ = ["BodySplitParams", "split_bodies"]
+
+IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BodySplitParams:
+    """Thresholds of the body split. Lengths are relative to the square root of the
+    body's area, so one set serves every scale.
+
+    Attributes
+    ----------
+    enabled : bool, default True
+        False keeps every body whole (the paper's bodies).
+    n_sources : int, default 12
+        Farthest-point samples whose mean geodesic distance is the AGD; more is smoother
+        and slower (one Dijkstra each).
+    min_persistence : float, default 0.06
+        A tip is a part only if its merge-tree branch is at least this tall (AGD, times
+        sqrt(area)); lower tips are bumps.
+    min_extent : float, default 0.5
+        A part must reach at least this times its cut's radius (perimeter / 2 pi) beyond
+        the cut: a stub half as long as it is wide is a part, a dimple is not.
+    min_area : float, default 0.01
+        A part must hold at least this fraction of the body's area.
+    max_area : float, default 0.6
+        A part may hold at most this fraction of the body's area (else it is the body).
+    min_kink : float, default 0.15
+        A part ends where the level-set perimeter, walking down from its tip, bends
+        upwards most (a limb's junction with a wider body, a neck); the bend (change of
+        slope, per unit AGD) must be at least this times ``2 pi``. A round end or a plate
+        only bends downwards.
+    min_roundness : float, default 0.35
+        The cut's loop must be at least this round (width over length, from its
+        principal axes): a limb's cut is round, the level set across a plate is flat.
+    min_facing : float, default 0.3
+        The cut's loop must face the part's tip: ``|cos|`` of the angle between the
+        loop's normal and the direction to the tip at least this. A cut round a
+        plate's corner lies in the plate (0), a limb's cut is across the limb (1).
+    min_convexity : float, default 0.3
+        A part's surface must face outwards from its centre (area-weighted mean cosine
+        at least this): a limb or a head does (near 1); the inside of a cup, cut off at
+        its rim, faces inwards.
+    depth : int, default 3
+        Rounds of splitting (the core of one round is split again).
+    min_faces : int, default 200
+        Bodies with fewer faces are not split.
+    """
+
+    enabled: bool = True
+    n_sources: int = 12
+    min_persistence: float = 0.06
+    min_extent: float = 0.5
+    min_area: float = 0.01
+    max_area: float = 0.6
+    min_kink: float = 0.15
+    min_roundness: float = 0.35
+    min_facing: float = 0.3
+    min_convexity: float = 0.3
+    depth: int = 3
+    min_faces: int = 200
+
+    def __post_init__(self) -> None:
+        checks = {
+            "n_sources": self.n_sources >= 1,
+            "min_persistence": self.min_persistence >= 0,
+            "min_extent": self.min_extent >= 0,
+            "min_area": 0 <= self.min_area <= 1,
+            "max_area": 0 < self.max_area <= 1,
+            "min_kink": self.min_kink >= 0,
+            "min_roundness": 0 <= self.min_roundness <= 1,
+            "min_facing": 0 <= self.min_facing <= 1,
+            "min_convexity": -1 <= self.min_convexity <= 1,
+            "depth": self.depth >= 0,
+            "min_faces": self.min_faces >= 1,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(
+                    f"BodySplitParams.{name} = {getattr(self, name)!r} is out of range"
+                )
+
+
+IndexArray = npt.NDArray[np.int64]
+
+
+def _graph(vertices: FloatArray, faces: IndexArray) -> tuple[IntArray, IndexArray, csr_matrix]:
+    """Local vertex ids of a face set: the global ids (k,), the faces in local ids
+    (m, 3), and the edge graph (CSR, edge lengths)."""
+    verts, local = np.unique(faces, return_inverse=True)
+    lf = local.reshape(-1, 3).astype(np.int64)
+    a = lf.ravel()
+    b = np.roll(lf, -1, axis=1).ravel()
+    w = np.linalg.norm(vertices[verts[a]] - vertices[verts[b]], axis=1)
+    w = np.maximum(w, 1e-300)  # a zero-length edge still connects
+    n = len(verts)
+    g = csr_matrix(coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)))
+    return verts.astype(np.int64), lf, g
+
+
+def _agd(g: csr_matrix, n: int, n_sources: int) -> FloatArray:
+    """Mean geodesic distance to ``n_sources`` farthest-point samples."""
+    src = [0]
+    d = dijkstra(g, indices=0)
+    acc = np.zeros(n)
+    nearest = d.copy()
+    for _ in range(n_sources):
+        acc += np.where(np.isfinite(d), d, 0.0)
+        nxt = int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0)))
+        if len(src) >= n_sources:
+            break
+        src.append(nxt)
+        d = dijkstra(g, indices=nxt)
+        nearest = np.minimum(nearest, d)
+    return acc / len(src)
+
+
+def _branches(
+    f: FloatArray, indptr: IntArray, indices: IntArray, min_pers: float
+) -> tuple[IntArray, dict[int, float]]:
+    """Merge tree of the superlevel sets of ``f`` (in the core): per vertex, the
+    persistent maximum whose branch it belongs to, and per persistent maximum the level
+    where it dies (merges into a higher branch; ``-inf`` for the highest)."""
+    from handhold import _core
+
+    label, pers = _core.merge_tree(
+        np.ascontiguousarray(f, dtype=np.float64),
+        np.ascontiguousarray(indptr, dtype=np.int64),
+        np.ascontiguousarray(indices, dtype=np.int64),
+        float(min_pers),
+    )
+    return np.asarray(label, dtype=np.int64), dict(pers)
+
+
+def _cut_level(
+    lf: IntArray,
+    area: FloatArray,
+    f: FloatArray,
+    in_branch: npt.NDArray[np.bool_],
+    t_top: float,
+    t_low: float,
+    bin_w: float,
+    p: BodySplitParams,
+) -> tuple[float, float] | None:
+    """The AGD level where a part that peaks at ``t_top`` ends, and its perimeter there;
+    None when the branch never narrows into a part.
+
+    The perimeter of the level sets, walking down from the tip, bends upwards at a
+    junction (a plateau along a limb, then a steep rise onto the body) and at a neck (a
+    fall, then a rise); on a round end or a plate it only bends downwards. The cut is
+    where it bends upwards most (weighted by the depth below the tip), if the bend (the
+    rise below minus the rise above, per unit AGD) is at least
+    :attr:`BodySplitParams.min_kink` times ``2 pi``.
+    """
+    span = t_top - t_low
+    if not (span > 4 * bin_w):
+        return None
+    n_bins = int(min(200, max(12, span / bin_w)))
+    edges = np.linspace(t_low, t_top, n_bins + 1)
+    ff = f[lf].mean(axis=1)
+    sel = in_branch[lf].all(axis=1)
+    hist, _ = np.histogram(ff[sel], bins=edges, weights=area[sel])
+    width = edges[1] - edges[0]
+    per = np.convolve(hist / width, np.ones(3) / 3, mode="same")
+    w = max(2, n_bins // 10)
+    ks = np.arange(w, n_bins - w)
+    if len(ks) == 0:
+        return None
+    below = (per[ks - w] - per[ks]) / (w * width)  # rise going down, into the body
+    above = (per[ks] - per[ks + w]) / (w * width)  # rise over the window above
+    kink = below - above
+    # Deeper bends win over shallow ones of the same size: the bend where a limb's
+    # rounded tip meets its shaft is no junction.
+    depth = (t_top - edges[ks]) / span
+    best = int(np.argmax(kink * depth))
+    if kink[best] < p.min_kink * 2 * np.pi:
+        return None
+    k = int(ks[best])
+    return float(edges[k]), float(per[k])
+
+
+def _split_once(
+    vertices: FloatArray,
+    faces: IndexArray,
+    p: BodySplitParams,
+    rim: npt.NDArray[np.bool_] | None = None,
+    solid: IndexArray | None = None,
+) -> list[IntArray]:
+    """Split one connected face set; returns per-part arrays of local face indices
+    (the core first), or a single part. ``rim`` (per mesh vertex): the cuts of earlier
+    rounds, where no part may have its tip (the rim of a cut is a maximum of the core's
+    AGD, and the band below it would be cut off as a ring). ``solid``: the faces of the
+    whole closed mesh, for telling whether a cut's centre is inside it."""
+    whole = [np.arange(len(faces), dtype=np.int64)]
+    if len(faces) < p.min_faces:
+        return whole
+    verts, lf, g = _graph(vertices, faces)
+    n = len(verts)
+    tri = vertices[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    total = float(area.sum())
+    if total <= 0:
+        return whole
+    scale = float(np.sqrt(total))
+    f = _agd(g, n, p.n_sources)
+    label, persistent = _branches(f, g.indptr, g.indices, p.min_persistence * scale)
+    edge_len = float(np.mean(g.data)) if g.nnz else scale
+    bin_w = 1.5 * edge_len
+    part_of = np.zeros(n, dtype=np.int64)  # 0 = core
+    n_parts = 0
+    fmin = float(f.min())
+    near_rim = np.zeros(n, dtype=np.bool_)
+    if rim is not None:
+        on = rim[verts]
+        near_rim[g.indices[np.repeat(on, np.diff(g.indptr))]] = True
+        near_rim |= on
+    for m, dies in sorted(persistent.items(), key=lambda kv: -f[kv[0]]):
+        if near_rim[m]:
+            continue
+        in_branch = label == m
+        region, t_low = in_branch, fmin
+        if np.isfinite(dies):
+            # Look below the level where the branch meets an older one too (a stub's
+            # junction is often just there), in the superlevel component of its tip.
+            t_low = max(fmin, dies - (f[m] - dies))
+            region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
+        cut = _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p)
+        if cut is None:
+            continue
+        t_cut, perimeter = cut
+        if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
+            continue
+        cand = in_branch & (f >= t_cut) & (part_of == 0)
+        # The connected piece that holds the tip.
+        piece = _component(g, cand, m)
+        # Its cut: the piece's vertices with a neighbour outside it.
+        outside = np.zeros(n, dtype=np.int64)
+        np.add.at(outside, g.indices, np.repeat(~piece, np.diff(g.indptr)))
+        ring = piece & (outside > 0)
+        loop = vertices[verts[ring]]
+        round_, facing = _cut_shape(loop, vertices[verts[m]])
+        if round_ < p.min_roundness or facing < p.min_facing:
+            continue  # a flat cut, or one along the surface: a plate's end, not a limb
+        if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
+            continue  # a cut round a hollow (a cup's wall), not across a limb
+        fsel = piece[lf].sum(axis=1) >= 2
+        a = float(area[fsel].sum())
+        if a < p.min_area * total or a > p.max_area * total:
+            continue
+        if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
+            continue  # its surface faces inwards: a cup's inside, not a limb
+        n_parts += 1
+        part_of[piece] = n_parts
+    if n_parts == 0:
+        return whole
+    vote = part_of[lf]
+    # A face goes to a part when two of its vertices are in it; else the core.
+    face_part = np.zeros(len(faces), dtype=np.int64)
+    for k in range(1, n_parts + 1):
+        face_part[(vote == k).sum(axis=1) >= 2] = k
+    return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
+
+
+def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
+    """Is ``point`` inside the closed mesh?"""
+    from handhold import _core
+
+    d, _ = _core.signed_distance(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64),
+        np.ascontiguousarray(point, dtype=np.float64).reshape(1, 3),
+    )
+    return bool(d[0] < 0)
+
+
+def _convexity(tri: FloatArray, area: FloatArray) -> float:
+    """Area-weighted mean cosine between each face's normal and the direction from the
+    piece's centre to the face: near 1 for a limb or a head, below 0 where the surface
+    faces inwards (the inside of a cup)."""
+    c = tri.mean(axis=1)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    d = c - np.average(c, axis=0, weights=area)
+    dn = np.linalg.norm(d, axis=1) * np.linalg.norm(n, axis=1)
+    cos = np.einsum("ij,ij->i", n, d) / np.maximum(dn, 1e-300)
+    return float(np.average(cos, weights=area)) if area.sum() > 0 else 0.0
+
+
+def _cut_shape(points: FloatArray, tip: FloatArray) -> tuple[float, float]:
+    """How round a cut loop is, and how squarely it faces the part's tip.
+
+    Returns width over length of the loop (square root of its second over first
+    principal variance: 1 round, 0 a flat sliver) and ``|cos|`` of the angle between the
+    loop's normal (its least principal axis) and the direction from its centre to the
+    tip: a limb's cut is a ring across the limb (1), the arc cut round a plate's corner
+    lies in the plate (0).
+    """
+    if len(points) < 3:
+        return 0.0, 0.0
+    centre = points.mean(axis=0)
+    ev, vec = np.linalg.eigh(np.cov((points - centre).T))
+    round_ = float(np.sqrt(max(ev[1], 0.0) / ev[2])) if ev[2] > 0 else 0.0
+    to_tip = tip - centre
+    norm = float(np.linalg.norm(to_tip))
+    facing = abs(float(vec[:, 0] @ to_tip)) / norm if norm > 0 else 0.0
+    return round_, facing
+
+
+def _component(g: csr_matrix, mask: npt.NDArray[np.bool_], start: int) -> npt.NDArray[np.bool_]:
+    """Vertices of ``mask`` reachable from ``start`` through ``mask``."""
+    from scipy.sparse.csgraph import breadth_first_order
+
+    idx = np.flatnonzero(mask)
+    if not mask[start]:
+        return np.zeros_like(mask)
+    sub = g[idx][:, idx]
+    local_start = int(np.searchsorted(idx, start))
+    reached = breadth_first_order(sub, local_start, directed=False, return_predecessors=False)
+    out = np.zeros_like(mask)
+    out[idx[reached]] = True
+    return out
+
+
+def _face_pairs(faces: IndexArray) -> tuple[IntArray, IntArray]:
+    """Pairs ``(a, b)`` of indices into ``faces`` whose triangles share an edge."""
+    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    key = e[:, 0] * (int(faces.max()) + 1) + e[:, 1]
+    order = np.argsort(key, kind="stable")
+    ks, fs = key[order], np.repeat(np.arange(len(faces)), 3)[order]
+    same = ks[1:] == ks[:-1]
+    return fs[:-1][same], fs[1:][same]
+
+
+def _face_components(faces: IndexArray) -> list[IntArray]:
+    """Connected components (through shared edges) of a face set, as local indices."""
+    from scipy.sparse.csgraph import connected_components
+
+    m = len(faces)
+    a, b = _face_pairs(faces)
+    n, lab = connected_components(
+        coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m)), directed=False
+    )
+    return [np.flatnonzero(lab == k) for k in range(n)]
+
+
+def split_bodies(
+    vertices: FloatArray,
+    faces: IndexArray,
+    face_body: IntArray,
+    n_bodies: int,
+    params: BodySplitParams | None = None,
+) -> tuple[IntArray, int, list[tuple[int, int]]]:
+    """Split every body at its constrictions.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float64
+    faces : (m, 3) int
+    face_body : (m,) int64
+        Body id per face, -1 for tube faces.
+    n_bodies : int
+    params : BodySplitParams, optional
+
+    Returns
+    -------
+    face_part : (m,) int64
+        New body id per face (-1 for tube faces). Parts of old body ``j`` come in order
+        of ``j``; the first part of each old body is its core, so a body that is not
+        split keeps its place.
+    n_parts : int
+    links : list of (int, int)
+        Pairs of new body ids that share an edge, sorted.
+    """
+    p = params or BodySplitParams()
+    faces = np.asarray(faces, dtype=np.int64)
+    out = np.full(len(faces), -1, dtype=np.int64)
+    n_out = 0
+    for j in range(n_bodies):
+        fb = np.flatnonzero(face_body == j)
+        if not p.enabled or len(fb) == 0:
+            out[fb] = n_out
+            n_out += 1
+            continue
+        pieces = [fb]
+        rim = np.zeros(len(vertices), dtype=np.bool_)
+        for _ in range(p.depth):
+            core = pieces[0]
+            parts = _split_once(vertices, faces[core], p, rim, faces)
+            if len(parts) == 1:
+                break
+            pieces = [core[parts[0]]] + [core[q] for q in parts[1:]] + pieces[1:]
+            # The rims of the new cuts: vertices the core shares with the parts.
+            in_parts = np.zeros(len(vertices), dtype=np.bool_)
+            for q in parts[1:]:
+                in_parts[faces[core[q]].ravel()] = True
+            rim[np.unique(faces[pieces[0]])[in_parts[np.unique(faces[pieces[0]])]]] = True
+        # A core may fall apart into several pieces once parts are cut off; slivers
+        # along a cut (under min_area of the body) join a neighbouring piece.
+        final: list[IntArray] = []
+        for piece in pieces:
+            comps = _face_components(faces[piece]) if len(piece) else []
+            final.extend(piece[c] for c in sorted(comps, key=lambda c: -len(c)))
+        min_piece = max(1, int(p.min_area * len(fb)))
+        big = [q for q in final if len(q) >= min_piece] or final[:1]
+        local = np.full(len(faces), -1, dtype=np.int64)
+        for k, q in enumerate(big):
+            local[q] = k
+        _absorb_slivers(faces, fb, local)
+        for k in range(len(big)):
+            out[fb[local[fb] == k]] = n_out + k
+        n_out += len(big)
+    return out, n_out, _links(faces, out)
+
+
+def _absorb_slivers(faces: IndexArray, fb: IntArray, local: IntArray) -> None:
+    """Give every face of ``fb`` still labelled -1 in ``local`` the label of a labelled
+    neighbour (across an edge), growing inwards until none is left (in place)."""
+    a, b = _face_pairs(faces[fb])
+    pa, pb = fb[np.r_[a, b]], fb[np.r_[b, a]]
+    for _ in range(len(fb)):
+        give = (local[pa] < 0) & (local[pb] >= 0)
+        if not give.any():
+            return
+        # One neighbour's label per face that still has none (the last one listed).
+        local[pa[give]] = local[pb[give]]
+
+
+def _links(faces: IndexArray, face_part: IntArray) -> list[tuple[int, int]]:
+    """Pairs of parts (>= 0) that share a mesh edge, sorted."""
+    if len(faces) == 0:
+        return []
+    fa, fb = _face_pairs(faces)
+    a, b = face_part[fa], face_part[fb]
+    ok = (a >= 0) & (b >= 0) & (a != b)
+    pairs = {(int(min(x, y)), int(max(x, y))) for x, y in zip(a[ok], b[ok], strict=True)}
+    return sorted(pairs)

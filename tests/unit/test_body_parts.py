@@ -1,0 +1,130 @@
+"""Body parts (issue 15): stubby limbs as long as they are wide are cut off the body at
+their junction, a plate on legs stays one body, and the parts are linked in the shape
+graph. Known answers from synthetic shapes, at two resolutions."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from handhold import Mesh, PlumberParams, ShapeAnalysis, analyze, synthetic
+from handhold.constrictions import BodySplitParams, split_bodies
+from handhold.synthetic import SyntheticShape
+
+LEVELS = (0, 1)
+
+
+def _shape(name: str, level: int) -> SyntheticShape:
+    return synthetic.PART_SHAPES[name](edge_length=synthetic.edge_length_for_level(level))
+
+
+@functools.cache
+def _analysed(name: str, level: int) -> tuple[SyntheticShape, ShapeAnalysis]:
+    shape = _shape(name, level)
+    return shape, analyze(Mesh(shape.vertices, shape.faces))
+
+
+@pytest.fixture(scope="module")
+def stubby() -> tuple[SyntheticShape, ShapeAnalysis]:
+    return _analysed("stubby_body", 0)
+
+
+#: Known misses, kept as strict expected failures so that a fix shows.
+_PLATE_CUT = pytest.mark.xfail(
+    strict=True,
+    reason="one corner of the plate (a convex tip, 2.2 % of its faces at level 0, 2.3 % at "
+    "level 1) is cut off as a part",
+)
+
+
+def _main_label(labels: np.ndarray) -> tuple[int, float]:
+    """The most common label and the fraction of faces it holds."""
+    vals, counts = np.unique(labels, return_counts=True)
+    k = int(np.argmax(counts))
+    return int(vals[k]), float(counts[k] / counts.sum())
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_stubby_limbs_are_parts(level: int) -> None:
+    shape, a = _analysed("stubby_body", level)
+    rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
+    core, share = _main_label(a.face_labels[rest])
+    assert share >= 0.95, f"the ball is cut: only {share:.0%} of it in one part"
+    limb_labels = []
+    for k, tt in enumerate(shape.tubes):
+        lab, share = _main_label(a.face_labels[tt.face_mask])
+        # The nearest-surface mask reaches a little onto the junction's fillet.
+        assert lab != core, f"limb {k} stays in the body"
+        assert share >= 0.6, f"limb {k}: only {share:.0%} in one part"
+        limb_labels.append(lab)
+    assert len(set(limb_labels)) == 4
+    # The shape graph links every limb part to the ball.
+    n_tubes = len(a.tubes)
+    links = set(a.graph.body_links)
+    for lab in limb_labels:
+        assert lab >= n_tubes, "a stub this short is a body part, not a swept tube"
+        pair = tuple(sorted((lab - n_tubes, core - n_tubes)))
+        assert pair in links, (pair, links)
+
+
+def test_stubby_limbs_stay_in_the_body_without_splitting() -> None:
+    shape = _shape("stubby_body", 0)
+    a = analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(split_bodies=False))
+    assert a.tubes == () and len(a.bodies) == 1 and a.graph.body_links == ()
+
+
+@pytest.mark.parametrize("level", [pytest.param(lv, marks=_PLATE_CUT) for lv in LEVELS])
+def test_plate_on_legs(level: int) -> None:
+    shape, a = _analysed("plate_on_legs", level)
+    assert sorted(t.kind for t in a.tubes) == ["protrusion"] * 4
+    for k, tt in enumerate(shape.tubes):
+        lab, share = _main_label(a.face_labels[tt.face_mask])
+        assert lab < len(a.tubes) and share >= 0.9, f"leg {k}: {share:.0%} in label {lab}"
+    plate = ~np.any([t.face_mask for t in shape.tubes], axis=0)
+    lab, share = _main_label(a.face_labels[plate])
+    assert lab >= len(a.tubes), "the plate is not a tube"
+    assert share >= 0.9, f"{share:.0%} of the plate in its body"
+    # The legs' tubes reach onto the plate's underside; no other body holds any of it.
+    on_bodies = a.face_labels[plate][a.face_labels[plate] >= len(a.tubes)]
+    _, body_share = _main_label(on_bodies)
+    assert body_share >= 0.99, f"the plate is cut: {body_share:.1%} in one body"
+
+
+def test_body_links_round_trip(stubby: tuple[SyntheticShape, ShapeAnalysis], tmp_path) -> None:  # type: ignore[no-untyped-def]
+    _, a = stubby
+    b = ShapeAnalysis.load(a.save(tmp_path / "a.json"))
+    assert b.graph.body_links == a.graph.body_links != ()
+    g = b.graph.to_networkx()
+    a0, a1 = a.graph.body_links[0]
+    assert g.has_edge(("body", a0), ("body", a1))
+
+
+def test_bad_body_links_are_refused(stubby: tuple[SyntheticShape, ShapeAnalysis]) -> None:
+    _, a = stubby
+    data = a.to_json()
+    data["body_links"] = [[0, len(a.bodies)]]
+    with pytest.raises(ValueError, match=r"x.json: body_links: expected a list of \[a, b\]"):
+        ShapeAnalysis.from_json(data, where="x.json")
+
+
+def test_split_disabled_keeps_bodies() -> None:
+    shape = _shape("stubby_body", 0)
+    fb = np.zeros(len(shape.faces), dtype=np.int64)
+    out, n, links = split_bodies(shape.vertices, shape.faces, fb, 1, BodySplitParams(enabled=False))
+    assert n == 1 and links == [] and np.all(out == 0)
+    out, n, links = split_bodies(shape.vertices, shape.faces, fb, 1)
+    assert n == 5 and links == [(0, 1), (0, 2), (0, 3), (0, 4)]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"min_kink": -1.0}, "BodySplitParams.min_kink = -1.0 is out of range"),
+        ({"min_roundness": 2.0}, "BodySplitParams.min_roundness = 2.0 is out of range"),
+        ({"depth": -1}, "BodySplitParams.depth = -1 is out of range"),
+    ],
+)
+def test_bad_split_params(kwargs: dict[str, float], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        BodySplitParams(**kwargs)  # type: ignore[arg-type]
