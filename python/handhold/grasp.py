@@ -207,9 +207,10 @@ class GraspParams:
         Where the hand meets the region, as a fraction of its length (0 first section).
     wrist_roll_rad : float or (float, float), default (-pi, pi)
         Rotation of the hand around the tube axis, within +-2 pi. When :func:`grasp` is
-        given the whole object, 0 points the fingers towards the object's centre, so they
-        enter the opening between a handle and the body; without it, 0 puts the back of
-        the hand towards +Y (towards +Z for a vertical tube).
+        given the whole object, 0 turns the palm to the object's centre, so the fingers
+        curl round a handle into the opening between it and the body, and the search
+        tries rolls near 0 first; without it, 0 puts the back of the hand towards +Y
+        (towards +Z for a vertical tube).
     wrist_tilt_rad : float or (float, float), default 0
         Tilt of the hand's flexion axis away from the tube axis, within +-pi/2.
     depth : float or (float, float) or None, default None
@@ -488,8 +489,8 @@ def _core_params(
 ) -> dict[str, Any]:
     core = params._core()
     if obstacle is not None and obstacle.centre is not None:
-        # Roll 0 then points the fingers at the object's centre: through the opening
-        # between a handle and the body, as a hand takes a mug by its handle.
+        # Roll 0 then turns the palm to the object's centre: the fingers curl round a
+        # handle into the opening between it and the body, as a hand takes a mug.
         mid = region.segments[len(region.segments) // 2].mean(axis=0)
         core["toward"] = [float(x) for x in obstacle.centre - mid]
     return core
@@ -563,7 +564,7 @@ def grasp(
     obstacle : ObjectSdf, optional
         The whole object: fingers stop when they meet any part of it (it stops them, it
         does not make a grasp), no capsule may sink into it deeper than the tolerance
-        plus one grid pitch, and roll 0 points the fingers at its centre. Without it only
+        plus one grid pitch, and roll 0 turns the palm to its centre. Without it only
         the region is tested (the paper's method).
 
     Returns

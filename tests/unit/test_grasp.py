@@ -358,10 +358,10 @@ def test_a_region_out_of_range_is_refused_not_a_nan_wrist(scale: float) -> None:
     GraspRegion.from_polyline([[1e5, 0, 0], [1e5, 0.1, 0]], [0.02, 0.02])
 
 
-def test_roll_zero_points_the_fingers_at_the_object(mug) -> None:  # type: ignore[no-untyped-def]
-    """With the whole object given, roll 0 points the hand's fingers (its +x) at the
-    object's centre, into the handle's opening. (The hint was once computed and never
-    passed to the core; this test fails if it is dropped again.)"""
+def test_roll_zero_turns_the_palm_to_the_object(mug) -> None:  # type: ignore[no-untyped-def]
+    """With the whole object given, roll 0 turns the palm (the hand's -z) to the object's
+    centre, so the fingers curl round the handle into its opening. (The hint was once
+    computed and never passed to the core; this test fails if it is dropped again.)"""
     from handhold.grasp import ObjectSdf
 
     shape, analysis = mug
@@ -371,9 +371,9 @@ def test_roll_zero_points_the_fingers_at_the_object(mug) -> None:  # type: ignor
     r = grasp(region, P50, GraspParams(wrist_roll_rad=0.0, max_postures=1), obstacle=sdf)
     mid = region.segments[len(region.segments) // 2].mean(axis=0)
     toward = (sdf.centre - mid) / np.linalg.norm(sdf.centre - mid)
-    assert r.wrist_in_object[:3, 0] @ toward > 0.85
+    assert r.wrist_in_object[:3, 2] @ toward < -0.85
     away = grasp(region, P50, GraspParams(wrist_roll_rad=math.pi, max_postures=1), obstacle=sdf)
-    assert away.wrist_in_object[:3, 0] @ toward < -0.85
+    assert away.wrist_in_object[:3, 2] @ toward > 0.85
 
 
 def test_mug_handle_fingers_go_round_it(mug) -> None:  # type: ignore[no-untyped-def]

@@ -164,9 +164,9 @@ impl std::str::FromStr for GraspType {
 pub struct GraspParams {
     /// Where the hand meets the region: 0 at its first section, 1 at its last.
     pub position: Range,
-    /// Rotation of the hand around the tube axis (rad); 0 points the fingers towards
-    /// `toward` (see there), else puts the back of the hand towards world +Y (+Z for a
-    /// vertical tube).
+    /// Rotation of the hand around the tube axis (rad); 0 turns the palm to `toward`
+    /// (see there), else puts the back of the hand towards world +Y (+Z for a vertical
+    /// tube).
     pub roll: Range,
     /// Tilt of the hand's flexion axis away from the tube axis (rad).
     pub tilt: Range,
@@ -186,9 +186,10 @@ pub struct GraspParams {
     pub auto_fingers: bool,
     pub max_postures: usize,
     pub seed: u64,
-    /// Roll 0 points the fingers along this direction projected off the tube axis (the
-    /// object's centre seen from the region, so the fingers enter a handle's opening);
-    /// zero: no object direction (see `roll`).
+    /// Roll 0 turns the palm along this direction projected off the tube axis (the
+    /// object's centre seen from the region, so the fingers curl round a handle into its
+    /// opening), and the search tries rolls near 0 first; zero: no object direction
+    /// (see `roll`).
     pub toward: V3,
 }
 
@@ -335,6 +336,13 @@ pub struct SearchSettings {
     /// handle's opening); 2 lost the two-finger hook on the bundled mug, 4 costs a third
     /// more for little gain on the benchmark.
     pub candidates: usize,
+    /// While no accepted pose is full (see [`is_full`]), the search goes on until this
+    /// many times `candidates` wrist samples are tried. Reason: a two-finger hook through
+    /// a small handle's opening is often found only after the first few rolls and
+    /// positions; 4 (12 samples) found one for every handle and hand of the benchmark
+    /// where a scan of the pose space shows one exists, at twice the samples of a search
+    /// that settles.
+    pub full_wait: usize,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
@@ -360,6 +368,7 @@ impl Default for SearchSettings {
             pinch_opposition_min_rad: 2.0 * PI / 3.0,
             thumb_min_flex_rad: 10f64.to_radians(),
             candidates: 3,
+            full_wait: 4,
             excellent_score: 0.9,
             pick_margin: 0.05,
             weights: ScoreWeights {
@@ -576,15 +585,14 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
     }
 }
 
-/// The back-of-hand direction at roll 0, perpendicular to `t`: the one that points the
-/// fingers along `toward` (projected off `t`), or world +Y (+Z when `t` is nearly
-/// vertical) when `toward` is zero or along `t`.
+/// The back-of-hand direction at roll 0, perpendicular to `t`: away from `toward`
+/// (projected off `t`), so the palm faces the object and the fingers curl round the
+/// tube into the opening between a handle and the body; or world +Y (+Z when `t` is
+/// nearly vertical) when `toward` is zero or along `t`.
 fn reference_normal(t: V3, toward: V3) -> V3 {
     let given = normalize(toward);
-    if norm(given) > 0.0 && dot(t, given).abs() < 0.95 {
-        let d = normalize(sub(given, scale(t, dot(given, t))));
-        // Hand x = y × z with y = t: z = d × t gives x = t × (d × t) = d.
-        return cross(d, t);
+    if has_direction(t, toward) {
+        return scale(normalize(sub(given, scale(t, dot(given, t)))), -1.0);
     }
     let up = if dot(t, [0.0, 1.0, 0.0]).abs() < 0.9 {
         [0.0, 1.0, 0.0]
@@ -659,6 +667,31 @@ fn pinch_index(hand: &Hand) -> [f64; N_ANGLES] {
     ]
 }
 
+/// Whether `toward` gives roll 0 a direction: non-zero and not along the tube axis `t`.
+fn has_direction(t: V3, toward: V3) -> bool {
+    let given = normalize(toward);
+    norm(given) > 0.0 && dot(t, given).abs() < 0.95
+}
+
+/// The roll sample's fraction of the roll range for the dichotomy value `u`. With an
+/// object direction (roll 0: the palm faces the object) the samples gather round the
+/// range's centre: `u` 1/4 and 3/4 land at 0.37 and 0.63 of the range (±46° of a full
+/// turn), 3/8 and 5/8 at ±18°, the ends stay the ends. Reason: through a handle's opening
+/// the good rolls lie within about ±45° of the palm facing the body (a scan of every
+/// roll on the demo mug and PSB cups 21–24 found every two-finger hook there), and
+/// the rest of the turn is still sampled for other objects. Without a direction, the
+/// range is sampled evenly.
+fn roll_fraction(u: f64, gather: bool) -> f64 {
+    if !gather {
+        return u;
+    }
+    let c = u - 0.5;
+    0.5 + c * (ROLL_GATHER + (1.0 - ROLL_GATHER) * 4.0 * c * c)
+}
+
+/// The slope of [`roll_fraction`] at the range's centre (1: even sampling).
+const ROLL_GATHER: f64 = 0.35;
+
 fn wrist_pose(
     hand: &Hand,
     region: &[RegionCapsule],
@@ -688,10 +721,19 @@ fn wrist_pose(
 // Clearances
 // --------------------------------------------------------------------------------------
 
-/// Capsule clearance against a set of region capsules: min of `D − Rsum`.
+/// Capsule clearance against a set of region capsules: min of `D − Rsum`. A capsule
+/// whose bounding sphere is already farther than the best so far is skipped (the
+/// segments' midpoints are at least `D` minus both half-lengths apart), so the least
+/// value is the same as testing every capsule.
 fn clearance(seg: &[V3; 2], r: f64, region: &[RegionCapsule], which: &[usize]) -> f64 {
+    let mid = scale(add(seg[0], seg[1]), 0.5);
+    let half = 0.5 * dist(seg[0], seg[1]);
     which.iter().fold(f64::INFINITY, |best, &i| {
         let c = &region[i];
+        let near = dist(mid, scale(add(c.a, c.b), 0.5)) - half - 0.5 * dist(c.a, c.b);
+        if near - (r + c.radius) >= best {
+            return best;
+        }
         best.min(segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius))
     })
 }
@@ -758,7 +800,10 @@ impl Ctx<'_> {
     }
 
     /// Clearances of digit `d`'s segments `segs` at `a`; the palm counts for the fingers'
-    /// middle and distal phalanges, the closed digits for the thumb.
+    /// middle and distal phalanges, the closed digits for the thumb. The object (the
+    /// costly field samples) is only sampled while the others are not already inside
+    /// (≤ −tolerance): then every decision on the result is the same whatever the object
+    /// gives, and `object` is left at infinity.
     fn around(
         &self,
         d: usize,
@@ -773,10 +818,10 @@ impl Ctx<'_> {
             palm: f64::INFINITY,
             others: f64::INFINITY,
         };
-        for (k, seg) in world.iter().enumerate().take(segs.1).skip(segs.0) {
+        let parts = || world.iter().enumerate().take(segs.1).skip(segs.0);
+        for (k, seg) in parts() {
             let r = self.hand.radii[d][k];
             out.region = out.region.min(clearance(seg, r, self.region, which));
-            out.object = out.object.min(self.object_clearance(seg, r));
             if d != THUMB && k > 0 {
                 out.palm = out.palm.min(clearance_to(seg, r, &self.palm_world));
             }
@@ -784,7 +829,33 @@ impl Ctx<'_> {
                 out.others = out.others.min(clearance_to(seg, r, &self.closed));
             }
         }
+        if out.least() > -self.tol {
+            for (k, seg) in parts() {
+                out.object = out
+                    .object
+                    .min(self.object_clearance(seg, self.hand.radii[d][k]));
+            }
+        }
         out
+    }
+
+    /// The least clearance of digit `d`'s segments `segs` at `a` to the region capsules
+    /// `which` alone (no object, palm or digits).
+    fn region_clearance(
+        &self,
+        d: usize,
+        a: &[f64; N_ANGLES],
+        segs: (usize, usize),
+        which: &[usize],
+    ) -> f64 {
+        let world = self.world_segments(d, a);
+        world
+            .iter()
+            .enumerate()
+            .take(segs.1)
+            .skip(segs.0)
+            .map(|(k, seg)| clearance(seg, self.hand.radii[d][k], self.region, which))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Clearance of a capsule against the whole object. Far from it, a lower bound is
@@ -915,14 +986,14 @@ impl Ctx<'_> {
         set: F,
     ) {
         let x = get(angles);
-        if self.around(d, angles, segs, which).region > -self.tol {
+        if self.region_clearance(d, angles, segs, which) > -self.tol {
             return;
         }
         let (mut a, mut b) = (lo, x);
         for _ in 0..self.settings.bisections {
             let m = 0.5 * (a + b);
             set(angles, m);
-            let c = self.around(d, angles, segs, which).region;
+            let c = self.region_clearance(d, angles, segs, which);
             if c > -self.tol {
                 a = m;
                 if c <= 0.0 {
@@ -951,13 +1022,13 @@ impl Ctx<'_> {
         angles[2] = h.lower[d][2].max(0.0);
         angles[3] = (ratio * angles[2]).clamp(lo3, hi3);
         let mut lo1 = angles[1];
-        if self.around(d, angles, (0, 1), which).region <= -self.tol {
+        if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
             // The proximal phalanx starts in the tube (a curved handle comes nearer under
             // this finger than under the hand's middle): lift it onto the tube by
             // extending the MCP.
             let ext = h.lower[d][1].min(0.0);
             self.back_off(d, angles, ext, (0, 1), which, |a| a[1], |a, x| a[1] = x);
-            if self.around(d, angles, (0, 1), which).region <= -self.tol {
+            if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
                 return Err(Failure::StartsInside(d));
             }
             lo1 = angles[1];
@@ -1085,7 +1156,7 @@ impl Ctx<'_> {
                 h.lower[THUMB][2].max(0.0),
                 h.lower[THUMB][3].max(0.0),
             ];
-            let c = self.around(THUMB, &a, (0, 3), &self.all).region;
+            let c = self.region_clearance(THUMB, &a, (0, 3), &self.all);
             if c > best.0 {
                 best = (c, abd);
             }
@@ -1166,7 +1237,7 @@ impl Ctx<'_> {
                     Exit::Never,
                     |a, x| a[1] = x,
                 ) {
-                    Ok(true) if self.around(THUMB, &t, (0, 3), &self.all).region <= 0.0 => {
+                    Ok(true) if self.region_clearance(THUMB, &t, (0, 3), &self.all) <= 0.0 => {
                         let score = self.thumb_alignment(&t);
                         if best.is_none_or(|b| score > b.0) {
                             best = Some((score, t));
@@ -1294,7 +1365,8 @@ fn try_posture(
     let (mut roles, failure) = set_up(&ctx, p, kind, &angles);
     let mut failure = failure;
     if failure.is_none() {
-        failure = close_digits(&mut ctx, p, &mut roles, &mut angles).err();
+        // The first pose closes every finger (its posture is shown when all poses fail).
+        failure = close_digits(&mut ctx, p, &mut roles, &mut angles, !report_failure).err();
     }
     hand.clamp(&mut angles);
     let mut o = GraspOutcome {
@@ -1369,14 +1441,18 @@ fn set_up(
     (roles, failure)
 }
 
-/// Close the fingers (wrapping or curling freely), then the thumb.
+/// Close the fingers (wrapping or curling freely), then the thumb. With `fail_fast`
+/// the pose fails as soon as the fingers closed so far leave too few to wind round the
+/// tube; else only once every finger is closed.
 #[allow(clippy::needless_range_loop)] // digits index several parallel arrays
 fn close_digits(
     ctx: &mut Ctx<'_>,
     p: &GraspParams,
     roles: &mut Roles,
     angles: &mut [[f64; N_ANGLES]; N_DIGITS],
+    fail_fast: bool,
 ) -> Result<(), Failure> {
+    let mut wound = [false; N_DIGITS];
     for d in 1..N_DIGITS {
         let mut a = angles[d];
         let open = a;
@@ -1404,10 +1480,18 @@ fn close_digits(
         for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
             ctx.closed.push((*sg, ctx.hand.radii[d][k]));
         }
-    }
-    if roles.kind != GraspType::Pinch && too_few_wind(ctx, roles, angles) {
-        // Fail fast: the thumb and the full report cannot make up for the fingers.
-        return Err(Failure::NoWrap);
+        if roles.wrap[d] {
+            wound[d] = winds(&finger_report(ctx, d, &a), ctx.settings);
+        }
+        let last = d + 1 == N_DIGITS;
+        if roles.kind != GraspType::Pinch
+            && (fail_fast || last)
+            && !can_still_wind(roles, ctx.settings, &wound, d)
+        {
+            // Fail fast: the fingers still to close, the thumb and the full report
+            // cannot make up for the fingers closed so far.
+            return Err(Failure::NoWrap);
+        }
     }
     if !roles.thumb_closes {
         return Ok(());
@@ -1432,10 +1516,20 @@ fn close_digits(
     Ok(())
 }
 
-/// Whether fewer fingers wind round the tube than acceptance needs (the rule of
-/// [`accept`], computed from the fingers alone, before the thumb closes).
-fn too_few_wind(ctx: &Ctx<'_>, roles: &Roles, angles: &[[f64; N_ANGLES]; N_DIGITS]) -> bool {
-    !enough_wind(roles, ctx.settings, |d| finger_report(ctx, d, &angles[d]))
+/// Whether the winding rule of [`enough_wind`] can still hold once fingers 1..=`last`
+/// are closed (`wound[d]`: finger `d` winds round the tube): each wrapping finger still
+/// to close is counted as winding or as curling freely, whichever helps. After the last
+/// finger this is exactly [`enough_wind`] on the fingers.
+fn can_still_wind(
+    roles: &Roles,
+    s: &SearchSettings,
+    wound: &[bool; N_DIGITS],
+    last: usize,
+) -> bool {
+    let taking = (1..=last).filter(|&d| roles.wrap[d]).count();
+    let winding = (1..=last).filter(|&d| roles.wrap[d] && wound[d]).count();
+    let rest = (last + 1..N_DIGITS).filter(|&d| roles.wrap[d]).count();
+    (0..=rest).any(|c| winding + c >= s.min_wrapping_fingers.min(taking + c).max(1))
 }
 
 /// The winding rule: at least one taking-part finger winds round the tube, and
@@ -1898,8 +1992,10 @@ impl Run {
         n: usize,
     ) {
         let budget = self.tried + n;
+        let gather = norm(p.toward) > 0.0;
         for k in 0..n {
-            let u = sample(k, p.seed, n);
+            let mut u = sample(k, p.seed, n);
+            u[1] = roll_fraction(u[1], gather);
             for &(kind, depth) in types {
                 let dims = [p.position, p.roll, p.tilt, p.spread, depth];
                 let w: [f64; N_WRIST] = std::array::from_fn(|j| {
@@ -1918,11 +2014,17 @@ impl Run {
                         self.accepted.push(o);
                         // Enough once one of the preferred type (auto: power) is among
                         // them; fallbacks alone (hooks) wait a few samples more for it.
+                        // Likewise when no accepted pose has as many fingers round the
+                        // tube as the grasp type wants (a one-finger hook where two
+                        // may fit through a handle's opening), longer.
                         let any_preferred =
                             self.accepted.iter().any(|a| a.grasp_type == types[0].0);
-                        let waited = k + 1 >= 2 * s.candidates;
+                        let any_full = self.accepted.iter().any(|a| is_full(a, p, s));
+                        let wait = if any_full { 2 } else { s.full_wait };
+                        let waited = k + 1 >= wait * s.candidates;
                         if excellent
-                            || self.accepted.len() >= s.candidates && (any_preferred || waited)
+                            || self.accepted.len() >= s.candidates
+                                && (any_preferred && any_full || waited)
                         {
                             return;
                         }
@@ -1944,6 +2046,17 @@ impl Run {
             }
         }
     }
+}
+
+/// Whether an accepted pose has as many fingers winding round the tube as its grasp type
+/// wants: `min_wrapping_fingers` (fewer when fewer are selected), one for a pinch.
+fn is_full(o: &GraspOutcome, p: &GraspParams, s: &SearchSettings) -> bool {
+    let selected = (1..N_DIGITS).filter(|&d| p.digits[d]).count();
+    let wanted = match o.grasp_type {
+        GraspType::Pinch => 1,
+        _ => s.min_wrapping_fingers.min(selected),
+    };
+    (1..N_DIGITS).filter(|&d| winds(&o.digits[d], s)).count() >= wanted
 }
 
 /// One request of a batch: a hand, a region, an optional object field and parameters.

@@ -87,16 +87,35 @@ impl Sdf {
     /// Clearance of a capsule: the least field value along its axis minus its radius,
     /// sampled every pitch or every half radius, whichever is longer (between samples a
     /// capsule's own roundness hides less than `spacing² / 8 r` of the surface).
+    ///
+    /// Samples that surely clear the capsule are skipped: the trilinear field changes by
+    /// at most √3 per unit of length (each axis at most 1), so from a sample with value
+    /// `v > radius` the next `(v − radius) / √3` of the axis is clear. A result ≤ 0 is
+    /// therefore exactly the least sample's; a positive one is positive but may exceed it.
     pub fn capsule_clearance(&self, a: V3, b: V3, radius: f64) -> f64 {
         let spacing = self.pitch.max(0.5 * radius);
-        let n = ((dist(a, b) / spacing).ceil() as usize).clamp(1, 256);
+        let length = dist(a, b);
+        let n = ((length / spacing).ceil() as usize).clamp(1, 256);
         let d = sub(b, a);
-        (0..=n)
-            .map(|k| self.sample(add(a, scale(d, k as f64 / n as f64))))
-            .fold(f64::INFINITY, f64::min)
-            - radius
+        let step = length / n as f64;
+        let mut least = f64::INFINITY;
+        let mut k = 0;
+        while k <= n {
+            let v = self.sample(add(a, scale(d, k as f64 / n as f64)));
+            least = least.min(v);
+            let clear = (v - radius) / SQRT_3;
+            // Skip the samples strictly within the clear stretch.
+            k += if clear > step && step > 0.0 {
+                ((clear / step).ceil() as usize).max(1)
+            } else {
+                1
+            };
+        }
+        least - radius
     }
 }
+
+const SQRT_3: f64 = 1.732_050_807_568_877_2;
 
 /// Nodes of a grid covering `[lo - margin, hi + margin]` at `pitch`, per axis.
 fn grid_dims(lo: V3, hi: V3, margin: f64, pitch: f64) -> [f64; 3] {
@@ -582,6 +601,37 @@ mod tests {
         // A capsule of radius 0.1 along x at height 1.3: clearance 0.2.
         let c = s.capsule_clearance([-0.5, 0.0, 1.3], [0.5, 0.0, 1.3], 0.1);
         assert!((c - 0.2).abs() < 5e-3, "{c}");
+    }
+
+    /// The skipping capsule test gives exactly the least sample wherever a capsule
+    /// touches or enters the field, and a positive value wherever every sample clears it.
+    #[test]
+    fn skipped_samples_never_change_a_touch() {
+        let s = sphere();
+        let uniform = |a: V3, b: V3, r: f64| {
+            let n = ((dist(a, b) / s.pitch.max(0.5 * r)).ceil() as usize).clamp(1, 256);
+            (0..=n)
+                .map(|k| s.sample(add(a, scale(sub(b, a), k as f64 / n as f64))))
+                .fold(f64::INFINITY, f64::min)
+                - r
+        };
+        let (mut touched, mut skipped) = (0, 0);
+        for i in 0..400 {
+            let t = i as f64 * 0.37;
+            let h = 0.6 + 0.9 * ((i * 7) % 13) as f64 / 13.0;
+            let a = [-1.2 * t.cos(), 0.4 * t.sin(), h];
+            let b = [1.2 * (0.5 * t).sin(), -0.9, h - 0.6 * t.cos()];
+            let r = 0.02 + 0.1 * ((i * 3) % 7) as f64 / 7.0;
+            let (fast, slow) = (s.capsule_clearance(a, b, r), uniform(a, b, r));
+            if slow <= 0.0 {
+                assert_eq!(fast, slow, "capsule {i}");
+                touched += 1;
+            } else {
+                assert!(fast > 0.0 && fast >= slow, "capsule {i}: {fast} {slow}");
+                skipped += (fast > slow) as usize;
+            }
+        }
+        assert!(touched > 50 && skipped > 50, "{touched} {skipped}");
     }
 
     /// A UV sphere of radius `r` at `c`, counter-clockwise seen from outside.
