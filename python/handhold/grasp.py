@@ -295,9 +295,9 @@ class GraspParams:
     def _core(self) -> dict[str, Any]:
         return {
             "position": _as_range("wrist_position", self.wrist_position),
-            "roll": _as_range("wrist_roll_rad", self.wrist_roll_rad),
-            "tilt": _as_range("wrist_tilt_rad", self.wrist_tilt_rad),
-            "spread": _as_range("spread_rad", self.spread_rad),
+            "roll_rad": _as_range("wrist_roll_rad", self.wrist_roll_rad),
+            "tilt_rad": _as_range("wrist_tilt_rad", self.wrist_tilt_rad),
+            "spread_rad": _as_range("spread_rad", self.spread_rad),
             "depth": None if self.depth is None else _as_range("depth", self.depth),
             "tolerance_m": float(self.touch_tolerance_m),
             "thumb": self.thumb,

@@ -50,6 +50,17 @@ pub enum Touch {
     Inside = 2,
 }
 
+impl Touch {
+    /// The state's name, as the Python API spells it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Touch::Outside => "outside",
+            Touch::Touching => "touching",
+            Touch::Inside => "inside",
+        }
+    }
+}
+
 /// What the batch functions can refuse.
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
 pub enum CapsuleError {

@@ -45,7 +45,7 @@ use crate::sdf::Sdf;
 pub struct RegionCapsule {
     pub a: V3,
     pub b: V3,
-    pub radius: f64,
+    pub radius_m: f64,
 }
 
 /// A closed interval; `lo == hi` is a fixed value.
@@ -167,11 +167,11 @@ pub struct GraspParams {
     /// Rotation of the hand around the tube axis (rad); 0 turns the palm to `toward`
     /// (see there), else puts the back of the hand towards world +Y (+Z for a vertical
     /// tube).
-    pub roll: Range,
+    pub roll_rad: Range,
     /// Tilt of the hand's flexion axis away from the tube axis (rad).
-    pub tilt: Range,
+    pub tilt_rad: Range,
     /// Angle between neighbouring fingers (rad); the middle finger is the reference.
-    pub spread: Range,
+    pub spread_rad: Range,
     /// Where the tube sits in the hand: 0 deep in the palm (power), 1 across the
     /// proximal phalanges (hook). `None`: the grasp type's own range.
     pub depth: Option<Range>,
@@ -197,9 +197,9 @@ impl Default for GraspParams {
     fn default() -> Self {
         GraspParams {
             position: Range { lo: 0.3, hi: 0.7 },
-            roll: Range { lo: -PI, hi: PI },
-            tilt: Range::fixed(0.0),
-            spread: Range::fixed(5f64.to_radians()),
+            roll_rad: Range { lo: -PI, hi: PI },
+            tilt_rad: Range::fixed(0.0),
+            spread_rad: Range::fixed(5f64.to_radians()),
             depth: None,
             tolerance_m: 0.002,
             thumb: ThumbMode::Closed,
@@ -224,9 +224,9 @@ impl GraspParams {
         let bad = |name: &'static str, why: String| Err(GraspError::Param { name, why });
         let ranges = [
             ("position", self.position),
-            ("roll", self.roll),
-            ("tilt", self.tilt),
-            ("spread", self.spread),
+            ("roll_rad", self.roll_rad),
+            ("tilt_rad", self.tilt_rad),
+            ("spread_rad", self.spread_rad),
         ];
         for (name, r) in ranges {
             if !r.is_valid() {
@@ -296,9 +296,9 @@ pub struct SearchSettings {
     pub bisections: usize,
     /// Contacts with the region must surround the tube over at least this angle (rad)
     /// around its axis. Reason: below a half-turn the hand only rests on the tube.
-    pub min_wrap: f64,
+    pub min_wrap_rad: f64,
     /// A side thumb must be within this angle (rad) of parallel to the tube axis.
-    pub side_thumb_max_angle: f64,
+    pub side_thumb_max_angle_rad: f64,
     /// Power grasp: the tube axis crosses under the palm at this fraction of the mean MCP
     /// distance from the wrist. Reason: the distal palm crease, where a bar held in a
     /// medium wrap lies, so the proximal phalanges start the wrap.
@@ -356,8 +356,8 @@ impl Default for SearchSettings {
         SearchSettings {
             sweep_steps: 12,
             bisections: 16,
-            min_wrap: PI,
-            side_thumb_max_angle: 35f64.to_radians(),
+            min_wrap_rad: PI,
+            side_thumb_max_angle_rad: 35f64.to_radians(),
             power_grip_fraction: 0.85,
             hook_pip_clearance: 0.5,
             pinch_grip_fraction: 0.6,
@@ -407,6 +407,24 @@ pub enum Failure {
     Penetration,
 }
 
+impl Failure {
+    /// The failure's code and the digit it names (`None` when it names none), as the
+    /// Python API spells them.
+    pub fn code(self) -> (&'static str, Option<usize>) {
+        match self {
+            Failure::EmptyRegion => ("empty_region", None),
+            Failure::OffRegion(d) => ("off_region", Some(d)),
+            Failure::NeverTouched(d) => ("never_touched", Some(d)),
+            Failure::HitObject(d) => ("hit_object", Some(d)),
+            Failure::StartsInside(d) => ("starts_inside", Some(d)),
+            Failure::ThumbNotParallel => ("thumb_not_parallel", Some(THUMB)),
+            Failure::ThumbNotOpposed => ("thumb_not_opposed", Some(THUMB)),
+            Failure::NoWrap => ("no_wrap", None),
+            Failure::Penetration => ("penetration", None),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegmentReport {
     /// Digit index (0..5), or `usize::MAX` for palm capsules.
@@ -417,10 +435,10 @@ pub struct SegmentReport {
     /// Whether the touch is with the region (not only with another part of the object).
     pub on_region: bool,
     /// Segment distance minus radius sum against the region (m).
-    pub clearance: f64,
+    pub clearance_m: f64,
     pub start: V3,
     pub end: V3,
-    pub radius: f64,
+    pub radius_m: f64,
 }
 
 /// Realism measures of one digit.
@@ -432,10 +450,10 @@ pub struct DigitReport {
     pub touches_region: bool,
     /// Angle (rad) the digit winds round the local tube axis from its base joint to its
     /// tip (the end of the distal capsule), in the plane across the axis.
-    pub winding: f64,
+    pub winding_rad: f64,
     /// The physical ceiling of `winding`: L / (R + r) for digit length L, tube radius R
     /// and mean digit radius r.
-    pub ceiling: f64,
+    pub ceiling_rad: f64,
 }
 
 /// The realism score of an accepted posture and its terms, each in [0, 1].
@@ -467,11 +485,11 @@ pub struct GraspOutcome {
     /// The wrist parameters used: position, roll, tilt, spread, depth.
     pub wrist_params: [f64; 5],
     /// Angle (rad) over which the region contacts surround the tube.
-    pub wrap: f64,
+    pub wrap_rad: f64,
     pub grasp_type: GraspType,
     pub digits: [DigitReport; N_DIGITS],
     /// Angle (rad) round the tube axis from the palm (pinch: the index tip) to the thumb tip.
-    pub thumb_opposition: f64,
+    pub thumb_opposition_rad: f64,
     /// The thumb opposes: its tip at least `opposition_min_rad` (pinch:
     /// `pinch_opposition_min_rad`) round the axis, MCP + IP flexed, resting on something.
     pub thumb_opposes: bool,
@@ -490,10 +508,10 @@ impl GraspOutcome {
             postures_tried: 0,
             failure: None,
             wrist_params: [0.0; 5],
-            wrap: 0.0,
+            wrap_rad: 0.0,
             grasp_type: GraspType::Auto,
             digits: [DigitReport::default(); N_DIGITS],
-            thumb_opposition: 0.0,
+            thumb_opposition_rad: 0.0,
             thumb_opposes: false,
             score: RealismScore::default(),
             accepted: 0,
@@ -555,7 +573,7 @@ struct Frame {
     /// Point on the region's centre line, its unit tangent and the radius there.
     point: V3,
     tangent: V3,
-    radius: f64,
+    radius_m: f64,
 }
 
 /// The point at fraction `u` of the region's centre line, its tangent and radius.
@@ -573,7 +591,7 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
             return Frame {
                 point: add(c.a, scale(sub(c.b, c.a), t)),
                 tangent: normalize(sub(c.b, c.a)),
-                radius: c.radius,
+                radius_m: c.radius_m,
             };
         }
         target -= l;
@@ -581,7 +599,7 @@ fn along(region: &[RegionCapsule], u: f64) -> Frame {
     Frame {
         point: [0.0; 3],
         tangent: [1.0, 0.0, 0.0],
-        radius: 0.0,
+        radius_m: 0.0,
     }
 }
 
@@ -612,7 +630,7 @@ fn grip_point(
     s: &SearchSettings,
 ) -> V3 {
     let fingers = 1..N_DIGITS;
-    let mcp_x: f64 = fingers.clone().map(|d| hand.origins[d][0]).sum::<f64>() / 4.0;
+    let mcp_x: f64 = fingers.clone().map(|d| hand.origins_m[d][0]).sum::<f64>() / 4.0;
     if kind == GraspType::Pinch {
         // The index pad in the pinch pre-shape, pushed out by the tube's radius.
         let segs = hand.digit_segments(1, &pinch_index(hand));
@@ -622,20 +640,20 @@ fn grip_point(
         let on_pad = add(a, scale(sub(b, a), s.pinch_grip_fraction));
         return add(
             on_pad,
-            scale(pad, hand.radii[1][2] + tube_radius - 0.5 * tol),
+            scale(pad, hand.radii_m[1][2] + tube_radius - 0.5 * tol),
         );
     }
-    let palm_r = hand.palm.iter().map(|p| p.1).fold(0.0, f64::max);
+    let palm_r = hand.palm_m.iter().map(|p| p.1).fold(0.0, f64::max);
     let prox_l: f64 = fingers
         .clone()
-        .map(|d| hand.lengths[d][0])
+        .map(|d| hand.lengths_m[d][0])
         .fold(0.0, f64::max);
     let mid_r: f64 = fingers
         .clone()
-        .map(|d| hand.radii[d][1])
+        .map(|d| hand.radii_m[d][1])
         .fold(0.0, f64::max);
     // The thickest proximal phalanx rests on the tube; the others just above it.
-    let prox_r: f64 = fingers.map(|d| hand.radii[d][0]).fold(0.0, f64::max);
+    let prox_r: f64 = fingers.map(|d| hand.radii_m[d][0]).fold(0.0, f64::max);
     // Each sinks half the tolerance into the tube: touching, never inside.
     let power = [
         s.power_grip_fraction * mcp_x,
@@ -648,7 +666,7 @@ fn grip_point(
     let hook_x = mcp_x + prox_l - tube_radius - s.hook_pip_clearance * mid_r;
     // Centred between the index and middle fingers: the two that go through a short
     // handle's opening (a mug's), the others below or beside it.
-    let hook_y = 0.5 * (hand.origins[1][1] + hand.origins[2][1]);
+    let hook_y = 0.5 * (hand.origins_m[1][1] + hand.origins_m[2][1]);
     let hook = [hook_x, hook_y, -(prox_r + tube_radius - 0.5 * tol)];
     let u = depth.clamp(0.0, 1.0);
     std::array::from_fn(|k| power[k] + u * (hook[k] - power[k]))
@@ -657,7 +675,7 @@ fn grip_point(
 /// The index finger's pinch pre-shape: MCP 35°, PIP 45°, DIP coupled (a palmar pinch's
 /// flexion, Feix et al.), within its limits.
 fn pinch_index(hand: &Hand) -> [f64; N_ANGLES] {
-    let (lo, hi) = (hand.lower[1], hand.upper[1]);
+    let (lo, hi) = (hand.lower_rad[1], hand.upper_rad[1]);
     let pip = 45f64.to_radians().clamp(lo[2], hi[2]);
     [
         0.0,
@@ -710,7 +728,7 @@ fn wrist_pose(
     let z = n;
     let x = cross(y, z);
     let rot = [x, y, z];
-    let g = hand.mirrored(grip_point(hand, kind, w[4], f.radius, p.tolerance_m, s));
+    let g = hand.mirrored(grip_point(hand, kind, w[4], f.radius_m, p.tolerance_m, s));
     Pose {
         rot,
         origin: sub(f.point, apply_rot(&rot, g)),
@@ -731,10 +749,10 @@ fn clearance(seg: &[V3; 2], r: f64, region: &[RegionCapsule], which: &[usize]) -
     which.iter().fold(f64::INFINITY, |best, &i| {
         let c = &region[i];
         let near = dist(mid, scale(add(c.a, c.b), 0.5)) - half - 0.5 * dist(c.a, c.b);
-        if near - (r + c.radius) >= best {
+        if near - (r + c.radius_m) >= best {
             return best;
         }
-        best.min(segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius))
+        best.min(segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius_m))
     })
 }
 
@@ -820,7 +838,7 @@ impl Ctx<'_> {
         };
         let parts = || world.iter().enumerate().take(segs.1).skip(segs.0);
         for (k, seg) in parts() {
-            let r = self.hand.radii[d][k];
+            let r = self.hand.radii_m[d][k];
             out.region = out.region.min(clearance(seg, r, self.region, which));
             if d != THUMB && k > 0 {
                 out.palm = out.palm.min(clearance_to(seg, r, &self.palm_world));
@@ -833,7 +851,7 @@ impl Ctx<'_> {
             for (k, seg) in parts() {
                 out.object = out
                     .object
-                    .min(self.object_clearance(seg, self.hand.radii[d][k]));
+                    .min(self.object_clearance(seg, self.hand.radii_m[d][k]));
             }
         }
         out
@@ -854,7 +872,7 @@ impl Ctx<'_> {
             .enumerate()
             .take(segs.1)
             .skip(segs.0)
-            .map(|(k, seg)| clearance(seg, self.hand.radii[d][k], self.region, which))
+            .map(|(k, seg)| clearance(seg, self.hand.radii_m[d][k], self.region, which))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -884,13 +902,13 @@ impl Ctx<'_> {
     fn candidates(&self, d: usize, abd: f64) -> Vec<usize> {
         let nrm = apply_rot(&self.wrist.rot, self.hand.flexion_axis(d, abd));
         let base = self.wrist.apply(self.hand.base(d));
-        let reach: f64 = self.hand.lengths[d].iter().sum::<f64>() + self.hand.radii[d][0];
+        let reach: f64 = self.hand.lengths_m[d].iter().sum::<f64>() + self.hand.radii_m[d][0];
         let mut out = Vec::new();
         for (i, c) in self.region.iter().enumerate() {
             let (da, db) = (dot(sub(c.a, base), nrm), dot(sub(c.b, base), nrm));
             let crosses = da * db <= 0.0;
-            let near = da.abs().min(db.abs()) <= c.radius + self.hand.radii[d][0];
-            let reachable = segment_distance(c.a, c.b, base, base).distance <= reach + c.radius;
+            let near = da.abs().min(db.abs()) <= c.radius_m + self.hand.radii_m[d][0];
+            let reachable = segment_distance(c.a, c.b, base, base).distance <= reach + c.radius_m;
             if (crosses || near) && reachable {
                 out.push(i);
             }
@@ -1017,16 +1035,16 @@ impl Ctx<'_> {
     ) -> Result<(), Failure> {
         let h = self.hand;
         let ratio = h.dip_pip_ratio;
-        let (lo3, hi3) = (h.lower[d][3], h.upper[d][3]);
-        angles[1] = h.lower[d][1].max(0.0);
-        angles[2] = h.lower[d][2].max(0.0);
+        let (lo3, hi3) = (h.lower_rad[d][3], h.upper_rad[d][3]);
+        angles[1] = h.lower_rad[d][1].max(0.0);
+        angles[2] = h.lower_rad[d][2].max(0.0);
         angles[3] = (ratio * angles[2]).clamp(lo3, hi3);
         let mut lo1 = angles[1];
         if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
             // The proximal phalanx starts in the tube (a curved handle comes nearer under
             // this finger than under the hand's middle): lift it onto the tube by
             // extending the MCP.
-            let ext = h.lower[d][1].min(0.0);
+            let ext = h.lower_rad[d][1].min(0.0);
             self.back_off(d, angles, ext, (0, 1), which, |a| a[1], |a, x| a[1] = x);
             if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
                 return Err(Failure::StartsInside(d));
@@ -1036,7 +1054,7 @@ impl Ctx<'_> {
         self.sweep(
             d,
             angles,
-            (lo1, h.upper[d][1]),
+            (lo1, h.upper_rad[d][1]),
             (0, 1),
             which,
             Exit::AvoidingRegion,
@@ -1051,7 +1069,7 @@ impl Ctx<'_> {
         self.sweep(
             d,
             angles,
-            (lo2, h.upper[d][2]),
+            (lo2, h.upper_rad[d][2]),
             (1, 3),
             which,
             Exit::AvoidingRegion,
@@ -1077,7 +1095,7 @@ impl Ctx<'_> {
     /// anything or reaches its limits (the paper's "predefined posture").
     fn curl_free(&self, d: usize, angles: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
         let h = self.hand;
-        let (ratio, lo, hi) = (h.dip_pip_ratio, h.lower[d], h.upper[d]);
+        let (ratio, lo, hi) = (h.dip_pip_ratio, h.lower_rad[d], h.upper_rad[d]);
         let curl = move |a: &mut [f64; N_ANGLES], s: f64| {
             a[1] = (s * hi[1]).max(lo[1].max(0.0));
             a[2] = (s * hi[2]).max(lo[2].max(0.0));
@@ -1091,7 +1109,7 @@ impl Ctx<'_> {
     /// its base rests, then MCP with IP coupled until its phalanges do.
     fn wrap_thumb(&self, angles: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
         let h = self.hand;
-        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let ratio = h.dip_pip_ratio;
         angles[1] = lo[1];
         angles[2] = lo[2].max(0.0);
@@ -1148,13 +1166,13 @@ impl Ctx<'_> {
         let steps = self.settings.sweep_steps;
         let mut best = (f64::NEG_INFINITY, 0.0);
         for i in 0..=steps {
-            let abd = h.lower[THUMB][0]
-                + (h.upper[THUMB][0] - h.lower[THUMB][0]) * i as f64 / steps as f64;
+            let abd = h.lower_rad[THUMB][0]
+                + (h.upper_rad[THUMB][0] - h.lower_rad[THUMB][0]) * i as f64 / steps as f64;
             let a = [
                 abd,
-                h.lower[THUMB][1],
-                h.lower[THUMB][2].max(0.0),
-                h.lower[THUMB][3].max(0.0),
+                h.lower_rad[THUMB][1],
+                h.lower_rad[THUMB][2].max(0.0),
+                h.lower_rad[THUMB][3].max(0.0),
             ];
             let c = self.region_clearance(THUMB, &a, (0, 3), &self.all);
             if c > best.0 {
@@ -1169,7 +1187,7 @@ impl Ctx<'_> {
     /// the part farthest round it from the index tip `opposite`.
     fn pinch_thumb(&self, a: &mut [f64; N_ANGLES], opposite: V3) -> Result<(), Failure> {
         let h = self.hand;
-        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let ratio = h.dip_pip_ratio;
         let n = self.settings.sweep_steps / 2;
         let cap = *self.nearest_capsule(opposite);
@@ -1199,7 +1217,7 @@ impl Ctx<'_> {
                     continue;
                 }
                 let distal = self.world_segments(THUMB, &t)[2];
-                if clearance(&distal, h.radii[THUMB][2], self.region, &self.all) > 0.0 {
+                if clearance(&distal, h.radii_m[THUMB][2], self.region, &self.all) > 0.0 {
                     continue;
                 }
                 let ang = angles_round(&cap, &[opposite, distal[1]]);
@@ -1219,7 +1237,7 @@ impl Ctx<'_> {
     /// phalanges lie most parallel to the tube axis.
     fn side_thumb(&self, a: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
         let h = self.hand;
-        let (lo, hi) = (h.lower[THUMB], h.upper[THUMB]);
+        let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let steps = self.settings.sweep_steps;
         let mut best: Option<(f64, [f64; N_ANGLES])> = None;
         let mut last = Failure::NeverTouched(THUMB);
@@ -1249,7 +1267,7 @@ impl Ctx<'_> {
             }
         }
         match best {
-            Some((score, t)) if score >= self.settings.side_thumb_max_angle.cos() => {
+            Some((score, t)) if score >= self.settings.side_thumb_max_angle_rad.cos() => {
                 *a = t;
                 Ok(())
             }
@@ -1269,7 +1287,7 @@ impl Ctx<'_> {
     fn nearest_capsule(&self, p: V3) -> &RegionCapsule {
         let mut best = (f64::INFINITY, &self.region[0]);
         for c in self.region {
-            let d = segment_distance(p, p, c.a, c.b).distance - c.radius;
+            let d = segment_distance(p, p, c.a, c.b).distance - c.radius_m;
             if d < best.0 {
                 best = (d, c);
             }
@@ -1328,6 +1346,10 @@ struct Roles {
     thumb_closes: bool,
 }
 
+/// One wrist pose, start to end: [`place_hand`] (pose set-up), [`set_up`] (roles),
+/// [`close_digits`] (digit closing), [`judge`] (measures and acceptance), then the
+/// score. `report_failure`: measure a failing pose in full and close all its fingers
+/// (the first pose, shown when every pose fails).
 #[allow(clippy::too_many_arguments)]
 fn try_posture(
     hand: &Hand,
@@ -1339,13 +1361,58 @@ fn try_posture(
     w: [f64; N_WRIST],
     report_failure: bool,
 ) -> Result<GraspOutcome, Box<(Failure, GraspOutcome)>> {
-    let wrist = wrist_pose(hand, region, p, kind, &w, s);
+    let (mut ctx, mut angles) = place_hand(hand, region, obstacle, p, s, kind, &w);
+    let (mut roles, mut failure) = set_up(&ctx, p, kind, &angles);
+    if failure.is_none() {
+        failure = close_digits(&mut ctx, p, &mut roles, &mut angles, !report_failure).err();
+    }
+    hand.clamp(&mut angles);
+    let mut o = GraspOutcome {
+        wrist: ctx.wrist,
+        angles,
+        wrist_params: w,
+        grasp_type: kind,
+        ..GraspOutcome::empty()
+    };
+    let failure = match failure {
+        Some(f) if !report_failure => Some(f),
+        f => {
+            let verdict = judge(&ctx, p, &roles, &mut o);
+            f.or(verdict)
+        }
+    };
+    match failure {
+        Some(f) => {
+            o.failure = Some(f);
+            Err(Box::new((f, o)))
+        }
+        None => {
+            o.success = true;
+            o.score = score(&ctx, &roles, &o);
+            Ok(o)
+        }
+    }
+}
+
+/// Pose set-up: the wrist pose for sample `w`, the posed palm, and the open digits
+/// (abduction from the spread: index +spread, middle 0, ring −spread, little −2 spread;
+/// every flexion 0).
+fn place_hand<'a>(
+    hand: &'a Hand,
+    region: &'a [RegionCapsule],
+    obstacle: Option<&'a Sdf>,
+    p: &GraspParams,
+    s: &'a SearchSettings,
+    kind: GraspType,
+    w: &[f64; N_WRIST],
+) -> (Ctx<'a>, [[f64; N_ANGLES]; N_DIGITS]) {
+    let wrist = wrist_pose(hand, region, p, kind, w, s);
     let palm_world = hand
         .palm_segments()
         .into_iter()
         .map(|(sg, r)| ([wrist.apply(sg[0]), wrist.apply(sg[1])], r))
         .collect();
-    let mut ctx = Ctx {
+    let ctx = Ctx {
         hand,
         region,
         obstacle,
@@ -1358,43 +1425,18 @@ fn try_posture(
     };
     let spread = w[3];
     let mut angles = [[0.0; N_ANGLES]; N_DIGITS];
-    // Abduction: index +spread, middle 0, ring −spread, little −2 spread.
     for (d, a) in angles.iter_mut().enumerate().skip(1) {
-        a[0] = (spread * (2.0 - d as f64)).clamp(hand.lower[d][0], hand.upper[d][0]);
+        a[0] = (spread * (2.0 - d as f64)).clamp(hand.lower_rad[d][0], hand.upper_rad[d][0]);
     }
-    let (mut roles, failure) = set_up(&ctx, p, kind, &angles);
-    let mut failure = failure;
-    if failure.is_none() {
-        // The first pose closes every finger (its posture is shown when all poses fail).
-        failure = close_digits(&mut ctx, p, &mut roles, &mut angles, !report_failure).err();
-    }
-    hand.clamp(&mut angles);
-    let mut o = GraspOutcome {
-        wrist,
-        angles,
-        wrist_params: w,
-        grasp_type: kind,
-        ..GraspOutcome::empty()
-    };
-    if let (Some(f), false) = (failure, report_failure) {
-        // Only the first pose's failure is reported in full.
-        o.failure = Some(f);
-        return Err(Box::new((f, o)));
-    }
-    measure(&ctx, &roles, &mut o);
-    o.thumb_opposes = thumb_opposes(&ctx, &o, kind);
-    let failure = failure.or_else(|| accept(&ctx, p, &roles, &o));
-    match failure {
-        Some(f) => {
-            o.failure = Some(f);
-            Err(Box::new((f, o)))
-        }
-        None => {
-            o.success = true;
-            o.score = score(&ctx, &roles, &o);
-            Ok(o)
-        }
-    }
+    (ctx, angles)
+}
+
+/// Acceptance: every capsule's state and the realism measures into `o`, then the first
+/// acceptance rule the posture breaks, if any.
+fn judge(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &mut GraspOutcome) -> Option<Failure> {
+    measure(ctx, roles, o);
+    o.thumb_opposes = thumb_opposes(ctx, o, roles.kind);
+    accept(ctx, p, roles, o)
 }
 
 /// Which digits wrap, which must touch, and whether the pose fails before closing (a
@@ -1478,7 +1520,7 @@ fn close_digits(
         }
         angles[d] = a;
         for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
-            ctx.closed.push((*sg, ctx.hand.radii[d][k]));
+            ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
         }
         if roles.wrap[d] {
             wound[d] = winds(&finger_report(ctx, d, &a), ctx.settings);
@@ -1507,7 +1549,7 @@ fn close_digits(
         let r = ctx.wrap_thumb(&mut t);
         if roles.kind == GraspType::Hook && r.is_err() {
             // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
-            t = [t[0], ctx.hand.lower[THUMB][1], 0.0, 0.0];
+            t = [t[0], ctx.hand.lower_rad[THUMB][1], 0.0, 0.0];
         } else {
             r?;
         }
@@ -1548,7 +1590,7 @@ fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
     let world = ctx.world_segments(d, a);
     let touches_region = world.iter().enumerate().any(|(k, sg)| {
         classify(
-            clearance(sg, ctx.hand.radii[d][k], ctx.region, &ctx.all),
+            clearance(sg, ctx.hand.radii_m[d][k], ctx.region, &ctx.all),
             0.0,
             ctx.tol,
         ) == Touch::Touching
@@ -1557,18 +1599,18 @@ fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
         world[2][1],
         scale(
             normalize(sub(world[2][1], world[2][0])),
-            ctx.hand.radii[d][2],
+            ctx.hand.radii_m[d][2],
         ),
     );
     let pts = [world[0][0], world[0][1], world[1][1], tip];
     let cap = ctx.nearest_capsule(world[1][1]);
-    let length: f64 = ctx.hand.lengths[d].iter().sum();
-    let r_mean = ctx.hand.radii[d].iter().sum::<f64>() / 3.0;
+    let length: f64 = ctx.hand.lengths_m[d].iter().sum();
+    let r_mean = ctx.hand.radii_m[d].iter().sum::<f64>() / 3.0;
     DigitReport {
         takes_part: true,
         touches_region,
-        winding: winding_round(cap, &pts),
-        ceiling: length / (cap.radius + r_mean),
+        winding_rad: winding_round(cap, &pts),
+        ceiling_rad: length / (cap.radius_m + r_mean),
     }
 }
 
@@ -1610,10 +1652,10 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             segment: i,
             state: st,
             on_region: on == Touch::Touching,
-            clearance: c,
+            clearance_m: c,
             start: sg[0],
             end: sg[1],
-            radius: *r,
+            radius_m: *r,
         });
     }
     let fingers: Vec<([V3; 2], f64)> = (1..N_DIGITS)
@@ -1621,7 +1663,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             ctx.world_segments(d, &o.angles[d])
                 .into_iter()
                 .enumerate()
-                .map(move |(k, sg)| (sg, ctx.hand.radii[d][k]))
+                .map(move |(k, sg)| (sg, ctx.hand.radii_m[d][k]))
         })
         .collect();
     for d in 0..N_DIGITS {
@@ -1632,7 +1674,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             ..DigitReport::default()
         };
         for (k, sg) in world.iter().enumerate() {
-            let r = ctx.hand.radii[d][k];
+            let r = ctx.hand.radii_m[d][k];
             let c = clearance(sg, r, ctx.region, &ctx.all);
             let on = classify(c, 0.0, ctx.tol);
             let mut st = worst(on, object_state(sg, r));
@@ -1650,19 +1692,19 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
                 segment: k,
                 state: st,
                 on_region: on == Touch::Touching,
-                clearance: c,
+                clearance_m: c,
                 start: sg[0],
                 end: sg[1],
-                radius: r,
+                radius_m: r,
             });
         }
         let shape = finger_report(ctx, d, &o.angles[d]);
-        rep.winding = shape.winding;
-        rep.ceiling = shape.ceiling;
+        rep.winding_rad = shape.winding_rad;
+        rep.ceiling_rad = shape.ceiling_rad;
         o.digits[d] = rep;
     }
     o.segments = segs;
-    o.wrap = surround(&contacts, ctx);
+    o.wrap_rad = surround(&contacts, ctx);
     // Opposition: round the axis from the palm (pinch: the index tip) to the thumb tip.
     let tip = ctx.world_segments(THUMB, &o.angles[THUMB])[2][1];
     let cap = ctx.nearest_capsule(tip);
@@ -1673,14 +1715,14 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             ctx.hand,
             roles.kind,
             o.wrist_params[4],
-            cap.radius,
+            cap.radius_m,
             ctx.tol,
             ctx.settings,
         );
         ctx.wrist.apply(ctx.hand.mirrored([g[0], g[1], 0.0]))
     };
     let ang = angles_round(cap, &[reference, tip]);
-    o.thumb_opposition = wrapped(ang[1] - ang[0]).abs();
+    o.thumb_opposition_rad = wrapped(ang[1] - ang[0]).abs();
 }
 
 /// The worse of two states (inside over touching over outside).
@@ -1715,7 +1757,7 @@ fn surround(dirs: &[V3], ctx: &Ctx<'_>) -> f64 {
 /// A finger winds round the tube: it touches the region and its winding reaches the
 /// settings' fraction of its ceiling (capped at a half-turn).
 fn winds(r: &DigitReport, s: &SearchSettings) -> bool {
-    r.touches_region && r.winding >= (s.wrap_fraction * r.ceiling).min(PI)
+    r.touches_region && r.winding_rad >= (s.wrap_fraction * r.ceiling_rad).min(PI)
 }
 
 /// Power: the tip a quarter-turn round the tube from the palm, MCP + IP flexed, resting
@@ -1728,13 +1770,13 @@ fn thumb_opposes(ctx: &Ctx<'_>, o: &GraspOutcome, kind: GraspType) -> bool {
             .segments
             .iter()
             .any(|sg| sg.digit == THUMB && sg.segment == 2 && sg.on_region);
-        return pad && o.thumb_opposition >= s.pinch_opposition_min_rad;
+        return pad && o.thumb_opposition_rad >= s.pinch_opposition_min_rad;
     }
     let rests = o
         .segments
         .iter()
         .any(|sg| sg.digit == THUMB && sg.state == Touch::Touching);
-    o.thumb_opposition >= s.opposition_min_rad && t[2] + t[3] >= s.thumb_min_flex_rad && rests
+    o.thumb_opposition_rad >= s.opposition_min_rad && t[2] + t[3] >= s.thumb_min_flex_rad && rests
 }
 
 /// The first acceptance rule the posture breaks, if any.
@@ -1753,7 +1795,7 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
     }
     // A hook holds the tube from one side (its contacts span less than a half-turn); a
     // power grasp's palm, fingers and thumb surround it.
-    let surrounds = roles.kind != GraspType::Power || o.wrap >= s.min_wrap;
+    let surrounds = roles.kind != GraspType::Power || o.wrap_rad >= s.min_wrap_rad;
     if !enough_wind(roles, s, |d| o.digits[d]) || !surrounds {
         return Some(Failure::NoWrap);
     }
@@ -1762,7 +1804,7 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
     }
     match (p.thumb, roles.kind) {
         (ThumbMode::Side, _)
-            if ctx.thumb_alignment(&o.angles[THUMB]) < s.side_thumb_max_angle.cos() =>
+            if ctx.thumb_alignment(&o.angles[THUMB]) < s.side_thumb_max_angle_rad.cos() =>
         {
             Some(Failure::ThumbNotParallel)
         }
@@ -1780,7 +1822,7 @@ fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     let winding = wanted
         .iter()
         .filter(|&&d| roles.wrap[d])
-        .map(|&d| (o.digits[d].winding / (0.85 * o.digits[d].ceiling)).min(1.0))
+        .map(|&d| (o.digits[d].winding_rad / (0.85 * o.digits[d].ceiling_rad)).min(1.0))
         .sum::<f64>()
         / wanted.len().max(1) as f64;
     let parts: Vec<usize> = (0..N_DIGITS).filter(|&d| o.digits[d].takes_part).collect();
@@ -1794,13 +1836,13 @@ fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     } else {
         match roles.kind {
             GraspType::Hook => 0.5,
-            GraspType::Pinch => (o.thumb_opposition / PI).min(1.0),
+            GraspType::Pinch => (o.thumb_opposition_rad / PI).min(1.0),
             _ if o
                 .segments
                 .iter()
                 .any(|sg| sg.digit == THUMB && sg.state == Touch::Touching) =>
             {
-                (o.thumb_opposition / (0.75 * PI)).min(1.0)
+                (o.thumb_opposition_rad / (0.75 * PI)).min(1.0)
             }
             _ => 0.0,
         }
@@ -1809,9 +1851,9 @@ fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     let mut n = 0.0f64;
     for d in 0..N_DIGITS {
         for k in 1..N_ANGLES {
-            let half = 0.5 * (h.upper[d][k] - h.lower[d][k]);
+            let half = 0.5 * (h.upper_rad[d][k] - h.lower_rad[d][k]);
             if half > 0.0 {
-                let u = (o.angles[d][k] - 0.5 * (h.upper[d][k] + h.lower[d][k])) / half;
+                let u = (o.angles[d][k] - 0.5 * (h.upper_rad[d][k] + h.lower_rad[d][k])) / half;
                 strain += u.powi(4);
                 n += 1.0;
             }
@@ -1854,10 +1896,10 @@ pub fn validate_region(region: &[RegionCapsule]) -> Result<(), GraspError> {
                 why: "points must be finite and within 1000 km".into(),
             });
         }
-        if !(c.radius.is_finite() && c.radius > 0.0) {
+        if !(c.radius_m.is_finite() && c.radius_m > 0.0) {
             return Err(GraspError::Region {
                 index,
-                why: format!("radius must be positive, got {}", c.radius),
+                why: format!("radius must be positive, got {}", c.radius_m),
             });
         }
     }
@@ -1870,7 +1912,7 @@ fn types_for(
     region: &[RegionCapsule],
     s: &SearchSettings,
 ) -> Vec<(GraspType, Range)> {
-    let mean_r = region.iter().map(|c| c.radius).sum::<f64>() / region.len().max(1) as f64;
+    let mean_r = region.iter().map(|c| c.radius_m).sum::<f64>() / region.len().max(1) as f64;
     let kind = match p.grasp_type {
         GraspType::Auto if mean_r <= s.pinch_max_radius_m => GraspType::Pinch,
         k => k,
@@ -1997,7 +2039,7 @@ impl Run {
             let mut u = sample(k, p.seed, n);
             u[1] = roll_fraction(u[1], gather);
             for &(kind, depth) in types {
-                let dims = [p.position, p.roll, p.tilt, p.spread, depth];
+                let dims = [p.position, p.roll_rad, p.tilt_rad, p.spread_rad, depth];
                 let w: [f64; N_WRIST] = std::array::from_fn(|j| {
                     if dims[j].is_range() {
                         dims[j].at(u[j])
@@ -2129,13 +2171,13 @@ mod tests {
             .map(|d| ([[0.015, ys[d] * 0.6, 0.0], origins[d]], 0.011))
             .collect();
         Hand {
-            origins,
+            origins_m: origins,
             rotations,
-            lengths,
-            radii,
-            lower,
-            upper,
-            palm,
+            lengths_m: lengths,
+            radii_m: radii,
+            lower_rad: lower,
+            upper_rad: upper,
+            palm_m: palm,
             mirror: false,
             dip_pip_ratio: 2.0 / 3.0,
         }
@@ -2145,7 +2187,7 @@ mod tests {
         vec![RegionCapsule {
             a: [0.0, 0.0, -0.1],
             b: [0.0, 0.0, 0.1],
-            radius: r,
+            radius_m: r,
         }]
     }
 
@@ -2205,7 +2247,7 @@ mod tests {
         let nan = [RegionCapsule {
             a: [f64::NAN, 0.0, 0.0],
             b: [0.0; 3],
-            radius: 0.01,
+            radius_m: 0.01,
         }];
         assert!(matches!(
             grasp(&h, &nan, None, &p, &SearchSettings::default()),
@@ -2237,7 +2279,9 @@ mod tests {
         // A coupled closing: every finger's DIP is at least its PIP's coupled share, or it
         // settled further onto the bar.
         for d in 1..N_DIGITS {
-            assert!(o.angles[d][3] >= (h.dip_pip_ratio * o.angles[d][2]).min(h.upper[d][3]) - 1e-9);
+            assert!(
+                o.angles[d][3] >= (h.dip_pip_ratio * o.angles[d][2]).min(h.upper_rad[d][3]) - 1e-9
+            );
         }
         assert!(o.score.total > 0.0 && o.score.total <= 1.0);
     }
@@ -2254,6 +2298,258 @@ mod tests {
         assert!(!o.success);
         assert_eq!(o.failure, Some(Failure::NoWrap));
         assert_eq!(o.postures_tried, 8);
+    }
+
+    /// The search's pieces on one hook pose of a 15 mm bar: centre of every range.
+    fn hook_pose<'a>(
+        h: &'a Hand,
+        region: &'a [RegionCapsule],
+        p: &GraspParams,
+        s: &'a SearchSettings,
+    ) -> (Ctx<'a>, [[f64; N_ANGLES]; N_DIGITS]) {
+        let w = [0.5, 0.0, 0.0, 0.1, 0.9];
+        place_hand(h, region, None, p, s, GraspType::Hook, &w)
+    }
+
+    #[test]
+    fn pose_set_up_opens_the_digits_and_puts_the_tube_at_the_grip() {
+        let (h, bar, p, s) = (
+            hand(),
+            bar(0.015),
+            GraspParams::default(),
+            SearchSettings::default(),
+        );
+        let (ctx, angles) = hook_pose(&h, &bar, &p, &s);
+        for (d, a) in angles.iter().enumerate().skip(1) {
+            let abd = (0.1 * (2.0 - d as f64)).clamp(h.lower_rad[d][0], h.upper_rad[d][0]);
+            assert_eq!(*a, [abd, 0.0, 0.0, 0.0], "digit {d}");
+        }
+        // The tube's axis passes through the hook grip point, across the fingers.
+        let g = ctx.wrist.apply(grip_point(
+            &h,
+            GraspType::Hook,
+            0.9,
+            0.015,
+            p.tolerance_m,
+            &s,
+        ));
+        assert!((g[0].hypot(g[1])) < 1e-12, "{g:?}");
+        assert!(dot(ctx.wrist.rot[1], [0.0, 0.0, 1.0]).abs() > 1.0 - 1e-12);
+        assert_eq!(ctx.palm_world.len(), h.palm_m.len());
+        assert!(ctx.closed.is_empty());
+    }
+
+    #[test]
+    fn set_up_lets_the_fingers_whose_planes_meet_the_region_take_part() {
+        let (h, s) = (hand(), SearchSettings::default());
+        let p = GraspParams::default();
+        let long = bar(0.015);
+        let (ctx, angles) = hook_pose(&h, &long, &p, &s);
+        let (roles, failure) = set_up(&ctx, &p, GraspType::Hook, &angles);
+        assert_eq!(failure, None);
+        assert_eq!(roles.wrap, [false, true, true, true, true]);
+        assert_eq!(roles.required, [false; N_DIGITS]);
+        // A 6 mm stub under the index finger alone: only the index and middle planes (the
+        // stub's radius reaches the middle's) meet it; auto fingers let the others curl.
+        let (ctx, _) = hook_pose(&h, &long, &p, &s);
+        let y = ctx.wrist.apply(h.base(1));
+        let stub = [RegionCapsule {
+            a: [0.0, 0.0, y[2] - 0.003],
+            b: [0.0, 0.0, y[2] + 0.003],
+            radius_m: 0.015,
+        }];
+        let (ctx, angles) = hook_pose(&h, &stub, &p, &s);
+        let (roles, failure) = set_up(&ctx, &p, GraspType::Hook, &angles);
+        assert_eq!(failure, None);
+        assert!(
+            roles.wrap[1] && !roles.wrap[3] && !roles.wrap[4],
+            "{:?}",
+            roles.wrap
+        );
+        // Named fingers must take part: the little finger's plane misses the stub.
+        let named = GraspParams {
+            auto_fingers: false,
+            ..GraspParams::default()
+        };
+        let (_, failure) = set_up(&ctx, &named, GraspType::Hook, &angles);
+        assert!(
+            matches!(failure, Some(Failure::OffRegion(3 | 4))),
+            "{failure:?}"
+        );
+    }
+
+    #[test]
+    fn digit_closing_wraps_a_bar_and_fails_fast_when_too_few_can_wind() {
+        let (h, s, p) = (hand(), SearchSettings::default(), GraspParams::default());
+        let thin = bar(0.015);
+        let (mut ctx, mut angles) = hook_pose(&h, &thin, &p, &s);
+        let (mut roles, _) = set_up(&ctx, &p, GraspType::Hook, &angles);
+        assert_eq!(
+            close_digits(&mut ctx, &p, &mut roles, &mut angles, true),
+            Ok(())
+        );
+        let winding = (1..N_DIGITS)
+            .filter(|&d| winds(&finger_report(&ctx, d, &angles[d]), &s))
+            .count();
+        assert!(winding >= 2, "{angles:?}");
+        for (d, a) in angles.iter().enumerate().skip(1) {
+            assert!(a[1] + a[2] > 0.5, "finger {d} did not close: {a:?}");
+        }
+        assert_eq!(ctx.closed.len(), 12);
+        // A 12 cm bar where a half-turn is wanted: no finger can wind, so failing fast
+        // stops after the third finger (one left cannot make two); the full closing
+        // closes all four, the first three the same way.
+        let strict = SearchSettings {
+            wrap_fraction: 10.0,
+            ..SearchSettings::default()
+        };
+        let thick = bar(0.12);
+        let (mut fast, mut a) = hook_pose(&h, &thick, &p, &strict);
+        let (mut r, _) = set_up(&fast, &p, GraspType::Hook, &a);
+        assert_eq!(
+            close_digits(&mut fast, &p, &mut r, &mut a, true),
+            Err(Failure::NoWrap)
+        );
+        assert_eq!(fast.closed.len(), 9);
+        let (mut full, mut b) = hook_pose(&h, &thick, &p, &strict);
+        let (mut r, _) = set_up(&full, &p, GraspType::Hook, &b);
+        assert_eq!(
+            close_digits(&mut full, &p, &mut r, &mut b, false),
+            Err(Failure::NoWrap)
+        );
+        assert_eq!(full.closed.len(), 12);
+        assert_eq!(a[1..4], b[1..4]);
+    }
+
+    #[test]
+    fn the_winding_rule_can_still_hold_only_with_enough_fingers_left() {
+        let s = SearchSettings::default();
+        let roles = |wrap: [bool; N_DIGITS]| Roles {
+            kind: GraspType::Hook,
+            wrap,
+            required: [false; N_DIGITS],
+            wanted: [false, true, true, true, true],
+            thumb_closes: true,
+        };
+        let all = roles([false, true, true, true, true]);
+        let w = |v: [bool; 4]| [false, v[0], v[1], v[2], v[3]];
+        // Two of four must wind: after two misses, two are left; after three, one.
+        assert!(can_still_wind(
+            &all,
+            &s,
+            &w([false, false, false, false]),
+            2
+        ));
+        assert!(!can_still_wind(
+            &all,
+            &s,
+            &w([false, false, false, false]),
+            3
+        ));
+        assert!(can_still_wind(&all, &s, &w([true, false, false, false]), 3));
+        assert!(!can_still_wind(
+            &all,
+            &s,
+            &w([true, false, false, false]),
+            4
+        ));
+        assert!(can_still_wind(&all, &s, &w([true, false, false, true]), 4));
+        // One taking part: it alone must wind.
+        let one = roles([false, false, true, false, false]);
+        assert!(can_still_wind(
+            &one,
+            &s,
+            &w([false, false, false, false]),
+            1
+        ));
+        assert!(!can_still_wind(
+            &one,
+            &s,
+            &w([false, false, false, false]),
+            2
+        ));
+        assert!(can_still_wind(&one, &s, &w([false, true, false, false]), 4));
+    }
+
+    #[test]
+    fn acceptance_names_the_rule_a_posture_breaks() {
+        let (h, s, p) = (hand(), SearchSettings::default(), GraspParams::default());
+        let b = bar(0.015);
+        let (mut ctx, mut angles) = hook_pose(&h, &b, &p, &s);
+        let (mut roles, _) = set_up(&ctx, &p, GraspType::Hook, &angles);
+        close_digits(&mut ctx, &p, &mut roles, &mut angles, true).unwrap();
+        let fresh = |angles| GraspOutcome {
+            wrist: ctx.wrist,
+            angles,
+            wrist_params: [0.5, 0.0, 0.0, 0.1, 0.9],
+            grasp_type: GraspType::Hook,
+            ..GraspOutcome::empty()
+        };
+        let mut o = fresh(angles);
+        assert_eq!(judge(&ctx, &p, &roles, &mut o), None);
+        assert!(o.segments.iter().all(|sg| sg.state != Touch::Inside));
+        // A finger pushed 20° further into the bar is inside it.
+        let mut deeper = angles;
+        deeper[2][2] += 0.35;
+        let mut o = fresh(deeper);
+        assert_eq!(judge(&ctx, &p, &roles, &mut o), Some(Failure::Penetration));
+        // Open fingers wind nothing.
+        let mut open = angles;
+        for a in open.iter_mut().skip(1) {
+            a[1..].fill(0.0);
+        }
+        let mut o = fresh(open);
+        assert_eq!(judge(&ctx, &p, &roles, &mut o), Some(Failure::NoWrap));
+        // A required thumb that does not touch the region.
+        let mut need_thumb = Roles { ..roles };
+        need_thumb.required[THUMB] = true;
+        let mut o = fresh(angles);
+        let f = judge(&ctx, &p, &need_thumb, &mut o);
+        assert!(o.digits[THUMB].touches_region || f == Some(Failure::NeverTouched(THUMB)));
+    }
+
+    #[test]
+    fn rolls_gather_round_the_palm_facing_the_object() {
+        assert_eq!(roll_fraction(0.25, false), 0.25);
+        assert_eq!(roll_fraction(0.5, true), 0.5);
+        assert!((roll_fraction(0.0, true)).abs() < 1e-15);
+        assert!((roll_fraction(1.0, true) - 1.0).abs() < 1e-15);
+        let quarter = roll_fraction(0.25, true);
+        assert!(
+            (quarter - (0.5 - 0.25 * (ROLL_GATHER + (1.0 - ROLL_GATHER) * 0.25))).abs() < 1e-15
+        );
+        assert!((roll_fraction(0.75, true) - 0.5 - (0.5 - quarter)).abs() < 1e-15);
+        let xs: Vec<f64> = (0..=64)
+            .map(|k| roll_fraction(k as f64 / 64.0, true))
+            .collect();
+        assert!(xs.windows(2).all(|w| w[1] > w[0]), "monotone");
+    }
+
+    #[test]
+    fn names_cross_the_boundary_as_the_python_api_spells_them() {
+        assert_eq!(Failure::OffRegion(4).code(), ("off_region", Some(4)));
+        assert_eq!(Failure::NoWrap.code(), ("no_wrap", None));
+        assert_eq!(
+            Failure::ThumbNotOpposed.code(),
+            ("thumb_not_opposed", Some(THUMB))
+        );
+        assert_eq!(Touch::Touching.as_str(), "touching");
+        for k in [
+            GraspType::Auto,
+            GraspType::Power,
+            GraspType::Hook,
+            GraspType::Pinch,
+        ] {
+            assert_eq!(k.as_str().parse::<GraspType>(), Ok(k));
+        }
+        assert_eq!(
+            "Closed".parse::<ThumbMode>(),
+            Err(GraspError::UnknownName {
+                what: "thumb mode",
+                value: "Closed".into(),
+                expected: "closed, side",
+            })
+        );
     }
 
     #[test]

@@ -3,7 +3,6 @@
 
 use std::str::FromStr;
 
-use handhold_core::capsule::Touch;
 use handhold_core::grasp::{
     self, Failure, GraspError, GraspOutcome, GraspParams, GraspType, Range, RegionCapsule, Request,
     SearchSettings, ThumbMode,
@@ -90,13 +89,13 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
     let to5x4 =
         |v: Vec<[f64; N_ANGLES]>| -> [[f64; N_ANGLES]; N_DIGITS] { std::array::from_fn(|k| v[k]) };
     Ok(Hand {
-        origins: to5(rows::<3>(&origins, "origins", N_DIGITS)?),
+        origins_m: to5(rows::<3>(&origins, "origins", N_DIGITS)?),
         rotations: std::array::from_fn(|k| rots[k]),
-        lengths: to5(rows::<3>(&lengths, "lengths", N_DIGITS)?),
-        radii: to5(rows::<3>(&radii, "radii", N_DIGITS)?),
-        lower: to5x4(rows::<N_ANGLES>(&lower, "lower", N_DIGITS)?),
-        upper: to5x4(rows::<N_ANGLES>(&upper, "upper", N_DIGITS)?),
-        palm,
+        lengths_m: to5(rows::<3>(&lengths, "lengths", N_DIGITS)?),
+        radii_m: to5(rows::<3>(&radii, "radii", N_DIGITS)?),
+        lower_rad: to5x4(rows::<N_ANGLES>(&lower, "lower", N_DIGITS)?),
+        upper_rad: to5x4(rows::<N_ANGLES>(&upper, "upper", N_DIGITS)?),
+        palm_m: palm,
         mirror,
         dip_pip_ratio: ratio,
     })
@@ -107,18 +106,10 @@ fn range(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Range> {
     Ok(Range { lo, hi })
 }
 
+/// A failure as (code, digit), digit −1 when it names none.
 fn failure_tuple(f: Failure) -> (&'static str, i64) {
-    match f {
-        Failure::EmptyRegion => ("empty_region", -1),
-        Failure::OffRegion(d) => ("off_region", d as i64),
-        Failure::NeverTouched(d) => ("never_touched", d as i64),
-        Failure::HitObject(d) => ("hit_object", d as i64),
-        Failure::StartsInside(d) => ("starts_inside", d as i64),
-        Failure::ThumbNotParallel => ("thumb_not_parallel", 0),
-        Failure::ThumbNotOpposed => ("thumb_not_opposed", 0),
-        Failure::NoWrap => ("no_wrap", -1),
-        Failure::Penetration => ("penetration", -1),
-    }
+    let (code, digit) = f.code();
+    (code, digit.map_or(-1, |d| d as i64))
 }
 
 fn core_err(e: GraspError) -> PyErr {
@@ -141,9 +132,9 @@ fn params_from(params: &Bound<'_, PyDict>) -> PyResult<GraspParams> {
     };
     Ok(GraspParams {
         position: range(params, "position")?,
-        roll: range(params, "roll")?,
-        tilt: range(params, "tilt")?,
-        spread: range(params, "spread")?,
+        roll_rad: range(params, "roll_rad")?,
+        tilt_rad: range(params, "tilt_rad")?,
+        spread_rad: range(params, "spread_rad")?,
         depth,
         tolerance_m: get(params, "grasp params", "tolerance_m")?.extract()?,
         thumb: ThumbMode::from_str(&thumb).map_err(core_err)?,
@@ -177,17 +168,9 @@ fn region_from(
         .map(|i| RegionCapsule {
             a: [seg[[i, 0, 0]], seg[[i, 0, 1]], seg[[i, 0, 2]]],
             b: [seg[[i, 1, 0]], seg[[i, 1, 1]], seg[[i, 1, 2]]],
-            radius: rad[i],
+            radius_m: rad[i],
         })
         .collect())
-}
-
-fn state_str(s: Touch) -> &'static str {
-    match s {
-        Touch::Outside => "outside",
-        Touch::Touching => "touching",
-        Touch::Inside => "inside",
-    }
 }
 
 fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, PyDict>> {
@@ -206,15 +189,15 @@ fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, P
     d.set_item("accepted", o.accepted)?;
     d.set_item("failure", o.failure.map(failure_tuple))?;
     d.set_item("wrist_params", o.wrist_params.to_vec())?;
-    d.set_item("wrap", o.wrap)?;
+    d.set_item("wrap", o.wrap_rad)?;
     d.set_item("grasp_type", o.grasp_type.as_str())?;
     let digits: Vec<(bool, bool, f64, f64)> = o
         .digits
         .iter()
-        .map(|r| (r.takes_part, r.touches_region, r.winding, r.ceiling))
+        .map(|r| (r.takes_part, r.touches_region, r.winding_rad, r.ceiling_rad))
         .collect();
     d.set_item("digits", digits)?;
-    d.set_item("thumb_opposition", o.thumb_opposition)?;
+    d.set_item("thumb_opposition", o.thumb_opposition_rad)?;
     d.set_item("thumb_opposes", o.thumb_opposes)?;
     let sc = &o.score;
     d.set_item(
@@ -238,12 +221,12 @@ fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, P
         segs.append((
             digit,
             s.segment,
-            state_str(s.state),
+            s.state.as_str(),
             s.on_region,
-            s.clearance,
+            s.clearance_m,
             s.start.to_vec(),
             s.end.to_vec(),
-            s.radius,
+            s.radius_m,
         ))?;
     }
     d.set_item("segments", segs)?;
@@ -266,7 +249,7 @@ fn hand_segments<'py>(
     }
     for (d, ang) in a.iter().enumerate() {
         for (k, s) in h.digit_segments(d, ang).iter().enumerate() {
-            out.append((s[0].to_vec(), s[1].to_vec(), h.radii[d][k]))?;
+            out.append((s[0].to_vec(), s[1].to_vec(), h.radii_m[d][k]))?;
         }
     }
     Ok(out)
