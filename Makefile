@@ -83,6 +83,7 @@ test-rust: $(DEPS)
 lint: $(BUILT)
 	$(VENV)/bin/ruff check python tests bench examples
 	$(VENV)/bin/mypy
+	$(PY) -m mypy.stubtest handhold._core
 
 pytest: $(BUILT) $(GLTF_VALIDATOR) $(WEB_BUILT) browser
 	$(VENV)/bin/pytest -q -m "not slow"

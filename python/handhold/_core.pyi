@@ -1,14 +1,30 @@
 """Type stub of the compiled Rust module (crates/handhold-py)."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Self
 
 __version__: str
+__all__ = [
+    "Analyzer",
+    "Sdf",
+    "__version__",
+    "classify_touch",
+    "distance_matrix",
+    "grasp",
+    "grasp_many",
+    "hand_segments",
+    "segment_distance",
+    "segment_distances",
+    "signed_distance",
+]
 
+# PyO3 classes: final (no subclassing), built by __new__.
+@final
 class Analyzer:
-    def __init__(self, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> None: ...
+    def __new__(cls, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> Self: ...
     @property
     def diagonal(self) -> float: ...
     def check(self) -> dict[str, Any]: ...
@@ -40,7 +56,6 @@ def grasp(
     params: dict[str, Any],
     obstacle: Sdf | None = None,
 ) -> dict[str, Any]: ...
-
 def grasp_many(
     requests: list[
         tuple[
@@ -53,10 +68,11 @@ def grasp_many(
     ],
 ) -> list[dict[str, Any] | str]: ...
 
+@final
 class Sdf:
-    def __init__(
-        self, origin: list[float], pitch: float, values: npt.NDArray[np.float32]
-    ) -> None: ...
+    def __new__(
+        cls, origin: list[float], pitch: float, values: npt.NDArray[np.float32]
+    ) -> Self: ...
     @staticmethod
     def from_mesh(
         vertices: npt.NDArray[np.float64],
