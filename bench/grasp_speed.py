@@ -82,6 +82,9 @@ def main() -> int:
     print(hdr)
     print("-" * len(hdr))
     times: list[float] = []
+    # CPU seconds of each grasp call (this process; the search is one thread): unlike
+    # wall time, not inflated when other work shares the cores.
+    cpu: list[float] = []
     requests: list[GraspRequest] = []
     one_by_one: list[GraspResult] = []
     goal_tally: dict[str, list[bool]] = {h: [] for h in PRESETS}
@@ -102,7 +105,11 @@ def main() -> int:
         for preset in sorted(PRESETS):
             hand = HandModel.preset(preset)
             reqs = [GraspRequest(region, hand, GraspParams(seed=s), sdf) for s in range(args.seeds)]
-            results = [grasp(q.region, q.hand, q.params, obstacle=q.obstacle) for q in reqs]
+            results = []
+            for q in reqs:
+                c0 = time.process_time()
+                results.append(grasp(q.region, q.hand, q.params, obstacle=q.obstacle))
+                cpu.append(time.process_time() - c0)
             requests += reqs
             one_by_one += results
             ok = [r for r in results if r.success]
@@ -130,6 +137,12 @@ def main() -> int:
         f"\nall grasps: {len(times)}, median {med * 1e3:.3f} ms, p99 {p99 * 1e3:.3f} ms, "
         f"{1 / np.mean(times):.0f} grasps/s (one thread)\n"
     )
+    cmed = float(np.median(cpu))
+    print(
+        f"CPU time per grasp call (incl. Python conversion): median {cmed * 1e3:.3f} ms, "
+        f"p99 {np.percentile(cpu, 99) * 1e3:.3f} ms, {1 / np.mean(cpu):.0f} grasps/s of one "
+        f"core; load average at the end {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores\n"
+    )
     print(f"{'pass' if med < GOAL_MEDIAN_S else 'FAIL'}: median {med * 1e3:.3f} ms (goal < 1 ms)")
     print(f"{'pass' if p99 < GOAL_P99_S else 'FAIL'}: p99 {p99 * 1e3:.3f} ms (goal < 5 ms)")
     for preset, tally in goal_tally.items():
@@ -139,11 +152,14 @@ def main() -> int:
             f"{len(tally)} grasps of handles with radius 0.8-2.5 cm (goal >= 95%)"
         )
     # Batch: every request above at once on all cores, against the same one by one.
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         batch = grasp_many(requests)
         rates.append(len(requests) / (time.perf_counter() - t0))
+        # All threads' CPU: grasps per CPU-second, times the cores, is the rate the
+        # batch would reach on an idle machine if it scales.
+        cpu_rates.append(len(requests) / (time.process_time() - c0))
     same = all(
         np.array_equal(a.posture.angles, b.posture.angles) and a.success == b.success
         for a, b in zip(batch, one_by_one, strict=True)
@@ -154,6 +170,11 @@ def main() -> int:
         f"(median of 3 batches of {len(requests)}, {os.cpu_count()} cores; one by one "
         f"{1 / np.mean(times):.0f}/s; goal >= {GOAL_BATCH_PER_S}); same results as one "
         f"by one: {'yes' if same else 'NO'}"
+    )
+    print(
+        f"grasp_many: {np.median(cpu_rates):.0f} grasps per CPU-second "
+        f"(x {os.cpu_count()} cores = {np.median(cpu_rates) * (os.cpu_count() or 1):.0f}/s "
+        "on an idle machine if the batch scales)"
     )
     verdict = "pass" if inside_total == 0 else "FAIL"
     print(f"{verdict}: {inside_total} inside segments in returned grasps")

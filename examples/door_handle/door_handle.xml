@@ -24,7 +24,7 @@
     <graspRegion name="Lever" tube="0" sections="1:5" node="lever" activities="open">
       <graspParams name="press" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
-        <wristRoll unit="rad" min="0.4363323129985824" max="1.1344640137963142"/>
+        <wristRoll unit="rad" min="2.007128639793479" max="2.705260340591211"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -35,7 +35,7 @@
     <position name="Front" position="0.05 -1.0 0.5" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.08226 0.093756 0.126925" rotation="-0.6537549616809678 0.6524921979942292 0.2699672848162727 0.27198537968630854" node="lever" region="Lever" params="press"/>
+    <handTarget name="RightHand" hand="right" position="0.08226 0.093756 0.126925" rotation="-0.6537549616809678 0.6524921979942293 0.2699672848162727 0.27198537968630854" node="lever" region="Lever" params="press"/>
   </handTargets>
   <animations>
     <animation name="Press" node="lever" duration="1.6">

@@ -23,7 +23,7 @@
     <graspRegion name="Handle" tube="0" sections="1:10" activities="drink carry">
       <graspParams name="drink" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.4" max="0.6"/>
-        <wristRoll unit="rad" min="-1.9198621771937625" max="-1.2217304763960306"/>
+        <wristRoll unit="rad" min="-0.3490658503988659" max="0.3490658503988659"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -34,7 +34,7 @@
     <position name="Front" position="0.0 -0.75 0.45" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.081991 0.04169 0.114651" rotation="0.07442355198090365 0.7031793083655654 -0.07442355126600157 0.7031793016109247" region="Handle" params="drink"/>
+    <handTarget name="RightHand" hand="right" position="0.081991 0.04169 0.114651" rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 0.7031793016109247" region="Handle" params="drink"/>
   </handTargets>
   <properties>
     <mass unit="kg">0.35</mass>

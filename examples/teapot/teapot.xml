@@ -32,7 +32,7 @@
     <graspRegion name="Handle" tube="0" sections="1:9" node="pot" activities="pour carry">
       <graspParams name="pour" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.4" max="0.6"/>
-        <wristRoll unit="rad" min="-1.6580627893946132" max="-0.9599310885968813"/>
+        <wristRoll unit="rad" min="-0.08726646259971649" max="0.6108652381980153"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -51,7 +51,7 @@
     <position name="Front" position="0.0 -0.75 -0.45" facing="0.0 0.0 1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="-0.193318 0.085596 0.093557" rotation="0.792247999480705 0.041869204404859396 -0.6079166224354233 0.03205397335794829" node="pot" region="Handle" params="pour"/>
+    <handTarget name="RightHand" hand="right" position="-0.193318 0.085596 0.093557" rotation="0.7922479994807049 0.04186920440485939 -0.6079166224354234 0.03205397335794828" node="pot" region="Handle" params="pour"/>
   </handTargets>
   <animations>
     <animation name="Pour" node="pot" duration="2.0">

@@ -93,7 +93,7 @@
     <graspRegion name="RimLeft" tube="3" sections="3:8" node="wheel" activities="turn">
       <graspParams name="turn" hands="left" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
-        <wristRoll unit="rad" min="-0.6108652381980153" max="0.08726646259971649"/>
+        <wristRoll unit="rad" min="0.9599310885968813" max="1.6580627893946132"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -102,7 +102,7 @@
     <graspRegion name="RimRight" tube="4" sections="3:9" node="wheel" activities="turn">
       <graspParams name="turn" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
-        <wristRoll unit="rad" min="-1.6580627893946132" max="-0.9599310885968813"/>
+        <wristRoll unit="rad" min="-0.08726646259971649" max="0.6108652381980153"/>
         <wristTilt unit="rad" value="0.0"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
@@ -113,8 +113,8 @@
     <position name="FrontPosition" position="0.0 -1.05 0.45" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="LeftHand" hand="left" position="-0.253758 0.120489 0.006954" rotation="-0.9694594461294509 0.20763236108242616 0.12763296076975816 0.027331525146992806" node="wheel" region="RimLeft" params="turn"/>
-    <handTarget name="RightHand" hand="right" position="0.188092 0.112551 0.100213" rotation="-0.2294421613648238 0.7594662375200505 0.1763687609200871 0.5826331511567887" node="wheel" region="RimRight" params="turn"/>
+    <handTarget name="LeftHand" hand="left" position="-0.253758 0.120489 0.006954" rotation="-0.9694594461294509 0.20763236108242616 0.12763296076975816 0.02733152514699281" node="wheel" region="RimLeft" params="turn"/>
+    <handTarget name="RightHand" hand="right" position="0.188092 0.112551 0.100213" rotation="-0.22944216136482382 0.7594662375200506 0.1763687609200871 0.5826331511567887" node="wheel" region="RimRight" params="turn"/>
   </handTargets>
   <animations>
     <animation name="Turn" node="wheel" duration="4.0">
