@@ -2432,43 +2432,25 @@ mod tests {
             thumb_closes: true,
         };
         let all = roles([false, true, true, true, true]);
-        let w = |v: [bool; 4]| [false, v[0], v[1], v[2], v[3]];
-        // Two of four must wind: after two misses, two are left; after three, one.
-        assert!(can_still_wind(
-            &all,
-            &s,
-            &w([false, false, false, false]),
-            2
-        ));
-        assert!(!can_still_wind(
-            &all,
-            &s,
-            &w([false, false, false, false]),
-            3
-        ));
-        assert!(can_still_wind(&all, &s, &w([true, false, false, false]), 3));
-        assert!(!can_still_wind(
-            &all,
-            &s,
-            &w([true, false, false, false]),
-            4
-        ));
-        assert!(can_still_wind(&all, &s, &w([true, false, false, true]), 4));
-        // One taking part: it alone must wind.
         let one = roles([false, false, true, false, false]);
-        assert!(can_still_wind(
-            &one,
-            &s,
-            &w([false, false, false, false]),
-            1
-        ));
-        assert!(!can_still_wind(
-            &one,
-            &s,
-            &w([false, false, false, false]),
-            2
-        ));
-        assert!(can_still_wind(&one, &s, &w([false, true, false, false]), 4));
+        let (no, yes) = (false, true);
+        // (roles, wound index..little, last finger closed, can still hold). Two of four
+        // must wind: after two misses two are left, after three one; one taking part
+        // must wind itself.
+        let cases = [
+            (&all, [no, no, no, no], 2, true),
+            (&all, [no, no, no, no], 3, false),
+            (&all, [yes, no, no, no], 3, true),
+            (&all, [yes, no, no, no], 4, false),
+            (&all, [yes, no, no, yes], 4, true),
+            (&one, [no, no, no, no], 1, true),
+            (&one, [no, no, no, no], 2, false),
+            (&one, [no, yes, no, no], 4, true),
+        ];
+        for (i, (r, v, last, want)) in cases.into_iter().enumerate() {
+            let wound = [false, v[0], v[1], v[2], v[3]];
+            assert_eq!(can_still_wind(r, &s, &wound, last), want, "case {i}");
+        }
     }
 
     #[test]
