@@ -336,13 +336,6 @@ pub struct SearchSettings {
     /// handle's opening); 2 lost the two-finger hook on the bundled mug, 4 costs a third
     /// more for little gain on the benchmark.
     pub candidates: usize,
-    /// While no accepted pose is full (see [`is_full`]), the search goes on until this
-    /// many times `candidates` wrist samples are tried. Reason: a two-finger hook through
-    /// a small handle's opening is often found only after the first few rolls and
-    /// positions; 4 (12 samples) found one for every handle and hand of the benchmark
-    /// where a scan of the pose space shows one exists, at twice the samples of a search
-    /// that settles.
-    pub full_wait: usize,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
@@ -368,7 +361,6 @@ impl Default for SearchSettings {
             pinch_opposition_min_rad: 2.0 * PI / 3.0,
             thumb_min_flex_rad: 10f64.to_radians(),
             candidates: 3,
-            full_wait: 4,
             excellent_score: 0.9,
             pick_margin: 0.05,
             weights: ScoreWeights {
@@ -2056,17 +2048,11 @@ impl Run {
                         self.accepted.push(o);
                         // Enough once one of the preferred type (auto: power) is among
                         // them; fallbacks alone (hooks) wait a few samples more for it.
-                        // Likewise when no accepted pose has as many fingers round the
-                        // tube as the grasp type wants (a one-finger hook where two
-                        // may fit through a handle's opening), longer.
                         let any_preferred =
                             self.accepted.iter().any(|a| a.grasp_type == types[0].0);
-                        let any_full = self.accepted.iter().any(|a| is_full(a, p, s));
-                        let wait = if any_full { 2 } else { s.full_wait };
-                        let waited = k + 1 >= wait * s.candidates;
+                        let waited = k + 1 >= 2 * s.candidates;
                         if excellent
-                            || self.accepted.len() >= s.candidates
-                                && (any_preferred && any_full || waited)
+                            || self.accepted.len() >= s.candidates && (any_preferred || waited)
                         {
                             return;
                         }
@@ -2088,17 +2074,6 @@ impl Run {
             }
         }
     }
-}
-
-/// Whether an accepted pose has as many fingers winding round the tube as its grasp type
-/// wants: `min_wrapping_fingers` (fewer when fewer are selected), one for a pinch.
-fn is_full(o: &GraspOutcome, p: &GraspParams, s: &SearchSettings) -> bool {
-    let selected = (1..N_DIGITS).filter(|&d| p.digits[d]).count();
-    let wanted = match o.grasp_type {
-        GraspType::Pinch => 1,
-        _ => s.min_wrapping_fingers.min(selected),
-    };
-    (1..N_DIGITS).filter(|&d| winds(&o.digits[d], s)).count() >= wanted
 }
 
 /// One request of a batch: a hand, a region, an optional object field and parameters.
