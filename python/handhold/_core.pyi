@@ -20,6 +20,7 @@ __all__ = [
     "segment_distance",
     "segment_distances",
     "signed_distance",
+    "solve_arms",
 ]
 
 # PyO3 classes: final (no subclassing), built by __new__.
