@@ -16,6 +16,7 @@ __all__ = [
     "grasp",
     "grasp_many",
     "hand_segments",
+    "merge_tree",
     "plumber_defaults",
     "segment_distance",
     "segment_distances",
