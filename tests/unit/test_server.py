@@ -284,6 +284,24 @@ def test_an_invalid_object_is_not_written_and_the_problem_has_line_and_column(
     assert (mug_dir / "mug.xml").read_bytes() == before
 
 
+def test_a_behaviour_that_does_not_parse_is_not_saved(
+    client: TestClient, session: Session, mug_dir: Path
+) -> None:
+    before = (mug_dir / "mug.xml").read_bytes()
+    data = _mug_json(session)
+    name = data["behaviours"][0]["name"]
+    data["behaviours"][0]["script"] = "local ok = true\nif ok then\n"
+    r = client.post(f"/{TOKEN}/api/save", json={"object": data})
+    assert r.status_code == 422
+    [p] = r.json()["problems"]
+    assert p["message"].startswith(
+        f"behaviour {name!r}: the Lua script does not parse (script line 3)"
+    ), p["message"]
+    lines = r.json()["xml"].splitlines()
+    assert f'<behaviour name="{name}"' in lines[p["line"] - 3]  # script line 1 is the tag's
+    assert (mug_dir / "mug.xml").read_bytes() == before
+
+
 def test_concurrent_saves_never_leave_a_partial_or_invalid_file(
     session: Session, mug_dir: Path
 ) -> None:

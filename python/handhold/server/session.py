@@ -354,7 +354,7 @@ class Session:
         draft: bytes = b'<?xml version="1.0" encoding="UTF-8"?>\n' + etree.tostring(
             xmlio._Builder.write(obj), encoding="UTF-8", pretty_print=True
         )
-        _, problems = xmlio.check_bytes(draft, where=name)
+        _, problems = xmlio.check_bytes(draft, where=name, scripts=True)
         if problems:
             return SaveResult(False, name, problems, draft.decode("utf-8"))
         try:

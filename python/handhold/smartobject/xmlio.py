@@ -359,9 +359,15 @@ def from_xml(data: bytes, *, where: str = "<bytes>") -> SmartObject:
     return obj
 
 
-def check_bytes(data: bytes, *, where: str = "<bytes>") -> tuple[SmartObject | None, list[Problem]]:
-    """The object (None when it cannot be built) and every problem of a document."""
-    obj, problems, _ = _check(data, where)
+def check_bytes(
+    data: bytes, *, where: str = "<bytes>", scripts: bool = False
+) -> tuple[SmartObject | None, list[Problem]]:
+    """The object (None when it cannot be built) and every problem of a document; with
+    ``scripts``, also a problem for every behaviour whose Lua script does not parse (as
+    :func:`check_file` reports them)."""
+    obj, problems, builder = _check(data, where)
+    if scripts and obj is not None and builder is not None:
+        problems = problems + _behaviour_problems(obj, builder)
     return obj, problems
 
 
