@@ -325,3 +325,115 @@ def test_viewer_scrubs_a_run_to_an_event(page: Any, tmp_path: Path) -> None:
         page.fill("#scrub", "0")
         page.dispatch_event("#scrub", "input")
         assert page.get_attribute("body", "data-time") == "0.000"
+
+
+# ---- editing nodes, animations and slots ---------------------------------------------------
+
+
+def _runs(mask: Any) -> list[tuple[int, int]]:
+    """Half-open runs of the True entries of a boolean array."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Path) -> None:
+    from handhold.smartobject import Rotate
+
+    xml = _copy("mug", tmp_path)
+    session = Session.for_design(xml)
+    assert session.analysis is not None
+    with running(session) as url:
+        _ready(page, url)
+        # A moving part made from the handle: it carries the handle's faces.
+        page.click("[data-tube='0']")
+        page.fill("#node-new-name", "HandlePart")
+        page.click("#add-node")
+        page.wait_for_selector("[data-node='HandlePart']")
+        # Its pivot typed in millimetres, turned 90 degrees about Y.
+        page.fill("#node-position", "40 25 0")
+        page.press("#node-position", "Enter")
+        page.fill("#node-rotation", "0 90 0")
+        page.press("#node-rotation", "Enter")
+        # A rotate animation of it: 45 degrees about +z in 1.5 s.
+        page.select_option("#animation-type", "rotate")
+        page.fill("#animation-name", "Swing")
+        page.click("#add-animation")
+        page.fill("#anim-angle", "45")
+        page.press("#anim-angle", "Enter")
+        page.fill("#anim-duration", "1.5")
+        page.press("#anim-duration", "Enter")
+        # A keyframed one, then deleted again: deletes leave nothing behind.
+        page.select_option("#animation-type", "keyframes")
+        page.fill("#animation-name", "Lift")
+        page.click("#add-animation")
+        page.fill("#anim-keys", "0\n0.5 0 20 0\n1 0 40 0 0 0 30")
+        page.dispatch_event("#anim-keys", "change")
+        keys = page.evaluate("window.handhold.obj.animations[1].motion.keys")
+        assert [k["time_s"] for k in keys] == [0, 0.5, 1]
+        assert keys[2]["position"] == [0, 0.04, 0]
+        page.fill("#anim-keys", "0\n3 0 0 0")
+        page.dispatch_event("#anim-keys", "change")
+        assert page.text_content("#anim-keys-error") == (
+            "keys: the last key (3 s) is after the end (2 s)"
+        )
+        page.click("#delete-animation")
+        assert page.locator("[data-animation='Lift']").count() == 0
+        # The hand target rides on the part; a slot uses it.
+        page.click("[data-placed='handTarget:RightHand']")
+        page.select_option("#placed-node", "HandlePart")
+        page.fill("#slot-new-name", "carrier")
+        page.click("#add-slot")
+        page.check("[data-slot-position='Front']")
+        page.check("[data-slot-target='RightHand']")
+        page.fill("#slot-activities", "carry drink")
+        page.press("#slot-activities", "Enter")
+        # The preview turns the part, the hand target with it: about the node's z axis,
+        # which its rest rotation turned onto object +x, through the pivot.
+        page.click("[data-animation='Swing']")
+        page.wait_for_function("window.handhold.anim && window.handhold.anim.mixer.time > 0.3")
+        t, hand = page.evaluate(
+            "(() => { let p; const a = window.handhold.anim; a.root.traverse(o => { if (o.name "
+            "=== 'handTarget RightHand') { const v = o.getWorldPosition(new o.position."
+            "constructor()); p = [v.x, v.y, v.z]; } }); return [a.mixer.time, p]; })()"
+        )
+        page.click("[data-animation='Swing']")
+        angle = (45 / (180 / math.pi)) * (t % 1.5) / 1.5
+        pivot = np.array([0.04, 0.025, 0.0])
+        x, y, z = np.array(load_object(xml).hand_target("RightHand").position) - pivot
+        c, s_ = math.cos(angle), math.sin(angle)
+        assert hand == pytest.approx(list(pivot + [x, c * y - s_ * z, s_ * y + c * z]), abs=1e-5)
+        # A node that is used cannot be deleted: the page says by what (it is still the
+        # open node since it was made).
+        page.click("#delete-node")
+        assert page.text_content("#delete-node-error") == (
+            "node HandlePart is used by animation Swing, hand target RightHand: change or "
+            "delete those first"
+        )
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        assert page.text_content("#status") == "saved mug.xml"
+    expected = load_object(REPO / "examples" / "mug" / "mug.xml")
+    deg = 180 / math.pi  # the page's degrees -> radians (units.ts divides by it)
+    half = math.sin(math.pi / 4)
+    expected.add_node(
+        "HandlePart",
+        position=(0.04, 0.025, 0.0),
+        rotation=(0.0, half, 0.0, math.cos(math.pi / 4)),
+        faces=_runs(np.asarray(session.analysis.face_labels) == 0),
+    )
+    expected.add_animation(
+        "Swing", node="HandlePart", duration_s=1.5, motion=Rotate((0.0, 0.0, 1.0), 45 / deg)
+    )
+    expected.hand_targets[0] = replace(expected.hand_targets[0], node="HandlePart")
+    expected.add_slot(
+        "carrier", positions=["Front"], hand_targets=["RightHand"], activities=["carry", "drink"]
+    )
+    saved = load_object(xml)
+    got = saved.node("HandlePart")
+    assert got.faces == expected.node("HandlePart").faces
+    assert np.allclose(got.rotation, expected.node("HandlePart").rotation, atol=1e-15)
+    # The quaternion three.js makes from 0 90 0 degrees may differ from Python's in the
+    # last bit: compare the rest of the file exactly with the saved rotation.
+    expected.nodes[0] = replace(expected.nodes[0], rotation=got.rotation)
+    assert xml.read_bytes() == to_xml(expected)

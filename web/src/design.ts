@@ -11,9 +11,28 @@ import { el, section, setStatus } from "./dom";
 import { History } from "./history";
 import { objectClips } from "./objanim";
 import { buildObjectScene } from "./objscene";
+import {
+  checkNewName,
+  emptySlot,
+  faceRuns,
+  formatKeys,
+  formatRanges,
+  formatRotation,
+  formatVec3,
+  newAnimation,
+  nodeUsers,
+  nodesParentsFirst,
+  nodeWorld,
+  parseKeys,
+  parseNames,
+  parseRanges,
+  parseRotation,
+  parseVec3,
+  renameNode,
+} from "./edit";
 import { freeName, isIdentifier, nearestSection, rangeFromDrag, type Vec3 } from "./sections";
 import { faceColouredGeometry, srgbToLinear, Stage } from "./stage";
-import type { HandJson, ParamSetJson, PreviewJson, Problem, RegionJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
+import type { HandJson, MotionJson, ParamSetJson, PreviewJson, Problem, RegionJson, RemapJson, SessionJson, SmartObjectJson, TubeJson } from "./types";
 import { formatNumber, formatReading, formatValueOrRange, parsePositive, parseValueOrRange, type ScreenUnit } from "./units";
 import { decodeMesh, f32, i8, u16, u32, type MeshData } from "./wire";
 
@@ -122,8 +141,15 @@ export class DesignPage {
   readonly previewTimes: number[] = [];
   private gizmo: TransformControls;
   private markers = new THREE.Group();
-  /** The hand target or position the gizmo moves: ["handTarget" | "position", name]. */
-  private placed: ["handTarget" | "position", string] | null = null;
+  /** What the gizmo moves: a hand target, a position, or a node's rest frame (its pivot). */
+  private placed: ["handTarget" | "position" | "node", string] | null = null;
+  /** The node, animation and slot open for editing. */
+  private selNode: string | null = null;
+  private selAnim: string | null = null;
+  private selSlot: string | null = null;
+  /** Regions a Plumber re-run could not carry over to the new tubes (see remap.py). */
+  private unmatched: RemapJson[] = [];
+  private remapNotes: string[] = [];
 
   constructor(
     private readonly stage: Stage,
@@ -176,12 +202,24 @@ export class DesignPage {
       g.add(new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), size * 2, 0x2e7d32, size * 0.5, size * 0.35));
       this.markers.add(g);
     }
+    for (const n of this.obj.nodes) {
+      const g = new THREE.Group();
+      g.name = `node:${n.name}`;
+      nodeWorld(this.obj, n.name).decompose(g.position, g.quaternion, g.scale);
+      const axes = new THREE.AxesHelper(size * 0.7);
+      (axes.material as THREE.Material).depthTest = false;
+      axes.renderOrder = 4;
+      g.add(axes, new THREE.Mesh(new THREE.SphereGeometry(size * 0.06, 10, 6), new THREE.MeshBasicMaterial({ color: 0x6a1b9a, depthTest: false })));
+      this.markers.add(g);
+    }
     if (this.placed) {
       const o = this.markers.getObjectByName(`${this.placed[0]}:${this.placed[1]}`);
-      if (o) {
+      if (o && this.anim) {
+        // no gizmo while an animation plays (the markers are hidden)
+      } else if (o) {
         this.gizmo.attach(o);
-        this.gizmo.showX = this.gizmo.showZ = this.placed[0] === "handTarget" || this.gizmo.mode === "translate";
-      }
+        this.gizmo.showX = this.gizmo.showZ = this.placed[0] !== "position" || this.gizmo.mode === "translate";
+      } else this.placed = null; // undone or deleted
     }
     this.stage.requestRender();
   }
@@ -192,7 +230,17 @@ export class DesignPage {
     const [kind, name] = this.placed;
     const pos = o.position.toArray() as Vec3;
     this.edit((obj) => {
-      if (kind === "handTarget") {
+      if (kind === "node") {
+        const n = obj.nodes.find((x) => x.name === name)!;
+        // The node's new rest frame relative to its parent (the gizmo moves it in object space).
+        const parent = n.parent === null ? new THREE.Matrix4() : nodeWorld(obj, n.parent);
+        const local = parent.invert().multiply(new THREE.Matrix4().compose(o.position, o.quaternion.clone().normalize(), new THREE.Vector3(1, 1, 1)));
+        const p = new THREE.Vector3();
+        const q = new THREE.Quaternion();
+        local.decompose(p, q, new THREE.Vector3());
+        n.position = p.toArray() as Vec3;
+        n.rotation = [q.x, q.y, q.z, q.w];
+      } else if (kind === "handTarget") {
         const h = obj.hand_targets.find((x) => x.name === name)!;
         h.position = pos;
         const q = o.quaternion.clone().normalize();
@@ -204,6 +252,14 @@ export class DesignPage {
         p.facing = [f.x, 0, f.z];
       }
     });
+  }
+
+  /** A select of the object's nodes ("(the object)": none) that edits one `node` field. */
+  private nodeChoice(label: string, id: string, value: string | null, apply: (o: SmartObjectJson, v: string | null) => void): HTMLElement {
+    const sel = el("select", { id }, el("option", { value: "", text: "(the object)", selected: value === null }),
+      ...this.obj.nodes.map((n) => el("option", { value: n.name, text: n.name, selected: n.name === value })));
+    sel.onchange = () => this.edit((o) => apply(o, sel.value || null));
+    return el("label", { class: "field" }, el("span", { text: label }), sel);
   }
 
   /** A hand target where the previewed grasp puts the wrist (for the region's set). */
@@ -268,10 +324,21 @@ export class DesignPage {
         else o.positions = o.positions.filter((p) => p.name !== n);
       });
     };
+    const placed = this.placed;
+    let rides: HTMLElement | null = null;
+    if (placed && placed[0] !== "node") {
+      const [kind, n] = placed;
+      const item = kind === "handTarget" ? this.obj.hand_targets.find((h) => h.name === n) : this.obj.positions.find((p) => p.name === n);
+      rides = this.nodeChoice("moves with", "placed-node", item?.node ?? null, (o, v) => {
+        const it = kind === "handTarget" ? o.hand_targets.find((h) => h.name === n) : o.positions.find((p) => p.name === n);
+        if (it) it.node = v;
+      });
+    }
     return section(
       "Hand targets and positions",
       el("div", { class: "chips" }, ...chips),
       el("div", { class: "row" }, el("span", { class: "dim", text: "gizmo:" }), move, turn, del),
+      rides,
       el("div", { class: "row" }, name, add),
       msg,
     );
@@ -288,6 +355,7 @@ export class DesignPage {
       this.anim = null;
     }
     const shown = name === null;
+    if (!shown) this.gizmo.detach();
     this.mesh.visible = this.overlay.visible = this.rangeMarks.visible = this.markers.visible = shown;
     if (this.handMesh) this.handMesh.root.visible = shown && this.lastPreview?.success === true;
     this.stage.animating = !shown;
@@ -299,19 +367,296 @@ export class DesignPage {
       mixer.clipAction(clip).play();
       this.stage.scene.add(root);
       this.anim = { root, mixer, name };
+      this.selAnim = name;
     }
     this.render();
+    if (shown) this.drawMarkers();
     this.stage.requestRender();
+  }
+
+  /** A text field that applies its value to the object on change, or shows why not. */
+  private textField(label: string, attrs: Record<string, string>, value: string, apply: (text: string, o: SmartObjectJson) => void, hint = ""): HTMLElement {
+    const input = el("input", { ...attrs, value, size: 16 });
+    const err = el("span", { class: "error" });
+    input.onchange = () => {
+      try {
+        apply(input.value, structuredClone(this.obj)); // a dry run: throws before any edit
+        this.edit((o) => apply(input.value, o));
+      } catch (e) {
+        err.textContent = (e as Error).message;
+        input.classList.add("bad");
+      }
+    };
+    return el("label", { class: "field" }, el("span", { text: label }), input, hint ? el("span", { class: "dim", text: hint }) : null, err);
   }
 
   private animationsBox(): HTMLElement {
     const rows = this.obj.animations.map((a) => {
       const on = this.anim?.name === a.name;
       const b = el("button", { class: `chip${on ? " on" : ""}`, "data-animation": a.name, text: `${on ? "■" : "▶"} ${a.name} (${a.motion.type} ${a.node}, ${formatReading(a.duration_s)} s)` });
-      b.onclick = () => this.previewAnimation(on ? null : a.name);
+      b.onclick = () => {
+        this.selAnim = a.name;
+        this.previewAnimation(on ? null : a.name);
+      };
+      const edit = el("button", { class: `chip${this.selAnim === a.name ? " on" : ""}`, "data-edit-animation": a.name, text: "edit" });
+      edit.onclick = () => {
+        this.selAnim = this.selAnim === a.name ? null : a.name;
+        this.render();
+      };
+      return el("div", { class: "row" }, b, edit);
+    });
+    const body: (HTMLElement | null)[] = rows.length ? rows : [el("p", { class: "dim", text: "this object has no animations" })];
+    const a = this.obj.animations.find((x) => x.name === this.selAnim);
+    if (a) {
+      const i = this.obj.animations.indexOf(a);
+      const at = (o: SmartObjectJson) => o.animations[i];
+      const nodeSel = el("select", { id: "anim-node" }, ...this.obj.nodes.map((n) => el("option", { value: n.name, text: n.name, selected: n.name === a.node })));
+      nodeSel.onchange = () => this.edit((o) => (at(o).node = nodeSel.value));
+      const typeSel = el("select", { id: "anim-type" }, ...(["rotate", "translate", "keyframes"] as const).map((t) => el("option", { value: t, text: t, selected: t === a.motion.type })));
+      typeSel.onchange = () => this.edit((o) => (at(o).motion = newAnimation("x", "x", typeSel.value as MotionJson["type"]).motion));
+      const m = a.motion;
+      const motion: HTMLElement[] = [];
+      if (m.type === "rotate" || m.type === "translate") {
+        motion.push(
+          this.textField("axis", { id: "anim-axis" }, formatVec3(m.axis, "1"), (t, o) => {
+            const v = parseVec3(t, "1", "axis");
+            if (v.every((x) => x === 0)) throw new Error("axis: must not be zero");
+            (at(o).motion as { axis: Vec3 }).axis = v;
+          }, "node frame"),
+        );
+      }
+      if (m.type === "rotate") {
+        motion.push(this.textField("angle", { id: "anim-angle" }, formatNumber((m.angle_rad * 180) / Math.PI), (t, o) => {
+          const v = parseValueOrRange(t, "deg", "angle");
+          if (Array.isArray(v)) throw new Error("angle: one value, not a range");
+          (at(o).motion as { angle_rad: number }).angle_rad = v;
+        }, "°"));
+      } else if (m.type === "translate") {
+        motion.push(this.textField("distance", { id: "anim-distance" }, formatNumber(m.distance_m * 1000), (t, o) => {
+          const v = parseValueOrRange(t, "mm", "distance");
+          if (Array.isArray(v)) throw new Error("distance: one value, not a range");
+          (at(o).motion as { distance_m: number }).distance_m = v;
+        }, "mm"));
+      } else {
+        const area = el("textarea", { id: "anim-keys", rows: 4, cols: 40 });
+        area.value = formatKeys(m.keys);
+        const err = el("div", { class: "error", id: "anim-keys-error" });
+        area.onchange = () => {
+          try {
+            const keys = parseKeys(area.value);
+            const last = keys[keys.length - 1].time_s;
+            if (last > a.duration_s) throw new Error(`keys: the last key (${last} s) is after the end (${a.duration_s} s)`);
+            this.edit((o) => (at(o).motion = { type: "keyframes", keys }));
+          } catch (e) {
+            err.textContent = (e as Error).message;
+          }
+        };
+        motion.push(el("div", { class: "dim", text: "keys: TIME s  X Y Z mm  RX RY RZ ° (offsets from rest), one a line" }), area, err);
+      }
+      const del = el("button", { id: "delete-animation", text: "Delete animation" });
+      del.onclick = () => {
+        this.selAnim = null;
+        if (this.anim?.name === a.name) this.previewAnimation(null);
+        this.edit((o) => o.animations.splice(i, 1));
+      };
+      body.push(
+        el("div", { class: "sub" },
+          this.textField("name", { id: "anim-name" }, a.name, (t, o) => {
+            checkNewName(o, t.trim(), a.name);
+            at(o).name = t.trim();
+            this.selAnim = t.trim();
+          }),
+          el("label", { class: "field" }, el("span", { text: "node" }), nodeSel),
+          this.textField("duration", { id: "anim-duration" }, formatNumber(a.duration_s), (t, o) => {
+            at(o).duration_s = parsePositive(t, "1", "duration");
+          }, "s"),
+          el("label", { class: "field" }, el("span", { text: "motion" }), typeSel),
+          ...motion,
+          del,
+        ),
+      );
+    }
+    const name = el("input", { id: "animation-name", value: freeName("Anim", this.obj.animations.map((x) => x.name)), size: 10 });
+    const type = el("select", { id: "animation-type" }, ...["rotate", "translate", "keyframes"].map((t) => el("option", { value: t, text: t })));
+    const add = el("button", { id: "add-animation", text: "New animation" });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        const n = name.value.trim();
+        checkNewName(this.obj, n);
+        const node = this.selNode ?? this.obj.nodes[0]?.name;
+        if (node === undefined) throw new Error("make a node first (Moving parts): an animation moves a node");
+        this.selAnim = n;
+        this.edit((o) => o.animations.push(newAnimation(n, node, type.value as MotionJson["type"])));
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    body.push(el("div", { class: "row" }, name, type, add), msg);
+    return section("Animations", ...body);
+  }
+
+  // ---- nodes: the moving parts ------------------------------------------------------------
+
+  private nodesBox(): HTMLElement {
+    const chips = this.obj.nodes.map((n) => {
+      const b = el("button", { class: `chip${n.name === this.selNode ? " on" : ""}`, "data-node": n.name, text: `${n.parent ? `${n.parent} › ` : ""}${n.name}` });
+      b.onclick = () => {
+        const on = this.selNode === n.name;
+        this.selNode = on ? null : n.name;
+        this.placed = on ? null : ["node", n.name];
+        this.drawMarkers();
+        this.render();
+      };
       return b;
     });
-    return section("Animations", ...(rows.length ? rows : [el("p", { class: "dim", text: "this object has no animations" })]));
+    const body: (HTMLElement | null)[] = [el("div", { class: "chips" }, ...chips)];
+    const n = this.obj.nodes.find((x) => x.name === this.selNode);
+    const nFaces = this.meshData ? this.meshData.indices.length / 3 : 0;
+    if (n) {
+      const at = (o: SmartObjectJson) => o.nodes.find((x) => x.name === n.name)!;
+      const parent = el("select", { id: "node-parent" }, el("option", { value: "", text: "(the object)", selected: n.parent === null }),
+        ...this.obj.nodes.filter((x) => x.name !== n.name).map((x) => el("option", { value: x.name, text: x.name, selected: x.name === n.parent })));
+      const perr = el("span", { class: "error" });
+      parent.onchange = () => {
+        const next = structuredClone(this.obj);
+        at(next).parent = parent.value || null;
+        try {
+          next.nodes = nodesParentsFirst(next.nodes);
+        } catch (e) {
+          perr.textContent = (e as Error).message;
+          return;
+        }
+        this.edit((o) => {
+          at(o).parent = parent.value || null;
+          o.nodes = nodesParentsFirst(o.nodes);
+        });
+      };
+      const take = el("button", { id: "node-take-tube", text: "+ faces of the selected tube", disabled: this.selectedTube === null });
+      take.onclick = () => {
+        const runs = faceRuns(this.meshData.part, this.selectedTube!);
+        this.edit((o) => (at(o).faces = [...at(o).faces, ...runs]));
+      };
+      const users = nodeUsers(this.obj, n.name);
+      const del = el("button", { id: "delete-node", text: "Delete node" });
+      const derr = el("span", { class: "error", id: "delete-node-error" });
+      del.onclick = () => {
+        if (users.length) {
+          derr.textContent = `node ${n.name} is used by ${users.join(", ")}: change or delete those first`;
+          return;
+        }
+        this.selNode = null;
+        this.placed = null;
+        this.edit((o) => (o.nodes = o.nodes.filter((x) => x.name !== n.name)));
+      };
+      body.push(
+        el("div", { class: "sub" },
+          this.textField("name", { id: "node-name" }, n.name, (t, o) => {
+            checkNewName(o, t.trim(), n.name);
+            renameNode(o, n.name, t.trim());
+            this.selNode = t.trim();
+            if (this.placed?.[0] === "node") this.placed = ["node", t.trim()];
+          }),
+          el("label", { class: "field" }, el("span", { text: "parent" }), parent, perr),
+          this.textField("pivot", { id: "node-position" }, formatVec3(n.position, "mm"), (t, o) => {
+            at(o).position = parseVec3(t, "mm", "pivot");
+          }, "mm, from the parent"),
+          this.textField("rotation", { id: "node-rotation" }, formatRotation(n.rotation), (t, o) => {
+            at(o).rotation = parseRotation(t, "rotation");
+          }, "° X Y Z"),
+          this.textField("faces", { id: "node-faces" }, formatRanges(n.faces), (t, o) => {
+            at(o).faces = parseRanges(t, nFaces, "faces");
+          }, "START:STOP …"),
+          el("div", { class: "row" }, take, del),
+          derr,
+          el("div", { class: "dim", text: "The gizmo moves the pivot (the node's rest frame); the faces stay where the mesh has them." }),
+        ),
+      );
+    }
+    const name = el("input", { id: "node-new-name", value: freeName("part", this.obj.nodes.map((x) => x.name)), size: 10 });
+    const add = el("button", { id: "add-node", text: this.selectedTube === null ? "New node" : `New node from tube ${this.selectedTube}` });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        const nm = name.value.trim();
+        checkNewName(this.obj, nm);
+        const t = this.tube(this.selectedTube);
+        // A node made from a selected tube carries its faces, its pivot at the tube's end 0.
+        const faces = t ? faceRuns(this.meshData.part, t.id) : [];
+        const position: Vec3 = t ? [...t.sections[0].centre] : [0, 0, 0];
+        this.selNode = nm;
+        this.placed = ["node", nm];
+        this.edit((o) => o.nodes.push({ name: nm, parent: null, position, rotation: [0, 0, 0, 1], faces }));
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    body.push(el("div", { class: "row" }, name, add), msg);
+    return section("Moving parts (nodes)", ...body);
+  }
+
+  // ---- slots ------------------------------------------------------------------------------
+
+  private slotsBox(): HTMLElement {
+    const chips = this.obj.slots.map((sl) => {
+      const b = el("button", { class: `chip${sl.name === this.selSlot ? " on" : ""}`, "data-slot": sl.name, text: sl.name });
+      b.onclick = () => {
+        this.selSlot = this.selSlot === sl.name ? null : sl.name;
+        this.render();
+      };
+      return b;
+    });
+    const body: (HTMLElement | null)[] = [el("div", { class: "chips" }, ...chips)];
+    const sl = this.obj.slots.find((x) => x.name === this.selSlot);
+    if (sl) {
+      const i = this.obj.slots.indexOf(sl);
+      const boxes = (kind: "positions" | "hand_targets", names: string[], attr: string) =>
+        names.map((nm) => {
+          const box = el("input", { type: "checkbox", [attr]: nm, checked: sl[kind].includes(nm) });
+          box.onchange = () =>
+            this.edit((o) => {
+              const now = o.slots[i][kind].filter((x) => x !== nm);
+              if (box.checked) now.push(nm);
+              o.slots[i][kind] = names.filter((x) => now.includes(x));
+            });
+          return el("label", { class: "check" }, box, nm);
+        });
+      const del = el("button", { id: "delete-slot", text: "Delete slot" });
+      del.onclick = () => {
+        this.selSlot = null;
+        this.edit((o) => o.slots.splice(i, 1));
+      };
+      body.push(
+        el("div", { class: "sub" },
+          this.textField("name", { id: "slot-name" }, sl.name, (t, o) => {
+            checkNewName(o, t.trim(), sl.name);
+            o.slots[i].name = t.trim();
+            this.selSlot = t.trim();
+          }),
+          el("div", { class: "field" }, el("span", { text: "entered from" }), ...boxes("positions", this.obj.positions.map((p) => p.name), "data-slot-position")),
+          el("div", { class: "field" }, el("span", { text: "hand targets" }), ...boxes("hand_targets", this.obj.hand_targets.map((h) => h.name), "data-slot-target")),
+          this.textField("activities", { id: "slot-activities" }, sl.activities.join(" "), (t, o) => {
+            o.slots[i].activities = parseNames(t, "activities");
+          }, "names, spaces between"),
+          del,
+        ),
+      );
+    }
+    const name = el("input", { id: "slot-new-name", value: freeName("slot", this.obj.slots.map((x) => x.name)), size: 10 });
+    const add = el("button", { id: "add-slot", text: "New slot" });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        const nm = name.value.trim();
+        checkNewName(this.obj, nm);
+        this.selSlot = nm;
+        this.edit((o) => o.slots.push(emptySlot(nm)));
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    body.push(el("div", { class: "row" }, name, add), msg);
+    return section("Slots", ...body);
   }
 
   // ---- properties and behaviours ----------------------------------------------------------
@@ -566,6 +911,24 @@ export class DesignPage {
     });
   }
 
+  /** Where a world point is on the page, in CSS pixels (for scripted use). */
+  screenOfPoint(p: Vec3): { x: number; y: number } {
+    const v = new THREE.Vector3(...p).project(this.stage.camera);
+    const r = this.stage.canvas.getBoundingClientRect();
+    return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height };
+  }
+
+  /** The centre of the gizmo's picker for `axis` ("X", "Y", "Z") on the page (scripted drags). */
+  gizmoHandle(axis: string): { x: number; y: number } {
+    const helper = this.gizmo.getHelper();
+    helper.updateMatrixWorld(true);
+    const picker = (this.gizmo as unknown as { _gizmo: { picker: Record<string, THREE.Object3D> } })._gizmo.picker[this.gizmo.mode];
+    const handle = picker.children.find((c) => c.name === axis);
+    if (!handle) throw new Error(`the gizmo has no ${axis} handle in ${this.gizmo.mode} mode`);
+    const c = new THREE.Box3().setFromObject(handle).getCenter(new THREE.Vector3());
+    return this.screenOfPoint([c.x, c.y, c.z]);
+  }
+
   /** Where section `index` of tube `id` is on the page, in CSS pixels (for scripted use). */
   screenOf(id: number, index: number): { x: number; y: number } {
     const c = this.tube(id)!.sections[index].centre;
@@ -606,6 +969,15 @@ export class DesignPage {
     change(next);
     this.obj = next;
     this.history.push(next);
+    this.afterChange();
+  }
+
+  /** After an edit, undo or redo: panel, marks, a running animation preview, the grasp. */
+  private afterChange(): void {
+    if (this.anim) {
+      const name = this.anim.name;
+      this.previewAnimation(this.obj.animations.some((a) => a.name === name) ? name : null);
+    }
     this.render();
     this.drawRange();
     this.drawMarkers();
@@ -623,17 +995,21 @@ export class DesignPage {
   }
 
   private afterHistory(): void {
-    this.drawMarkers();
     if (this.region && !this.obj.grasp_regions.some((r) => r.name === this.region)) {
       this.region = this.obj.grasp_regions[0]?.name ?? null;
     }
     this.setIndex = 0;
-    this.render();
-    this.drawRange();
-    this.requestPreview();
+    this.afterChange();
   }
 
   async save(): Promise<boolean> {
+    const lost = this.unmatched.filter((u) => this.obj.grasp_regions.some((r) => r.name === u.name));
+    this.unmatched = lost;
+    if (lost.length) {
+      setStatus(`not saved: region(s) ${lost.map((u) => u.name).join(", ")} no longer match a tube after the re-run; re-attach or delete them`, "error");
+      this.render();
+      return false;
+    }
     setStatus("saving…");
     const r = await postJson<{ ok: boolean; path: string; problems: Problem[]; xml: string | null }>(
       "api/save",
@@ -776,6 +1152,7 @@ export class DesignPage {
     const hand = await this.handFor(r);
     for (const h of this.hands.values()) h.root.visible = h === hand;
     hand.pose(r.skin_matrices!, r.capsule_states);
+    hand.root.visible = this.anim === null; // an animation preview shows the object alone
     if (this.handMesh === null) {
       // The first hand: frame the object and the hand together.
       this.stage.scene.updateMatrixWorld(true);
@@ -795,30 +1172,59 @@ export class DesignPage {
 
   private async rerun(text: string): Promise<void> {
     const radii = text.split(/[ ,;]+/).filter((x) => x !== "").map((x) => parsePositive(x, "mm", "radius"));
-    await postJson("api/analyze", { radii_m: radii });
-    const bar = document.getElementById("analysis-progress") as HTMLProgressElement;
-    for (;;) {
-      await new Promise((r) => setTimeout(r, 200));
-      const j = await getJson<{ state: string; done: number; total: number; message: string; error: string | null; session?: SessionJson }>(
-        "api/analyze",
-      );
-      bar.max = Math.max(1, j.total);
-      bar.value = j.done;
-      setStatus(`Plumber: ${j.message} (${j.done}/${j.total})`);
-      if (j.state === "failed") throw new Error(j.error ?? "the analysis failed");
-      if (j.state === "done" && j.session) {
-        this.s = j.session;
-        const features = j.session.object!.features;
-        this.edit((o) => {
-          o.features = features;
-        });
-        await this.loadMesh();
-        this.drawTubes();
-        this.selectTube(null);
-        setStatus(`Plumber found ${this.s.tubes.length} tube(s)`, "ok");
-        return;
+    const regions = this.obj.grasp_regions.map((r) => ({ name: r.name, tube: r.tube, sections: r.sections }));
+    await postJson("api/analyze", { radii_m: radii, regions });
+    this.analysing = true;
+    this.render();
+    try {
+      for (;;) {
+        await new Promise((r) => setTimeout(r, 200));
+        const bar = document.getElementById("analysis-progress") as HTMLProgressElement;
+        const j = await getJson<{ state: string; done: number; total: number; message: string; error: string | null; session?: SessionJson; remap?: RemapJson[] }>(
+          "api/analyze",
+        );
+        bar.max = Math.max(1, j.total);
+        bar.value = j.done;
+        setStatus(`Plumber: ${j.message} (${j.done}/${j.total})`);
+        if (j.state === "failed") throw new Error(j.error ?? "the analysis failed");
+        if (j.state === "cancelled") {
+          setStatus("Plumber cancelled: the tubes are unchanged", "ok");
+          return;
+        }
+        if (j.state === "done" && j.session) {
+          this.s = j.session;
+          const features = j.session.object!.features;
+          const remap = j.remap ?? [];
+          this.unmatched = remap.filter((r) => r.tube === null);
+          this.remapNotes = remap.filter((r) => r.tube !== null).map((r) => r.message);
+          this.edit((o) => {
+            o.features = features;
+            for (const r of remap) {
+              const reg = o.grasp_regions.find((x) => x.name === r.name);
+              if (reg && r.tube !== null && r.sections !== null) {
+                reg.tube = r.tube;
+                reg.sections = r.sections;
+              }
+            }
+          });
+          await this.loadMesh();
+          this.drawTubes();
+          this.selectedTube = null;
+          this.selectTube(this.currentRegion()?.tube ?? null);
+          const lost = this.unmatched.length ? `; ${this.unmatched.length} region(s) not carried over` : "";
+          setStatus(`Plumber found ${this.s.tubes.length} tube(s)${lost}`, lost ? "error" : "ok");
+          return;
+        }
       }
+    } finally {
+      this.analysing = false;
+      this.render();
     }
+  }
+
+  private async cancelRerun(): Promise<void> {
+    await postJson("api/analyze/cancel", {});
+    setStatus("Plumber: cancelling…");
   }
 
   // ---- the panel ---------------------------------------------------------------------------
@@ -833,7 +1239,9 @@ export class DesignPage {
       this.paramsBox(),
       this.previewBox(),
       this.targetsBox(),
+      this.nodesBox(),
       this.animationsBox(),
+      this.slotsBox(),
       this.propertiesBox(),
       this.radiiBox(),
     );
@@ -905,14 +1313,30 @@ export class DesignPage {
       el("div", { class: "row" }, name, add),
       msg,
     ];
-    if (reg && range && reg.tube === this.selectedTube && (range[0] !== reg.sections[0] || range[1] !== reg.sections[1])) {
-      const apply = el("button", { id: "apply-range", text: `Give ${reg.name} sections ${range[0]}:${range[1]}` });
-      apply.onclick = () =>
+    const lost = this.unmatched.find((u) => u.name === reg?.name);
+    const tubeId = this.selectedTube;
+    if (reg && range && tubeId !== null && (reg.tube !== tubeId || lost || range[0] !== reg.sections[0] || range[1] !== reg.sections[1])) {
+      const other = reg.tube !== tubeId || lost ? `tube ${tubeId}, ` : "";
+      const apply = el("button", { id: "apply-range", text: `Give ${reg.name} ${other}sections ${range[0]}:${range[1]}` });
+      apply.onclick = () => {
+        this.unmatched = this.unmatched.filter((u) => u.name !== reg.name);
         this.edit((o) => {
-          this.regionIn(o)!.sections = [...range];
+          const r = this.regionIn(o)!;
+          r.tube = tubeId;
+          r.sections = [...range];
         });
+      };
       body.push(apply);
     }
+    if (this.unmatched.length) {
+      body.push(
+        el("div", { class: "error", id: "unmatched" },
+          el("b", { text: "Not carried over by the re-run (kept; re-attach each to a selection or delete it before saving):" }),
+          ...this.unmatched.map((u) => el("div", { "data-unmatched": u.name, text: u.message })),
+        ),
+      );
+    }
+    if (this.remapNotes.length) body.push(el("div", { class: "dim", id: "remapped" }, ...this.remapNotes.map((t) => el("div", { text: t }))));
     if (reg) {
       const t = this.tube(reg.tube);
       const secs = el("input", { id: "region-sections", value: `${reg.sections[0]}:${reg.sections[1]}`, size: 6 });
@@ -933,11 +1357,13 @@ export class DesignPage {
       del.onclick = () => {
         const gone = reg.name;
         this.region = this.obj.grasp_regions.find((r) => r.name !== gone)?.name ?? null;
+        this.unmatched = this.unmatched.filter((u) => u.name !== gone);
         this.edit((o) => {
           o.grasp_regions = o.grasp_regions.filter((r) => r.name !== gone);
         });
       };
       body.push(el("div", { class: "row" }, el("label", { text: "sections " }), secs, err, del));
+      body.push(this.nodeChoice("moves with", "region-node", reg.node, (o, v) => (this.regionIn(o)!.node = v)));
     }
     return section("Grasp regions", ...body);
   }
@@ -1125,9 +1551,15 @@ export class DesignPage {
     );
   }
 
+  private analysing = false;
+
   private radiiBox(): HTMLElement {
     const text = el("input", { id: "radii", value: this.s.radii_m.map((r) => formatNumber(r * 1000)).join(", "), size: 28 });
-    const run = el("button", { id: "rerun", text: "Re-run Plumber" });
+    const run = el("button", { id: "rerun", text: "Re-run Plumber", disabled: this.analysing });
+    const cancel = el("button", { id: "cancel-rerun", text: "Cancel", disabled: !this.analysing });
+    cancel.onclick = () => {
+      this.cancelRerun().catch((e: unknown) => (err.textContent = (e as Error).message));
+    };
     const err = el("div", { class: "error" });
     run.onclick = () => {
       err.textContent = "";
@@ -1136,7 +1568,14 @@ export class DesignPage {
         setStatus("Plumber failed", "error");
       });
     };
-    return section("Plumber radii (mm)", el("div", { class: "row" }, text, run), el("progress", { id: "analysis-progress", value: 0, max: 1 }), err);
+    const bar = document.getElementById("analysis-progress") as HTMLProgressElement | null;
+    return section(
+      "Plumber radii (mm)",
+      el("div", { class: "row" }, text, run, cancel),
+      el("progress", { id: "analysis-progress", value: bar?.value ?? 0, max: bar?.max ?? 1 }),
+      el("div", { class: "dim", text: "A re-run carries each grasp region over to the new tube holding most of its sections." }),
+      err,
+    );
   }
 }
 

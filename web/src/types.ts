@@ -60,6 +60,23 @@ export interface HandTargetJson {
   params: string | null;
 }
 
+export interface SlotJson {
+  name: string;
+  positions: string[];
+  hand_targets: string[];
+  activities: string[];
+}
+
+export interface RemapJson {
+  name: string;
+  old_tube: number;
+  old_sections: [number, number];
+  tube: number | null;
+  sections: [number, number] | null;
+  overlap: number;
+  message: string;
+}
+
 export interface SmartObjectJson {
   name: string;
   geometry: { mesh: string; unit: string; up: string };
@@ -71,7 +88,7 @@ export interface SmartObjectJson {
   hand_targets: HandTargetJson[];
   animations: AnimationJson[];
   properties: { name: string; value: unknown; type: string | null; unit: string | null }[];
-  slots: unknown[];
+  slots: SlotJson[];
   behaviours: { name: string; script: string; activity: string | null }[];
 }
 

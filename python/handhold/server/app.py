@@ -141,6 +141,24 @@ async def _json_body(request: Request) -> Any:
         raise JsonFieldError(f"the request body is not JSON: {exc}") from None
 
 
+def _regions(data: Any) -> list[tuple[str, int, tuple[int, int]]] | None:
+    """The page's grasp regions for a re-run's remapping (None: the object's own)."""
+    if data is None:
+        return None
+    if not isinstance(data, list):
+        raise JsonFieldError("regions: expected a list of {name, tube, sections}")
+    out = []
+    for i, r in enumerate(data):
+        try:
+            a, b = (int(x) for x in r["sections"])
+            out.append((str(r["name"]), int(r["tube"]), (a, b)))
+        except (KeyError, TypeError, ValueError):
+            raise JsonFieldError(
+                f"regions[{i}]: expected {{name, tube, sections: [start, stop]}}, got {r!r}"
+            ) from None
+    return out
+
+
 def create_app(session: Session, *, token: str, port: int | None = None) -> ASGIApp:
     """The ASGI app serving ``session`` under ``/token/``.
 
@@ -229,9 +247,23 @@ def create_app(session: Session, *, token: str, port: int | None = None) -> ASGI
         if request.method == "POST":
             try:
                 body = await _json_body(request)
-                session.start_analysis(list(body.get("radii_m", [])))
+                if not isinstance(body, dict):
+                    raise JsonFieldError('a re-run sends {"radii_m": [...], "regions": [...]}')
+                session.start_analysis(
+                    list(body.get("radii_m", [])), _regions(body.get("regions"))
+                )
             except (ValueError, TypeError, AttributeError) as exc:
                 return _error(str(exc))
+        return JSONResponse(_job_json(request.method == "GET"))
+
+    async def api_analyze_cancel(request: Request) -> Response:
+        try:
+            session.cancel_analysis()
+        except ValueError as exc:
+            return _error(str(exc), 409)
+        return JSONResponse(_job_json(False))
+
+    def _job_json(with_session: bool) -> dict[str, Any]:
         job = session.job
         out: dict[str, Any] = {
             "state": job.state,
@@ -240,9 +272,10 @@ def create_app(session: Session, *, token: str, port: int | None = None) -> ASGI
             "message": job.message,
             "error": job.error,
         }
-        if job.state == "done" and request.method == "GET":
+        if job.state == "done" and with_session:
             out["session"] = session.session_json()
-        return JSONResponse(out)
+            out["remap"] = [r.to_json() for r in job.remap]
+        return out
 
     routes = [
         Route("/", index),
@@ -253,6 +286,7 @@ def create_app(session: Session, *, token: str, port: int | None = None) -> ASGI
         Route("/api/grasp", api_grasp, methods=["POST"]),
         Route("/api/save", api_save, methods=["POST"]),
         Route("/api/analyze", api_analyze, methods=["GET", "POST"]),
+        Route("/api/analyze/cancel", api_analyze_cancel, methods=["POST"]),
     ]
     app = Starlette(routes=routes)
     if (STATIC_DIR / "assets").is_dir():

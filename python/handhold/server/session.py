@@ -45,6 +45,7 @@ from handhold.server.convert import (
     param_set_from_json,
     param_set_to_json,
 )
+from handhold.server.remap import RegionRemap, remap_regions
 from handhold.shape import ShapeAnalysis, analyze
 from handhold.shape_views import face_colours
 from handhold.smartobject import GraspParamSet, Problem, SmartObject, xmlio
@@ -55,6 +56,7 @@ __all__ = [
     "GLB_SUFFIXES",
     "HAND_MESH_CACHE",
     "MESH_SUFFIXES",
+    "AnalysisCancelled",
     "AnalysisJob",
     "SaveResult",
     "Session",
@@ -93,11 +95,19 @@ class SaveResult:
 class AnalysisJob:
     """A re-run of Plumber from the page: its progress and outcome."""
 
-    state: Literal["idle", "running", "done", "failed"] = "idle"
+    state: Literal["idle", "running", "done", "failed", "cancelled"] = "idle"
     done: int = 0
     total: int = 0
     message: str = ""
     error: str | None = None
+    #: Where each grasp region went on the new tubes (see :mod:`handhold.server.remap`).
+    remap: list[RegionRemap] = field(default_factory=list)
+    #: Set by :meth:`Session.cancel_analysis`; the run stops at its next progress report.
+    cancel: threading.Event = field(default_factory=threading.Event, repr=False)
+
+
+class AnalysisCancelled(Exception):
+    """Raised inside a re-run's progress callback once the page asked to cancel it."""
 
 
 class Session:
@@ -495,9 +505,16 @@ class Session:
 
     # ---- re-running Plumber -----------------------------------------------------------
 
-    def start_analysis(self, radii_m: list[float]) -> None:
+    def start_analysis(
+        self,
+        radii_m: list[float],
+        regions: list[tuple[str, int, tuple[int, int]]] | None = None,
+    ) -> None:
         """Run Plumber again with ``radii_m`` in a thread; :attr:`job` reports progress.
-        On success the object's features (and the page's colours) are replaced.
+        On success the object's features (and the page's colours) are replaced, and
+        ``regions`` (name, tube, sections; default: the object's grasp regions) are
+        carried over to the new tubes (:func:`~handhold.server.remap.remap_regions`,
+        in ``job.remap``).
 
         Raises
         ------
@@ -511,11 +528,16 @@ class Session:
         radii = [float(r) for r in radii_m]
         if not radii or not all(math.isfinite(r) and r > 0 for r in radii):
             raise ValueError(f"radii must be positive numbers (metres), got {radii_m!r}")
+        if regions is None:
+            regions = [(r.name, r.tube, r.sections) for r in self.obj.grasp_regions]
         self.job = AnalysisJob(state="running", message="starting")
         mesh = self.mesh
         job = self.job
+        old_features = self.obj.features
 
         def progress(done: int, total: int, message: str) -> None:
+            if job.cancel.is_set():
+                raise AnalysisCancelled
             job.done, job.total, job.message = done, total, message
 
         def work() -> None:
@@ -526,16 +548,36 @@ class Session:
             try:
                 analysis = analyze(mesh, radii=sorted(radii), allow_defects=True,
                                    progress=progress)  # fmt: skip
+                features = Features.from_analysis(analysis)
+                remap = remap_regions(old_features, features, regions)
                 with self._state_lock:
+                    if job.cancel.is_set():
+                        raise AnalysisCancelled
                     self.analysis = analysis
                     if self.obj is not None:
-                        features = Features.from_analysis(analysis)
                         self.obj = replace(self.obj, features=features)
-                job.state = "done"
+                    job.remap = remap
+                    job.state = "done"
+            except AnalysisCancelled:
+                job.state, job.message = "cancelled", "cancelled: the features are unchanged"
             except Exception as exc:  # reported to the page, which shows it
                 job.state, job.error = "failed", str(exc)
 
         threading.Thread(target=work, daemon=True).start()
+
+    def cancel_analysis(self) -> None:
+        """Ask the running re-run to stop (it stops at its next progress report, between
+        two radii, and leaves the features as they were).
+
+        Raises
+        ------
+        ValueError
+            When no analysis is running.
+        """
+        if self.job.state != "running":
+            raise ValueError(f"no analysis is running (the last one is {self.job.state})")
+        self.job.cancel.set()
+        self.job.message = "cancelling…"
 
 
 def _object_name(path: Path) -> str:
