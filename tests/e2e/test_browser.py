@@ -402,7 +402,9 @@ def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Pa
         pivot = np.array([0.04, 0.025, 0.0])
         x, y, z = np.array(load_object(xml).hand_target("RightHand").position) - pivot
         c, s_ = math.cos(angle), math.sin(angle)
-        assert hand == pytest.approx(list(pivot + [x, c * y - s_ * z, s_ * y + c * z]), abs=1e-5)
+        assert hand == pytest.approx(
+            list(pivot + np.array([x, c * y - s_ * z, s_ * y + c * z])), abs=1e-5
+        )
         # A node that is used cannot be deleted: the page says by what (it is still the
         # open node since it was made).
         page.click("#delete-node")
@@ -437,3 +439,180 @@ def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Pa
     # last bit: compare the rest of the file exactly with the saved rotation.
     expected.nodes[0] = replace(expected.nodes[0], rotation=got.rotation)
     assert xml.read_bytes() == to_xml(expected)
+
+
+# ---- the transform gizmo and the up axis -----------------------------------------------------
+
+
+def test_the_gizmo_drags_a_hand_target_along_x(page: Any, tmp_path: Path) -> None:
+    xml = _copy("mug", tmp_path)
+    before = load_object(xml).hand_target("RightHand")
+    with running(Session.for_design(xml)) as url:
+        _ready(page, url)
+        # (the first preview frames the object and the hand, the target in view)
+        page.wait_for_selector("#preview-verdict.ok", timeout=PAGE_TIMEOUT_MS)
+        page.click("[data-placed='handTarget:RightHand']")
+        page.click("#gizmo-move")
+        start = page.evaluate(f"window.handhold.screenOfPoint({list(before.position)})")
+        at = page.evaluate("window.handhold.gizmoHandle('X')")
+        # Drag the X arrow 60 px along the screen direction of +x.
+        tip = page.evaluate(
+            f"window.handhold.screenOfPoint([{before.position[0] + 0.01}, "
+            f"{before.position[1]}, {before.position[2]}])"
+        )
+        d = np.array([tip["x"] - start["x"], tip["y"] - start["y"]])
+        d = 60 * d / np.linalg.norm(d)
+        page.mouse.move(at["x"], at["y"])
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(at["x"] + d[0] * k / 10, at["y"] + d[1] * k / 10)
+        page.mouse.up()
+        page.wait_for_function("document.querySelector('#title').textContent.endsWith('•')")
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        after = load_object(xml).hand_target("RightHand")
+        # Only x moved (exactly), the rotation is kept, and the grabbed point of the arrow
+        # followed the mouse: moved by the same x it is under the pointer's end.
+        assert after.position[1:] == before.position[1:]
+        assert after.rotation == pytest.approx(before.rotation, abs=1e-12)
+        dx = after.position[0] - before.position[0]
+        assert dx > 0.005
+        hx, hy, hz = at["world"]
+        end = page.evaluate(f"window.handhold.screenOfPoint([{hx + dx}, {hy}, {hz}])")
+        assert [end["x"], end["y"]] == pytest.approx([at["x"] + d[0], at["y"] + d[1]], abs=1.5)
+
+
+def test_a_z_up_mesh_stands_upright(page: Any, tmp_path: Path) -> None:
+    import trimesh
+
+    # A bottle 0.3 m tall along the file's +z, 0.06 m across.
+    tall = trimesh.creation.cylinder(radius=0.03, height=0.3, sections=32)
+    tall.apply_translation([0, 0, 0.15])
+    tall.export(tmp_path / "bottle.obj")
+    session = Session.for_design(tmp_path / "bottle.obj", up="+Z")
+    with running(session) as url:
+        _ready(page, url)
+        size = page.evaluate(
+            "(() => { const b = window.handhold.mesh.geometry.boundingBox; "
+            "return [b.max.x - b.min.x, b.max.y - b.min.y, b.max.z - b.min.z]; })()"
+        )
+        assert size == pytest.approx([0.06, 0.3, 0.06], abs=1e-3)
+        assert page.evaluate("window.handhold.stage.camera.up.toArray()") == [0, 1, 0]
+        # On screen: the bottle's pixels are a tall shape (background black, grid off).
+        page.evaluate(
+            "(() => { const s = window.handhold.stage; s.grid.visible = false; "
+            "s.scene.background.set(0x000000); s.requestRender(); })()"
+        )
+        page.wait_for_timeout(300)
+        png = page.locator("#view").screenshot()
+    from io import BytesIO
+
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(BytesIO(png), format="png")[..., :3]
+    ys, xs = np.nonzero(img.max(axis=2) > 0.15)
+    height, width = ys.max() - ys.min(), xs.max() - xs.min()
+    assert height > 2.5 * width, (height, width)
+    saved = session.obj
+    assert saved is not None and saved.geometry.up == "+Z"
+
+
+# ---- re-running Plumber: regions carried over, cancel ------------------------------------
+
+
+def test_a_re_run_carries_regions_over_and_flags_the_lost_one(page: Any, tmp_path: Path) -> None:
+    from handhold.smartobject import Features
+
+    xml = _copy("mug", tmp_path)
+    obj = load_object(xml)
+    # A second tube 1 m away that Plumber will not find again, with a region on it.
+    handle = obj.features.tube(0)
+    ghost = replace(
+        handle,
+        id=1,
+        sections=tuple(
+            replace(s, centre=(s.centre[0] + 1.0, *s.centre[1:])) for s in handle.sections
+        ),
+    )
+    obj.features = replace(obj.features, tubes=(handle, ghost))
+    obj.add_grasp_region("Ghost", tube=1, sections=(0, 3), params=[GraspParamSet("default")])
+    xml.write_bytes(to_xml(obj))
+    session = Session.for_design(xml)
+    radii = (0.006, 0.009, 0.012)
+    with running(session) as url:
+        _ready(page, url)
+        page.fill("#radii", "6, 9, 12")
+        page.click("#rerun")
+        page.wait_for_selector("#unmatched", timeout=120_000)
+        assert page.text_content("[data-unmatched='Ghost']") == (
+            "region Ghost (tube 1, sections 0:3): no new tube holds at least 50% of its "
+            "sections (best 0%); re-attach it or delete it"
+        )
+        remapped = page.text_content("#remapped")
+        assert remapped.startswith("region Handle (tube 0, sections 1:10) -> tube 0, sections")
+        # Kept, not dropped: the save is refused until the designer decides.
+        page.click("#save")
+        assert page.text_content("#status") == (
+            "not saved: region(s) Ghost no longer match a tube after the re-run; re-attach or "
+            "delete them"
+        )
+        page.click("[data-region='Ghost']")
+        page.click("#delete-region")
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        new_handle = page.evaluate(
+            "window.handhold.obj.grasp_regions.find(r => r.name === 'Handle')"
+        )
+    from handhold.shape import analyze
+
+    new = Features.from_analysis(analyze(obj.load_mesh(), radii=radii, allow_defects=True))
+    expected = load_object(REPO / "examples" / "mug" / "mug.xml")
+    expected.features = new
+    a, b = new_handle["sections"]
+    expected.grasp_regions[0] = replace(
+        expected.grasp_regions[0], tube=new_handle["tube"], sections=(a, b)
+    )
+    assert xml.read_bytes() == to_xml(expected)
+    # The carried-over range is the same stretch of the handle: its ends are near the old ones.
+    old_c = [handle.sections[i].centre for i in (1, 9)]
+    new_t = new.tube(new_handle["tube"])
+    new_c = [new_t.sections[i].centre for i in (a, b - 1)]
+    gap = min(
+        np.linalg.norm(np.subtract(old_c, new_c), axis=1).max(),
+        np.linalg.norm(np.subtract(old_c, new_c[::-1]), axis=1).max(),
+    )
+    assert gap < 2 * max(s.radius_m for s in handle.sections)
+
+
+def test_cancel_stops_a_running_re_run(
+    page: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    import handhold.server.session as session_mod
+
+    gate = threading.Event()
+
+    def slow_analyze(mesh: Any, *, progress: Any, **kw: Any) -> Any:
+        for i in range(1000):  # a run that only ends by being cancelled
+            progress(i, 1000, f"scale {i + 1}/1000")
+            gate.wait(0.05)
+        raise AssertionError("not cancelled")
+
+    xml = _copy("mug", tmp_path)
+    before = xml.read_bytes()
+    session = Session.for_design(xml)
+    features = session.obj.features if session.obj else None
+    monkeypatch.setattr(session_mod, "analyze", slow_analyze)
+    with running(session) as url:
+        _ready(page, url)
+        page.click("#rerun")
+        page.wait_for_function("document.querySelector('#cancel-rerun').disabled === false")
+        page.wait_for_function("document.querySelector('#status').textContent.includes('scale')")
+        page.click("#cancel-rerun")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        assert page.text_content("#status") == "Plumber cancelled: the tubes are unchanged"
+        assert session.job.state == "cancelled"
+        assert page.get_attribute("#rerun", "disabled") is None
+    assert session.obj is not None and session.obj.features == features
+    assert xml.read_bytes() == before

@@ -484,3 +484,87 @@ def test_plumber_re_runs_with_new_radii_and_reports_progress(mug_dir: Path) -> N
     assert new["radii_m"] == [0.008, 0.012]
     assert new["object"]["features"]["radii_m"] == [0.008, 0.012]
     assert [t["kind"] for t in new["tubes"]] == ["handle"]
+
+
+def _tube(i: int, xs: list[float], r: float = 0.01) -> Any:
+    from handhold.smartobject import FeatureSection, FeatureTube, TubeEndInfo
+
+    secs = tuple(
+        FeatureSection(k, (x, 0.0, 0.0), r, 6 * r, (1.0, 0.0, 0.0)) for k, x in enumerate(xs)
+    )
+    return FeatureTube(i, "handle", 0.02, 0.9, (TubeEndInfo("body", "body", 0),) * 2, secs)
+
+
+def test_regions_are_carried_over_by_the_overlap_of_their_sections() -> None:
+    from handhold.server.remap import remap_regions
+    from handhold.smartobject import Features
+
+    xs = [0.01 * k for k in range(10)]
+    old = Features(8, 12, 1.0, (0.02,), (_tube(0, xs), _tube(1, [x + 1 for x in xs])))
+    # The new run: tube 0 is far away, the old tube 0 is now tube 2, reversed and with
+    # half as many sections; the old tube 1 became shorter (it holds 3 of 5 old centres).
+    new = Features(8, 12, 1.0, (0.03,), (
+        _tube(0, [5.0, 5.1]),
+        _tube(1, [1.0, 1.02, 1.04]),
+        _tube(2, xs[::-2]),
+    ))  # fmt: skip
+    out = remap_regions(old, new, [("A", 0, (3, 8)), ("B", 1, (0, 5)), ("C", 1, (4, 9)),
+                                   ("D", 7, (0, 2))])  # fmt: skip
+    by = {r.name: r for r in out}
+    # A: old centres x = 0.03 .. 0.07 lie on new tube 2 (x = 0.09, 0.07, 0.05, 0.03,
+    # 0.01): its sections 1 (x = 0.07) to 3 (x = 0.03).
+    assert (by["A"].tube, by["A"].sections, by["A"].overlap) == (2, (1, 4), 1.0)
+    # B: x = 1.00 .. 1.04 on tube 1, all of it.
+    assert (by["B"].tube, by["B"].sections) == (1, (0, 3))
+    # C: x = 1.04 .. 1.08: only 1.04 lies on tube 1 (which ends there).
+    assert by["C"].tube is None and by["C"].sections is None
+    assert by["C"].message == (
+        "region C (tube 1, sections 4:9): no new tube holds at least 50% of its sections "
+        "(best 20%); re-attach it or delete it"
+    )
+    assert by["D"].message == (
+        "region D (tube 7, sections 0:2): not on the old tubes, so it cannot be carried over"
+    )
+
+
+def test_a_re_run_is_cancelled_from_the_page(
+    mug_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import time
+
+    import handhold.server.session as session_mod
+
+    calls: list[int] = []
+
+    def slow(mesh: Any, *, progress: Any, **kw: Any) -> Any:
+        for i in range(400):
+            progress(i, 400, f"scale {i + 1}/400")
+            calls.append(i)
+            time.sleep(0.01)
+        raise AssertionError("not cancelled")
+
+    session = Session.for_design(mug_dir / "mug.xml")
+    features = session.obj.features if session.obj else None
+    c = TestClient(create_app(session, token=TOKEN))
+    idle = c.post(f"/{TOKEN}/api/analyze/cancel")
+    assert idle.status_code == 409
+    assert idle.json()["error"] == "no analysis is running (the last one is idle)"
+    monkeypatch.setattr(session_mod, "analyze", slow)
+    bad = c.post(f"/{TOKEN}/api/analyze", json={"radii_m": [0.01], "regions": [{"name": "x"}]})
+    assert bad.status_code == 400
+    assert bad.json()["error"] == (
+        "regions[0]: expected {name, tube, sections: [start, stop]}, got {'name': 'x'}"
+    )
+    assert c.post(f"/{TOKEN}/api/analyze", json={"radii_m": [0.01]}).json()["state"] == "running"
+    while not calls:
+        time.sleep(0.01)
+    r = c.post(f"/{TOKEN}/api/analyze/cancel")
+    assert r.status_code == 200 and r.json()["message"] == "cancelling…"
+    deadline = time.monotonic() + 10
+    while session.job.state == "running" and time.monotonic() < deadline:
+        time.sleep(0.01)
+    job = c.get(f"/{TOKEN}/api/analyze").json()
+    assert job["state"] == "cancelled"
+    assert job["message"] == "cancelled: the features are unchanged"
+    assert len(calls) < 400 and "session" not in job
+    assert session.obj is not None and session.obj.features == features

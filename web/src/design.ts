@@ -918,15 +918,15 @@ export class DesignPage {
     return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height };
   }
 
-  /** The centre of the gizmo's picker for `axis` ("X", "Y", "Z") on the page (scripted drags). */
-  gizmoHandle(axis: string): { x: number; y: number } {
+  /** The centre of the gizmo's picker for `axis` ("X", "Y", "Z"): on the page and in the world (scripted drags). */
+  gizmoHandle(axis: string): { x: number; y: number; world: Vec3 } {
     const helper = this.gizmo.getHelper();
     helper.updateMatrixWorld(true);
     const picker = (this.gizmo as unknown as { _gizmo: { picker: Record<string, THREE.Object3D> } })._gizmo.picker[this.gizmo.mode];
     const handle = picker.children.find((c) => c.name === axis);
     if (!handle) throw new Error(`the gizmo has no ${axis} handle in ${this.gizmo.mode} mode`);
     const c = new THREE.Box3().setFromObject(handle).getCenter(new THREE.Vector3());
-    return this.screenOfPoint([c.x, c.y, c.z]);
+    return { ...this.screenOfPoint([c.x, c.y, c.z]), world: [c.x, c.y, c.z] };
   }
 
   /** Where section `index` of tube `id` is on the page, in CSS pixels (for scripted use). */

@@ -249,9 +249,7 @@ def create_app(session: Session, *, token: str, port: int | None = None) -> ASGI
                 body = await _json_body(request)
                 if not isinstance(body, dict):
                     raise JsonFieldError('a re-run sends {"radii_m": [...], "regions": [...]}')
-                session.start_analysis(
-                    list(body.get("radii_m", [])), _regions(body.get("regions"))
-                )
+                session.start_analysis(list(body.get("radii_m", [])), _regions(body.get("regions")))
             except (ValueError, TypeError, AttributeError) as exc:
                 return _error(str(exc))
         return JSONResponse(_job_json(request.method == "GET"))

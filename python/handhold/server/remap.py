@@ -107,10 +107,13 @@ def remap_regions(
     shapes = [(t.id, *_centres(t)) for t in new.tubes if t.sections]
     for name, tube_id, (a, b) in regions:
         was = f"region {name} (tube {tube_id}, sections {a}:{b})"
+
+        def lost(share: float, why: str) -> RegionRemap:
+            return RegionRemap(name, tube_id, (a, b), None, None, share, f"{was}: {why}")  # noqa: B023
+
         t = by_id.get(tube_id)
         if t is None or not 0 <= a < b <= len(t.sections):
-            out.append(RegionRemap(name, tube_id, (a, b), None, None, 0.0,
-                                   f"{was}: not on the old tubes, so it cannot be carried over"))  # fmt: skip
+            out.append(lost(0.0, "not on the old tubes, so it cannot be carried over"))
             continue
         p, pr = _centres(t)
         p, pr = p[a:b], pr[a:b]
@@ -122,22 +125,19 @@ def remap_regions(
                 best = (uid, int(on.sum()), on)
         share = 0.0 if best is None else best[1] / len(p)
         if best is None or share < MIN_OVERLAP or best[1] == 0:
-            out.append(RegionRemap(name, tube_id, (a, b), None, None, share,
-                                   f"{was}: no new tube holds at least {MIN_OVERLAP:.0%} of its "
-                                   f"sections (best {share:.0%}); re-attach it or delete it"))  # fmt: skip
+            out.append(lost(share, f"no new tube holds at least {MIN_OVERLAP:.0%} of its sections "
+                                   f"(best {share:.0%}); re-attach it or delete it"))  # fmt: skip
             continue
         uid, _, on = best
-        c, _ = next((c, r) for i, c, r in shapes if i == uid)
+        c = next(c for i, c, _ in shapes if i == uid)
+        if len(c) < 2:
+            out.append(lost(share, f"new tube {uid} has one section, too few for a region"))
+            continue
         held = p[on]
         near = [int(np.argmin(np.linalg.norm(c - q, axis=1))) for q in (held[0], held[-1])]
         lo, hi = min(near), max(near)
-        n = len(c)
-        if n < 2:
-            out.append(RegionRemap(name, tube_id, (a, b), None, None, share,
-                                   f"{was}: new tube {uid} has one section, too few for a region"))  # fmt: skip
-            continue
         if hi == lo:
-            hi, lo = (hi + 1, lo) if hi < n - 1 else (hi, lo - 1)
+            hi, lo = (hi + 1, lo) if hi < len(c) - 1 else (hi, lo - 1)
         sections = (lo, hi + 1)
         out.append(RegionRemap(name, tube_id, (a, b), uid, sections, share,
                                f"{was} -> tube {uid}, sections {sections[0]}:{sections[1]} "

@@ -56,7 +56,7 @@ __all__ = [
     "GLB_SUFFIXES",
     "HAND_MESH_CACHE",
     "MESH_SUFFIXES",
-    "AnalysisCancelled",
+    "AnalysisCancelledError",
     "AnalysisJob",
     "SaveResult",
     "Session",
@@ -106,7 +106,7 @@ class AnalysisJob:
     cancel: threading.Event = field(default_factory=threading.Event, repr=False)
 
 
-class AnalysisCancelled(Exception):
+class AnalysisCancelledError(Exception):
     """Raised inside a re-run's progress callback once the page asked to cancel it."""
 
 
@@ -537,7 +537,7 @@ class Session:
 
         def progress(done: int, total: int, message: str) -> None:
             if job.cancel.is_set():
-                raise AnalysisCancelled
+                raise AnalysisCancelledError
             job.done, job.total, job.message = done, total, message
 
         def work() -> None:
@@ -552,13 +552,13 @@ class Session:
                 remap = remap_regions(old_features, features, regions)
                 with self._state_lock:
                     if job.cancel.is_set():
-                        raise AnalysisCancelled
+                        raise AnalysisCancelledError
                     self.analysis = analysis
                     if self.obj is not None:
                         self.obj = replace(self.obj, features=features)
                     job.remap = remap
                     job.state = "done"
-            except AnalysisCancelled:
+            except AnalysisCancelledError:
                 job.state, job.message = "cancelled", "cancelled: the features are unchanged"
             except Exception as exc:  # reported to the page, which shows it
                 job.state, job.error = "failed", str(exc)
