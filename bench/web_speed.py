@@ -4,14 +4,21 @@ Measures, on this machine:
 
 * **page ready**: from the start of navigation to the mesh and its tubes drawn (the page
   sets ``body[data-ready-ms]`` after the first frame with them), for the bundled mug and
-  for a ~200k-face mug (``synthetic.mug`` with a finer edge; made once into
-  ``bench/results/``). Plumber runs before the server starts (``handhold design`` prints
-  that time: it is the launch, not the page) and is reported apart;
+  for a real mesh of over 200k faces: PSB cup 21 (``../shared/data/psb``, from the
+  SHREC 2007 watertight track, a model nobody on this project made) scaled to a 12 cm
+  cup and refined by splitting its long edges (the surface is unchanged, the faces are
+  the mesh's own, cut smaller) to 200k-230k faces; made once into ``bench/results/``.
+  Plumber runs before the server starts (``handhold design`` prints that time: it is
+  the launch, not the page) and is reported apart;
 * **grasp preview round trip**: from the roll field's change to the posed hand drawn
   (the page's own timing of request + response + hand placement), over many changes,
   with the server's search time beside it.
 
 Goals (issue 13): mug ready < 2 s, 200k faces ready < 5 s, preview median < 100 ms.
+
+Besides the wall-clock times (the goals), it prints the CPU seconds the browser processes
+and the server used per page load: on a loaded machine the wall times stretch, the CPU
+times much less.
 
 Run: ``.venv/bin/python bench/web_speed.py [--loads 5] [--previews 40] [--no-big]``
 """
@@ -31,7 +38,10 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"
-BIG_EDGE_M = 0.00093  # gives ~211k faces
+#: The real mesh behind the 200k-face case, its size as a cup, and the faces it is refined to.
+BIG_PSB_ID = 21
+BIG_SIZE_M = 0.12
+BIG_FACES = (200_000, 230_000)
 CHROMIUM_ARGS = [
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
@@ -52,15 +62,64 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def _big_mug() -> Path:
-    from handhold import synthetic
+def _big_real() -> Path:
+    """PSB cup 21 as a 12 cm cup, its long edges split until it has ~210k faces."""
+    import trimesh
+
+    sys.path.insert(0, str(REPO / "bench"))
+    from _psb import scaled_cups
+    from handhold.refine import split_long_edges
 
     RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / "mug-200k.obj"
-    if not path.exists():
-        print(f"making {path} (once; about a minute)…", flush=True)
-        synthetic.save_mug(path, edge_length=BIG_EDGE_M)
+    path = RESULTS / f"psb{BIG_PSB_ID}-cup-{BIG_FACES[0] // 1000}k.obj"
+    if path.exists():
+        return path
+    print(f"making {path} (once)…", flush=True)
+    _, v, f = next(c for c in scaled_cups(BIG_SIZE_M) if c[0] == f"PSB cup {BIG_PSB_ID}")
+    # Start from the edge of equal triangles covering the area with the middle count,
+    # then scale it by the square root of the miss until the count is in range.
+    area = float(trimesh.Trimesh(v, f, process=False).area)
+    want = sum(BIG_FACES) / 2
+    edge = (4 * area / (3**0.5 * want)) ** 0.5
+    for _ in range(12):
+        v2, f2, _, _ = split_long_edges(v, f, edge, max_faces=4 * BIG_FACES[1])
+        if BIG_FACES[0] <= len(f2) <= BIG_FACES[1]:
+            break
+        edge *= (len(f2) / want) ** 0.5
+    else:
+        raise RuntimeError(f"could not refine PSB cup {BIG_PSB_ID} to {BIG_FACES} faces")
+    mesh = trimesh.Trimesh(v2, f2, process=False)
+    assert mesh.is_watertight, "the refined cup must stay closed"
+    mesh.export(path)
     return path
+
+
+def _tree_cpu_s() -> float:
+    """CPU seconds of this process and every live process under it (the browser, its
+    renderers' reaped time included via cutime/cstime), from /proc."""
+    import resource
+
+    tick = os.sysconf("SC_CLK_TCK")
+    kids: dict[int, list[int]] = {}
+    stats: dict[int, list[str]] = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        stats[int(d.name)] = fields
+        kids.setdefault(int(fields[1]), []).append(int(d.name))
+    total = 0.0
+    todo = list(kids.get(os.getpid(), []))
+    while todo:
+        pid = todo.pop()
+        f = stats[pid]
+        total += sum(int(x) for x in f[11:15]) / tick  # utime stime cutime cstime
+        todo.extend(kids.get(pid, []))
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return total + me.ru_utime + me.ru_stime
 
 
 #: The page's performance marks, in order (web/src/main.ts, design.ts).
@@ -78,9 +137,12 @@ MARKS = (
 )
 
 
-def _loads(browser: Any, url: str, n: int, phases: list[dict[str, float]]) -> list[float]:
+def _loads(
+    browser: Any, url: str, n: int, phases: list[dict[str, float]], cpu: list[float]
+) -> list[float]:
     out = []
     for _ in range(n):
+        c0 = _tree_cpu_s()
         ctx = browser.new_context(viewport={"width": 1280, "height": 800})
         page = ctx.new_page()
         page.goto(url)
@@ -93,6 +155,7 @@ def _loads(browser: Any, url: str, n: int, phases: list[dict[str, float]]) -> li
             )
         )
         ctx.close()
+        cpu.append(_tree_cpu_s() - c0)
     return out
 
 
@@ -151,8 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copy(f, work / f.name)
     cases: list[tuple[str, Path, Path | None]] = [("mug (examples/mug)", work / "mug.xml", None)]
     if not args.no_big:
-        big = _big_mug()
-        cases.append(("mug, ~200k faces", big, work / "mug-200k.xml"))
+        big = _big_real()
+        cases.append((f"PSB cup {BIG_PSB_ID}, refined", big, work / "cup-200k.xml"))
     rows = []
     marks: list[tuple[str, dict[str, float]]] = []
     with sync_playwright() as p:
@@ -165,12 +228,13 @@ def main(argv: list[str] | None = None) -> int:
             launch_s = time.perf_counter() - t0
             faces = len(session.mesh.faces) if session.mesh is not None else 0
             phases: list[dict[str, float]] = []
+            cpu: list[float] = []
             with running(session) as url:
-                loads = _loads(browser, url, args.loads, phases)
+                loads = _loads(browser, url, args.loads, phases, cpu)
                 if preview is None:
                     preview = _previews(browser, url, args.previews)
                     alone = _server_alone(session, args.previews)
-            rows.append((label, faces, launch_s, loads))
+            rows.append((label, faces, launch_s, loads, cpu))
             marks.append(
                 (label, {m: statistics.median(p.get(m, 0) for p in phases) for m in MARKS})
             )
@@ -181,12 +245,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average at the end (1, 5, 15 min): {load}; on a shared machine the times grow")
     print("with it: compare runs at similar load\n")
     print(f"{'mesh':<22} {'faces':>8} {'Plumber at launch':>18} {'page ready median':>18} "
-          f"{'min':>6} {'max':>6}  goal")  # fmt: skip
-    for (label, faces, launch_s, loads), goal in zip(rows, ("< 2 s", "< 5 s"), strict=False):
+          f"{'min':>6} {'max':>6} {'CPU s/load':>10}  goal")  # fmt: skip
+    for (label, faces, launch_s, loads, cpu), goal in zip(rows, ("< 2 s", "< 5 s"), strict=False):
         print(
             f"{label:<22} {faces:>8} {launch_s:>16.1f} s {statistics.median(loads):>16.2f} s "
-            f"{min(loads):>6.2f} {max(loads):>6.2f}  {goal}"
+            f"{min(loads):>6.2f} {max(loads):>6.2f} {statistics.median(cpu):>10.2f}  {goal}"
         )
+    print("(CPU s/load: median CPU seconds of the browser processes and the server per load)")
     print("\nwhere the page time goes (median ms from the start of navigation):")
     print(f"{'mesh':<22} " + " ".join(f"{m:>8}" for m in MARKS))
     for label, med in marks:

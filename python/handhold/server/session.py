@@ -17,6 +17,10 @@ Decisions where the issue is silent:
   features); the file's features stay the source of the grasp data.
 * Saves are serialised by one lock and written atomically after the XML passed the
   schema and the semantic checks, so concurrent saves leave one whole valid file.
+* A Plumber re-run carries the grasp regions over to the new tubes (the rule is in
+  :mod:`handhold.server.remap`). Cancelling it is cooperative: the run stops at its next
+  progress report (between two radii; a radius in the Rust core is not interrupted) and
+  the features stay as they were; a result that arrives after the cancel is dropped.
 """
 
 from __future__ import annotations
