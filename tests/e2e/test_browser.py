@@ -64,6 +64,12 @@ def _copy(example: str, tmp: Path) -> Path:
     return tmp / f"{example}.xml"
 
 
+def _enter(page: Any, selector: str, text: str) -> None:
+    """Type ``text`` into a field and press Enter (the page applies it on change)."""
+    page.fill(selector, text)
+    page.press(selector, "Enter")
+
+
 def _ready(page: Any, url: str) -> None:
     page.goto(url)
     page.wait_for_selector("body[data-ready='1']", timeout=PAGE_TIMEOUT_MS)
@@ -351,18 +357,14 @@ def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Pa
         page.click("#add-node")
         page.wait_for_selector("[data-node='HandlePart']")
         # Its pivot typed in millimetres, turned 90 degrees about Y.
-        page.fill("#node-position", "40 25 0")
-        page.press("#node-position", "Enter")
-        page.fill("#node-rotation", "0 90 0")
-        page.press("#node-rotation", "Enter")
+        _enter(page, "#node-position", "40 25 0")
+        _enter(page, "#node-rotation", "0 90 0")
         # A rotate animation of it: 45 degrees about +z in 1.5 s.
         page.select_option("#animation-type", "rotate")
         page.fill("#animation-name", "Swing")
         page.click("#add-animation")
-        page.fill("#anim-angle", "45")
-        page.press("#anim-angle", "Enter")
-        page.fill("#anim-duration", "1.5")
-        page.press("#anim-duration", "Enter")
+        _enter(page, "#anim-angle", "45")
+        _enter(page, "#anim-duration", "1.5")
         # A keyframed one, then deleted again: deletes leave nothing behind.
         page.select_option("#animation-type", "keyframes")
         page.fill("#animation-name", "Lift")
@@ -386,8 +388,7 @@ def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Pa
         page.click("#add-slot")
         page.check("[data-slot-position='Front']")
         page.check("[data-slot-target='RightHand']")
-        page.fill("#slot-activities", "carry drink")
-        page.press("#slot-activities", "Enter")
+        _enter(page, "#slot-activities", "carry drink")
         # The preview turns the part, the hand target with it: about the node's z axis,
         # which its rest rotation turned onto object +x, through the pivot.
         page.click("[data-animation='Swing']")

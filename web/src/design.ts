@@ -374,6 +374,23 @@ export class DesignPage {
     this.stage.requestRender();
   }
 
+  /** A "name [extra] [New …]" row: `make(name)` adds the item (a free name is checked first). */
+  private newRow(inputId: string, prefix: string, taken: string[], buttonId: string, label: string, make: (name: string) => void, ...extra: HTMLElement[]): HTMLElement[] {
+    const name = el("input", { id: inputId, value: freeName(prefix, taken), size: 10 });
+    const add = el("button", { id: buttonId, text: label });
+    const msg = el("div", { class: "error" });
+    add.onclick = () => {
+      try {
+        const n = name.value.trim();
+        checkNewName(this.obj, n);
+        make(n);
+      } catch (e) {
+        msg.textContent = (e as Error).message;
+      }
+    };
+    return [el("div", { class: "row" }, name, ...extra, add), msg];
+  }
+
   /** A text field that applies its value to the object on change, or shows why not. */
   private textField(label: string, attrs: Record<string, string>, value: string, apply: (text: string, o: SmartObjectJson) => void, hint = ""): HTMLElement {
     const input = el("input", { ...attrs, value, size: 16 });
@@ -476,23 +493,15 @@ export class DesignPage {
         ),
       );
     }
-    const name = el("input", { id: "animation-name", value: freeName("Anim", this.obj.animations.map((x) => x.name)), size: 10 });
     const type = el("select", { id: "animation-type" }, ...["rotate", "translate", "keyframes"].map((t) => el("option", { value: t, text: t })));
-    const add = el("button", { id: "add-animation", text: "New animation" });
-    const msg = el("div", { class: "error" });
-    add.onclick = () => {
-      try {
-        const n = name.value.trim();
-        checkNewName(this.obj, n);
+    body.push(
+      ...this.newRow("animation-name", "Anim", this.obj.animations.map((x) => x.name), "add-animation", "New animation", (n) => {
         const node = this.selNode ?? this.obj.nodes[0]?.name;
         if (node === undefined) throw new Error("make a node first (Moving parts): an animation moves a node");
         this.selAnim = n;
         this.edit((o) => o.animations.push(newAnimation(n, node, type.value as MotionJson["type"])));
-      } catch (e) {
-        msg.textContent = (e as Error).message;
-      }
-    };
-    body.push(el("div", { class: "row" }, name, type, add), msg);
+      }, type),
+    );
     return section("Animations", ...body);
   }
 
@@ -573,13 +582,9 @@ export class DesignPage {
         ),
       );
     }
-    const name = el("input", { id: "node-new-name", value: freeName("part", this.obj.nodes.map((x) => x.name)), size: 10 });
-    const add = el("button", { id: "add-node", text: this.selectedTube === null ? "New node" : `New node from tube ${this.selectedTube}` });
-    const msg = el("div", { class: "error" });
-    add.onclick = () => {
-      try {
-        const nm = name.value.trim();
-        checkNewName(this.obj, nm);
+    const label = this.selectedTube === null ? "New node" : `New node from tube ${this.selectedTube}`;
+    body.push(
+      ...this.newRow("node-new-name", "part", this.obj.nodes.map((x) => x.name), "add-node", label, (nm) => {
         const t = this.tube(this.selectedTube);
         // A node made from a selected tube carries its faces, its pivot at the tube's end 0.
         const faces = t ? faceRuns(this.meshData.part, t.id) : [];
@@ -587,11 +592,8 @@ export class DesignPage {
         this.selNode = nm;
         this.placed = ["node", nm];
         this.edit((o) => o.nodes.push({ name: nm, parent: null, position, rotation: [0, 0, 0, 1], faces }));
-      } catch (e) {
-        msg.textContent = (e as Error).message;
-      }
-    };
-    body.push(el("div", { class: "row" }, name, add), msg);
+      }),
+    );
     return section("Moving parts (nodes)", ...body);
   }
 
@@ -642,20 +644,12 @@ export class DesignPage {
         ),
       );
     }
-    const name = el("input", { id: "slot-new-name", value: freeName("slot", this.obj.slots.map((x) => x.name)), size: 10 });
-    const add = el("button", { id: "add-slot", text: "New slot" });
-    const msg = el("div", { class: "error" });
-    add.onclick = () => {
-      try {
-        const nm = name.value.trim();
-        checkNewName(this.obj, nm);
+    body.push(
+      ...this.newRow("slot-new-name", "slot", this.obj.slots.map((x) => x.name), "add-slot", "New slot", (nm) => {
         this.selSlot = nm;
         this.edit((o) => o.slots.push(emptySlot(nm)));
-      } catch (e) {
-        msg.textContent = (e as Error).message;
-      }
-    };
-    body.push(el("div", { class: "row" }, name, add), msg);
+      }),
+    );
     return section("Slots", ...body);
   }
 
