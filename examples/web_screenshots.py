@@ -1,9 +1,11 @@
 """Screenshots of the design tool and the viewer for the README (docs/images/).
 
 Opens the bundled mug in ``handhold design`` (the handle selected, its region's grasp
-previewed for a p50-male hand) and the wheel in ``handhold view`` (its ``Turn`` paused
-half-way), in Debian's chromium driven by Playwright, and saves
-``docs/images/design-mug.png`` and ``docs/images/viewer-wheel.png``.
+previewed for a p50-male hand), the wheel in ``handhold design`` (its ``wheel`` node
+selected with the gizmo on its pivot, the ``Turn`` animation open for editing, the
+slots below) and the wheel in ``handhold view`` (its ``Turn`` paused half-way), in
+Debian's chromium driven by Playwright, and saves ``docs/images/design-mug.png``,
+``docs/images/design-wheel-edit.png`` and ``docs/images/viewer-wheel.png``.
 
 Run: ``.venv/bin/python examples/web_screenshots.py``
 """
@@ -44,6 +46,19 @@ def main() -> int:
             page.mouse.move(at["x"], at["y"])
             page.wait_for_timeout(300)
             page.screenshot(path=str(IMAGES / "design-mug.png"))
+        with running(Session.for_design(work / "wheel.xml")) as url:
+            page.goto(url)
+            page.wait_for_selector("body[data-ready='1']", timeout=60_000)
+            page.click("[data-node='wheel']")
+            page.click("[data-edit-animation='Turn']")
+            page.click("[data-slot='operator']")
+            page.evaluate(
+                "(() => { const p = document.getElementById('panel'); const h = [...p."
+                "querySelectorAll('h2')].find(x => x.textContent.startsWith('Moving')); "
+                "p.scrollTop = h.parentElement.offsetTop - p.offsetTop; })()"
+            )
+            page.wait_for_timeout(300)
+            page.screenshot(path=str(IMAGES / "design-wheel-edit.png"))
         with running(Session.for_view(work / "wheel.xml")) as url:
             page.goto(url)
             page.wait_for_selector("body[data-ready='1']", timeout=60_000)
@@ -52,7 +67,7 @@ def main() -> int:
             page.screenshot(path=str(IMAGES / "viewer-wheel.png"))
         browser.close()
     shutil.rmtree(work, ignore_errors=True)
-    print(f"wrote {IMAGES / 'design-mug.png'} and {IMAGES / 'viewer-wheel.png'}")
+    print(f"wrote design-mug.png, design-wheel-edit.png and viewer-wheel.png in {IMAGES}")
     return 0
 
 

@@ -435,11 +435,11 @@ export class DesignPage {
       const motion: HTMLElement[] = [];
       if (m.type === "rotate" || m.type === "translate") {
         motion.push(
-          this.textField("axis", { id: "anim-axis" }, formatVec3(m.axis, "1"), (t, o) => {
+          this.textField("axis (node)", { id: "anim-axis" }, formatVec3(m.axis, "1"), (t, o) => {
             const v = parseVec3(t, "1", "axis");
             if (v.every((x) => x === 0)) throw new Error("axis: must not be zero");
             (at(o).motion as { axis: Vec3 }).axis = v;
-          }, "node frame"),
+          }),
         );
       }
       if (m.type === "rotate") {
@@ -569,16 +569,16 @@ export class DesignPage {
           el("label", { class: "field" }, el("span", { text: "parent" }), parent, perr),
           this.textField("pivot", { id: "node-position" }, formatVec3(n.position, "mm"), (t, o) => {
             at(o).position = parseVec3(t, "mm", "pivot");
-          }, "mm, from the parent"),
+          }, "mm"),
           this.textField("rotation", { id: "node-rotation" }, formatRotation(n.rotation), (t, o) => {
             at(o).rotation = parseRotation(t, "rotation");
-          }, "° X Y Z"),
+          }, "° XYZ"),
           this.textField("faces", { id: "node-faces" }, formatRanges(n.faces), (t, o) => {
             at(o).faces = parseRanges(t, nFaces, "faces");
-          }, "START:STOP …"),
+          }),
           el("div", { class: "row" }, take, del),
           derr,
-          el("div", { class: "dim", text: "The gizmo moves the pivot (the node's rest frame); the faces stay where the mesh has them." }),
+          el("div", { class: "dim", text: "Faces: START:STOP ranges. The gizmo moves the pivot (the node's rest frame); the faces stay where the mesh has them." }),
         ),
       );
     }
