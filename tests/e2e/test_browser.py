@@ -445,6 +445,35 @@ def test_design_a_node_an_animation_and_a_slot_then_save(page: Any, tmp_path: Pa
 # ---- the transform gizmo and the up axis -----------------------------------------------------
 
 
+def _drag_gizmo(page: Any, axis: int, origin: Any, pixels: float) -> tuple[Any, Any]:
+    """Drag the gizmo's arrow for ``axis`` (0, 1, 2) ``pixels`` along the screen direction
+    of that world axis from ``origin`` (the attached object's place); returns where the
+    drag started (with the arrow's world point) and the drag vector."""
+    start = page.evaluate(f"window.handhold.screenOfPoint({list(origin)})")
+    at = page.evaluate(f"window.handhold.gizmoHandle('{'XYZ'[axis]}')")
+    step = np.array(origin, dtype=float)
+    step[axis] += 0.01
+    tip = page.evaluate(f"window.handhold.screenOfPoint({step.tolist()})")
+    d = np.array([tip["x"] - start["x"], tip["y"] - start["y"]])
+    d = pixels * d / np.linalg.norm(d)
+    page.mouse.move(at["x"], at["y"])
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(at["x"] + d[0] * k / 10, at["y"] + d[1] * k / 10)
+    page.mouse.up()
+    page.wait_for_function("document.querySelector('#title').textContent.endsWith('•')")
+    return at, d
+
+
+def _followed(page: Any, at: Any, d: Any, axis: int, moved: float) -> None:
+    """The arrow's grabbed point, moved by ``moved`` along ``axis``, is under the
+    pointer's end (the gizmo moved the object exactly as far as the mouse went)."""
+    p = np.array(at["world"], dtype=float)
+    p[axis] += moved
+    end = page.evaluate(f"window.handhold.screenOfPoint({p.tolist()})")
+    assert [end["x"], end["y"]] == pytest.approx([at["x"] + d[0], at["y"] + d[1]], abs=1.5)
+
+
 def test_the_gizmo_drags_a_hand_target_along_x(page: Any, tmp_path: Path) -> None:
     xml = _copy("mug", tmp_path)
     before = load_object(xml).hand_target("RightHand")
@@ -454,33 +483,42 @@ def test_the_gizmo_drags_a_hand_target_along_x(page: Any, tmp_path: Path) -> Non
         page.wait_for_selector("#preview-verdict.ok", timeout=PAGE_TIMEOUT_MS)
         page.click("[data-placed='handTarget:RightHand']")
         page.click("#gizmo-move")
-        start = page.evaluate(f"window.handhold.screenOfPoint({list(before.position)})")
-        at = page.evaluate("window.handhold.gizmoHandle('X')")
-        # Drag the X arrow 60 px along the screen direction of +x.
-        tip = page.evaluate(
-            f"window.handhold.screenOfPoint([{before.position[0] + 0.01}, "
-            f"{before.position[1]}, {before.position[2]}])"
-        )
-        d = np.array([tip["x"] - start["x"], tip["y"] - start["y"]])
-        d = 60 * d / np.linalg.norm(d)
-        page.mouse.move(at["x"], at["y"])
-        page.mouse.down()
-        for k in range(1, 11):
-            page.mouse.move(at["x"] + d[0] * k / 10, at["y"] + d[1] * k / 10)
-        page.mouse.up()
-        page.wait_for_function("document.querySelector('#title').textContent.endsWith('•')")
+        at, d = _drag_gizmo(page, 0, before.position, 60)
         page.click("#save")
         page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
         after = load_object(xml).hand_target("RightHand")
-        # Only x moved (exactly), the rotation is kept, and the grabbed point of the arrow
-        # followed the mouse: moved by the same x it is under the pointer's end.
+        # Only x moved (exactly), the rotation is kept, and the target followed the mouse.
         assert after.position[1:] == before.position[1:]
         assert after.rotation == pytest.approx(before.rotation, abs=1e-12)
         dx = after.position[0] - before.position[0]
         assert dx > 0.005
-        hx, hy, hz = at["world"]
-        end = page.evaluate(f"window.handhold.screenOfPoint([{hx + dx}, {hy}, {hz}])")
-        assert [end["x"], end["y"]] == pytest.approx([at["x"] + d[0], at["y"] + d[1]], abs=1.5)
+        _followed(page, at, d, 0, dx)
+
+
+def test_the_gizmo_moves_a_node_pivot_relative_to_its_parent(page: Any, tmp_path: Path) -> None:
+    xml = _copy("wheel", tmp_path)
+    with running(Session.for_design(xml)) as url:
+        _ready(page, url)
+        # Lift the parent 'mount' by 100 mm first, so the child's saved pivot is relative.
+        page.click("[data-node='mount']")
+        _enter(page, "#node-position", "0 100 0")
+        page.click("[data-node='wheel']")
+        page.click("#gizmo-move")
+        at, d = _drag_gizmo(page, 1, [0.0, 0.1, 0.0], 50)
+        page.click("#save")
+        page.wait_for_selector("#status.ok", timeout=PAGE_TIMEOUT_MS)
+        saved = load_object(xml)
+        wheel = saved.node("wheel")
+        assert saved.node("mount").position == (0.0, 0.1, 0.0)
+        # The wheel's pivot went up in object space; the file keeps it relative to mount.
+        x, dy, z = wheel.position
+        assert (x, z) == pytest.approx((0.0, 0.0), abs=1e-12) and dy > 0.01
+        assert wheel.rotation == pytest.approx((0.0, 0.0, 0.0, 1.0), abs=1e-12)
+        assert (
+            wheel.faces
+            == load_object(REPO / "examples" / "wheel" / "wheel.xml").node("wheel").faces
+        )
+        _followed(page, at, d, 1, dy)
 
 
 def test_a_z_up_mesh_stands_upright(page: Any, tmp_path: Path) -> None:
