@@ -1190,6 +1190,13 @@ export class DesignPage {
           const features = j.session.object!.features;
           const remap = j.remap ?? [];
           this.unmatched = remap.filter((r) => r.tube === null);
+          // A region made while Plumber ran lies on the old tubes: it is flagged as well.
+          for (const r of this.obj.grasp_regions) {
+            if (!remap.some((x) => x.name === r.name)) {
+              const message = `region ${r.name} (tube ${r.tube}, sections ${r.sections[0]}:${r.sections[1]}): made during the re-run, on the old tubes; re-attach it or delete it`;
+              this.unmatched.push({ name: r.name, old_tube: r.tube, old_sections: r.sections, tube: null, sections: null, overlap: 0, message });
+            }
+          }
           this.remapNotes = remap.filter((r) => r.tube !== null).map((r) => r.message);
           this.edit((o) => {
             o.features = features;
