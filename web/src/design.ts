@@ -612,8 +612,8 @@ export class DesignPage {
     const sl = this.obj.slots.find((x) => x.name === this.selSlot);
     if (sl) {
       const i = this.obj.slots.indexOf(sl);
-      const boxes = (kind: "positions" | "hand_targets", names: string[], attr: string) =>
-        names.map((nm) => {
+      const boxes = (kind: "positions" | "hand_targets", names: string[], attr: string): HTMLElement[] =>
+        names.length === 0 ? [el("span", { class: "dim", text: `(the object has no ${kind === "positions" ? "positions" : "hand targets"})` })] : names.map((nm) => {
           const box = el("input", { type: "checkbox", [attr]: nm, checked: sl[kind].includes(nm) });
           box.onchange = () =>
             this.edit((o) => {
