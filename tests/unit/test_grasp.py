@@ -59,15 +59,24 @@ def test_cylinders_are_grasped(radius: float, thumb: str) -> None:
     assert len([d for d in FINGERS if r.digits[d].touches_region]) >= 2
 
 
+#: The least winding fraction of every finger on a free bar: the goal 0.7 from 12.5 mm;
+#: below it rigid phalanges with the tube on the palm cannot reach it (the best tube
+#: position for the cylinder-wrap closing gives the middle finger 0.66 at 8 mm).
+BAR_FLOOR = {0.008: 0.55, 0.010: 0.6, 0.0125: 0.7, 0.015: 0.7, 0.020: 0.7, 0.025: 0.7}
+
+
 @pytest.mark.parametrize("preset", sorted(PRESETS))
-@pytest.mark.parametrize("radius", [0.010, 0.015, 0.020, 0.025])
-def test_fingers_wind_round_free_bars(preset: str, radius: float) -> None:
-    """Every finger goes round a free bar: winding at least 0.6 of its ceiling
-    L / (R + r) (the numpy reference agrees with the core's), the thumb opposes, and the
-    score is reported."""
+@pytest.mark.parametrize("radius", sorted(BAR_FLOOR))
+@pytest.mark.parametrize("seed", [0, 3])
+def test_fingers_wind_round_free_bars(preset: str, radius: float, seed: int) -> None:
+    """Every finger goes round a free bar in a power grasp: winding at least 0.7 of its
+    ceiling L / (R + r) from 12.5 mm (the numpy reference agrees with the core's), the
+    thumb opposes (also for a small hand on a thick bar, where the thumb's farthest
+    open abduction is the adducted one), and the score is reported."""
     hand = HandModel.preset(preset)
-    r = grasp(bar(radius), hand)
+    r = grasp(bar(radius), hand, GraspParams(seed=seed))
     assert r.success, r.reason
+    assert r.grasp_type == "power"
     for d in FINGERS:
         rep = r.digits[d]
         assert rep.takes_part and rep.touches_region
@@ -75,9 +84,8 @@ def test_fingers_wind_round_free_bars(preset: str, radius: float) -> None:
         length = float(hand.lengths[DIGITS.index(d)].sum())
         ceiling = length / (radius + float(hand.radii[DIGITS.index(d)].mean()))
         assert rep.ceiling_rad == pytest.approx(ceiling)
-        assert rep.winding_fraction >= 0.6, (d, rep)
-    if r.grasp_type == "power":
-        assert r.thumb_opposes and r.thumb_opposition_rad >= math.pi / 2
+        assert rep.winding_fraction >= BAR_FLOOR[radius], (d, rep)
+    assert r.thumb_opposes and r.thumb_opposition_rad >= math.pi / 2
     assert r.score is not None and 0.0 < r.score.total <= 1.0
 
 
@@ -175,7 +183,8 @@ def test_grasp_types(kind: str, radius: float, expected: str) -> None:
     ("radius", "reason"),
     [
         (0.10, "the fingers do not wind round the tube"),
-        (0.05, "the fingers do not wind round the tube"),
+        # 10 cm across is still held in a power grasp (Feix et al.'s large diameter).
+        (0.065, "the fingers do not wind round the tube"),
     ],
 )
 def test_ungraspable_tubes_fail_with_a_reason(radius: float, reason: str) -> None:
@@ -394,3 +403,46 @@ def test_mug_handle_fingers_go_round_it(mug) -> None:  # type: ignore[no-untyped
     ]
     assert len(round_) >= 2, {d: r.digits[d] for d in FINGERS}
     assert all(s.state != "inside" for s in r.segments)
+
+
+def test_a_seeded_large_hand_still_puts_two_fingers_through_the_mug(mug) -> None:  # type: ignore[no-untyped-def]
+    """On the bundled mug the largest hand's seeded orders find one-finger hooks only;
+    the search then tries the centre-first order too, so every seed gives two fingers
+    round the handle, within max_postures."""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    handle = analysis.tubes_of_kind("handle")[0]
+    region = GraspRegion.from_analysis(analysis, handle.id, (1, len(handle.sections) - 1))
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    hand = HandModel.preset("p95-male")
+    for seed in (1, 2, 4):
+        r = grasp(region, hand, GraspParams(seed=seed), obstacle=sdf)
+        assert r.success and r.grasp_type == "hook", (seed, r.reason)
+        round_ = [
+            d for d in FINGERS if r.digits[d].touches_region and r.digits[d].winding_rad >= math.pi
+        ]
+        assert len(round_) >= 2, (seed, {d: r.digits[d] for d in FINGERS})
+        assert r.postures_tried <= GraspParams().max_postures
+
+
+def test_fingers_without_room_curl_beside_the_others(mug) -> None:  # type: ignore[no-untyped-def]
+    """With auto fingers, a finger that takes no part curls as far as it can without
+    going inside anything: it does not stay straight because its side rests on the mug
+    (the design page once showed a finger sticking out straight)."""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    handle = analysis.tubes_of_kind("handle")[0]
+    region = GraspRegion.from_analysis(analysis, handle.id, (1, len(handle.sections) - 1))
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    free = 0
+    for preset in sorted(PRESETS):
+        r = grasp(region, HandModel.preset(preset), GraspParams(), obstacle=sdf)
+        assert r.success, r.reason
+        for i, d in enumerate(FINGERS, start=1):
+            if not r.digits[d].takes_part:
+                free += 1
+                assert r.posture.angles[i, 1:].sum() >= math.radians(20), (preset, d)
+        assert all(s.state != "inside" for s in r.segments)
+    assert free >= 4

@@ -299,10 +299,15 @@ pub struct SearchSettings {
     pub min_wrap_rad: f64,
     /// A side thumb must be within this angle (rad) of parallel to the tube axis.
     pub side_thumb_max_angle_rad: f64,
-    /// Power grasp: the tube axis crosses under the palm at this fraction of the mean MCP
-    /// distance from the wrist. Reason: the distal palm crease, where a bar held in a
-    /// medium wrap lies, so the proximal phalanges start the wrap.
-    pub power_grip_fraction: f64,
+    /// Power grasp: the tube lies on the palm along the line of the MCP joints (obliquely
+    /// across the palm, as a bar held in a medium wrap lies along the distal palmar
+    /// crease), proximal of it so that each MCP joint centre sits this angle round the
+    /// tube's axis from the palm normal. Reason: a scan of every tube position on the palm
+    /// for the cylinder-wrap closing (`bench/grasp_realism.py --scan`) put the largest
+    /// winding of every finger of every preset hand at 38–42° for bars of 8–25 mm; the
+    /// previous square placement at 0.85 of the mean MCP distance put the ring and little
+    /// MCPs nearly over the tube (7–30°), which cost those fingers a quarter of their wrap.
+    pub power_mcp_angle_rad: f64,
     /// Hook grasp: the longest proximal phalanx's PIP lies this many middle-phalanx radii
     /// past the tube's surface. Reason: a mug or bag handle hangs in the crook of the
     /// fingers, by the PIP joints, so the middle and distal phalanges curl round behind
@@ -336,6 +341,11 @@ pub struct SearchSettings {
     /// handle's opening); 2 lost the two-finger hook on the bundled mug, 4 costs a third
     /// more for little gain on the benchmark.
     pub candidates: usize,
+    /// Wrist samples tried at most while no accepted pose has `min_wrapping_fingers`
+    /// fingers round the tube (within `max_postures`). Reason: on the mug and PSB cups the
+    /// largest hand finds its first two-finger hook within 8–20 samples when one exists;
+    /// 24 bounds the extra cost where none does.
+    pub patience: usize,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
@@ -351,7 +361,7 @@ impl Default for SearchSettings {
             bisections: 16,
             min_wrap_rad: PI,
             side_thumb_max_angle_rad: 35f64.to_radians(),
-            power_grip_fraction: 0.85,
+            power_mcp_angle_rad: 40f64.to_radians(),
             hook_pip_clearance: 0.5,
             pinch_grip_fraction: 0.6,
             pinch_max_radius_m: 0.003,
@@ -361,6 +371,7 @@ impl Default for SearchSettings {
             pinch_opposition_min_rad: 2.0 * PI / 3.0,
             thumb_min_flex_rad: 10f64.to_radians(),
             candidates: 3,
+            patience: 24,
             excellent_score: 0.9,
             pick_margin: 0.05,
             weights: ScoreWeights {
@@ -636,6 +647,18 @@ fn grip_point(
         );
     }
     let palm_r = hand.palm_m.iter().map(|p| p.1).fold(0.0, f64::max);
+    // The tube along the MCP line, `tan(angle) (palm_r + R)` proximal of it (the
+    // tilt that turns the tube along the line is `power_tilt`).
+    let (m1, m4) = (hand.origins_m[1], hand.origins_m[N_DIGITS - 1]);
+    let line = normalize(sub(m1, m4));
+    let towards_fingers = [line[1], -line[0], 0.0];
+    let mid = scale(add(m1, m4), 0.5);
+    // No deeper than where the tube's near side reaches the thumb's base joint: a thick
+    // tube (beyond about 3 cm radius) laid deeper would start on the thumb, which then
+    // cannot close round it.
+    let thumb_room =
+        (mid[0] - hand.origins_m[THUMB][0] - 1.5 * tube_radius) / towards_fingers[0];
+    let back = (s.power_mcp_angle_rad.tan() * (palm_r + tube_radius)).min(thumb_room.max(0.0));
     let prox_l: f64 = fingers
         .clone()
         .map(|d| hand.lengths_m[d][0])
@@ -648,8 +671,8 @@ fn grip_point(
     let prox_r: f64 = fingers.map(|d| hand.radii_m[d][0]).fold(0.0, f64::max);
     // Each sinks half the tolerance into the tube: touching, never inside.
     let power = [
-        s.power_grip_fraction * mcp_x,
-        0.0,
+        mid[0] - back * towards_fingers[0],
+        mid[1] - back * towards_fingers[1],
         -(palm_r + tube_radius - 0.5 * tol),
     ];
     // The longest proximal phalanx ends just past the tube (its PIP half a middle
@@ -662,6 +685,20 @@ fn grip_point(
     let hook = [hook_x, hook_y, -(prox_r + tube_radius - 0.5 * tol)];
     let u = depth.clamp(0.0, 1.0);
     std::array::from_fn(|k| power[k] + u * (hook[k] - power[k]))
+}
+
+/// The tilt (rad) a power grasp adds to the designer's: the hand's flexion axis turned
+/// so that the tube runs along the line of the MCP joints (index to little), obliquely
+/// across the palm (see [`SearchSettings::power_mcp_angle_rad`]); 0 for other types.
+fn power_tilt(hand: &Hand, kind: GraspType) -> f64 {
+    if kind != GraspType::Power {
+        return 0.0;
+    }
+    // In the hand frame (mirrored for a left hand) the tube's direction, pointing
+    // from the little finger to the index (+y for a right hand).
+    let line = sub(hand.base(1), hand.base(N_DIGITS - 1));
+    let line = if line[1] < 0.0 { scale(line, -1.0) } else { line };
+    line[0].atan2(line[1])
 }
 
 /// The index finger's pinch pre-shape: MCP 35°, PIP 45°, DIP coupled (a palmar pinch's
@@ -715,7 +752,7 @@ fn wrist_pose(
     let b0 = cross(f.tangent, n0);
     let (sr, cr) = w[1].sin_cos();
     let n = add(scale(n0, cr), scale(b0, sr));
-    let (st, ct) = w[2].sin_cos();
+    let (st, ct) = (w[2] + power_tilt(hand, kind)).sin_cos();
     let y = normalize(add(scale(f.tangent, ct), scale(cross(n, f.tangent), st)));
     let z = n;
     let x = cross(y, z);
@@ -794,6 +831,9 @@ struct Ctx<'a> {
     closed: Vec<([V3; 2], f64)>,
     tol: f64,
     settings: &'a SearchSettings,
+    /// The pose's grasp type and depth (where the tube sits in the hand).
+    kind: GraspType,
+    depth: f64,
 }
 
 impl Ctx<'_> {
@@ -1083,8 +1123,11 @@ impl Ctx<'_> {
         Ok(())
     }
 
-    /// A finger that takes no part curls, all joints together, until it rests on
-    /// anything or reaches its limits (the paper's "predefined posture").
+    /// A finger that takes no part curls, all joints together, as far as it can without
+    /// going inside anything (up to its limits; the paper's "predefined posture"): a
+    /// finger that starts resting on the object (its side lying on a mug's body) still
+    /// curls along it beside the others instead of staying straight. A finger that starts
+    /// inside the object first curls out of it.
     fn curl_free(&self, d: usize, angles: &mut [f64; N_ANGLES]) -> Result<(), Failure> {
         let h = self.hand;
         let (ratio, lo, hi) = (h.dip_pip_ratio, h.lower_rad[d], h.upper_rad[d]);
@@ -1093,8 +1136,36 @@ impl Ctx<'_> {
             a[2] = (s * hi[2]).max(lo[2].max(0.0));
             a[3] = (ratio * a[2]).clamp(lo[3], hi[3]);
         };
-        self.sweep(d, angles, (0.0, 1.0), (0, 3), &self.all, Exit::Any, curl)
-            .map(|_| ())
+        let all = &self.all;
+        let inside = |x: f64, a: &mut [f64; N_ANGLES]| {
+            curl(a, x);
+            self.is_inside(&self.around(d, a, (0, 3), all))
+        };
+        let mut start = 0.0;
+        if inside(0.0, angles) {
+            self.sweep(d, angles, (0.0, 1.0), (0, 3), all, Exit::Any, curl)?;
+            start = curl_amount(h, d, angles);
+        }
+        let steps = self.settings.sweep_steps.max(1);
+        let mut prev = start;
+        for i in 1..=steps {
+            let x = start + (1.0 - start) * i as f64 / steps as f64;
+            if inside(x, angles) {
+                let (mut a, mut b) = (prev, x);
+                for _ in 0..self.settings.bisections {
+                    let m = 0.5 * (a + b);
+                    if inside(m, angles) {
+                        b = m;
+                    } else {
+                        a = m;
+                    }
+                }
+                curl(angles, a);
+                return Ok(());
+            }
+            prev = x;
+        }
+        Ok(())
     }
 
     /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
@@ -1149,6 +1220,49 @@ impl Ctx<'_> {
             coupled,
         )?;
         Ok(())
+    }
+
+    /// Close the thumb round the tube from the open abduction that keeps it farthest from
+    /// the tube; when it does not then reach round the tube's far side (a large tube in a
+    /// small hand, where the farthest abduction is the adducted one), from the fully
+    /// abducted and then the fully adducted thumb, keeping the first that opposes (else
+    /// the first that closed). `index`: the index finger's angles (a pinch's reference).
+    fn oppose_thumb(
+        &self,
+        t: &mut [f64; N_ANGLES],
+        index: &[f64; N_ANGLES],
+    ) -> Result<(), Failure> {
+        let (lo, hi) = (self.hand.lower_rad[THUMB][0], self.hand.upper_rad[THUMB][0]);
+        let s = self.settings;
+        let mut first: Option<Result<[f64; N_ANGLES], Failure>> = None;
+        for abd in [self.open_thumb_abduction(), hi, lo] {
+            let mut a = *t;
+            a[0] = abd;
+            let r = self.wrap_thumb(&mut a).map(|()| a);
+            if let Ok(a) = r {
+                if thumb_round(self, &a, index) >= s.opposition_min_rad
+                    && a[2] + a[3] >= s.thumb_min_flex_rad
+                {
+                    *t = a;
+                    return Ok(());
+                }
+            }
+            first.get_or_insert(r);
+            if self.kind == GraspType::Hook {
+                break;
+            }
+        }
+        match first {
+            Some(Ok(a)) => {
+                *t = a;
+                Ok(())
+            }
+            Some(Err(f)) => {
+                t[0] = self.open_thumb_abduction();
+                Err(f)
+            }
+            None => Ok(()),
+        }
     }
 
     /// The thumb abduction that keeps the extended thumb farthest from the tube, so that
@@ -1288,6 +1402,16 @@ impl Ctx<'_> {
     }
 }
 
+/// How far (0 open, 1 at its limits) the free curl of [`Ctx::curl_free`] has taken
+/// digit `d` at `a`: its PIP's share of its upper limit.
+fn curl_amount(h: &Hand, d: usize, a: &[f64; N_ANGLES]) -> f64 {
+    if h.upper_rad[d][2] > 0.0 {
+        (a[2] / h.upper_rad[d][2]).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
 /// Angles (rad) of points round the axis of capsule `c`, in the plane across it.
 fn angles_round(c: &RegionCapsule, pts: &[V3]) -> Vec<f64> {
     let t = normalize(sub(c.b, c.a));
@@ -1414,6 +1538,8 @@ fn place_hand<'a>(
         closed: Vec::with_capacity(12),
         tol: p.tolerance_m,
         settings: s,
+        kind,
+        depth: w[4],
     };
     let spread = w[3];
     let mut angles = [[0.0; N_ANGLES]; N_DIGITS];
@@ -1537,8 +1663,7 @@ fn close_digits(
     } else if p.thumb == ThumbMode::Side {
         ctx.side_thumb(&mut t)?;
     } else {
-        t[0] = ctx.open_thumb_abduction();
-        let r = ctx.wrap_thumb(&mut t);
+        let r = ctx.oppose_thumb(&mut t, &angles[1]);
         if roles.kind == GraspType::Hook && r.is_err() {
             // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
             t = [t[0], ctx.hand.lower_rad[THUMB][1], 0.0, 0.0];
@@ -1697,16 +1822,21 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
     }
     o.segments = segs;
     o.wrap_rad = surround(&contacts, ctx);
-    // Opposition: round the axis from the palm (pinch: the index tip) to the thumb tip.
-    let tip = ctx.world_segments(THUMB, &o.angles[THUMB])[2][1];
+    o.thumb_opposition_rad = thumb_round(ctx, &o.angles[THUMB], &o.angles[1]);
+}
+
+/// Angle (rad) round the tube axis from the palm (pinch: the index tip, `index` its
+/// angles) to the tip of the thumb at `thumb`.
+fn thumb_round(ctx: &Ctx<'_>, thumb: &[f64; N_ANGLES], index: &[f64; N_ANGLES]) -> f64 {
+    let tip = ctx.world_segments(THUMB, thumb)[2][1];
     let cap = ctx.nearest_capsule(tip);
-    let reference = if roles.kind == GraspType::Pinch {
-        ctx.world_segments(1, &o.angles[1])[2][1]
+    let reference = if ctx.kind == GraspType::Pinch {
+        ctx.world_segments(1, index)[2][1]
     } else {
         let g = grip_point(
             ctx.hand,
-            roles.kind,
-            o.wrist_params[4],
+            ctx.kind,
+            ctx.depth,
             cap.radius_m,
             ctx.tol,
             ctx.settings,
@@ -1714,7 +1844,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
         ctx.wrist.apply(ctx.hand.mirrored([g[0], g[1], 0.0]))
     };
     let ang = angles_round(cap, &[reference, tip]);
-    o.thumb_opposition_rad = wrapped(ang[1] - ang[0]).abs();
+    wrapped(ang[1] - ang[0]).abs()
 }
 
 /// The worse of two states (inside over touching over outside).
@@ -1913,11 +2043,11 @@ fn types_for(
         GraspType::Auto => match p.depth {
             Some(d) => vec![(GraspType::Power, d), (GraspType::Hook, d)],
             None => vec![
-                (GraspType::Power, Range { lo: 0.0, hi: 0.3 }),
+                (GraspType::Power, Range { lo: 0.0, hi: 0.1 }),
                 (GraspType::Hook, Range { lo: 0.8, hi: 1.0 }),
             ],
         },
-        GraspType::Power => vec![(kind, p.depth.unwrap_or(Range { lo: 0.0, hi: 0.3 }))],
+        GraspType::Power => vec![(kind, p.depth.unwrap_or(Range { lo: 0.0, hi: 0.1 }))],
         GraspType::Hook => vec![(kind, p.depth.unwrap_or(Range { lo: 0.8, hi: 1.0 }))],
         GraspType::Pinch => vec![(kind, Range::fixed(0.0))],
     }
@@ -1959,7 +2089,22 @@ fn search(
     // Auto tries power and hook poses side by side and keeps the power grasps when there
     // are any: a power grasp where the palm and fingers fit round the tube, else a hook.
     let types = types_for(p, region, s);
-    run.poses(hand, region, obstacle, p, s, &types, n);
+    // A seeded search keeps half its poses for the centre-first order below.
+    let first_budget = if p.seed == 0 { n } else { n.div_ceil(2) };
+    run.poses(hand, region, obstacle, p, s, &types, n, first_budget);
+    if p.seed != 0 && !run.accepted.iter().any(|o| full_wrap(o, p, s)) {
+        // The seed's order found no pose with enough fingers round the tube (a large
+        // hand at a small handle, where few wrist poses fit): try the centre-first order
+        // too, so a seeded grasp is as believable as the default one.
+        let centred = GraspParams {
+            seed: 0,
+            ..p.clone()
+        };
+        let rest = n.saturating_sub(run.tried);
+        if rest > 0 {
+            run.poses(hand, region, obstacle, &centred, s, &types, n, rest);
+        }
+    }
     if let Some(&(first, _)) = types.first() {
         if run.accepted.iter().any(|o| o.grasp_type == first) {
             run.accepted.retain(|o| o.grasp_type == first);
@@ -1968,7 +2113,8 @@ fn search(
     if run.accepted.is_empty() && p.grasp_type == GraspType::Auto && p.auto_fingers {
         // No room for a wrap round this part (a tea cup's small handle): pinch it.
         let pinch = [(GraspType::Pinch, Range::fixed(0.0))];
-        run.poses(hand, region, obstacle, p, s, &pinch, (n / 4).max(1));
+        let m = (n / 4).max(1);
+        run.poses(hand, region, obstacle, p, s, &pinch, m, m);
     }
     let tried = run.tried;
     let mut accepted = run.accepted;
@@ -2012,8 +2158,8 @@ struct Run {
 }
 
 impl Run {
-    /// Try up to `n` wrist samples of each grasp type in `types`, in dichotomy order,
-    /// until enough poses are accepted.
+    /// Try the first of `n` wrist samples (the dichotomy order of `n`) of each grasp type
+    /// in `types`, until enough poses are accepted or `limit` poses were tried.
     #[allow(clippy::too_many_arguments)]
     fn poses(
         &mut self,
@@ -2024,8 +2170,9 @@ impl Run {
         s: &SearchSettings,
         types: &[(GraspType, Range)],
         n: usize,
+        limit: usize,
     ) {
-        let budget = self.tried + n;
+        let budget = self.tried + limit;
         let gather = norm(p.toward) > 0.0;
         for k in 0..n {
             let mut u = sample(k, p.seed, n);
@@ -2051,8 +2198,15 @@ impl Run {
                         let any_preferred =
                             self.accepted.iter().any(|a| a.grasp_type == types[0].0);
                         let waited = k + 1 >= 2 * s.candidates;
+                        // Keep looking (up to `patience` samples) while no accepted pose
+                        // has `min_wrapping_fingers` fingers round the tube: a large hand
+                        // at a small handle often finds one-finger hooks first.
+                        let wraps = self.accepted.iter().any(|a| full_wrap(a, p, s))
+                            || k + 1 >= s.patience;
                         if excellent
-                            || self.accepted.len() >= s.candidates && (any_preferred || waited)
+                            || self.accepted.len() >= s.candidates
+                                && (any_preferred || waited)
+                                && wraps
                         {
                             return;
                         }
@@ -2074,6 +2228,19 @@ impl Run {
             }
         }
     }
+}
+
+/// Whether an accepted pose has `min_wrapping_fingers` fingers winding round the tube
+/// (or every selected finger, when fewer are selected); a pinch always has.
+fn full_wrap(o: &GraspOutcome, p: &GraspParams, s: &SearchSettings) -> bool {
+    if o.grasp_type == GraspType::Pinch {
+        return true;
+    }
+    let selected = (1..N_DIGITS).filter(|&d| p.digits[d]).count();
+    let winding = (1..N_DIGITS)
+        .filter(|&d| o.digits[d].takes_part && winds(&o.digits[d], s))
+        .count();
+    winding >= s.min_wrapping_fingers.min(selected).max(1)
 }
 
 /// One request of a batch: a hand, a region, an optional object field and parameters.
