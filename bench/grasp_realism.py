@@ -98,11 +98,13 @@ def _table(head: list[str], rows: list[list[str]]) -> None:
     sys.stdout.flush()
 
 
-def bars(seeds: int) -> list[list[str]]:
+def bars(seeds: int, by_radius: list[list[str]]) -> list[list[str]]:
+    """Rows of the bar table; appends to ``by_radius`` each hand's worst finger per radius."""
     rows = []
     for preset in PRESETS:
         hand = HandModel.preset(preset)
         fr: dict[str, list[float]] = {d: [] for d in FINGERS}
+        worst_at: dict[float, float] = {}
         ok = opp = n = 0
         for r in BAR_RADII_M:
             bar = GraspRegion.from_polyline([[0, 0, -0.1], [0, 0, 0.1]], [r, r])
@@ -115,6 +117,7 @@ def bars(seeds: int) -> list[list[str]]:
                 m = measure(res, hand, bar, GraspParams().touch_tolerance_m)
                 for d in m["taking"]:
                     fr[d].append(m["frac"][d])
+                    worst_at[r] = min(worst_at.get(r, math.inf), m["frac"][d])
                 opp += m["opposes"]
         errs = []
         for r in WRAP_MODEL_RADII_M:
@@ -127,6 +130,7 @@ def bars(seeds: int) -> list[list[str]]:
                     )
                 )
         worst = min((min(v) for v in fr.values() if v), default=float("nan"))
+        by_radius.append([preset, *(f"{worst_at.get(r, math.nan):.2f}" for r in BAR_RADII_M)])
         rows.append(
             [
                 preset,
@@ -174,7 +178,10 @@ def main() -> int:
         "wrap err deg",
         "goal",
     ]
-    _table(head, bars(args.seeds))
+    by_radius: list[list[str]] = []
+    _table(head, bars(args.seeds, by_radius))
+    print("\nWorst finger's winding / ceiling by bar radius (goal >= 0.7)")
+    _table(["hand", *(f"{r * 1e3:g} mm" for r in BAR_RADII_M)], by_radius)
 
     print("\nMug handles with the whole object as obstacle (cups scaled to 10 cm)")
     rows, times, sheet = [], [], []

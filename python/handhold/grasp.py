@@ -212,11 +212,15 @@ class GraspParams:
         tries rolls near 0 first; without it, 0 puts the back of the hand towards +Y
         (towards +Z for a vertical tube).
     wrist_tilt_rad : float or (float, float), default 0
-        Tilt of the hand's flexion axis away from the tube axis, within +-pi/2.
+        Tilt of the hand's flexion axis away from the tube axis, within +-pi/2. A power
+        grasp adds its own tilt that lays the tube along the line of the MCP joints,
+        obliquely across the palm (about 15 degrees), as a bar lies in a person's medium
+        wrap.
     depth : float or (float, float) or None, default None
-        Where the tube sits in the hand: 0 deep in the palm (power grasp), 1 across the
-        proximal phalanges (hook grasp). None: the grasp type's range (power 0-0.3,
-        hook 0.7-1).
+        Where the tube sits in the hand: 0 deep in the palm (power grasp: the tube on the
+        palm along the MCP line, each MCP joint 40 degrees round it), 1 across the
+        proximal phalanges (hook grasp). None: the grasp type's range (power 0-0.1,
+        hook 0.8-1).
     grasp_type : {'auto', 'power', 'hook', 'pinch'}, default 'auto'
         See :data:`GRASP_TYPES`.
     touch_tolerance_m : float, default 0.002

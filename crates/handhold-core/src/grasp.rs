@@ -13,18 +13,22 @@
 //!   (their own joint places them next), so a straight fingertip touching the tube no
 //!   longer stops the whole finger.
 //! - **The thumb** closes after the fingers, against the region, the object and the posed
-//!   fingers: CMC flexion (then abduction) until the thumb's base rests, then MCP and IP.
-//!   A side thumb lies along the tube instead.
+//!   fingers: CMC flexion (then abduction) until the thumb's base rests, then MCP and IP;
+//!   when that thumb does not reach round the tube's far side, again from the fully
+//!   abducted (then adducted) thumb. A side thumb lies along the tube instead.
 //! - **Fingers that fit** (`auto_fingers`): the selected fingers whose finger plane meets
-//!   the region take part; the others curl freely (all joints together until they rest on
-//!   something) and do not fail the grasp.
+//!   the region take part; the others curl freely (all joints together, as far as they
+//!   go without entering anything) and do not fail the grasp.
 //!
 //! A posture is a grasp when, for its grasp type, enough fingers *wind* round the tube
 //! (winding angle close to what their length allows), the thumb opposes (power), every
 //! required digit touches the region, the contacts surround the tube, nothing is inside
 //! and the joint limits hold. Several wrist poses are tried in dichotomy order; the
 //! accepted ones are scored for realism ([`RealismScore`]) and the best is returned, or,
-//! with a non-zero seed, one of the good ones (so repeated grasps differ).
+//! with a non-zero seed, one of the good ones (so repeated grasps differ). The search
+//! goes on (up to `patience` samples) while no accepted pose has two fingers round the
+//! tube, and a seeded order that finds none spends the rest of `max_postures` on the
+//! centre-first order.
 //!
 //! Wrist poses come in a dichotomy order: centre first, then the halves, the quarters …,
 //! each dimension on its own odd stride through the same dyadic sequence so the
@@ -302,11 +306,12 @@ pub struct SearchSettings {
     /// Power grasp: the tube lies on the palm along the line of the MCP joints (obliquely
     /// across the palm, as a bar held in a medium wrap lies along the distal palmar
     /// crease), proximal of it so that each MCP joint centre sits this angle round the
-    /// tube's axis from the palm normal. Reason: a scan of every tube position on the palm
-    /// for the cylinder-wrap closing (`bench/grasp_realism.py --scan`) put the largest
-    /// winding of every finger of every preset hand at 38–42° for bars of 8–25 mm; the
-    /// previous square placement at 0.85 of the mean MCP distance put the ring and little
-    /// MCPs nearly over the tube (7–30°), which cost those fingers a quarter of their wrap.
+    /// tube's axis from the palm normal. Reason: a scan of tube positions touching the
+    /// palm for the cylinder-wrap closing of each finger of the p50-male hand (in its
+    /// finger plane) put the largest winding at 29–41° for bars of 8–25 mm, and a scan of
+    /// this angle over 15–60° in the search itself gave every preset hand its most winding
+    /// at 40° (`bench/README.md`, grasp figures). The previous square placement at 0.85 of
+    /// the mean MCP distance put the little finger's MCP nearly over the tube (7–20°).
     pub power_mcp_angle_rad: f64,
     /// Hook grasp: the longest proximal phalanx's PIP lies this many middle-phalanx radii
     /// past the tube's surface. Reason: a mug or bag handle hangs in the crook of the
@@ -653,11 +658,10 @@ fn grip_point(
     let line = normalize(sub(m1, m4));
     let towards_fingers = [line[1], -line[0], 0.0];
     let mid = scale(add(m1, m4), 0.5);
-    // No deeper than where the tube's near side reaches the thumb's base joint: a thick
-    // tube (beyond about 3 cm radius) laid deeper would start on the thumb, which then
-    // cannot close round it.
-    let thumb_room =
-        (mid[0] - hand.origins_m[THUMB][0] - 1.5 * tube_radius) / towards_fingers[0];
+    // No deeper than where the tube's near side comes within half a radius of the thumb's
+    // base joint: a thick tube (beyond about 2.5 cm radius) laid deeper starts on the
+    // thumb, which then cannot close round it (a 38 mm bar failed at 1.0 radius).
+    let thumb_room = (mid[0] - hand.origins_m[THUMB][0] - 1.5 * tube_radius) / towards_fingers[0];
     let back = (s.power_mcp_angle_rad.tan() * (palm_r + tube_radius)).min(thumb_room.max(0.0));
     let prox_l: f64 = fingers
         .clone()
@@ -697,7 +701,11 @@ fn power_tilt(hand: &Hand, kind: GraspType) -> f64 {
     // In the hand frame (mirrored for a left hand) the tube's direction, pointing
     // from the little finger to the index (+y for a right hand).
     let line = sub(hand.base(1), hand.base(N_DIGITS - 1));
-    let line = if line[1] < 0.0 { scale(line, -1.0) } else { line };
+    let line = if line[1] < 0.0 {
+        scale(line, -1.0)
+    } else {
+        line
+    };
     line[0].atan2(line[1])
 }
 
@@ -1146,13 +1154,28 @@ impl Ctx<'_> {
             self.sweep(d, angles, (0.0, 1.0), (0, 3), all, Exit::Any, curl)?;
             start = curl_amount(h, d, angles);
         }
+        self.curl_until_inside(angles, start, inside, curl);
+        Ok(())
+    }
+
+    /// Curl from `start` to 1 (`curl(a, x)` writes the posture at `x`) and stop just
+    /// before `inside(x)`; at 1 when nothing is met.
+    fn curl_until_inside(
+        &self,
+        angles: &mut [f64; N_ANGLES],
+        start: f64,
+        inside: impl Fn(f64, &mut [f64; N_ANGLES]) -> bool,
+        curl: impl Fn(&mut [f64; N_ANGLES], f64),
+    ) {
         let steps = self.settings.sweep_steps.max(1);
         let mut prev = start;
         for i in 1..=steps {
             let x = start + (1.0 - start) * i as f64 / steps as f64;
             if inside(x, angles) {
                 let (mut a, mut b) = (prev, x);
-                for _ in 0..self.settings.bisections {
+                // A free digit's rest needs no touch-band precision: 2⁻⁶ of a step is
+                // under 0.2° per joint.
+                for _ in 0..FREE_CURL_BISECTIONS {
                     let m = 0.5 * (a + b);
                     if inside(m, angles) {
                         b = m;
@@ -1161,11 +1184,32 @@ impl Ctx<'_> {
                     }
                 }
                 curl(angles, a);
-                return Ok(());
+                return;
             }
             prev = x;
         }
-        Ok(())
+        curl(angles, 1.0);
+    }
+
+    /// A hook's free thumb relaxes: MCP and IP flex together from where the thumb
+    /// stopped to halfway to their limits, as far as they go without entering anything
+    /// (instead of staying straight, pointing away from the hand).
+    fn relax_thumb(&self, t: &mut [f64; N_ANGLES]) {
+        let (hi, from) = (self.hand.upper_rad[THUMB], *t);
+        let curl = move |a: &mut [f64; N_ANGLES], x: f64| {
+            for k in 2..N_ANGLES {
+                a[k] = from[k] + 0.5 * x * (hi[k] - from[k]).max(0.0);
+            }
+        };
+        let inside = |x: f64, a: &mut [f64; N_ANGLES]| {
+            curl(a, x);
+            self.is_inside(&self.around(THUMB, a, (1, 3), &self.all))
+        };
+        if !inside(0.0, t) {
+            self.curl_until_inside(t, 0.0, inside, curl);
+        } else {
+            *t = from;
+        }
     }
 
     /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
@@ -1401,6 +1445,9 @@ impl Ctx<'_> {
         best.1
     }
 }
+
+/// Bisections of a free finger's curl (see [`Ctx::curl_free`]).
+const FREE_CURL_BISECTIONS: usize = 6;
 
 /// How far (0 open, 1 at its limits) the free curl of [`Ctx::curl_free`] has taken
 /// digit `d` at `a`: its PIP's share of its upper limit.
@@ -1664,9 +1711,12 @@ fn close_digits(
         ctx.side_thumb(&mut t)?;
     } else {
         let r = ctx.oppose_thumb(&mut t, &angles[1]);
-        if roles.kind == GraspType::Hook && r.is_err() {
-            // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
-            t = [t[0], ctx.hand.lower_rad[THUMB][1], 0.0, 0.0];
+        if roles.kind == GraspType::Hook {
+            if r.is_err() {
+                // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
+                t = [t[0], ctx.hand.lower_rad[THUMB][1], 0.0, 0.0];
+            }
+            ctx.relax_thumb(&mut t);
         } else {
             r?;
         }
@@ -2042,6 +2092,8 @@ fn types_for(
     match kind {
         GraspType::Auto => match p.depth {
             Some(d) => vec![(GraspType::Power, d), (GraspType::Hook, d)],
+            // Power 0–0.1: deeper towards the hook position the fingers wind less (a
+            // scan on free bars lost up to 0.15 of the ceiling at 0.3).
             None => vec![
                 (GraspType::Power, Range { lo: 0.0, hi: 0.1 }),
                 (GraspType::Hook, Range { lo: 0.8, hi: 1.0 }),
@@ -2201,8 +2253,8 @@ impl Run {
                         // Keep looking (up to `patience` samples) while no accepted pose
                         // has `min_wrapping_fingers` fingers round the tube: a large hand
                         // at a small handle often finds one-finger hooks first.
-                        let wraps = self.accepted.iter().any(|a| full_wrap(a, p, s))
-                            || k + 1 >= s.patience;
+                        let wraps =
+                            self.accepted.iter().any(|a| full_wrap(a, p, s)) || k + 1 >= s.patience;
                         if excellent
                             || self.accepted.len() >= s.candidates
                                 && (any_preferred || waited)
