@@ -124,6 +124,13 @@ class PlumberParams:
         centred on the last section (radius halving towards the section's radius this many
         times), so the tube reaches its junction instead of ending up to one step ``R``
         short of it. 0 gives the paper's plain sweep. Ours, not the paper's.
+    max_section_aspect : float, default 3.5
+        A tube is dropped (its faces go back to the bodies) when its sections' loops are,
+        at the median, more than this many times as long as they are wide (square root of
+        the ratio of the loop points' two largest principal moments): a flat plate swept
+        across, like a chair's backrest, is not a tube. On the PSB models real tubes are
+        at 1.0-3.1, the backrest at 4.2. 0 keeps every tube. A tube with fewer than two
+        sections (no length) is always dropped.
     max_edge_factor : float, default 1.0
         Before the sweep, edges longer than this times the smallest radius are split
         (CAD meshes with long thin triangles), and the results are given on the original
@@ -132,6 +139,11 @@ class PlumberParams:
         Split every body where it narrows (neck, waist, the junction of a stubby limb):
         :mod:`handhold.constrictions`. False keeps the paper's bodies (connected
         components of the faces no tube claimed).
+    short_tubes : bool, default True
+        With ``split_bodies``, make tubes of what the sweep is too coarse for
+        (:mod:`handhold.part_tubes`): body parts that are short thick limbs become
+        protrusions with sections and radii. False leaves them body parts.
+        Python-only: it acts after the core.
     """
 
     max_loop_factor: float = 1.3
@@ -142,8 +154,10 @@ class PlumberParams:
     min_length_factor: float = 0.0
     sample_spacing_factor: float = 0.25
     end_refinements: int = 3
+    max_section_aspect: float = 3.5
     max_edge_factor: float = 1.0
     split_bodies: bool = True
+    short_tubes: bool = True
 
     def __post_init__(self) -> None:
         checks = {
@@ -155,8 +169,10 @@ class PlumberParams:
             "min_length_factor": self.min_length_factor >= 0,
             "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
             "end_refinements": self.end_refinements >= 0,
+            "max_section_aspect": self.max_section_aspect == 0 or self.max_section_aspect >= 1,
             "max_edge_factor": self.max_edge_factor >= 0,
             "split_bodies": isinstance(self.split_bodies, bool),
+            "short_tubes": isinstance(self.short_tubes, bool),
         }
         for name, ok in checks.items():
             value = getattr(self, name)
@@ -1065,6 +1081,7 @@ class Analyzer:
 _CORE_PARAMS = frozenset(f.name for f in fields(PlumberParams)) - {
     "max_edge_factor",
     "split_bodies",
+    "short_tubes",
 }
 
 
@@ -1142,9 +1159,14 @@ def _build_analysis(
     n_bodies = int(raw["n_bodies"])
     graph = raw["graph"]
     links: list[tuple[int, int]] = []
+    stubs: list[dict[str, Any]] = []
     if params.split_bodies:
         face_body, n_bodies, graph, links = _split(mesh, face_body, n_bodies, graph, raw)
-    labels = np.where(face_tube >= 0, face_tube, n_tubes + face_body).astype(np.int64)
+        if params.short_tubes:
+            face_tube, face_body, n_bodies, graph, links, stubs = _stubs(
+                mesh, face_tube, face_body, n_bodies, graph, links, is_cap
+            )
+    labels = np.where(face_tube >= 0, face_tube, n_tubes + len(stubs) + face_body).astype(np.int64)
     part = np.where(face_tube >= 0, np.where(is_cap > 0, 2, 1), 0).astype(np.uint8)
     tubes = []
     for ti, t in enumerate(raw["tubes"]):
@@ -1185,6 +1207,9 @@ def _build_analysis(
                 convexity=float(t["convexity"]),
             )
         )
+    for k, st in enumerate(stubs):
+        tubes.append(_stub_tube(n_tubes + k, st, graph[n_tubes + k], radii))
+    n_tubes += len(stubs)
     bodies = tuple(
         Body(j, np.flatnonzero(face_body == j).astype(np.int64)) for j in range(n_bodies)
     )
@@ -1244,6 +1269,90 @@ def _split(
             new_ends.append((kind, target))
         out.append(new_ends)
     return new_body, n_new, out, links
+
+
+def _stubs(
+    mesh: Mesh,
+    face_tube: npt.NDArray[np.int64],
+    face_body: npt.NDArray[np.int64],
+    n_bodies: int,
+    graph: list[Any],
+    links: list[tuple[int, int]],
+    is_cap: npt.NDArray[np.uint8],
+) -> tuple[
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    int,
+    list[Any],
+    list[tuple[int, int]],
+    list[dict[str, Any]],
+]:
+    """Body parts that are short thick limbs made tubes (:func:`handhold.part_tubes.
+    stub_tubes`): their faces move to new tubes after the swept ones, the other parts are
+    renumbered, and each stub's graph entry is ``[("body", parent), ("cap", -1)]``
+    (``is_cap`` is set on their caps, in place)."""
+    from handhold.part_tubes import stub_tubes
+
+    touched = {int(t) for ends in graph for kind, t in ends if kind == "body"}
+    stubs = stub_tubes(mesh.vertices, mesh.faces, face_body, n_bodies, links, touched)
+    if not stubs:
+        return face_tube, face_body, n_bodies, graph, links, stubs
+    n_tubes = len(graph)
+    gone = {st["part"] for st in stubs}
+    new_id = np.full(n_bodies + 1, -1, dtype=np.int64)
+    keep = [j for j in range(n_bodies) if j not in gone]
+    new_id[keep] = np.arange(len(keep))
+    face_tube = face_tube.copy()
+    for k, st in enumerate(stubs):
+        face_tube[st["faces"]] = n_tubes + k
+        is_cap[st["cap_faces"]] = 1
+    face_body = np.where(face_tube >= 0, -1, new_id[face_body]).astype(np.int64)
+    graph = [
+        [(kind, int(new_id[t]) if kind == "body" else t) for kind, t in ends] for ends in graph
+    ]
+    graph += [[("body", int(new_id[st["parent"]])), ("cap", -1)] for st in stubs]
+    links = sorted(
+        (int(new_id[a]), int(new_id[b])) for a, b in links if a not in gone and b not in gone
+    )
+    return face_tube, face_body, len(keep), graph, links, stubs
+
+
+def _stub_tube(
+    tube_id: int, st: dict[str, Any], ends: list[Any], radii: tuple[float, ...]
+) -> Tube:
+    """A :class:`Tube` from a stub of :func:`handhold.part_tubes.stub_tubes`. Its scale
+    is the smallest analysis radius at least its mean section radius (the largest when
+    none is)."""
+    secs = st["sections"]
+    centres = np.array([lp.centre for lp in secs], dtype=np.float64)
+    axes = _tangents(centres)
+    sections = tuple(
+        Section(
+            index=si,
+            centre=centres[si],
+            radius_m=lp.radius,
+            perimeter_m=lp.perimeter,
+            axis=axes[si],
+            points=lp.points,
+        )
+        for si, lp in enumerate(secs)
+    )
+    mean_r = float(np.mean([lp.radius for lp in secs]))
+    scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
+    return Tube(
+        id=tube_id,
+        kind="protrusion",
+        scale_index=scale,
+        scale_radius_m=radii[scale],
+        sections=sections,
+        ends=(
+            TubeEnd(stop="body", touches="body", touches_id=int(ends[0][1])),
+            TubeEnd(stop="cap", touches="cap"),
+        ),
+        faces=np.sort(st["faces"]).astype(np.int64),
+        caps=(Cap(tube_id, 1, np.sort(st["cap_faces"]).astype(np.int64)),),
+        convexity=float(st["convexity"]),
+    )
 
 
 def _kind(tube: int, convexity: float, graph: list[Any]) -> TubeKind:

@@ -27,7 +27,9 @@ def _analysed(name: str, level: int) -> tuple[SyntheticShape, ShapeAnalysis]:
 
 @pytest.fixture(scope="module")
 def stubby() -> tuple[SyntheticShape, ShapeAnalysis]:
-    return _analysed("stubby_body", 0)
+    """The stubby body split into parts, the stubs left as parts (linked bodies)."""
+    shape = _shape("stubby_body", 0)
+    return shape, analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False))
 
 
 #: Known misses, kept as strict expected failures so that a fix shows.
@@ -59,13 +61,47 @@ def test_stubby_limbs_are_parts(level: int) -> None:
         assert share >= 0.6, f"limb {k}: only {share:.0%} in one part"
         limb_labels.append(lab)
     assert len(set(limb_labels)) == 4
-    # The shape graph links every limb part to the ball.
-    n_tubes = len(a.tubes)
-    links = set(a.graph.body_links)
+    # Each limb is a tube hanging off the ball (one body: the graph links them).
+    assert len(a.bodies) == 1 and core == len(a.tubes) and a.graph.body_links == ()
     for lab in limb_labels:
-        assert lab >= n_tubes, "a stub this short is a body part, not a swept tube"
-        pair = tuple(sorted((lab - n_tubes, core - n_tubes)))
-        assert pair in links, (pair, links)
+        assert lab < len(a.tubes), "a stub is a tube"
+        t = a.tubes[lab]
+        assert t.kind == "protrusion"
+        assert (t.ends[0].touches, t.ends[0].touches_id) == ("body", 0)
+        assert t.ends[1].stop == "cap" and len(t.caps) == 1
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_stubby_limbs_have_radii_and_axes(level: int) -> None:
+    """Each stub's shaft sections have the limb's radius (16 or 18 mm) and their centres
+    lie along its axis."""
+    shape, a = _analysed("stubby_body", level)
+    for tt in shape.tubes:
+        lab, _ = _main_label(a.face_labels[tt.face_mask])
+        t = a.tubes[lab]
+        assert len(t.sections) >= 4
+        widest = max(s.radius_m for s in t.sections)
+        assert widest == pytest.approx(tt.radius_m, rel=0.03)
+        shaft = [s for s in t.sections if s.radius_m >= 0.9 * widest]
+        assert len(shaft) >= 2
+        true_dir = tt.axis[-1] - tt.axis[0]
+        true_dir /= np.linalg.norm(true_dir)
+        ours = t.skeleton[-1] - t.skeleton[0]
+        ours /= np.linalg.norm(ours)
+        assert ours @ true_dir > np.cos(np.radians(10)), (ours, true_dir)
+        # The skeleton runs from the junction towards the tip.
+        assert (t.skeleton[0] - tt.axis[0]) @ true_dir < (t.skeleton[-1] - tt.axis[0]) @ true_dir
+        for s in shaft:
+            off = s.centre - tt.axis[0]
+            assert np.linalg.norm(off - (off @ true_dir) * true_dir) < 0.2 * tt.radius_m
+
+
+def test_stubby_limbs_are_linked_parts_without_short_tubes(
+    stubby: tuple[SyntheticShape, ShapeAnalysis],
+) -> None:
+    _, a = stubby
+    assert a.tubes == () and len(a.bodies) == 5
+    assert a.graph.body_links == ((0, 1), (0, 2), (0, 3), (0, 4))
 
 
 def test_stubby_limbs_stay_in_the_body_without_splitting() -> None:

@@ -67,6 +67,12 @@ pub struct PlumberParams {
     /// off (the paper's plain sweep). Reason: a step of the sweep advances about `R`, so
     /// without it a tube loses on average half a step of its length at each such end.
     pub end_refinements: usize,
+    /// A tube is dropped when its sections' loops are, at the median, more than this many
+    /// times as long as they are wide (the square root of the ratio of the two largest
+    /// principal moments of the loop's points); 0 keeps every tube. Reason: a flat plate
+    /// swept across (a chair's backrest) gives long thin loops, a limb or a handle round
+    /// ones (PSB: tubes 1.0-3.1, the backrest 4.2).
+    pub max_section_aspect: f64,
 }
 
 impl Default for PlumberParams {
@@ -80,6 +86,7 @@ impl Default for PlumberParams {
             min_length_factor: 0.0,
             sample_spacing_factor: 0.25,
             end_refinements: 3,
+            max_section_aspect: 3.5,
         }
     }
 }
@@ -132,6 +139,12 @@ impl PlumberParams {
             self.sample_spacing_factor,
             (0.0..=1.0).contains(&self.sample_spacing_factor),
             "in [0, 1]",
+        )?;
+        check(
+            "max_section_aspect",
+            self.max_section_aspect,
+            self.max_section_aspect == 0.0 || self.max_section_aspect >= 1.0,
+            "0 or >= 1",
         )?;
         Ok(())
     }
@@ -203,6 +216,8 @@ pub struct ScaleStats {
     pub medial_failed: usize,
     pub tubes: usize,
     pub tubes_dropped_short: usize,
+    /// Tubes dropped because their sections are flat ([`PlumberParams::max_section_aspect`]).
+    pub tubes_dropped_flat: usize,
 }
 
 /// What a tube end touches in the shape graph.
@@ -402,6 +417,7 @@ impl Plumber {
                 Grown::Tube => st.tubes += 1,
                 Grown::NoMedial => st.medial_failed += 1,
                 Grown::TooShort => st.tubes_dropped_short += 1,
+                Grown::Flat => st.tubes_dropped_flat += 1,
             }
         }
         self.stats.push(st.clone());
@@ -597,12 +613,21 @@ impl Plumber {
             .windows(2)
             .map(|w| dist(w[0].lp.barycentre, w[1].lp.barycentre))
             .sum();
-        if length < self.params.min_length_factor * radius {
+        // A tube has a length: one section (both sweeps stopped at once, the glasses'
+        // bridge) or coincident ones are not a tube.
+        let short = sections.len() < 2
+            || length <= 0.0
+            || length < self.params.min_length_factor * radius;
+        let flat = !short
+            && self.params.max_section_aspect > 0.0
+            && median(sections.iter().map(|s| loop_aspect(&s.lp.points)).collect())
+                > self.params.max_section_aspect;
+        if short || flat {
             for &f in &marked {
                 self.owner[f as usize] = NONE;
                 self.cap[f as usize] = 0;
             }
-            return Ok(Grown::TooShort);
+            return Ok(if short { Grown::TooShort } else { Grown::Flat });
         }
         let convexity =
             sections.iter().map(|s| s.lp.convexity).sum::<f64>() / sections.len() as f64;
@@ -1005,6 +1030,76 @@ enum Grown {
     Tube,
     NoMedial,
     TooShort,
+    Flat,
+}
+
+/// How much longer than wide a loop is: the square root of the ratio of the two largest
+/// eigenvalues of its points' covariance (1 for a circle, `a / b` for an ellipse).
+fn loop_aspect(points: &[V3]) -> f64 {
+    let n = points.len();
+    if n < 3 {
+        return f64::INFINITY;
+    }
+    let mut c = [0.0; 3];
+    for p in points {
+        for k in 0..3 {
+            c[k] += p[k] / n as f64;
+        }
+    }
+    let mut m = [[0.0; 3]; 3];
+    for p in points {
+        let d = crate::geom::sub(*p, c);
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += d[i] * d[j] / n as f64;
+            }
+        }
+    }
+    let e = sym3_eigenvalues(m);
+    if e[1] > 0.0 {
+        (e[2] / e[1]).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Eigenvalues of a symmetric 3 x 3 matrix, ascending (the trigonometric closed form).
+fn sym3_eigenvalues(m: [[f64; 3]; 3]) -> [f64; 3] {
+    let p1 = m[0][1].powi(2) + m[0][2].powi(2) + m[1][2].powi(2);
+    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    if p1 == 0.0 {
+        let mut d = [m[0][0], m[1][1], m[2][2]];
+        d.sort_by(|a, b| a.total_cmp(b));
+        return d;
+    }
+    let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let mut b = m;
+    for (i, row) in b.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = (*v - if i == j { q } else { 0.0 }) / p;
+        }
+    }
+    let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1])
+        - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
+        + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let hi = q + 2.0 * p * phi.cos();
+    let lo = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    [lo, 3.0 * q - hi - lo, hi]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let k = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[k]
+    } else {
+        0.5 * (v[k - 1] + v[k])
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1060,6 +1155,25 @@ mod tests {
         // Every face belongs to the tube: no body is left.
         assert_eq!(a.n_bodies, 0);
         assert!(a.face_tube.iter().all(|&f| f == 0));
+    }
+
+    /// The loop aspect is 1 for a circle and a / b for an ellipse.
+    #[test]
+    fn loop_aspect_of_circle_and_ellipse() {
+        let ring = |a: f64, b: f64| -> Vec<V3> {
+            (0..64)
+                .map(|k| {
+                    let t = k as f64 * std::f64::consts::TAU / 64.0;
+                    [a * t.cos() + 1.0, 2.0, b * t.sin() - 3.0]
+                })
+                .collect()
+        };
+        assert!((loop_aspect(&ring(1.0, 1.0)) - 1.0).abs() < 1e-6);
+        assert!((loop_aspect(&ring(4.0, 1.0)) - 4.0).abs() < 1e-6);
+        let e = sym3_eigenvalues([[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 5.0]]);
+        for (got, want) in e.iter().zip([1.0, 3.0, 5.0]) {
+            assert!((got - want).abs() < 1e-12, "{e:?}");
+        }
     }
 
     #[test]

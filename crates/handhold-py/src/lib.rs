@@ -137,6 +137,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &ScaleStats) -> PyResult<Bound<'py, PyDic
     d.set_item("medial_failed", s.medial_failed)?;
     d.set_item("tubes", s.tubes)?;
     d.set_item("tubes_dropped_short", s.tubes_dropped_short)?;
+    d.set_item("tubes_dropped_flat", s.tubes_dropped_flat)?;
     Ok(d)
 }
 
@@ -244,7 +245,7 @@ impl Analyzer {
 
     // One keyword argument per PlumberParams field: Python passes them by name.
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor, end_refinements))]
+    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor, end_refinements, max_section_aspect))]
     fn start(
         &mut self,
         max_loop_factor: f64,
@@ -255,6 +256,7 @@ impl Analyzer {
         min_length_factor: f64,
         sample_spacing_factor: f64,
         end_refinements: usize,
+        max_section_aspect: f64,
     ) -> PyResult<()> {
         let params = PlumberParams {
             max_loop_factor,
@@ -265,6 +267,7 @@ impl Analyzer {
             min_length_factor,
             sample_spacing_factor,
             end_refinements,
+            max_section_aspect,
         };
         self.plumber = Some(Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?);
         Ok(())
@@ -331,6 +334,7 @@ fn plumber_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("min_length_factor", p.min_length_factor)?;
     d.set_item("sample_spacing_factor", p.sample_spacing_factor)?;
     d.set_item("end_refinements", p.end_refinements)?;
+    d.set_item("max_section_aspect", p.max_section_aspect)?;
     Ok(d)
 }
 

@@ -1,0 +1,365 @@
+"""Tubes the sweep cannot find: short thick limbs, steps of a shaft, short through-holes.
+
+Plumber's sweep rolls a sphere of radius ``R`` along a tube and needs about two steps of
+``R`` to see one; a limb about as long as it is wide (a teddy bear's arm, a knob), a step
+of a stepped shaft or a hole through a plate no longer than it is wide is shorter. The body
+split (:mod:`handhold.constrictions`) already cuts such limbs off at their junctions; here
+the pieces become tubes with sections and radii, found from plane sections across an axis:
+
+- **Stubs** (:func:`stub_tubes`): a body part that hangs off one other part at a single
+  cut, that no swept tube touches, and whose plane sections across the cut's normal are
+  single round loops no wider than the cut (a bulb like a head is not a stub), is a
+  protrusion: its end 0 is the cut (``stop="body"``), its end 1 the cap beyond the last
+  section whose radius is at least :attr:`PartTubeParams.cap_radius_fraction` of the
+  widest.
+
+Every threshold is in :class:`PartTubeParams`, with its reason; they are ours (the paper
+has none of this), chosen on the synthetic shapes and the PSB models.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["PartTubeParams", "PlaneLoop", "plane_loops", "stub_tubes"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class PartTubeParams:
+    """Thresholds of the tubes found from plane sections.
+
+    Attributes
+    ----------
+    n_sections : int, default 8
+        Planes across a stub's axis, evenly spaced from its cut to its tip.
+    max_aspect : float, default 2.5
+        A stub's every section must be at most this many times as long as it is wide
+        (the loop's principal axes): a limb is round, a plate's corner or a wing is flat.
+    max_bulge : float, default 1.25
+        A stub's sections may be at most this times the cut's radius: a limb narrows or
+        keeps its width beyond its junction; a head beyond a neck widens.
+    axis_radius_fraction : float, default 0.85
+        A stub's axis is the line through the centres of its sections at least this
+        fraction of the widest (its shaft, not its round tip).
+    axis_passes : int, default 6
+        At most this many passes of slicing and refitting the axis (each pass stops
+        early once the axis moves by less than half a degree).
+    cap_radius_fraction : float, default 0.5
+        The cap starts after the last section at least this fraction of the widest one:
+        the round tip of a limb is its cap, as the sweep's last sphere swallows it.
+    """
+
+    n_sections: int = 8
+    max_aspect: float = 2.5
+    max_bulge: float = 1.25
+    axis_radius_fraction: float = 0.85
+    axis_passes: int = 6
+    cap_radius_fraction: float = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class PlaneLoop:
+    """One closed loop where a plane cuts a set of faces.
+
+    Attributes
+    ----------
+    points : (k, 3) float64
+        The crossings, in order round the loop.
+    faces : (k,) int64
+        The face each segment (points ``i`` to ``i + 1``) lies in.
+    centre : (3,) float64
+        Length-weighted centre of the segments.
+    radius : float
+        Length-weighted mean distance of the segments' midpoints to the centre.
+    perimeter : float
+    aspect : float
+        How much longer than wide: square root of the ratio of the two largest principal
+        moments of the points.
+    convexity : float
+        Length-weighted mean cosine between the crossed faces' normals and the direction
+        from the centre (> 0: the surface faces away from the centre).
+    """
+
+    points: FloatArray
+    faces: IntArray
+    centre: FloatArray
+    radius: float
+    perimeter: float
+    aspect: float
+    convexity: float
+
+
+def plane_loops(
+    vertices: FloatArray,
+    faces: IntArray,
+    face_ids: IntArray,
+    origin: FloatArray,
+    normal: FloatArray,
+    normals: FloatArray,
+) -> tuple[list[PlaneLoop], bool]:
+    """The closed loops where the plane through ``origin`` with unit ``normal`` cuts the
+    faces ``face_ids`` of the mesh, and whether every crossing closed into a loop (False
+    when the plane leaves the set of faces through its border)."""
+    tri = faces[face_ids]
+    d = (vertices - origin) @ normal
+    # Nudge vertices off the plane so that every crossing is on an edge's interior.
+    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
+    s = d[tri] > 0
+    crossing = s.any(axis=1) & ~s.all(axis=1)
+    if not crossing.any():
+        return [], True
+    tri, fids = tri[crossing], face_ids[crossing]
+    # The two edges of each crossing face whose ends differ in sign.
+    ends = []
+    for k in range(3):
+        a, b = tri[:, k], tri[:, (k + 1) % 3]
+        ends.append((a, b, s[crossing][:, k] != s[crossing][:, (k + 1) % 3]))
+    pairs = []
+    for a, b, cut in ends:
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        pairs.append(np.where(cut, lo * len(vertices) + hi, -1))
+    keys = np.stack(pairs, axis=1)
+    seg = np.sort(keys, axis=1)[:, 1:]  # the two edge keys of each face (-1 sorts first)
+    edge_keys, inv = np.unique(seg.ravel(), return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    ea, eb = edge_keys // len(vertices), edge_keys % len(vertices)
+    t = d[ea] / (d[ea] - d[eb])
+    pts = vertices[ea] + t[:, None] * (vertices[eb] - vertices[ea])
+    n_nodes = len(edge_keys)
+    degree = np.bincount(inv.ravel(), minlength=n_nodes)
+    g = coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(n_nodes, n_nodes))
+    n_comp, comp = connected_components(g, directed=False)
+    all_closed = bool(np.all(degree == 2))
+    loops = []
+    seg_comp = comp[inv[:, 0]]
+    for c in range(n_comp):
+        segs = np.flatnonzero(seg_comp == c)
+        nodes = np.flatnonzero(comp == c)
+        if len(segs) < 3 or np.any(degree[nodes] != 2):
+            continue
+        order, seg_order = _walk(inv, segs)
+        loops.append(_loop(pts[order], fids[seg_order], normals[fids[seg_order]]))
+    return loops, all_closed
+
+
+def _walk(inv: IntArray, segs: IntArray) -> tuple[IntArray, IntArray]:
+    """Nodes and segments of one cycle, in order."""
+    at: dict[int, list[int]] = {}
+    for sgi in segs:
+        for node in inv[sgi]:
+            at.setdefault(int(node), []).append(int(sgi))
+    start = int(inv[segs[0], 0])
+    nodes, order = [start], []
+    prev_seg, node = -1, start
+    for _ in range(len(segs)):
+        nxt = next(x for x in at[node] if x != prev_seg) if prev_seg >= 0 else at[node][0]
+        order.append(nxt)
+        a, b = int(inv[nxt, 0]), int(inv[nxt, 1])
+        node = b if a == node else a
+        prev_seg = nxt
+        if node == start:
+            break
+        nodes.append(node)
+    return np.asarray(nodes, dtype=np.int64), np.asarray(order, dtype=np.int64)
+
+
+def _loop(points: FloatArray, faces: IntArray, normals: FloatArray) -> PlaneLoop:
+    nxt = np.roll(points, -1, axis=0)
+    mid, length = 0.5 * (points + nxt), np.linalg.norm(nxt - points, axis=1)
+    total = float(length.sum())
+    w = length / total if total > 0 else np.full(len(length), 1.0 / len(length))
+    centre = (w[:, None] * mid).sum(axis=0)
+    rel = mid - centre
+    dist = np.linalg.norm(rel, axis=1)
+    radial = np.divide(rel, dist[:, None], out=np.zeros_like(rel), where=dist[:, None] > 0)
+    convexity = float((w * np.einsum("ij,ij->i", normals, radial)).sum())
+    return PlaneLoop(
+        points=points,
+        faces=faces,
+        centre=centre,
+        radius=float((w * dist).sum()),
+        perimeter=total,
+        aspect=loop_aspect(points),
+        convexity=convexity,
+    )
+
+
+def loop_aspect(points: FloatArray) -> float:
+    """Square root of the ratio of the two largest principal moments of ``points`` (1 for
+    a circle, ``a / b`` for an ellipse), as the core's ``loop_aspect``."""
+    c = points - points.mean(axis=0)
+    ev = np.linalg.eigvalsh(c.T @ c / max(len(points), 1))
+    return float(np.sqrt(ev[2] / ev[1])) if ev[1] > 0 else float("inf")
+
+
+def _face_normals(vertices: FloatArray, faces: IntArray) -> FloatArray:
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    out: FloatArray = np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+    return out
+
+
+def _sections(
+    vertices: FloatArray,
+    faces: IntArray,
+    fids: IntArray,
+    centre: FloatArray,
+    axis: FloatArray,
+    t_max: float,
+    cut_radius: float,
+    normals: FloatArray,
+    p: PartTubeParams,
+) -> list[tuple[float, PlaneLoop]] | None:
+    """Plane sections of a stub at ``n_sections`` depths along ``axis``; None when one is
+    flat or wider than the cut allows, or fewer than two are single closed loops."""
+    sections: list[tuple[float, PlaneLoop]] = []
+    for k in range(p.n_sections):
+        t = t_max * (k + 0.5) / p.n_sections
+        loops, closed = plane_loops(vertices, faces, fids, centre + t * axis, axis, normals)
+        if len(loops) != 1 or not closed:
+            if sections:
+                break  # the tip is ragged: what was found so far is the tube
+            continue  # the cut is not planar: the first planes may cross it
+        lp = loops[0]
+        if lp.aspect > p.max_aspect or lp.radius > p.max_bulge * cut_radius:
+            return None
+        sections.append((t, lp))
+    return sections if len(sections) >= 2 else None
+
+
+def _vertex_mask(n: int, faces: IntArray) -> npt.NDArray[np.bool_]:
+    m = np.zeros(n, dtype=np.bool_)
+    m[faces.ravel()] = True
+    return m
+
+
+def stub_tubes(
+    vertices: FloatArray,
+    faces: IntArray,
+    face_body: IntArray,
+    n_bodies: int,
+    links: list[tuple[int, int]],
+    touched: set[int],
+    params: PartTubeParams | None = None,
+) -> list[dict[str, Any]]:
+    """Body parts that are short thick limbs, as tubes.
+
+    Parameters
+    ----------
+    vertices, faces
+        The mesh.
+    face_body : (m,) int64
+        Part id per face, -1 on tube faces (after :func:`~handhold.constrictions.split_bodies`).
+    n_bodies : int
+    links : list of (int, int)
+        Parts that touch.
+    touched : set of int
+        Parts some swept tube's end touches: they are not stubs (a hoof at a leg's end).
+
+    Returns
+    -------
+    list of dict
+        Per stub: ``part`` (its body id), ``parent`` (the part it hangs off), ``faces``,
+        ``cap_faces``, ``sections`` (list of :class:`PlaneLoop`, cut first) and
+        ``convexity``.
+    """
+    p = params or PartTubeParams()
+    neighbours: dict[int, list[int]] = {}
+    for a, b in links:
+        neighbours.setdefault(a, []).append(b)
+        neighbours.setdefault(b, []).append(a)
+    normals = _face_normals(vertices, faces)
+    out = []
+    for part in range(n_bodies):
+        nb = neighbours.get(part, [])
+        if len(nb) != 1 or part in touched:
+            continue
+        stub = _stub(vertices, faces, face_body, part, nb[0], normals, p)
+        if stub is not None:
+            out.append(stub)
+    return out
+
+
+def _stub(
+    vertices: FloatArray,
+    faces: IntArray,
+    face_body: IntArray,
+    part: int,
+    parent: int,
+    normals: FloatArray,
+    p: PartTubeParams,
+) -> dict[str, Any] | None:
+    mine = face_body == part
+    # A part is a leaf of the shape only if its parent is its sole neighbour in the whole
+    # mesh (no tube face touches it either).
+    n = len(vertices)
+    in_part = _vertex_mask(n, faces[mine])
+    border = in_part & _vertex_mask(n, faces[~mine])
+    cut = in_part & _vertex_mask(n, faces[face_body == parent])
+    if not cut.any() or np.any(border & ~cut):
+        return None
+    cut_pts = vertices[cut]
+    centre = cut_pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(cut_pts - centre, full_matrices=False)
+    axis = vt[2]
+    fids = np.flatnonzero(mine)
+    part_v = np.unique(faces[fids])
+    cut_radius = float(np.linalg.norm(cut_pts - centre, axis=1).mean())
+    found = None
+    # The cut's normal is only near the limb's axis (a limb meets a body at a slant);
+    # the centres of slanted sections of a cylinder still lie on its axis, so the line
+    # through the centres of the wide sections (not the tip's: slanted sections of a
+    # round tip are centred on the slant) is the axis of the next pass.
+    for refine in (True,) * p.axis_passes + (False,):
+        depth = (vertices[part_v] - centre) @ axis
+        if abs(depth.max()) < abs(depth.min()):
+            axis, depth = -axis, -depth
+        t_max = float(depth.max())
+        if t_max <= 0:
+            return None
+        found = _sections(vertices, faces, fids, centre, axis, t_max, cut_radius, normals, p)
+        if found is None:
+            return None
+        if not refine:
+            break
+        widest = max(lp.radius for _, lp in found)
+        cs = np.array([lp.centre for _, lp in found if lp.radius >= p.axis_radius_fraction * widest])
+        if len(cs) < 2:
+            break
+        _, _, vt = np.linalg.svd(cs - cs.mean(axis=0), full_matrices=False)
+        new_axis = vt[0] if vt[0] @ axis > 0 else -vt[0]
+        if new_axis @ axis > np.cos(np.radians(0.5)):
+            break
+        centre = cs.mean(axis=0) - ((cs.mean(axis=0) - centre) @ new_axis) * new_axis
+        axis = new_axis
+    sections = found
+    assert sections is not None
+    widest = max(lp.radius for _, lp in sections)
+    last = max(i for i, s in enumerate(sections) if s[1].radius >= p.cap_radius_fraction * widest)
+    keep = sections[: last + 1]
+    if len(keep) < 2:
+        return None
+    t_last = keep[-1][0]
+    face_depth = ((vertices[faces[fids]] - centre) @ axis).min(axis=1)
+    cap = fids[face_depth > t_last]
+    convexity = float(np.mean([lp.convexity for _, lp in keep]))
+    if convexity <= 0:
+        return None
+    return {
+        "part": part,
+        "parent": parent,
+        "faces": fids,
+        "cap_faces": cap,
+        "sections": [lp for _, lp in keep],
+        "convexity": convexity,
+    }
