@@ -53,6 +53,10 @@ class PartTubeParams:
     axis_passes : int, default 6
         At most this many passes of slicing and refitting the axis (each pass stops
         early once the axis moves by less than half a degree).
+    max_parent_ratio : float, default 0.5
+        A stub's widest section may be at most this times the radius of the sphere with
+        the area of the part it hangs off: a limb is thinner than its body; the top of a
+        bust's head or an ant's abdomen is not.
     cap_radius_fraction : float, default 0.5
         The cap starts after the last section at least this fraction of the widest one:
         the round tip of a limb is its cap, as the sweep's last sphere swallows it.
@@ -63,6 +67,7 @@ class PartTubeParams:
     max_bulge: float = 1.25
     axis_radius_fraction: float = 0.85
     axis_passes: int = 6
+    max_parent_ratio: float = 0.5
     cap_radius_fraction: float = 0.5
 
 
@@ -345,6 +350,12 @@ def _stub(
     sections = found
     assert sections is not None
     widest = max(lp.radius for _, lp in sections)
+    tri = vertices[faces[face_body == parent]]
+    parent_area = 0.5 * np.linalg.norm(
+        np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1
+    ).sum()
+    if widest > p.max_parent_ratio * np.sqrt(parent_area / (4 * np.pi)):
+        return None
     last = max(i for i, s in enumerate(sections) if s[1].radius >= p.cap_radius_fraction * widest)
     keep = sections[: last + 1]
     if len(keep) < 2:

@@ -4,7 +4,7 @@ Handhold labels every face of a triangle mesh with the tubular part it belongs t
 (or with the body) and gives each tube a skeleton polyline and cross-section loops.
 This module turns that result into something a person can look at:
 
-* :func:`part_palette` and :data:`BODY_RGB` give the colours;
+* :func:`part_palette`, :func:`body_palette` and :data:`BODY_RGB` give the colours;
 * :func:`render_array` / :func:`render_png` draw a picture without any GPU or OpenGL:
   a numpy z-buffer rasteriser (supersampled for smooth edges) with flat Lambert
   shading, back-face culling and silhouette outlines, then matplotlib's Agg canvas
@@ -63,6 +63,7 @@ __all__ = [
     "DIFFUSE",
     "Camera",
     "View",
+    "body_palette",
     "export_glb",
     "part_palette",
     "render_array",
@@ -160,6 +161,57 @@ def part_palette(n: int) -> FloatArray:
         light = min(hi, max(lo, light + shifts[rnd % len(shifts)]))
         hue = (hue + _PALETTE_HUE_STEP * (rnd // len(shifts))) % 1.0
         out[i] = colorsys.hls_to_rgb(hue, light, sat)
+    return np.clip(out, 0.0, 1.0)
+
+
+#: Body parts are tints of the part palette's hues: this lightness and saturation (HLS)
+#: keep them pale, so every tube (full colour) stands out against any of them, yet two
+#: neighbouring parts differ in hue.
+_BODY_TINT_LIGHTNESS = 0.80
+_BODY_TINT_SATURATION = 0.45
+#: The order body parts take the base hues in: cool and warm in turn, so the parts that
+#: touch (found one after another) differ most.
+_BODY_HUE_ORDER = (5, 6, 4, 2, 0, 1, 8, 3, 7)
+#: Past nine parts the hues repeat, a little darker and lighter in turn.
+_BODY_TINT_PASS_SHIFTS = (0.0, -0.08, 0.07)
+
+
+def body_palette(n: int) -> FloatArray:
+    """Return ``n`` pale, distinct colours for the parts of the bodies.
+
+    One body is :data:`BODY_RGB` (grey). Several parts (a body split where it narrows)
+    take the hues of :func:`part_palette` (the first nine in another order: teal, yellow,
+    purple, green, ..., so the first body parts and the first tubes differ in hue), pale:
+    lightness 0.80 (past nine parts 0.72 and 0.87 in turn), saturation 0.45.
+
+    Parameters
+    ----------
+    n : int
+        Number of colours, ``n >= 0``.
+
+    Returns
+    -------
+    numpy.ndarray of float64, shape (n, 3)
+
+    Examples
+    --------
+    >>> body_palette(1).tolist() == [BODY_RGB.tolist()]
+    True
+    >>> b = body_palette(3)
+    >>> bool(np.all(b.min(axis=1) > 0.6)) and len({tuple(c) for c in b.round(3)}) == 3
+    True
+    """
+    hues = part_palette(max(n, len(_BASE_PALETTE_HEX)) if isinstance(n, int) and n > 0 else n)
+    if n == 1:
+        return np.asarray([BODY_RGB], dtype=np.float64)
+    base = len(_BASE_PALETTE_HEX)
+    out = np.empty((int(n), 3), dtype=np.float64)
+    for i in range(int(n)):
+        rnd, slot = divmod(i, base)
+        r, g, b = hues[_BODY_HUE_ORDER[slot]] if rnd == 0 else hues[i]
+        hue, _, _ = colorsys.rgb_to_hls(r, g, b)
+        light = _BODY_TINT_LIGHTNESS + _BODY_TINT_PASS_SHIFTS[rnd % len(_BODY_TINT_PASS_SHIFTS)]
+        out[i] = colorsys.hls_to_rgb(hue, light, _BODY_TINT_SATURATION)
     return np.clip(out, 0.0, 1.0)
 
 

@@ -1,8 +1,9 @@
 """Pictures and glTF files of a :class:`~handhold.shape.ShapeAnalysis`.
 
-Faces are coloured by part (each tube its own colour, bodies grey, caps a darker shade of
-their tube's colour); skeletons are drawn as thick lines and sections as thin closed
-loops. :func:`analysis_png` renders on the CPU (:mod:`handhold.render`);
+Faces are coloured by part (each tube its own colour, caps a darker shade of their tube's
+colour; one body grey, the parts of a body split where it narrows each a pale tint of its
+own, :func:`~handhold.render.body_palette`); skeletons are drawn as thick lines and
+sections as thin closed loops. :func:`analysis_png` renders on the CPU (:mod:`handhold.render`);
 :func:`analysis_glb` writes the same as a glTF 2.0 binary.
 """
 
@@ -15,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold.mesh import Mesh
-from handhold.render import BODY_RGB, export_glb, part_palette, render_png
+from handhold.render import body_palette, export_glb, part_palette, render_png
 from handhold.shape import ShapeAnalysis
 
 __all__ = ["analysis_glb", "analysis_png", "face_colours"]
@@ -30,10 +31,13 @@ SKELETON_RGB = (0.08, 0.08, 0.08)
 
 
 def face_colours(analysis: ShapeAnalysis) -> npt.NDArray[np.float64]:
-    """(m, 3) float64 RGB in [0, 1] for every face: tube colour, cap shade, body grey."""
-    palette = part_palette(max(len(analysis.tubes), 1))
-    rgb = np.tile(np.asarray(BODY_RGB, dtype=np.float64), (analysis.n_faces, 1))
-    is_tube = analysis.face_labels < len(analysis.tubes)
+    """(m, 3) float64 RGB in [0, 1] for every face: tube colour, cap shade, body part
+    tint (grey for a single body)."""
+    n_tubes = len(analysis.tubes)
+    palette = part_palette(max(n_tubes, 1))
+    bodies = body_palette(max(len(analysis.bodies), 1))
+    is_tube = analysis.face_labels < n_tubes
+    rgb = bodies[np.clip(analysis.face_labels - n_tubes, 0, len(bodies) - 1)]
     rgb[is_tube] = palette[analysis.face_labels[is_tube]]
     caps = analysis.face_part == 2
     rgb[caps] *= CAP_SHADE
@@ -70,8 +74,14 @@ def analysis_png(
         (f"tube {t.id}: {t.kind}, r = {t.average_radius_m:.3g}", palette[t.id])
         for t in analysis.tubes[:12]
     ]
-    if analysis.bodies:
-        legend.append((f"body ({len(analysis.bodies)})", np.asarray(BODY_RGB)))
+    if len(analysis.bodies) == 1:
+        legend.append(("body", body_palette(1)[0]))
+    elif analysis.bodies:
+        tints = body_palette(len(analysis.bodies))
+        shown = min(len(analysis.bodies), max(3, 16 - len(legend)))
+        legend += [(f"body part {b.id}", tints[b.id]) for b in analysis.bodies[:shown]]
+        if shown < len(analysis.bodies):
+            legend.append((f"... {len(analysis.bodies) - shown} more body parts", tints[shown]))
     return render_png(
         path,
         mesh.vertices,
