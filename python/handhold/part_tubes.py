@@ -6,6 +6,11 @@ of a stepped shaft or a hole through a plate no longer than it is wide is shorte
 split (:mod:`handhold.constrictions`) already cuts such limbs off at their junctions; here
 the pieces become tubes with sections and radii, found from plane sections across an axis:
 
+- **Steps** (:func:`shaft_steps`): a connected part whose plane sections across its
+  principal axis are round loops centred on it, and whose radius jumps from one constant
+  value to another, is a stepped shaft; each step (a run of sections of one radius) is a
+  tube, linked to its neighbours, the shaft's flat ends its caps. The shoulder between
+  two steps is the end of the wider one.
 - **Stubs** (:func:`stub_tubes`): a body part that hangs off one other part at a single
   cut, that no swept tube touches, and whose plane sections across the cut's normal are
   single round loops no wider than the cut (a bulb like a head is not a stub), is a
@@ -19,6 +24,7 @@ has none of this), chosen on the synthetic shapes and the PSB models.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,7 +33,7 @@ import numpy.typing as npt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["PartTubeParams", "PlaneLoop", "plane_loops", "stub_tubes"]
+__all__ = ["PartTubeParams", "PlaneLoop", "StepParams", "plane_loops", "shaft_steps", "stub_tubes"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -338,7 +344,9 @@ def _stub(
         if not refine:
             break
         widest = max(lp.radius for _, lp in found)
-        cs = np.array([lp.centre for _, lp in found if lp.radius >= p.axis_radius_fraction * widest])
+        cs = np.array(
+            [lp.centre for _, lp in found if lp.radius >= p.axis_radius_fraction * widest]
+        )
         if len(cs) < 2:
             break
         _, _, vt = np.linalg.svd(cs - cs.mean(axis=0), full_matrices=False)
@@ -351,9 +359,9 @@ def _stub(
     assert sections is not None
     widest = max(lp.radius for _, lp in sections)
     tri = vertices[faces[face_body == parent]]
-    parent_area = 0.5 * np.linalg.norm(
-        np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1
-    ).sum()
+    parent_area = (
+        0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    )
     if widest > p.max_parent_ratio * np.sqrt(parent_area / (4 * np.pi)):
         return None
     last = max(i for i, s in enumerate(sections) if s[1].radius >= p.cap_radius_fraction * widest)
@@ -374,3 +382,215 @@ def _stub(
         "sections": [lp for _, lp in keep],
         "convexity": convexity,
     }
+
+
+@dataclass(frozen=True)
+class StepParams:
+    """Thresholds of the stepped-shaft finder (:func:`shaft_steps`).
+
+    Attributes
+    ----------
+    n_slices : int, default 120
+        Planes across the shaft's axis, evenly spaced along it: a step shorter than
+        about two spacings is not seen.
+    n_probe : int, default 12
+        Planes tried first; a part that fails on one of them is not a shaft (cheap).
+    max_aspect : float, default 1.2
+        Every loop of a shaft's section is round: at most this many times as long as
+        wide.
+    max_offset : float, default 0.05
+        ... and centred on the axis: within this times the widest loop's radius.
+    min_loop_fraction : float, default 0.25
+        Loops smaller than this times the outer loop's radius are ignored (where a plane
+        grazes a shoulder, a mesh's slivers give tiny loops).
+    min_valid : float, default 0.85
+        At least this fraction of the planes must give such sections (the planes at the
+        very ends may graze a chamfer).
+    min_step : float, default 0.08
+        A step is where the radius jumps by at least this fraction between neighbouring
+        planes; a taper changes it gradually.
+    min_run : int, default 3
+        A run of fewer planes between two jumps (a chamfer, a groove) joins its
+        neighbour.
+    max_taper : float, default 0.1
+        Each step is a cylinder: its radius varies by at most this fraction over its
+        planes (the ``trim_fraction`` at each of its ends aside, where a chamfer that
+        joined it lies); else the part is not a shaft (a vase's curve, a cone).
+    trim_fraction : float, default 0.1
+    max_sections : int, default 8
+        Sections kept per step (evenly among its planes).
+    min_faces : int, default 200
+        Connected parts of fewer faces are not tried.
+    """
+
+    n_slices: int = 120
+    n_probe: int = 12
+    max_aspect: float = 1.2
+    max_offset: float = 0.05
+    min_loop_fraction: float = 0.25
+    min_valid: float = 0.85
+    min_step: float = 0.08
+    min_run: int = 3
+    max_taper: float = 0.1
+    trim_fraction: float = 0.1
+    max_sections: int = 8
+    min_faces: int = 200
+
+
+def _shaft_slice(
+    vertices: FloatArray,
+    faces: IntArray,
+    fids: IntArray,
+    centre: FloatArray,
+    axis: FloatArray,
+    t: float,
+    normals: FloatArray,
+    p: StepParams,
+) -> PlaneLoop | None:
+    """The outer loop of a round section centred on the axis at ``t``, else None."""
+    loops, closed = plane_loops(vertices, faces, fids, centre + t * axis, axis, normals)
+    if not loops or not closed:
+        return None
+    outer = max(loops, key=lambda lp: lp.radius)
+    for lp in loops:
+        if lp.radius < p.min_loop_fraction * outer.radius:
+            continue  # a sliver where the plane grazes a shoulder
+        off = lp.centre - centre
+        off -= (off @ axis) * axis
+        if lp.aspect > p.max_aspect or np.linalg.norm(off) > p.max_offset * outer.radius:
+            return None
+    return outer
+
+
+def shaft_steps(
+    vertices: FloatArray, faces: IntArray, p: StepParams | None = None
+) -> list[list[dict[str, Any]]]:
+    """Connected parts of the mesh that are stepped shafts (round sections centred on one
+    axis, whose radius jumps), cut into their steps.
+
+    Returns
+    -------
+    list of list of dict
+        Per shaft, its steps in order along the axis, each ``faces`` (its faces: the
+        shoulder between two steps goes to the wider one, whose end it is),
+        ``sections`` (:class:`PlaneLoop`, along the axis), ``cap_faces`` (per end: the
+        shaft's flat end at end 0 of the first step and end 1 of the last, else empty)
+        and ``convexity``.
+    """
+    from handhold.constrictions import _face_components
+
+    p = p or StepParams()
+    normals = _face_normals(vertices, faces)
+    out = []
+    for comp in _face_components(faces):
+        if len(comp) < p.min_faces:
+            continue
+        steps = _steps_of(vertices, faces, comp, normals, p)
+        if steps is not None:
+            out.append(steps)
+    return out
+
+
+def _steps_of(
+    vertices: FloatArray,
+    faces: IntArray,
+    fids: IntArray,
+    normals: FloatArray,
+    p: StepParams,
+) -> list[dict[str, Any]] | None:
+    vids = np.unique(faces[fids])
+    pts = vertices[vids]
+    # The axis: principal axis of the surface, area-weighted (a mesh's vertices are
+    # denser where its edges were split, which would tilt a vertex fit).
+    tri = vertices[faces[fids]]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    if not area.sum() > 0:
+        return None
+    fc = tri.mean(axis=1)
+    centre = (area[:, None] * fc).sum(axis=0) / area.sum()
+    rel = fc - centre
+    _, vec = np.linalg.eigh((area[:, None, None] * rel[:, :, None] * rel[:, None, :]).sum(0))
+    axis = vec[:, 2]
+    depth = (pts - centre) @ axis
+    lo, hi = float(depth.min()), float(depth.max())
+    if not hi > lo:
+        return None
+
+    def at(k: int, n: int) -> float:
+        return lo + (hi - lo) * (k + 0.5) / n
+
+    probe = [
+        _shaft_slice(vertices, faces, fids, centre, axis, at(k, p.n_probe), normals, p)
+        for k in range(1, p.n_probe - 1)
+    ]
+    if any(lp is None for lp in probe):
+        return None
+    ts = np.array([at(k, p.n_slices) for k in range(p.n_slices)])
+    loops = [_shaft_slice(vertices, faces, fids, centre, axis, t, normals, p) for t in ts]
+    ok = np.array([lp is not None for lp in loops])
+    if ok.mean() < p.min_valid:
+        return None
+    idx = np.flatnonzero(ok)
+    r = np.array([loops[i].radius for i in idx])  # type: ignore[union-attr]
+    jump = np.abs(np.diff(np.log(r))) > np.log1p(p.min_step)
+    # A run of fewer than min_run planes (a chamfer, a groove) joins its neighbour.
+    jumps: list[int] = [int(k) for k in np.flatnonzero(jump)]
+    while True:
+        bounds = [0, *[k + 1 for k in jumps], len(idx)]
+        lengths = [b - a for a, b in itertools.pairwise(bounds)]
+        short = [k for k in range(len(lengths)) if lengths[k] < p.min_run]
+        if not short or not jumps:
+            break
+        k = short[0]
+        jumps.pop(min(k, len(jumps) - 1) if k > 0 else 0)
+    if not jumps:
+        return None
+    bounds = [0, *[k + 1 for k in jumps], len(idx)]
+    a: int
+    b: int
+    for a, b in itertools.pairwise(bounds):
+        trim = max(1, int(p.trim_fraction * (b - a)))
+        rr = r[a + trim : b - trim] if b - a > 2 * trim else r[a:b]
+        if rr.max() > (1 + p.max_taper) * rr.min():
+            return None  # not a cylinder: a vase's curve, a cone
+    # Boundaries: midway between the two planes of each jump.
+    cuts = [0.5 * (ts[idx[k]] + ts[idx[k + 1]]) for k in jumps]
+    run = np.searchsorted(np.asarray(cuts), ts[idx])
+    run_r = [float(np.median(r[run == k])) for k in range(len(cuts) + 1)]
+    ft = (fc - centre) @ axis
+    fstep = np.searchsorted(np.asarray(cuts), ft)
+    # A shoulder (a face across the axis, by a cut) is the end of the wider step.
+    across = np.abs(normals[fids] @ axis) > 0.9
+    spacing = (hi - lo) / p.n_slices
+    for j, c in enumerate(cuts):
+        near = across & (np.abs(ft - c) < spacing)
+        fstep[near] = j if run_r[j] > run_r[j + 1] else j + 1
+    steps = []
+    first_t, last_t = ts[idx[0]], ts[idx[-1]]
+    for k in range(len(cuts) + 1):
+        mine = idx[run == k]
+        if len(mine) == 0:
+            return None
+        trim = max(1, int(p.trim_fraction * len(mine)))
+        if len(mine) > 2 * trim + 1:
+            mine = mine[trim:-trim]  # planes by a shoulder may cross its faces
+        keep = mine[
+            np.unique(
+                np.linspace(0, len(mine) - 1, min(p.max_sections, len(mine))).round().astype(int)
+            )
+        ]
+        secs = [loops[i] for i in keep]
+        sf = fids[fstep == k]
+        cap = [
+            sf[ft[fstep == k] < first_t] if k == 0 else sf[:0],
+            sf[ft[fstep == k] > last_t] if k == len(cuts) else sf[:0],
+        ]
+        steps.append(
+            {
+                "faces": sf,
+                "sections": secs,
+                "cap_faces": cap,
+                "convexity": float(np.mean([lp.convexity for lp in secs])),
+            }
+        )
+    return steps

@@ -84,7 +84,6 @@ READABLE_VERSIONS = (1, 2)
 DEFAULT_RELATIVE_RADII: tuple[float, ...] = (0.03, 0.04, 0.05, 0.065, 0.08, 0.1, 0.12)
 
 
-
 @dataclass(frozen=True)
 class PlumberParams:
     """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
@@ -793,8 +792,6 @@ class ShapeAnalysis:
         return cls.from_json(data, where=str(p), base=p.resolve().parent)
 
 
-
-
 def _end_text(e: TubeEnd) -> str:
     if e.touches in ("body", "tube"):
         return f"{e.stop}→{e.touches} {e.touches_id}"
@@ -1152,6 +1149,8 @@ def _build_analysis(
     params: PlumberParams,
     raw: dict[str, Any],
 ) -> ShapeAnalysis:
+    if params.short_tubes:
+        raw = _shafts(mesh, raw, radii)
     face_tube = np.asarray(raw["face_tube"], dtype=np.int64)
     face_body = np.asarray(raw["face_body"], dtype=np.int64)
     is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8)
@@ -1271,6 +1270,88 @@ def _split(
     return new_body, n_new, out, links
 
 
+def _shafts(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[str, Any]:
+    """The core's result with every stepped shaft (:func:`handhold.part_tubes.
+    shaft_steps`) made one tube per step: the swept tubes and bodies on a shaft's faces
+    are dropped (the others renumbered), its steps come after the swept tubes."""
+    from handhold.part_tubes import shaft_steps
+
+    shafts = shaft_steps(mesh.vertices, mesh.faces)
+    if not shafts:
+        return raw
+    face_tube = np.asarray(raw["face_tube"], dtype=np.int64).copy()
+    face_body = np.asarray(raw["face_body"], dtype=np.int64).copy()
+    is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8).copy()
+    on_shaft = np.zeros(len(face_tube), dtype=np.bool_)
+    for shaft in shafts:
+        for step in shaft:
+            on_shaft[step["faces"]] = True
+    old_tubes = len(raw["tubes"])
+    drop_t = set(np.unique(face_tube[on_shaft & (face_tube >= 0)]).tolist())
+    drop_b = set(np.unique(face_body[on_shaft & (face_body >= 0)]).tolist())
+    keep_t = [t for t in range(old_tubes) if t not in drop_t]
+    keep_b = [b for b in range(int(raw["n_bodies"])) if b not in drop_b]
+    new_t = np.full(old_tubes + 1, -1, dtype=np.int64)
+    new_t[keep_t] = np.arange(len(keep_t))
+    new_b = np.full(int(raw["n_bodies"]) + 1, -1, dtype=np.int64)
+    new_b[keep_b] = np.arange(len(keep_b))
+
+    def renumber(ends: list[Any]) -> list[tuple[str, int]]:
+        table = {"tube": new_t, "body": new_b}
+        return [(k, int(table[k][t]) if k in table and t >= 0 else int(t)) for k, t in ends]
+
+    tubes = [dict(raw["tubes"][t], ends=renumber(raw["tubes"][t]["ends"])) for t in keep_t]
+    graph = [renumber(raw["graph"][t]) for t in keep_t]
+    face_tube = np.where(face_tube >= 0, new_t[face_tube], -1)
+    face_body = np.where(face_body >= 0, new_b[face_body], -1)
+    is_cap[on_shaft] = 0
+    for shaft in shafts:
+        first = len(tubes)
+        for k, step in enumerate(shaft):
+            tid = first + k
+            ends = [
+                ("tube", tid - 1) if k > 0 else ("cap", -1),
+                ("tube", tid + 1) if k < len(shaft) - 1 else ("cap", -1),
+            ]
+            secs = step["sections"]
+            mean_r = float(np.mean([lp.radius for lp in secs]))
+            scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
+            tubes.append(
+                {
+                    "scale_index": scale,
+                    "scale_radius": radii[scale],
+                    "sections": [
+                        {
+                            "barycentre": lp.centre,
+                            "radius": lp.radius,
+                            "length": lp.perimeter,
+                            "points": lp.points,
+                            "is_medial": False,
+                        }
+                        for lp in secs
+                    ],
+                    "ends": ends,
+                    "cap_faces": [c.tolist() for c in step["cap_faces"]],
+                    "faces": np.sort(step["faces"]).tolist(),
+                    "convexity": step["convexity"],
+                }
+            )
+            graph.append(ends)
+            face_tube[step["faces"]] = tid
+            face_body[step["faces"]] = -1
+            for c in step["cap_faces"]:
+                is_cap[c] = 1
+    return dict(
+        raw,
+        tubes=tubes,
+        graph=graph,
+        face_tube=face_tube,
+        face_body=face_body,
+        face_is_cap=is_cap,
+        n_bodies=len(keep_b),
+    )
+
+
 def _stubs(
     mesh: Mesh,
     face_tube: npt.NDArray[np.int64],
@@ -1317,9 +1398,7 @@ def _stubs(
     return face_tube, face_body, len(keep), graph, links, stubs
 
 
-def _stub_tube(
-    tube_id: int, st: dict[str, Any], ends: list[Any], radii: tuple[float, ...]
-) -> Tube:
+def _stub_tube(tube_id: int, st: dict[str, Any], ends: list[Any], radii: tuple[float, ...]) -> Tube:
     """A :class:`Tube` from a stub of :func:`handhold.part_tubes.stub_tubes`. Its scale
     is the smallest analysis radius at least its mean section radius (the largest when
     none is)."""
@@ -1379,7 +1458,7 @@ def _kind(tube: int, convexity: float, graph: list[Any]) -> TubeKind:
                 if ti == tube:
                     continue
                 for kind, target in tube_ends:
-                    if kind in ("body", "tube"):
+                    if kind in ("body", "tube") and (kind, int(target)) != ("tube", tube):
                         g.add_edge(("tube", ti), (kind, int(target)))
             on_cycle = a in g and b in g and nx.has_path(g, a, b)
     else:

@@ -846,8 +846,83 @@ def plate_on_legs(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSh
     return SyntheticShape("plate_on_legs", vertices, faces, tubes, 0, edge)
 
 
+#: Steps (radius, length) in metres of :func:`stepped_shaft`, from y = 0 up.
+_SHAFT_STEPS_M: Final = ((0.012, 0.03), (0.02, 0.015), (0.015, 0.04))
+
+
+def stepped_shaft(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A shaft along +Y from y = 0: steps of radius 12, 20 and 15 mm, 30, 15 and 40 mm
+    long, with flat ends and flat shoulders.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="stepped_shaft"``, genus 0; each step a ``"protrusion"`` with its radius,
+        its axis the segment of the Y axis it spans. Face mask: the faces whose centroid
+        lies within the step's span; a shoulder (a face across the axis at a step's end)
+        belongs to the wider step, whose end it is.
+    """
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    profile = [(0.0, 0.0)]
+    y = 0.0
+    for r, length in _SHAFT_STEPS_M:
+        profile += [(r, y), (r, y + length)]
+        y += length
+    profile.append((0.0, y))
+    prof = np.array(profile, dtype=np.float64)
+    builder = mh.Builder()
+    builder.add_rings(mh.revolution_rings(prof, spacing), closed=True)
+    vertices, faces = mh.finish(*builder.mesh(), edge, [mh.RevolutionSurface(prof)])
+    c = mh.centroids(vertices, faces)
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    across = np.abs(n[:, 1]) > 0.9 * np.linalg.norm(n, axis=1)
+    bounds = np.cumsum([0.0] + [length for _, length in _SHAFT_STEPS_M])
+    step = np.clip(np.searchsorted(bounds, c[:, 1]) - 1, 0, len(_SHAFT_STEPS_M) - 1)
+    radii = [r for r, _ in _SHAFT_STEPS_M]
+    for j in range(1, len(radii)):
+        shoulder = across & np.isclose(c[:, 1], bounds[j], atol=1e-6)
+        step[shoulder] = j - 1 if radii[j - 1] > radii[j] else j
+    tubes = tuple(
+        TrueTube(
+            "protrusion",
+            r,
+            length,
+            _dense_axis(np.array([[0.0, bounds[k], 0.0], [0.0, bounds[k + 1], 0.0]])),
+            step == k,
+        )
+        for k, (r, length) in enumerate(_SHAFT_STEPS_M)
+    )
+    return SyntheticShape("stepped_shaft", vertices, faces, tubes, 0, edge)
+
+
+#: Half sizes (m) of :func:`flat_bar`: 20 x 0.5 x 3 cm.
+_BAR_HALF_M: Final = (0.10, 0.0025, 0.015)
+
+
+def flat_bar(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A flat bar (a ruler): 20 cm long, 3 cm wide, 5 mm thick, centred at the origin.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="flat_bar"``, genus 0, no tubes: a sphere rolls along it in two loops like
+        along a tube, but its sections are six times as long as they are wide (a plate).
+    """
+    import manifold3d
+
+    edge = _check_edge_length(edge_length)
+    half = np.array(_BAR_HALF_M, dtype=np.float64)
+    v, f = mh.from_manifold(manifold3d.Manifold.cube(tuple(2 * half), True))
+    vertices, faces = mh.finish(v, f, edge, [mh.BoxSurface(half)])
+    return SyntheticShape("flat_bar", vertices, faces, (), 0, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "plate_on_legs": plate_on_legs,
+    "stepped_shaft": stepped_shaft,
+    "flat_bar": flat_bar,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

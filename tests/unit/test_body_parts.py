@@ -1,15 +1,19 @@
-"""Body parts (issue 15): stubby limbs as long as they are wide are cut off the body at
-their junction, a plate on legs stays one body, and the parts are linked in the shape
-graph. Known answers from synthetic shapes, at two resolutions."""
+"""Body parts and the tubes the sweep is too coarse for (issue 15): stubby limbs as long
+as they are wide are cut off the body at their junction and made tubes with radii and
+axes, a plate on legs stays one body, a flat bar is no tube, each step of a stepped shaft
+is a tube of its own radius, and the parts are linked in the shape graph. Known answers
+from synthetic shapes, at two resolutions."""
 
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 import pytest
-from handhold import Mesh, PlumberParams, ShapeAnalysis, analyze, synthetic
+from handhold import Mesh, PlumberParams, ShapeAnalysis, analyze, load_mesh, synthetic
 from handhold.constrictions import BodySplitParams, split_bodies
+from handhold.part_tubes import loop_aspect
 from handhold.synthetic import SyntheticShape
 
 LEVELS = (0, 1)
@@ -29,7 +33,9 @@ def _analysed(name: str, level: int) -> tuple[SyntheticShape, ShapeAnalysis]:
 def stubby() -> tuple[SyntheticShape, ShapeAnalysis]:
     """The stubby body split into parts, the stubs left as parts (linked bodies)."""
     shape = _shape("stubby_body", 0)
-    return shape, analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False))
+    return shape, analyze(
+        Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False)
+    )
 
 
 #: Known misses, kept as strict expected failures so that a fix shows.
@@ -164,3 +170,85 @@ def test_split_disabled_keeps_bodies() -> None:
 def test_bad_split_params(kwargs: dict[str, float], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         BodySplitParams(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_flat_bar_is_not_a_tube(level: int) -> None:
+    """A sphere rolls along a flat bar in two loops as along a tube; its sections are six
+    times as long as wide, so the sweep drops it (and keeps it without the bound)."""
+    shape = _shape("flat_bar", level)
+    mesh = Mesh(shape.vertices, shape.faces)
+    a = analyze(mesh)
+    assert a.tubes == () and len(a.bodies) == 1
+    assert sum(s["tubes_dropped_flat"] for s in a.stats) >= 1
+    loose = analyze(mesh, params=PlumberParams(max_section_aspect=0.0))
+    assert [t.kind for t in loose.tubes] == ["protrusion"]
+    aspects = [loop_aspect(s.points) for s in loose.tubes[0].sections]
+    # A w x t rectangle's perimeter has principal moments (w^3/6 + w^2 t/2) and
+    # (t^3/6 + t^2 w/2) (over 2 (w + t)): 4.13 for 30 x 5 mm.
+    w, t = 30.0, 5.0
+    want = np.sqrt((w**3 / 6 + w**2 * t / 2) / (t**3 / 6 + t**2 * w / 2))
+    assert float(np.median(aspects)) == pytest.approx(want, rel=0.05)
+
+
+def test_bad_section_aspect_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"PlumberParams.max_section_aspect = 0.5 is out of range"):
+        PlumberParams(max_section_aspect=0.5)
+
+
+def test_no_tube_without_length(shared_data: Path) -> None:
+    """PSB glasses 41: the sweep at the bridge stops at once on both sides (one section,
+    length 0); that is not a tube. The two temples are."""
+    path = shared_data / "psb" / "off" / "41.off"
+    if not path.exists():
+        pytest.skip(f"{path} missing")
+    a = analyze(load_mesh(path))
+    assert all(len(t.sections) >= 2 and t.length_m > 0 for t in a.tubes)
+    assert sum(s["tubes_dropped_short"] for s in a.stats) >= 1
+    assert [t.kind for t in a.tubes] == ["protrusion", "protrusion"]
+
+
+@functools.cache
+def _shaft(level: int) -> tuple[SyntheticShape, ShapeAnalysis]:
+    return _analysed("stepped_shaft", level)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_stepped_shaft_steps_are_tubes(level: int) -> None:
+    """Each step of a stepped shaft (radius 12, 20, 15 mm; the middle one shorter than it
+    is wide) is a tube with its own radius, the steps linked in a chain, the flat ends
+    the end steps' caps."""
+    shape, a = _shaft(level)
+    assert len(a.tubes) == 3 and a.bodies == ()
+    found = []
+    for tt in shape.tubes:
+        lab, _ = _main_label(a.face_labels[tt.face_mask])
+        t = a.tubes[lab]
+        mine = a.face_labels == lab
+        iou = (mine & tt.face_mask).sum() / (mine | tt.face_mask).sum()
+        assert iou >= 0.95, f"step of radius {tt.radius_m}: IoU {iou:.2f}"
+        assert t.kind == "protrusion" and len(t.sections) >= 4
+        for s in t.sections:
+            assert s.radius_m == pytest.approx(tt.radius_m, rel=0.03)
+            assert np.hypot(s.centre[0], s.centre[2]) < 0.05 * tt.radius_m
+        lo, hi = tt.axis[0][1], tt.axis[-1][1]
+        ys = t.skeleton[:, 1]
+        assert lo - 1e-9 <= ys.min() and ys.max() <= hi + 1e-9
+        found.append(t)
+    ids = [t.id for t in found]
+    assert len(set(ids)) == 3
+    bottom, middle, top = found
+
+    def touches(t: object) -> set[tuple[str, int]]:
+        return {(e.touches, e.touches_id) for e in t.ends}  # type: ignore[attr-defined]
+
+    assert touches(middle) == {("tube", bottom.id), ("tube", top.id)}
+    assert ("cap", -1) in touches(bottom) and ("tube", middle.id) in touches(bottom)
+    assert ("cap", -1) in touches(top) and ("tube", middle.id) in touches(top)
+    assert len(bottom.caps) == 1 and len(top.caps) == 1 and middle.caps == ()
+
+
+def test_stepped_shaft_without_short_tubes_is_swept() -> None:
+    shape = _shape("stepped_shaft", 0)
+    a = analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False))
+    assert len(a.tubes) != 3 or a.bodies != ()
