@@ -594,3 +594,231 @@ def _steps_of(
             }
         )
     return steps
+
+
+@dataclass(frozen=True)
+class HoleParams:
+    """Thresholds of the short through-hole finder (:func:`short_holes`).
+
+    Attributes
+    ----------
+    n_rays : int, default 600
+        Faces (evenly spread) from which a ray is cast along the outward normal; one that
+        meets the surface again facing back crosses a gap: a hole's centre is midway.
+    min_opposed : float, default 0.8
+        ... facing back: the cosine between the two faces' normals at most ``-`` this.
+    radius_factors : tuple of float, default (1.1, 1.25, 1.45, 1.7, 2.0, 2.4)
+        Spheres at a candidate centre, of these times the half-gap: the first that cuts
+        the surface in a band round the hole (two loops, the rest of the surface still
+        connected: a loop round a handle of the genus) starts the tunnel, and it grows
+        while the band stays one and its loops stay short.
+    growth_factor : float, default 1.5
+        The band's loops may grow to this times their first length (a hole's mouth on a
+        face of the block makes them much longer).
+    min_concavity : float, default 0.5
+        The band must face the centre (area-weighted mean cosine): the wall of a hole.
+    max_candidates : int, default 40
+        Candidate centres tried at most.
+    wall_tolerance : float, default 0.1
+        The tunnel then takes in the faces connected to its band that are as far from
+        its axis as the band (within this fraction) and face it (``|cos|`` to the axis
+        below 5 times this): the rest of the hole's wall, up to its mouths.
+    n_sections : int, default 6
+        Planes across the tunnel's axis.
+    """
+
+    n_rays: int = 600
+    min_opposed: float = 0.8
+    radius_factors: tuple[float, ...] = (1.1, 1.25, 1.45, 1.7, 2.0, 2.4)
+    growth_factor: float = 1.5
+    min_concavity: float = 0.5
+    max_candidates: int = 40
+    wall_tolerance: float = 0.1
+    n_sections: int = 6
+
+
+def genus(faces: IntArray, n_vertices: int) -> int:
+    """Total genus of a closed mesh (sum over its connected parts)."""
+    from handhold.constrictions import _face_components
+
+    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    n_edges = len(np.unique(e[:, 0] * n_vertices + e[:, 1]))
+    used = len(np.unique(faces))
+    chi = used - n_edges + len(faces)
+    return max(0, (2 * len(_face_components(faces)) - chi) // 2)
+
+
+def _boundary_loops(faces: IntArray, sel: IntArray, n_vertices: int) -> list[IntArray]:
+    """Vertex sets of the boundary loops of the faces ``sel``."""
+    e = np.sort(
+        np.stack([faces[sel], np.roll(faces[sel], -1, axis=1)], axis=2).reshape(-1, 2), axis=1
+    )
+    key = e[:, 0] * n_vertices + e[:, 1]
+    u, c = np.unique(key, return_counts=True)
+    b = u[c == 1]
+    if len(b) == 0:
+        return []
+    a, bb = b // n_vertices, b % n_vertices
+    nodes, inv = np.unique(np.r_[a, bb], return_inverse=True)
+    m = len(b)
+    g = coo_matrix((np.ones(m), (inv[:m], inv[m:])), shape=(len(nodes), len(nodes)))
+    n, lab = connected_components(g, directed=False)
+    return [nodes[lab == k] for k in range(n)]
+
+
+def short_holes(
+    vertices: FloatArray,
+    faces: IntArray,
+    free: npt.NDArray[np.bool_],
+    n_missing: int,
+    p: HoleParams | None = None,
+) -> list[dict[str, Any]]:
+    """Through-holes the sweep missed, up to ``n_missing`` of them (the genus not yet
+    accounted for by handles and tunnels), on the faces ``free`` (no tube's).
+
+    Returns
+    -------
+    list of dict
+        Per hole: ``faces`` (the band of wall round it), ``sections``
+        (:class:`PlaneLoop` across its axis) and ``convexity`` (< 0).
+    """
+    from trimesh import Trimesh
+    from trimesh.ray.ray_triangle import RayMeshIntersector
+
+    from handhold.constrictions import _face_components, _face_pairs
+
+    p = p or HoleParams()
+    if n_missing <= 0:
+        return []
+    normals = _face_normals(vertices, faces)
+    cent = vertices[faces].mean(axis=1)
+    cand_faces = np.flatnonzero(free)
+    if len(cand_faces) == 0:
+        return []
+    cand_faces = cand_faces[:: max(1, len(cand_faces) // p.n_rays)]
+    mesh = Trimesh(vertices, faces, process=False)
+    eps = 1e-6 * float(np.ptp(vertices, axis=0).max())
+    origins = cent[cand_faces] + eps * normals[cand_faces]
+    dirs = normals[cand_faces]
+    caster = RayMeshIntersector(mesh)  # type: ignore[no-untyped-call]
+    locs, rays, tris = caster.intersects_location(origins, dirs)  # type: ignore[no-untyped-call]
+    # The nearest hit ahead of each ray (the intersector reports hits behind it too).
+    ahead = ((locs - origins[rays]) * dirs[rays]).sum(axis=1)
+    fwd = (ahead > 2 * eps) & (tris != cand_faces[rays])
+    locs, rays, tris, ahead = locs[fwd], rays[fwd], tris[fwd], ahead[fwd]
+    if len(rays) == 0:
+        return []
+    order0 = np.lexsort((ahead, rays))
+    first = order0[np.r_[True, rays[order0][1:] != rays[order0][:-1]]]
+    locs, rays, tris = locs[first], rays[first], tris[first]
+    opposed = (normals[tris] * normals[cand_faces[rays]]).sum(axis=1) < -p.min_opposed
+    rays, tris, locs = rays[opposed], tris[opposed], locs[opposed]
+    gap = np.linalg.norm(locs - origins[rays], axis=1)
+    centres = 0.5 * (locs + origins[rays])
+    # Centres on a bore's axis crowd together: try the most crowded first.
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(centres)
+    crowd = np.array(
+        [len(tree.query_ball_point(c, 0.25 * g)) for c, g in zip(centres, gap, strict=True)]
+    )
+    order = np.argsort(-crowd, kind="stable")[: p.max_candidates]
+    fa, fb = _face_pairs(faces)
+    n = len(vertices)
+    taken = np.zeros(len(faces), dtype=np.bool_)
+    out: list[dict[str, Any]] = []
+    for k in order:
+        if len(out) >= n_missing:
+            break
+        c, r0 = centres[k], 0.5 * gap[k]
+        start = cand_faces[rays[k]]
+        if taken[start]:
+            continue
+        best, first_len = None, None
+        for f in p.radius_factors:
+            rho = f * r0
+            inside_v = np.linalg.norm(vertices - c, axis=1) < rho
+            inside = inside_v[faces].all(axis=1) & free & ~taken
+            if not inside[start]:
+                continue
+            band = _grow(fa, fb, inside, start)
+            loops = _boundary_loops(faces, band, n)
+            rest = np.ones(len(faces), dtype=np.bool_)
+            rest[band] = False
+            ok = len(loops) == 2 and inside[tris[k]] and tris[k] in set(band.tolist())
+            if ok:
+                ok = len(_face_components(faces[rest])) == len(_face_components(faces))
+            if ok:
+                rel = c - cent[band]
+                w = np.linalg.norm(
+                    np.cross(
+                        *(vertices[faces[band]][:, 1:] - vertices[faces[band]][:, :1]).transpose(
+                            1, 0, 2
+                        )
+                    ),
+                    axis=1,
+                )
+                cos = (normals[band] * rel).sum(axis=1) / np.maximum(
+                    np.linalg.norm(rel, axis=1), 1e-300
+                )
+                ok = float((w * cos).sum() / max(w.sum(), 1e-300)) >= p.min_concavity
+            if not ok:
+                if best is not None:
+                    break
+                continue
+            length = sum(float(np.ptp(vertices[lp], axis=0).max()) for lp in loops)
+            if first_len is None:
+                first_len = length
+            elif length > p.growth_factor * first_len:
+                break
+            best = (band, loops)
+        if best is None:
+            continue
+        band, loops = best
+        ends = [vertices[lp].mean(axis=0) for lp in loops]
+        axis = ends[1] - ends[0]
+        span = float(np.linalg.norm(axis))
+        if span <= 0:
+            continue
+        axis /= span
+        # The band stops where the sphere meets the mouths; the wall goes on to them:
+        # take the connected faces as far from the axis as the band's and facing it.
+        rel = cent - ends[0]
+        radial = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+        r_band = float(np.median(radial[band]))
+        wall = (np.abs(radial - r_band) < p.wall_tolerance * r_band) & (
+            np.abs(normals @ axis) < p.wall_tolerance * 5
+        )
+        allowed = free & ~taken & wall
+        allowed[start] = True
+        band = _grow(fa, fb, allowed, int(start))
+        depth = rel[band] @ axis
+        lo, hi = float(depth.min()), float(depth.max())
+        ends = [ends[0] + lo * axis, ends[0] + hi * axis]
+        span = hi - lo
+        secs = []
+        for j in range(p.n_sections):
+            t = span * (j + 0.5) / p.n_sections
+            found, closed = plane_loops(vertices, faces, band, ends[0] + t * axis, axis, normals)
+            if len(found) == 1 and closed:
+                secs.append(found[0])
+        if len(secs) < 2:
+            continue
+        taken[band] = True
+        out.append(
+            {
+                "faces": band,
+                "sections": secs,
+                "convexity": float(np.mean([lp.convexity for lp in secs])),
+            }
+        )
+    return out
+
+
+def _grow(fa: IntArray, fb: IntArray, allowed: npt.NDArray[np.bool_], start: int) -> IntArray:
+    """The faces reachable from ``start`` through ``allowed`` faces sharing edges."""
+    keep = allowed[fa] & allowed[fb]
+    m = len(allowed)
+    g = coo_matrix((np.ones(int(keep.sum())), (fa[keep], fb[keep])), shape=(m, m))
+    _, lab = connected_components(g, directed=False)
+    return np.flatnonzero((lab == lab[start]) & allowed)

@@ -139,9 +139,11 @@ class PlumberParams:
         :mod:`handhold.constrictions`. False keeps the paper's bodies (connected
         components of the faces no tube claimed).
     short_tubes : bool, default True
-        With ``split_bodies``, make tubes of what the sweep is too coarse for
-        (:mod:`handhold.part_tubes`): body parts that are short thick limbs become
-        protrusions with sections and radii. False leaves them body parts.
+        Make tubes of what the sweep is too coarse for (:mod:`handhold.part_tubes`): each
+        step of a stepped shaft a tube of its own radius; through-holes shorter than
+        wide (as many as the genus exceeds the handles and tunnels found) tunnels; with
+        ``split_bodies``, body parts that are short thick limbs protrusions with sections
+        and radii. False leaves them as the sweep and the split give them.
         Python-only: it acts after the core.
     """
 
@@ -1150,7 +1152,7 @@ def _build_analysis(
     raw: dict[str, Any],
 ) -> ShapeAnalysis:
     if params.short_tubes:
-        raw = _shafts(mesh, raw, radii)
+        raw = _holes(mesh, _shafts(mesh, raw, radii), radii)
     face_tube = np.asarray(raw["face_tube"], dtype=np.int64)
     face_body = np.asarray(raw["face_body"], dtype=np.int64)
     is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8)
@@ -1350,6 +1352,62 @@ def _shafts(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[s
         face_is_cap=is_cap,
         n_bodies=len(keep_b),
     )
+
+
+def _holes(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[str, Any]:
+    """The core's result with the through-holes the sweep missed added as tubes (:func:`
+    handhold.part_tubes.short_holes`): as many as the mesh's genus exceeds the tubes on a
+    cycle of the shape graph. Each takes its band of wall out of its body and touches that
+    body at both ends."""
+    from handhold.constrictions import _face_pairs
+    from handhold.part_tubes import genus, short_holes
+
+    g = genus(mesh.faces, len(mesh.vertices))
+    on_cycle = sum(_kind(t, -1.0, raw["graph"]) == "tunnel" for t in range(len(raw["tubes"])))
+    if g <= on_cycle:
+        return raw
+    face_tube = np.asarray(raw["face_tube"], dtype=np.int64).copy()
+    face_body = np.asarray(raw["face_body"], dtype=np.int64).copy()
+    holes = short_holes(mesh.vertices, mesh.faces, face_tube < 0, g - on_cycle)
+    if not holes:
+        return raw
+    fa, fb = _face_pairs(mesh.faces)
+    tubes, graph = list(raw["tubes"]), list(raw["graph"])
+    for h in holes:
+        tid = len(tubes)
+        band = np.zeros(len(face_tube), dtype=np.bool_)
+        band[h["faces"]] = True
+        rim = np.r_[fb[band[fa] & ~band[fb]], fa[band[fb] & ~band[fa]]]
+        bodies = face_body[rim][face_body[rim] >= 0]
+        body = int(np.bincount(bodies).argmax()) if len(bodies) else -1
+        nb = ("body", body) if body >= 0 else ("nothing", -1)
+        secs = h["sections"]
+        mean_r = float(np.mean([lp.radius for lp in secs]))
+        scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
+        tubes.append(
+            {
+                "scale_index": scale,
+                "scale_radius": radii[scale],
+                "sections": [
+                    {
+                        "barycentre": lp.centre,
+                        "radius": lp.radius,
+                        "length": lp.perimeter,
+                        "points": lp.points,
+                        "is_medial": False,
+                    }
+                    for lp in secs
+                ],
+                "ends": [("body", -1), ("body", -1)],
+                "cap_faces": [[], []],
+                "faces": np.sort(h["faces"]).tolist(),
+                "convexity": h["convexity"],
+            }
+        )
+        graph.append([nb, nb])
+        face_tube[h["faces"]] = tid
+        face_body[h["faces"]] = -1
+    return dict(raw, tubes=tubes, graph=graph, face_tube=face_tube, face_body=face_body)
 
 
 def _stubs(

@@ -919,10 +919,45 @@ def flat_bar(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
     return SyntheticShape("flat_bar", vertices, faces, (), 0, edge)
 
 
+#: Half sizes (m) of the plate of :func:`short_hole_block` and its hole's radius.
+_SHORT_HOLE_HALF_M: Final = (0.05, 0.01, 0.05)
+_SHORT_HOLE_RADIUS_M: Final = 0.015
+
+
+def short_hole_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A 10 x 2 x 10 cm block with a round through-hole of diameter 3 cm along +Y at its
+    centre: the hole (2 cm) is shorter than it is wide.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="short_hole_block"``, genus 1, one ``"tunnel"``: radius 15 mm, its axis
+        the Y axis from the bottom face to the top (2 cm). Face mask: nearest primitive
+        surface (the box or the hole's wall).
+    """
+    import manifold3d
+
+    edge = _check_edge_length(edge_length)
+    half = np.array(_SHORT_HOLE_HALF_M, dtype=np.float64)
+    r = _SHORT_HOLE_RADIUS_M
+    box = manifold3d.Manifold.cube(tuple(2 * half), True)
+    n_seg = max(32, mh.ring_count(2 * np.pi * r, edge * mh.SPACING_SAFETY))
+    bore = manifold3d.Manifold.cylinder(4 * half[1], r, r, n_seg, True).rotate((90.0, 0.0, 0.0))
+    v, f = mh.from_manifold(box - bore)
+    axis = np.array([[0.0, -half[1], 0.0], [0.0, half[1], 0.0]])
+    wall = mh.TubeSurface(np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]), r)
+    surfaces: list[mh.Surface] = [mh.BoxSurface(half), wall]
+    vertices, faces = mh.finish(v, f, edge, surfaces)
+    label = mh.face_labels(vertices, faces, surfaces)
+    tube = TrueTube("tunnel", r, 2 * half[1], _dense_axis(axis), label == 1)
+    return SyntheticShape("short_hole_block", vertices, faces, (tube,), 1, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "plate_on_legs": plate_on_legs,
     "stepped_shaft": stepped_shaft,
     "flat_bar": flat_bar,
+    "short_hole_block": short_hole_block,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

@@ -252,3 +252,36 @@ def test_stepped_shaft_without_short_tubes_is_swept() -> None:
     shape = _shape("stepped_shaft", 0)
     a = analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False))
     assert len(a.tubes) != 3 or a.bodies != ()
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_short_hole_is_a_tunnel(level: int) -> None:
+    """A 3 cm hole through a 2 cm plate (shorter than wide): the sweep finds nothing; the
+    genus (1) and the loops round the hole give a tunnel of radius 15 mm on the hole's
+    wall, both ends on the plate's body."""
+    shape, a = _analysed("short_hole_block", level)
+    tunnels = a.tubes_of_kind("tunnel")
+    assert len(tunnels) == 1
+    t, tt = tunnels[0], shape.tubes[0]
+    mine = a.face_labels == t.id
+    iou = (mine & tt.face_mask).sum() / (mine | tt.face_mask).sum()
+    assert iou >= 0.95, f"IoU {iou:.2f}"
+    for s in t.sections:
+        assert s.radius_m == pytest.approx(tt.radius_m, rel=0.02)
+        assert np.hypot(s.centre[0], s.centre[2]) < 0.02 * tt.radius_m
+    assert 0.5 * tt.length_m < t.length_m <= tt.length_m
+    assert abs(t.sections[0].axis[1]) > 0.99
+    ends = {(e.touches, e.touches_id) for e in t.ends}
+    assert len(ends) == 1 and next(iter(ends))[0] == "body"
+    plain = analyze(Mesh(shape.vertices, shape.faces), params=PlumberParams(short_tubes=False))
+    assert plain.tubes_of_kind("tunnel") == []
+
+
+def test_rocker_arm_bore_is_a_tunnel(shared_data: Path) -> None:
+    """The rocker arm (genus 1): its bore, shorter than wide, is a tunnel."""
+    a = analyze(load_mesh(shared_data / "meshes" / "rocker-arm.obj"))
+    tunnels = a.tubes_of_kind("tunnel")
+    assert len(tunnels) == 1
+    t = tunnels[0]
+    assert t.average_radius_m == pytest.approx(0.124, rel=0.03)
+    assert 0 < t.length_m < 2 * t.average_radius_m
