@@ -118,10 +118,20 @@ def plane_loops(
     normals: FloatArray,
 ) -> tuple[list[PlaneLoop], bool]:
     """The closed loops where the plane through ``origin`` with unit ``normal`` cuts the
-    faces ``face_ids`` of the mesh, and whether every crossing closed into a loop (False
-    when the plane leaves the set of faces through its border)."""
+    faces ``face_ids`` of the mesh, and True; no loops and False when some crossing does
+    not close into a loop (the plane leaves the set of faces through its border)."""
+    return _plane_loops(vertices, faces, face_ids, (vertices - origin) @ normal, normals)
+
+
+def _plane_loops(
+    vertices: FloatArray,
+    faces: IntArray,
+    face_ids: IntArray,
+    d: FloatArray,
+    normals: FloatArray,
+) -> tuple[list[PlaneLoop], bool]:
+    """:func:`plane_loops` with the vertices' signed distances ``d`` to the plane."""
     tri = faces[face_ids]
-    d = (vertices - origin) @ normal
     # Nudge vertices off the plane so that every crossing is on an edge's interior.
     d = np.where(np.abs(d) < 1e-12, 1e-12, d)
     s = d[tri] > 0
@@ -145,42 +155,67 @@ def plane_loops(
     ea, eb = edge_keys // len(vertices), edge_keys % len(vertices)
     t = d[ea] / (d[ea] - d[eb])
     pts = vertices[ea] + t[:, None] * (vertices[eb] - vertices[ea])
-    n_nodes = len(edge_keys)
-    degree = np.bincount(inv.ravel(), minlength=n_nodes)
-    g = coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(n_nodes, n_nodes))
-    n_comp, comp = connected_components(g, directed=False)
-    all_closed = bool(np.all(degree == 2))
+    degree = np.bincount(inv.ravel(), minlength=len(edge_keys))
+    if np.any(degree != 2):
+        return [], False
     loops = []
-    seg_comp = comp[inv[:, 0]]
-    for c in range(n_comp):
-        segs = np.flatnonzero(seg_comp == c)
-        nodes = np.flatnonzero(comp == c)
-        if len(segs) < 3 or np.any(degree[nodes] != 2):
+    for order, seg_order in _cycles(inv):
+        if len(seg_order) >= 3:
+            loops.append(_loop(pts[order], fids[seg_order], normals[fids[seg_order]]))
+    return loops, True
+
+
+class _Slicer:
+    """Plane sections of the faces ``fids`` across ``axis`` at depths ``t`` from
+    ``centre``: the vertices' depths are computed once, and each plane looks only at the
+    faces whose depth range holds it."""
+
+    def __init__(
+        self,
+        vertices: FloatArray,
+        faces: IntArray,
+        fids: IntArray,
+        centre: FloatArray,
+        axis: FloatArray,
+        normals: FloatArray,
+    ) -> None:
+        self.vertices, self.faces, self.fids, self.normals = vertices, faces, fids, normals
+        self.depth = (vertices - centre) @ axis
+        fd = self.depth[faces[fids]]
+        self.lo, self.hi = fd.min(axis=1), fd.max(axis=1)
+
+    def __call__(self, t: float) -> tuple[list[PlaneLoop], bool]:
+        near = self.fids[(self.lo <= t) & (self.hi >= t)]
+        return _plane_loops(self.vertices, self.faces, near, self.depth - t, self.normals)
+
+
+def _cycles(inv: IntArray) -> list[tuple[IntArray, IntArray]]:
+    """The cycles of segments ``inv`` (node pairs; every node on exactly two), each as
+    its nodes and its segments in order."""
+    flat = inv.ravel()
+    order = np.argsort(flat, kind="stable")
+    pair_l = (order // 2).reshape(-1, 2).tolist()  # per node: its two segments
+    ends_l = inv.tolist()
+    seen = [False] * len(ends_l)
+    out = []
+    for s0 in range(len(ends_l)):
+        if seen[s0]:
             continue
-        order, seg_order = _walk(inv, segs)
-        loops.append(_loop(pts[order], fids[seg_order], normals[fids[seg_order]]))
-    return loops, all_closed
-
-
-def _walk(inv: IntArray, segs: IntArray) -> tuple[IntArray, IntArray]:
-    """Nodes and segments of one cycle, in order."""
-    at: dict[int, list[int]] = {}
-    for sgi in segs:
-        for node in inv[sgi]:
-            at.setdefault(int(node), []).append(int(sgi))
-    start = int(inv[segs[0], 0])
-    nodes, order = [start], []
-    prev_seg, node = -1, start
-    for _ in range(len(segs)):
-        nxt = next(x for x in at[node] if x != prev_seg) if prev_seg >= 0 else at[node][0]
-        order.append(nxt)
-        a, b = int(inv[nxt, 0]), int(inv[nxt, 1])
-        node = b if a == node else a
-        prev_seg = nxt
-        if node == start:
-            break
-        nodes.append(node)
-    return np.asarray(nodes, dtype=np.int64), np.asarray(order, dtype=np.int64)
+        start = ends_l[s0][0]
+        nodes, seq = [start], []
+        node, seg = start, s0
+        while not seen[seg]:
+            seen[seg] = True
+            seq.append(seg)
+            e0, e1 = ends_l[seg]
+            node = e1 if e0 == node else e0
+            if node == start:
+                break
+            nodes.append(node)
+            a, b = pair_l[node]
+            seg = b if a == seg else a
+        out.append((np.asarray(nodes, dtype=np.int64), np.asarray(seq, dtype=np.int64)))
+    return out
 
 
 def _loop(points: FloatArray, faces: IntArray, normals: FloatArray) -> PlaneLoop:
@@ -234,9 +269,10 @@ def _sections(
     """Plane sections of a stub at ``n_sections`` depths along ``axis``; None when one is
     flat or wider than the cut allows, or fewer than two are single closed loops."""
     sections: list[tuple[float, PlaneLoop]] = []
+    cut = _Slicer(vertices, faces, fids, centre, axis, normals)
     for k in range(p.n_sections):
         t = t_max * (k + 0.5) / p.n_sections
-        loops, closed = plane_loops(vertices, faces, fids, centre + t * axis, axis, normals)
+        loops, closed = cut(t)
         if len(loops) != 1 or not closed:
             if sections:
                 break  # the tip is ragged: what was found so far is the tube
@@ -438,17 +474,10 @@ class StepParams:
 
 
 def _shaft_slice(
-    vertices: FloatArray,
-    faces: IntArray,
-    fids: IntArray,
-    centre: FloatArray,
-    axis: FloatArray,
-    t: float,
-    normals: FloatArray,
-    p: StepParams,
+    cut: _Slicer, centre: FloatArray, axis: FloatArray, t: float, p: StepParams
 ) -> PlaneLoop | None:
     """The outer loop of a round section centred on the axis at ``t``, else None."""
-    loops, closed = plane_loops(vertices, faces, fids, centre + t * axis, axis, normals)
+    loops, closed = cut(t)
     if not loops or not closed:
         return None
     outer = max(loops, key=lambda lp: lp.radius)
@@ -519,14 +548,12 @@ def _steps_of(
     def at(k: int, n: int) -> float:
         return lo + (hi - lo) * (k + 0.5) / n
 
-    probe = [
-        _shaft_slice(vertices, faces, fids, centre, axis, at(k, p.n_probe), normals, p)
-        for k in range(1, p.n_probe - 1)
-    ]
-    if any(lp is None for lp in probe):
-        return None
+    cut = _Slicer(vertices, faces, fids, centre, axis, normals)
+    for k in range(1, p.n_probe - 1):
+        if _shaft_slice(cut, centre, axis, at(k, p.n_probe), p) is None:
+            return None
     ts = np.array([at(k, p.n_slices) for k in range(p.n_slices)])
-    loops = [_shaft_slice(vertices, faces, fids, centre, axis, t, normals, p) for t in ts]
+    loops = [_shaft_slice(cut, centre, axis, t, p) for t in ts]
     ok = np.array([lp is not None for lp in loops])
     if ok.mean() < p.min_valid:
         return None
