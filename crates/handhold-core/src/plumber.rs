@@ -615,9 +615,8 @@ impl Plumber {
             .sum();
         // A tube has a length: one section (both sweeps stopped at once, the glasses'
         // bridge) or coincident ones are not a tube.
-        let short = sections.len() < 2
-            || length <= 0.0
-            || length < self.params.min_length_factor * radius;
+        let short =
+            sections.len() < 2 || length <= 0.0 || length < self.params.min_length_factor * radius;
         let flat = !short
             && self.params.max_section_aspect > 0.0
             && median(sections.iter().map(|s| loop_aspect(&s.lp.points)).collect())
