@@ -63,6 +63,9 @@ class PartTubeParams:
         A stub's widest section may be at most this times the radius of the sphere with
         the area of the part it hangs off: a limb is thinner than its body; the top of a
         bust's head or an ant's abdomen is not.
+    min_length_ratio : float, default 0.6
+        A stub's skeleton must be at least this times its widest section's radius: a
+        limb reaches out; the corner of a plate cut off by the body split is shorter.
     cap_radius_fraction : float, default 0.5
         The cap starts after the last section at least this fraction of the widest one:
         the round tip of a limb is its cap, as the sweep's last sphere swallows it.
@@ -74,6 +77,7 @@ class PartTubeParams:
     axis_radius_fraction: float = 0.85
     axis_passes: int = 6
     max_parent_ratio: float = 0.5
+    min_length_ratio: float = 0.6
     cap_radius_fraction: float = 0.5
 
 
@@ -403,6 +407,9 @@ def _stub(
     last = max(i for i, s in enumerate(sections) if s[1].radius >= p.cap_radius_fraction * widest)
     keep = sections[: last + 1]
     if len(keep) < 2:
+        return None
+    centres = np.array([lp.centre for _, lp in keep])
+    if np.linalg.norm(np.diff(centres, axis=0), axis=1).sum() < p.min_length_ratio * widest:
         return None
     t_last = keep[-1][0]
     face_depth = ((vertices[faces[fids]] - centre) @ axis).min(axis=1)

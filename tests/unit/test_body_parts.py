@@ -262,6 +262,8 @@ def test_short_hole_is_a_tunnel(level: int) -> None:
     shape, a = _analysed("short_hole_block", level)
     tunnels = a.tubes_of_kind("tunnel")
     assert len(tunnels) == 1
+    # The plate's corners are not limbs (a corner the body split cuts off is too short).
+    assert a.tubes_of_kind("protrusion") == []
     t, tt = tunnels[0], shape.tubes[0]
     mine = a.face_labels == t.id
     iou = (mine & tt.face_mask).sum() / (mine | tt.face_mask).sum()
