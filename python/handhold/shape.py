@@ -1272,6 +1272,40 @@ def _split(
     return new_body, n_new, out, links
 
 
+def _scale_of(sections: Sequence[Any], radii: tuple[float, ...]) -> int:
+    """The scale of a tube found from plane sections: the smallest analysis radius at
+    least its mean section radius (the largest when none is)."""
+    mean_r = float(np.mean([lp.radius for lp in sections]))
+    return next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
+
+
+def _raw_tube(
+    found: dict[str, Any], ends: list[Any], cap_faces: list[Any], radii: tuple[float, ...]
+) -> dict[str, Any]:
+    """A tube of :mod:`handhold.part_tubes` (``faces``, ``sections`` as plane loops,
+    ``convexity``) in the core's form, so that it is built like the swept ones."""
+    secs = found["sections"]
+    scale = _scale_of(secs, radii)
+    return {
+        "scale_index": scale,
+        "scale_radius": radii[scale],
+        "sections": [
+            {
+                "barycentre": lp.centre,
+                "radius": lp.radius,
+                "length": lp.perimeter,
+                "points": lp.points,
+                "is_medial": False,
+            }
+            for lp in secs
+        ],
+        "ends": ends,
+        "cap_faces": cap_faces,
+        "faces": np.sort(found["faces"]).tolist(),
+        "convexity": found["convexity"],
+    }
+
+
 def _shafts(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[str, Any]:
     """The core's result with every stepped shaft (:func:`handhold.part_tubes.
     shaft_steps`) made one tube per step: the swept tubes and bodies on a shaft's faces
@@ -1315,29 +1349,7 @@ def _shafts(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[s
                 ("tube", tid - 1) if k > 0 else ("cap", -1),
                 ("tube", tid + 1) if k < len(shaft) - 1 else ("cap", -1),
             ]
-            secs = step["sections"]
-            mean_r = float(np.mean([lp.radius for lp in secs]))
-            scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
-            tubes.append(
-                {
-                    "scale_index": scale,
-                    "scale_radius": radii[scale],
-                    "sections": [
-                        {
-                            "barycentre": lp.centre,
-                            "radius": lp.radius,
-                            "length": lp.perimeter,
-                            "points": lp.points,
-                            "is_medial": False,
-                        }
-                        for lp in secs
-                    ],
-                    "ends": ends,
-                    "cap_faces": [c.tolist() for c in step["cap_faces"]],
-                    "faces": np.sort(step["faces"]).tolist(),
-                    "convexity": step["convexity"],
-                }
-            )
+            tubes.append(_raw_tube(step, ends, [c.tolist() for c in step["cap_faces"]], radii))
             graph.append(ends)
             face_tube[step["faces"]] = tid
             face_body[step["faces"]] = -1
@@ -1381,29 +1393,7 @@ def _holes(mesh: Mesh, raw: dict[str, Any], radii: tuple[float, ...]) -> dict[st
         bodies = face_body[rim][face_body[rim] >= 0]
         body = int(np.bincount(bodies).argmax()) if len(bodies) else -1
         nb = ("body", body) if body >= 0 else ("nothing", -1)
-        secs = h["sections"]
-        mean_r = float(np.mean([lp.radius for lp in secs]))
-        scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
-        tubes.append(
-            {
-                "scale_index": scale,
-                "scale_radius": radii[scale],
-                "sections": [
-                    {
-                        "barycentre": lp.centre,
-                        "radius": lp.radius,
-                        "length": lp.perimeter,
-                        "points": lp.points,
-                        "is_medial": False,
-                    }
-                    for lp in secs
-                ],
-                "ends": [("body", -1), ("body", -1)],
-                "cap_faces": [[], []],
-                "faces": np.sort(h["faces"]).tolist(),
-                "convexity": h["convexity"],
-            }
-        )
+        tubes.append(_raw_tube(h, [("body", -1), ("body", -1)], [[], []], radii))
         graph.append([nb, nb])
         face_tube[h["faces"]] = tid
         face_body[h["faces"]] = -1
@@ -1474,8 +1464,7 @@ def _stub_tube(tube_id: int, st: dict[str, Any], ends: list[Any], radii: tuple[f
         )
         for si, lp in enumerate(secs)
     )
-    mean_r = float(np.mean([lp.radius for lp in secs]))
-    scale = next((i for i, r in enumerate(radii) if r >= mean_r), len(radii) - 1)
+    scale = _scale_of(secs, radii)
     return Tube(
         id=tube_id,
         kind="protrusion",
