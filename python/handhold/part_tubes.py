@@ -452,6 +452,10 @@ class StepParams:
     min_step : float, default 0.08
         A step is where the radius jumps by at least this fraction between neighbouring
         planes; a taper changes it gradually.
+    min_shoulder : float, default 0.3
+        ... and between the two planes of a jump, the faces across the axis (normal
+        within 26 degrees of it) must cover at least this fraction of the ring between
+        the two radii: a shoulder. A round end or a cone is slanted there.
     min_run : int, default 3
         A run of fewer planes between two jumps (a chamfer, a groove) joins its
         neighbour.
@@ -459,7 +463,7 @@ class StepParams:
         Each step is a cylinder: its radius varies by at most this fraction over its
         planes (the ``trim_fraction`` at each of its ends aside, where a chamfer that
         joined it lies); else the part is not a shaft (a vase's curve, a cone).
-    trim_fraction : float, default 0.1
+    trim_fraction : float, default 0.2
     max_sections : int, default 8
         Sections kept per step (evenly among its planes).
     min_faces : int, default 200
@@ -473,9 +477,10 @@ class StepParams:
     min_loop_fraction: float = 0.25
     min_valid: float = 0.85
     min_step: float = 0.08
+    min_shoulder: float = 0.3
     min_run: int = 3
     max_taper: float = 0.1
-    trim_fraction: float = 0.1
+    trim_fraction: float = 0.2
     max_sections: int = 8
     min_faces: int = 200
 
@@ -567,8 +572,17 @@ def _steps_of(
     idx = np.flatnonzero(ok)
     r = np.array([loops[i].radius for i in idx])  # type: ignore[union-attr]
     jump = np.abs(np.diff(np.log(r))) > np.log1p(p.min_step)
+    # A step has a shoulder: between the two planes of the jump, most of the surface is
+    # across the axis (a round end or a cone has slanted faces there: no step).
+    f_depth = (fc - centre) @ axis
+    f_across = np.abs(normals[fids] @ axis) > 0.9
+    jumps: list[int] = []
+    for k in np.flatnonzero(jump).tolist():
+        between = (f_depth > ts[idx[k]]) & (f_depth < ts[idx[k + 1]])
+        ring = np.pi * abs(float(r[k + 1]) ** 2 - float(r[k]) ** 2)
+        if float(area[between & f_across].sum()) >= p.min_shoulder * ring:
+            jumps.append(int(k))
     # A run of fewer than min_run planes (a chamfer, a groove) joins its neighbour.
-    jumps: list[int] = [int(k) for k in np.flatnonzero(jump)]
     while True:
         bounds = [0, *[k + 1 for k in jumps], len(idx)]
         lengths = [b - a for a, b in itertools.pairwise(bounds)]
