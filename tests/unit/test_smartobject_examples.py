@@ -78,7 +78,10 @@ def test_the_wheel_example_is_the_papers_wheel() -> None:
     }
     turn = so.animation("Turn")
     assert turn.node == "wheel" and isinstance(turn.motion, Rotate)
-    assert turn.motion.angle_rad == -math.pi
+    assert turn.motion.angle_rad == -2 * math.pi and turn.duration_s == 6.0  # the full turn
+    # ... turned hand over hand: 60 degree windows, the two hands half a window apart.
+    rims = [(r.regrip_rad, r.regrip_phase) for r in so.grasp_regions]
+    assert rims == [(math.radians(60.0), 0.5), (math.radians(60.0), 0.0)]
     assert so.position("FrontPosition").facing == (0.0, 0.0, -1.0)
     assert "until Event:Is(AnimFinished(Wheel.Turn))" in so.behaviour("TurnWheel").script
     # Each rim region lies on its side of the wheel (left: x < 0), away from the spokes.
