@@ -11,7 +11,7 @@ from handhold.script.runner import PyScript, ScriptRunner
 from handhold.sim import EventLog, ScriptFailed
 from handhold.smartobject import load as load_smart_object
 
-from .script_double import DoubleSim, milestones
+from .script_double import DoubleSim, milestones, two_operators_in_turn
 
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
@@ -31,6 +31,8 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
     runner.add_behaviour("wheel", "TurnWheel", human="bob")
     gaps: list[float] = []
     turning = False
+    last: dict[str, np.ndarray] = {}
+    regrip: set[str] = set()
 
     def watch(t: float) -> None:
         nonlocal turning
@@ -40,7 +42,17 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
             h = sim.humans["bob"]
             for side, target in (("left", "LeftHand"), ("right", "RightHand")):
                 goal = sim.scene.hand_target_in_world("wheel", target)[:3, 3]
-                gaps.append(float(np.linalg.norm(h.hands[side] - goal)))
+                gap = float(np.linalg.norm(h.hands[side] - goal))
+                # The target jumps one window back when the hand re-grips the rim (hand
+                # over hand); the hand is off the rim until it is on the target again.
+                if side in last and np.linalg.norm(goal - last[side]) > 0.02:
+                    regrip.add(side)
+                elif gap < 1e-9:
+                    regrip.discard(side)
+                last[side] = goal
+                if side not in regrip:
+                    gaps.append(gap)
+            assert len(regrip) < 2, "both hands let go of the rim at once"
 
     runner.run(20.0, progress=watch)
     records = EventLog.records(sim.scene.events.history)
@@ -66,8 +78,9 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
         "claim:free",
     ]
     assert sim.scene.instance("wheel").attributes["Turned"] is True
-    # the hands followed the rim all through the turn (4 s at 60 Hz, both hands)
-    assert len(gaps) >= 2 * 230
+    # the hands followed the rim all through the full turn (6 s at 60 Hz), each hand
+    # re-gripping every 60 degrees of the turn
+    assert len(gaps) >= 0.55 * 2 * 360
     assert max(gaps) <= 0.005
 
 
@@ -79,15 +92,7 @@ def test_two_humans_share_one_wheel_by_its_claim() -> None:
     runner.run(40.0)
     assert runner.failures == []
     records = EventLog.records(sim.scene.events.history)
-    claims = [(r["user"], r["new"], r["time_s"]) for r in records if r["type"] == "ClaimChanged"]
-    assert [c[:2] for c in claims] == [
-        ("ann", "claimed"),
-        ("ann", "free"),
-        ("bob", "claimed"),
-        ("bob", "free"),
-    ]
-    anim = [(r["type"], r["time_s"]) for r in records if r["type"].startswith("Anim")]
-    assert [a[0] for a in anim] == ["AnimStarted", "AnimFinished"] * 2
+    claims, anim = two_operators_in_turn(records)
     # bob's turn starts after ann let go
     assert anim[2][1] >= claims[1][2]
     assert sim.scene.instance("wheel").attributes["Turned"] is True
@@ -131,6 +136,17 @@ def test_the_same_scene_from_trusted_python() -> None:
         ),
         ("Wheel.FrontPosition = 3", "s.lua:1: wheel.FrontPosition is a position, not an attribute"),
         ("Human:Reach(Wheel.FrontPosition)", "s.lua:1: Reach: expected a hand target"),
+        # A tail call leaves no frame of the script on the stack: the line is still given.
+        (
+            "local x = 1\nreturn Human:Reach(Wheel.FrontPosition)",
+            "s.lua:2: Reach: expected a hand target",
+        ),
+        (
+            "local function go()\n  return Human:Reach(Wheel.FrontPosition)\nend\n"
+            "Human:WalkTo(Wheel.FrontPosition)\ngo()",
+            "s.lua:2: Reach: expected a hand target",
+        ),
+        ("return Object('nothing')", "s.lua:1: the scene has no smart object 'nothing'"),
         ("Other = Object('nothing')", "s.lua:1: the scene has no smart object 'nothing'"),
     ],
 )
