@@ -10,6 +10,7 @@ then each human's arrivals, finger closing and carried objects.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,6 +21,7 @@ from handhold.human.ik import ArmSolutions, body_matrices, solve_arms, solve_leg
 
 if TYPE_CHECKING:
     from handhold.human.agent import SimHuman
+    from handhold.human.body import Human
     from handhold.sim import Simulation
 
 ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
@@ -38,20 +40,85 @@ HEEL_OFF_RAD = math.radians(15.0)
 """Ankle dorsiflexion beyond which a stance foot lifts its heel (the limit is 20 deg)."""
 
 
-def fk_all(humans: list[SimHuman]) -> FloatArray:
-    """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass)."""
+_SIDES = ("left", "right")
+_HIPS = _J["hips"]
+_LEGS = np.array([_J["leftUpperLeg"], _J["rightUpperLeg"]])
+_TOES = np.array([_J["leftToes"], _J["rightToes"]])
+_ARM = {side: (_J[f"{side}Shoulder"], _J[f"{side}UpperArm"]) for side in _SIDES}
+_HAND_BONE_T = {side: np.ascontiguousarray(HAND_FRAME_IN_BONE[side].T) for side in _SIDES}
+
+
+@dataclass(frozen=True, eq=False)
+class _Bodies:
+    """What does not change from frame to frame for a list of bodies (stacked)."""
+
+    offsets: FloatArray  # (n, J, 3)
+    hips_rest: FloatArray  # (n, 3) the hips joint's rest offset
+    upper: FloatArray  # (n,) upper arm, forearm, thigh, shank lengths
+    lower: FloatArray
+    thigh: FloatArray  # (2n,) per leg, left then right of each human
+    shank: FloatArray
+    ball: FloatArray  # (2n, 3) the toes joints' offsets (the balls of the feet)
+    rest: FloatArray  # (J, 3, 3) rest rotations
+
+
+_cache: dict[tuple[Human, ...], _Bodies] = {}
+
+
+def _bodies(humans: list[SimHuman]) -> _Bodies:
+    key = tuple(h.body for h in humans)
+    got = _cache.get(key)
+    if got is None:
+        offsets = np.stack([b.offsets for b in key])
+        got = _Bodies(
+            offsets=offsets,
+            hips_rest=offsets[:, 0].copy(),
+            upper=np.array([b.upper_arm_m for b in key]),
+            lower=np.array([b.forearm_m for b in key]),
+            thigh=np.repeat([b.thigh_m for b in key], 2),
+            shank=np.repeat([b.shank_m for b in key], 2),
+            ball=offsets[:, _TOES].reshape(-1, 3),
+            rest=key[0].rest_rotations(),
+        )
+        _cache.clear()  # one scene at a time: keep the last
+        _cache[key] = got
+    return got
+
+
+def _roots(humans: list[SimHuman]) -> FloatArray:
+    """(n, 4, 4) the humans' node transforms (:meth:`SimHuman.root_matrix`, batched)."""
+    yaw = np.array([h.yaw for h in humans])
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros((len(humans), 4, 4))
+    out[:, 0, 0], out[:, 0, 2], out[:, 2, 0], out[:, 2, 2] = c, s, -s, c
+    out[:, 1, 1] = out[:, 3, 3] = 1.0
+    out[:, :3, 3] = [(h.root_xz[0], h.floor_y, h.root_xz[1]) for h in humans]
+    return out
+
+
+def fk_all(humans: list[SimHuman], rotations: FloatArray | None = None) -> FloatArray:
+    """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass);
+    ``rotations`` (n, J, 3, 3) stands in for the humans' own pose rotations."""
     if not humans:
         return np.zeros((0, len(BODY_JOINTS), 4, 4))
-    offsets = np.stack([h.body.offsets for h in humans])
-    rotations = np.stack([h.rotations for h in humans])
-    hips = np.stack([h.body.offsets[0] + h.hips_offset for h in humans])
-    roots = np.stack([h.root_matrix() for h in humans])
-    rest = humans[0].body.rest_rotations()
-    return body_matrices(offsets, rotations, hips, roots, rest)
+    b = _bodies(humans)
+    if rotations is None:
+        rotations = np.stack([h.rotations for h in humans])
+    hips = b.hips_rest + np.stack([h.hips_offset for h in humans])
+    return body_matrices(b.offsets, rotations, hips, _roots(humans), b.rest)
 
 
 def _foot_forward(yaw: FloatArray) -> FloatArray:
     return np.stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)], axis=-1)
+
+
+def _rot_x_batch(a: FloatArray) -> FloatArray:
+    """(n, 3, 3) rotations about x by the angles ``a`` (n,)."""
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros((len(a), 3, 3))
+    out[:, 0, 0] = 1.0
+    out[:, 1, 1], out[:, 1, 2], out[:, 2, 1], out[:, 2, 2] = c, -s, s, c
+    return out
 
 
 def step_humans(sim: Simulation, t: float, dt: float) -> None:
@@ -65,28 +132,31 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         h._rest_arms()
     for h in humans:
         h._update_look(dt, t)
-    m = fk_all(humans)
+    bodies = _bodies(humans)
+    rot = np.stack([h.rotations for h in humans])  # written back after the limbs
+    m = fk_all(humans, rot)
     # ---- arms, one batch
     rows: list[tuple[int, str]] = []
-    wrists, hands, uppers, lowers, rights, hints = [], [], [], [], [], []
+    goals = []
     for i, h in enumerate(humans):
-        for side in ("left", "right"):
+        for side in _SIDES:
             goal = h._arm_goal(side, t)
-            if goal is None:
-                continue
-            parent = m[i, _J[f"{side}Shoulder"]]
-            shoulder = m[i, _J[f"{side}UpperArm"], :3, 3]
-            r = parent[:3, :3]
-            rows.append((i, side))
-            wrists.append(r.T @ (goal[:3, 3] - shoulder))
-            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
-            uppers.append(h.body.upper_arm_m)
-            lowers.append(h.body.forearm_m)
-            rights.append(side == "right")
-            hints.append(h.arms[side].swivel)
+            if goal is not None:
+                rows.append((i, side))
+                goals.append(goal)
     errors: dict[int, dict[str, str]] = {}
     if rows:
-        w_arr = np.array(wrists)
+        who = np.array([i for i, _ in rows])
+        parent_j = np.array([_ARM[side][0] for _, side in rows])
+        upper_j = parent_j + 1
+        g = np.array(goals)
+        r = m[who, parent_j, :3, :3]
+        r_t = np.swapaxes(r, 1, 2)
+        w_arr = np.einsum("kij,kj->ki", r_t, g[:, :3, 3] - m[who, upper_j, :3, 3])
+        hands = r_t @ g[:, :3, :3] @ np.array([_HAND_BONE_T[side] for _, side in rows])
+        uppers, lowers = bodies.upper[who], bodies.lower[who]
+        rights = np.array([side == "right" for _, side in rows])
+        hints = np.array([humans[i].arms[side].swivel for i, side in rows])
 
         def solve() -> ArmSolutions:
             return solve_arms(
@@ -94,8 +164,8 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
                 lower_m=lowers,
                 right=rights,
                 wrist_in_shoulder=w_arr,
-                hand_in_shoulder=np.array(hands),
-                swivel_hint=np.array(hints),
+                hand_in_shoulder=hands,
+                swivel_hint=hints,
             )
 
         sol = solve()
@@ -106,8 +176,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             if arm.mode != "hold" or arm.target is None:
                 continue
             ahead = arm.target(t + LOOKAHEAD_S)
-            j = _J[f"{side}UpperArm"]
-            far = np.linalg.norm(ahead[:3, 3] - m[i, j, :3, 3]) > FULL_REACH * (
+            far = np.linalg.norm(ahead[:3, 3] - m[i, upper_j[k], :3, 3]) > FULL_REACH * (
                 uppers[k] + lowers[k]
             )
             if far:
@@ -122,48 +191,37 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             and (humans[i]._still_approaching(side, t) or humans[i].arms[side].mode == "hold")
         ]
         if short:
-            l1, l2 = np.array(uppers)[short], np.array(lowers)[short]
+            l1, l2 = uppers[short], lowers[short]
             reach = (l1 + l2) * (1 - 1e-9)
             folded = np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * math.cos(ELBOW_MAX_RAD)) * (1 + 1e-9)
             d = np.linalg.norm(w_arr[short], axis=1)
             w_short = w_arr[short] * (np.clip(d, folded, reach) / d)[:, None]
             w_arr[short] = w_short
             sol = solve()
+        ok = np.array([e is None for e in sol.error])
         for k, (i, side) in enumerate(rows):
-            h = humans[i]
             err = sol.error[k]
             if err is not None:
                 errors.setdefault(i, {})[side] = f"the {side} hand cannot reach: {err}"
-                continue
-            j = _J[f"{side}UpperArm"]
-            h.rotations[j] = sol.shoulder[k]
-            h.rotations[j + 1] = sol.elbow[k]
-            h.rotations[j + 2] = sol.wrist[k]
-            h.arms[side].swivel = float(sol.swivel[k])
-    # ---- legs, one batch
-    hip_pts, ankle_goals, forwards, pelvis, thighs, shanks = [], [], [], [], [], []
-    for i, h in enumerate(humans):
-        for s, side in enumerate(("left", "right")):
-            hip_pts.append(m[i, _J[f"{side}UpperLeg"], :3, 3])
-            ankle_goals.append(h.ankles[s])
-            forwards.append(_foot_forward(np.array(h.ankle_yaw[s])))
-            pelvis.append(m[i, _J["hips"], :3, :3])
-            thighs.append(h.body.thigh_m)
-            shanks.append(h.body.shank_m)
+            else:
+                humans[i].arms[side].swivel = float(sol.swivel[k])
+        wo, jo = who[ok], upper_j[ok]
+        rot[wo, jo] = sol.shoulder[ok]
+        rot[wo, jo + 1] = sol.elbow[ok]
+        rot[wo, jo + 2] = sol.wrist[ok]
+    # ---- legs, one batch (left then right leg of each human)
     legs = {
-        "hip": np.array(hip_pts),
-        "forward": np.array(forwards),
-        "pelvis": np.array(pelvis),
-        "thigh_m": np.array(thighs),
-        "shank_m": np.array(shanks),
+        "hip": m[:, _LEGS][:, :, :3, 3].reshape(-1, 3),
+        "forward": _foot_forward(np.stack([h.ankle_yaw for h in humans]).reshape(-1)),
+        "pelvis": np.repeat(m[:, _HIPS, :3, :3], 2, axis=0),
+        "thigh_m": bodies.thigh,
+        "shank_m": bodies.shank,
     }
-    ankles = np.array(ankle_goals)
+    ankles = np.stack([h.ankles for h in humans]).reshape(-1, 3)
     thigh, knee, foot, _ = solve_legs(ankle=ankles, **legs)
     # Heel-off: a foot whose ankle would dorsiflex past HEEL_OFF_RAD pivots about its
     # ball (which stays planted) so the heel lifts, as in the push-off of a step.
-    ball = np.array(
-        [h.body.offsets[_J[f"{side}Toes"]] for h in humans for side in ("left", "right")]
-    )
+    ball = bodies.ball
     pitch = np.zeros(len(ankles))
     for _ in range(3):
         dorsi = -np.arctan2(foot[:, 2, 1], foot[:, 1, 1])
@@ -178,23 +236,20 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         dy, dz = -ball[:, 1:2], -ball[:, 2:3]
         rel = (dy * c - dz * sn) * up + (dy * sn + dz * c) * f
         thigh, knee, foot, _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch, **legs)
-    toes_pitch = pitch
-    k = 0
-    for h in humans:
-        for side in ("left", "right"):
-            j = _J[f"{side}UpperLeg"]
-            h.rotations[j], h.rotations[j + 1], h.rotations[j + 2] = thigh[k], knee[k], foot[k]
-            cp, sp = math.cos(toes_pitch[k]), math.sin(toes_pitch[k])
-            h.rotations[j + 3] = np.array([[1.0, 0, 0], [0, cp, sp], [0, -sp, cp]])  # toes flat
-            k += 1
-    # ---- where the hands are now
-    m = fk_all(humans)
+    # Toes flat: the toes joint undoes the foot's pitch.
+    toes = _rot_x_batch(-pitch)
+    for s, j in enumerate(_LEGS):
+        rot[:, j] = thigh[s::2]
+        rot[:, j + 1] = knee[s::2]
+        rot[:, j + 2] = foot[s::2]
+        rot[:, j + 3] = toes[s::2]
     for i, h in enumerate(humans):
-        reached = {
-            side: m[i, _J[f"{side}Hand"]]
-            for side in ("left", "right")
-            if h.arms[side].mode != "rest"
-        }
+        h.rotations[:] = rot[i]
+    # ---- where the hands are now
+    m = fk_all(humans, rot)
+    hand_j = {side: _J[f"{side}Hand"] for side in _SIDES}
+    for i, h in enumerate(humans):
+        reached = {side: m[i, hand_j[side]] for side in _SIDES if h.arms[side].mode != "rest"}
         h._after_arms(t, reached, errors.get(i, {}))
 
 

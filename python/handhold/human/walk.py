@@ -14,6 +14,7 @@ Parameters with their units and reasons are in :class:`WalkParams`.
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import math
 from dataclasses import dataclass, field
@@ -272,18 +273,28 @@ class Gait:
         end = self._arrive_phase + 1.0
         self.end_phase = math.floor(end) + 0.95 if end % 1.0 <= 0.95 else math.floor(end) + 1.95
         self.duration_s = self._travel_s + (self.end_phase - self._arrive_phase) / p.cadence_hz
+        # The per-frame evaluation works on Python floats (a frame of 100 walkers makes
+        # thousands of these small calls; numpy's per-call overhead would dominate).
+        self._path_l = [(float(x), float(z)) for x, z in self.path]
+        self._cum_l = [float(c) for c in self._cum]
+        self._seglen_l = [float(v) for v in self._seglen]
+        self._plants: dict[tuple[int, int], tuple[float, float, float]] = {}
+        self._plant_yaws: dict[tuple[int, int], float] = {}
 
     # ---- path geometry ------------------------------------------------------------------
 
-    def _point(self, s: float) -> tuple[FloatArray, float]:
+    def _point(self, s: float) -> tuple[tuple[float, float], float]:
+        """The path point at arc length ``s`` and the path's heading there."""
         s = min(max(s, 0.0), self.length_m)
+        path = self._path_l
         if self.length_m == 0.0:
-            return self.path[-1].copy(), self.end_yaw
-        k = int(np.searchsorted(self._cum, s, side="right") - 1)
-        k = min(max(k, 0), len(self._seglen) - 1)
-        u = (s - self._cum[k]) / max(self._seglen[k], 1e-12)
-        d = self.path[k + 1] - self.path[k]
-        return self.path[k] + u * d, math.atan2(float(d[0]), float(d[1]))
+            return path[-1], self.end_yaw
+        k = bisect.bisect_right(self._cum_l, s) - 1
+        k = min(max(k, 0), len(self._seglen_l) - 1)
+        u = (s - self._cum_l[k]) / max(self._seglen_l[k], 1e-12)
+        (ax, az), (bx, bz) = path[k], path[k + 1]
+        dx, dz = bx - ax, bz - az
+        return (ax + u * dx, az + u * dz), math.atan2(dx, dz)
 
     def _distance(self, t: float) -> float:
         """Arc length walked at time t: accelerate over the ramp, cruise, decelerate."""
@@ -347,20 +358,29 @@ class Gait:
             tangent = self.start_yaw + _wrap(tangent - self.start_yaw) * w0
         return tangent + _wrap(self.end_yaw - tangent) * w
 
-    def _plant(self, side: int, k: int) -> FloatArray:
-        """Ankle position of ``side`` (0 left, 1 right) during its stance ``k``."""
+    def _plant(self, side: int, k: int) -> tuple[float, float, float]:
+        """Ankle position of ``side`` (0 left, 1 right) during its stance ``k`` (computed
+        once per stance)."""
+        key = (side, k)
+        got = self._plants.get(key)
+        if got is not None:
+            return got
+        y = float(self.start_plants[side][1])
         if k < 0:
-            return np.array(self.start_plants[side], dtype=np.float64)
-        s = (k + 0.5 * side + 0.5) * self.stride_m
-        final = s >= self.length_m - 0.05 * self.stride_m
-        if final:
-            p, yaw = self.path[-1], self.end_yaw
+            sp = self.start_plants[side]
+            got = (float(sp[0]), y, float(sp[2]))
         else:
-            p, yaw = self._point(s)
-        left = np.array([math.cos(yaw), -math.sin(yaw)])  # +x of the body, in (x, z)
-        off = (0.5 if side == 0 else -0.5) * self.foot_spacing_m
-        xz = p + off * left
-        return np.array([xz[0], self.start_plants[side][1], xz[1]])
+            s = (k + 0.5 * side + 0.5) * self.stride_m
+            final = s >= self.length_m - 0.05 * self.stride_m
+            if final:
+                p, yaw = self._path_l[-1], self.end_yaw
+            else:
+                p, yaw = self._point(s)
+            off = (0.5 if side == 0 else -0.5) * self.foot_spacing_m
+            # +x of the body, in (x, z): (cos yaw, -sin yaw)
+            got = (p[0] + off * math.cos(yaw), y, p[1] + off * -math.sin(yaw))
+        self._plants[key] = got
+        return got
 
     # ---- the motion ---------------------------------------------------------------------
 
@@ -376,9 +396,9 @@ class Gait:
         phase = self._phase(t)
         root, _ = self._point(s)
         yaw = self._yaw(t, s)
-        ankles = np.zeros((2, 3))
-        ankle_yaw = np.zeros(2)
-        stance = np.zeros(2, dtype=bool)
+        ankles = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        ankle_yaw = [0.0, 0.0]
+        stance = [False, False]
         for side in (0, 1):
             local = phase - 0.5 * side
             k = math.floor(local)
@@ -386,13 +406,13 @@ class Gait:
             if frac < p.swing_fraction and local >= 0.0:
                 u = _smooth(frac / p.swing_fraction)
                 a, b = self._plant(side, k - 1), self._plant(side, k)
-                ankles[side] = a + (b - a) * u
-                ankles[side, 1] += p.step_height * self.stature_m * math.sin(math.pi * u)
+                ankles[side] = [a[i] + (b[i] - a[i]) * u for i in range(3)]
+                ankles[side][1] += p.step_height * self.stature_m * math.sin(math.pi * u)
                 ya, yb = self._plant_yaw(side, k - 1), self._plant_yaw(side, k)
                 ankle_yaw[side] = ya + _wrap(yb - ya) * u
             else:
                 kk = k if local >= 0.0 else -1
-                ankles[side] = self._plant(side, kk)
+                ankles[side] = list(self._plant(side, kk))
                 ankle_yaw[side] = self._plant_yaw(side, kk)
                 stance[side] = True
         # A swing foot passes its stance foot no closer than the feet's spacing (on a
@@ -401,15 +421,19 @@ class Gait:
             other = 1 - side
             if stance[side] or not stance[other]:
                 continue
-            d = ankles[side, [0, 2]] - ankles[other, [0, 2]]
-            dist = float(np.linalg.norm(d))
+            dx = ankles[side][0] - ankles[other][0]
+            dz = ankles[side][2] - ankles[other][2]
+            dist = math.hypot(dx, dz)
             if dist < self.foot_spacing_m:
                 yaw_o = ankle_yaw[other]
-                out = np.array([math.cos(yaw_o), -math.sin(yaw_o)]) * (1.0 if side == 0 else -1.0)
-                along = d - out * float(d @ out)
-                need = math.sqrt(max(self.foot_spacing_m**2 - float(along @ along), 0.0))
-                lateral = max(float(d @ out), need)
-                ankles[side, [0, 2]] = ankles[other, [0, 2]] + along + out * lateral
+                sign = 1.0 if side == 0 else -1.0
+                ox, oz = math.cos(yaw_o) * sign, -math.sin(yaw_o) * sign
+                dot = dx * ox + dz * oz
+                ax, az = dx - ox * dot, dz - oz * dot
+                need = math.sqrt(max(self.foot_spacing_m**2 - (ax * ax + az * az), 0.0))
+                lateral = max(dot, need)
+                ankles[side][0] = ankles[other][0] + ax + ox * lateral
+                ankles[side][2] = ankles[other][2] + az + oz * lateral
         # The pelvis turns no further than MAX_HIP_YAW from where the feet point (a turn
         # on the spot is made in steps, not by twisting the hips).
         mid = ankle_yaw[0] + _wrap(ankle_yaw[1] - ankle_yaw[0]) / 2
@@ -422,26 +446,33 @@ class Gait:
         h = self.stature_m
         bob = -p.bob * h * math.cos(4 * math.pi * (phase - 0.2))
         sway = p.sway * h * math.sin(2 * math.pi * (phase - 0.2))
-        hips = np.array([sway * moving, -(p.crouch * h) * moving + bob * moving - 0.004 * h, 0.0])
+        hips = [sway * moving, -(p.crouch * h) * moving + bob * moving - 0.004 * h, 0.0]
         return {
-            "root_xz": root,
+            "root_xz": np.array(root),
             "yaw": yaw,
             "phase": phase,
-            "ankles": ankles,
-            "ankle_yaw": ankle_yaw,
-            "stance": stance,
-            "hips_offset": hips,
+            "ankles": np.array(ankles),
+            "ankle_yaw": np.array(ankle_yaw),
+            "stance": np.array(stance),
+            "hips_offset": np.array(hips),
             "arm_swing": p.arm_swing_rad * moving * math.sin(2 * math.pi * (phase - 0.2)),
             "done": t >= self.duration_s,
         }
 
     def _plant_yaw(self, side: int, k: int) -> float:
-        if k < 0:
-            return self.start_yaw
-        s = (k + 0.5 * side + 0.5) * self.stride_m
-        if s >= self.length_m - 0.05 * self.stride_m:
-            return self.end_yaw
-        return self._point(s)[1]
+        key = (side, k)
+        got = self._plant_yaws.get(key)
+        if got is None:
+            if k < 0:
+                got = self.start_yaw
+            else:
+                s = (k + 0.5 * side + 0.5) * self.stride_m
+                if s >= self.length_m - 0.05 * self.stride_m:
+                    got = self.end_yaw
+                else:
+                    got = self._point(s)[1]
+            self._plant_yaws[key] = got
+        return got
 
 
 def _smooth(u: float) -> float:
