@@ -21,6 +21,7 @@ __all__ = [
     "segment_distance",
     "segment_distances",
     "signed_distance",
+    "body_matrices",
     "solve_arms",
 ]
 
@@ -135,3 +136,11 @@ def solve_arms(
     ranges: npt.NDArray[np.float64],
     cones: npt.NDArray[np.float64],
 ) -> dict[str, Any]: ...
+def body_matrices(
+    parents: npt.NDArray[np.int64],
+    rest: npt.NDArray[np.float64],
+    offsets: npt.NDArray[np.float64],
+    rotations: npt.NDArray[np.float64],
+    hips: npt.NDArray[np.float64],
+    roots: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]: ...

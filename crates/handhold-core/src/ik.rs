@@ -27,6 +27,7 @@
 //! rest axes to its posed axes, in its parent's frame.
 
 use crate::geom::{cross, dot, norm, normalize, scale, sub, V3};
+use rayon::prelude::*;
 use thiserror::Error;
 
 pub type M3 = [[f64; 3]; 3];
@@ -396,17 +397,29 @@ pub fn solve_arm(
         let step = std::f64::consts::TAU / k as f64;
         let mut best: Option<(f64, f64)> = None; // (gap, phi)
         let mut least = (f64::INFINITY, want);
-        for i in 0..k {
-            let p = want + (i as f64) * step;
-            let c = candidate(&g, limits, p);
-            let t = total(&c);
-            let gap = angular_gap(p, want);
-            if t == 0.0 && best.is_none_or(|(bg, _)| gap < bg) {
-                best = Some((gap, p));
+        // The samples in rings of growing distance from `want` (i and k - i): the first
+        // ring with a feasible sample holds the nearest one, so the rest need no solving
+        // (the hint of a followed target is usually next to its feasible boundary). The
+        // least-bad sample only matters when no ring has a feasible one, and then every
+        // sample has been scored.
+        for ring in 0..=k / 2 {
+            let pair = [ring, k - ring];
+            let in_ring = if ring == 0 || 2 * ring == k { 1 } else { 2 };
+            for &i in &pair[..in_ring] {
+                let p = want + (i as f64) * step;
+                let c = candidate(&g, limits, p);
+                let t = total(&c);
+                let gap = angular_gap(p, want);
+                if t == 0.0 && best.is_none_or(|(bg, _)| gap < bg) {
+                    best = Some((gap, p));
+                }
+                let score = c.shoulder_excess * 10.0 + c.wrist_excess;
+                if score < least.0 {
+                    least = (score, p);
+                }
             }
-            let score = c.shoulder_excess * 10.0 + c.wrist_excess;
-            if score < least.0 {
-                least = (score, p);
+            if best.is_some() {
+                break;
             }
         }
         phi = match best {
@@ -491,7 +504,11 @@ pub fn solve_arms(
     limits: &ArmLimits,
     params: &ArmParams,
 ) -> Vec<Result<ArmSolution, IkError>> {
-    reqs.iter().map(|r| solve_arm(r, limits, params)).collect()
+    // Arms are independent: split across threads once there are enough to pay for it.
+    reqs.par_iter()
+        .with_min_len(16)
+        .map(|r| solve_arm(r, limits, params))
+        .collect()
 }
 
 /// Forward kinematics of a solution in the side's shoulder frame: (elbow, wrist, hand).

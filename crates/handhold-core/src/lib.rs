@@ -8,6 +8,7 @@
 //! - [`bvh`]: exact point-to-mesh distances and inside tests; [`sdf`]: the object's
 //!   signed distance field on a grid, built from them with a bounded number of nodes.
 //! - [`ik`]: analytic 7-DOF arm inverse kinematics (Tolani, Goswami & Badler), batched.
+//! - [`kinematics`]: forward kinematics of many skeletons at once (the humans' bodies).
 //! - [`merge_tree`]: the merge tree of a function's superlevel sets (body splitting).
 
 pub mod bubble;
@@ -18,6 +19,7 @@ pub mod geom;
 pub mod grasp;
 pub mod hand;
 pub mod ik;
+pub mod kinematics;
 pub mod merge_tree;
 pub mod mesh;
 pub mod plumber;

@@ -1,8 +1,13 @@
-//! Bindings of `handhold_core::ik`: arrays of arm problems in, arrays of solutions out.
+//! Bindings of `handhold_core::ik` (arrays of arm problems in, arrays of solutions out)
+//! and of `handhold_core::kinematics` (the bodies' forward kinematics).
 
 use handhold_core::geom::normalize;
 use handhold_core::ik::{self, ArmLimits, ArmParams, ArmRequest, IkError, M3};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+use handhold_core::kinematics;
+use numpy::{
+    PyArray1, PyArray4, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadonlyArray4, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -155,7 +160,54 @@ fn solve_arms<'py>(
     Ok(d)
 }
 
+/// Forward kinematics of `n` bodies; see `handhold.human.ik.body_matrices`.
+#[pyfunction]
+#[pyo3(signature = (parents, rest, offsets, rotations, hips, roots))]
+fn body_matrices<'py>(
+    py: Python<'py>,
+    parents: PyReadonlyArray1<'py, i64>,
+    rest: PyReadonlyArray3<'py, f64>,
+    offsets: PyReadonlyArray3<'py, f64>,
+    rotations: PyReadonlyArray4<'py, f64>,
+    hips: PyReadonlyArray2<'py, f64>,
+    roots: PyReadonlyArray3<'py, f64>,
+) -> PyResult<Bound<'py, PyArray4<f64>>> {
+    let j = parents.len();
+    let n = hips.shape()[0];
+    if rest.shape() != [j, 3, 3]
+        || offsets.shape() != [n, j, 3]
+        || rotations.shape() != [n, j, 3, 3]
+        || hips.shape() != [n, 3]
+        || roots.shape() != [n, 4, 4]
+    {
+        return Err(bad(format!(
+            "body_matrices: for {n} bodies of {j} joints rest must be ({j}, 3, 3), offsets ({n}, {j}, 3), rotations ({n}, {j}, 3, 3), hips ({n}, 3), roots ({n}, 4, 4); got {:?}, {:?}, {:?}, {:?}, {:?}",
+            rest.shape(), offsets.shape(), rotations.shape(), hips.shape(), roots.shape()
+        )));
+    }
+    let rest_m: Vec<[f64; 9]> = rest
+        .as_slice()?
+        .chunks_exact(9)
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect();
+    let skeleton = kinematics::Skeleton {
+        parents: parents.as_slice()?,
+        rest: &rest_m,
+    };
+    let (o, r, h, t) = (
+        offsets.as_slice()?,
+        rotations.as_slice()?,
+        hips.as_slice()?,
+        roots.as_slice()?,
+    );
+    let mut out = vec![0.0; 16 * j * n];
+    py.detach(|| kinematics::body_matrices(&skeleton, o, r, h, t, &mut out))
+        .map_err(|e| bad(format!("body_matrices: {e}")))?;
+    PyArray1::from_vec(py, out).reshape([n, j, 4, 4])
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_arms, m)?)?;
+    m.add_function(wrap_pyfunction!(body_matrices, m)?)?;
     Ok(())
 }

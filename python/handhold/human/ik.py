@@ -1,12 +1,12 @@
-"""The limbs' inverse kinematics front: arms through the Rust core, legs and FK in numpy.
+"""The limbs' inverse kinematics front: arms and FK through the Rust core, legs in numpy.
 
 :func:`solve_arms` solves many 7-DOF arms in one call of the core's analytic
 Tolani-Goswami-Badler solver (``crates/handhold-core/src/ik.rs``: the elbow swivel is
 chosen within the joint limits of :data:`~handhold.human.body.JOINT_LIMITS_DEG`, nearest
 the previous frame's). :func:`solve_legs` is the analytic two-bone leg (hip, knee, ankle;
 the knee in the plane of the hip-ankle line and the foot's forward direction) for many
-legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once.
-Every function is vectorised over its first axis.
+legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once (in
+the core). Every function is vectorised over its first axis.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ def _limit_arrays() -> tuple[FloatArray, FloatArray]:
 
 
 _RANGES, _CONES = _limit_arrays()
+_PARENTS: Final = np.array(BODY_PARENTS, dtype=np.int64)
 _X: Final = np.array([1.0, 0.0, 0.0])
 
 
@@ -210,7 +211,8 @@ def body_matrices(
     rest: FloatArray,
 ) -> FloatArray:
     """(n, J, 4, 4) world matrices of ``n`` bodies at once (module docstring of
-    :mod:`handhold.human.body`).
+    :mod:`handhold.human.body`), by the core (``crates/handhold-core/src/kinematics.rs``,
+    the bodies split across threads).
 
     Parameters
     ----------
@@ -223,18 +225,15 @@ def body_matrices(
     rest : (J, 3, 3)
         Rest rotations (the hands' frames).
     """
-    n, j = rotations.shape[:2]
-    out = np.empty((n, j, 4, 4))
-    axes = np.empty((n, j, 3, 3))  # world rotation without the rest rotation
-    pos = np.empty((n, j, 3))
-    for k, p in enumerate(BODY_PARENTS):
-        if p < 0:
-            axes[:, k] = roots[:, :3, :3] @ rotations[:, k]
-            pos[:, k] = np.einsum("nij,nj->ni", roots[:, :3, :3], hips_position) + roots[:, :3, 3]
-        else:
-            axes[:, k] = axes[:, p] @ rotations[:, k]
-            pos[:, k] = pos[:, p] + np.einsum("nij,nj->ni", axes[:, p], offsets[:, k])
-    out[:, :, :3, :3] = axes @ rest
-    out[:, :, :3, 3] = pos
-    out[:, :, 3, :] = (0.0, 0.0, 0.0, 1.0)
+    from handhold import _core
+
+    f64 = np.float64
+    out: FloatArray = _core.body_matrices(
+        _PARENTS,
+        np.ascontiguousarray(rest, dtype=f64),
+        np.ascontiguousarray(offsets, dtype=f64),
+        np.ascontiguousarray(rotations, dtype=f64),
+        np.ascontiguousarray(hips_position, dtype=f64),
+        np.ascontiguousarray(roots, dtype=f64),
+    )
     return out

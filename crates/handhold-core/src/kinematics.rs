@@ -1,0 +1,221 @@
+//! Forward kinematics of many skeletons at once: the virtual humans' bodies every frame.
+//!
+//! A skeleton is a list of joints in parent-before-child order. Joint `j`'s world matrix
+//! is `world[parent] · T(offset[j]) · R(pose[j]) · R(rest[j])`, where the rest rotation
+//! is not inherited by the children (it only orients the joint's own frame, as the hand
+//! frames of `handhold.human.body` do); the root (parent `-1`) starts from the body's node
+//! transform and its hips position instead of a parent. The bodies are independent and
+//! are split across threads.
+
+use rayon::prelude::*;
+
+/// The joints' shared structure: parent of each joint (`-1` for the root) and each
+/// joint's rest rotation (row-major 3 x 3).
+pub struct Skeleton<'a> {
+    pub parents: &'a [i64],
+    pub rest: &'a [[f64; 9]],
+}
+
+/// One body's pose: per joint offset from its parent (`3 J`) and pose rotation (`9 J`,
+/// row-major), the hips joint's position in the node frame (3) and the node's world
+/// transform (row-major 4 x 4).
+pub struct BodyPose<'a> {
+    pub offsets: &'a [f64],
+    pub rotations: &'a [f64],
+    pub hips: &'a [f64],
+    pub root: &'a [f64],
+}
+
+/// Why a skeleton cannot be walked.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SkeletonError {
+    #[error("joint {joint}'s parent {parent} does not come before it")]
+    Order { joint: usize, parent: i64 },
+    #[error("{rest} rest rotations for {joints} joints")]
+    Rest { rest: usize, joints: usize },
+}
+
+type M3 = [f64; 9];
+
+fn mul(a: &M3, b: &M3) -> M3 {
+    let mut out = [0.0; 9];
+    for r in 0..3 {
+        for c in 0..3 {
+            out[r * 3 + c] = a[r * 3] * b[c] + a[r * 3 + 1] * b[3 + c] + a[r * 3 + 2] * b[6 + c];
+        }
+    }
+    out
+}
+
+fn apply(a: &M3, v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|r| a[r * 3] * v[0] + a[r * 3 + 1] * v[1] + a[r * 3 + 2] * v[2])
+}
+
+impl Skeleton<'_> {
+    /// Check the order of the joints and the number of rest rotations.
+    ///
+    /// # Errors
+    /// [`SkeletonError`] naming the first joint at fault.
+    pub fn check(&self) -> Result<(), SkeletonError> {
+        if self.rest.len() != self.parents.len() {
+            return Err(SkeletonError::Rest {
+                rest: self.rest.len(),
+                joints: self.parents.len(),
+            });
+        }
+        for (j, &p) in self.parents.iter().enumerate() {
+            if p >= 0 && p as usize >= j {
+                return Err(SkeletonError::Order {
+                    joint: j,
+                    parent: p,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// World matrices (`16 J`, row-major 4 x 4 each) of one body; `axes` and `pos` are
+    /// scratch of `J` entries (a joint's world rotation without its rest rotation, its
+    /// position). The skeleton must have passed [`Skeleton::check`] and the slices have
+    /// the lengths of [`BodyPose`].
+    fn world(&self, body: &BodyPose<'_>, axes: &mut [M3], pos: &mut [[f64; 3]], out: &mut [f64]) {
+        let root = body.root;
+        let root_r: M3 = [
+            root[0], root[1], root[2], root[4], root[5], root[6], root[8], root[9], root[10],
+        ];
+        for (j, &p) in self.parents.iter().enumerate() {
+            let rot: M3 = std::array::from_fn(|k| body.rotations[j * 9 + k]);
+            if p < 0 {
+                axes[j] = mul(&root_r, &rot);
+                let h = apply(&root_r, [body.hips[0], body.hips[1], body.hips[2]]);
+                pos[j] = [h[0] + root[3], h[1] + root[7], h[2] + root[11]];
+            } else {
+                let p = p as usize;
+                let o = &body.offsets[j * 3..j * 3 + 3];
+                let d = apply(&axes[p], [o[0], o[1], o[2]]);
+                pos[j] = [pos[p][0] + d[0], pos[p][1] + d[1], pos[p][2] + d[2]];
+                axes[j] = mul(&axes[p], &rot);
+            }
+            let r = mul(&axes[j], &self.rest[j]);
+            let m = &mut out[j * 16..j * 16 + 16];
+            for row in 0..3 {
+                m[row * 4..row * 4 + 3].copy_from_slice(&r[row * 3..row * 3 + 3]);
+                m[row * 4 + 3] = pos[j][row];
+            }
+            m[12..16].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        }
+    }
+}
+
+/// World matrices of `n` bodies (`out`: `16 J n`), all arrays body-major as in
+/// [`BodyPose`] (`offsets` `3 J n`, `rotations` `9 J n`, `hips` `3 n`, `roots` `16 n`).
+///
+/// # Errors
+/// [`SkeletonError`] for a skeleton out of order.
+///
+/// # Panics
+/// When a slice's length does not match `n` and the skeleton (the caller checks shapes).
+pub fn body_matrices(
+    skeleton: &Skeleton<'_>,
+    offsets: &[f64],
+    rotations: &[f64],
+    hips: &[f64],
+    roots: &[f64],
+    out: &mut [f64],
+) -> Result<(), SkeletonError> {
+    skeleton.check()?;
+    let j = skeleton.parents.len();
+    let n = hips.len() / 3;
+    assert!(
+        offsets.len() == 3 * j * n
+            && rotations.len() == 9 * j * n
+            && roots.len() == 16 * n
+            && out.len() == 16 * j * n,
+        "body_matrices: array lengths do not match {n} bodies of {j} joints"
+    );
+    if j == 0 {
+        return Ok(());
+    }
+    out.par_chunks_mut(16 * j)
+        .enumerate()
+        .with_min_len(32)
+        .for_each_init(
+            || (vec![[0.0; 9]; j], vec![[0.0; 3]; j]),
+            |(axes, pos), (i, dst)| {
+                let body = BodyPose {
+                    offsets: &offsets[i * 3 * j..(i + 1) * 3 * j],
+                    rotations: &rotations[i * 9 * j..(i + 1) * 9 * j],
+                    hips: &hips[i * 3..i * 3 + 3],
+                    root: &roots[i * 16..i * 16 + 16],
+                };
+                skeleton.world(&body, axes, pos, dst);
+            },
+        );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const I3: M3 = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+    /// 90 degrees about z: x -> y.
+    const RZ90: M3 = [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+
+    #[test]
+    fn a_chain_of_three_turns_and_translates() {
+        // root at the node, a child 1 m along x turned 90 deg about z, a grandchild 1 m
+        // along the (turned) x: it lands at (1, 1, 0). The node is moved by (0, 0, 5).
+        let parents = [-1, 0, 1];
+        let rest = [I3, I3, RZ90]; // the grandchild's own frame only
+        let skel = Skeleton {
+            parents: &parents,
+            rest: &rest,
+        };
+        let offsets = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+        let mut rotations = [0.0; 27];
+        rotations[..9].copy_from_slice(&I3);
+        rotations[9..18].copy_from_slice(&RZ90);
+        rotations[18..].copy_from_slice(&I3);
+        let hips = [0.0, 2.0, 0.0];
+        let mut root = [0.0; 16];
+        for k in 0..4 {
+            root[k * 5] = 1.0;
+        }
+        root[11] = 5.0;
+        let mut out = [0.0; 48];
+        body_matrices(&skel, &offsets, &rotations, &hips, &root, &mut out).unwrap();
+        let at = |j: usize| [out[j * 16 + 3], out[j * 16 + 7], out[j * 16 + 11]];
+        assert_eq!(at(0), [0.0, 2.0, 5.0]);
+        assert_eq!(at(1), [1.0, 2.0, 5.0]);
+        assert_eq!(at(2), [1.0, 3.0, 5.0]);
+        // The grandchild's axes: the parent's 90 deg turn and its own rest 90 deg: x -> -x.
+        assert_eq!(out[2 * 16], -1.0);
+        assert_eq!(out[2 * 16 + 15], 1.0);
+    }
+
+    #[test]
+    fn a_parent_after_its_child_is_refused() {
+        let parents = [-1, 2, 0];
+        let rest = [I3; 3];
+        let skel = Skeleton {
+            parents: &parents,
+            rest: &rest,
+        };
+        assert_eq!(
+            skel.check(),
+            Err(SkeletonError::Order {
+                joint: 1,
+                parent: 2
+            })
+        );
+        let short = Skeleton {
+            parents: &parents,
+            rest: &rest[..2],
+        };
+        assert_eq!(
+            short.check(),
+            Err(SkeletonError::Rest { rest: 2, joints: 3 })
+        );
+    }
+}
