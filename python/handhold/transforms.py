@@ -59,25 +59,27 @@ def quat_to_matrix(q: Sequence[float]) -> FloatArray:
 def quat_from_matrix(m: npt.ArrayLike) -> Quat:
     """The unit quaternion ``(x, y, z, w)``, ``w >= 0``, of a rotation matrix (3, 3) or the
     rotation part of a (4, 4) transform (Shepperd's method)."""
-    r = np.asarray(m, dtype=np.float64)[:3, :3]
-    tr = float(np.trace(r))
+    # Python floats: this runs per hand per frame, where numpy scalars cost more than the
+    # arithmetic.
+    r = np.asarray(m, dtype=np.float64)[:3, :3].tolist()
+    tr = r[0][0] + r[1][1] + r[2][2]
     if tr > 0:
         s = 2.0 * math.sqrt(tr + 1.0)
         q = (
-            (r[2, 1] - r[1, 2]) / s,
-            (r[0, 2] - r[2, 0]) / s,
-            (r[1, 0] - r[0, 1]) / s,
+            (r[2][1] - r[1][2]) / s,
+            (r[0][2] - r[2][0]) / s,
+            (r[1][0] - r[0][1]) / s,
             0.25 * s,
         )
-    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = (0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s)
-    elif r[1, 1] > r[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = ((r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s)
+    elif r[0][0] > r[1][1] and r[0][0] > r[2][2]:
+        s = 2.0 * math.sqrt(1.0 + r[0][0] - r[1][1] - r[2][2])
+        q = (0.25 * s, (r[0][1] + r[1][0]) / s, (r[0][2] + r[2][0]) / s, (r[2][1] - r[1][2]) / s)
+    elif r[1][1] > r[2][2]:
+        s = 2.0 * math.sqrt(1.0 + r[1][1] - r[0][0] - r[2][2])
+        q = ((r[0][1] + r[1][0]) / s, 0.25 * s, (r[1][2] + r[2][1]) / s, (r[0][2] - r[2][0]) / s)
     else:
-        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = ((r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s)
+        s = 2.0 * math.sqrt(1.0 + r[2][2] - r[0][0] - r[1][1])
+        q = ((r[0][2] + r[2][0]) / s, (r[1][2] + r[2][1]) / s, 0.25 * s, (r[1][0] - r[0][1]) / s)
     n = math.sqrt(sum(c * c for c in q))
     sign = -1.0 if q[3] < 0 else 1.0
     x, y, z, w = (float(sign * c / n) for c in q)
@@ -106,18 +108,20 @@ def quat_from_axis_angle(axis: Sequence[float], angle_rad: float) -> Quat:
 
 def quat_slerp(a: Sequence[float], b: Sequence[float], u: float) -> Quat:
     """Spherical interpolation from ``a`` (u = 0) to ``b`` (u = 1), the short way round."""
-    qa = np.asarray(a, dtype=np.float64)
-    qb = np.asarray(b, dtype=np.float64)
-    dot = float(qa @ qb)
+    ax, ay, az, aw = (float(v) for v in a)
+    bx, by, bz, bw = (float(v) for v in b)
+    dot = ax * bx + ay * by + az * bz + aw * bw
     if dot < 0:
-        qb, dot = -qb, -dot
+        bx, by, bz, bw, dot = -bx, -by, -bz, -bw, -dot
     if dot > _SLERP_LINEAR_DOT:
-        q = qa + u * (qb - qa)
+        ka, kb = 1.0 - u, u
     else:
         theta = math.acos(min(1.0, dot))
-        q = (math.sin((1 - u) * theta) * qa + math.sin(u * theta) * qb) / math.sin(theta)
-    q = q / np.linalg.norm(q)
-    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        st = math.sin(theta)
+        ka, kb = math.sin((1 - u) * theta) / st, math.sin(u * theta) / st
+    q = (ka * ax + kb * bx, ka * ay + kb * by, ka * az + kb * bz, ka * aw + kb * bw)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
 def transform_matrix(

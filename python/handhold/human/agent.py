@@ -100,6 +100,14 @@ ELBOW_REST_RAD: Final = math.radians(12.0)
 """... with the elbows slightly bent."""
 
 _SIDES: Final = ("left", "right")
+_JOINT: Final = {name: k for k, name in enumerate(BODY_JOINTS)}
+_SPINE: Final = [_JOINT[name] for name in ("spine", "chest", "upperChest")]
+_EYE3: Final = np.eye(3)
+#: Each side's resting upper arm (before the walk's swing) and elbow rotations.
+_REST_ARM: Final = {
+    side: (_rot_z(-sign * ARM_REST_DOWN_RAD), _rot_y(-sign * ELBOW_REST_RAD))
+    for side, sign in (("left", 1.0), ("right", -1.0))
+}
 
 
 def _min_jerk(u: float) -> float:
@@ -191,10 +199,11 @@ class SimHuman:
 
     def root_matrix(self) -> FloatArray:
         """(4, 4) world transform of the human node (on the floor, facing ``yaw``)."""
-        m = np.eye(4)
-        m[:3, :3] = _rot_y(self.yaw)
-        m[:3, 3] = (self.root_xz[0], self.floor_y, self.root_xz[1])
-        return m
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        x, z = self.root_xz
+        return np.array(
+            [[c, 0.0, s, x], [0.0, 1.0, 0.0, self.floor_y], [-s, 0.0, c, z], [0.0, 0.0, 0.0, 1.0]]
+        )
 
     def _standing_ankles(self) -> FloatArray:
         off = self.body.offsets
@@ -224,14 +233,15 @@ class SimHuman:
         return np.asarray(m[BODY_JOINTS.index(f"{side}Hand")])
 
     def _rest_arms(self) -> None:
-        for side, sign in (("left", 1.0), ("right", -1.0)):
+        for side in _SIDES:
             if self.arms[side].mode != "rest":
                 continue
-            j = BODY_JOINTS.index(f"{side}UpperArm")
+            j = _JOINT[f"{side}UpperArm"]
             swing = self.arm_swing * (1.0 if side == "right" else -1.0)
-            self.rotations[j] = _rot_x(-swing) @ _rot_z(-sign * ARM_REST_DOWN_RAD)
-            self.rotations[j + 1] = _rot_y(-sign * ELBOW_REST_RAD)
-            self.rotations[j + 2] = np.eye(3)
+            down, elbow = _REST_ARM[side]
+            self.rotations[j] = _rot_x(-swing) @ down if swing else down
+            self.rotations[j + 1] = elbow
+            self.rotations[j + 2] = _EYE3
 
     # ---- actions ------------------------------------------------------------------------
 
@@ -596,13 +606,12 @@ class SimHuman:
 
     def _update_lean(self, dt: float) -> None:
         rate = math.radians(60.0) * dt
-        self.lean += float(np.clip(self.lean_target - self.lean, -rate, rate))
+        self.lean += min(max(self.lean_target - self.lean, -rate), rate)
         step = CROUCH_RATE * dt
-        self.crouch += float(np.clip(self.crouch_target - self.crouch, -step, step))
+        self.crouch += min(max(self.crouch_target - self.crouch, -step), step)
         if self.gait is None:
             self.hips_offset = np.array([0.0, -0.004 * self.body.stature_m - self.crouch, 0.0])
-        for name in ("spine", "chest", "upperChest"):
-            self.rotations[BODY_JOINTS.index(name)] = _rot_x(self.lean / 3)
+        self.rotations[_SPINE] = _rot_x(self.lean / 3)
 
     def _near_full_reach(self, side: str, goal: FloatArray, t: float) -> None:
         """A held target drifting towards the arm's full reach: bend and crouch for it
