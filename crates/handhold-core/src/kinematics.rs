@@ -4,10 +4,7 @@
 //! is `world[parent] · T(offset[j]) · R(pose[j]) · R(rest[j])`, where the rest rotation
 //! is not inherited by the children (it only orients the joint's own frame, as the hand
 //! frames of `handhold.human.body` do); the root (parent `-1`) starts from the body's node
-//! transform and its hips position instead of a parent. The bodies are independent and
-//! are split across threads.
-
-use rayon::prelude::*;
+//! transform and its hips position instead of a parent.
 
 /// The joints' shared structure: parent of each joint (`-1` for the root) and each
 /// joint's rest rotation (row-major 3 x 3).
@@ -136,21 +133,18 @@ pub fn body_matrices(
     if j == 0 {
         return Ok(());
     }
-    out.par_chunks_mut(16 * j)
-        .enumerate()
-        .with_min_len(32)
-        .for_each_init(
-            || (vec![[0.0; 9]; j], vec![[0.0; 3]; j]),
-            |(axes, pos), (i, dst)| {
-                let body = BodyPose {
-                    offsets: &offsets[i * 3 * j..(i + 1) * 3 * j],
-                    rotations: &rotations[i * 9 * j..(i + 1) * 9 * j],
-                    hips: &hips[i * 3..i * 3 + 3],
-                    root: &roots[i * 16..i * 16 + 16],
-                };
-                skeleton.world(&body, axes, pos, dst);
-            },
-        );
+    // One thread: a body takes well under a microsecond, less than handing work to
+    // another thread costs (a frame of 1,000 humans is about 0.1 ms).
+    let (mut axes, mut pos) = (vec![[0.0; 9]; j], vec![[0.0; 3]; j]);
+    for (i, dst) in out.chunks_exact_mut(16 * j).enumerate() {
+        let body = BodyPose {
+            offsets: &offsets[i * 3 * j..(i + 1) * 3 * j],
+            rotations: &rotations[i * 9 * j..(i + 1) * 9 * j],
+            hips: &hips[i * 3..i * 3 + 3],
+            root: &roots[i * 16..i * 16 + 16],
+        };
+        skeleton.world(&body, &mut axes, &mut pos, dst);
+    }
     Ok(())
 }
 
