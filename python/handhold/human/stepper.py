@@ -266,33 +266,34 @@ def posture_for(
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
     2 % steps; the cost is degrees of lean + CROUCH_COST x metres of crouch.
     """
-    from handhold.hand import _rot_x
     from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD
 
     leans = np.arange(0.0, LEAN_MAX_RAD + 1e-9, math.radians(5.0))
     crouches = np.arange(0.0, CROUCH_MAX + 1e-9, 0.02) * h.body.stature_m
     cands = [(float(a), float(c)) for a in leans for c in crouches]
-    saved_r, saved_h = h.rotations.copy(), h.hips_offset.copy()
-    wrists, hands = [], []
-    try:
-        for lean, crouch in cands:
-            for name in ("spine", "chest", "upperChest"):
-                h.rotations[_J[name]] = _rot_x(lean / 3)
-            h.hips_offset = saved_h - [0.0, crouch - h.crouch, 0.0]
-            m = fk_all([h])[0]
-            r = m[_J[f"{side}Shoulder"], :3, :3]
-            wrists.append(r.T @ (goal[:3, 3] - m[_J[f"{side}UpperArm"], :3, 3]))
-            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
-    finally:
-        h.rotations[:] = saved_r
-        h.hips_offset = saved_h
     n = len(cands)
+    # Every candidate's body at once: the spine bent, the pelvis lowered.
+    rot = np.repeat(h.rotations[None], n, axis=0)
+    bend = _rot_x_batch(np.array([lean / 3 for lean, _ in cands]))
+    for name in ("spine", "chest", "upperChest"):
+        rot[:, _J[name]] = bend
+    hips = h.body.offsets[0] + h.hips_offset - np.array([[0.0, c - h.crouch, 0.0] for _, c in cands])
+    m = body_matrices(
+        np.repeat(h.body.offsets[None], n, axis=0),
+        rot,
+        hips,
+        np.repeat(h.root_matrix()[None], n, axis=0),
+        h.body.rest_rotations(),
+    )
+    r_t = np.swapaxes(m[:, _J[f"{side}Shoulder"], :3, :3], 1, 2)
+    wrists = np.einsum("nij,nj->ni", r_t, goal[:3, 3] - m[:, _J[f"{side}UpperArm"], :3, 3])
+    hands = r_t @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T
     sol = solve_arms(
         upper_m=np.full(n, h.body.upper_arm_m),
         lower_m=np.full(n, h.body.forearm_m),
         right=np.full(n, side == "right"),
-        wrist_in_shoulder=np.array(wrists),
-        hand_in_shoulder=np.array(hands),
+        wrist_in_shoulder=wrists,
+        hand_in_shoulder=hands,
     )
     cost = np.array([math.degrees(a) + CROUCH_COST * c for a, c in cands])
     ok = np.array([e is None for e in sol.error])
@@ -308,7 +309,7 @@ def posture_for(
         near = ok & (err <= best + math.radians(5.0))
         return cands[int(np.argmin(np.where(near, cost, np.inf)))]
     # Reach only: the cheapest posture that leaves some slack in the arm.
-    dist = np.linalg.norm(np.array(wrists), axis=1)
+    dist = np.linalg.norm(wrists, axis=1)
     slack = ok & (dist <= FULL_REACH * (h.body.upper_arm_m + h.body.forearm_m))
     pick = slack if slack.any() else ok
     return cands[int(np.argmin(np.where(pick, cost, np.inf)))]
