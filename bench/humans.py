@@ -4,8 +4,10 @@ against a numerical IK library (ikpy) on the same reaches.
 Scene: N p50 humans on a grid 2 m apart, each walking 3 m forward while its right hand
 reaches a target that circles in front of it (so the arm IK runs every frame for every
 human, and the legs' IK too). Timed: ``Simulation.step()`` at 60 Hz with recording off,
-after a warm-up; the table gives the median and 90th-percentile milliseconds per frame,
-per human, and whether the frame fits the 16.7 ms budget of 60 Hz.
+after a warm-up; the table gives CPU milliseconds per frame (the process's CPU time, all
+threads: what a quiet machine's wall clock would show, and what a loaded one cannot) beside
+wall milliseconds, per human, the growth with the count, and whether the frame fits the
+16.7 ms budget of 60 Hz.
 
 Peer: the same reach (shoulder frame targets of a feasible 7-DOF arm: wrist position and
 hand orientation) solved by our analytic solver (batched, one Rust call) and by ikpy's
@@ -54,16 +56,28 @@ def scene(n: int) -> Simulation:
     return sim
 
 
-def time_frames(n: int, frames: int) -> tuple[float, float]:
+def time_frames(n: int, frames: int) -> dict[str, float]:
+    """Milliseconds per frame: wall (median, p90) and the process's CPU time (median, p90,
+    and the total over all frames / frames: every thread, the core's included)."""
     sim = scene(n)
     for _ in range(10):
         sim.step()
-    times = []
+    wall, cpu = [], []
+    c_all = time.process_time()
     for _ in range(frames):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         sim.step()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)) * 1e3, float(np.percentile(times, 90)) * 1e3
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    c_all = time.process_time() - c_all
+    ms = {"wall": wall, "cpu": cpu}
+    out = {
+        f"{k}_{q}": float(np.percentile(v, p)) * 1e3
+        for k, v in ms.items()
+        for q, p in (("med", 50), ("p90", 90))
+    }
+    out["cpu_mean"] = c_all / frames * 1e3
+    return out
 
 
 def peer(n: int) -> None:
@@ -150,12 +164,27 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}\n"
     )
-    print("| humans | median ms / frame | p90 ms / frame | ms per human | fits 60 Hz (16.7 ms) |")
-    print("|---|---|---|---|---|")
+    print(
+        "| humans | CPU ms / frame (median / p90 / mean) | wall ms / frame (median / p90) | "
+        "CPU ms per human | CPU growth vs previous row | fits 60 Hz (CPU p90 <= 16.7 ms) |"
+    )
+    print("|---|---|---|---|---|---|")
+    prev: tuple[int, float] | None = None
     for n in args.counts:
         frames = args.frames if n <= 100 else max(5, args.frames // 10)
-        med, p90 = time_frames(n, frames)
-        print(f"| {n} | {med:.2f} | {p90:.2f} | {med / n:.3f} | {'yes' if p90 <= 16.7 else 'no'} |")
+        r = time_frames(n, frames)
+        cpu = r["cpu_med"]
+        growth = f"x{cpu / prev[1]:.1f} for x{n / prev[0]:g} humans" if prev else "-"
+        prev = (n, cpu)
+        print(
+            f"| {n} | {cpu:.2f} / {r['cpu_p90']:.2f} / {r['cpu_mean']:.2f} | "
+            f"{r['wall_med']:.2f} / {r['wall_p90']:.2f} | {cpu / n:.3f} | {growth} | "
+            f"{'yes' if r['cpu_p90'] <= 16.7 else 'no'} |"
+        )
+    print(
+        "\nCPU: the process's CPU time (all threads; time.process_time) per frame. Wall is "
+        "what a quiet machine gives; on a loaded one it is several times the CPU time."
+    )
     print(
         "\n| arm IK | solves | time per solve | position error mm (median / max) | "
         "orientation error deg (median / max) |"

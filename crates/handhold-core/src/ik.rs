@@ -446,12 +446,21 @@ pub fn solve_arm(
                 };
                 let (mut a, mut b) = (least.1 - step, least.1 + step);
                 let r = 0.5 * (5f64.sqrt() - 1.0);
+                // Each step keeps one of its two inner points as the next step's other one
+                // (r^2 = 1 - r), so a step solves one new swivel, not two.
+                let (mut c1, mut c2) = (b - r * (b - a), a + r * (b - a));
+                let (mut s1, mut s2) = (score(c1), score(c2));
                 for _ in 0..40 {
-                    let (c1, c2) = (b - r * (b - a), a + r * (b - a));
-                    if score(c1) < score(c2) {
+                    if s1 < s2 {
                         b = c2;
+                        (c2, s2) = (c1, s1);
+                        c1 = b - r * (b - a);
+                        s1 = score(c1);
                     } else {
                         a = c1;
+                        (c1, s1) = (c2, s2);
+                        c2 = a + r * (b - a);
+                        s2 = score(c2);
                     }
                 }
                 let mid = 0.5 * (a + b);
@@ -506,7 +515,7 @@ pub fn solve_arms(
 ) -> Vec<Result<ArmSolution, IkError>> {
     // Arms are independent: split across threads once there are enough to pay for it.
     reqs.par_iter()
-        .with_min_len(16)
+        .with_min_len(64)
         .map(|r| solve_arm(r, limits, params))
         .collect()
 }

@@ -101,7 +101,8 @@ ELBOW_REST_RAD: Final = math.radians(12.0)
 
 _SIDES: Final = ("left", "right")
 _JOINT: Final = {name: k for k, name in enumerate(BODY_JOINTS)}
-_SPINE: Final = [_JOINT[name] for name in ("spine", "chest", "upperChest")]
+_SPINE: Final = slice(_JOINT["spine"], _JOINT["upperChest"] + 1)
+assert _SPINE.stop - _SPINE.start == 3, "spine, chest, upperChest follow each other"
 _EYE3: Final = np.eye(3)
 #: Each side's resting upper arm (before the walk's swing) and elbow rotations.
 _REST_ARM: Final = {

@@ -221,21 +221,27 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
     thigh, knee, foot, _ = solve_legs(ankle=ankles, **legs)
     # Heel-off: a foot whose ankle would dorsiflex past HEEL_OFF_RAD pivots about its
     # ball (which stays planted) so the heel lifts, as in the push-off of a step.
-    ball = bodies.ball
+    # Only the legs whose heel lifted (in any round) are solved again: the others' goals
+    # are unchanged.
     pitch = np.zeros(len(ankles))
+    lifted = np.zeros(len(ankles), dtype=bool)
     for _ in range(3):
         dorsi = -np.arctan2(foot[:, 2, 1], foot[:, 1, 1])
         pitch = np.maximum(0.0, pitch + dorsi - HEEL_OFF_RAD)
         if not np.any(pitch > 0.0):
             break
-        f = legs["forward"]
+        lifted |= pitch > 0.0
+        a = np.flatnonzero(lifted)
+        ball = bodies.ball[a]
+        f = legs["forward"][a]
         up = np.broadcast_to([0.0, 1.0, 0.0], f.shape)
-        ball_w = ankles + ball[:, 1:2] * up + ball[:, 2:3] * f  # the ball when flat
-        c, sn = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+        ball_w = ankles[a] + ball[:, 1:2] * up + ball[:, 2:3] * f  # the ball when flat
+        c, sn = np.cos(pitch[a])[:, None], np.sin(pitch[a])[:, None]
         # The ankle relative to the ball, (0, -dy, -dz) in the flat foot, turned by pitch.
         dy, dz = -ball[:, 1:2], -ball[:, 2:3]
         rel = (dy * c - dz * sn) * up + (dy * sn + dz * c) * f
-        thigh, knee, foot, _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch, **legs)
+        sub = {k: v[a] for k, v in legs.items()}
+        thigh[a], knee[a], foot[a], _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch[a], **sub)
     # Toes flat: the toes joint undoes the foot's pitch.
     toes = _rot_x_batch(-pitch)
     for s, j in enumerate(_LEGS):
