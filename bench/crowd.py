@@ -3,10 +3,12 @@
 Each human runs one Lua script (in its own sandboxed Lua state): pick a free wheel by a
 semantic query (``FreeSlots("turn", Human)``, nearest first), claim it, walk to it, reach
 its rim, turn it (its 4 s animation), release the claim and pick the next. Measured for
-N = 10, 100, 1000 over 10 simulated seconds at 60 Hz: the median and 95th-percentile wall
-time of one step (simulation + scripts), events per wall second, and the checks that no
-event was lost (every claim released or still held by a running script, every action ended
-or running, no script failure).
+N = 10, 100, 1000 over 10 simulated seconds at 60 Hz: the median and 95th-percentile CPU
+time (the process's, all threads) and wall time of one step (simulation + scripts), the
+scripts' share, events per CPU and per wall second, and the checks that no event was lost
+(every claim released or still held by a running script, every action ended or running, no
+script failure). On a loaded machine read the CPU columns: wall time there is several
+times the CPU time.
 
 ``--humans double`` (the default) uses the kinematic stand-in of the script tests
 (``tests/unit/script_double.py``): the numbers are then the cost of the scripts, the
@@ -83,20 +85,23 @@ def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
     runner = ScriptRunner(sim)
     for i in range(n):
         runner.add_lua(SCRIPT, name=f"crowd{i}.lua", bindings={"Human": f"human:h{i}"})
-    frames, script_s = [], []
-    start_all = time.perf_counter()
+    frames, script_s, cpu, script_cpu = [], [], [], []
+    start_all, cpu_all = time.perf_counter(), time.process_time()
     steps = round(seconds * 60)
     runner.scheduler.run_ready()  # the scripts' first resume (their first query) at t = 0
     runner._started = True
     for _ in range(steps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sim.step()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         runner.scheduler.run_ready()
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         frames.append(t2 - t0)
         script_s.append(t2 - t1)
+        cpu.append(c2 - c0)
+        script_cpu.append(c2 - c1)
     wall = time.perf_counter() - start_all
+    cpu_total = time.process_time() - cpu_all
     hist = scene.events.history
     claims = [e for e in hist if isinstance(e, ClaimChanged)]
     taken = sum(1 for e in claims if e.new == "claimed")
@@ -105,13 +110,20 @@ def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
     actions = [a for h in runner.hosts.values() for a in h.actions.values()]
     ended_wrong = sum(1 for a in actions if a.status == "failed" and not a.reason)
     frames.sort()
+    cpu.sort()
     return {
         "n": n,
         "median_ms": statistics.median(frames) * 1e3,
         "p95_ms": frames[int(0.95 * (len(frames) - 1))] * 1e3,
+        "cpu_median_ms": statistics.median(cpu) * 1e3,
+        "cpu_p95_ms": cpu[int(0.95 * (len(cpu) - 1))] * 1e3,
+        "cpu_mean_ms": cpu_total / steps * 1e3,
         "scripts_ms": statistics.mean(script_s) * 1e3,
+        "scripts_cpu_ms": statistics.mean(script_cpu) * 1e3,
         "events_per_s": len(hist) / wall,
+        "events_per_cpu_s": len(hist) / cpu_total,
         "realtime": (seconds / wall),
+        "realtime_cpu": (seconds / cpu_total),
         "uses": freed,
         "lost": (taken - freed - held) + ended_wrong + len(runner.failures),
     }
@@ -129,17 +141,25 @@ def main() -> None:
         f"humans: {args.humans}"
     )
     print(
-        f"{'N':>5}  {'step median':>11}  {'step p95':>9}  {'scripts mean':>12}  {'events/s':>9}  "
-        f"{'x real time':>11}  {'uses':>5}  {'lost':>4}"
+        f"{'N':>5}  {'CPU ms/step med / p95 / mean':>28}  {'wall ms/step med / p95':>22}  "
+        f"{'scripts CPU / wall ms':>21}  {'events/CPU s':>12}  {'events/s':>8}  "
+        f"{'x real time CPU / wall':>22}  {'uses':>5}  {'lost':>4}"
     )
     for n in args.n:
         r = one(n, args.seconds, args.humans)
         print(
-            f"{r['n']:>5}  {r['median_ms']:>8.2f} ms  {r['p95_ms']:>6.2f} ms  "
-            f"{r['scripts_ms']:>9.2f} ms  "
-            f"{r['events_per_s']:>9.0f}  {r['realtime']:>11.2f}  "
+            f"{r['n']:>5}  "
+            f"{r['cpu_median_ms']:>8.2f} / {r['cpu_p95_ms']:>6.2f} / {r['cpu_mean_ms']:>6.2f}  "
+            f"{r['median_ms']:>13.2f} / {r['p95_ms']:>6.2f}  "
+            f"{r['scripts_cpu_ms']:>12.2f} / {r['scripts_ms']:>6.2f}  "
+            f"{r['events_per_cpu_s']:>12.0f}  {r['events_per_s']:>8.0f}  "
+            f"{r['realtime_cpu']:>13.2f} / {r['realtime']:>6.2f}  "
             f"{r['uses']:>5.0f}  {r['lost']:>4.0f}"
         )
+    print(
+        "CPU: the process's CPU time (all threads); 'x real time CPU' is simulated seconds per "
+        "CPU second (what a quiet machine's wall clock gives)."
+    )
     print("goal: N = 100 at 60 Hz in real time (step under 16.7 ms, x real time >= 1), lost = 0")
 
 

@@ -44,16 +44,19 @@ def quat_to_matrix(q: Sequence[float]) -> FloatArray:
     >>> (quat_to_matrix(quat_from_axis_angle((0, 0, 1), math.pi / 2)) @ [1, 0, 0]).round(12) + 0
     array([0., 1., 0.])
     """
+    return np.array(_quat_rows(q))
+
+
+def _quat_rows(q: Sequence[float]) -> list[list[float]]:
+    """The rows of :func:`quat_to_matrix` as Python floats (scene queries build many)."""
     x, y, z, w = (float(v) for v in q)
     n = math.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
 
 
 def quat_from_matrix(m: npt.ArrayLike) -> Quat:
@@ -100,10 +103,10 @@ def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
 
 def quat_from_axis_angle(axis: Sequence[float], angle_rad: float) -> Quat:
     """The rotation by ``angle_rad`` about ``axis`` (any non-zero length)."""
-    a = np.asarray(axis, dtype=np.float64)
-    a = a / np.linalg.norm(a)
+    ax, ay, az = (float(v) for v in axis)
+    n = math.sqrt(ax * ax + ay * ay + az * az)
     s = math.sin(0.5 * angle_rad)
-    return (float(a[0] * s), float(a[1] * s), float(a[2] * s), math.cos(0.5 * angle_rad))
+    return (ax / n * s, ay / n * s, az / n * s, math.cos(0.5 * angle_rad))
 
 
 def quat_slerp(a: Sequence[float], b: Sequence[float], u: float) -> Quat:
@@ -128,15 +131,16 @@ def transform_matrix(
     position: Sequence[float] = (0.0, 0.0, 0.0), rotation: Sequence[float] = (0, 0, 0, 1)
 ) -> FloatArray:
     """(4, 4) rigid transform: rotate by ``rotation`` (x y z w), then translate."""
-    m = np.eye(4)
-    m[:3, :3] = quat_to_matrix(rotation)
-    m[:3, 3] = np.asarray(position, dtype=np.float64)
-    return m
+    rows = _quat_rows(rotation)
+    px, py, pz = (float(v) for v in position)
+    return np.array([[*rows[0], px], [*rows[1], py], [*rows[2], pz], [0.0, 0.0, 0.0, 1.0]])
 
 
 def rigid_inverse(m: FloatArray) -> FloatArray:
     """The inverse of a (4, 4) rigid transform (rotation transposed, translation undone)."""
-    out = np.eye(4)
-    out[:3, :3] = m[:3, :3].T
-    out[:3, 3] = -m[:3, :3].T @ m[:3, 3]
+    out = np.zeros((4, 4))
+    r_t = m[:3, :3].T
+    out[:3, :3] = r_t
+    out[:3, 3] = -r_t @ m[:3, 3]
+    out[3, 3] = 1.0
     return out
