@@ -23,6 +23,7 @@ __all__ = [
     "signed_distance",
     "body_matrices",
     "solve_arms",
+    "solve_legs",
 ]
 
 # PyO3 classes: final (no subclassing), built by __new__.
@@ -144,3 +145,14 @@ def body_matrices(
     hips: npt.NDArray[np.float64],
     roots: npt.NDArray[np.float64],
 ) -> npt.NDArray[np.float64]: ...
+def solve_legs(
+    hip: npt.NDArray[np.float64],
+    ankle: npt.NDArray[np.float64],
+    forward: npt.NDArray[np.float64],
+    pelvis: npt.NDArray[np.float64],
+    thigh_m: npt.NDArray[np.float64],
+    shank_m: npt.NDArray[np.float64],
+    foot_pitch: npt.NDArray[np.float64],
+) -> tuple[
+    npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]
+]: ...

@@ -5,6 +5,12 @@
 //! is not inherited by the children (it only orients the joint's own frame, as the hand
 //! frames of `handhold.human.body` do); the root (parent `-1`) starts from the body's node
 //! transform and its hips position instead of a parent.
+//!
+//! [`solve_legs`] is the analytic two-bone leg (hip, knee, ankle) of many legs at once:
+//! the knee bends in the plane of the hip-ankle line and the foot's forward direction,
+//! and the foot stays flat (or pitched about its lateral axis by a lifted heel).
+
+use crate::geom::{add, cross, dot, norm, scale, sub, V3};
 
 /// The joints' shared structure: parent of each joint (`-1` for the root) and each
 /// joint's rest rotation (row-major 3 x 3).
@@ -148,6 +154,93 @@ pub fn body_matrices(
     Ok(())
 }
 
+/// One leg's goal: the hip joint centre, the ankle's goal and the foot's horizontal
+/// forward direction (all in one frame, e.g. the world), the pelvis's rotation (the
+/// thigh's parent, row-major), the thigh and shank lengths and the foot's pitch (rad,
+/// + toes down).
+pub struct LegRequest {
+    pub hip: V3,
+    pub ankle: V3,
+    pub forward: V3,
+    pub pelvis: M3,
+    pub thigh_m: f64,
+    pub shank_m: f64,
+    pub foot_pitch: f64,
+}
+
+/// One leg's pose rotations (row-major: thigh, knee, foot) and where the ankle is (the
+/// goal, or the nearest point of a straight leg).
+pub struct LegSolution {
+    pub thigh: M3,
+    pub knee: M3,
+    pub foot: M3,
+    pub reached: V3,
+}
+
+/// `v / |v|`, or `v / 1e-12` for a vanishing `v` (as the Python side always did).
+fn unit(v: V3) -> V3 {
+    scale(v, 1.0 / norm(v).max(1e-12))
+}
+
+fn columns(a: V3, b: V3, c: V3) -> M3 {
+    [a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2]]
+}
+
+fn transpose_mul(a: &M3, b: &M3) -> M3 {
+    let mut out = [0.0; 9];
+    for r in 0..3 {
+        for c in 0..3 {
+            out[r * 3 + c] = a[r] * b[c] + a[3 + r] * b[3 + c] + a[6 + r] * b[6 + c];
+        }
+    }
+    out
+}
+
+fn rot_x(t: f64) -> M3 {
+    let (s, c) = t.sin_cos();
+    [1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c]
+}
+
+/// Solve one leg (module docs).
+#[must_use]
+pub fn solve_leg(q: &LegRequest) -> LegSolution {
+    let d_vec = sub(q.ankle, q.hip);
+    let d = norm(d_vec);
+    let (l1, l2) = (q.thigh_m, q.shank_m);
+    let dd = d.clamp((l1 - l2).abs() + 1e-9, (l1 + l2) * (1.0 - 1e-12));
+    let n = unit(d_vec);
+    let f = unit(q.forward);
+    let pole = unit(sub(f, scale(n, dot(f, n))));
+    let cos_a = ((l1 * l1 + dd * dd - l2 * l2) / (2.0 * l1 * dd)).clamp(-1.0, 1.0);
+    let sin_a = (1.0 - cos_a * cos_a).sqrt();
+    let d1 = unit(add(scale(n, cos_a), scale(pole, sin_a)));
+    let knee_p = add(q.hip, scale(d1, l1));
+    let reached = add(q.hip, scale(n, dd));
+    let d2 = unit(sub(reached, knee_p));
+    let h = unit(cross(pole, n));
+    let down = scale(d1, -1.0);
+    let thigh_w = columns(h, down, cross(h, down));
+    let knee = rot_x(dot(d1, d2).clamp(-1.0, 1.0).acos());
+    let up = [0.0, 1.0, 0.0];
+    let mut foot_w = columns(cross(up, f), up, f);
+    if q.foot_pitch != 0.0 {
+        foot_w = mul(&foot_w, &rot_x(q.foot_pitch));
+    }
+    let shank_w = mul(&thigh_w, &knee);
+    LegSolution {
+        thigh: transpose_mul(&q.pelvis, &thigh_w),
+        knee,
+        foot: transpose_mul(&shank_w, &foot_w),
+        reached,
+    }
+}
+
+/// Solve many legs, in request order (one thread: a leg is a few hundred flops).
+#[must_use]
+pub fn solve_legs(reqs: &[LegRequest]) -> Vec<LegSolution> {
+    reqs.iter().map(solve_leg).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,5 +304,41 @@ mod tests {
             short.check(),
             Err(SkeletonError::Rest { rest: 2, joints: 3 })
         );
+    }
+
+    #[test]
+    fn a_leg_reaches_its_ankle_goal_with_the_knee_forward() {
+        // Hip at 0.9 m, ankle goal 0.8 m below it and 0.1 m forward (+z): the leg of
+        // 0.45 + 0.43 m bends, the knee forward of the hip-ankle line, the ankle on goal.
+        let req = LegRequest {
+            hip: [0.1, 0.9, 0.0],
+            ankle: [0.1, 0.1, 0.1],
+            forward: [0.0, 0.0, 1.0],
+            pelvis: I3,
+            thigh_m: 0.45,
+            shank_m: 0.43,
+            foot_pitch: 0.0,
+        };
+        let sol = solve_leg(&req);
+        let thigh_dir = apply(&sol.thigh, [0.0, -1.0, 0.0]);
+        let knee = add(req.hip, scale(thigh_dir, req.thigh_m));
+        let shank = mul(&sol.thigh, &sol.knee);
+        let ankle = add(knee, scale(apply(&shank, [0.0, -1.0, 0.0]), req.shank_m));
+        for k in 0..3 {
+            assert!((ankle[k] - req.ankle[k]).abs() < 1e-12, "{ankle:?}");
+            assert!((sol.reached[k] - req.ankle[k]).abs() < 1e-12);
+        }
+        assert!(knee[2] > 0.05, "the knee bends forward: {knee:?}");
+        // The foot stays flat, pointing forward: its world rotation is the identity.
+        let foot_world = mul(&shank, &sol.foot);
+        for (k, v) in foot_world.iter().enumerate() {
+            assert!((v - I3[k]).abs() < 1e-12, "{foot_world:?}");
+        }
+        // Out of reach: the leg straightens towards the goal.
+        let far = solve_leg(&LegRequest {
+            ankle: [0.1, -0.5, 0.0],
+            ..req
+        });
+        assert!((far.reached[1] - (0.9 - 0.88 * (1.0 - 1e-12))).abs() < 1e-12);
     }
 }

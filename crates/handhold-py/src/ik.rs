@@ -5,8 +5,8 @@ use handhold_core::geom::normalize;
 use handhold_core::ik::{self, ArmLimits, ArmParams, ArmRequest, IkError, M3};
 use handhold_core::kinematics;
 use numpy::{
-    PyArray1, PyArray4, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyReadonlyArray4, PyUntypedArrayMethods,
+    PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyReadonlyArray4, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -206,7 +206,88 @@ fn body_matrices<'py>(
     PyArray1::from_vec(py, out).reshape([n, j, 4, 4])
 }
 
+type Legs<'py> = (
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// Two-bone legs, `n` at once; see `handhold.human.ik.solve_legs`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (hip, ankle, forward, pelvis, thigh_m, shank_m, foot_pitch))]
+fn solve_legs<'py>(
+    py: Python<'py>,
+    hip: PyReadonlyArray2<'py, f64>,
+    ankle: PyReadonlyArray2<'py, f64>,
+    forward: PyReadonlyArray2<'py, f64>,
+    pelvis: PyReadonlyArray3<'py, f64>,
+    thigh_m: PyReadonlyArray1<'py, f64>,
+    shank_m: PyReadonlyArray1<'py, f64>,
+    foot_pitch: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Legs<'py>> {
+    let n = hip.shape()[0];
+    if hip.shape() != [n, 3]
+        || ankle.shape() != [n, 3]
+        || forward.shape() != [n, 3]
+        || pelvis.shape() != [n, 3, 3]
+        || thigh_m.len() != n
+        || shank_m.len() != n
+        || foot_pitch.len() != n
+    {
+        return Err(bad(format!(
+            "solve_legs: hip, ankle, forward must be ({n}, 3), pelvis ({n}, 3, 3), thigh_m, shank_m, foot_pitch ({n},); got {:?}, {:?}, {:?}, {:?}, {}, {}, {}",
+            hip.shape(), ankle.shape(), forward.shape(), pelvis.shape(), thigh_m.len(), shank_m.len(), foot_pitch.len()
+        )));
+    }
+    let (h, a, f, p) = (
+        hip.as_slice()?,
+        ankle.as_slice()?,
+        forward.as_slice()?,
+        pelvis.as_slice()?,
+    );
+    let (t, s, fp) = (
+        thigh_m.as_slice()?,
+        shank_m.as_slice()?,
+        foot_pitch.as_slice()?,
+    );
+    let v3 = |x: &[f64], i: usize| [x[3 * i], x[3 * i + 1], x[3 * i + 2]];
+    let reqs: Vec<kinematics::LegRequest> = (0..n)
+        .map(|i| kinematics::LegRequest {
+            hip: v3(h, i),
+            ankle: v3(a, i),
+            forward: v3(f, i),
+            pelvis: std::array::from_fn(|k| p[9 * i + k]),
+            thigh_m: t[i],
+            shank_m: s[i],
+            foot_pitch: fp[i],
+        })
+        .collect();
+    let sols = kinematics::solve_legs(&reqs);
+    let mut mats: [Vec<f64>; 3] = [
+        Vec::with_capacity(9 * n),
+        Vec::with_capacity(9 * n),
+        Vec::with_capacity(9 * n),
+    ];
+    let mut reached = Vec::with_capacity(3 * n);
+    for sol in &sols {
+        mats[0].extend_from_slice(&sol.thigh);
+        mats[1].extend_from_slice(&sol.knee);
+        mats[2].extend_from_slice(&sol.foot);
+        reached.extend_from_slice(&sol.reached);
+    }
+    let [thigh, knee, foot] = mats;
+    Ok((
+        PyArray1::from_vec(py, thigh).reshape([n, 3, 3])?,
+        PyArray1::from_vec(py, knee).reshape([n, 3, 3])?,
+        PyArray1::from_vec(py, foot).reshape([n, 3, 3])?,
+        PyArray1::from_vec(py, reached).reshape([n, 3])?,
+    ))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(solve_legs, m)?)?;
     m.add_function(wrap_pyfunction!(solve_arms, m)?)?;
     m.add_function(wrap_pyfunction!(body_matrices, m)?)?;
     Ok(())

@@ -1,12 +1,12 @@
-"""The limbs' inverse kinematics front: arms and FK through the Rust core, legs in numpy.
+"""The limbs' inverse kinematics and the bodies' forward kinematics, in the Rust core.
 
 :func:`solve_arms` solves many 7-DOF arms in one call of the core's analytic
 Tolani-Goswami-Badler solver (``crates/handhold-core/src/ik.rs``: the elbow swivel is
 chosen within the joint limits of :data:`~handhold.human.body.JOINT_LIMITS_DEG`, nearest
 the previous frame's). :func:`solve_legs` is the analytic two-bone leg (hip, knee, ankle;
 the knee in the plane of the hip-ankle line and the foot's forward direction) for many
-legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once (in
-the core). Every function is vectorised over its first axis.
+legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once
+(both ``crates/handhold-core/src/kinematics.rs``). Every function is vectorised over its first axis.
 """
 
 from __future__ import annotations
@@ -132,11 +132,6 @@ def solve_arms(
     )
 
 
-def _unit(v: FloatArray) -> FloatArray:
-    out: FloatArray = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
-    return out
-
-
 def solve_legs(
     *,
     hip: FloatArray,
@@ -169,37 +164,15 @@ def solve_legs(
     reached : (n, 3)
         Where the ankle is (the goal, or the nearest point of a straight leg).
     """
-    d_vec = ankle - hip
-    d = np.linalg.norm(d_vec, axis=1)
-    l1, l2 = thigh_m, shank_m
-    dd = np.clip(d, np.abs(l1 - l2) + 1e-9, (l1 + l2) * (1 - 1e-12))
-    n = _unit(d_vec)
-    f = _unit(forward)
-    pole = _unit(f - np.sum(f * n, axis=1, keepdims=True) * n)
-    cos_a = np.clip((l1**2 + dd**2 - l2**2) / (2 * l1 * dd), -1, 1)
-    sin_a = np.sqrt(1 - cos_a**2)
-    d1 = _unit(cos_a[:, None] * n + sin_a[:, None] * pole)
-    knee_p = hip + l1[:, None] * d1
-    reached = hip + dd[:, None] * n
-    d2 = _unit(reached - knee_p)
-    h = _unit(np.cross(pole, n))
-    thigh_w = np.stack([h, -d1, np.cross(h, -d1)], axis=2)
-    flex = np.arccos(np.clip(np.sum(d1 * d2, axis=1), -1, 1))
-    c, s = np.cos(flex), np.sin(flex)
-    knee = np.zeros((len(d), 3, 3))
-    knee[:, 0, 0] = 1.0
-    knee[:, 1, 1], knee[:, 1, 2], knee[:, 2, 1], knee[:, 2, 2] = c, -s, s, c
-    up = np.broadcast_to([0.0, 1.0, 0.0], f.shape)
-    foot_w = np.stack([np.cross(up, f), up, f], axis=2)
-    if foot_pitch is not None:
-        c, s = np.cos(foot_pitch), np.sin(foot_pitch)
-        pitch = np.zeros((len(d), 3, 3))
-        pitch[:, 0, 0] = 1.0
-        pitch[:, 1, 1], pitch[:, 1, 2], pitch[:, 2, 1], pitch[:, 2, 2] = c, -s, s, c
-        foot_w = foot_w @ pitch
-    thigh = np.einsum("nji,njk->nik", pelvis, thigh_w)
-    shank_w = thigh_w @ knee
-    foot = np.einsum("nji,njk->nik", shank_w, foot_w)
+    from handhold import _core
+
+    f64 = np.float64
+    n = len(hip)
+    pitch = np.zeros(n) if foot_pitch is None else foot_pitch
+    thigh, knee, foot, reached = _core.solve_legs(
+        *(np.ascontiguousarray(x, dtype=f64) for x in (hip, ankle, forward, pelvis)),
+        *(np.ascontiguousarray(x, dtype=f64).reshape(n) for x in (thigh_m, shank_m, pitch)),
+    )
     return thigh, knee, foot, reached
 
 
