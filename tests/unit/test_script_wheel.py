@@ -38,7 +38,11 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
         turning = p is not None and p < 1.0
         if turning:
             h = sim.humans["bob"]
+            held = [side for side in ("left", "right") if h.reaches[side][2]]
+            assert held, "both hands let go of the rim at once"
             for side, target in (("left", "LeftHand"), ("right", "RightHand")):
+                if side not in held:
+                    continue  # re-gripping the rim one window back (hand over hand)
                 goal = sim.scene.hand_target_in_world("wheel", target)[:3, 3]
                 gaps.append(float(np.linalg.norm(h.hands[side] - goal)))
 
@@ -66,8 +70,9 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
         "claim:free",
     ]
     assert sim.scene.instance("wheel").attributes["Turned"] is True
-    # the hands followed the rim all through the turn (4 s at 60 Hz, both hands)
-    assert len(gaps) >= 2 * 230
+    # the hands followed the rim all through the full turn (6 s at 60 Hz), each hand
+    # re-gripping every 60 degrees of the turn
+    assert len(gaps) >= 0.55 * 2 * 360
     assert max(gaps) <= 0.005
 
 
@@ -131,6 +136,17 @@ def test_the_same_scene_from_trusted_python() -> None:
         ),
         ("Wheel.FrontPosition = 3", "s.lua:1: wheel.FrontPosition is a position, not an attribute"),
         ("Human:Reach(Wheel.FrontPosition)", "s.lua:1: Reach: expected a hand target"),
+        # A tail call leaves no frame of the script on the stack: the line is still given.
+        (
+            "local x = 1\nreturn Human:Reach(Wheel.FrontPosition)",
+            "s.lua:2: Reach: expected a hand target",
+        ),
+        (
+            "local function go()\n  return Human:Reach(Wheel.FrontPosition)\nend\n"
+            "Human:WalkTo(Wheel.FrontPosition)\ngo()",
+            "s.lua:2: Reach: expected a hand target",
+        ),
+        ("return Object('nothing')", "s.lua:1: the scene has no smart object 'nothing'"),
         ("Other = Object('nothing')", "s.lua:1: the scene has no smart object 'nothing'"),
     ],
 )

@@ -16,6 +16,7 @@ local load, pcall, xpcall, error, type, select = load, pcall, xpcall, error, typ
 local setmetatable, getmetatable, rawget, rawset = setmetatable, getmetatable, rawget, rawset
 local pairs, ipairs, next, tostring, tonumber = pairs, ipairs, next, tostring, tonumber
 local s_format, s_gsub, s_rep, s_find, s_gmatch = string.format, string.gsub, string.rep, string.find, string.gmatch
+local s_match = string.match
 local t_pack, t_unpack, t_concat, t_insert = table.pack, table.unpack, table.concat, table.insert
 local m_floor, math_randomseed = math.floor, math.randomseed
 
@@ -78,29 +79,56 @@ return function(host, clock, source, chunkname, limits)
   local src_name = "@" .. chunkname
   local TOKEN = {} -- marks the yields of Handhold's waits
 
-  -- "chunk:line: " of the innermost frame that runs the script's own code.
-  local function where(co)
-    for level = (co and 0 or 2), 200 do
-      local info
-      if co then info = getinfo(co, level, "Sl") else info = getinfo(level, "Sl") end
-      if not info then break end
-      if info.source == src_name and (info.currentline or -1) > 0 then
-        return s_format("%s:%d: ", chunkname, info.currentline)
+  local last_line -- the script's line at the latest hook, for errors without a position
+
+  -- A tail call (`return Human:Reach(x)`) replaces the script's frame with the called
+  -- API function's, so no frame is left to give the line. It is then the first line at
+  -- or after the latest hook's that returns a call of that function (`api`, the name the
+  -- message starts with), or any call.
+  local lines -- the script's source lines, split when first needed
+  local function tail_line(api)
+    if not lines then
+      lines = {}
+      for l in s_gmatch(source .. "\n", "([^\n]*)\n") do lines[#lines + 1] = l end
+    end
+    local want = api and ("[%.:]%s*" .. api .. "%s*[%(\"'{]") or "[%w_%]%)]%s*[%(\"'{]"
+    for pass = 1, 2 do
+      for i = (pass == 1 and last_line or 1), #lines do
+        local after = s_match(lines[i], "^.-%f[%w_]return%f[^%w_](.*)$")
+        if after and s_find(after, want) then return i end
       end
     end
+    return last_line
+  end
+
+  -- "chunk:line: " of the innermost frame that runs the script's own code.
+  local function where(co, message)
+    local api = message and s_match(message, "^(%u[%w_]*):")
+    local tail = false -- the frame just inside this one was tail-called from the script
+    for level = (co and 0 or 2), 200 do
+      local info
+      if co then info = getinfo(co, level, "Slt") else info = getinfo(level, "Slt") end
+      if not info then break end
+      if info.source == src_name and (info.currentline or -1) > 0 then
+        local line = tail and api and tail_line(api)
+        return s_format("%s:%d: ", chunkname, line or info.currentline)
+      end
+      tail = info.istailcall
+    end
+    local line = tail and tail_line(api)
+    if line then return s_format("%s:%d: ", chunkname, line) end
     return chunkname .. ": "
   end
 
   local function fail(message)
-    error(where() .. message, 0)
+    error(where(nil, message) .. message, 0)
   end
 
   local function kill(message)
-    killed = where() .. message
+    killed = where(nil, message) .. message
     error(killed, 0)
   end
 
-  local last_line -- the script's line at the latest hook, for errors without a position
   local function hook()
     if killed then error(killed, 0) end
     local info = getinfo(2, "Sl")
@@ -654,7 +682,7 @@ return function(host, clock, source, chunkname, limits)
       -- prelude's own position; one without a position (memory) gets the script's line.
       msg = s_gsub(msg, "^%(handhold%):%d+: ", "")
       if not s_find(msg, chunkname .. ":", 1, true) then
-        local at = where(main)
+        local at = where(main, msg)
         if at == chunkname .. ": " and last_line then at = s_format("%s:%d: ", chunkname, last_line) end
         msg = at .. msg
       end
