@@ -409,31 +409,41 @@ return function(host, clock, source, chunkname, limits)
     return list
   end
 
-  function object(name)
+  -- object(name [, lazy]): the handle of an object. Its parts are described (one call to
+  -- Python) when first used; `lazy` defers that for objects a query named (a query can
+  -- name hundreds, and a script looks at a few). object_parts[name] are its parts so far.
+  local object_parts = {}
+  function object(name, lazy)
     local o = objects[name]
     if o then return o end
-    local parts = {}
-    for kind, part, hand in s_gmatch(call("describe", name), "(%S+) (%S+) (%S+)\n") do
-      if kind == "property" then
-        parts[part] = "property"
-      else
-        parts[part] = setmetatable({ kind = kind, object = name, name = part, hand = hand ~= "-" and hand or nil }, Ref)
+    local parts, described = {}, false
+    local function describe()
+      if described then return parts end
+      described = true
+      for kind, part, hand in s_gmatch(call("describe", name), "(%S+) (%S+) (%S+)\n") do
+        if kind == "property" then
+          parts[part] = "property"
+        elseif parts[part] == nil then -- a part a query made first keeps its handle
+          parts[part] = setmetatable({ kind = kind, object = name, name = part, hand = hand ~= "-" and hand or nil }, Ref)
+        end
       end
+      return parts
     end
+    if not lazy then describe() end
     o = setmetatable({ kind = "object", name = name }, {
       __metatable = "locked",
       __tostring = function() return name end,
       __index = function(t, k)
         local m = method(object_methods, t, k)
         if m then return m end
-        local p = parts[k]
+        local p = describe()[k]
         if p ~= nil and p ~= "property" then return p end
         if type(k) ~= "string" then return nil end
         return (call("get_attribute", name, k, "maybe"))
       end,
       __newindex = function(_, k, v)
         if type(k) ~= "string" then fail("an attribute name is a string") end
-        local p = parts[k]
+        local p = describe()[k]
         if p ~= nil and p ~= "property" then
           fail(s_format("%s.%s is a %s, not an attribute that can be set", name, k, p.kind))
         end
@@ -444,7 +454,20 @@ return function(host, clock, source, chunkname, limits)
       end,
     })
     objects[name] = o
+    object_parts[name] = parts
     return o
+  end
+  -- The handle of slot `slot` of object `name` (which the host just named), without
+  -- describing the object.
+  local function slot_of(name, slot)
+    object(name, true)
+    local parts = object_parts[name]
+    local p = parts[slot]
+    if p == nil then
+      p = setmetatable({ kind = "slot", object = name, name = slot }, Ref)
+      parts[slot] = p
+    end
+    return p
   end
 
   -- ---- event patterns and events --------------------------------------------------------
@@ -640,7 +663,7 @@ return function(host, clock, source, chunkname, limits)
   -- Objects(property [, value]): the instances that have it, sorted by name.
   env.Objects = function(property, value)
     local list = {}
-    for n in s_gmatch(call("objects_with", property, value), "[^\n]+") do list[#list + 1] = object(n) end
+    for n in s_gmatch(call("objects_with", property, value), "[^\n]+") do list[#list + 1] = object(n, true) end
     return list
   end
   -- FreeSlots(activity [, near]): free slots of every object that offer the activity,
@@ -649,7 +672,7 @@ return function(host, clock, source, chunkname, limits)
     local list = {}
     local h = near and who(near, "FreeSlots") or ""
     for o, s in s_gmatch(call("free_slots_all", activity or "", h), "(%S+) (%S+)\n") do
-      list[#list + 1] = object(o)[s]
+      list[#list + 1] = slot_of(o, s)
     end
     return list
   end
