@@ -203,10 +203,18 @@ def _add_region_with_target(
     stand: str,
     sdf: ObjectSdf,
     node: str | None = None,
+    regrip: tuple[float, float] | None = None,
 ) -> None:
     side = params.hands[0]
     so.add_grasp_region(
-        region, tube=tube, sections=sections, params=[params], node=node, activities=activities
+        region,
+        tube=tube,
+        sections=sections,
+        params=[params],
+        node=node,
+        activities=activities,
+        regrip_rad=None if regrip is None else regrip[0],
+        regrip_phase=0.0 if regrip is None else regrip[1],
     )
     chosen, wrist = _hand_target(so, region, side=side, stand=stand, sdf=sdf, base=params)
     i = next(k for k, r in enumerate(so.grasp_regions) if r.name == region)
@@ -240,9 +248,15 @@ def build_wheel(folder: Path) -> Path:
     so.add_position("FrontPosition", position=(0.0, -1.05, 0.45), facing=(0.0, 0.0, -1.0))
     sdf = ObjectSdf.from_mesh(part.vertices, part.faces)
     rim = [t for t in so.features.tubes if len(t.sections) >= 10]  # the three rim arcs
-    for name, target, centre_deg, side in (
-        ("RimLeft", "LeftHand", 150.0, "left"),
-        ("RimRight", "RightHand", 30.0, "right"),
+    # Hand over hand: each hand follows the rim over a 60 degree window of the turn, then
+    # takes hold again 60 degrees back; the left hand's window is centred on its rest
+    # place and the right hand's starts there, so the two re-grip half a window apart
+    # and one hand always holds. (Kept on the rim for a whole turn, the hands would have
+    # to turn with it past the forearm's 160 degrees of pronation and supination.)
+    window = math.radians(60.0)
+    for name, target, centre_deg, side, phase in (
+        ("RimLeft", "LeftHand", 150.0, "left", 0.5),
+        ("RimRight", "RightHand", 30.0, "right", 0.0),
     ):
 
         def near(c: np.ndarray, centre: float = centre_deg) -> bool:
@@ -260,12 +274,11 @@ def build_wheel(folder: Path) -> Path:
             stand="FrontPosition",
             sdf=sdf,
             node="wheel",
+            regrip=(window, phase),
         )
-    # Half a turn: as far as a person turns a wheel with both hands kept on the rim (a
-    # full turn brings the right-hand target 0.17 m from the shoulder, inside the folded
-    # arm's reach, and would need a regrip).
+    # The paper's full turn, at 60 degrees a second (one re-grip a second per hand).
     so.add_animation(
-        "Turn", node="wheel", duration_s=4.0, motion=Rotate((0.0, 0.0, 1.0), -math.pi)
+        "Turn", node="wheel", duration_s=6.0, motion=Rotate((0.0, 0.0, 1.0), -2.0 * math.pi)
     )
     so.set_property("mass", 4.5)
     so.set_property("material", "steel")

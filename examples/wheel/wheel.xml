@@ -90,7 +90,7 @@
     </tube>
   </features>
   <graspRegions>
-    <graspRegion name="RimLeft" tube="3" sections="3:8" node="wheel" activities="turn">
+    <graspRegion name="RimLeft" tube="3" sections="3:8" node="wheel" activities="turn" regrip="1.0471975511965976" regripPhase="0.5">
       <graspParams name="turn" hands="left" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
         <wristRoll unit="rad" min="0.9599310885968813" max="1.6580627893946132"/>
@@ -99,7 +99,7 @@
         <touchTolerance unit="m" value="0.002"/>
       </graspParams>
     </graspRegion>
-    <graspRegion name="RimRight" tube="4" sections="3:9" node="wheel" activities="turn">
+    <graspRegion name="RimRight" tube="4" sections="3:9" node="wheel" activities="turn" regrip="1.0471975511965976">
       <graspParams name="turn" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.3" max="0.7"/>
         <wristRoll unit="rad" min="-0.08726646259971649" max="0.6108652381980153"/>
@@ -117,8 +117,8 @@
     <handTarget name="RightHand" hand="right" position="0.188092 0.112551 0.100213" rotation="-0.22944216136482382 0.7594662375200506 0.1763687609200871 0.5826331511567887" node="wheel" region="RimRight" params="turn"/>
   </handTargets>
   <animations>
-    <animation name="Turn" node="wheel" duration="4.0">
-      <rotate axis="0.0 0.0 1.0" angle="-3.141592653589793" unit="rad"/>
+    <animation name="Turn" node="wheel" duration="6.0">
+      <rotate axis="0.0 0.0 1.0" angle="-6.283185307179586" unit="rad"/>
     </animation>
   </animations>
   <properties>

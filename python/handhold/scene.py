@@ -11,6 +11,12 @@ its duration and then holds it, so every query that takes a time ``t`` — world
 hand targets, standing positions, grasp regions — follows the animated parts. Before an
 animation starts its node is at rest; starting it again plays it again from its start.
 
+A grasp region with a ``regrip`` window (a wheel's rim) is held hand over hand: its hand
+targets follow the node's turn over one window, then jump one window back, onto the same
+rim (:meth:`Scene.region_follow`), so no hand is asked to turn with the wheel beyond a
+wrist's and shoulder's range, and a turn of whole windows leaves the targets where they
+started (the next operator finds them there).
+
 Queries: :meth:`Scene.objects_with` (a property, or a property with a value),
 :meth:`Scene.grasp_regions_near` (by name or activity, sorted by distance),
 :meth:`Scene.hand_targets`, :meth:`Scene.position_in_world`, :meth:`Scene.free_slots`,
@@ -359,36 +365,54 @@ class Scene:
             return None
         return min(1.0, (t - start) / a.duration_s)
 
-    def _delta(self, obj: str, a: Animation, t: float) -> FloatArray:
+    def _delta(
+        self, obj: str, a: Animation, t: float, regrip: tuple[float, float] | None = None
+    ) -> FloatArray:
         frac = self._fraction(obj, a, t)
         if frac is None:
             return np.eye(4)
         m = a.motion
         if isinstance(m, Rotate):
-            return transform_matrix(rotation=quat_from_axis_angle(m.axis, m.angle_rad * frac))
+            angle = m.angle_rad * frac
+            if regrip is not None:
+                # Hand over hand: a hand on a rim follows it over one window of `period`,
+                # then takes hold again one window back (module docstring).
+                period, phase = regrip
+                turned = abs(angle)
+                angle = math.copysign(turned - period * math.floor(phase + turned / period), angle)
+            return transform_matrix(rotation=quat_from_axis_angle(m.axis, angle))
         if isinstance(m, Translate):
             axis = np.asarray(m.axis) / np.linalg.norm(m.axis)
             return transform_matrix(position=axis * m.distance_m * frac)
         return _keyframe(m, frac * a.duration_s)
 
-    def _part_in_object(self, inst: ObjectInstance, part: str, t: float | None) -> FloatArray:
+    def _part_in_object(
+        self,
+        inst: ObjectInstance,
+        part: str,
+        t: float | None,
+        regrip: tuple[float, float] | None = None,
+    ) -> FloatArray:
         m = np.eye(4)
         for node in inst.definition.node_chain(part):
             m = m @ transform_matrix(node.position, node.rotation)
             if t is not None:
                 for a in inst.definition.animations:
                     if a.node == node.name:
-                        m = m @ self._delta(inst.name, a, t)
+                        m = m @ self._delta(inst.name, a, t, regrip if a.node == part else None)
         return m
 
-    def _follow(self, obj: str, part: str | None, t: float | None) -> FloatArray:
-        """Object-space points attached to ``part`` at rest -> world at time ``t``."""
+    def _follow(
+        self, obj: str, part: str | None, t: float | None, regrip: tuple[float, float] | None = None
+    ) -> FloatArray:
+        """Object-space points attached to ``part`` at rest -> world at time ``t``
+        (``regrip``: the (window, phase) of a rim held hand over hand)."""
         inst = self.instance(obj)
         world = self.world_matrix(obj)
         if part is None:
             return world
         now = self.time_s if t is None else t
-        moved = self._part_in_object(inst, part, now)
+        moved = self._part_in_object(inst, part, now, regrip)
         rest = self._part_in_object(inst, part, None)
         out: FloatArray = world @ moved @ rigid_inverse(rest)
         return out
@@ -403,10 +427,25 @@ class Scene:
 
     # ---- frames of an instance ----------------------------------------------------------
 
+    def region_follow(self, obj: str, region: str, *, t: float | None = None) -> FloatArray:
+        """Object-space points held on grasp region ``region`` -> world at time ``t``: the
+        region's node's motion, and for a region with a ``regrip`` window (a rim turned
+        hand over hand) the turn within the current window only."""
+        r = self.instance(obj).definition.grasp_region(region)
+        regrip = None if r.regrip_rad is None else (r.regrip_rad, r.regrip_phase)
+        return self._follow(obj, r.node, t, regrip)
+
     def hand_target_in_world(self, obj: str, name: str, *, t: float | None = None) -> FloatArray:
-        """(4, 4) world wrist frame of hand target ``name`` of ``obj`` at time ``t``."""
-        h = self.instance(obj).definition.hand_target(name)
-        return self._follow(obj, h.node, t) @ transform_matrix(h.position, h.rotation)
+        """(4, 4) world wrist frame of hand target ``name`` of ``obj`` at time ``t`` (a
+        target on a region turned hand over hand follows it as :meth:`region_follow`)."""
+        so = self.instance(obj).definition
+        h = so.hand_target(name)
+        local = transform_matrix(h.position, h.rotation)
+        if h.region is not None and h.node is not None:
+            r = so.grasp_region(h.region)
+            if r.regrip_rad is not None and r.node == h.node:
+                return self.region_follow(obj, h.region, t=t) @ local
+        return self._follow(obj, h.node, t) @ local
 
     def hand_targets(
         self, obj: str, *, t: float | None = None, hand: str | None = None

@@ -31,6 +31,8 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
     runner.add_behaviour("wheel", "TurnWheel", human="bob")
     gaps: list[float] = []
     turning = False
+    last: dict[str, np.ndarray] = {}
+    regrip: set[str] = set()
 
     def watch(t: float) -> None:
         nonlocal turning
@@ -38,13 +40,19 @@ def test_figure5_event_order_hands_on_the_rim_and_turned() -> None:
         turning = p is not None and p < 1.0
         if turning:
             h = sim.humans["bob"]
-            held = [side for side in ("left", "right") if h.reaches[side][2]]
-            assert held, "both hands let go of the rim at once"
             for side, target in (("left", "LeftHand"), ("right", "RightHand")):
-                if side not in held:
-                    continue  # re-gripping the rim one window back (hand over hand)
                 goal = sim.scene.hand_target_in_world("wheel", target)[:3, 3]
-                gaps.append(float(np.linalg.norm(h.hands[side] - goal)))
+                gap = float(np.linalg.norm(h.hands[side] - goal))
+                # The target jumps one window back when the hand re-grips the rim (hand
+                # over hand); the hand is off the rim until it is on the target again.
+                if side in last and np.linalg.norm(goal - last[side]) > 0.02:
+                    regrip.add(side)
+                elif gap < 1e-9:
+                    regrip.discard(side)
+                last[side] = goal
+                if side not in regrip:
+                    gaps.append(gap)
+            assert len(regrip) < 2, "both hands let go of the rim at once"
 
     runner.run(20.0, progress=watch)
     records = EventLog.records(sim.scene.events.history)

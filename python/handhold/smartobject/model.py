@@ -644,6 +644,14 @@ class GraspRegionSpec:
         The part the region moves with (None: the object).
     activities : tuple of str
         What the region is for (``turn``, ``carry``, ``pour`` ...).
+    regrip_rad : float or None
+        For a region that looks the same all the way round its node's turn (a wheel's
+        rim): a hand holding it follows the turn over this angle at most, then lets go and
+        takes hold again that angle back, as people turn a wheel hand over hand (None: the
+        hand follows the whole turn).
+    regrip_phase : float
+        Where in that window (a fraction, 0 its start) the rest place lies: hands with
+        different phases re-grip at different moments (one always holds).
     """
 
     name: str
@@ -652,6 +660,8 @@ class GraspRegionSpec:
     params: tuple[GraspParamSet, ...]
     node: str | None = None
     activities: tuple[str, ...] = ()
+    regrip_rad: float | None = None
+    regrip_phase: float = 0.0
 
     def __post_init__(self) -> None:
         what = f"graspRegion {self.name!r}"
@@ -667,6 +677,12 @@ class GraspRegionSpec:
         _set(self, "params", params)
         _optional_identifier(what, "node", self.node)
         _set(self, "activities", _identifiers(what, "activities", self.activities))
+        if self.regrip_rad is not None:
+            _set(self, "regrip_rad", _positive(what, "regrip", self.regrip_rad))
+        phase = _real(what, "regripPhase", self.regrip_phase)
+        if not 0.0 <= phase <= 1.0:
+            raise FieldError("regripPhase", f"{what}: regripPhase must be in [0, 1], got {phase!r}")
+        _set(self, "regrip_phase", phase)
 
     def param_set(self, name: str) -> GraspParamSet:
         """The parameter set called ``name``.
@@ -1492,8 +1508,11 @@ class SmartObject:
         params: Sequence[GraspParamSet] = (),
         node: str | None = None,
         activities: Sequence[str] = (),
+        regrip_rad: float | None = None,
+        regrip_phase: float = 0.0,
     ) -> GraspRegionSpec:
-        """Add a grasp region: sections ``start:stop`` of tube ``tube`` (default: all).
+        """Add a grasp region: sections ``start:stop`` of tube ``tube`` (default: all);
+        ``regrip_rad`` / ``regrip_phase``: a rim held hand over hand (:class:`GraspRegionSpec`).
 
         ``params`` defaults to one set ``default`` of :class:`GraspParamSet` defaults.
 
@@ -1508,7 +1527,9 @@ class SmartObject:
             except KeyError as exc:
                 raise SmartObjectError(f"graspRegion {name!r}: {exc.args[0]}") from None
         ps = tuple(params) or (GraspParamSet("default"),)
-        region = GraspRegionSpec(name, tube, sections, ps, node, tuple(activities))
+        region = GraspRegionSpec(
+            name, tube, sections, ps, node, tuple(activities), regrip_rad, regrip_phase
+        )
         return self._adding(self.grasp_regions, region)
 
     def add_grasp_params(self, region: str, params: GraspParamSet) -> GraspRegionSpec:

@@ -1173,6 +1173,8 @@ class _Builder:
                 params=tuple(_present(params)),
                 node=_opt(el, "node"),
                 activities=tuple(activities.split()) if activities else (),
+                regrip_rad=float(el.get("regrip")) if el.get("regrip") is not None else None,
+                regrip_phase=float(el.get("regripPhase", "0")),
             ),
         )
 
@@ -1186,6 +1188,8 @@ class _Builder:
             ("sections", f"{r.sections[0]}:{r.sections[1]}"),
             ("node", r.node),
             ("activities", _words(r.activities)),
+            ("regrip", None if r.regrip_rad is None else _num(r.regrip_rad)),
+            ("regripPhase", _num(r.regrip_phase) if r.regrip_phase else None),
         )
         for ps in r.params:
             _Builder.write_param_set(re_, ps)
