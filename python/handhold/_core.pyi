@@ -11,6 +11,7 @@ __all__ = [
     "Analyzer",
     "Sdf",
     "__version__",
+    "body_matrices",
     "classify_touch",
     "distance_matrix",
     "grasp",
@@ -21,7 +22,6 @@ __all__ = [
     "segment_distance",
     "segment_distances",
     "signed_distance",
-    "body_matrices",
     "solve_arms",
     "solve_legs",
 ]
@@ -154,5 +154,8 @@ def solve_legs(
     shank_m: npt.NDArray[np.float64],
     foot_pitch: npt.NDArray[np.float64],
 ) -> tuple[
-    npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
 ]: ...

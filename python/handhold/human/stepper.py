@@ -283,7 +283,8 @@ def posture_for(
     bend = _rot_x_batch(np.array([lean / 3 for lean, _ in cands]))
     for name in ("spine", "chest", "upperChest"):
         rot[:, _J[name]] = bend
-    hips = h.body.offsets[0] + h.hips_offset - np.array([[0.0, c - h.crouch, 0.0] for _, c in cands])
+    lowered = np.array([[0.0, c - h.crouch, 0.0] for _, c in cands])
+    hips = h.body.offsets[0] + h.hips_offset - lowered
     m = body_matrices(
         np.repeat(h.body.offsets[None], n, axis=0),
         rot,
