@@ -379,7 +379,8 @@ class Scene:
                 # then takes hold again one window back (module docstring).
                 period, phase = regrip
                 turned = abs(angle)
-                angle = math.copysign(turned - period * math.floor(phase + turned / period), angle)
+                back = turned - period * math.floor(phase + turned / period)
+                angle = back if angle >= 0 else -back
             return transform_matrix(rotation=quat_from_axis_angle(m.axis, angle))
         if isinstance(m, Translate):
             axis = np.asarray(m.axis) / np.linalg.norm(m.axis)

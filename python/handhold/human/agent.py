@@ -18,8 +18,10 @@ Decisions where the issue is silent:
   with the distance (:data:`REACH_BASE_S` + distance / :data:`REACH_SPEED_M_S`); the
   interpolation runs towards the target's *current* frame, so a moving target is met.
 - A target out of the arm's reach is first approached by bending the trunk forward
-  (spine, chest, upper chest, up to their limits); if even that is not enough the reach
-  fails with the distance short. A target the wrist cannot meet within its limits fails
+  (spine, chest, upper chest, up to their limits); if even that is not enough, a step (a
+  walk of at most one stride that ends facing the target, :data:`STEP_STAND` of an arm
+  away) brings it closer, and only a target farther than that, or one whose floor is
+  blocked, fails with the distance short. A target the wrist cannot meet within its limits fails
   with the orientation error.
 - ``grasp`` computes :func:`handhold.grasp.grasp` for *this* human's hand on the region
   (so a small and a large hand grasp a handle differently), moves the hand to that wrist
@@ -80,6 +82,13 @@ POSTURE_CHECK_S: Final = 0.2
 """A held target near the arm's full reach re-plans the trunk's bend this often (s)."""
 SETTLE_S: Final = 0.5
 """How long after its approach a reach may take to settle on its target before failing."""
+REGRIP_S: Final = 0.4
+"""Time a hand takes to let go of a rim and take hold again one window back (s)."""
+REGRIP_JUMP_M: Final = 0.02
+"""A held target that moves farther than this in one step jumped (a re-grip, m)."""
+STEP_STAND: Final = 0.55
+"""A step towards a target beyond the arm ends with the target this far (a fraction of
+the arm's length) in front of the body, horizontally."""
 CLOSE_S: Final = 0.35
 """Time for the fingers to close from open to the grasp posture (s)."""
 LOOK_TIME_S: Final = 0.15
@@ -128,6 +137,9 @@ class _Arm:
     duration_s: float = 1.0
     handle: ActionHandle | None = None
     swivel: float = math.nan
+    orientation_error: float = 0.0  # the wrist's miss of the goal orientation (rad)
+    key: object = None  # the (object, hand target) reached, for NewReachTarget
+    regrip: bool = False  # letting go of a rim to take hold one window back
     after: Callable[[float], None] | None = None  # called once on arrival
     # Grasp state
     posture: Posture = field(default_factory=Posture.open)
@@ -355,10 +367,13 @@ class SimHuman:
         *,
         duration_s: float | None = None,
         action: str = "reach",
+        _handle: ActionHandle | None = None,
     ) -> ActionHandle:
         """Move ``hand`` to ``target`` (:data:`TargetSpec`) with a minimum-jerk approach;
-        ``ReachReached`` on arrival, then the hand holds (follows) the target."""
-        handle = self._handle(action)
+        ``ReachReached`` on arrival, then the hand holds (follows) the target. A target
+        beyond the arm even with the trunk bent is first approached by a step (a walk of
+        at most a stride, turning to face it) when the floor is free."""
+        handle = self._handle(action) if _handle is None else _handle
         if hand not in _SIDES:
             return self._fail(handle, f"a hand is 'left' or 'right', got {hand!r}")
         try:
@@ -366,16 +381,31 @@ class SimHuman:
         except (KeyError, ValueError) as e:
             return self._fail(handle, str(e).strip('"'))
         arm = self.arms[hand]
+        key = target if isinstance(target, tuple) else None
+        same = key is not None and arm.key == key and arm.mode != "rest"
+        on_way = arm.mode == "reach" and arm.handle is not None and arm.handle.status == "running"
+        if same and action == "new_reach_target" and on_way and arm.handle is not None:
+            return arm.handle  # already on its way there: let the reach go on
         if arm.handle is not None and arm.handle.status == "running":
             self._fail(arm.handle, f"replaced by {action}")
         start = self.hand_frame(hand) if arm.last_frame is None else arm.last_frame
         goal = fn(self.sim.time_s)
         if not np.all(np.isfinite(goal)):
             return self._fail(handle, "the reach target is not finite")
+        jumped = float(np.linalg.norm(goal[:3, 3] - start[:3, 3])) > REGRIP_JUMP_M
+        regrip = same and arm.mode == "hold" and jumped and duration_s is None
+        if regrip:
+            duration_s = REGRIP_S  # the held rim target jumped back a window: re-grip
         from handhold.human.stepper import posture_for
 
         found = posture_for(self, hand, goal)
         if found is None:
+            if (
+                _handle is None
+                and self.gait is None
+                and self._step_towards(hand, target, goal, handle, duration_s, action)
+            ):
+                return handle
             shoulder = self._shoulder_at_lean(hand, LEAN_MAX_RAD)
             short = float(np.linalg.norm(goal[:3, 3] - shoulder)) - (
                 self.body.upper_arm_m + self.body.forearm_m
@@ -393,6 +423,8 @@ class SimHuman:
         dist = float(np.linalg.norm(goal[:3, 3] - start[:3, 3]))
         arm.mode = "reach"
         arm.target = fn
+        arm.key = key
+        arm.regrip = regrip
         arm.start_frame = start.copy()
         arm.start_s = self.sim.time_s
         arm.duration_s = (
@@ -401,6 +433,39 @@ class SimHuman:
         arm.handle = handle
         arm.after = None
         return handle
+
+    def _step_towards(
+        self,
+        hand: str,
+        target: TargetSpec,
+        goal: FloatArray,
+        handle: ActionHandle,
+        duration_s: float | None,
+        action: str,
+    ) -> bool:
+        """Start a step towards a target beyond the arm (then the reach); False when it
+        would take more than a stride, or the floor there is not free."""
+        arm_m = self.body.upper_arm_m + self.body.forearm_m
+        g = np.array([goal[0, 3], goal[2, 3]])
+        d = g - self.root_xz
+        dist = float(np.linalg.norm(d))
+        if dist < 1e-6:
+            return False
+        stand = g - d / dist * STEP_STAND * arm_m
+        if float(np.linalg.norm(stand - self.root_xz)) > self.walk_params.stride * (
+            self.body.stature_m
+        ):
+            return False
+        facing = (float(d[0]), 0.0, float(d[1]))
+        walk = self.walk_to((float(stand[0]), self.floor_y, float(stand[1])), facing)
+        if walk.status == "failed":
+            return False
+
+        def then_reach(t: float) -> None:
+            self.reach(hand, target, duration_s=duration_s, action=action, _handle=handle)
+
+        walk._on_done = then_reach
+        return True
 
     def new_reach_target(self, hand: str, target: TargetSpec) -> ActionHandle:
         """Send ``hand`` to a new target (the paper's NewReachTarget): a short reach when
@@ -435,11 +500,10 @@ class SimHuman:
         if not result.success:
             return self._fail(handle, f"no grasp of {obj}.{name} for this hand: {result.reason}")
         scene = self.sim.scene
-        node = scene.instance(obj).definition.grasp_region(name).node
         wrist_in_object = result.wrist_in_object
 
         def frame(t: float) -> FloatArray:
-            out: FloatArray = scene._follow(obj, node, t) @ wrist_in_object
+            out: FloatArray = scene.region_follow(obj, name, t=t) @ wrist_in_object
             return out
 
         reach = self.reach(hand, frame, action="grasp")
@@ -551,6 +615,8 @@ class SimHuman:
             self.gait = None
             self._done(handle)
             self.sim.events.emit(WalkReached(t, self.name))
+            if handle._on_done is not None:
+                handle._on_done(t)
 
     def _update_look(self, dt: float, t: float) -> None:
         from handhold.human.body import JOINT_LIMITS_DEG
@@ -636,6 +702,16 @@ class SimHuman:
         if arm.mode == "rest" or arm.target is None:
             return None
         goal = arm.target(t)
+        if (
+            arm.mode == "hold"
+            and arm.last_frame is not None
+            and float(np.linalg.norm(goal[:3, 3] - arm.last_frame[:3, 3])) > REGRIP_JUMP_M
+        ):
+            # The held target jumped (a rim held hand over hand, one window back): let go
+            # and take hold there with a quick reach.
+            arm.mode, arm.start_frame, arm.handle = "reach", arm.last_frame.copy(), None
+            arm.regrip = True
+            arm.start_s, arm.duration_s = t - self.sim.clock.step_s, REGRIP_S
         if arm.mode == "reach" and arm.start_frame is not None:
             u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
             if u >= 1.0:
@@ -664,7 +740,7 @@ class SimHuman:
                 dp = float(np.linalg.norm(got[:3, 3] - goal[:3, 3]))
                 da = _angle_between(got[:3, :3], goal[:3, :3])
                 if dp <= REACH_TOLERANCE_M and da <= REACH_TOLERANCE_RAD:
-                    arm.mode = "hold"
+                    arm.mode, arm.regrip = "hold", False
                     self.sim.events.emit(ReachReached(t, self.name, side))
                     if arm.handle is not None and not arm.handle._keep_running:
                         self._done(arm.handle)

@@ -21,7 +21,13 @@ import numpy as np
 from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS
 
-__all__ = ["CAPSULES", "SELF_COLLISION_PAIRS", "body_capsules", "self_penetration"]
+__all__ = [
+    "CAPSULES",
+    "SELF_COLLISION_PAIRS",
+    "arm_penetration",
+    "body_capsules",
+    "self_penetration",
+]
 
 _Cap = tuple[tuple[float, float, float], tuple[float, float, float], float]
 
@@ -62,10 +68,16 @@ SELF_COLLISION_PAIRS: Final[tuple[tuple[str, str], ...]] = tuple(
         ("leftLowerArm", "rightUpperArm"),
         ("rightLowerArm", "leftUpperArm"),
     ]
+    + [
+        (f"left{a}", f"right{b}")
+        for a in ("UpperLeg", "LowerLeg", "Foot")
+        for b in ("UpperLeg", "LowerLeg", "Foot")
+        if {a, b} != {"UpperLeg", "Foot"}
+    ]
 )
-"""Bone pairs whose capsules must stay apart (the arm-through-torso kind of error). The
-legs are not among them: thighs touch in many people, and the gait does not keep one
-leg clear of the other on sharp corners of a path (a known limit)."""
+"""Bone pairs whose capsules must stay apart: the arm-through-torso kind of error, one
+arm through the other, and one leg through the other (thigh, shank and foot against the
+other leg's; thighs may touch, as in many people, within the 1 cm the tests allow)."""
 
 
 def body_capsules(
@@ -100,3 +112,34 @@ def self_penetration(stature_m: float, body_world: FloatArray) -> dict[tuple[str
     d = np.asarray(segment_distances(segs_a, segs_b)[0], dtype=np.float64)
     depth = r[i] + r[j] - d
     return {pair: float(x) for pair, x in zip(SELF_COLLISION_PAIRS, depth, strict=True) if x > 0}
+
+
+def arm_penetration(stature_m: FloatArray, bodies: FloatArray, side: str) -> FloatArray:
+    """(n,) the deepest overlap (m, 0 when clear) of ``side``'s arm with the rest of
+    the body (its pairs in :data:`SELF_COLLISION_PAIRS`), for ``n`` bodies at once.
+
+    ``stature_m`` (n,) and ``bodies`` (n, J, 4, 4) are the bodies' statures and joint
+    matrices.
+    """
+    from handhold.capsule import segment_distances
+
+    pairs = [p for p in SELF_COLLISION_PAIRS if side in p[0].lower() or side in p[1].lower()]
+    names = tuple(CAPSULES)
+    k = len(pairs)
+    n = len(bodies)
+    ends = np.array([[CAPSULES[b][0], CAPSULES[b][1]] for b in names])  # (c, 2, 3)
+    radius = np.array([CAPSULES[b][2] for b in names])
+    idx = np.array([BODY_JOINTS.index(b) for b in names])
+    m = bodies[:, idx]  # (n, c, 4, 4)
+    st = np.asarray(stature_m, dtype=np.float64).reshape(n)
+    pts = np.einsum("ncij,cej->ncei", m[:, :, :3, :3], ends) * st[:, None, None, None]
+    pts = pts + m[:, :, None, :3, 3]
+    i = [names.index(p) for p, _ in pairs]
+    j = [names.index(q) for _, q in pairs]
+    d = np.asarray(
+        segment_distances(pts[:, i].reshape(n * k, 2, 3), pts[:, j].reshape(n * k, 2, 3))[0],
+        dtype=np.float64,
+    ).reshape(n, k)
+    depth = (radius[i] + radius[j])[None, :] * st[:, None] - d
+    out: FloatArray = np.maximum(depth.max(axis=1), 0.0)
+    return out

@@ -31,6 +31,29 @@ LOOKAHEAD_S = 0.6
 FULL_REACH = 0.97
 """Fraction of the arm's length beyond which a held target makes the trunk bend."""
 
+CLEARANCE_M = 0.005
+"""An arm sunk deeper than this into the body (m) looks for a clearer elbow swivel."""
+SWIVEL_TRIES_DEG = np.array([d * s for d in range(10, 181, 10) for s in (1, -1)][:-1], float)
+"""Swivels tried for that, nearest the current one first (degrees from it)."""
+HAND_SLACK_DEG = (3.0, 6.0)
+"""When no swivel clears the body with the hand exactly on its goal orientation (a tight
+wrist leaves one swivel), the hand may turn this far off it about one of its axes (its
+position stays on the target)."""
+
+
+def _axis_turns() -> FloatArray:
+    from scipy.spatial.transform import Rotation
+
+    turns = [np.eye(3)]
+    for a in HAND_SLACK_DEG:
+        for axis in np.eye(3):
+            for sign in (1.0, -1.0):
+                turns.append(Rotation.from_rotvec(axis * sign * math.radians(a)).as_matrix())
+    return np.array(turns)
+
+
+_HAND_TURNS = _axis_turns()
+
 __all__ = ["fk_all", "step_humans"]
 
 _J = {name: k for k, name in enumerate(BODY_JOINTS)}
@@ -140,6 +163,8 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             h.rotations[j + 1] = sol.elbow[k]
             h.rotations[j + 2] = sol.wrist[k]
             h.arms[side].swivel = float(sol.swivel[k])
+            h.arms[side].orientation_error = float(sol.orientation_error[k])
+        _clear_of_the_body(humans, rows, w_arr, np.array(hands), uppers, lowers, errors)
     # ---- legs, one batch
     hip_pts, ankle_goals, forwards, pelvis, thighs, shanks = [], [], [], [], [], []
     for i, h in enumerate(humans):
@@ -196,6 +221,77 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             if h.arms[side].mode != "rest"
         }
         h._after_arms(t, reached, errors.get(i, {}))
+
+
+def _clear_of_the_body(
+    humans: list[SimHuman],
+    rows: list[tuple[int, str]],
+    wrists: FloatArray,
+    hands: FloatArray,
+    uppers: list[float],
+    lowers: list[float],
+    errors: dict[int, dict[str, str]],
+) -> None:
+    """An arm whose capsules sink into the torso, the head or the other arm by more than
+    CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
+    point, every limit kept; the hand's orientation off by HAND_SLACK_DEG at most, least
+    first) to the first that clears the body, or else the least deep."""
+    from handhold.human.capsules import arm_penetration
+
+    solved = [k for k, (i, side) in enumerate(rows) if side not in errors.get(i, {})]
+    if not solved:
+        return
+    m = fk_all(humans)
+    statures = np.array([h.body.stature_m for h in humans])
+    depth_now = {side: arm_penetration(statures, m, side) for side in ("left", "right")}
+    for k in solved:
+        i, side = rows[k]
+        h = humans[i]
+        if depth_now[side][i] <= CLEARANCE_M:
+            continue
+        here = h.arms[side].swivel
+        # Hand orientations a little off the goal (least first), each with every swivel.
+        turns = hands[k] @ _HAND_TURNS  # (t, 3, 3)
+        hints = np.tile(here + np.radians(SWIVEL_TRIES_DEG), len(turns))
+        goals = np.repeat(turns, len(SWIVEL_TRIES_DEG), axis=0)
+        n = len(hints)
+        sol = solve_arms(
+            upper_m=np.full(n, uppers[k]),
+            lower_m=np.full(n, lowers[k]),
+            right=np.full(n, side == "right"),
+            wrist_in_shoulder=np.repeat(wrists[k : k + 1], n, axis=0),
+            hand_in_shoulder=goals,
+            swivel_hint=hints,
+        )
+        j = _J[f"{side}UpperArm"]
+        trial = np.repeat(h.rotations[None], n, axis=0)
+        trial[:, j], trial[:, j + 1], trial[:, j + 2] = sol.shoulder, sol.elbow, sol.wrist
+        missed = h.arms[side].orientation_error + 1e-9  # no worse a wrist than now
+        ok = np.array(
+            [
+                e is None and x < 1e-9 and o <= missed
+                for e, x, o in zip(sol.error, sol.limit_excess, sol.orientation_error, strict=True)
+            ]
+        )
+        if not ok.any():
+            continue
+        root = np.repeat(h.root_matrix()[None], n, axis=0)
+        bodies = body_matrices(
+            np.repeat(h.body.offsets[None], n, axis=0),
+            trial,
+            np.repeat((h.body.offsets[0] + h.hips_offset)[None], n, axis=0),
+            root,
+            h.body.rest_rotations(),
+        )
+        depth = arm_penetration(np.full(n, h.body.stature_m), bodies, side)
+        good = np.flatnonzero(ok & (depth <= CLEARANCE_M))
+        pick = int(good[0]) if len(good) else int(np.argmin(np.where(ok, depth, np.inf)))
+        h.rotations[j], h.rotations[j + 1], h.rotations[j + 2] = (
+            sol.shoulder[pick],
+            sol.elbow[pick],
+            sol.wrist[pick],
+        )
+        h.arms[side].swivel = float(sol.swivel[pick])
 
 
 def posture_for(
