@@ -15,7 +15,7 @@ WEB_DEPS  := web/node_modules/.handhold-npm
 WEB_BUILT := python/handhold/server/static/index.html
 WEB_SRC   := $(shell find web/src -type f) web/index.html web/vite.config.ts web/tsconfig.json web/package.json
 
-.PHONY: help setup build web test-web browser demo test test-rust lint pytest bench fuzz clean
+.PHONY: help setup build web test-web browser blender demo test test-rust lint pytest bench fuzz clean
 
 help:
 	@echo "make demo   set everything up, analyse the bundled mug, print where the outputs are"
@@ -70,6 +70,14 @@ browser:
 	        apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; \
 	    else echo "chromium not found (apt-get install chromium as root): the browser tests will be skipped"; fi; }
 
+# The Blender import test runs Debian's blender headless (-b); installed when missing
+# (about 230 MB, under 3 minutes; its glTF importer needs numpy).
+blender:
+	@command -v blender >/dev/null || { \
+	    if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	        apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends blender python3-numpy; \
+	    else echo "blender not found (apt-get install blender as root): the Blender test will be skipped"; fi; }
+
 demo: $(BUILT) $(WEB_BUILT)
 	$(VENV)/bin/handhold demo --out out/demo
 	@echo "open the demo mug in the design tool:  $(VENV)/bin/handhold design examples/mug/mug.xml"
@@ -85,7 +93,7 @@ lint: $(BUILT)
 	$(VENV)/bin/mypy
 	$(PY) -m mypy.stubtest handhold._core
 
-pytest: $(BUILT) $(GLTF_VALIDATOR) $(WEB_BUILT) browser
+pytest: $(BUILT) $(GLTF_VALIDATOR) $(WEB_BUILT) browser blender
 	$(VENV)/bin/pytest -q -m "not slow"
 
 test: test-rust lint test-web pytest

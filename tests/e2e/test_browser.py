@@ -8,7 +8,6 @@ One browser serves the whole module (starting Chromium is the slow part)."""
 from __future__ import annotations
 
 import math
-import os
 import shutil
 from collections.abc import Iterator
 from dataclasses import replace
@@ -21,6 +20,8 @@ from handhold.server import Session, running
 from handhold.smartobject import GraspParamSet, to_xml
 from handhold.smartobject import load as load_object
 
+from .system_tools import system_tool
+
 REPO = Path(__file__).resolve().parents[2]
 #: Software WebGL (no GPU on CI): SwiftShader through ANGLE.
 CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
@@ -29,13 +30,8 @@ PAGE_TIMEOUT_MS = 30_000
 
 
 def chromium_path() -> str:
-    path = shutil.which("chromium") or shutil.which("chromium-browser")
-    if path is None:
-        msg = "chromium not found: `make test` installs Debian's chromium (apt-get install)"
-        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
-            pytest.fail(msg + " (CI=true: the browser tests must run)")
-        pytest.skip(msg)
-    return path
+    why = "`make test` installs Debian's chromium (apt-get install)"
+    return system_tool("chromium", "chromium-browser", why=why)
 
 
 @pytest.fixture(scope="module")
@@ -325,3 +321,50 @@ def test_viewer_scrubs_a_run_to_an_event(page: Any, tmp_path: Path) -> None:
         page.fill("#scrub", "0")
         page.dispatch_event("#scrub", "input")
         assert page.get_attribute("body", "data-time") == "0.000"
+
+
+def test_viewer_plays_a_run_with_a_skinned_human(page: Any, tmp_path: Path) -> None:
+    # A real run (a human walking) exported by export_run: three.js loads the skinned
+    # body, and scrubbing moves its bones and its skinned vertices.
+    from handhold.export.gltf import export_run
+    from handhold.human import Human
+    from handhold.sim import Simulation
+
+    sim = Simulation()
+    ann = sim.add_human("ann", Human.preset("p50-female"))
+    ann.walk_to((0.0, 0.0, 1.5))
+    sim.run(1.5)
+    run = tmp_path / "run"
+    run.mkdir()
+    export_run(sim, run / "walk.glb", name="walk", every=3)
+    probe = (
+        "(() => { let skin = null; const bones = {}; window.handhold.root.traverse(o => {"
+        # (three.js drops the '.' of node names: 'ann.skin' is 'annskin')
+        " if (o.isSkinnedMesh && o.name === 'annskin') skin = o;"
+        " if (o.isBone || o.name === 'leftLowerLeg' || o.name === 'rightHand') {"
+        " const v = o.getWorldPosition(new o.position.constructor());"
+        " bones[o.name] = [v.x, v.y, v.z]; } });"
+        " if (skin === null) return null; skin.updateMatrixWorld(true);"
+        " const n = skin.geometry.attributes.position.count; let lowest = [0, 1e9, 0];"
+        " const v = new skin.position.constructor();"
+        " for (let i = 0; i < n; i += 7) { skin.getVertexPosition(i, v);"
+        " v.applyMatrix4(skin.matrixWorld);"
+        " if (v.y < lowest[1]) lowest = [v.x, v.y, v.z]; }"
+        " return {bones: skin.skeleton.bones.length, names: skin.skeleton.bones.map(b => b.name),"
+        " knee: bones['leftLowerLeg'], hand: bones['rightHand'], lowest: lowest}; })()"
+    )
+    with running(Session.for_view(run)) as url:
+        _ready(page, url)
+        seen = []
+        for t in ("0", "1.4"):
+            page.fill("#scrub", t)
+            page.dispatch_event("#scrub", "input")
+            page.wait_for_function(f"Math.abs(Number(document.body.dataset.time) - {t}) < 0.05")
+            seen.append(page.evaluate(probe))
+        a, b = seen
+        assert a is not None, "no skinned mesh 'ann.skin' (annskin) in the loaded run"
+        assert a["bones"] >= 50 and {"hips", "leftUpperArm", "leftIndexProximal"} <= set(a["names"])
+        # She walked forward (+z) about a metre in 1.4 s: the bones and the skin went along.
+        assert b["knee"][2] - a["knee"][2] > 0.5
+        assert b["hand"][2] - a["hand"][2] > 0.5
+        assert b["lowest"][2] - a["lowest"][2] > 0.4
