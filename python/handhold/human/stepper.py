@@ -298,7 +298,10 @@ def _clear_of_the_body(
     CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
     point, every limit kept; the hand's orientation off by HAND_SLACK_DEG at most, least
     first) to the first that clears the body, or else the least deep. ``rot`` (n, J, 3, 3)
-    are the humans' pose rotations this step, the arms' solutions in them (updated)."""
+    are the humans' pose rotations this step, the arms' solutions in them (updated).
+
+    Every sunk arm of the step is tried at once, one hand orientation at a time (least off
+    first): an arm that a swivel clears at one orientation needs none of the others."""
     from handhold.human.capsules import arm_penetration
 
     solved = [k for k, (i, side) in enumerate(rows) if side not in errors.get(i, {})]
@@ -307,50 +310,111 @@ def _clear_of_the_body(
     m = fk_all(humans, rot)
     statures = np.array([h.body.stature_m for h in humans])
     depth_now = {side: arm_penetration(statures, m, side) for side in ("left", "right")}
-    for k in solved:
-        i, side = rows[k]
-        h = humans[i]
-        if depth_now[side][i] <= CLEARANCE_M:
-            continue
-        here = h.arms[side].swivel
-        # Hand orientations a little off the goal (least first), each with every swivel.
-        turns = hands[k] @ _HAND_TURNS  # (t, 3, 3)
-        hints = np.tile(here + np.radians(SWIVEL_TRIES_DEG), len(turns))
-        goals = np.repeat(turns, len(SWIVEL_TRIES_DEG), axis=0)
-        n = len(hints)
+    sunk = [k for k in solved if depth_now[rows[k][1]][rows[k][0]] > CLEARANCE_M]
+    # A human's second sunk arm is tried with its first arm's new pose: in waves.
+    waves: list[list[int]] = []
+    count: dict[int, int] = {}
+    for k in sunk:
+        w = count.get(rows[k][0], 0)
+        count[rows[k][0]] = w + 1
+        if w == len(waves):
+            waves.append([])
+        waves[w].append(k)
+    for wave in waves:
+        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave)
+
+
+def _clear_wave(
+    humans: list[SimHuman],
+    rot: FloatArray,
+    rows: list[tuple[int, str]],
+    wrists: FloatArray,
+    hands: FloatArray,
+    uppers: FloatArray,
+    lowers: FloatArray,
+    statures: FloatArray,
+    todo: list[int],
+) -> None:
+    """:func:`_clear_of_the_body` for the sunk arms ``todo`` (rows), one per human."""
+    from handhold.human.capsules import arm_penetration
+
+    b = _bodies(humans)
+    tries = len(SWIVEL_TRIES_DEG)
+    # The least deep clear-enough-of-limits candidate so far, per arm: (depth, solution).
+    least: dict[int, tuple[float, tuple[FloatArray, FloatArray, FloatArray, float]]] = {}
+    for turn in _HAND_TURNS:
+        if not todo:
+            break
+        n = len(todo) * tries
+        who = np.array([rows[k][0] for k in todo])
+        sides = [rows[k][1] for k in todo]
         sol = solve_arms(
-            upper_m=np.full(n, uppers[k]),
-            lower_m=np.full(n, lowers[k]),
-            right=np.full(n, side == "right"),
-            wrist_in_shoulder=np.repeat(wrists[k : k + 1], n, axis=0),
-            hand_in_shoulder=goals,
-            swivel_hint=hints,
+            upper_m=np.repeat(uppers[todo], tries),
+            lower_m=np.repeat(lowers[todo], tries),
+            right=np.repeat([side == "right" for side in sides], tries),
+            wrist_in_shoulder=np.repeat(wrists[todo], tries, axis=0),
+            hand_in_shoulder=np.repeat(hands[todo] @ turn, tries, axis=0),
+            swivel_hint=np.concatenate(
+                [
+                    humans[rows[k][0]].arms[rows[k][1]].swivel + np.radians(SWIVEL_TRIES_DEG)
+                    for k in todo
+                ]
+            ),
         )
-        j = _J[f"{side}UpperArm"]
-        trial = np.repeat(rot[i][None], n, axis=0)
-        trial[:, j], trial[:, j + 1], trial[:, j + 2] = sol.shoulder, sol.elbow, sol.wrist
-        missed = h.arms[side].orientation_error + 1e-9  # no worse a wrist than now
-        ok = np.array(
-            [
-                e is None and x < 1e-9 and o <= missed
-                for e, x, o in zip(sol.error, sol.limit_excess, sol.orientation_error, strict=True)
-            ]
-        )
-        if not ok.any():
-            continue
-        root = np.repeat(h.root_matrix()[None], n, axis=0)
+        upper_j = np.repeat([_ARM[side][1] for side in sides], tries)
+        trial = np.repeat(rot[who], tries, axis=0)
+        cand = np.arange(n)
+        trial[cand, upper_j] = sol.shoulder
+        trial[cand, upper_j + 1] = sol.elbow
+        trial[cand, upper_j + 2] = sol.wrist
+        owner = np.repeat(who, tries)
         bodies = body_matrices(
-            np.repeat(h.body.offsets[None], n, axis=0),
+            b.offsets[owner],
             trial,
-            np.repeat((h.body.offsets[0] + h.hips_offset)[None], n, axis=0),
-            root,
-            h.body.rest_rotations(),
+            b.hips_rest[owner] + np.stack([humans[i].hips_offset for i in owner]),
+            _roots(humans)[owner],
+            b.rest,
         )
-        depth = arm_penetration(np.full(n, h.body.stature_m), bodies, side)
-        good = np.flatnonzero(ok & (depth <= CLEARANCE_M))
-        pick = int(good[0]) if len(good) else int(np.argmin(np.where(ok, depth, np.inf)))
-        rot[i, j : j + 3] = sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick]
-        h.arms[side].swivel = float(sol.swivel[pick])
+        depth = np.empty(n)
+        for side in ("left", "right"):
+            mine = np.repeat([s == side for s in sides], tries)
+            if mine.any():
+                depth[mine] = arm_penetration(statures[owner[mine]], bodies[mine], side)
+        missed = np.repeat(
+            [humans[rows[k][0]].arms[rows[k][1]].orientation_error + 1e-9 for k in todo], tries
+        )
+        ok = (
+            np.array([e is None for e in sol.error])
+            & (sol.limit_excess < 1e-9)
+            & (sol.orientation_error <= missed)
+        )
+        left = []
+        for a, k in enumerate(todo):
+            span = slice(a * tries, (a + 1) * tries)
+            ok_k, depth_k = ok[span], depth[span]
+            good = np.flatnonzero(ok_k & (depth_k <= CLEARANCE_M))
+            if len(good):
+                pick = a * tries + int(good[0])
+                least[k] = (
+                    -1.0,
+                    (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
+                )
+                continue
+            left.append(k)
+            if ok_k.any():
+                q = int(np.argmin(np.where(ok_k, depth_k, np.inf)))
+                if k not in least or depth_k[q] < least[k][0]:
+                    pick = a * tries + q
+                    least[k] = (
+                        float(depth_k[q]),
+                        (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
+                    )
+        todo = left
+    for k, (_, (shoulder, elbow, wrist, swivel)) in least.items():
+        i, side = rows[k]
+        j = _ARM[side][1]
+        rot[i, j : j + 3] = shoulder, elbow, wrist
+        humans[i].arms[side].swivel = float(swivel)
 
 
 def posture_for(
