@@ -379,3 +379,48 @@ def test_scene_building_errors() -> None:
     assert [n.name for n in s.nodes("human")] == ["Bob"]
     assert s.children(None) == ["Bob", "lever"]
     assert [i.name for i in s.instances()] == ["lever"]
+
+
+@pytest.mark.parametrize(
+    ("target", "turned_deg", "expected_deg"),
+    [
+        # LeftHand: window 60 deg, its rest place in the middle (phase 0.5): it follows
+        # the turn (-z: clockwise) to 30 deg, then jumps back to +30 and follows again.
+        ("LeftHand", 20.0, -20.0),
+        ("LeftHand", 40.0, 20.0),
+        ("LeftHand", 100.0, 20.0),
+        ("LeftHand", 360.0, 0.0),
+        # RightHand: phase 0, its rest place at the window's start.
+        ("RightHand", 50.0, -50.0),
+        ("RightHand", 70.0, -10.0),
+        ("RightHand", 180.0, 0.0),
+    ],
+)
+def test_rim_targets_are_held_hand_over_hand(
+    target: str, turned_deg: float, expected_deg: float
+) -> None:
+    so = smartobject.load(EXAMPLES / "wheel" / "wheel.xml")
+    scene = Scene()
+    scene.add_object("wheel", so, position=(0.0, 1.05, 0.0))
+    scene.start_animation("wheel", "Turn")
+    turn = so.animation("Turn")
+    t = turned_deg / 360.0 * turn.duration_s  # the full turn at a constant rate
+    rest = scene.hand_target_in_world("wheel", target, t=0.0)
+    got = scene.hand_target_in_world("wheel", target, t=t)
+    want = quat_to_matrix(quat_from_axis_angle((0, 0, 1), math.radians(expected_deg)))
+    centre = np.array([0.0, 1.05, 0.0])
+    np.testing.assert_allclose(got[:3, 3] - centre, want @ (rest[:3, 3] - centre), atol=1e-9)
+    np.testing.assert_allclose(got[:3, :3], want @ rest[:3, :3], atol=1e-9)
+    # The wheel itself turns the whole way.
+    wheel = scene.part_matrix("wheel", "wheel", t=t)[:3, :3]
+    full = quat_to_matrix(quat_from_axis_angle((0, 0, 1), -math.radians(turned_deg)))
+    np.testing.assert_allclose(wheel, full, atol=1e-9)
+
+
+def test_a_regrip_phase_outside_0_1_is_refused(tmp_path: Path) -> None:
+    text = (EXAMPLES / "wheel" / "wheel.xml").read_text()
+    bad = tmp_path / "wheel.xml"
+    bad.write_text(text.replace('regripPhase="0.5"', 'regripPhase="1.5"', 1))
+    (tmp_path / "wheel.obj").symlink_to(EXAMPLES / "wheel" / "wheel.obj")
+    with pytest.raises(smartobject.SmartObjectError, match=r"wheel\.xml:93:.*regripPhase"):
+        smartobject.load(bad)

@@ -35,24 +35,28 @@ CLEARANCE_M = 0.005
 """An arm sunk deeper than this into the body (m) looks for a clearer elbow swivel."""
 SWIVEL_TRIES_DEG = np.array([d * s for d in range(10, 181, 10) for s in (1, -1)][:-1], float)
 """Swivels tried for that, nearest the current one first (degrees from it)."""
-HAND_SLACK_DEG = (3.0, 6.0)
+HAND_SLACK_DEG = (0.45, 0.9)
 """When no swivel clears the body with the hand exactly on its goal orientation (a tight
 wrist leaves one swivel), the hand may turn this far off it about one of its axes (its
-position stays on the target)."""
+position stays on the target): within the 1 degree a reach arrives within ..."""
+HAND_SLACK_MOVING_DEG = (3.0, 6.0)
+"""... and this far on its way to a target, or holding one that moves (a turning rim,
+where only the position is held)."""
 
 
-def _axis_turns() -> FloatArray:
+def _axis_turns(slack: tuple[float, ...]) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     turns = [np.eye(3)]
-    for a in HAND_SLACK_DEG:
+    for a in slack:
         for axis in np.eye(3):
             for sign in (1.0, -1.0):
                 turns.append(Rotation.from_rotvec(axis * sign * math.radians(a)).as_matrix())
     return np.array(turns)
 
 
-_HAND_TURNS = _axis_turns()
+_HAND_TURNS = _axis_turns(HAND_SLACK_DEG)
+_HAND_TURNS_MOVING = _axis_turns(HAND_SLACK_MOVING_DEG)
 
 __all__ = ["fk_all", "step_humans"]
 
@@ -164,7 +168,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             h.rotations[j + 2] = sol.wrist[k]
             h.arms[side].swivel = float(sol.swivel[k])
             h.arms[side].orientation_error = float(sol.orientation_error[k])
-        _clear_of_the_body(humans, rows, w_arr, np.array(hands), uppers, lowers, errors)
+        _clear_of_the_body(humans, rows, w_arr, np.array(hands), uppers, lowers, errors, t, dt)
     # ---- legs, one batch
     hip_pts, ankle_goals, forwards, pelvis, thighs, shanks = [], [], [], [], [], []
     for i, h in enumerate(humans):
@@ -231,6 +235,8 @@ def _clear_of_the_body(
     uppers: list[float],
     lowers: list[float],
     errors: dict[int, dict[str, str]],
+    t: float,
+    dt: float,
 ) -> None:
     """An arm whose capsules sink into the torso, the head or the other arm by more than
     CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
@@ -251,7 +257,14 @@ def _clear_of_the_body(
             continue
         here = h.arms[side].swivel
         # Hand orientations a little off the goal (least first), each with every swivel.
-        turns = hands[k] @ _HAND_TURNS  # (t, 3, 3)
+        arm = h.arms[side]
+        on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
+        moving = (
+            arm.mode == "hold"
+            and arm.target is not None
+            and not np.allclose(arm.target(t), arm.target(t - dt))
+        )
+        turns = hands[k] @ (_HAND_TURNS_MOVING if on_way or moving else _HAND_TURNS)
         hints = np.tile(here + np.radians(SWIVEL_TRIES_DEG), len(turns))
         goals = np.repeat(turns, len(SWIVEL_TRIES_DEG), axis=0)
         n = len(hints)
