@@ -160,3 +160,21 @@ def milestones(records: list[dict[str, Any]], human: str) -> list[str]:
         if key and (not out or out[-1] != key):
             out.append(key)
     return out
+
+
+def two_operators_in_turn(
+    records: list[dict[str, Any]],
+) -> tuple[list[tuple[str, str, float]], list[tuple[str, float]]]:
+    """Check that ann claimed the wheel, freed it, then bob claimed and freed it, with two
+    runs of the wheel's animation; return the claim changes ``(user, new, time_s)`` and the
+    animation events ``(type, time_s)``."""
+    claims = [(r["user"], r["new"], r["time_s"]) for r in records if r["type"] == "ClaimChanged"]
+    assert [c[:2] for c in claims] == [
+        ("ann", "claimed"),
+        ("ann", "free"),
+        ("bob", "claimed"),
+        ("bob", "free"),
+    ]
+    anim = [(r["type"], r["time_s"]) for r in records if r["type"].startswith("Anim")]
+    assert [a[0] for a in anim] == ["AnimStarted", "AnimFinished"] * 2
+    return claims, anim

@@ -10,7 +10,7 @@ from handhold.script.runner import ScriptRunner
 from handhold.sim import EventLog, Simulation
 from handhold.smartobject import load as load_smart_object
 
-from .script_double import milestones
+from .script_double import milestones, two_operators_in_turn
 
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
@@ -94,15 +94,7 @@ def test_two_real_humans_share_the_wheel_by_its_claim() -> None:
     runner.run(60.0, progress=watch)
     assert runner.failures == [], runner.failures
     records = EventLog.records(sim.events.history)
-    claims = [(r["user"], r["new"], r["time_s"]) for r in records if r["type"] == "ClaimChanged"]
-    assert [c[:2] for c in claims] == [
-        ("ann", "claimed"),
-        ("ann", "free"),
-        ("bob", "claimed"),
-        ("bob", "free"),
-    ]
-    anim = [(r["type"], r["time_s"]) for r in records if r["type"].startswith("Anim")]
-    assert [a[0] for a in anim] == ["AnimStarted", "AnimFinished"] * 2
+    claims, anim = two_operators_in_turn(records)
     assert anim[1][1] <= claims[1][2] <= claims[2][2] <= anim[2][1]  # bob's turn after ann's
     reached = [r["human"] for r in records if r["type"] == "ReachReached"]
     assert {"ann", "bob"} <= set(reached)

@@ -11,7 +11,7 @@ from handhold.script.runner import PyScript, ScriptRunner
 from handhold.sim import EventLog, ScriptFailed
 from handhold.smartobject import load as load_smart_object
 
-from .script_double import DoubleSim, milestones
+from .script_double import DoubleSim, milestones, two_operators_in_turn
 
 WHEEL = Path(__file__).resolve().parents[2] / "examples" / "wheel" / "wheel.xml"
 
@@ -92,15 +92,7 @@ def test_two_humans_share_one_wheel_by_its_claim() -> None:
     runner.run(40.0)
     assert runner.failures == []
     records = EventLog.records(sim.scene.events.history)
-    claims = [(r["user"], r["new"], r["time_s"]) for r in records if r["type"] == "ClaimChanged"]
-    assert [c[:2] for c in claims] == [
-        ("ann", "claimed"),
-        ("ann", "free"),
-        ("bob", "claimed"),
-        ("bob", "free"),
-    ]
-    anim = [(r["type"], r["time_s"]) for r in records if r["type"].startswith("Anim")]
-    assert [a[0] for a in anim] == ["AnimStarted", "AnimFinished"] * 2
+    claims, anim = two_operators_in_turn(records)
     # bob's turn starts after ann let go
     assert anim[2][1] >= claims[1][2]
     assert sim.scene.instance("wheel").attributes["Turned"] is True
