@@ -11,6 +11,7 @@ Decisions where the issue is silent:
 - One action per channel: the root (walk), the gaze (look), each hand (reach / grasp /
   carry). A new action on a busy channel replaces the old one, whose handle fails with
   the reason ``"replaced by <action>"``. Look while walking, and two hands at once, work.
+  A walk lets go of what the hands hold or reach for (not of a carried object).
 - A reach ends (``ReachReached``, handle done) when the hand frame is on its target within
   :data:`REACH_TOLERANCE_M` and :data:`REACH_TOLERANCE_RAD`; the hand then *holds* the
   target (follows it if it moves) until released or sent elsewhere.
@@ -288,6 +289,7 @@ class SimHuman:
             end_yaw = heading_of(f)
         if self.gait is not None:
             self._fail(self.gait[2], "replaced by walk_to")
+        self._let_go_to_walk()
         spacing = 2 * abs(self.body.offsets[BODY_JOINTS.index("leftUpperLeg")][0])
         gait = Gait(
             path=path,
@@ -300,6 +302,24 @@ class SimHuman:
         )
         self.gait = (gait, self.sim.time_s, handle)
         return handle
+
+    def _let_go_to_walk(self) -> None:
+        """A human that walks off lets go of what its hands hold or reach for (a grasp is
+        released, a reach or hold ends as failed "replaced by walk_to"); a hand carrying
+        an object keeps it."""
+        for side, arm in self.arms.items():
+            if arm.mode == "rest" or arm.carried is not None:
+                continue
+            if arm.holding is not None:
+                self.release(side)
+                continue
+            if arm.handle is not None and arm.handle.status == "running":
+                self._fail(arm.handle, "replaced by walk_to")
+            arm.mode, arm.target, arm.handle, arm.last_frame = "rest", None, None, None
+            arm.key, arm.regrip, arm.after = None, False, None
+        if all(a.mode == "rest" for a in self.arms.values()):
+            self.lean_target = 0.0
+            self.crouch_target = 0.0
 
     def _target_fn(self, target: TargetSpec) -> Callable[[float], FloatArray]:
         scene = self.sim.scene
