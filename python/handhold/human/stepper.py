@@ -37,24 +37,28 @@ CLEARANCE_M = 0.005
 """An arm sunk deeper than this into the body (m) looks for a clearer elbow swivel."""
 SWIVEL_TRIES_DEG = np.array([d * s for d in range(10, 181, 10) for s in (1, -1)][:-1], float)
 """Swivels tried for that, nearest the current one first (degrees from it)."""
-HAND_SLACK_DEG = (3.0, 6.0)
+HAND_SLACK_DEG = (0.45, 0.9)
 """When no swivel clears the body with the hand exactly on its goal orientation (a tight
 wrist leaves one swivel), the hand may turn this far off it about one of its axes (its
-position stays on the target)."""
+position stays on the target): within the 1 degree a reach arrives within ..."""
+HAND_SLACK_MOVING_DEG = (3.0, 6.0)
+"""... and this far on its way to a target, or holding one that moves (a turning rim,
+where only the position is held)."""
 
 
-def _axis_turns() -> FloatArray:
+def _axis_turns(slack: tuple[float, ...]) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     turns = [np.eye(3)]
-    for a in HAND_SLACK_DEG:
+    for a in slack:
         for axis in np.eye(3):
             for sign in (1.0, -1.0):
                 turns.append(Rotation.from_rotvec(axis * sign * math.radians(a)).as_matrix())
     return np.array(turns)
 
 
-_HAND_TURNS = _axis_turns()
+_HAND_TURNS = _axis_turns(HAND_SLACK_DEG)
+_HAND_TURNS_MOVING = _axis_turns(HAND_SLACK_MOVING_DEG)
 
 __all__ = ["fk_all", "step_humans"]
 
@@ -233,7 +237,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         rot[wo, jo] = sol.shoulder[ok]
         rot[wo, jo + 1] = sol.elbow[ok]
         rot[wo, jo + 2] = sol.wrist[ok]
-        _clear_of_the_body(humans, rot, rows, w_arr, hands, uppers, lowers, errors)
+        _clear_of_the_body(humans, rot, rows, w_arr, hands, uppers, lowers, errors, t, dt)
     # ---- legs, one batch (left then right leg of each human)
     legs = {
         "hip": m[:, _LEGS][:, :, :3, 3].reshape(-1, 3),
@@ -293,6 +297,8 @@ def _clear_of_the_body(
     uppers: FloatArray,
     lowers: FloatArray,
     errors: dict[int, dict[str, str]],
+    t: float,
+    dt: float,
 ) -> None:
     """An arm whose capsules sink into the torso, the head or the other arm by more than
     CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
@@ -311,6 +317,18 @@ def _clear_of_the_body(
     statures = np.array([h.body.stature_m for h in humans])
     depth_now = {side: arm_penetration(statures, m, side) for side in ("left", "right")}
     sunk = [k for k in solved if depth_now[rows[k][1]][rows[k][0]] > CLEARANCE_M]
+    # Hand orientations a little off the goal (least first), each with every swivel: more
+    # slack on the way to a target or holding a moving one.
+    tables: dict[int, FloatArray] = {}
+    for k in sunk:
+        arm = humans[rows[k][0]].arms[rows[k][1]]
+        on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
+        moving = (
+            arm.mode == "hold"
+            and arm.target is not None
+            and not np.allclose(arm.target(t), arm.target(t - dt))
+        )
+        tables[k] = _HAND_TURNS_MOVING if on_way or moving else _HAND_TURNS
     # A human's second sunk arm is tried with its first arm's new pose: in waves.
     waves: list[list[int]] = []
     count: dict[int, int] = {}
@@ -321,7 +339,7 @@ def _clear_of_the_body(
             waves.append([])
         waves[w].append(k)
     for wave in waves:
-        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave)
+        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave, tables)
 
 
 def _clear_wave(
@@ -334,6 +352,7 @@ def _clear_wave(
     lowers: FloatArray,
     statures: FloatArray,
     todo: list[int],
+    tables: dict[int, FloatArray],
 ) -> None:
     """:func:`_clear_of_the_body` for the sunk arms ``todo`` (rows), one per human."""
     from handhold.human.capsules import arm_penetration
@@ -342,9 +361,10 @@ def _clear_wave(
     tries = len(SWIVEL_TRIES_DEG)
     # The least deep clear-enough-of-limits candidate so far, per arm: (depth, solution).
     least: dict[int, tuple[float, tuple[FloatArray, FloatArray, FloatArray, float]]] = {}
-    for turn in _HAND_TURNS:
+    for ti in range(len(_HAND_TURNS)):
         if not todo:
             break
+        turn = np.array([tables[k][ti] for k in todo])
         n = len(todo) * tries
         who = np.array([rows[k][0] for k in todo])
         sides = [rows[k][1] for k in todo]
