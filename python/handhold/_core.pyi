@@ -11,6 +11,7 @@ __all__ = [
     "Analyzer",
     "Sdf",
     "__version__",
+    "body_matrices",
     "classify_touch",
     "distance_matrix",
     "grasp",
@@ -22,6 +23,7 @@ __all__ = [
     "segment_distances",
     "signed_distance",
     "solve_arms",
+    "solve_legs",
 ]
 
 # PyO3 classes: final (no subclassing), built by __new__.
@@ -136,3 +138,25 @@ def solve_arms(
     ranges: npt.NDArray[np.float64],
     cones: npt.NDArray[np.float64],
 ) -> dict[str, Any]: ...
+def body_matrices(
+    parents: npt.NDArray[np.int64],
+    rest: npt.NDArray[np.float64],
+    offsets: npt.NDArray[np.float64],
+    rotations: npt.NDArray[np.float64],
+    hips: npt.NDArray[np.float64],
+    roots: npt.NDArray[np.float64],
+) -> npt.NDArray[np.float64]: ...
+def solve_legs(
+    hip: npt.NDArray[np.float64],
+    ankle: npt.NDArray[np.float64],
+    forward: npt.NDArray[np.float64],
+    pelvis: npt.NDArray[np.float64],
+    thigh_m: npt.NDArray[np.float64],
+    shank_m: npt.NDArray[np.float64],
+    foot_pitch: npt.NDArray[np.float64],
+) -> tuple[
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...

@@ -10,6 +10,7 @@ then each human's arrivals, finger closing and carried objects.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,6 +21,7 @@ from handhold.human.ik import ArmSolutions, body_matrices, solve_arms, solve_leg
 
 if TYPE_CHECKING:
     from handhold.human.agent import SimHuman
+    from handhold.human.body import Human
     from handhold.sim import Simulation
 
 ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
@@ -65,20 +67,85 @@ HEEL_OFF_RAD = math.radians(15.0)
 """Ankle dorsiflexion beyond which a stance foot lifts its heel (the limit is 20 deg)."""
 
 
-def fk_all(humans: list[SimHuman]) -> FloatArray:
-    """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass)."""
+_SIDES = ("left", "right")
+_HIPS = _J["hips"]
+_LEGS = np.array([_J["leftUpperLeg"], _J["rightUpperLeg"]])
+_TOES = np.array([_J["leftToes"], _J["rightToes"]])
+_ARM = {side: (_J[f"{side}Shoulder"], _J[f"{side}UpperArm"]) for side in _SIDES}
+_HAND_BONE_T = {side: np.ascontiguousarray(HAND_FRAME_IN_BONE[side].T) for side in _SIDES}
+
+
+@dataclass(frozen=True, eq=False)
+class _Bodies:
+    """What does not change from frame to frame for a list of bodies (stacked)."""
+
+    offsets: FloatArray  # (n, J, 3)
+    hips_rest: FloatArray  # (n, 3) the hips joint's rest offset
+    upper: FloatArray  # (n,) upper arm, forearm, thigh, shank lengths
+    lower: FloatArray
+    thigh: FloatArray  # (2n,) per leg, left then right of each human
+    shank: FloatArray
+    ball: FloatArray  # (2n, 3) the toes joints' offsets (the balls of the feet)
+    rest: FloatArray  # (J, 3, 3) rest rotations
+
+
+_cache: dict[tuple[Human, ...], _Bodies] = {}
+
+
+def _bodies(humans: list[SimHuman]) -> _Bodies:
+    key = tuple(h.body for h in humans)
+    got = _cache.get(key)
+    if got is None:
+        offsets = np.stack([b.offsets for b in key])
+        got = _Bodies(
+            offsets=offsets,
+            hips_rest=offsets[:, 0].copy(),
+            upper=np.array([b.upper_arm_m for b in key]),
+            lower=np.array([b.forearm_m for b in key]),
+            thigh=np.repeat([b.thigh_m for b in key], 2),
+            shank=np.repeat([b.shank_m for b in key], 2),
+            ball=offsets[:, _TOES].reshape(-1, 3),
+            rest=key[0].rest_rotations(),
+        )
+        _cache.clear()  # one scene at a time: keep the last
+        _cache[key] = got
+    return got
+
+
+def _roots(humans: list[SimHuman]) -> FloatArray:
+    """(n, 4, 4) the humans' node transforms (:meth:`SimHuman.root_matrix`, batched)."""
+    yaw = np.array([h.yaw for h in humans])
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.zeros((len(humans), 4, 4))
+    out[:, 0, 0], out[:, 0, 2], out[:, 2, 0], out[:, 2, 2] = c, s, -s, c
+    out[:, 1, 1] = out[:, 3, 3] = 1.0
+    out[:, :3, 3] = [(h.root_xz[0], h.floor_y, h.root_xz[1]) for h in humans]
+    return out
+
+
+def fk_all(humans: list[SimHuman], rotations: FloatArray | None = None) -> FloatArray:
+    """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass);
+    ``rotations`` (n, J, 3, 3) stands in for the humans' own pose rotations."""
     if not humans:
         return np.zeros((0, len(BODY_JOINTS), 4, 4))
-    offsets = np.stack([h.body.offsets for h in humans])
-    rotations = np.stack([h.rotations for h in humans])
-    hips = np.stack([h.body.offsets[0] + h.hips_offset for h in humans])
-    roots = np.stack([h.root_matrix() for h in humans])
-    rest = humans[0].body.rest_rotations()
-    return body_matrices(offsets, rotations, hips, roots, rest)
+    b = _bodies(humans)
+    if rotations is None:
+        rotations = np.stack([h.rotations for h in humans])
+    hips = b.hips_rest + np.stack([h.hips_offset for h in humans])
+    return body_matrices(b.offsets, rotations, hips, _roots(humans), b.rest)
 
 
 def _foot_forward(yaw: FloatArray) -> FloatArray:
     return np.stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)], axis=-1)
+
+
+def _rot_x_batch(a: FloatArray) -> FloatArray:
+    """(n, 3, 3) rotations about x by the angles ``a`` (n,)."""
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros((len(a), 3, 3))
+    out[:, 0, 0] = 1.0
+    out[:, 1, 1], out[:, 1, 2], out[:, 2, 1], out[:, 2, 2] = c, -s, s, c
+    return out
 
 
 def step_humans(sim: Simulation, t: float, dt: float) -> None:
@@ -92,28 +159,31 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         h._rest_arms()
     for h in humans:
         h._update_look(dt, t)
-    m = fk_all(humans)
+    bodies = _bodies(humans)
+    rot = np.stack([h.rotations for h in humans])  # written back after the limbs
+    m = fk_all(humans, rot)
     # ---- arms, one batch
     rows: list[tuple[int, str]] = []
-    wrists, hands, uppers, lowers, rights, hints = [], [], [], [], [], []
+    goals = []
     for i, h in enumerate(humans):
-        for side in ("left", "right"):
+        for side in _SIDES:
             goal = h._arm_goal(side, t)
-            if goal is None:
-                continue
-            parent = m[i, _J[f"{side}Shoulder"]]
-            shoulder = m[i, _J[f"{side}UpperArm"], :3, 3]
-            r = parent[:3, :3]
-            rows.append((i, side))
-            wrists.append(r.T @ (goal[:3, 3] - shoulder))
-            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
-            uppers.append(h.body.upper_arm_m)
-            lowers.append(h.body.forearm_m)
-            rights.append(side == "right")
-            hints.append(h.arms[side].swivel)
+            if goal is not None:
+                rows.append((i, side))
+                goals.append(goal)
     errors: dict[int, dict[str, str]] = {}
     if rows:
-        w_arr = np.array(wrists)
+        who = np.array([i for i, _ in rows])
+        parent_j = np.array([_ARM[side][0] for _, side in rows])
+        upper_j = parent_j + 1
+        g = np.array(goals)
+        r = m[who, parent_j, :3, :3]
+        r_t = np.swapaxes(r, 1, 2)
+        w_arr = np.einsum("kij,kj->ki", r_t, g[:, :3, 3] - m[who, upper_j, :3, 3])
+        hands = r_t @ g[:, :3, :3] @ np.array([_HAND_BONE_T[side] for _, side in rows])
+        uppers, lowers = bodies.upper[who], bodies.lower[who]
+        rights = np.array([side == "right" for _, side in rows])
+        hints = np.array([humans[i].arms[side].swivel for i, side in rows])
 
         def solve() -> ArmSolutions:
             return solve_arms(
@@ -121,8 +191,8 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
                 lower_m=lowers,
                 right=rights,
                 wrist_in_shoulder=w_arr,
-                hand_in_shoulder=np.array(hands),
-                swivel_hint=np.array(hints),
+                hand_in_shoulder=hands,
+                swivel_hint=hints,
             )
 
         sol = solve()
@@ -133,8 +203,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             if arm.mode != "hold" or arm.target is None:
                 continue
             ahead = arm.target(t + LOOKAHEAD_S)
-            j = _J[f"{side}UpperArm"]
-            far = np.linalg.norm(ahead[:3, 3] - m[i, j, :3, 3]) > FULL_REACH * (
+            far = np.linalg.norm(ahead[:3, 3] - m[i, upper_j[k], :3, 3]) > FULL_REACH * (
                 uppers[k] + lowers[k]
             )
             if far:
@@ -149,91 +218,84 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
             and (humans[i]._still_approaching(side, t) or humans[i].arms[side].mode == "hold")
         ]
         if short:
-            l1, l2 = np.array(uppers)[short], np.array(lowers)[short]
+            l1, l2 = uppers[short], lowers[short]
             reach = (l1 + l2) * (1 - 1e-9)
             folded = np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * math.cos(ELBOW_MAX_RAD)) * (1 + 1e-9)
             d = np.linalg.norm(w_arr[short], axis=1)
             w_short = w_arr[short] * (np.clip(d, folded, reach) / d)[:, None]
             w_arr[short] = w_short
             sol = solve()
+        ok = np.array([e is None for e in sol.error])
         for k, (i, side) in enumerate(rows):
-            h = humans[i]
             err = sol.error[k]
             if err is not None:
                 errors.setdefault(i, {})[side] = f"the {side} hand cannot reach: {err}"
-                continue
-            j = _J[f"{side}UpperArm"]
-            h.rotations[j] = sol.shoulder[k]
-            h.rotations[j + 1] = sol.elbow[k]
-            h.rotations[j + 2] = sol.wrist[k]
-            h.arms[side].swivel = float(sol.swivel[k])
-            h.arms[side].orientation_error = float(sol.orientation_error[k])
-        _clear_of_the_body(humans, rows, w_arr, np.array(hands), uppers, lowers, errors, t, dt)
-    # ---- legs, one batch
-    hip_pts, ankle_goals, forwards, pelvis, thighs, shanks = [], [], [], [], [], []
-    for i, h in enumerate(humans):
-        for s, side in enumerate(("left", "right")):
-            hip_pts.append(m[i, _J[f"{side}UpperLeg"], :3, 3])
-            ankle_goals.append(h.ankles[s])
-            forwards.append(_foot_forward(np.array(h.ankle_yaw[s])))
-            pelvis.append(m[i, _J["hips"], :3, :3])
-            thighs.append(h.body.thigh_m)
-            shanks.append(h.body.shank_m)
+            else:
+                humans[i].arms[side].swivel = float(sol.swivel[k])
+                humans[i].arms[side].orientation_error = float(sol.orientation_error[k])
+        wo, jo = who[ok], upper_j[ok]
+        rot[wo, jo] = sol.shoulder[ok]
+        rot[wo, jo + 1] = sol.elbow[ok]
+        rot[wo, jo + 2] = sol.wrist[ok]
+        _clear_of_the_body(humans, rot, rows, w_arr, hands, uppers, lowers, errors, t, dt)
+    # ---- legs, one batch (left then right leg of each human)
     legs = {
-        "hip": np.array(hip_pts),
-        "forward": np.array(forwards),
-        "pelvis": np.array(pelvis),
-        "thigh_m": np.array(thighs),
-        "shank_m": np.array(shanks),
+        "hip": m[:, _LEGS][:, :, :3, 3].reshape(-1, 3),
+        "forward": _foot_forward(np.stack([h.ankle_yaw for h in humans]).reshape(-1)),
+        "pelvis": np.repeat(m[:, _HIPS, :3, :3], 2, axis=0),
+        "thigh_m": bodies.thigh,
+        "shank_m": bodies.shank,
     }
-    ankles = np.array(ankle_goals)
+    ankles = np.stack([h.ankles for h in humans]).reshape(-1, 3)
     thigh, knee, foot, _ = solve_legs(ankle=ankles, **legs)
     # Heel-off: a foot whose ankle would dorsiflex past HEEL_OFF_RAD pivots about its
     # ball (which stays planted) so the heel lifts, as in the push-off of a step.
-    ball = np.array(
-        [h.body.offsets[_J[f"{side}Toes"]] for h in humans for side in ("left", "right")]
-    )
+    # Only the legs whose heel lifted (in any round) are solved again: the others' goals
+    # are unchanged.
     pitch = np.zeros(len(ankles))
+    lifted = np.zeros(len(ankles), dtype=bool)
     for _ in range(3):
         dorsi = -np.arctan2(foot[:, 2, 1], foot[:, 1, 1])
         pitch = np.maximum(0.0, pitch + dorsi - HEEL_OFF_RAD)
         if not np.any(pitch > 0.0):
             break
-        f = legs["forward"]
+        lifted |= pitch > 0.0
+        a = np.flatnonzero(lifted)
+        ball = bodies.ball[a]
+        f = legs["forward"][a]
         up = np.broadcast_to([0.0, 1.0, 0.0], f.shape)
-        ball_w = ankles + ball[:, 1:2] * up + ball[:, 2:3] * f  # the ball when flat
-        c, sn = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+        ball_w = ankles[a] + ball[:, 1:2] * up + ball[:, 2:3] * f  # the ball when flat
+        c, sn = np.cos(pitch[a])[:, None], np.sin(pitch[a])[:, None]
         # The ankle relative to the ball, (0, -dy, -dz) in the flat foot, turned by pitch.
         dy, dz = -ball[:, 1:2], -ball[:, 2:3]
         rel = (dy * c - dz * sn) * up + (dy * sn + dz * c) * f
-        thigh, knee, foot, _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch, **legs)
-    toes_pitch = pitch
-    k = 0
-    for h in humans:
-        for side in ("left", "right"):
-            j = _J[f"{side}UpperLeg"]
-            h.rotations[j], h.rotations[j + 1], h.rotations[j + 2] = thigh[k], knee[k], foot[k]
-            cp, sp = math.cos(toes_pitch[k]), math.sin(toes_pitch[k])
-            h.rotations[j + 3] = np.array([[1.0, 0, 0], [0, cp, sp], [0, -sp, cp]])  # toes flat
-            k += 1
-    # ---- where the hands are now
-    m = fk_all(humans)
+        sub = {k: v[a] for k, v in legs.items()}
+        thigh[a], knee[a], foot[a], _ = solve_legs(ankle=ball_w + rel, foot_pitch=pitch[a], **sub)
+    # Toes flat: the toes joint undoes the foot's pitch.
+    toes = _rot_x_batch(-pitch)
+    for s, j in enumerate(_LEGS):
+        rot[:, j] = thigh[s::2]
+        rot[:, j + 1] = knee[s::2]
+        rot[:, j + 2] = foot[s::2]
+        rot[:, j + 3] = toes[s::2]
     for i, h in enumerate(humans):
-        reached = {
-            side: m[i, _J[f"{side}Hand"]]
-            for side in ("left", "right")
-            if h.arms[side].mode != "rest"
-        }
+        h.rotations[:] = rot[i]
+    # ---- where the hands are now
+    m = fk_all(humans, rot)
+    hand_j = {side: _J[f"{side}Hand"] for side in _SIDES}
+    for i, h in enumerate(humans):
+        reached = {side: m[i, hand_j[side]] for side in _SIDES if h.arms[side].mode != "rest"}
         h._after_arms(t, reached, errors.get(i, {}))
 
 
 def _clear_of_the_body(
     humans: list[SimHuman],
+    rot: FloatArray,
     rows: list[tuple[int, str]],
     wrists: FloatArray,
     hands: FloatArray,
-    uppers: list[float],
-    lowers: list[float],
+    uppers: FloatArray,
+    lowers: FloatArray,
     errors: dict[int, dict[str, str]],
     t: float,
     dt: float,
@@ -241,70 +303,138 @@ def _clear_of_the_body(
     """An arm whose capsules sink into the torso, the head or the other arm by more than
     CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
     point, every limit kept; the hand's orientation off by HAND_SLACK_DEG at most, least
-    first) to the first that clears the body, or else the least deep."""
+    first) to the first that clears the body, or else the least deep. ``rot`` (n, J, 3, 3)
+    are the humans' pose rotations this step, the arms' solutions in them (updated).
+
+    Every sunk arm of the step is tried at once, one hand orientation at a time (least off
+    first): an arm that a swivel clears at one orientation needs none of the others."""
     from handhold.human.capsules import arm_penetration
 
     solved = [k for k, (i, side) in enumerate(rows) if side not in errors.get(i, {})]
     if not solved:
         return
-    m = fk_all(humans)
+    m = fk_all(humans, rot)
     statures = np.array([h.body.stature_m for h in humans])
     depth_now = {side: arm_penetration(statures, m, side) for side in ("left", "right")}
-    for k in solved:
-        i, side = rows[k]
-        h = humans[i]
-        if depth_now[side][i] <= CLEARANCE_M:
-            continue
-        here = h.arms[side].swivel
-        # Hand orientations a little off the goal (least first), each with every swivel.
-        arm = h.arms[side]
+    sunk = [k for k in solved if depth_now[rows[k][1]][rows[k][0]] > CLEARANCE_M]
+    # Hand orientations a little off the goal (least first), each with every swivel: more
+    # slack on the way to a target or holding a moving one.
+    tables: dict[int, FloatArray] = {}
+    for k in sunk:
+        arm = humans[rows[k][0]].arms[rows[k][1]]
         on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
         moving = (
             arm.mode == "hold"
             and arm.target is not None
             and not np.allclose(arm.target(t), arm.target(t - dt))
         )
-        turns = hands[k] @ (_HAND_TURNS_MOVING if on_way or moving else _HAND_TURNS)
-        hints = np.tile(here + np.radians(SWIVEL_TRIES_DEG), len(turns))
-        goals = np.repeat(turns, len(SWIVEL_TRIES_DEG), axis=0)
-        n = len(hints)
+        tables[k] = _HAND_TURNS_MOVING if on_way or moving else _HAND_TURNS
+    # A human's second sunk arm is tried with its first arm's new pose: in waves.
+    waves: list[list[int]] = []
+    count: dict[int, int] = {}
+    for k in sunk:
+        w = count.get(rows[k][0], 0)
+        count[rows[k][0]] = w + 1
+        if w == len(waves):
+            waves.append([])
+        waves[w].append(k)
+    for wave in waves:
+        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave, tables)
+
+
+def _clear_wave(
+    humans: list[SimHuman],
+    rot: FloatArray,
+    rows: list[tuple[int, str]],
+    wrists: FloatArray,
+    hands: FloatArray,
+    uppers: FloatArray,
+    lowers: FloatArray,
+    statures: FloatArray,
+    todo: list[int],
+    tables: dict[int, FloatArray],
+) -> None:
+    """:func:`_clear_of_the_body` for the sunk arms ``todo`` (rows), one per human."""
+    from handhold.human.capsules import arm_penetration
+
+    b = _bodies(humans)
+    tries = len(SWIVEL_TRIES_DEG)
+    # The least deep clear-enough-of-limits candidate so far, per arm: (depth, solution).
+    least: dict[int, tuple[float, tuple[FloatArray, FloatArray, FloatArray, float]]] = {}
+    for ti in range(len(_HAND_TURNS)):
+        if not todo:
+            break
+        turn = np.array([tables[k][ti] for k in todo])
+        n = len(todo) * tries
+        who = np.array([rows[k][0] for k in todo])
+        sides = [rows[k][1] for k in todo]
         sol = solve_arms(
-            upper_m=np.full(n, uppers[k]),
-            lower_m=np.full(n, lowers[k]),
-            right=np.full(n, side == "right"),
-            wrist_in_shoulder=np.repeat(wrists[k : k + 1], n, axis=0),
-            hand_in_shoulder=goals,
-            swivel_hint=hints,
+            upper_m=np.repeat(uppers[todo], tries),
+            lower_m=np.repeat(lowers[todo], tries),
+            right=np.repeat([side == "right" for side in sides], tries),
+            wrist_in_shoulder=np.repeat(wrists[todo], tries, axis=0),
+            hand_in_shoulder=np.repeat(hands[todo] @ turn, tries, axis=0),
+            swivel_hint=np.concatenate(
+                [
+                    humans[rows[k][0]].arms[rows[k][1]].swivel + np.radians(SWIVEL_TRIES_DEG)
+                    for k in todo
+                ]
+            ),
         )
-        j = _J[f"{side}UpperArm"]
-        trial = np.repeat(h.rotations[None], n, axis=0)
-        trial[:, j], trial[:, j + 1], trial[:, j + 2] = sol.shoulder, sol.elbow, sol.wrist
-        missed = h.arms[side].orientation_error + 1e-9  # no worse a wrist than now
-        ok = np.array(
-            [
-                e is None and x < 1e-9 and o <= missed
-                for e, x, o in zip(sol.error, sol.limit_excess, sol.orientation_error, strict=True)
-            ]
-        )
-        if not ok.any():
-            continue
-        root = np.repeat(h.root_matrix()[None], n, axis=0)
+        upper_j = np.repeat([_ARM[side][1] for side in sides], tries)
+        trial = np.repeat(rot[who], tries, axis=0)
+        cand = np.arange(n)
+        trial[cand, upper_j] = sol.shoulder
+        trial[cand, upper_j + 1] = sol.elbow
+        trial[cand, upper_j + 2] = sol.wrist
+        owner = np.repeat(who, tries)
         bodies = body_matrices(
-            np.repeat(h.body.offsets[None], n, axis=0),
+            b.offsets[owner],
             trial,
-            np.repeat((h.body.offsets[0] + h.hips_offset)[None], n, axis=0),
-            root,
-            h.body.rest_rotations(),
+            b.hips_rest[owner] + np.stack([humans[i].hips_offset for i in owner]),
+            _roots(humans)[owner],
+            b.rest,
         )
-        depth = arm_penetration(np.full(n, h.body.stature_m), bodies, side)
-        good = np.flatnonzero(ok & (depth <= CLEARANCE_M))
-        pick = int(good[0]) if len(good) else int(np.argmin(np.where(ok, depth, np.inf)))
-        h.rotations[j], h.rotations[j + 1], h.rotations[j + 2] = (
-            sol.shoulder[pick],
-            sol.elbow[pick],
-            sol.wrist[pick],
+        depth = np.empty(n)
+        for side in ("left", "right"):
+            mine = np.repeat([s == side for s in sides], tries)
+            if mine.any():
+                depth[mine] = arm_penetration(statures[owner[mine]], bodies[mine], side)
+        missed = np.repeat(
+            [humans[rows[k][0]].arms[rows[k][1]].orientation_error + 1e-9 for k in todo], tries
         )
-        h.arms[side].swivel = float(sol.swivel[pick])
+        ok = (
+            np.array([e is None for e in sol.error])
+            & (sol.limit_excess < 1e-9)
+            & (sol.orientation_error <= missed)
+        )
+        left = []
+        for a, k in enumerate(todo):
+            span = slice(a * tries, (a + 1) * tries)
+            ok_k, depth_k = ok[span], depth[span]
+            good = np.flatnonzero(ok_k & (depth_k <= CLEARANCE_M))
+            if len(good):
+                pick = a * tries + int(good[0])
+                least[k] = (
+                    -1.0,
+                    (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
+                )
+                continue
+            left.append(k)
+            if ok_k.any():
+                q = int(np.argmin(np.where(ok_k, depth_k, np.inf)))
+                if k not in least or depth_k[q] < least[k][0]:
+                    pick = a * tries + q
+                    least[k] = (
+                        float(depth_k[q]),
+                        (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
+                    )
+        todo = left
+    for k, (_, (shoulder, elbow, wrist, swivel)) in least.items():
+        i, side = rows[k]
+        j = _ARM[side][1]
+        rot[i, j : j + 3] = shoulder, elbow, wrist
+        humans[i].arms[side].swivel = float(swivel)
 
 
 def posture_for(
@@ -320,33 +450,35 @@ def posture_for(
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
     2 % steps; the cost is degrees of lean + CROUCH_COST x metres of crouch.
     """
-    from handhold.hand import _rot_x
     from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD
 
     leans = np.arange(0.0, LEAN_MAX_RAD + 1e-9, math.radians(5.0))
     crouches = np.arange(0.0, CROUCH_MAX + 1e-9, 0.02) * h.body.stature_m
     cands = [(float(a), float(c)) for a in leans for c in crouches]
-    saved_r, saved_h = h.rotations.copy(), h.hips_offset.copy()
-    wrists, hands = [], []
-    try:
-        for lean, crouch in cands:
-            for name in ("spine", "chest", "upperChest"):
-                h.rotations[_J[name]] = _rot_x(lean / 3)
-            h.hips_offset = saved_h - [0.0, crouch - h.crouch, 0.0]
-            m = fk_all([h])[0]
-            r = m[_J[f"{side}Shoulder"], :3, :3]
-            wrists.append(r.T @ (goal[:3, 3] - m[_J[f"{side}UpperArm"], :3, 3]))
-            hands.append(r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T)
-    finally:
-        h.rotations[:] = saved_r
-        h.hips_offset = saved_h
     n = len(cands)
+    # Every candidate's body at once: the spine bent, the pelvis lowered.
+    rot = np.repeat(h.rotations[None], n, axis=0)
+    bend = _rot_x_batch(np.array([lean / 3 for lean, _ in cands]))
+    for name in ("spine", "chest", "upperChest"):
+        rot[:, _J[name]] = bend
+    lowered = np.array([[0.0, c - h.crouch, 0.0] for _, c in cands])
+    hips = h.body.offsets[0] + h.hips_offset - lowered
+    m = body_matrices(
+        np.repeat(h.body.offsets[None], n, axis=0),
+        rot,
+        hips,
+        np.repeat(h.root_matrix()[None], n, axis=0),
+        h.body.rest_rotations(),
+    )
+    r_t = np.swapaxes(m[:, _J[f"{side}Shoulder"], :3, :3], 1, 2)
+    wrists = np.einsum("nij,nj->ni", r_t, goal[:3, 3] - m[:, _J[f"{side}UpperArm"], :3, 3])
+    hands = r_t @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T
     sol = solve_arms(
         upper_m=np.full(n, h.body.upper_arm_m),
         lower_m=np.full(n, h.body.forearm_m),
         right=np.full(n, side == "right"),
-        wrist_in_shoulder=np.array(wrists),
-        hand_in_shoulder=np.array(hands),
+        wrist_in_shoulder=wrists,
+        hand_in_shoulder=hands,
     )
     cost = np.array([math.degrees(a) + CROUCH_COST * c for a, c in cands])
     ok = np.array([e is None for e in sol.error])
@@ -362,7 +494,7 @@ def posture_for(
         near = ok & (err <= best + math.radians(5.0))
         return cands[int(np.argmin(np.where(near, cost, np.inf)))]
     # Reach only: the cheapest posture that leaves some slack in the arm.
-    dist = np.linalg.norm(np.array(wrists), axis=1)
+    dist = np.linalg.norm(wrists, axis=1)
     slack = ok & (dist <= FULL_REACH * (h.body.upper_arm_m + h.body.forearm_m))
     pick = slack if slack.any() else ok
     return cands[int(np.argmin(np.where(pick, cost, np.inf)))]
