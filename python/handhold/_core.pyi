@@ -1,28 +1,101 @@
 """Type stub of the compiled Rust module (crates/handhold-py)."""
 
-from typing import Any, final
+from typing import Any, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
 from typing_extensions import Self
+
+from handhold.kinds import NeighbourKind, StopRule
 
 __version__: str
 __all__ = [
     "Analyzer",
     "Sdf",
     "__version__",
+    "check_plumber_param",
     "classify_touch",
     "distance_matrix",
     "grasp",
     "grasp_many",
     "hand_segments",
     "merge_tree",
+    "neighbour_kinds",
     "plumber_defaults",
     "segment_distance",
     "segment_distances",
     "signed_distance",
     "solve_arms",
+    "stop_rules",
 ]
+
+class _MeshReport(TypedDict):
+    """``Analyzer.check()``: the core's ``MeshReport``, field for field."""
+
+    n_vertices: int
+    n_faces: int
+    n_edges: int
+    boundary_edges: int
+    non_manifold_edges: int
+    inconsistent_edges: int
+    non_manifold_vertices: int
+    unreferenced_vertices: int
+    degenerate_faces: int
+    components: int
+    euler: int
+    first_boundary_edge: tuple[int, int] | None
+    first_non_manifold_edge: tuple[int, int] | None
+    first_inconsistent_edge: tuple[int, int] | None
+    first_non_manifold_vertex: int | None
+    first_degenerate_face: int | None
+
+class _Loop(TypedDict):
+    """A bubble loop or tube section (the core's ``Loop``); lengths in the mesh's unit."""
+
+    points: npt.NDArray[np.float64]
+    half_edges: npt.NDArray[np.uint32]
+    faces: npt.NDArray[np.uint32]
+    length: float
+    barycentre: list[float]
+    mean_normal: list[float]
+    radius: float
+    convexity: float
+    closed: bool
+
+class _Section(_Loop):
+    is_medial: bool
+
+class _Bubble(TypedDict):
+    """``Analyzer.bubble()``."""
+
+    centre: list[float]
+    radius: float
+    vertices: npt.NDArray[np.uint32]
+    faces: npt.NDArray[np.uint32]
+    loops: list[_Loop]
+
+class _Tube(TypedDict):
+    """A tube of ``Analyzer.finish()`` (the core's ``Tube``)."""
+
+    scale_index: int
+    scale_radius: float
+    sections: list[_Section]
+    ends: list[tuple[StopRule, int]]
+    faces: npt.NDArray[np.uint32]
+    cap_faces: list[npt.NDArray[np.uint32]]
+    convexity: float
+    seed_vertex: int
+
+class _Analysis(TypedDict):
+    """``Analyzer.finish()`` (the core's ``Analysis``); -1 for "none" in the face labels."""
+
+    tubes: list[_Tube]
+    face_tube: npt.NDArray[np.int64]
+    face_body: npt.NDArray[np.int64]
+    face_is_cap: npt.NDArray[np.uint8]
+    n_bodies: int
+    graph: list[list[tuple[NeighbourKind, int]]]
+    stats: list[dict[str, float]]
 
 # PyO3 classes: final (no subclassing), built by __new__.
 @final
@@ -30,27 +103,19 @@ class Analyzer:
     def __new__(cls, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> Self: ...
     @property
     def diagonal(self) -> float: ...
-    def check(self) -> dict[str, Any]: ...
-    def bubble(self, centre: list[float], radius: float, seeds: list[int]) -> dict[str, Any]: ...
+    def check(self) -> _MeshReport: ...
+    def bubble(self, centre: list[float], radius: float, seeds: list[int]) -> _Bubble: ...
     def classify(
-        self, radius: float
+        self, radius: float, params: dict[str, float]
     ) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-    def start(
-        self,
-        *,
-        max_loop_factor: float,
-        seed_loop_ratio: float,
-        min_seed_cluster: int,
-        growth_factor: float,
-        max_steps: int,
-        min_length_factor: float,
-        sample_spacing_factor: float,
-        end_refinements: int,
-    ) -> None: ...
-    def run_scale(self, radius: float, scale_index: int) -> dict[str, Any]: ...
-    def finish(self) -> dict[str, Any]: ...
+    def start(self, params: dict[str, float]) -> None: ...
+    def run_scale(self, radius: float, scale_index: int) -> dict[str, float]: ...
+    def finish(self) -> _Analysis: ...
 
-def plumber_defaults() -> dict[str, float | int]: ...
+def plumber_defaults() -> dict[str, float]: ...
+def check_plumber_param(name: str, value: float) -> None: ...
+def stop_rules() -> list[str]: ...
+def neighbour_kinds() -> list[str]: ...
 
 def grasp(
     hand: dict[str, Any],

@@ -3,9 +3,10 @@
 :mod:`handhold.shape` (the analysis and its JSON), :mod:`handhold.smartobject` (the model
 and, through ``tests/unit/test_kinds.py``, the XSD's enumerations ``TubeKind``,
 ``StopRule`` and ``NeighbourKind``) and :mod:`handhold.synthetic` (the ground truth of the
-test shapes) all import them from here. The core produces them (``EndKind`` and
-``Neighbour`` in ``crates/handhold-core/src/plumber.rs``, named in the binding's
-``end_tuple`` / ``neighbour_tuple``); a new one is added there, here and in the XSD.
+test shapes) all import them from here. The core produces the stop rules and
+neighbours and spells them itself (``EndKind::as_str`` / ``Neighbour::as_str`` and their
+``WORDS`` in ``crates/handhold-core/src/plumber.rs``); ``tests/unit/test_kinds.py``
+checks those words against these. A new one is added there, here and in the XSD.
 
 Tube kinds (DESIGN §1): a convex tube has its axis inside the solid, a concave one outside.
 

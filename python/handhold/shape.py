@@ -19,11 +19,12 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from handhold import _core
 from handhold._io import FileTooLargeError, atomic_write_text, read_capped
 from handhold.kinds import (
     CONVEX_KINDS,
@@ -43,6 +44,9 @@ from handhold.mesh import (
     component_volumes,
     coordinates_in_range,
 )
+
+if TYPE_CHECKING:
+    from handhold._core import _Analysis, _Loop
 
 __all__ = [
     "DEFAULT_RELATIVE_RADII",
@@ -90,10 +94,20 @@ class PlumberParams:
     """Plumber's thresholds. None of them is the paper's (it publishes none); each is ours,
     chosen on the synthetic shapes and the PSB models, with the reason given.
 
-    These defaults are the one source: :meth:`Analyzer.run` passes every field to the
-    core, and the Rust ``PlumberParams::default()`` (used only by Rust callers, the Rust
-    tests and :meth:`Analyzer.loop_counts`) is asserted equal to them by
-    ``tests/unit/test_plumber.py``. A new threshold goes here and into the core's struct.
+    These defaults are the one source: :meth:`Analyzer.run` and
+    :meth:`Analyzer.loop_counts` pass every field the core takes to it, and the Rust
+    ``PlumberParams::default()`` (used only by Rust callers and the Rust tests) is asserted
+    equal to them by ``tests/unit/test_plumber.py``. The core validates them (the one
+    validator: ``PlumberParams::check`` in ``plumber.rs``), here when the object is made
+    and again when the core is given them; ``max_edge_factor`` and ``split_bodies`` act
+    outside the core and are checked here. A new threshold goes here and into the core's
+    struct.
+
+    Raises
+    ------
+    ValueError
+        ``"PlumberParams.growth_factor = 0.5 is out of range: expected >= 1"``: the field,
+        its value and its range.
 
     Attributes
     ----------
@@ -146,22 +160,30 @@ class PlumberParams:
     split_bodies: bool = True
 
     def __post_init__(self) -> None:
-        checks = {
-            "max_loop_factor": self.max_loop_factor > 0,
-            "seed_loop_ratio": self.seed_loop_ratio >= 1,
-            "min_seed_cluster": self.min_seed_cluster >= 1,
-            "growth_factor": self.growth_factor >= 1,
-            "max_steps": self.max_steps >= 1,
-            "min_length_factor": self.min_length_factor >= 0,
-            "sample_spacing_factor": 0 <= self.sample_spacing_factor <= 1,
-            "end_refinements": self.end_refinements >= 0,
-            "max_edge_factor": self.max_edge_factor >= 0,
-            "split_bodies": isinstance(self.split_bodies, bool),
-        }
-        for name, ok in checks.items():
+        # The core checks the fields it takes (the one validator, so a bad value reads the
+        # same from Python and from Rust); the two that act before it are checked here.
+        for name, value in asdict(self).items():
+            if name in _CORE_PARAMS:
+                _core.check_plumber_param(name, value)
+        for name, ok, expected in (
+            ("max_edge_factor", self.max_edge_factor >= 0, ">= 0"),
+            ("split_bodies", isinstance(self.split_bodies, bool), "True or False"),
+        ):
             value = getattr(self, name)
             if not ok or not math.isfinite(value):
-                raise ValueError(f"PlumberParams.{name} = {value!r} is out of range")
+                raise ValueError(
+                    f"PlumberParams.{name} = {value!r} is out of range: expected {expected}"
+                )
+
+    def _core(self) -> dict[str, float]:
+        """The fields the core takes, by name (``Analyzer.start``, ``Analyzer.classify``):
+        the core builds its struct from them and checks each."""
+        return {k: v for k, v in asdict(self).items() if k in _CORE_PARAMS}
+
+
+#: PlumberParams fields the core takes (the others, ``max_edge_factor`` and
+#: ``split_bodies``, act before or after it): the core's own field list.
+_CORE_PARAMS = frozenset(_core.plumber_defaults())
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +219,7 @@ class BubbleLoop:
     closed: bool
 
     @staticmethod
-    def _from_core(d: dict[str, Any]) -> BubbleLoop:
+    def _from_core(d: _Loop) -> BubbleLoop:
         return BubbleLoop(
             points=np.asarray(d["points"], dtype=np.float64).reshape(-1, 3),
             faces=np.asarray(d["faces"], dtype=np.int64),
@@ -925,8 +947,6 @@ class Analyzer:
     """
 
     def __init__(self, mesh: Mesh, *, allow_defects: bool = False) -> None:
-        from handhold import _core
-
         finite = coordinates_in_range(mesh.vertices)
         core = _core.Analyzer(mesh.vertices, mesh.faces) if finite else None
         self.report = check_mesh(mesh, _core_analyzer=core)
@@ -997,7 +1017,8 @@ class Analyzer:
 
     def loop_counts(self, radius: float) -> npt.NDArray[np.int64]:
         """(n,) int64: the number of loops of every vertex's bubble at ``radius``."""
-        n, _, _ = self._core.classify(float(radius))
+        exact = PlumberParams(sample_spacing_factor=0.0)
+        n, _, _ = self._core.classify(float(radius), exact._core())
         return np.asarray(n, dtype=np.int64)
 
     def resolve_radii(
@@ -1005,7 +1026,7 @@ class Analyzer:
         radii: Sequence[float] | None = None,
         relative_radii: Sequence[float] | None = None,
     ) -> tuple[float, ...]:
-        """Absolute radii (mesh units) from absolute and/or diagonal-relative ones."""
+        """Absolute radii (metres, as the mesh) from absolute and/or diagonal-relative ones."""
         out = [float(r) for r in (radii or [])]
         rel = relative_radii
         if rel is None and not out:
@@ -1049,7 +1070,7 @@ class Analyzer:
                     f"as {len(f2)}, results given on the original faces"
                     + ("" if complete else "; refinement stopped at its face budget")
                 )
-        core.start(**{k: v for k, v in asdict(params).items() if k in _CORE_PARAMS})
+        core.start(params._core())
         stats = []
         for i, r in enumerate(scales):
             report(i, len(scales), f"scale {i + 1}/{len(scales)}: R = {r:.4g}")
@@ -1059,13 +1080,6 @@ class Analyzer:
         if parent is not None:
             analysis = _on_parent_faces(analysis, parent, self.mesh)
         return replace(analysis, notes=tuple(notes))
-
-
-#: PlumberParams fields the core's sweep takes (the others act before it).
-_CORE_PARAMS = frozenset(f.name for f in fields(PlumberParams)) - {
-    "max_edge_factor",
-    "split_bodies",
-}
 
 
 def _majority(parent: npt.NDArray[np.int64], value: npt.NDArray[np.int64], n: int) -> Any:
@@ -1133,7 +1147,7 @@ def _build_analysis(
     diagonal: float,
     radii: tuple[float, ...],
     params: PlumberParams,
-    raw: dict[str, Any],
+    raw: _Analysis,
 ) -> ShapeAnalysis:
     face_tube = np.asarray(raw["face_tube"], dtype=np.int64)
     face_body = np.asarray(raw["face_body"], dtype=np.int64)
@@ -1310,7 +1324,8 @@ def analyze(
     mesh : Mesh
         A closed, 2-manifold triangle mesh (see :func:`~handhold.mesh.check_mesh`).
     radii : sequence of float, optional
-        Sphere radii in mesh units (metres for a mesh in metres).
+        Sphere radii in metres (a :class:`~handhold.mesh.Mesh` is in metres: a file in
+        another unit is converted when it is loaded).
     relative_radii : sequence of float, optional
         Sphere radii as fractions of the bounding-box diagonal; added to ``radii``.
         With neither, :data:`DEFAULT_RELATIVE_RADII`.

@@ -31,6 +31,15 @@ def test_schema_enumerations_are_the_kinds(type_name: str, words: tuple[str, ...
     assert _enumeration(type_name) == words
 
 
+def test_the_core_spells_the_words_of_kinds() -> None:
+    """The core names its stop rules and neighbours itself (``EndKind::as_str``,
+    ``Neighbour::as_str``): the same words, in the same order, as :mod:`handhold.kinds`."""
+    from handhold import _core
+
+    assert tuple(_core.stop_rules()) == kinds.STOP_RULES
+    assert tuple(_core.neighbour_kinds()) == kinds.NEIGHBOUR_KINDS
+
+
 def test_convex_kinds_are_tube_kinds() -> None:
     assert set(kinds.CONVEX_KINDS) < set(kinds.TUBE_KINDS)
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import pytest
-from handhold import Mesh, PlumberParams, ShapeAnalysis, _core, analyze, synthetic
-from handhold.shape import _CORE_PARAMS
+from handhold import Mesh, PlumberParams, ShapeAnalysis, _core, analyze, load_mesh, synthetic
+from handhold.shape import _CORE_PARAMS, Analyzer
 from handhold.synthetic import SyntheticShape, TrueTube, polyline_distance
 
 LEVELS = (0, 1)
@@ -191,17 +192,96 @@ def test_too_small_radius_finds_nothing_and_min_cluster_matters() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"growth_factor": 0.5}, "PlumberParams.growth_factor = 0.5 is out of range"),
-        ({"max_loop_factor": float("nan")}, "PlumberParams.max_loop_factor = nan is out of range"),
+        (
+            {"growth_factor": 0.5},
+            "PlumberParams.growth_factor = 0.5 is out of range: expected >= 1",
+        ),
+        (
+            {"max_loop_factor": float("nan")},
+            "PlumberParams.max_loop_factor = NaN is out of range: expected > 0",
+        ),
         (
             {"sample_spacing_factor": 2.0},
-            "PlumberParams.sample_spacing_factor = 2.0 is out of range",
+            "PlumberParams.sample_spacing_factor = 2.0 is out of range: expected in [0, 1]",
+        ),
+        (
+            {"min_seed_cluster": 0},
+            "PlumberParams.min_seed_cluster = 0 is out of range: expected an integer >= 1",
+        ),
+        (
+            {"max_steps": 2.5},
+            "PlumberParams.max_steps = 2.5 is out of range: expected an integer >= 1",
+        ),
+        (
+            {"end_refinements": -1},
+            "PlumberParams.end_refinements = -1 is out of range: expected an integer >= 0",
+        ),
+        (
+            {"min_length_factor": float("-inf")},
+            "PlumberParams.min_length_factor = -inf is out of range: expected >= 0",
+        ),
+        (
+            {"seed_loop_ratio": 0.99},
+            "PlumberParams.seed_loop_ratio = 0.99 is out of range: expected >= 1",
+        ),
+        # The two that act outside the core are checked in Python, in the same words.
+        (
+            {"max_edge_factor": -1.0},
+            "PlumberParams.max_edge_factor = -1.0 is out of range: expected >= 0",
+        ),
+        (
+            {"split_bodies": 1},
+            "PlumberParams.split_bodies = 1 is out of range: expected True or False",
         ),
     ],
 )
 def test_bad_params(kwargs: dict[str, float], message: str) -> None:
-    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ValueError) as info:
         PlumberParams(**kwargs)  # type: ignore[arg-type]
+    assert str(info.value) == message
+
+
+def test_the_core_is_the_one_plumber_validator() -> None:
+    """Python asks the core (``_core.check_plumber_param``); the core refuses the same value
+    in the same words when it is handed it directly (``Analyzer.start``)."""
+    mesh = _snake_mesh()[1]
+    core = _core.Analyzer(mesh.vertices, mesh.faces)
+    bad = {**PlumberParams()._core(), "growth_factor": 0.5}
+    message = "PlumberParams.growth_factor = 0.5 is out of range: expected >= 1"
+    for call in (
+        lambda: core.start(bad),  # type: ignore[arg-type]
+        lambda: core.classify(1.0, bad),  # type: ignore[arg-type]
+        lambda: _core.check_plumber_param("growth_factor", 0.5),
+    ):
+        with pytest.raises(ValueError) as info:
+            call()
+        assert str(info.value) == message
+    with pytest.raises(ValueError) as info:
+        _core.check_plumber_param("growth", 1.0)
+    assert str(info.value) == 'PlumberParams has no field "growth"'
+    with pytest.raises(ValueError) as info:
+        core.start({"growth_factor": 1.5})
+    assert str(info.value) == "PlumberParams.max_loop_factor is missing"
+    # Every range edge is accepted.
+    PlumberParams(seed_loop_ratio=1, growth_factor=1, min_seed_cluster=1, end_refinements=0)
+    PlumberParams(sample_spacing_factor=0.0, min_length_factor=0.0, max_edge_factor=0.0)
+    PlumberParams(sample_spacing_factor=1.0)
+
+
+def test_loop_counts_are_exact_at_every_vertex() -> None:
+    """``loop_counts`` passes the parameters to the core with ``sample_spacing_factor`` 0:
+    every vertex blows its own bubble. On the snake at R = 3r the tube's vertices have two
+    loops; sampled (spacing 1) they would copy a neighbour's count."""
+    shape, mesh = _snake_mesh()
+    a = Analyzer(mesh)
+    r = 3 * shape.tubes[0].radius_m
+    counts = a.loop_counts(r)
+    assert counts.shape == (len(mesh.vertices),)
+    one = _core.Analyzer(mesh.vertices, mesh.faces)
+    for v in (0, len(mesh.vertices) // 2, len(mesh.vertices) - 1):
+        assert counts[v] == len(a.bubble(vertex=v, radius=r).loops)
+    sampled, _, _ = one.classify(r, PlumberParams(sample_spacing_factor=1.0)._core())
+    assert not np.array_equal(sampled, counts)
 
 
 def test_rust_defaults_are_the_python_defaults() -> None:
@@ -257,3 +337,23 @@ def test_max_steps_stalls_the_sweep() -> None:
     short = analyze(mesh, radii=[3 * r], params=PlumberParams(max_steps=1)).tubes[0]
     assert [e.stop for e in short.ends] == ["stalled", "stalled"]
     assert short.length_m < 0.5 * full.length_m
+
+
+def test_section_radii_are_metres_whatever_the_file_unit(tmp_path: Path) -> None:
+    """``Section.radius_m`` is metres: the same snake written in millimetres and loaded
+    with ``unit="mm"`` gives the section radii of the metre mesh (and the true radius),
+    at the same sphere radii in metres."""
+    import trimesh
+
+    shape, mesh = _snake_mesh()
+    r = shape.tubes[0].radius_m
+    path = tmp_path / "snake_mm.obj"
+    trimesh.Trimesh(mesh.vertices * 1000.0, mesh.faces, process=False).export(path)
+    in_mm = load_mesh(path, unit="mm")
+    assert in_mm.diagonal == pytest.approx(mesh.diagonal, rel=1e-9)
+    a_m, a_mm = (analyze(m, radii=[3 * r]) for m in (mesh, in_mm))
+    assert len(a_m.tubes) == len(a_mm.tubes) == 1
+    radii_m = [s.radius_m for s in a_m.tubes[0].sections]
+    radii_mm = [s.radius_m for s in a_mm.tubes[0].sections]
+    assert radii_mm == pytest.approx(radii_m, rel=1e-6)
+    assert a_mm.tubes[0].average_radius_m == pytest.approx(r, rel=0.02)

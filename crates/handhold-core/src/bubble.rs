@@ -32,7 +32,9 @@ pub struct Loop {
     pub barycentre: V3,
     /// Length-weighted mean of the crossed faces' unit normals (not normalised).
     pub mean_normal: V3,
-    /// Length-weighted mean distance from the points to the barycentre.
+    /// Length-weighted mean distance from the points to the barycentre, in the unit of
+    /// the mesh's coordinates (the core has no unit of its own; Python hands it meshes in
+    /// metres, so `Section.radius_m` is in metres whatever the file's unit).
     pub radius: f64,
     /// Mean of `n · (p - barycentre) / |p - barycentre|` over the segments: > 0 when the
     /// surface normals point away from the loop's centre (a convex tube), < 0 towards it.

@@ -26,6 +26,8 @@ use thiserror::Error;
 
 use crate::geom::{dot, sub, V3};
 
+pub mod arrays;
+
 /// Closest-point query result between segments `P(s) = P0 + s (P1 − P0)` and
 /// `Q(t) = Q0 + t (Q1 − Q0)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -61,13 +63,53 @@ impl Touch {
     }
 }
 
-/// What the batch functions can refuse.
-#[derive(Debug, Error, Clone, PartialEq, Eq)]
+/// What the batch functions (here and in [`arrays`]) refuse. Each message names the
+/// argument, and where it helps the shape expected or the first bad element.
+#[derive(Debug, Error, Clone, PartialEq)]
 pub enum CapsuleError {
     #[error("pairwise segment distances need as many segments in b ({b}) as in a ({a})")]
     LengthMismatch { a: usize, b: usize },
     #[error("the output holds {got} results, {expected} are needed")]
     OutputLength { expected: usize, got: usize },
+    #[error("{name} must have shape {expected}, got {}", arrays::shape_str(.got))]
+    Shape {
+        name: &'static str,
+        expected: String,
+        got: Vec<usize>,
+    },
+    #[error("{name} must be finite, but {} is {value}", arrays::index_str(.name, .index))]
+    NonFinite {
+        name: &'static str,
+        index: Vec<usize>,
+        value: f64,
+    },
+    #[error(
+        "{name} must be 3 finite numbers (shape (3,)), got [{}, {}, {}]",
+        .point[0], .point[1], .point[2]
+    )]
+    Point { name: &'static str, point: V3 },
+    #[error("d must not contain NaN, but {} is NaN", arrays::index_str("d", .index))]
+    NanDistance { index: Vec<usize> },
+    #[error(
+        "radius_sum must be a float or an array of shape {} like d, got shape {}",
+        arrays::shape_str(.expected), arrays::shape_str(.got)
+    )]
+    RadiusSumShape {
+        expected: Vec<usize>,
+        got: Vec<usize>,
+    },
+    #[error("radius_sum must be finite, got {0}")]
+    RadiusSum(f64),
+    #[error("tolerance must be a finite number >= 0, got {0}")]
+    Tolerance(f64),
+    #[error("a {n} × {m} distance matrix does not fit in memory")]
+    MatrixTooLarge { n: usize, m: usize },
+    #[error(
+        "a {n} × {m} distance matrix needs {:.1} GiB, more than this machine can give; \
+         compute it in blocks of rows",
+        (*.n as f64) * (*.m as f64) * 8.0 / f64::from(1u32 << 30)
+    )]
+    NoMemory { n: usize, m: usize },
 }
 
 /// The root of `h(z) = h0 + slope z` clamped to `[0, 1]` (GTE `GetClampedRoot`).

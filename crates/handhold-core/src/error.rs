@@ -33,6 +33,16 @@ pub enum CoreError {
         value: f64,
         expected: &'static str,
     },
+    #[error("PlumberParams.{name} = {value} is out of range: expected {expected}")]
+    BadPlumberParameter {
+        name: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("PlumberParams has no field {0:?}")]
+    UnknownPlumberParameter(String),
+    #[error("PlumberParams.{0} is missing")]
+    MissingPlumberParameter(&'static str),
     #[error("the mesh has {count} vertices but vertex indices are 32-bit: at most {max}")]
     TooLarge { count: usize, max: usize },
 }

@@ -28,9 +28,10 @@ use crate::mesh::{face_of, Mesh, NONE};
 /// of defaults serves every scale.
 ///
 /// The defaults users see and set are those of Python's `handhold.shape.PlumberParams`,
-/// which passes every value to the core (`Analyzer.start`). [`Default`] serves Rust
-/// callers, the Rust tests and the exact per-vertex query (`Analyzer.classify`);
-/// `tests/unit/test_plumber.py` asserts it equals the Python defaults field by field.
+/// which passes every value to the core (`Analyzer.start`, `Analyzer.classify`).
+/// [`Default`] serves Rust callers and the Rust tests; `tests/unit/test_plumber.py`
+/// asserts it equals the Python defaults field by field. [`PlumberParams::check`] is the
+/// one validator, on both sides.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlumberParams {
     /// A loop may be a tube section only if its length is at most this times `π R`.
@@ -84,56 +85,131 @@ impl Default for PlumberParams {
     }
 }
 
+/// Largest integer a Python int crosses into [`PlumberParams::check`] exactly (`2^53`).
+const MAX_EXACT_INTEGER: f64 = 9_007_199_254_740_992.0;
+
 impl PlumberParams {
-    pub fn validate(&self) -> Result<()> {
-        let check = |name, v: f64, ok: bool, expected| {
-            if ok && v.is_finite() {
-                Ok(())
-            } else {
-                Err(CoreError::BadParameter {
-                    name,
-                    value: v,
-                    expected,
-                })
-            }
+    /// Every field by name with its value as a number, in declaration order: the field
+    /// list Python reads (`_core.plumber_defaults`) and [`Self::validate`] walks.
+    pub fn fields(&self) -> [(&'static str, f64); 8] {
+        [
+            ("max_loop_factor", self.max_loop_factor),
+            ("seed_loop_ratio", self.seed_loop_ratio),
+            ("min_seed_cluster", self.min_seed_cluster as f64),
+            ("growth_factor", self.growth_factor),
+            ("max_steps", self.max_steps as f64),
+            ("min_length_factor", self.min_length_factor),
+            ("sample_spacing_factor", self.sample_spacing_factor),
+            ("end_refinements", self.end_refinements as f64),
+        ]
+    }
+
+    /// The one validator of Plumber's parameters: checks field `name` holding `value`.
+    ///
+    /// Python's `handhold.shape.PlumberParams` calls it for every field the core takes
+    /// (`_core.check_plumber_param`), so a bad value reads the same from either side;
+    /// [`Plumber::new`] calls it through [`Self::validate`] on what it is given. Every
+    /// value must be finite; the counts must be whole numbers.
+    ///
+    /// # Errors
+    /// [`CoreError::BadPlumberParameter`] naming the field, the value and the range;
+    /// [`CoreError::UnknownPlumberParameter`] for a name that is not a field.
+    pub fn check(name: &str, value: f64) -> Result<()> {
+        let (name, ok, expected): (&'static str, bool, &'static str) = match name {
+            "max_loop_factor" => ("max_loop_factor", value > 0.0, "> 0"),
+            "seed_loop_ratio" => ("seed_loop_ratio", value >= 1.0, ">= 1"),
+            "min_seed_cluster" => ("min_seed_cluster", value >= 1.0, "an integer >= 1"),
+            "growth_factor" => ("growth_factor", value >= 1.0, ">= 1"),
+            "max_steps" => ("max_steps", value >= 1.0, "an integer >= 1"),
+            "min_length_factor" => ("min_length_factor", value >= 0.0, ">= 0"),
+            "sample_spacing_factor" => (
+                "sample_spacing_factor",
+                (0.0..=1.0).contains(&value),
+                "in [0, 1]",
+            ),
+            "end_refinements" => ("end_refinements", value >= 0.0, "an integer >= 0"),
+            _ => return Err(CoreError::UnknownPlumberParameter(name.to_owned())),
         };
-        check(
-            "max_loop_factor",
-            self.max_loop_factor,
-            self.max_loop_factor > 0.0,
-            "> 0",
-        )?;
-        check(
-            "seed_loop_ratio",
-            self.seed_loop_ratio,
-            self.seed_loop_ratio >= 1.0,
-            ">= 1",
-        )?;
-        check(
-            "growth_factor",
-            self.growth_factor,
-            self.growth_factor >= 1.0,
-            ">= 1",
-        )?;
-        check(
-            "min_length_factor",
-            self.min_length_factor,
-            self.min_length_factor >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "max_steps",
-            self.max_steps as f64,
-            self.max_steps >= 1,
-            ">= 1",
-        )?;
-        check(
-            "sample_spacing_factor",
-            self.sample_spacing_factor,
-            (0.0..=1.0).contains(&self.sample_spacing_factor),
-            "in [0, 1]",
-        )?;
-        Ok(())
+        let whole = !expected.starts_with("an integer")
+            || (value.fract() == 0.0 && value <= MAX_EXACT_INTEGER);
+        if ok && whole && value.is_finite() {
+            return Ok(());
+        }
+        let value = if expected.starts_with("an integer") && value.fract() == 0.0 {
+            format!("{value:.0}")
+        } else {
+            format!("{value:?}")
+        };
+        Err(CoreError::BadPlumberParameter {
+            name,
+            value,
+            expected,
+        })
+    }
+
+    /// The parameters from `(name, value)` pairs, one per field (the binding hands
+    /// Python's fields over this way, so it lists none of them): each is checked with
+    /// [`Self::check`], and the counts are whole numbers by then.
+    ///
+    /// # Errors
+    /// As [`Self::check`]; [`CoreError::MissingPlumberParameter`] naming the first field
+    /// not given.
+    pub fn from_fields<'a>(pairs: impl IntoIterator<Item = (&'a str, f64)>) -> Result<Self> {
+        let mut p = PlumberParams::default();
+        let mut given = [false; 8];
+        for (name, value) in pairs {
+            Self::check(name, value)?;
+            // `check` has refused any other name, and counts that are not whole numbers.
+            let slot = match name {
+                "max_loop_factor" => {
+                    p.max_loop_factor = value;
+                    0
+                }
+                "seed_loop_ratio" => {
+                    p.seed_loop_ratio = value;
+                    1
+                }
+                "min_seed_cluster" => {
+                    p.min_seed_cluster = value as usize;
+                    2
+                }
+                "growth_factor" => {
+                    p.growth_factor = value;
+                    3
+                }
+                "max_steps" => {
+                    p.max_steps = value as usize;
+                    4
+                }
+                "min_length_factor" => {
+                    p.min_length_factor = value;
+                    5
+                }
+                "sample_spacing_factor" => {
+                    p.sample_spacing_factor = value;
+                    6
+                }
+                _ => {
+                    p.end_refinements = value as usize;
+                    7
+                }
+            };
+            given[slot] = true;
+        }
+        match p.fields().iter().zip(given).find(|(_, g)| !g) {
+            Some(((name, _), _)) => Err(CoreError::MissingPlumberParameter(name)),
+            None => Ok(p),
+        }
+    }
+
+    /// Checks every field with [`Self::check`].
+    ///
+    /// # Errors
+    /// The first field out of range, as [`Self::check`] words it.
+    pub fn validate(&self) -> Result<()> {
+        self.fields()
+            .into_iter()
+            .try_for_each(|(name, value)| Self::check(name, value))
     }
 }
 
@@ -156,6 +232,43 @@ pub enum EndKind {
     Open,
     /// No progress, or the step guard fired.
     Stalled,
+}
+
+impl EndKind {
+    /// Every stop rule's word, in the order of the variants: `handhold.kinds.STOP_RULES`
+    /// (a Python test compares them through `_core.stop_rules`).
+    pub const WORDS: [&'static str; 8] = [
+        "cap",
+        "body",
+        "wide",
+        "bifurcation",
+        "tube",
+        "joined",
+        "open",
+        "stalled",
+    ];
+
+    /// The stop rule's word, as the analysis and the smart-object format spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EndKind::Cap => "cap",
+            EndKind::Body => "body",
+            EndKind::Wide => "wide",
+            EndKind::Bifurcation => "bifurcation",
+            EndKind::Tube(_) => "tube",
+            EndKind::Joined => "joined",
+            EndKind::Open => "open",
+            EndKind::Stalled => "stalled",
+        }
+    }
+
+    /// The tube met, for [`EndKind::Tube`].
+    pub fn tube(self) -> Option<u32> {
+        match self {
+            EndKind::Tube(t) => Some(t),
+            _ => None,
+        }
+    }
 }
 
 /// A cross-section of a tube.
@@ -213,6 +326,31 @@ pub enum Neighbour {
     Cap,
     Itself,
     Nothing,
+}
+
+impl Neighbour {
+    /// Every neighbour kind's word, in the order of the variants:
+    /// `handhold.kinds.NEIGHBOUR_KINDS` (compared through `_core.neighbour_kinds`).
+    pub const WORDS: [&'static str; 5] = ["body", "tube", "cap", "itself", "nothing"];
+
+    /// The neighbour kind's word, as the analysis and the smart-object format spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Neighbour::Body(_) => "body",
+            Neighbour::Tube(_) => "tube",
+            Neighbour::Cap => "cap",
+            Neighbour::Itself => "itself",
+            Neighbour::Nothing => "nothing",
+        }
+    }
+
+    /// The id of the body or tube met, if it is one.
+    pub fn id(self) -> Option<u32> {
+        match self {
+            Neighbour::Body(i) | Neighbour::Tube(i) => Some(i),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -1072,16 +1210,107 @@ mod tests {
             growth_factor: 0.5,
             ..PlumberParams::default()
         };
-        assert!(matches!(
-            analyze(Arc::clone(&mesh), &[1.0], bad).err(),
-            Some(CoreError::BadParameter {
-                name: "growth_factor",
-                ..
-            })
-        ));
+        assert_eq!(
+            analyze(Arc::clone(&mesh), &[1.0], bad)
+                .err()
+                .map(|e| e.to_string())
+                .as_deref(),
+            Some("PlumberParams.growth_factor = 0.5 is out of range: expected >= 1")
+        );
         assert_eq!(
             analyze(mesh, &[-1.0], PlumberParams::default()).err(),
             Some(CoreError::BadRadius(-1.0))
+        );
+    }
+
+    #[test]
+    fn every_field_is_checked_with_its_range() {
+        assert_eq!(PlumberParams::default().validate(), Ok(()));
+        let msg = |name: &str, v: f64| PlumberParams::check(name, v).unwrap_err().to_string();
+        assert_eq!(
+            msg("max_loop_factor", 0.0),
+            "PlumberParams.max_loop_factor = 0.0 is out of range: expected > 0"
+        );
+        assert_eq!(
+            msg("seed_loop_ratio", f64::NAN),
+            "PlumberParams.seed_loop_ratio = NaN is out of range: expected >= 1"
+        );
+        assert_eq!(
+            msg("min_seed_cluster", 0.0),
+            "PlumberParams.min_seed_cluster = 0 is out of range: expected an integer >= 1"
+        );
+        assert_eq!(
+            msg("max_steps", 2.5),
+            "PlumberParams.max_steps = 2.5 is out of range: expected an integer >= 1"
+        );
+        assert_eq!(
+            msg("min_length_factor", f64::NEG_INFINITY),
+            "PlumberParams.min_length_factor = -inf is out of range: expected >= 0"
+        );
+        assert_eq!(
+            msg("sample_spacing_factor", 1.5),
+            "PlumberParams.sample_spacing_factor = 1.5 is out of range: expected in [0, 1]"
+        );
+        assert_eq!(
+            msg("end_refinements", -1.0),
+            "PlumberParams.end_refinements = -1 is out of range: expected an integer >= 0"
+        );
+        assert_eq!(msg("growth", 1.0), "PlumberParams has no field \"growth\"");
+        let p = PlumberParams::default();
+        assert_eq!(PlumberParams::from_fields(p.fields()), Ok(p.clone()));
+        let mut pairs = p.fields().to_vec();
+        pairs.retain(|(n, _)| *n != "max_steps");
+        assert_eq!(
+            PlumberParams::from_fields(pairs).map_err(|e| e.to_string()),
+            Err("PlumberParams.max_steps is missing".to_owned())
+        );
+        assert_eq!(
+            PlumberParams::from_fields([("min_seed_cluster", 7.0), ("min_seed_cluster", -1.0)])
+                .map_err(|e| e.to_string()),
+            Err(
+                "PlumberParams.min_seed_cluster = -1 is out of range: expected an integer >= 1"
+                    .to_owned()
+            )
+        );
+        // The edges of each range are accepted.
+        for (name, v) in [
+            ("seed_loop_ratio", 1.0),
+            ("growth_factor", 1.0),
+            ("min_length_factor", 0.0),
+            ("sample_spacing_factor", 0.0),
+            ("sample_spacing_factor", 1.0),
+            ("end_refinements", 0.0),
+            ("min_seed_cluster", 1.0),
+        ] {
+            assert_eq!(PlumberParams::check(name, v), Ok(()), "{name} = {v}");
+        }
+    }
+
+    #[test]
+    fn words_are_the_variants_in_order() {
+        let ends = [
+            EndKind::Cap,
+            EndKind::Body,
+            EndKind::Wide,
+            EndKind::Bifurcation,
+            EndKind::Tube(3),
+            EndKind::Joined,
+            EndKind::Open,
+            EndKind::Stalled,
+        ];
+        assert_eq!(ends.map(EndKind::as_str), EndKind::WORDS);
+        assert_eq!(ends.map(EndKind::tube)[4], Some(3));
+        let neighbours = [
+            Neighbour::Body(1),
+            Neighbour::Tube(2),
+            Neighbour::Cap,
+            Neighbour::Itself,
+            Neighbour::Nothing,
+        ];
+        assert_eq!(neighbours.map(Neighbour::as_str), Neighbour::WORDS);
+        assert_eq!(
+            neighbours.map(Neighbour::id),
+            [Some(1), Some(2), None, None, None]
         );
     }
 }

@@ -1,5 +1,6 @@
 //! PyO3 bindings of `handhold-core`: array conversion and error mapping only.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use handhold_core::bubble::{self, Loop, Scratch};
@@ -102,29 +103,15 @@ fn report_dict<'py>(py: Python<'py>, r: &MeshReport) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-fn end_tuple(e: EndKind) -> (&'static str, i64) {
-    match e {
-        EndKind::Cap => ("cap", -1),
-        EndKind::Body => ("body", -1),
-        EndKind::Wide => ("wide", -1),
-        EndKind::Bifurcation => ("bifurcation", -1),
-        EndKind::Tube(t) => ("tube", t as i64),
-        EndKind::Joined => ("joined", -1),
-        EndKind::Open => ("open", -1),
-        EndKind::Stalled => ("stalled", -1),
-    }
+/// A tube end or a neighbour as (word, id), id −1 when it names no tube or body.
+type KindTuple = (&'static str, i64);
+
+fn end_tuple(e: EndKind) -> KindTuple {
+    (e.as_str(), e.tube().map_or(-1, i64::from))
 }
 
-type NeighbourTuple = (&'static str, i64);
-
-fn neighbour_tuple(n: Neighbour) -> NeighbourTuple {
-    match n {
-        Neighbour::Body(b) => ("body", b as i64),
-        Neighbour::Tube(t) => ("tube", t as i64),
-        Neighbour::Cap => ("cap", -1),
-        Neighbour::Itself => ("itself", -1),
-        Neighbour::Nothing => ("nothing", -1),
-    }
+fn neighbour_tuple(n: Neighbour) -> KindTuple {
+    (n.as_str(), n.id().map_or(-1, i64::from))
 }
 
 fn stats_dict<'py>(py: Python<'py>, s: &ScaleStats) -> PyResult<Bound<'py, PyDict>> {
@@ -220,17 +207,16 @@ impl Analyzer {
         Ok(d)
     }
 
-    /// Per vertex at `radius`: (number of loops, longest loop length, second longest).
+    /// Per vertex at `radius`: (number of loops, longest loop length, second longest),
+    /// with Plumber's parameters `params` (Python passes `sample_spacing_factor` 0 for
+    /// the exact count at every vertex).
     fn classify<'py>(
         &self,
         py: Python<'py>,
         radius: f64,
+        params: BTreeMap<String, f64>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let params = PlumberParams {
-            sample_spacing_factor: 0.0,
-            ..PlumberParams::default()
-        };
-        let p = Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?;
+        let p = Plumber::new(Arc::clone(&self.mesh), plumber_params(params)?).map_err(err)?;
         let vb = py.detach(|| p.classify(radius)).map_err(err)?;
         let n: Vec<u32> = vb.iter().map(|b| b.n_loops).collect();
         let l0: Vec<f64> = vb.iter().map(|b| b.len0).collect();
@@ -242,31 +228,10 @@ impl Analyzer {
         ))
     }
 
-    // One keyword argument per PlumberParams field: Python passes them by name.
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (*, max_loop_factor, seed_loop_ratio, min_seed_cluster, growth_factor, max_steps, min_length_factor, sample_spacing_factor, end_refinements))]
-    fn start(
-        &mut self,
-        max_loop_factor: f64,
-        seed_loop_ratio: f64,
-        min_seed_cluster: usize,
-        growth_factor: f64,
-        max_steps: usize,
-        min_length_factor: f64,
-        sample_spacing_factor: f64,
-        end_refinements: usize,
-    ) -> PyResult<()> {
-        let params = PlumberParams {
-            max_loop_factor,
-            seed_loop_ratio,
-            min_seed_cluster,
-            growth_factor,
-            max_steps,
-            min_length_factor,
-            sample_spacing_factor,
-            end_refinements,
-        };
-        self.plumber = Some(Plumber::new(Arc::clone(&self.mesh), params).map_err(err)?);
+    /// Starts a multi-scale run with Plumber's parameters `params`.
+    fn start(&mut self, params: BTreeMap<String, f64>) -> PyResult<()> {
+        self.plumber =
+            Some(Plumber::new(Arc::clone(&self.mesh), plumber_params(params)?).map_err(err)?);
         Ok(())
     }
 
@@ -302,7 +267,7 @@ impl Analyzer {
         d.set_item("face_body", labels(py, &a.face_body))?;
         d.set_item("face_is_cap", PyArray1::from_vec(py, a.face_is_cap))?;
         d.set_item("n_bodies", a.n_bodies)?;
-        let graph: Vec<[NeighbourTuple; 2]> = a
+        let graph: Vec<[KindTuple; 2]> = a
             .graph
             .iter()
             .map(|g| [neighbour_tuple(g[0]), neighbour_tuple(g[1])])
@@ -317,21 +282,40 @@ impl Analyzer {
     }
 }
 
+/// [`PlumberParams`] from Python's dict of the fields the core takes (the field list
+/// and the checks are the core's: [`PlumberParams::from_fields`]).
+fn plumber_params(params: BTreeMap<String, f64>) -> PyResult<PlumberParams> {
+    PlumberParams::from_fields(params.iter().map(|(k, &v)| (k.as_str(), v))).map_err(err)
+}
+
 /// The Rust defaults of [`PlumberParams`], by field name, so that a Python test can check
 /// they are the values of `handhold.shape.PlumberParams` (the one place users see).
 #[pyfunction]
 fn plumber_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let p = PlumberParams::default();
     let d = PyDict::new(py);
-    d.set_item("max_loop_factor", p.max_loop_factor)?;
-    d.set_item("seed_loop_ratio", p.seed_loop_ratio)?;
-    d.set_item("min_seed_cluster", p.min_seed_cluster)?;
-    d.set_item("growth_factor", p.growth_factor)?;
-    d.set_item("max_steps", p.max_steps)?;
-    d.set_item("min_length_factor", p.min_length_factor)?;
-    d.set_item("sample_spacing_factor", p.sample_spacing_factor)?;
-    d.set_item("end_refinements", p.end_refinements)?;
+    for (name, value) in PlumberParams::default().fields() {
+        d.set_item(name, value)?;
+    }
     Ok(d)
+}
+
+/// The core's check of one Plumber parameter (the one validator, see
+/// [`PlumberParams::check`]): `ValueError` naming the field and its range.
+#[pyfunction]
+fn check_plumber_param(name: &str, value: f64) -> PyResult<()> {
+    PlumberParams::check(name, value).map_err(err)
+}
+
+/// The stop rules' words in the order of the core's `EndKind`.
+#[pyfunction]
+fn stop_rules() -> Vec<&'static str> {
+    EndKind::WORDS.to_vec()
+}
+
+/// The neighbour kinds' words in the order of the core's `Neighbour`.
+#[pyfunction]
+fn neighbour_kinds() -> Vec<&'static str> {
+    Neighbour::WORDS.to_vec()
 }
 
 /// The merge tree of `f`'s superlevel sets on a CSR graph (see
@@ -375,6 +359,9 @@ fn merge_tree<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Analyzer>()?;
     m.add_function(wrap_pyfunction!(plumber_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(check_plumber_param, m)?)?;
+    m.add_function(wrap_pyfunction!(stop_rules, m)?)?;
+    m.add_function(wrap_pyfunction!(neighbour_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(merge_tree, m)?)?;
     capsule::register(m)?;
     grasp::register(m)?;
