@@ -128,7 +128,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import MappingProxyType
 from typing import Any, Final, Literal, TypedDict
 
@@ -516,36 +516,22 @@ class HandModel:
 
     @classmethod
     def from_anthropometry(
-        cls,
-        *,
-        hand_length_m: float,
-        hand_breadth_m: float,
-        side: Side = "right",
-        dip_pip_ratio: float = DEFAULT_DIP_PIP_RATIO,
+        cls, *, hand_length_m: float, hand_breadth_m: float, **options: Any
     ) -> HandModel:
-        """The hand of the given length and breadth (metres); see :class:`HandModel`.
+        """The hand of the given length and breadth (metres); ``options`` are the other
+        fields of :class:`HandModel` (``side``, ``dip_pip_ratio``), checked as there.
 
         Examples
         --------
         >>> HandModel.from_anthropometry(hand_length_m=0.18, hand_breadth_m=0.078).side
         'right'
         """
-        return cls(
-            hand_length_m=hand_length_m,
-            hand_breadth_m=hand_breadth_m,
-            side=side,
-            dip_pip_ratio=dip_pip_ratio,
-        )
+        return cls(hand_length_m=hand_length_m, hand_breadth_m=hand_breadth_m, **options)
 
     @classmethod
-    def preset(
-        cls,
-        name: str,
-        *,
-        side: Side = "right",
-        dip_pip_ratio: float = DEFAULT_DIP_PIP_RATIO,
-    ) -> HandModel:
-        """An ANSUR II percentile hand (notes §2.2): one of :data:`PRESETS`.
+    def preset(cls, name: str, **options: Any) -> HandModel:
+        """An ANSUR II percentile hand (notes §2.2): one of :data:`PRESETS`; ``options``
+        are the other fields of :class:`HandModel` (``side``, ``dip_pip_ratio``).
 
         Raises
         ------
@@ -561,7 +547,7 @@ class HandModel:
             choices = ", ".join(repr(p) for p in PRESETS)
             raise ValueError(f"unknown hand preset {name!r}; choose one of {choices}")
         hl, hb = PRESETS[name]
-        return cls(hand_length_m=hl, hand_breadth_m=hb, side=side, dip_pip_ratio=dip_pip_ratio)
+        return cls(hand_length_m=hl, hand_breadth_m=hb, **options)
 
     # ----------------------------------------------------------------- geometry
 
@@ -677,16 +663,8 @@ class HandModel:
         >>> HandModel.from_json(h.to_json()) == h
         True
         """
-        return json.dumps(
-            {
-                "format": _HAND_JSON_FORMAT,
-                "version": _JSON_VERSION,
-                "hand_length_m": self.hand_length_m,
-                "hand_breadth_m": self.hand_breadth_m,
-                "side": self.side,
-                "dip_pip_ratio": self.dip_pip_ratio,
-            }
-        )
+        doc: dict[str, Any] = {"format": _HAND_JSON_FORMAT, "version": _JSON_VERSION}
+        return json.dumps(doc | {f.name: getattr(self, f.name) for f in fields(self)})
 
     @classmethod
     def from_json(cls, text: str | bytes) -> HandModel:
@@ -696,23 +674,18 @@ class HandModel:
         ------
         ValueError
             If the document is not a version-1 ``handhold.hand`` object with exactly the
-            keys hand_length_m, hand_breadth_m, side and dip_pip_ratio, or a value is
-            invalid (same messages as the constructor).
+            keys of the fields (hand_length_m, hand_breadth_m, side and dip_pip_ratio), or
+            a value is invalid (same messages as the constructor).
         """
         doc = _load_json_object(text, "hand", _HAND_JSON_FORMAT)
-        keys = ("hand_length_m", "hand_breadth_m", "side", "dip_pip_ratio")
+        keys = [f.name for f in fields(cls)]
         missing = [k for k in keys if k not in doc]
         if missing:
             raise ValueError(f"hand JSON is missing {', '.join(missing)}")
         unknown = sorted(set(doc) - {*keys, "format", "version"})
         if unknown:
             raise ValueError(f"hand JSON has unknown keys {', '.join(unknown)}")
-        return cls(
-            hand_length_m=doc["hand_length_m"],
-            hand_breadth_m=doc["hand_breadth_m"],
-            side=doc["side"],
-            dip_pip_ratio=doc["dip_pip_ratio"],
-        )
+        return cls(**{k: doc[k] for k in keys})
 
 
 # --------------------------------------------------------------------------------------

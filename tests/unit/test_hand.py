@@ -7,6 +7,7 @@ import importlib.util
 import json
 import math
 import sys
+from dataclasses import fields
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -486,6 +487,23 @@ def test_hand_json_round_trip(side: str) -> None:
     assert again == hand
     for key, value in hand.to_arrays().items():
         np.testing.assert_array_equal(again.to_arrays()[key], value)
+
+
+def test_hand_json_is_the_fields_of_the_model() -> None:
+    """The JSON is written and read from the dataclass fields (one place per parameter):
+    every field, in declaration order, after the format and version."""
+    hand = HandModel.preset("p50-female", side="left", dip_pip_ratio=0.5)
+    assert hand.to_json() == (
+        '{"format": "handhold.hand", "version": 1, "hand_length_m": 0.18, '
+        '"hand_breadth_m": 0.078, "side": "left", "dip_pip_ratio": 0.5}'
+    )
+    assert list(json.loads(hand.to_json()))[2:] == [f.name for f in fields(HandModel)]
+    # The constructors pass every other field through, checked as by the constructor.
+    with pytest.raises(ValueError) as excinfo:
+        HandModel.preset("p50-male", dip_pip_ratio=2.0)
+    assert _error(excinfo) == "dip_pip_ratio must be between 0.0 and 1.0, got 2.0"
+    with pytest.raises(TypeError, match="unexpected keyword argument 'colour'"):
+        HandModel.from_anthropometry(hand_length_m=0.18, hand_breadth_m=0.08, colour="blue")
 
 
 # --------------------------------------------------------------------------------------

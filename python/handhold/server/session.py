@@ -394,7 +394,7 @@ class Session:
         model = HandModel.from_anthropometry(
             hand_length_m=length_m,
             hand_breadth_m=breadth_m,
-            side=side,  # type: ignore[arg-type]
+            side=side,
         )
         pair = (model, HandMesh.from_model(model))
         with self._state_lock:
