@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _peers
 from handhold import hand_mesh
 from handhold.grasp import GraspRegion, grasp
-from handhold.hand import PRESETS, HandModel, Posture, forward_kinematics
+from handhold.hand import PRESETS, HandModel, Posture
 from handhold.mesh import Mesh, check_mesh
 
 POWER = Posture.from_angles(
@@ -49,20 +49,6 @@ def _random_wrist(seed: int) -> np.ndarray:
     t[:3, :3] = q
     t[:3, 3] = rng.uniform(-0.5, 0.5, 3)
     return t
-
-
-def _part_error(mesh: hand_mesh.HandMesh, posture: Posture, wrist: np.ndarray | None) -> np.ndarray:
-    verts = mesh.pose(posture, wrist)
-    caps = forward_kinematics(mesh.hand, posture, wrist)
-    d = np.empty((len(verts), len(caps)))
-    for c, (_, a, b, r) in enumerate(caps):
-        ab = b - a
-        t = np.clip(((verts - a) @ ab) / (ab @ ab), 0.0, 1.0)
-        d[:, c] = np.linalg.norm(verts - a - t[:, None] * ab, axis=1) - r
-    bone_of_capsule = np.array([0] * 5 + list(range(1, 16)))
-    moves = np.zeros((len(verts), 16), dtype=bool)
-    moves[np.arange(len(verts))[:, None], mesh.joints] = mesh.weights > 0.05
-    return np.where(moves[:, bone_of_capsule], d, np.inf).min(axis=1)
 
 
 def main() -> int:
@@ -98,7 +84,7 @@ def main() -> int:
         ]
         rigid = mesh.weights[:, 0] > 0.95
         for k, (label, posture, wrist) in enumerate(cases):
-            e = _part_error(mesh, posture, wrist) * 1e3
+            e = mesh.capsule_gap(posture, wrist) * 1e3
             head = (
                 f"{name:11s} {len(mesh.faces):6d} {wall:7.3f} {cpu:6.3f} {closed:>6s}"
                 if k == 0

@@ -223,6 +223,26 @@ def _add_region_with_target(
     )
 
 
+def _add_handle_region(
+    so: SmartObject, part: shapes.PartMesh, activity: str, *, node: str | None = None
+) -> None:
+    """A vessel's handle (without its end sections) grasped by the right hand from
+    ``Front`` for ``activity`` and for carrying: the region and its hand target."""
+    handle = next(t for t in so.features.tubes if t.kind == "handle")
+    _add_region_with_target(
+        so,
+        region="Handle",
+        tube=handle.id,
+        sections=(1, len(handle.sections) - 1),
+        activities=[activity, "carry"],
+        params=GraspParamSet.of(activity, hands=("right",), wrist_position=(0.4, 0.6)),
+        target="RightHand",
+        stand="Front",
+        sdf=ObjectSdf.from_mesh(part.vertices, part.faces),
+        node=node,
+    )
+
+
 def build_wheel(folder: Path) -> Path:
     """The paper's wheel: two rim regions, a front position, two hand targets that move
     with the ``Turn`` animation, and the Figure 5 script."""
@@ -351,21 +371,7 @@ def build_teapot(folder: Path) -> Path:
     )
     so.add_node("pot", position=(0.0, shapes.POT_BODY_CENTRE_Y_M, 0.0), faces=[part.parts["pot"]])
     so.add_position("Front", position=(0.0, -0.75, -0.45), facing=(0.0, 0.0, 1.0))
-    sdf = ObjectSdf.from_mesh(part.vertices, part.faces)
-    handle = next(t for t in so.features.tubes if t.kind == "handle")
-    n = len(handle.sections)
-    _add_region_with_target(
-        so,
-        region="Handle",
-        tube=handle.id,
-        sections=(1, n - 1),
-        activities=["pour", "carry"],
-        params=GraspParamSet.of("pour", hands=("right",), wrist_position=(0.4, 0.6)),
-        target="RightHand",
-        stand="Front",
-        sdf=sdf,
-        node="pot",
-    )
+    _add_handle_region(so, part, "pour", node="pot")
     so.add_grasp_params(
         "Handle",
         GraspParamSet.of(
@@ -399,20 +405,7 @@ def build_mug(folder: Path) -> Path:
         description="A coffee mug on a table (its base at the origin, the floor 0.75 m below).",
     )
     so.add_position("Front", position=(0.0, -0.75, 0.45), facing=(0.0, 0.0, -1.0))
-    sdf = ObjectSdf.from_mesh(part.vertices, part.faces)
-    handle = next(t for t in so.features.tubes if t.kind == "handle")
-    n = len(handle.sections)
-    _add_region_with_target(
-        so,
-        region="Handle",
-        tube=handle.id,
-        sections=(1, n - 1),
-        activities=["drink", "carry"],
-        params=GraspParamSet.of("drink", hands=("right",), wrist_position=(0.4, 0.6)),
-        target="RightHand",
-        stand="Front",
-        sdf=sdf,
-    )
+    _add_handle_region(so, part, "drink")
     so.set_property("mass", 0.35)
     so.set_property("material", "ceramic")
     so.set_property("Contents", "coffee")

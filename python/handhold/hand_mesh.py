@@ -537,6 +537,29 @@ class HandMesh:
         out = np.einsum("vjk,vk->vj", blended[:, :3, :3], self.vertices) + blended[:, :3, 3]
         return np.asarray(out, dtype=np.float64)
 
+    def capsule_gap(
+        self, posture: Posture, wrist_in_world: npt.ArrayLike | None = None
+    ) -> FloatArray:
+        """How closely the skin follows the capsules the grasp search uses.
+
+        Returns
+        -------
+        (n,) float64
+            Signed distance (m) of each posed vertex (:meth:`pose`) to the union of the
+            posed capsules of the bones that move it (weight > 5 %): its own part of the
+            hand, not a finger it touches. 0 on a capsule's surface, < 0 inside.
+        """
+        verts = self.pose(posture, wrist_in_world)
+        caps = forward_kinematics(self.hand, posture, wrist_in_world)
+        d = np.empty((len(verts), len(caps)))
+        for c, (_, a, b, r) in enumerate(caps):
+            ab = b - a
+            t = np.clip(((verts - a) @ ab) / (ab @ ab), 0.0, 1.0)
+            d[:, c] = np.linalg.norm(verts - a - t[:, None] * ab, axis=1) - r
+        moves = np.zeros((len(verts), len(self.bones)), dtype=bool)
+        moves[np.arange(len(verts))[:, None], self.joints] = self.weights > 0.05
+        return np.asarray(np.where(moves[:, _CAPSULE_BONE], d, np.inf).min(axis=1))
+
     def weight_matrix(self) -> FloatArray:
         """(n, 16) dense weights: column b is bone b's weight on every vertex."""
         w = np.zeros((len(self.vertices), len(self.bones)))

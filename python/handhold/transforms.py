@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Final, TypeAlias
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 
-from handhold._typing import FloatArray
+from handhold._typing import FloatArray, Quat, Vec3
 
 __all__ = [
     "Quat",
@@ -28,8 +28,6 @@ __all__ = [
     "transform_matrix",
 ]
 
-Vec3: TypeAlias = tuple[float, float, float]
-Quat: TypeAlias = tuple[float, float, float, float]
 
 #: Quaternions closer than this in dot product are interpolated linearly (slerp's sine
 #: denominator vanishes); the result is renormalised.

@@ -61,22 +61,6 @@ def _wrist(seed: int) -> np.ndarray:
     return t
 
 
-def _part_error(mesh: HandMesh, posture: Posture, wrist: np.ndarray | None) -> np.ndarray:
-    """Signed distance (m) of each posed vertex to the union of the posed capsules of the
-    bones that move it (weight > 5 %): its own part of the hand, not a finger it touches."""
-    verts = mesh.pose(posture, wrist)
-    caps = forward_kinematics(mesh.hand, posture, wrist)
-    d = np.empty((len(verts), len(caps)))
-    for c, (_, a, b, r) in enumerate(caps):
-        ab = b - a
-        t = np.clip(((verts - a) @ ab) / (ab @ ab), 0.0, 1.0)
-        d[:, c] = np.linalg.norm(verts - a - t[:, None] * ab, axis=1) - r
-    bone_of_capsule = np.array([0] * 5 + list(range(1, 16)))
-    moves = np.zeros((len(verts), 16), dtype=bool)
-    moves[np.arange(len(verts))[:, None], mesh.joints] = mesh.weights > 0.05
-    return np.where(moves[:, bone_of_capsule], d, np.inf).min(axis=1)
-
-
 @pytest.mark.parametrize("name", list(PRESETS))
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_surface_is_closed_manifold_and_outward(name: str, side: str) -> None:
@@ -158,12 +142,12 @@ def test_posed_mesh_lies_on_the_posed_capsules(name: str) -> None:
         (POWER, _wrist(2)),
         (found.posture, found.wrist_in_object),
     ]
-    rest = _part_error(mesh, BIND_POSTURE, None)
+    rest = mesh.capsule_gap(BIND_POSTURE, None)
     # At rest the smooth union only adds material, at most ~4.5 % of the breadth (4 mm).
     assert rest.min() > -2.5e-4 and rest.max() < 0.045 * hb  # -: marching cubes, 0.25 mm
     rigid = mesh.weights[:, 0] > 0.95
     for posture, wrist in cases:
-        err = _part_error(mesh, posture, wrist)
+        err = mesh.capsule_gap(posture, wrist)
         # Vertices moved by one bone keep their rest distance to their capsules.
         assert np.abs(err[rigid]).max() < 0.045 * hb
         # Nearly all vertices lie within 3 mm of their part's capsules; the rest are the

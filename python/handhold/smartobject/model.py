@@ -37,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from handhold._io import resolve_inside
+from handhold._typing import Quat, Vec3
 from handhold.grasp import MAX_POSTURES_LIMIT, GraspParams, GraspRegion
 from handhold.kinds import NEIGHBOUR_KINDS, STOP_RULES, TUBE_KINDS, TubeKind
 from handhold.smartobject.errors import FieldError, Problem, SmartObjectError
@@ -75,8 +76,6 @@ __all__ = [
     "TubeEndInfo",
 ]
 
-Vec3: TypeAlias = tuple[float, float, float]
-Quat: TypeAlias = tuple[float, float, float, float]
 ValueOrRange: TypeAlias = float | tuple[float, float]
 Hand = Literal["left", "right"]
 MeshUnit = Literal["m", "cm", "mm", "in"]
