@@ -38,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _peers
@@ -66,32 +67,63 @@ print(json.dumps({"wall": time.perf_counter() - t0, "busy": busy, "analyse": ana
 """
 
 _DASK = r"""
-import json, sys, time
+import json, os, pickle, statistics, sys, threading, time
 t0 = time.perf_counter()
 from pathlib import Path
+import psutil
 from handhold import batch
 workers = int(sys.argv[3])
+
+
+def threads():
+    # this process's threads: CPU seconds by Python thread name (native ones by id)
+    names = {t.native_id: t.name for t in threading.enumerate()}
+    me = psutil.Process()
+    return me.pid, {names.get(t.id, f"native {t.id}"): t.user_time + t.system_time
+                    for t in me.threads()}
+
+
+def peak_rss():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+    return 0
+
+
+snap = {}
+run_dask = batch._run_dask
+
+
+def measured(client, *args):
+    # the batch's own stream, then (before the cluster closes) every thread's CPU time
+    yield from run_dask(client, *args)
+    snap["client"] = threads()[1]
+    snap["workers"] = {str(pid): cpu for pid, cpu in client.run(threads).values()}
+    snap["peak_rss"] = list(client.run(peak_rss).values())
+
+
+batch._run_dask = measured
 if __name__ == "__main__":
     s = time.perf_counter()
     cluster, client = batch._local_cluster(workers, "auto")
     start = time.perf_counter() - s
-    client.close(); cluster.close()
+    client.close()
+    cluster.close()
     s = time.perf_counter()
     res = batch.run_batch(json.loads(sys.argv[1]), sys.argv[2], workers=workers,
                           progress=False, engine="dask")
     wall = time.perf_counter() - s
     busy = sum(r["seconds"]["total"] for r in res.rows)
-    per_worker = {}
-    for r in res.rows:
-        pid = r["worker"]["pid"]
-        per_worker[pid] = per_worker.get(pid, 0.0) + r["seconds"]["cpu"]
+    tasks = [batch.make_task(Path(r["input"]), r["input"], Path(sys.argv[2]),
+                             batch.BatchParams()) for r in res.rows]
     print(json.dumps({"wall": wall, "busy": busy, "start": start, "ok": res.done,
-                      "failed": res.failed, "task_cpu": sum(per_worker.values()),
-                      "busiest_worker_cpu": max(per_worker.values())}))
+                      "failed": res.failed, "snap": snap,
+                      "task_bytes": [len(pickle.dumps(t)) for t in tasks],
+                      "record_bytes": [len(pickle.dumps(r)) for r in res.rows]}))
 """
 
 
-def _run(code: str, args: list[str], threads: int | None) -> dict[str, float]:
+def _run(code: str, args: list[str], threads: int | None) -> dict[str, Any]:
     """Run ``code`` in a fresh interpreter; its JSON line, plus ``cpu``: the CPU seconds
     of it and every process it started (the cluster's too: each is waited for)."""
     env = dict(os.environ)
@@ -107,7 +139,7 @@ def _run(code: str, args: list[str], threads: int | None) -> dict[str, float]:
     finally:
         os.unlink(f.name)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    result: dict[str, float] = json.loads(out.stdout.strip().splitlines()[-1])
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
     result["cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     return result
 
@@ -125,7 +157,8 @@ if __name__ == "__main__":
     res = batch.run_batch([files], out, workers=workers, progress=False, engine="dask")
     wall = time.perf_counter() - s
     n = len(res.rows)
-    client.close(); cluster.close()
+    client.close()
+    cluster.close()
     # the same tasks in a loop, no scheduler
     tasks = [batch.make_task(Path(r["input"]), r["input"], Path(out) / "loop",
                              batch.BatchParams()) for r in res.rows]
@@ -142,7 +175,7 @@ import json, sys, time
 import psutil
 from handhold import batch
 if __name__ == "__main__":
-    cluster, client = batch._local_cluster(1, "auto")
+    cluster, client = batch._local_cluster(2, "auto")
     procs = [psutil.Process(), *psutil.Process().children(recursive=True)]
     def cpu():
         return sum(p.cpu_times().user + p.cpu_times().system for p in procs)
@@ -151,12 +184,13 @@ if __name__ == "__main__":
     time.sleep(float(sys.argv[1]))
     print(json.dumps({"share": (cpu() - c0) / (time.perf_counter() - t0),
                       "processes": len(procs)}))
-    client.close(); cluster.close()
+    client.close()
+    cluster.close()
 """
 
 
 def idle_cluster_cpu(seconds: float = 20.0) -> float:
-    """The share of a core a local cluster of one worker uses while it waits (heartbeats,
+    """The share of a core a local cluster of two workers uses while it waits (heartbeats,
     the memory monitor): CPU that grows with the run's wall time, not with its files."""
     r = _run(_IDLE, [str(seconds)], 1)
     print(f"an idle local cluster ({r['processes']:.0f} processes) uses {100 * r['share']:.1f}% "
@@ -207,7 +241,7 @@ def main() -> None:
     print(f"machine: {_peers.machine_description()}")
     print(f"{n} meshes ({sum(1 for p in meshes if p.suffix == '.off')} PSB), "
           f"{args.repeat} repeats, load average at start {os.getloadavg()[0]:.1f}")  # fmt: skip
-    runs: dict[str, list[dict[str, float]]] = {}
+    runs: dict[str, list[dict[str, Any]]] = {}
     plan = [
         ("loop", _LOOP, ["loop"], 1),
         ("dask 1", _DASK, ["1"], 1),
@@ -251,18 +285,88 @@ def main() -> None:
           f"({1e3 * idle * med('dask 1', 'wall') / n:.0f} ms per file at this run's wall time)")
     print(f"analysis is {med('loop', 'analyse') / med('loop', 'busy'):.0%} of a task's time "
           "(the rest: reading, the picture, the JSON, the mesh copy)")
-    # On a loaded machine wall times measure the other work too. CPU seconds do not: the
-    # tasks' own CPU time (one Rust thread each) says how long each worker would be busy
-    # on idle cores, and the busiest worker bounds the 2-worker run.
-    one = med("dask 1", "task_cpu") + med("dask 1", "start")
-    two = med("dask 2", "busiest_worker_cpu") + med("dask 2", "start")
-    print(f"on idle cores (from CPU times): 1 worker {one:.0f} s, 2 workers {two:.0f} s "
-          f"(busiest worker {med('dask 2', 'busiest_worker_cpu'):.0f} s of "
-          f"{med('dask 2', 'task_cpu'):.0f} s of tasks): {one / two:.2f}x; the task work "
-          f"alone splits {med('dask 2', 'task_cpu') / med('dask 2', 'busiest_worker_cpu'):.2f}x")
-    sched_cpu = (med("dask 1", "cpu") - med("dask 1", "task_cpu")) / n
-    print(f"scheduler CPU per file: {1e3 * sched_cpu:.0f} ms (all CPU of the run but the "
-          "tasks': client, scheduler, nanny, imports, report)")
+    cpu_breakdown(runs, n, med("loop", "cpu"))
+    wire(runs["dask 2"][0])
+
+
+def _split(r: dict[str, Any]) -> dict[str, Any]:
+    """A dask run's CPU seconds by who spent them, from every thread's CPU time taken as
+    its tasks ended (before the cluster closed) and the run's total."""
+    client = r["snap"]["client"]
+    main = client.get("MainThread", 0.0)
+    loop = client.get("IO loop", 0.0)
+    task, wloop, wother = [], [], 0.0
+    for threads in r["snap"]["workers"].values():
+        task.append(sum(c for name, c in threads.items()
+                        if "Dask-Default-Threads" in name or name.startswith("native")))
+        wloop.append(threads.get("MainThread", 0.0))
+        wother += sum(threads.values()) - task[-1] - wloop[-1]
+    seen = sum(client.values()) + sum(task) + sum(wloop) + wother
+    return {
+        "client main thread (hashing, records, report)": main,
+        "client event loop (scheduler, nannies, client)": loop,
+        "worker event loops (Dask's worker)": sum(wloop),
+        "other threads": sum(client.values()) - main - loop + wother,
+        "start, imports, shutdown (the rest)": r["cpu"] - seen,
+        "tasks (task threads + Rust threads)": sum(task),
+        "_task": task,
+        "_worker": [t + w for t, w in zip(task, wloop, strict=True)],
+        "_all": r["cpu"],
+    }
+
+
+def cpu_breakdown(runs: dict[str, list[dict[str, Any]]], n: int, loop_cpu: float) -> None:
+    """Where each dask run's CPU went, per file: figures the machine's load does not
+    change (unlike wall times), and what they mean for the wall time on two idle cores."""
+    names = ["dask 1", "dask 2"]
+    parts = {k: [_split(r) for r in runs[k]] for k in names}
+
+    def med(k: str, key: str) -> float:
+        return statistics.median(p[key] for p in parts[k])
+
+    print()
+    print(f"CPU of the dask runs by who spent it (median of the repeats; ms per file, {n} files):")
+    print(f"{'':50s} {'dask 1':>8s} {'dask 2':>8s}")
+    own = dict.fromkeys(names, 0.0)
+    for row in (k for k in parts["dask 1"][0] if not k.startswith("_")):
+        vals = {k: med(k, row) for k in names}
+        if not row.startswith("tasks"):
+            for k in names:
+                own[k] += vals[k]
+        print(f"{row:50s} " + " ".join(f"{1e3 * vals[k] / n:8.0f}" for k in names))
+    print(f"{'= the cluster own CPU (all but the tasks)':50s} "
+          + " ".join(f"{1e3 * own[k] / n:8.0f}" for k in names))  # fmt: skip
+    print(f"{'the same tasks in the plain loop (all its CPU)':50s} {1e3 * loop_cpu / n:8.0f}")
+    for k in names:
+        busiest = statistics.median(max(p["_task"]) for p in parts[k])
+        total = med(k, "tasks (task threads + Rust threads)")
+        print(f"{k}: tasks {total:.1f} s CPU ({total - loop_cpu:+.1f} s on the plain loop's "
+              f"{loop_cpu:.1f} s: each worker's first imports and calls, and with 2 two processes "
+              f"sharing caches and memory); busiest worker {busiest:.1f} s: split "
+              f"{total / busiest:.2f}x")  # fmt: skip
+    # On two idle cores a run takes at least its busiest worker's CPU and half of all its
+    # CPU, after the cluster's start (wall, measured apart).
+    bound = {}
+    for k in names:
+        busiest = statistics.median(max(p["_worker"]) for p in parts[k])
+        half = med(k, "_all") / 2
+        bound[k] = statistics.median(r["start"] for r in runs[k]) + max(busiest, half)
+        print(f"{k} on 2 idle cores: at least {bound[k]:.1f} s (start + max(busiest worker "
+              f"{busiest:.1f} s, all CPU / 2 = {half:.1f} s))")  # fmt: skip
+    bare = bound["dask 2"] - own["dask 2"] / 2
+    print(f"2 workers / 1 worker on idle cores, from CPU: at most "
+          f"{bound['dask 1'] / bound['dask 2']:.2f}x (goal {GOAL_SPEEDUP}x; without the "
+          f"cluster's own CPU: {bound['dask 1'] / bare:.2f}x)")  # fmt: skip
+
+
+def wire(r: dict[str, Any]) -> None:
+    """What goes over the wire per task, and what a worker holds (for bench/README)."""
+    t, rec = r["task_bytes"], r["record_bytes"]
+    print(f"over the wire per task: {statistics.median(t):.0f} B sent (max {max(t)}), its "
+          f"record back {statistics.median(rec) / 1e3:.1f} kB (max {max(rec) / 1e3:.1f} kB), "
+          "pickled")  # fmt: skip
+    print("peak memory (VmHWM) of each worker of the dask 2 run: "
+          + ", ".join(f"{b / 2**20:.0f} MiB" for b in r["snap"]["peak_rss"]))
 
 
 if __name__ == "__main__":

@@ -23,7 +23,12 @@ recorded and the rest go on. A worker that dies (killed, out of memory, a crash 
 code) is retried once on another worker, then the file is marked failed; on a local
 cluster the scheduler's ``allowed-failures`` is set to :data:`WORKER_RETRIES` for that
 (a remote scheduler keeps its own setting: start it with
-``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` for the same rule).
+``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` for the same rule). A mesh whose
+analysis hangs does not hold its worker: a task still running ``timeout`` seconds
+(:data:`DEFAULT_TIMEOUT_S`, ``--timeout``) after it was handed to a worker is stopped, its
+worker restarted (by its Dask nanny; in the process pool, killed and the pool started
+again) and the file marked failed ("analysis took longer than N s"); ``--resume`` with a
+larger timeout runs it again.
 
 The run ends with ``OUT/index.html`` (one sortable row per input: thumbnail, tubes by
 kind, suggested regions, failures with their reasons) and ``OUT/summary.csv``.
@@ -66,6 +71,7 @@ if TYPE_CHECKING:
     from handhold.kinds import TubeKind
 
 __all__ = [
+    "DEFAULT_TIMEOUT_S",
     "GRASPABLE_KINDS",
     "MIN_REALISM_SCORE",
     "RECORD_NAME",
@@ -101,6 +107,12 @@ MIN_REALISM_SCORE = 0.5
 PICTURE_SIZE = (800, 600)
 #: How long connecting to a remote scheduler may take.
 CONNECT_TIMEOUT_S = 10
+#: The default of ``--timeout``: a task still running this many seconds after it was
+#: handed to a worker is stopped, its worker restarted and the file marked failed. The
+#: analysis of a mesh of a million faces, its picture and its grasps take a few minutes
+#: at most on one core; ten minutes leaves room for a slow machine, and a mesh that hangs
+#: costs ten minutes of one worker, not the batch.
+DEFAULT_TIMEOUT_S = 600.0
 
 Status = Literal["ok", "failed", "not run"]
 
@@ -506,6 +518,34 @@ def _died(task: Task, rec: dict[str, Any] | None = None) -> dict[str, Any]:
     return out
 
 
+def _timed_out(task: Task, timeout: float) -> dict[str, Any]:
+    """The record of a task stopped after ``timeout`` seconds."""
+    out = _base_record(task)
+    out.update(
+        stage="timeout",
+        error=f"analysis took longer than {timeout:g} s (--timeout): stopped and its worker "
+        "restarted; --resume with a larger --timeout tries it again",
+        timeout_s=timeout,
+    )
+    return out
+
+
+def _overdue(started: dict[Any, float], timeout: float | None) -> list[Any]:
+    """The keys of ``started`` (start times, :func:`time.monotonic`) past ``timeout``."""
+    if timeout is None:
+        return []
+    now = time.monotonic()
+    return [k for k, t0 in started.items() if now - t0 > timeout]
+
+
+def _next_deadline(started: dict[Any, float], timeout: float | None) -> float | None:
+    """Seconds to wait for a result before the first task in flight is overdue (None:
+    no limit)."""
+    if timeout is None or not started:
+        return None
+    return max(min(started.values()) + timeout - time.monotonic(), 0.01)
+
+
 def _threads_per_worker(workers: int) -> int:
     """The Rust core's threads in each local worker: ``RAYON_NUM_THREADS`` when set,
     else the cores shared out between the workers."""
@@ -522,27 +562,78 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _init_worker(threads: int) -> None:
+#: In a process-pool worker: the queue it tells the parent which task it runs on.
+_STARTED: Any = None
+
+
+def _init_worker(threads: int, started: Any = None) -> None:
     """Before a worker process imports the Rust core: its thread pool's size; Ctrl-C is
-    the parent's to handle."""
+    the parent's to handle; ``started``: where it says which task it starts."""
     import signal
 
+    global _STARTED
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ["RAYON_NUM_THREADS"] = str(threads)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _STARTED = started
 
 
 Work = Callable[[Task], dict[str, Any]]
 
 
+def _pool_task(work: Work, task: Task) -> dict[str, Any]:
+    """A task in a process-pool worker: say which process runs it (to stop it when it
+    overruns its time), then run it."""
+    if _STARTED is not None:
+        _STARTED.put((task.folder, os.getpid()))
+    return work(task)
+
+
+def _kill_pool_task(started: Any, pids: dict[str, int], task: Task) -> bool:
+    """Kill the pool worker running ``task`` (False: it has not said it started)."""
+    import signal
+
+    while not started.empty():
+        folder, pid = started.get()
+        pids[folder] = pid
+    pid = pids.get(task.folder)
+    if pid is None:
+        return False
+    with contextlib.suppress(OSError):  # it ended meanwhile
+        os.kill(pid, getattr(signal, "SIGKILL", signal.SIGTERM))
+    return True
+
+
+def _lost(
+    task: Task, overran: bool, killed: bool, solo: bool, timeout: float | None,
+    todo: list[Task], alone: list[Task],
+) -> dict[str, Any] | None:  # fmt: skip
+    """A task in flight when its process pool broke: its record (it overran its time, or
+    it killed its lone worker again), or None when it goes back into ``todo`` (the pool
+    broke because a worker was killed for its time: not suspected) or ``alone`` (to run
+    by itself: a worker died under it and the tasks beside it)."""
+    if overran:
+        return _timed_out(task, timeout or 0.0)
+    if killed:
+        todo.append(task)
+    elif solo:
+        return _died(task)
+    else:
+        alone.append(task)
+    return None
+
+
 def _run_futures(
-    tasks: list[Task], workers: int, work: Work
+    tasks: list[Task], workers: int, work: Work, timeout: float | None = None
 ) -> Iterator[tuple[Task, dict[str, Any]]]:
     """Run ``tasks`` in a process pool; yield each record as it ends.
 
     At most ``workers`` tasks are in flight. When a worker dies the pool breaks and every
     task in flight fails with it, so each of them runs again alone (the retry): one that
-    kills that lone worker too is the culprit and is marked failed.
+    kills that lone worker too is the culprit and is marked failed. A task still running
+    ``timeout`` seconds after it was handed to the pool has its worker killed and is
+    marked failed; the pool breaks with it, and the tasks in flight beside it run again
+    in a new pool (not suspected: their worker was killed on purpose).
     """
     import multiprocessing
 
@@ -553,70 +644,109 @@ def _run_futures(
         solo = not todo
         batch = [alone.pop()] if solo else todo
         n = 1 if solo else workers
+        said = ctx.SimpleQueue()
+        pids: dict[str, int] = {}
         with ProcessPoolExecutor(
-            n, mp_context=ctx, initializer=_init_worker, initargs=(_threads_per_worker(n),)
-        ) as pool:
+            n, mp_context=ctx, initializer=_init_worker,
+            initargs=(_threads_per_worker(n), said),
+        ) as pool:  # fmt: skip
             running: dict[Future[dict[str, Any]], Task] = {}
+            started: dict[Future[dict[str, Any]], float] = {}
+            stopped: set[Future[dict[str, Any]]] = set()  # killed for overrunning
             broken = False
+
             while (batch or running) and not broken:
                 while batch and len(running) < n:
                     t = batch.pop()
                     try:
-                        running[pool.submit(work, t)] = t
+                        f = pool.submit(_pool_task, work, t)
                     except BrokenProcessPool:  # a worker died since the last wait
                         batch.append(t)
                         broken = True
                         break
+                    running[f], started[f] = t, time.monotonic()
                 if broken:
                     break
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                done, _ = wait(
+                    running, timeout=_next_deadline(started, timeout), return_when=FIRST_COMPLETED
+                )
                 for f in done:
                     t = running.pop(f)
+                    started.pop(f, None)
                     try:
                         yield t, f.result()
                     except BrokenProcessPool:
                         broken = True
-                        if solo:
-                            yield t, _died(t)
-                        else:
-                            alone.append(t)
+                        rec = _lost(t, f in stopped, bool(stopped), solo, timeout, todo, alone)
+                        if rec is not None:
+                            yield t, rec
+                for f in _overdue(started, timeout):
+                    if _kill_pool_task(said, pids, running[f]):
+                        stopped.add(f)
+                        del started[f]
+                    else:  # not started yet (its worker is still starting): from now
+                        started[f] = time.monotonic()
             if broken:
                 for f, t in running.items():
                     if f.done() and f.exception() is None:
                         yield t, f.result()
                     else:
-                        alone.append(t)
+                        rec = _lost(t, f in stopped, bool(stopped), solo, timeout, todo, alone)
+                        if rec is not None:
+                            yield t, rec
                 running.clear()
+
+
+#: Dask settings of the local cluster, for a machine whose cores are all the workers'
+#: (measured by ``bench/batch.py``: an idle cluster of 2 workers took 10 % of a core with
+#: Dask's defaults, 1.3 % with these). The tasks keep no data on the cluster and are never
+#: queued on a worker, so work stealing, the active memory manager and the worker's
+#: statistical profiler (a sample of every thread's stack 100 times a second) have nothing
+#: to do; the event loops' health tick (50 a second), the system monitor and the memory
+#: monitor are slowed down. The memory limit still holds: the nanny checks its worker
+#: twice a second and restarts it past 95 %.
+LOCAL_DASK_CONFIG: dict[str, Any] = {
+    "distributed.scheduler.allowed-failures": WORKER_RETRIES,
+    # One task on a worker at a time (no queue on the worker): when a worker dies, only
+    # the task it was running is suspected, not the innocent ones queued behind it.
+    "distributed.scheduler.worker-saturation": 1.0,
+    "distributed.scheduler.work-stealing": False,
+    "distributed.scheduler.active-memory-manager.start": False,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.client.scheduler-info-interval": "10s",
+    "distributed.deploy.cluster-repr-interval": "10s",
+}
 
 
 def _local_cluster(workers: int, memory_limit: str | float) -> tuple[Any, Any]:
     """A local Dask cluster of ``workers`` single-threaded worker processes, each with
-    ``cores // workers`` Rust threads, a task retried once when its worker dies."""
+    ``cores // workers`` Rust threads, a task retried once when its worker dies.
+
+    The scheduler and the nannies run in this process (on the client's event loop
+    thread); only the workers are processes of their own. A nanny restarts its worker
+    when it dies or a task overruns its time (:func:`_run_dask`).
+    """
     import dask
     from distributed import Client, LocalCluster
 
     threads = str(_threads_per_worker(workers))
-    # One task on a worker at a time (no queue on the worker): when a worker dies, only
-    # the task it was running is suspected, not the innocent ones queued behind it.
-    config = {
-        "distributed.scheduler.allowed-failures": WORKER_RETRIES,
-        "distributed.scheduler.worker-saturation": 1.0,
-    }
-    with dask.config.set(config):
+    with dask.config.set(LOCAL_DASK_CONFIG):
         cluster = LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            # The scheduler's HTTP server (health, metrics; the dashboard when bokeh is
-            # there) on a free loopback port: another cluster may hold Dask's 8787.
-            dashboard_address="127.0.0.1:0",
+            dashboard_address=None,  # no HTTP server: nothing here looks at it
             memory_limit=memory_limit,
             silence_logs=logging.ERROR,
             preload=["handhold.batch"],  # dask_setup: Ctrl-C is the client's to handle
             env={"RAYON_NUM_THREADS": threads, "OMP_NUM_THREADS": "1"},
         )
-    return cluster, Client(cluster)  # type: ignore[no-untyped-call]
+        return cluster, Client(cluster)  # type: ignore[no-untyped-call]
 
 
 def dask_setup(worker: Any) -> None:
@@ -642,19 +772,23 @@ def _remote_client(address: str) -> Any:
         ) from None
 
 
-def _run_dask(client: Any, tasks: list[Task], work: Work) -> Iterator[tuple[Task, dict[str, Any]]]:
+def _run_dask(
+    client: Any, tasks: list[Task], work: Work, timeout: float | None = None
+) -> Iterator[tuple[Task, dict[str, Any]]]:
     """Run ``tasks`` on the cluster; yield each record as it ends.
 
     No more tasks are in flight than the cluster has worker threads, so a task is only
     ever on a worker while it runs: when a worker dies, the scheduler suspects the one
-    task it was running, never the ones that would have queued behind it.
+    task it was running, never the ones that would have queued behind it. A task still
+    running ``timeout`` seconds after it was submitted is cancelled and its worker
+    restarted by its nanny (:func:`_stop_dask_task`).
     """
-    from distributed import as_completed
+    from distributed import wait as dask_wait
     from distributed.scheduler import KilledWorker
 
     todo = list(reversed(tasks))
     running: dict[Any, Task] = {}
-    finished = as_completed()  # type: ignore[no-untyped-call]
+    started: dict[Any, float] = {}
 
     def top_up() -> None:
         slots = max(1, sum(client.nthreads().values()))
@@ -662,21 +796,50 @@ def _run_dask(client: Any, tasks: list[Task], work: Work) -> Iterator[tuple[Task
             t = todo.pop()
             key = f"handhold-batch-{t.key[:KEY_DIGITS]}-{t.stem}"
             f = client.submit(work, t, key=key, pure=False)
-            running[f] = t
-            finished.add(f)  # type: ignore[no-untyped-call]
+            running[f], started[f] = t, time.monotonic()
 
     top_up()
     try:
-        for f in finished:
-            t = running.pop(f)
+        while running:
             try:
-                yield t, f.result()
-            except KilledWorker:
-                yield t, _died(t)
+                done = dask_wait(  # type: ignore[no-untyped-call]
+                    list(running),
+                    timeout=_next_deadline(started, timeout),
+                    return_when="FIRST_COMPLETED",
+                ).done
+            except TimeoutError:
+                done = set()
+            for f in done:
+                t = running.pop(f)
+                del started[f]
+                try:
+                    yield t, f.result()
+                except KilledWorker:
+                    yield t, _died(t)
+            for f in _overdue(started, timeout):
+                t = running.pop(f)
+                del started[f]
+                _stop_dask_task(client, f)
+                yield t, _timed_out(t, timeout or 0.0)
             top_up()
     finally:
         for f in running:
             f.cancel()
+
+
+def _stop_dask_task(client: Any, future: Any) -> None:
+    """Free the worker running ``future``: cancel it (so its worker's restart is not
+    counted against it, nor retried), then restart that worker through its nanny: a
+    Python thread cannot be stopped from outside. A worker without a nanny is closed."""
+    where = [w for w, keys in client.processing().items() if future.key in keys]
+    future.cancel()
+    if not where:  # it ended meanwhile
+        return
+    status = client.restart_workers(where, raise_for_error=False)
+    unmanaged = [w for w, s in status.items() if s != "OK"]
+    if unmanaged:
+        with contextlib.suppress(Exception):
+            client.retire_workers(unmanaged, close_workers=True)
 
 
 def has_distributed() -> bool:
@@ -736,9 +899,10 @@ class BatchResult:
         return sum(r["status"] == "ok" for r in self.rows)
 
 
-def _read_record(folder: Path, key: str) -> dict[str, Any] | None:
+def _read_record(folder: Path, key: str, timeout: float | None) -> dict[str, Any] | None:
     """The finished record in ``folder`` for ``key``, or None (none, another key, a
-    worker death to try again, unreadable)."""
+    worker death to try again, a task that overran a shorter timeout than ``timeout``,
+    unreadable)."""
     try:
         rec = json.loads((folder / RECORD_NAME).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -746,6 +910,9 @@ def _read_record(folder: Path, key: str) -> dict[str, Any] | None:
     if not isinstance(rec, dict) or rec.get("format") != RECORD_FORMAT or rec.get("key") != key:
         return None
     if rec.get("retry_on_resume"):
+        return None
+    overran = rec.get("timeout_s")
+    if isinstance(overran, int | float) and (timeout is None or timeout > overran):
         return None
     return rec
 
@@ -761,6 +928,7 @@ def run_batch(
     progress: bool = True,
     engine: Literal["auto", "dask", "processes"] = "auto",
     memory_limit: str | float = "auto",
+    timeout: float | None = DEFAULT_TIMEOUT_S,
     work: Work = process,
 ) -> BatchResult:
     """Analyse every mesh of ``inputs`` into ``out_dir`` (see the module docstring).
@@ -786,6 +954,11 @@ def run_batch(
         'auto': Dask when ``distributed`` is installed, else a process pool.
     memory_limit : str or float, default 'auto'
         Per local Dask worker (Dask's ``memory_limit``).
+    timeout : float or None, default :data:`DEFAULT_TIMEOUT_S`
+        Seconds a task may run from when it is handed to a worker (the worker's first
+        imports included); past it the task is stopped, its worker restarted and the
+        file marked failed ("analysis took longer than N s"); the batch goes on. None:
+        no limit. ``resume`` with a larger timeout runs the files that overran again.
     work : callable, default :func:`process`
         What each task runs (must be importable by the workers).
 
@@ -805,6 +978,10 @@ def run_batch(
     params = params or BatchParams()
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
+    if timeout is not None and not timeout > 0:
+        raise ValueError(f"--timeout must be a positive number of seconds (0: none), got {timeout}")
+    if timeout == float("inf"):
+        timeout = None
     if scheduler is not None and workers is not None:
         raise ValueError("give --workers or --scheduler, not both (a cluster has its own workers)")
     use_dask = engine == "dask" or (engine == "auto" and has_distributed())
@@ -825,7 +1002,7 @@ def run_batch(
     records: dict[str, dict[str, Any]] = {}
     if resume:
         for folder, t in unique.items():
-            rec = _read_record(Path(folder), t.key)
+            rec = _read_record(Path(folder), t.key, timeout)
             if rec is not None:
                 records[folder] = rec
     skipped = len(records)
@@ -847,10 +1024,10 @@ def run_batch(
                 else:
                     cluster, client = _local_cluster(n_workers, memory_limit)
                     label = f"dask (local, {_plural(n_workers, 'worker')})"
-                stream = _run_dask(client, todo, work)
+                stream = _run_dask(client, todo, work, timeout)
         else:
             label = f"processes ({n_workers})"
-            stream = _run_futures(todo, n_workers, work)
+            stream = _run_futures(todo, n_workers, work, timeout)
         if todo:
             with _quiet_dask():
                 for t, rec in stream:
@@ -1157,6 +1334,14 @@ def add_parser(subparsers: Any) -> None:
         action="store_true",
         help="skip the meshes whose outputs are already in OUTDIR for the same content and options",
     )
+    b.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_TIMEOUT_S,
+        metavar="SECONDS",
+        help="stop a mesh still running after this long, restart its worker and mark it "
+        f"failed (default {DEFAULT_TIMEOUT_S:g}; 0: no limit)",
+    )
     b.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     add_output_options(b)
     b.set_defaults(func=cmd_batch)
@@ -1188,6 +1373,7 @@ def cmd_batch(args: Any) -> int:
             scheduler=args.scheduler,
             resume=args.resume,
             progress=not args.quiet,
+            timeout=args.timeout or None,
         )
     finally:
         signal.signal(signal.SIGTERM, old)

@@ -273,6 +273,62 @@ def test_a_dead_worker_is_retried_once_then_the_file_fails(
     assert (res.skipped, res.analysed, res.failed) == (2, 1, 0)
 
 
+#: The time limit of the hanging-task test: above what the snake's task takes in a
+#: fresh worker (imports included) on a loaded 2-core machine.
+HANG_TIMEOUT_S = 15.0
+
+
+@pytest.mark.parametrize("engine", ["dask", "processes"])
+def test_a_task_past_its_time_is_stopped_and_its_worker_freed(
+    engine: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    # one worker: the files after the hanging one run only if its worker is freed
+    for name in ("hang", "later0", "later1"):
+        _save(lib / f"{name}.obj", _snake())
+    t0 = time.monotonic()
+    res = run_batch([lib], tmp_path / "out", workers=1, engine=engine,  # type: ignore[arg-type]
+                    memory_limit=WORKER_MEMORY, progress=False, timeout=HANG_TIMEOUT_S,
+                    work=batch_work.hang_on_hang_files)  # fmt: skip
+    took = time.monotonic() - t0
+    rows = {Path(r["input"]).stem: r for r in res.rows}
+    assert rows["hang"]["status"] == "failed" and rows["hang"]["stage"] == "timeout"
+    assert rows["hang"]["error"] == (
+        "analysis took longer than 15 s (--timeout): stopped and its worker restarted; "
+        "--resume with a larger --timeout tries it again"
+    )
+    assert rows["later0"]["status"] == rows["later1"]["status"] == "ok"
+    assert rows["later0"]["tubes"]["protrusion"] == 1  # analysed for real
+    # by another process: the hanging one was stopped, and is gone
+    hung = int((lib / "hang.pid").read_text())
+    assert rows["later0"]["worker"]["pid"] != hung and rows["later1"]["worker"]["pid"] != hung
+    with pytest.raises(ProcessLookupError):
+        os.kill(hung, 0)
+    assert took < HANG_TIMEOUT_S + 120, f"the batch took {took:.0f} s"
+    # resumed with the same limit, the file that overran is done; with a larger one, or
+    # none, it runs again
+    folder = tmp_path / "out" / rows["hang"]["folder"]
+    assert batch._read_record(folder, rows["hang"]["key"], HANG_TIMEOUT_S) is not None
+    assert batch._read_record(folder, rows["hang"]["key"], 2 * HANG_TIMEOUT_S) is None
+    assert batch._read_record(folder, rows["hang"]["key"], None) is None
+
+
+def test_timeout_option(
+    tmp_path: Path, library: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["batch", str(library["empty"]), "-o", str(tmp_path), "-q", "--workers", "1"]
+    assert cli.main([*argv, "--timeout", "-1"]) == 1
+    assert capsys.readouterr().err == (
+        "handhold: error: --timeout must be a positive number of seconds (0: none), got -1.0\n"
+    )
+    with pytest.raises(SystemExit):
+        cli.main(["batch", "--help"])
+    assert "(default 600; 0: no limit)" in " ".join(capsys.readouterr().out.split())
+    assert cli._parser().parse_args(argv).timeout == batch.DEFAULT_TIMEOUT_S == 600
+
+
 def test_a_running_scheduler_by_address(tmp_path: Path, library: dict[str, Path]) -> None:
     from distributed import LocalCluster
 
