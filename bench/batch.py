@@ -10,8 +10,20 @@ Runs, each in a fresh process and into a fresh output folder, ``--repeat`` times
 
 - ``loop``: one Python process calling :func:`handhold.batch.process` on each task in
   turn: the same work without any scheduler (what a script would do);
+- ``loop x2``: two such processes at once, each on half the files (split by size): what
+  this machine gives two processes with no scheduler at all, the ceiling of any 2-worker
+  run here (two busy cores run each task slower than one busy core does);
 - ``dask 1`` and ``dask 2``: ``run_batch`` on a local cluster of 1 and 2 worker processes
   (cluster start, worker imports, report writing and shutdown included).
+
+For the dask runs, every thread's CPU time is taken as the last task ends (before the
+cluster closes): the client's main thread (hashing, records, report), its event loop
+thread (the scheduler, the nannies and the client's messages: all in the client process),
+each worker's event loop (Dask's worker: heartbeats, messages) and its task and Rust
+threads. So the cluster's own CPU per file and the tasks' split over the workers are
+printed as CPU seconds, which other load on the machine changes little, with the least
+wall time they allow on two idle cores. Also printed: the bytes of a task and of its
+record over the wire, and each worker's peak memory.
 
 Every run uses one Rust thread per process (``RAYON_NUM_THREADS=1``), so 2 workers can
 only be faster by running two meshes at once; ``dask 1 (default)`` is what ``handhold
@@ -102,13 +114,19 @@ def measured(client, *args):
     snap["peak_rss"] = list(client.run(peak_rss).values())
 
 
-batch._run_dask = measured
-if __name__ == "__main__":
+local_cluster = batch._local_cluster
+
+
+def timed(*args):
+    # the cluster's start, inside the run
     s = time.perf_counter()
-    cluster, client = batch._local_cluster(workers, "auto")
-    start = time.perf_counter() - s
-    client.close()
-    cluster.close()
+    out = local_cluster(*args)
+    snap["start"] = time.perf_counter() - s
+    return out
+
+
+batch._run_dask, batch._local_cluster = measured, timed
+if __name__ == "__main__":
     s = time.perf_counter()
     res = batch.run_batch(json.loads(sys.argv[1]), sys.argv[2], workers=workers,
                           progress=False, engine="dask")
@@ -116,7 +134,7 @@ if __name__ == "__main__":
     busy = sum(r["seconds"]["total"] for r in res.rows)
     tasks = [batch.make_task(Path(r["input"]), r["input"], Path(sys.argv[2]),
                              batch.BatchParams()) for r in res.rows]
-    print(json.dumps({"wall": wall, "busy": busy, "start": start, "ok": res.done,
+    print(json.dumps({"wall": wall, "busy": busy, "start": snap["start"], "ok": res.done,
                       "failed": res.failed, "snap": snap,
                       "task_bytes": [len(pickle.dumps(t)) for t in tasks],
                       "record_bytes": [len(pickle.dumps(r)) for r in res.rows]}))
@@ -126,6 +144,14 @@ if __name__ == "__main__":
 def _run(code: str, args: list[str], threads: int | None) -> dict[str, Any]:
     """Run ``code`` in a fresh interpreter; its JSON line, plus ``cpu``: the CPU seconds
     of it and every process it started (the cluster's too: each is waited for)."""
+    return _run_side_by_side(code, [args], threads)[0]
+
+
+def _run_side_by_side(
+    code: str, argv: list[list[str]], threads: int | None
+) -> list[dict[str, Any]]:
+    """Run ``code`` once per argument list, all at the same time, each in a fresh
+    interpreter; their JSON lines, the first with ``cpu``: the CPU seconds of them all."""
     env = dict(os.environ)
     env.pop("RAYON_NUM_THREADS", None)
     if threads is not None:
@@ -134,14 +160,34 @@ def _run(code: str, args: list[str], threads: int | None) -> dict[str, Any]:
         f.write(code)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
-        out = subprocess.run([sys.executable, f.name, *args], env=env, capture_output=True,
-                             text=True, check=True)  # fmt: skip
+        procs = [subprocess.Popen([sys.executable, f.name, *args], env=env,
+                                  stdout=subprocess.PIPE, text=True) for args in argv]  # fmt: skip
+        outs = [p.communicate()[0] for p in procs]
+        if any(p.returncode for p in procs):
+            raise RuntimeError(f"a run failed: exit {[p.returncode for p in procs]}")
     finally:
         os.unlink(f.name)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
-    result["cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    return result
+    results: list[dict[str, Any]] = [json.loads(o.strip().splitlines()[-1]) for o in outs]
+    results[0]["cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return results
+
+
+def two_loops(paths: list[str], out: str) -> dict[str, Any]:
+    """The plain loop in two processes at once, each on half the files (split by size,
+    the larger first to the lighter half): what the machine gives two processes with no
+    scheduler at all, the ceiling of any 2-worker run here."""
+    halves: list[list[str]] = [[], []]
+    weight = [0, 0]
+    for p in sorted(paths, key=lambda q: os.stat(q).st_size, reverse=True):
+        i = weight.index(min(weight))
+        halves[i].append(p)
+        weight[i] += os.stat(p).st_size
+    a, b = _run_side_by_side(
+        _LOOP, [[json.dumps(h), str(Path(out) / str(i))] for i, h in enumerate(halves)], 1
+    )
+    return {"wall": max(a["wall"], b["wall"]), "cpu": a["cpu"], "halves": [a["wall"], b["wall"]],
+            "task_cpu": a["task_cpu"] + b["task_cpu"]}  # fmt: skip
 
 
 _EMPTY = r"""
@@ -248,10 +294,14 @@ def main() -> None:
         ("dask 2", _DASK, ["2"], 1),
         ("dask 1 (default)", _DASK, ["1"], None),
     ]
+    plan.insert(1, ("loop x2", "", [], 1))
     for rep in range(args.repeat):
         for name, code, extra, threads in plan:
             with tempfile.TemporaryDirectory() as out:
-                r = _run(code, [files, out, *extra], threads)
+                if name == "loop x2":
+                    r = two_loops(json.loads(files), out)
+                else:
+                    r = _run(code, [files, out, *extra], threads)
             r["load"] = os.getloadavg()[0]
             runs.setdefault(name, []).append(r)
             print(f"  repeat {rep + 1} {name:17s} {r['wall']:7.1f} s wall {r['cpu']:7.1f} s CPU"
@@ -274,6 +324,13 @@ def main() -> None:
     print()
     print(f"2 workers / 1 worker: {speedup:.2f}x (goal >= {GOAL_SPEEDUP}x): "
           f"{'met' if speedup >= GOAL_SPEEDUP else 'NOT met'}")  # fmt: skip
+    ceiling = statistics.median(
+        a["wall"] / b["wall"] for a, b in zip(runs["loop"], runs["loop x2"], strict=True)
+    )
+    print(f"the machine's own ceiling, two plain loops at once / one: {ceiling:.2f}x (halves "
+          f"{' and '.join(f'{w:.1f}' for w in runs['loop x2'][0]['halves'])} s; their tasks' "
+          f"CPU {med('loop x2', 'task_cpu'):.1f} s against one loop's "
+          f"{med('loop', 'task_cpu'):.1f} s: two busy cores make each slower)")  # fmt: skip
     cpu_overhead = (med("dask 1", "cpu") - med("loop", "cpu")) / n
     print(f"overhead vs the plain loop: {1e3 * overhead:.0f} ms per file of wall time "
           f"(cluster start {med('dask 1', 'start'):.1f} s included), {1e3 * cpu_overhead:.0f} "

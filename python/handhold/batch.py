@@ -781,7 +781,8 @@ def _run_dask(
     ever on a worker while it runs: when a worker dies, the scheduler suspects the one
     task it was running, never the ones that would have queued behind it. A task still
     running ``timeout`` seconds after it was submitted is cancelled and its worker
-    restarted by its nanny (:func:`_stop_dask_task`).
+    restarted by its nanny (:func:`_stop_dask_task`); one still waiting for a worker (on
+    a cluster busy with other clients' work) has its clock started again.
     """
     from distributed import wait as dask_wait
     from distributed.scheduler import KilledWorker
@@ -817,9 +818,11 @@ def _run_dask(
                 except KilledWorker:
                     yield t, _died(t)
             for f in _overdue(started, timeout):
+                if not _stop_dask_task(client, f):  # not on a worker yet (a busy cluster)
+                    started[f] = time.monotonic()
+                    continue
                 t = running.pop(f)
                 del started[f]
-                _stop_dask_task(client, f)
                 yield t, _timed_out(t, timeout or 0.0)
             top_up()
     finally:
@@ -827,19 +830,22 @@ def _run_dask(
             f.cancel()
 
 
-def _stop_dask_task(client: Any, future: Any) -> None:
+def _stop_dask_task(client: Any, future: Any) -> bool:
     """Free the worker running ``future``: cancel it (so its worker's restart is not
     counted against it, nor retried), then restart that worker through its nanny: a
-    Python thread cannot be stopped from outside. A worker without a nanny is closed."""
+    Python thread cannot be stopped from outside. A worker without a nanny is closed.
+    False (and nothing done) when no worker is running it: it waits in the scheduler's
+    queue, or has just ended."""
     where = [w for w, keys in client.processing().items() if future.key in keys]
+    if not where or future.done():
+        return False
     future.cancel()
-    if not where:  # it ended meanwhile
-        return
     status = client.restart_workers(where, raise_for_error=False)
     unmanaged = [w for w, s in status.items() if s != "OK"]
     if unmanaged:
         with contextlib.suppress(Exception):
             client.retire_workers(unmanaged, close_workers=True)
+    return True
 
 
 def has_distributed() -> bool:
@@ -1006,7 +1012,11 @@ def run_batch(
             if rec is not None:
                 records[folder] = rec
     skipped = len(records)
-    todo = [t for f, t in unique.items() if f not in records]
+    # The largest files first: the last tasks to end are then small ones, so no worker
+    # waits long for the last one of another (longest-processing-time-first).
+    todo = sorted(
+        (t for f, t in unique.items() if f not in records), key=_file_size, reverse=True
+    )
     n_workers = workers or _cores()
     interrupted = False
     bar = _Bar(len(unique), skipped, sum(r["status"] == "failed" for r in records.values()),
@@ -1061,6 +1071,14 @@ def run_batch(
         rows, len(todo) if not interrupted else bar.ran, skipped, index, summary, label,
         interrupted, notes,
     )  # fmt: skip
+
+
+def _file_size(task: Task) -> int:
+    """The size of a task's mesh file in bytes (0 when it cannot be read)."""
+    try:
+        return os.stat(task.path).st_size
+    except OSError:
+        return 0
 
 
 def _save_record(task: Task, rec: dict[str, Any]) -> None:

@@ -315,6 +315,24 @@ def test_a_task_past_its_time_is_stopped_and_its_worker_freed(
     assert batch._read_record(folder, rows["hang"]["key"], None) is None
 
 
+def test_in_flight_tasks_when_a_pool_breaks(tmp_path: Path) -> None:
+    """The process pool's rule for the tasks in flight when it broke: the one killed for
+    its time fails with the reason, the ones beside it run again unsuspected; after a
+    worker death they run alone, and one that kills its lone worker fails."""
+    task = batch.make_task(tmp_path / "m.obj", "m.obj", tmp_path / "out", BatchParams())
+    todo: list[batch.Task] = []
+    alone: list[batch.Task] = []
+    rec = batch._lost(task, True, True, False, 15.0, todo, alone)
+    assert rec is not None and rec["stage"] == "timeout" and rec["timeout_s"] == 15.0
+    assert rec["error"].startswith("analysis took longer than 15 s (--timeout)")
+    assert batch._lost(task, False, True, False, 15.0, todo, alone) is None
+    assert (todo, alone) == ([task], [])
+    assert batch._lost(task, False, False, False, 15.0, todo, alone) is None
+    assert (todo, alone) == ([task], [task])
+    rec = batch._lost(task, False, False, True, 15.0, todo, alone)
+    assert rec is not None and rec["stage"] == "worker" and rec["retry_on_resume"]
+
+
 def test_timeout_option(
     tmp_path: Path, library: dict[str, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
