@@ -221,6 +221,9 @@ import json, sys, time
 import psutil
 from handhold import batch
 if __name__ == "__main__":
+    if sys.argv[2] == "dask-defaults":  # all but what the batch's rules need
+        batch.LOCAL_DASK_CONFIG = {k: v for k, v in batch.LOCAL_DASK_CONFIG.items()
+                                   if "allowed-failures" in k or "worker-saturation" in k}
     cluster, client = batch._local_cluster(2, "auto")
     procs = [psutil.Process(), *psutil.Process().children(recursive=True)]
     def cpu():
@@ -237,11 +240,17 @@ if __name__ == "__main__":
 
 def idle_cluster_cpu(seconds: float = 20.0) -> float:
     """The share of a core a local cluster of two workers uses while it waits (heartbeats,
-    the memory monitor): CPU that grows with the run's wall time, not with its files."""
-    r = _run(_IDLE, [str(seconds)], 1)
-    print(f"an idle local cluster ({r['processes']:.0f} processes) uses {100 * r['share']:.1f}% "
-          f"of a core (over {seconds:.0f} s, load {os.getloadavg()[0]:.1f})")  # fmt: skip
-    return r["share"]
+    the memory monitor): CPU that grows with the run's wall time, not with its files; with
+    the batch's settings (``LOCAL_DASK_CONFIG``) and with Dask's defaults."""
+    shares = {}
+    for which in ("batch", "dask-defaults"):
+        r = _run(_IDLE, [str(seconds), which], 1)
+        shares[which] = r["share"]
+        print(f"an idle local cluster of 2 workers ({r['processes']:.0f} processes, "
+              f"{'the batch settings' if which == 'batch' else 'Dask defaults'}) uses "
+              f"{100 * r['share']:.1f}% of a core (over {seconds:.0f} s, load "
+              f"{os.getloadavg()[0]:.1f})")  # fmt: skip
+    return shares["batch"]
 
 
 def scheduler_overhead(n: int, repeat: int) -> None:

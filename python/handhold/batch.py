@@ -34,12 +34,13 @@ The run ends with ``OUT/index.html`` (one sortable row per input: thumbnail, tub
 kind, suggested regions, failures with their reasons) and ``OUT/summary.csv``.
 
 On a cluster: the workers must see the input and output paths (a shared file system);
-what goes over the wire is a task of a few hundred bytes (paths, key, parameters) and a
-record of a few kilobytes back. A task holds one mesh, its analysis and (with
-``suggest_regions``) its distance field in memory: about 1 kB per face plus at most
-~300 MB of field. Each worker should run one task at a time (``--nthreads 1``) with the
-Rust core's threads set by ``RAYON_NUM_THREADS`` (the local cluster gives each worker
-``cores // workers``).
+what goes over the wire is a task of about 500 bytes (paths, key, parameters) and a
+record of about a kilobyte back, never a mesh or an output. A task holds one mesh, its
+analysis and picture (a 388k-face mesh: about 225 MB over a worker's 180 MB) and, with
+``suggest_regions``, its distance field (at most 128 MB, twice that while built) in
+memory, and nothing stays on the worker after it. Each worker should run one task at a
+time (``--nthreads 1``) with the Rust core's threads set by ``RAYON_NUM_THREADS`` (the
+local cluster gives each worker ``cores // workers``). Figures: ``bench/README.md``.
 """
 
 from __future__ import annotations
@@ -740,7 +741,10 @@ def _local_cluster(workers: int, memory_limit: str | float) -> tuple[Any, Any]:
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,  # no HTTP server: nothing here looks at it
+            # The scheduler always serves HTTP (health, metrics; the dashboard when bokeh
+            # is there); None would mean Dask's 8787 on every interface, which another
+            # cluster may hold: a free loopback port.
+            dashboard_address="127.0.0.1:0",
             memory_limit=memory_limit,
             silence_logs=logging.ERROR,
             preload=["handhold.batch"],  # dask_setup: Ctrl-C is the client's to handle
@@ -1404,8 +1408,11 @@ def cmd_batch(args: Any) -> int:
         f"{time.perf_counter() - t0:.1f} s"
     )
     for r in res.rows:
-        if r["status"] == "failed":
-            print(f"  failed: {r['error']}")
+        if r["status"] == "failed":  # each line names its file
+            error = r["error"]
+            if not error.startswith(r["input"]):
+                error = f"{r['input']}: {error}"
+            print(f"  failed: {error}")
     print(f"report:  {res.index}")
     print(f"summary: {res.summary}")
     if res.interrupted:

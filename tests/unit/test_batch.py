@@ -244,16 +244,26 @@ def _csv_without_times(out: Path) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(f)]
 
 
+def _library_of_copies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, names: tuple[str, ...], mesh: trimesh.Trimesh
+) -> Path:
+    """``tmp_path/lib`` with ``mesh`` saved under each name, for the task functions of
+    ``batch_work`` (which the workers import through ``PYTHONPATH``)."""
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for name in names:
+        _save(lib / f"{name}.obj", mesh)
+    return lib
+
+
 @pytest.mark.parametrize("engine", ["dask", "processes"])
 def test_a_dead_worker_is_retried_once_then_the_file_fails(
     engine: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    for name in ("crash", "flaky", "good"):
-        _save(lib / f"{name}.obj", trimesh.creation.torus(0.05, 0.012))
     # the same content under three names: three folders, three tasks (one crashes)
+    lib = _library_of_copies(tmp_path, monkeypatch, ("crash", "flaky", "good"),
+                             trimesh.creation.torus(0.05, 0.012))  # fmt: skip
     work = batch_work.die_on_crash_files
     res = run_batch([lib], tmp_path / "out", workers=2, engine=engine,  # type: ignore[arg-type]
                     memory_limit=WORKER_MEMORY, progress=False, work=work)  # fmt: skip
@@ -282,12 +292,9 @@ HANG_TIMEOUT_S = 15.0
 def test_a_task_past_its_time_is_stopped_and_its_worker_freed(
     engine: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    # one worker: the files after the hanging one run only if its worker is freed
-    for name in ("hang", "later0", "later1"):
-        _save(lib / f"{name}.obj", _snake())
+    # one worker: the files after the hanging one (all of one size, so in this order) run
+    # only if its worker is freed
+    lib = _library_of_copies(tmp_path, monkeypatch, ("hang", "later0", "later1"), _snake())
     t0 = time.monotonic()
     res = run_batch([lib], tmp_path / "out", workers=1, engine=engine,  # type: ignore[arg-type]
                     memory_limit=WORKER_MEMORY, progress=False, timeout=HANG_TIMEOUT_S,
@@ -345,6 +352,25 @@ def test_timeout_option(
         cli.main(["batch", "--help"])
     assert "(default 600; 0: no limit)" in " ".join(capsys.readouterr().out.split())
     assert cli._parser().parse_args(argv).timeout == batch.DEFAULT_TIMEOUT_S == 600
+
+
+def test_cli_names_the_file_of_every_failure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A message of the batch's own (a timeout, a dead worker) does not name the file: the
+    summary line puts it in front; a message that starts with the file is kept."""
+    stopped = batch._timed_out(batch.make_task(tmp_path / "a.obj", "lib/a.obj", tmp_path,
+                                               BatchParams()), 15.0)  # fmt: skip
+    empty = dict(stopped, input="lib/b.obj", error="lib/b.obj: the file is empty")
+    result = batch.BatchResult([stopped, empty], 2, 0, tmp_path / "i", tmp_path / "s", "x")
+    monkeypatch.setattr(batch, "run_batch", lambda *a, **k: result)
+    assert cli.main(["batch", "lib", "-o", str(tmp_path), "-q"]) == 1
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("  failed: ")]
+    assert lines == [
+        "  failed: lib/a.obj: analysis took longer than 15 s (--timeout): stopped and its "
+        "worker restarted; --resume with a larger --timeout tries it again",
+        "  failed: lib/b.obj: the file is empty",
+    ]
 
 
 def test_a_running_scheduler_by_address(tmp_path: Path, library: dict[str, Path]) -> None:
