@@ -699,8 +699,8 @@ def _run_futures(
 
 
 #: Dask settings of the local cluster, for a machine whose cores are all the workers'
-#: (measured by ``bench/batch.py``: an idle cluster of 2 workers took 10 % of a core with
-#: Dask's defaults, 1.3 % with these). The tasks keep no data on the cluster and are never
+#: (measured by ``bench/batch.py``: an idle cluster of 2 workers took 7.5-10 % of a core
+#: with Dask's defaults, 1.3-2 % with these). The tasks keep no data on the cluster and are never
 #: queued on a worker, so work stealing, the active memory manager and the worker's
 #: statistical profiler (a sample of every thread's stack 100 times a second) have nothing
 #: to do; the event loops' health tick (50 a second), the system monitor and the memory
