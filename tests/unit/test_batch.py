@@ -244,16 +244,26 @@ def _csv_without_times(out: Path) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(f)]
 
 
+def _library_of_copies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, names: tuple[str, ...], mesh: trimesh.Trimesh
+) -> Path:
+    """``tmp_path/lib`` with ``mesh`` saved under each name, for the task functions of
+    ``batch_work`` (which the workers import through ``PYTHONPATH``)."""
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for name in names:
+        _save(lib / f"{name}.obj", mesh)
+    return lib
+
+
 @pytest.mark.parametrize("engine", ["dask", "processes"])
 def test_a_dead_worker_is_retried_once_then_the_file_fails(
     engine: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    for name in ("crash", "flaky", "good"):
-        _save(lib / f"{name}.obj", trimesh.creation.torus(0.05, 0.012))
     # the same content under three names: three folders, three tasks (one crashes)
+    lib = _library_of_copies(tmp_path, monkeypatch, ("crash", "flaky", "good"),
+                             trimesh.creation.torus(0.05, 0.012))  # fmt: skip
     work = batch_work.die_on_crash_files
     res = run_batch([lib], tmp_path / "out", workers=2, engine=engine,  # type: ignore[arg-type]
                     memory_limit=WORKER_MEMORY, progress=False, work=work)  # fmt: skip
@@ -271,6 +281,96 @@ def test_a_dead_worker_is_retried_once_then_the_file_fails(
                     work=batch_work.die_once_on_flaky_files)  # fmt: skip
     # only the failed worker-death is run again; it passes now
     assert (res.skipped, res.analysed, res.failed) == (2, 1, 0)
+
+
+#: The time limit of the hanging-task test: above what the snake's task takes in a
+#: fresh worker (imports included) on a loaded 2-core machine.
+HANG_TIMEOUT_S = 15.0
+
+
+@pytest.mark.parametrize("engine", ["dask", "processes"])
+def test_a_task_past_its_time_is_stopped_and_its_worker_freed(
+    engine: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # one worker: the files after the hanging one (all of one size, so in this order) run
+    # only if its worker is freed
+    lib = _library_of_copies(tmp_path, monkeypatch, ("hang", "later0", "later1"), _snake())
+    t0 = time.monotonic()
+    res = run_batch([lib], tmp_path / "out", workers=1, engine=engine,  # type: ignore[arg-type]
+                    memory_limit=WORKER_MEMORY, progress=False, timeout=HANG_TIMEOUT_S,
+                    work=batch_work.hang_on_hang_files)  # fmt: skip
+    took = time.monotonic() - t0
+    rows = {Path(r["input"]).stem: r for r in res.rows}
+    assert rows["hang"]["status"] == "failed" and rows["hang"]["stage"] == "timeout"
+    assert rows["hang"]["error"] == (
+        "analysis took longer than 15 s (--timeout): stopped and its worker restarted; "
+        "--resume with a larger --timeout tries it again"
+    )
+    assert rows["later0"]["status"] == rows["later1"]["status"] == "ok"
+    assert rows["later0"]["tubes"]["protrusion"] == 1  # analysed for real
+    # by another process: the hanging one was stopped, and is gone
+    hung = int((lib / "hang.pid").read_text())
+    assert rows["later0"]["worker"]["pid"] != hung and rows["later1"]["worker"]["pid"] != hung
+    with pytest.raises(ProcessLookupError):
+        os.kill(hung, 0)
+    assert took < HANG_TIMEOUT_S + 120, f"the batch took {took:.0f} s"
+    # resumed with the same limit, the file that overran is done; with a larger one, or
+    # none, it runs again
+    folder = tmp_path / "out" / rows["hang"]["folder"]
+    assert batch._read_record(folder, rows["hang"]["key"], HANG_TIMEOUT_S) is not None
+    assert batch._read_record(folder, rows["hang"]["key"], 2 * HANG_TIMEOUT_S) is None
+    assert batch._read_record(folder, rows["hang"]["key"], None) is None
+
+
+def test_in_flight_tasks_when_a_pool_breaks(tmp_path: Path) -> None:
+    """The process pool's rule for the tasks in flight when it broke: the one killed for
+    its time fails with the reason, the ones beside it run again unsuspected; after a
+    worker death they run alone, and one that kills its lone worker fails."""
+    task = batch.make_task(tmp_path / "m.obj", "m.obj", tmp_path / "out", BatchParams())
+    todo: list[batch.Task] = []
+    alone: list[batch.Task] = []
+    rec = batch._lost(task, True, True, False, 15.0, todo, alone)
+    assert rec is not None and rec["stage"] == "timeout" and rec["timeout_s"] == 15.0
+    assert rec["error"].startswith("analysis took longer than 15 s (--timeout)")
+    assert batch._lost(task, False, True, False, 15.0, todo, alone) is None
+    assert (todo, alone) == ([task], [])
+    assert batch._lost(task, False, False, False, 15.0, todo, alone) is None
+    assert (todo, alone) == ([task], [task])
+    rec = batch._lost(task, False, False, True, 15.0, todo, alone)
+    assert rec is not None and rec["stage"] == "worker" and rec["retry_on_resume"]
+
+
+def test_timeout_option(
+    tmp_path: Path, library: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["batch", str(library["empty"]), "-o", str(tmp_path), "-q", "--workers", "1"]
+    assert cli.main([*argv, "--timeout", "-1"]) == 1
+    assert capsys.readouterr().err == (
+        "handhold: error: --timeout must be a positive number of seconds (0: none), got -1.0\n"
+    )
+    with pytest.raises(SystemExit):
+        cli.main(["batch", "--help"])
+    assert "(default 600; 0: no limit)" in " ".join(capsys.readouterr().out.split())
+    assert cli._parser().parse_args(argv).timeout == batch.DEFAULT_TIMEOUT_S == 600
+
+
+def test_cli_names_the_file_of_every_failure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A message of the batch's own (a timeout, a dead worker) does not name the file: the
+    summary line puts it in front; a message that starts with the file is kept."""
+    stopped = batch._timed_out(batch.make_task(tmp_path / "a.obj", "lib/a.obj", tmp_path,
+                                               BatchParams()), 15.0)  # fmt: skip
+    empty = dict(stopped, input="lib/b.obj", error="lib/b.obj: the file is empty")
+    result = batch.BatchResult([stopped, empty], 2, 0, tmp_path / "i", tmp_path / "s", "x")
+    monkeypatch.setattr(batch, "run_batch", lambda *a, **k: result)
+    assert cli.main(["batch", "lib", "-o", str(tmp_path), "-q"]) == 1
+    lines = [x for x in capsys.readouterr().out.splitlines() if x.startswith("  failed: ")]
+    assert lines == [
+        "  failed: lib/a.obj: analysis took longer than 15 s (--timeout): stopped and its "
+        "worker restarted; --resume with a larger --timeout tries it again",
+        "  failed: lib/b.obj: the file is empty",
+    ]
 
 
 def test_a_running_scheduler_by_address(tmp_path: Path, library: dict[str, Path]) -> None:
