@@ -1163,18 +1163,19 @@ def _build_analysis(
     params: PlumberParams,
     raw: _Analysis,
 ) -> ShapeAnalysis:
+    work: dict[str, Any] = dict(raw)
     if params.short_tubes:
-        raw = _holes(mesh, _shafts(mesh, raw, radii), radii)
-    face_tube = np.asarray(raw["face_tube"], dtype=np.int64)
-    face_body = np.asarray(raw["face_body"], dtype=np.int64)
-    is_cap = np.asarray(raw["face_is_cap"], dtype=np.uint8)
-    n_tubes = len(raw["tubes"])
-    n_bodies = int(raw["n_bodies"])
-    graph = raw["graph"]
+        work = _holes(mesh, _shafts(mesh, work, radii), radii)
+    face_tube = np.asarray(work["face_tube"], dtype=np.int64)
+    face_body = np.asarray(work["face_body"], dtype=np.int64)
+    is_cap = np.asarray(work["face_is_cap"], dtype=np.uint8)
+    n_tubes = len(work["tubes"])
+    n_bodies = int(work["n_bodies"])
+    graph = work["graph"]
     links: list[tuple[int, int]] = []
     stubs: list[dict[str, Any]] = []
     if params.split_bodies:
-        face_body, n_bodies, graph, links = _split(mesh, face_body, n_bodies, graph, raw)
+        face_body, n_bodies, graph, links = _split(mesh, face_body, n_bodies, graph, work)
         if params.short_tubes:
             face_tube, face_body, n_bodies, graph, links, stubs = _stubs(
                 mesh, face_tube, face_body, n_bodies, graph, links, is_cap
@@ -1182,7 +1183,7 @@ def _build_analysis(
     labels = np.where(face_tube >= 0, face_tube, n_tubes + len(stubs) + face_body).astype(np.int64)
     part = np.where(face_tube >= 0, np.where(is_cap > 0, 2, 1), 0).astype(np.uint8)
     tubes = []
-    for ti, t in enumerate(raw["tubes"]):
+    for ti, t in enumerate(work["tubes"]):
         centres = np.array([s["barycentre"] for s in t["sections"]], dtype=np.float64)
         axes = _tangents(centres)
         sections = tuple(
@@ -1206,7 +1207,7 @@ def _build_analysis(
             for e in (0, 1)
             if t["ends"][e][0] == "cap"
         )
-        kind = _kind(ti, float(t["convexity"]), raw["graph"])
+        kind = _kind(ti, float(t["convexity"]), work["graph"])
         tubes.append(
             Tube(
                 id=ti,
@@ -1242,7 +1243,7 @@ def _build_analysis(
         graph=ShapeGraph(n_tubes, n_bodies, edges, tuple(links)),
         face_labels=labels,
         face_part=part,
-        stats=tuple(raw["stats"]),
+        stats=tuple(work["stats"]),
         source=str(mesh.path) if mesh.path is not None else None,
         unit=mesh.unit,
         up=mesh.up,

@@ -185,24 +185,30 @@ def test_figure_5_turn_loop_on_the_example_wheel() -> None:
     start = scene.hand_target_in_world("Wheel", "LeftHand")
     scene.start_animation("Wheel", "Turn")
     retargets, t = 0, 0.0
-    while True:  # Repeat ... Until Event.Is(AnimFinished(Wheel.Turn))
+    while t < 10.0:  # Repeat ... Until Event.Is(AnimFinished(Wheel.Turn))
         t += 0.5
         events = scene.advance_to(t)
         retargets += sum(isinstance(e, AttribChanged) and e.attribute == "LeftHand" for e in events)
-        if AnimFinished(4.0, "Wheel", "Turn") in events:
+        if AnimFinished(6.0, "Wheel", "Turn") in events:
             break
     scene.set_attribute("Wheel", "Turned", True)
-    assert retargets == 8 and t == 4.0
-    assert scene.events.history[-1] == AttribChanged(4.0, "Wheel", "Turned", "property", True)
-    # The wheel turns half a turn: at the end the hand target is mirrored through its axis,
-    # half way it has turned a quarter (clockwise about +Z: x, y -> y, -x).
+    assert retargets == 12 and t == 6.0
+    assert scene.events.history[-1] == AttribChanged(6.0, "Wheel", "Turned", "property", True)
+    # The wheel turns a whole turn clockwise about +Z in 6 s (60 deg/s); the rim's hand
+    # targets follow it over their 60 deg re-grip window (within 30 deg either side of
+    # where they start), then jump one window back, so they stay on the rim and are back
+    # at the start when the turn ends.
     centre = np.array([0.0, 1.05, 0.0])
     rel = start[:3, 3] - centre
-    quarter = scene.hand_target_in_world("Wheel", "LeftHand", t=2.0)
-    turned = np.array([rel[1], -rel[0], rel[2]]) + centre
-    np.testing.assert_allclose(quarter[:3, 3], turned, atol=1e-12)
+    for when in np.arange(0.0, 6.0 + 1e-9, 0.125):
+        got = scene.hand_target_in_world("Wheel", "LeftHand", t=float(when))[:3, 3] - centre
+        turned = -60.0 * when  # degrees about +Z
+        expected = -math.radians((30.0 - turned) % 60.0 - 30.0)
+        c, sn = math.cos(expected), math.sin(expected)
+        want = np.array([c * rel[0] - sn * rel[1], sn * rel[0] + c * rel[1], rel[2]])
+        np.testing.assert_allclose(got, want, atol=1e-12, err_msg=f"t = {when} s")
     end = scene.hand_target_in_world("Wheel", "LeftHand")
-    np.testing.assert_allclose(end[:3, 3], rel * [-1, -1, 1] + centre, atol=1e-12)
+    np.testing.assert_allclose(end[:3, 3], start[:3, 3], atol=1e-12)
     scene.release(claim)
 
 
@@ -263,12 +269,12 @@ def test_grasp_regions_by_activity_near_a_point_sorted_by_distance(kitchen: Scen
         "RimRight",
     ]
     assert kitchen.grasp_regions_near(left_of_wheel, activity="fly") == []
-    # Half a turn later (the whole Turn) the right rim is where the left one was.
+    # Half a turn later (3 s of the 6 s Turn) the right rim is where the left one was.
     kitchen.start_animation("wheel", "Turn")
-    assert kitchen.grasp_regions_near(left_of_wheel, activity="turn", t=4.0)[0].region == (
+    assert kitchen.grasp_regions_near(left_of_wheel, activity="turn", t=3.0)[0].region == (
         "RimRight"
     )
-    line = kitchen.region_centre_line("wheel", "RimLeft", t=4.0)
+    line = kitchen.region_centre_line("wheel", "RimLeft", t=3.0)
     centre = kitchen.world_matrix("wheel")[:3, 3]
     rest = kitchen.region_centre_line("wheel", "RimLeft")
     np.testing.assert_allclose(line, (rest - centre) * [-1, -1, 1] + centre, atol=1e-12)
