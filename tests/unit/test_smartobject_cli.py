@@ -157,7 +157,7 @@ def test_info_on_the_wheel_example(capsys: pytest.CaptureFixture[str]) -> None:
         "  nodes:\n    mount  at (0, 0, 0)\n      wheel  at (0, 0, 0)  faces 0:",
         "    RimLeft  tube ",
         "    FrontPosition  stand at (0, -1.05, 0.45) facing (0, 0, -1)",
-        "    Turn  on wheel, 4 s: rotate -3.142 rad (-180 deg) about (0, 0, 1)",
+        "    Turn  on wheel, 6 s: rotate -6.283 rad (-360 deg) about (0, 0, 1)",
         "    mass = 4.5 kg  (float)",
         "    operator  positions FrontPosition; hand targets LeftHand RightHand; activities turn",
         "    TurnWheel (turn): 23 lines, first: -- The paper's Figure 5 in Lua, with both "
