@@ -169,49 +169,25 @@ impl PlumberParams {
     /// not given.
     pub fn from_fields<'a>(pairs: impl IntoIterator<Item = (&'a str, f64)>) -> Result<Self> {
         let mut p = PlumberParams::default();
-        let mut given = [false; 9];
+        // Which fields were given, in the order of `fields()`.
+        let mut given = p.fields().map(|_| false);
         for (name, value) in pairs {
             Self::check(name, value)?;
             // `check` has refused any other name, and counts that are not whole numbers.
-            let slot = match name {
-                "max_loop_factor" => {
-                    p.max_loop_factor = value;
-                    0
-                }
-                "seed_loop_ratio" => {
-                    p.seed_loop_ratio = value;
-                    1
-                }
-                "min_seed_cluster" => {
-                    p.min_seed_cluster = value as usize;
-                    2
-                }
-                "growth_factor" => {
-                    p.growth_factor = value;
-                    3
-                }
-                "max_steps" => {
-                    p.max_steps = value as usize;
-                    4
-                }
-                "min_length_factor" => {
-                    p.min_length_factor = value;
-                    5
-                }
-                "sample_spacing_factor" => {
-                    p.sample_spacing_factor = value;
-                    6
-                }
-                "end_refinements" => {
-                    p.end_refinements = value as usize;
-                    7
-                }
-                _ => {
-                    p.max_section_aspect = value;
-                    8
-                }
-            };
-            given[slot] = true;
+            match name {
+                "max_loop_factor" => p.max_loop_factor = value,
+                "seed_loop_ratio" => p.seed_loop_ratio = value,
+                "min_seed_cluster" => p.min_seed_cluster = value as usize,
+                "growth_factor" => p.growth_factor = value,
+                "max_steps" => p.max_steps = value as usize,
+                "min_length_factor" => p.min_length_factor = value,
+                "sample_spacing_factor" => p.sample_spacing_factor = value,
+                "end_refinements" => p.end_refinements = value as usize,
+                _ => p.max_section_aspect = value,
+            }
+            if let Some(slot) = p.fields().iter().position(|(field, _)| *field == name) {
+                given[slot] = true;
+            }
         }
         match p.fields().iter().zip(given).find(|(_, g)| !g) {
             Some(((name, _), _)) => Err(CoreError::MissingPlumberParameter(name)),
