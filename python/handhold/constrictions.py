@@ -294,14 +294,26 @@ def _split_once(
     return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
 
 
+#: The last mesh :func:`_inside` built a hierarchy for: (vertices, faces, test). The
+#: arrays are held, so their identity names the mesh; callers do not change them in
+#: place between calls (``split_bodies`` asks about one mesh many times).
+_INSIDE_CACHE: list[tuple[FloatArray, IndexArray, object]] = []
+
+
 def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
-    """Is ``point`` inside the closed mesh?"""
+    """Is ``point`` inside the closed mesh? (The core's signed distance is negative; the
+    mesh's hierarchy is built once for repeated calls on the same arrays.)"""
     from handhold import _core
 
-    d, _ = _core.signed_distance(
-        np.ascontiguousarray(vertices, dtype=np.float64),
-        np.ascontiguousarray(faces, dtype=np.int64),
-        np.ascontiguousarray(point, dtype=np.float64).reshape(1, 3),
+    if not (_INSIDE_CACHE and _INSIDE_CACHE[0][0] is vertices and _INSIDE_CACHE[0][1] is faces):
+        test = _core.InsideTest(
+            np.ascontiguousarray(vertices, dtype=np.float64),
+            np.ascontiguousarray(faces, dtype=np.int64),
+        )
+        _INSIDE_CACHE[:] = [(vertices, faces, test)]
+    test = _INSIDE_CACHE[0][2]
+    d = test.signed_distance(  # type: ignore[attr-defined]
+        np.ascontiguousarray(point, dtype=np.float64).reshape(1, 3)
     )
     return bool(d[0] < 0)
 
@@ -354,25 +366,23 @@ def _component(g: csr_matrix, mask: npt.NDArray[np.bool_], start: int) -> npt.ND
 
 
 def _face_pairs(faces: IndexArray) -> tuple[IntArray, IntArray]:
-    """Pairs ``(a, b)`` of indices into ``faces`` whose triangles share an edge."""
-    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
-    key = e[:, 0] * (int(faces.max()) + 1) + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    ks, fs = key[order], np.repeat(np.arange(len(faces)), 3)[order]
-    same = ks[1:] == ks[:-1]
-    return fs[:-1][same], fs[1:][same]
+    """Pairs ``(a, b)`` of indices into ``faces`` whose triangles share an edge: the edges
+    sorted by their vertices, each run of equal ones giving its consecutive pairs (in the
+    core, ``parts::face_pairs``)."""
+    from handhold import _core
+
+    a, b = _core.face_pairs(np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3))
+    return a, b
 
 
 def _face_components(faces: IndexArray) -> list[IntArray]:
-    """Connected components (through shared edges) of a face set, as local indices."""
-    from scipy.sparse.csgraph import connected_components
+    """Connected components (through shared edges) of a face set, as local indices, in
+    order of their first face (in the core, ``parts::face_components``)."""
+    from handhold import _core
 
-    m = len(faces)
-    a, b = _face_pairs(faces)
-    n, lab = connected_components(
-        coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m)), directed=False
-    )
-    return [np.flatnonzero(lab == k) for k in range(n)]
+    lab, n = _core.face_components(np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3))
+    order = np.argsort(lab, kind="stable")
+    return np.split(order, np.cumsum(np.bincount(lab, minlength=n))[:-1]) if n else []
 
 
 def split_bodies(

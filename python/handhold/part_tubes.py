@@ -134,39 +134,33 @@ def _plane_loops(
     d: FloatArray,
     normals: FloatArray,
 ) -> tuple[list[PlaneLoop], bool]:
-    """:func:`plane_loops` with the vertices' signed distances ``d`` to the plane."""
-    tri = faces[face_ids]
-    # Nudge vertices off the plane so that every crossing is on an edge's interior.
-    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
-    s = d[tri] > 0
-    crossing = s.any(axis=1) & ~s.all(axis=1)
-    if not crossing.any():
-        return [], True
-    tri, fids = tri[crossing], face_ids[crossing]
-    # The two edges of each crossing face whose ends differ in sign.
-    ends = []
-    for k in range(3):
-        a, b = tri[:, k], tri[:, (k + 1) % 3]
-        ends.append((a, b, s[crossing][:, k] != s[crossing][:, (k + 1) % 3]))
-    pairs = []
-    for a, b, cut in ends:
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        pairs.append(np.where(cut, lo * len(vertices) + hi, -1))
-    keys = np.stack(pairs, axis=1)
-    seg = np.sort(keys, axis=1)[:, 1:]  # the two edge keys of each face (-1 sorts first)
-    edge_keys, inv = np.unique(seg.ravel(), return_inverse=True)
-    inv = inv.reshape(-1, 2)
-    ea, eb = edge_keys // len(vertices), edge_keys % len(vertices)
-    t = d[ea] / (d[ea] - d[eb])
-    pts = vertices[ea] + t[:, None] * (vertices[eb] - vertices[ea])
-    degree = np.bincount(inv.ravel(), minlength=len(edge_keys))
-    if np.any(degree != 2):
+    """:func:`plane_loops` with the vertices' signed distances ``d`` to the plane (in the
+    core, ``parts::plane_loops``): vertices within 1e-12 of the plane count as above it,
+    so every crossing is on an edge's interior; loops of fewer than three points are
+    dropped."""
+    from handhold import _core
+
+    got = _core.plane_loops(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64),
+        np.ascontiguousarray(face_ids, dtype=np.int64).ravel(),
+        np.ascontiguousarray(d, dtype=np.float64),
+        np.ascontiguousarray(normals, dtype=np.float64),
+    )
+    if got is None:
         return [], False
-    loops = []
-    for order, seg_order in _cycles(inv):
-        if len(seg_order) >= 3:
-            loops.append(_loop(pts[order], fids[seg_order], normals[fids[seg_order]]))
-    return loops, True
+    return [
+        PlaneLoop(
+            points=pts,
+            faces=fids,
+            centre=np.asarray(centre, dtype=np.float64),
+            radius=radius,
+            perimeter=perimeter,
+            aspect=aspect,
+            convexity=convexity,
+        )
+        for pts, fids, centre, radius, perimeter, aspect, convexity in got
+    ], True
 
 
 class _Slicer:
@@ -191,56 +185,6 @@ class _Slicer:
     def __call__(self, t: float) -> tuple[list[PlaneLoop], bool]:
         near = self.fids[(self.lo <= t) & (self.hi >= t)]
         return _plane_loops(self.vertices, self.faces, near, self.depth - t, self.normals)
-
-
-def _cycles(inv: IntArray) -> list[tuple[IntArray, IntArray]]:
-    """The cycles of segments ``inv`` (node pairs; every node on exactly two), each as
-    its nodes and its segments in order."""
-    flat = inv.ravel()
-    order = np.argsort(flat, kind="stable")
-    pair_l = (order // 2).reshape(-1, 2).tolist()  # per node: its two segments
-    ends_l = inv.tolist()
-    seen = [False] * len(ends_l)
-    out = []
-    for s0 in range(len(ends_l)):
-        if seen[s0]:
-            continue
-        start = ends_l[s0][0]
-        nodes, seq = [start], []
-        node, seg = start, s0
-        while not seen[seg]:
-            seen[seg] = True
-            seq.append(seg)
-            e0, e1 = ends_l[seg]
-            node = e1 if e0 == node else e0
-            if node == start:
-                break
-            nodes.append(node)
-            a, b = pair_l[node]
-            seg = b if a == seg else a
-        out.append((np.asarray(nodes, dtype=np.int64), np.asarray(seq, dtype=np.int64)))
-    return out
-
-
-def _loop(points: FloatArray, faces: IntArray, normals: FloatArray) -> PlaneLoop:
-    nxt = np.roll(points, -1, axis=0)
-    mid, length = 0.5 * (points + nxt), np.linalg.norm(nxt - points, axis=1)
-    total = float(length.sum())
-    w = length / total if total > 0 else np.full(len(length), 1.0 / len(length))
-    centre = (w[:, None] * mid).sum(axis=0)
-    rel = mid - centre
-    dist = np.linalg.norm(rel, axis=1)
-    radial = np.divide(rel, dist[:, None], out=np.zeros_like(rel), where=dist[:, None] > 0)
-    convexity = float((w * np.einsum("ij,ij->i", normals, radial)).sum())
-    return PlaneLoop(
-        points=points,
-        faces=faces,
-        centre=centre,
-        radius=float((w * dist).sum()),
-        perimeter=total,
-        aspect=loop_aspect(points),
-        convexity=convexity,
-    )
 
 
 def loop_aspect(points: FloatArray) -> float:
@@ -686,14 +630,11 @@ class HoleParams:
 
 
 def genus(faces: IntArray, n_vertices: int) -> int:
-    """Total genus of a closed mesh (sum over its connected parts)."""
-    from handhold.constrictions import _face_components
+    """Total genus of a closed mesh (sum over its connected parts; in the core,
+    ``parts::genus``)."""
+    from handhold import _core
 
-    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
-    n_edges = len(np.unique(e[:, 0] * n_vertices + e[:, 1]))
-    used = len(np.unique(faces))
-    chi = used - n_edges + len(faces)
-    return max(0, (2 * len(_face_components(faces)) - chi) // 2)
+    return int(_core.genus(np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3), n_vertices))
 
 
 def _boundary_loops(faces: IntArray, sel: IntArray, n_vertices: int) -> list[IntArray]:

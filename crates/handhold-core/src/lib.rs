@@ -10,6 +10,8 @@
 //! - [`ik`]: analytic 7-DOF arm inverse kinematics (Tolani, Goswami & Badler), batched.
 //! - [`kinematics`]: forward kinematics of many skeletons at once (the humans' bodies).
 //! - [`merge_tree`]: the merge tree of a function's superlevel sets (body splitting).
+//! - [`parts`]: kernels of the passes after the sweep (face adjacency and components,
+//!   genus, plane sections, long-edge refinement).
 
 pub mod bubble;
 pub mod bvh;
@@ -21,6 +23,7 @@ pub mod hand;
 pub mod ik;
 pub mod kinematics;
 pub mod merge_tree;
+pub mod parts;
 pub mod mesh;
 pub mod plumber;
 pub mod sdf;

@@ -11,7 +11,7 @@ fn bad(msg: String) -> PyErr {
     PyValueError::new_err(msg)
 }
 
-fn triangles(
+pub(crate) fn triangles(
     vertices: &PyReadonlyArray2<'_, f64>,
     faces: &PyReadonlyArray2<'_, i64>,
 ) -> PyResult<Vec<[[f64; 3]; 3]>> {

@@ -16,6 +16,7 @@ mod capsule;
 mod field;
 mod grasp;
 mod ik;
+mod parts;
 
 fn err(e: CoreError) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -368,6 +369,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     grasp::register(m)?;
     field::register(m)?;
     ik::register(m)?;
+    parts::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

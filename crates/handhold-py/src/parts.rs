@@ -1,0 +1,184 @@
+//! Bindings of `handhold_core::parts` (the kernels of the passes after the sweep) and of
+//! a reusable inside test: array conversion and error mapping only.
+
+use handhold_core::bvh::TriangleBvh;
+use handhold_core::parts;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::err;
+
+/// A (n, 3) array as a flat contiguous slice, or a clear error naming it.
+fn flat3<'a, T: numpy::Element>(a: &'a PyReadonlyArray2<'_, T>, name: &str) -> PyResult<&'a [T]> {
+    if a.as_array().ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, 3), got (n, {})",
+            a.as_array().ncols()
+        )));
+    }
+    a.as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))
+}
+
+fn ids(a: &[i64], name: &str) -> PyResult<Vec<usize>> {
+    a.iter()
+        .map(|&x| {
+            usize::try_from(x)
+                .map_err(|_| PyValueError::new_err(format!("{name}: {x} is negative")))
+        })
+        .collect()
+}
+
+fn i64_array<'py>(py: Python<'py>, v: &[usize]) -> Bound<'py, PyAny> {
+    PyArray1::from_vec(py, v.iter().map(|&x| x as i64).collect()).into_any()
+}
+
+/// Pairs of faces sharing an edge (`constrictions._face_pairs`).
+#[pyfunction]
+fn face_pairs<'py>(
+    py: Python<'py>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let f = flat3(&faces, "faces")?;
+    let (a, b) = py.detach(|| parts::face_pairs(f)).map_err(err)?;
+    Ok((i64_array(py, &a), i64_array(py, &b)))
+}
+
+/// Per face its connected component (through shared edges), and their number.
+#[pyfunction]
+fn face_components<'py>(
+    py: Python<'py>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<(Bound<'py, PyAny>, usize)> {
+    let f = flat3(&faces, "faces")?;
+    let (lab, n) = py.detach(|| parts::face_components(f)).map_err(err)?;
+    Ok((i64_array(py, &lab), n))
+}
+
+/// Total genus of a closed mesh (`part_tubes.genus`).
+#[pyfunction]
+fn genus(py: Python<'_>, faces: PyReadonlyArray2<'_, i64>, n_vertices: usize) -> PyResult<i64> {
+    let f = flat3(&faces, "faces")?;
+    py.detach(|| parts::genus(f, n_vertices)).map_err(err)
+}
+
+/// One loop of `plane_loops`: points (k, 3), faces (k,), centre, radius, perimeter,
+/// aspect, convexity.
+type LoopOut<'py> = (
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    [f64; 3],
+    f64,
+    f64,
+    f64,
+    f64,
+);
+
+/// The closed loops of a plane section (`part_tubes._plane_loops`), or None when a
+/// crossing does not close.
+#[pyfunction]
+fn plane_loops<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+    face_ids: PyReadonlyArray1<'_, i64>,
+    d: PyReadonlyArray1<'_, f64>,
+    normals: PyReadonlyArray2<'_, f64>,
+) -> PyResult<Option<Vec<LoopOut<'py>>>> {
+    let v = flat3(&vertices, "vertices")?;
+    let f = flat3(&faces, "faces")?;
+    let n = flat3(&normals, "normals")?;
+    let fid = ids(face_ids.as_slice()?, "face_ids")?;
+    let d = d.as_slice()?;
+    let got = py
+        .detach(|| parts::plane_loops(v, f, &fid, d, n))
+        .map_err(err)?;
+    let Some(loops) = got else {
+        return Ok(None);
+    };
+    loops
+        .into_iter()
+        .map(|lp| {
+            Ok((
+                crate::v3_array(py, &lp.points)?,
+                i64_array(py, &lp.faces),
+                lp.centre,
+                lp.radius,
+                lp.perimeter,
+                lp.aspect,
+                lp.convexity,
+            ))
+        })
+        .collect::<PyResult<Vec<_>>>()
+        .map(Some)
+}
+
+/// Vertices (n', 3), faces (m', 3), parent (m',) and complete (`refine.split_long_edges`).
+type RefinedOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, bool);
+
+#[pyfunction]
+fn split_long_edges<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+    max_edge: f64,
+    max_faces: usize,
+    max_rounds: usize,
+) -> PyResult<RefinedOut<'py>> {
+    let v: Vec<[f64; 3]> = flat3(&vertices, "vertices")?
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let f = flat3(&faces, "faces")?;
+    let (v2, f2, parent, complete) = py
+        .detach(|| parts::split_long_edges(&v, f, max_edge, max_faces, max_rounds))
+        .map_err(err)?;
+    let flat: Vec<i64> = f2.iter().flatten().copied().collect();
+    let f2 = PyArray1::from_vec(py, flat).reshape([f2.len(), 3])?.into_any();
+    Ok((
+        crate::v3_array(py, &v2)?,
+        f2,
+        i64_array(py, &parent),
+        complete,
+    ))
+}
+
+/// A closed mesh's bounding-volume hierarchy, built once, for repeated inside tests.
+#[pyclass(name = "InsideTest", module = "handhold._core", frozen)]
+struct PyInsideTest {
+    tree: TriangleBvh,
+}
+
+#[pymethods]
+impl PyInsideTest {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        vertices: PyReadonlyArray2<'_, f64>,
+        faces: PyReadonlyArray2<'_, i64>,
+    ) -> PyResult<Self> {
+        let tris = crate::field::triangles(&vertices, &faces)?;
+        Ok(PyInsideTest {
+            tree: py.detach(|| TriangleBvh::new(tris)),
+        })
+    }
+
+    /// Signed distance (negative inside) from each point (n, 3), as `signed_distance`.
+    fn signed_distance(&self, points: PyReadonlyArray2<'_, f64>) -> PyResult<Vec<f64>> {
+        let p = flat3(&points, "points")?;
+        Ok(p.chunks_exact(3)
+            .map(|c| self.tree.signed_distance([c[0], c[1], c[2]]))
+            .collect())
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyInsideTest>()?;
+    m.add_function(wrap_pyfunction!(face_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(face_components, m)?)?;
+    m.add_function(wrap_pyfunction!(genus, m)?)?;
+    m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
+    m.add_function(wrap_pyfunction!(split_long_edges, m)?)?;
+    Ok(())
+}
