@@ -237,14 +237,18 @@ def load_mesh(
         raise MeshError(f"{p}: unknown unit {unit!r}; use one of {', '.join(UNIT_SCALE_M)}")
     if up not in UP_AXES:
         raise MeshError(f"{p}: unknown up axis {up!r}; use one of {', '.join(UP_AXES)}")
+    plain = _plain_off(p) if kind == "OFF" else None
     try:
         with _quiet_trimesh() as notes:
             try:
-                loaded = trimesh.load(p, force="mesh", process=False)
-                vertices = np.asarray(
-                    getattr(loaded, "vertices", np.empty((0, 3))), dtype=np.float64
-                )
-                faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))))
+                if plain is not None:
+                    vertices, faces = plain
+                else:
+                    loaded = trimesh.load(p, force="mesh", process=False)
+                    vertices = np.asarray(
+                        getattr(loaded, "vertices", np.empty((0, 3))), dtype=np.float64
+                    )
+                    faces = np.asarray(getattr(loaded, "faces", np.empty((0, 3))))
             except MeshError:
                 raise
             except Exception as exc:  # trimesh raises many kinds; all mean "unreadable"
@@ -286,6 +290,43 @@ def load_mesh(
     merged.merge_vertices(merge_tex=True, merge_norm=True)
     v = to_object_space(np.asarray(merged.vertices), unit=unit, up=up)
     return Mesh(v, np.asarray(merged.faces), p, unit, up)
+
+
+def _plain_off(p: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None:
+    """The vertices and faces of a plain OFF file (the header ``OFF``, the counts, three
+    coordinates per vertex, triangles ``3 a b c``, nothing else: no comments, colours or
+    polygons), parsed in C; None for anything else, which trimesh then reads (slower, in
+    Python, with the same numbers: both round every decimal correctly)."""
+    data = p.read_bytes()
+    if b"#" in data or not data.lstrip().startswith(b"OFF"):
+        return None
+    head, _, rest = data.lstrip()[3:].partition(b"\n")
+    if head.strip():
+        return None  # counts on the header line: leave it to trimesh
+    try:
+        text = rest.decode("ascii")
+    except UnicodeDecodeError:
+        return None
+    first, _, body = text.lstrip().partition("\n")
+    counts = first.split()
+    if len(counts) != 3 or not all(c.isdigit() for c in counts):
+        return None
+    nv, nf = int(counts[0]), int(counts[1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            nums = np.fromstring(body, dtype=np.float64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+    if nv == 0 or nf == 0 or len(nums) != 3 * nv + 4 * nf:
+        return None
+    tri = nums[3 * nv :].reshape(nf, 4)
+    idx = tri[:, 1:]
+    if not (np.all(tri[:, 0] == 3) and np.all(idx == np.round(idx)) and np.all(np.abs(idx) < 2**52)):
+        return None
+    if idx.min() < 0 or idx.max() >= nv:
+        return None  # trimesh says which index is wrong
+    return nums[: 3 * nv].reshape(nv, 3).copy(), idx.astype(np.int64)
 
 
 #: Largest absolute vertex coordinate accepted (mesh units). Near 1e154 squared distances
