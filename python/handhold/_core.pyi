@@ -11,23 +11,31 @@ from handhold.kinds import NeighbourKind, StopRule
 __version__: str
 __all__ = [
     "Analyzer",
+    "InsideTest",
     "Sdf",
     "__version__",
+    "agd",
     "body_matrices",
     "check_plumber_param",
     "classify_touch",
+    "component",
     "distance_matrix",
+    "face_components",
+    "face_pairs",
+    "genus",
     "grasp",
     "grasp_many",
     "hand_segments",
     "merge_tree",
     "neighbour_kinds",
+    "plane_loops",
     "plumber_defaults",
     "segment_distance",
     "segment_distances",
     "signed_distance",
     "solve_arms",
     "solve_legs",
+    "split_long_edges",
     "stop_rules",
 ]
 
@@ -177,6 +185,50 @@ def merge_tree(
     indices: npt.NDArray[np.int64],
     min_persistence: float,
 ) -> tuple[npt.NDArray[np.int64], list[tuple[int, float]]]: ...
+
+# Kernels of the passes after the sweep (crates/handhold-core/src/parts.rs).
+def agd(
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    weights: npt.NDArray[np.float64],
+    n_sources: int,
+) -> npt.NDArray[np.float64]: ...
+def component(
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    mask: npt.NDArray[np.bool_],
+    start: int,
+) -> npt.NDArray[np.bool_]: ...
+def face_pairs(
+    faces: npt.NDArray[np.int64],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def face_components(faces: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.int64], int]: ...
+def genus(faces: npt.NDArray[np.int64], n_vertices: int) -> int: ...
+
+_PlaneLoop = tuple[
+    npt.NDArray[np.float64], npt.NDArray[np.int64], list[float], float, float, float, float
+]
+
+def plane_loops(
+    vertices: npt.NDArray[np.float64],
+    faces: npt.NDArray[np.int64],
+    face_ids: npt.NDArray[np.int64],
+    d: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+) -> list[_PlaneLoop] | None: ...
+def split_long_edges(
+    vertices: npt.NDArray[np.float64],
+    faces: npt.NDArray[np.int64],
+    max_edge: float,
+    max_faces: int,
+    max_rounds: int,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
+@final
+class InsideTest:
+    """A closed mesh's bounding-volume hierarchy, built once for repeated queries."""
+
+    def __new__(cls, vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> Self: ...
+    def signed_distance(self, points: npt.NDArray[np.float64]) -> list[float]: ...
 
 # Capsules (crates/handhold-py/src/capsule.rs).
 def segment_distance(

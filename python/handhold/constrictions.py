@@ -24,11 +24,14 @@ Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import dijkstra
+
+if TYPE_CHECKING:
+    from handhold import _core
 
 __all__ = ["BodySplitParams", "split_bodies"]
 
@@ -132,20 +135,16 @@ def _graph(vertices: FloatArray, faces: IndexArray) -> tuple[IntArray, IndexArra
 
 
 def _agd(g: csr_matrix, n: int, n_sources: int) -> FloatArray:
-    """Mean geodesic distance to ``n_sources`` farthest-point samples."""
-    src = [0]
-    d = dijkstra(g, indices=0)
-    acc = np.zeros(n)
-    nearest = d.copy()
-    for _ in range(n_sources):
-        acc += np.where(np.isfinite(d), d, 0.0)
-        nxt = int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0)))
-        if len(src) >= n_sources:
-            break
-        src.append(nxt)
-        d = dijkstra(g, indices=nxt)
-        nearest = np.minimum(nearest, d)
-    return acc / len(src)
+    """Mean geodesic distance to ``n_sources`` farthest-point samples (the first at
+    vertex 0; in the core, ``parts::agd``: the same distances as scipy's ``dijkstra``)."""
+    from handhold import _core
+
+    return _core.agd(
+        np.asarray(g.indptr, dtype=np.int64),
+        np.asarray(g.indices, dtype=np.int64),
+        np.ascontiguousarray(g.data, dtype=np.float64),
+        int(n_sources),
+    )
 
 
 def _branches(
@@ -297,7 +296,7 @@ def _split_once(
 #: The last mesh :func:`_inside` built a hierarchy for: (vertices, faces, test). The
 #: arrays are held, so their identity names the mesh; callers do not change them in
 #: place between calls (``split_bodies`` asks about one mesh many times).
-_INSIDE_CACHE: list[tuple[FloatArray, IndexArray, object]] = []
+_INSIDE_CACHE: list[tuple[FloatArray, IndexArray, _core.InsideTest]] = []
 
 
 def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
@@ -312,9 +311,7 @@ def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
         )
         _INSIDE_CACHE[:] = [(vertices, faces, test)]
     test = _INSIDE_CACHE[0][2]
-    d = test.signed_distance(  # type: ignore[attr-defined]
-        np.ascontiguousarray(point, dtype=np.float64).reshape(1, 3)
-    )
+    d = test.signed_distance(np.ascontiguousarray(point, dtype=np.float64).reshape(1, 3))
     return bool(d[0] < 0)
 
 
@@ -351,18 +348,16 @@ def _cut_shape(points: FloatArray, tip: FloatArray) -> tuple[float, float]:
 
 
 def _component(g: csr_matrix, mask: npt.NDArray[np.bool_], start: int) -> npt.NDArray[np.bool_]:
-    """Vertices of ``mask`` reachable from ``start`` through ``mask``."""
-    from scipy.sparse.csgraph import breadth_first_order
+    """Vertices of ``mask`` reachable from ``start`` through ``mask`` (in the core,
+    ``parts::component``)."""
+    from handhold import _core
 
-    idx = np.flatnonzero(mask)
-    if not mask[start]:
-        return np.zeros_like(mask)
-    sub = g[idx][:, idx]
-    local_start = int(np.searchsorted(idx, start))
-    reached = breadth_first_order(sub, local_start, directed=False, return_predecessors=False)
-    out = np.zeros_like(mask)
-    out[idx[reached]] = True
-    return out
+    return _core.component(
+        np.asarray(g.indptr, dtype=np.int64),
+        np.asarray(g.indices, dtype=np.int64),
+        np.ascontiguousarray(mask, dtype=np.bool_),
+        int(start),
+    )
 
 
 def _face_pairs(faces: IndexArray) -> tuple[IntArray, IntArray]:

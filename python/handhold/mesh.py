@@ -322,7 +322,8 @@ def _plain_off(p: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]
         return None
     tri = nums[3 * nv :].reshape(nf, 4)
     idx = tri[:, 1:]
-    if not (np.all(tri[:, 0] == 3) and np.all(idx == np.round(idx)) and np.all(np.abs(idx) < 2**52)):
+    integral = np.all(idx == np.round(idx)) and np.all(np.abs(idx) < 2**52)
+    if not (np.all(tri[:, 0] == 3) and integral):
         return None
     if idx.min() < 0 or idx.max() >= nv:
         return None  # trimesh says which index is wrong

@@ -11,7 +11,6 @@ so results on the refined mesh map back to the faces of the original one.
 
 from __future__ import annotations
 
-
 import numpy as np
 import numpy.typing as npt
 

@@ -1,6 +1,7 @@
 //! Kernels of the Python passes after the sweep (`handhold.constrictions`,
 //! `handhold.part_tubes`, `handhold.refine`): face adjacency and components, the genus,
-//! plane sections of a face set, and long-edge refinement.
+//! plane sections of a face set, long-edge refinement, and the graph walks of the body
+//! split (average geodesic distance, connected pieces).
 //!
 //! Each kernel computes exactly what its numpy reference did (same orders, same
 //! floating-point operations where a comparison depends on them), so the decisions the
@@ -128,6 +129,135 @@ pub fn genus(faces: &[i64], n_vertices: usize) -> Result<i64> {
     let n_used = used.iter().filter(|&&u| u).count() as i64;
     let chi = n_used - edges.len() as i64 + m as i64;
     Ok(((2 * c as i64 - chi).div_euclid(2)).max(0))
+}
+
+/// A CSR graph (`indptr`, `indices`, `weights`) checked: one more pointer than nodes,
+/// non-decreasing, every neighbour a node.
+fn csr(indptr: &[i64], indices: &[i64], weights: &[f64]) -> Result<(Vec<usize>, Vec<usize>)> {
+    let bad = |value: f64| CoreError::BadParameter {
+        name: "graph",
+        value,
+        expected: "a CSR graph: non-decreasing indptr of n + 1 entries, indices of nodes",
+    };
+    let n = indptr.len().checked_sub(1).ok_or(bad(0.0))?;
+    let ip: Vec<usize> = indptr
+        .iter()
+        .map(|&x| usize::try_from(x).map_err(|_| bad(x as f64)))
+        .collect::<Result<_>>()?;
+    if ip.windows(2).any(|w| w[0] > w[1]) || ip[n] != indices.len() || weights.len() != indices.len() {
+        return Err(bad(ip[n] as f64));
+    }
+    let ix: Vec<usize> = indices
+        .iter()
+        .map(|&x| usize::try_from(x).ok().filter(|&u| u < n).ok_or(bad(x as f64)))
+        .collect::<Result<_>>()?;
+    Ok((ip, ix))
+}
+
+/// Shortest path lengths from `source` (Dijkstra; `f64::INFINITY` where unreachable).
+/// Every distance is the least left-to-right floating-point sum along a path, so it is
+/// the same number scipy's `dijkstra` gives, whatever the order of equal keys.
+fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], source: usize) -> Vec<f64> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    #[derive(PartialEq)]
+    struct Key(f64);
+    impl Eq for Key {}
+    impl PartialOrd for Key {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Key {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&o.0)
+        }
+    }
+    let mut dist = vec![f64::INFINITY; ip.len() - 1];
+    let mut heap = BinaryHeap::new();
+    dist[source] = 0.0;
+    heap.push(Reverse((Key(0.0), source)));
+    while let Some(Reverse((Key(d), u))) = heap.pop() {
+        if d > dist[u] {
+            continue;
+        }
+        for k in ip[u]..ip[u + 1] {
+            let (v, nd) = (ix[k], d + w[k]);
+            if nd < dist[v] {
+                dist[v] = nd;
+                heap.push(Reverse((Key(nd), v)));
+            }
+        }
+    }
+    dist
+}
+
+/// `constrictions._agd`: the mean geodesic distance (along the graph's edges) to
+/// `n_sources` farthest-point samples, the first at node 0; unreachable nodes add 0.
+pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -> Result<Vec<f64>> {
+    let (ip, ix) = csr(indptr, indices, weights)?;
+    let n = ip.len() - 1;
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let mut d = dijkstra(&ip, &ix, weights, 0);
+    let mut acc = vec![0.0; n];
+    let mut nearest = d.clone();
+    let mut n_src = 1;
+    for _ in 0..n_sources {
+        for (a, &x) in acc.iter_mut().zip(&d) {
+            *a += if x.is_finite() { x } else { 0.0 };
+        }
+        // numpy's argmax: the first of the largest (unreachable ones count as -1).
+        let mut nxt = 0;
+        let mut best = f64::NEG_INFINITY;
+        for (i, &x) in nearest.iter().enumerate() {
+            let x = if x.is_finite() { x } else { -1.0 };
+            if x > best {
+                best = x;
+                nxt = i;
+            }
+        }
+        if n_src >= n_sources {
+            break;
+        }
+        n_src += 1;
+        d = dijkstra(&ip, &ix, weights, nxt);
+        for (m, &x) in nearest.iter_mut().zip(&d) {
+            *m = m.min(x);
+        }
+    }
+    Ok(acc.into_iter().map(|a| a / n_src as f64).collect())
+}
+
+/// `constrictions._component`: the nodes of `mask` reachable from `start` through
+/// `mask` (none when `start` is not in it).
+pub fn component(indptr: &[i64], indices: &[i64], mask: &[bool], start: usize) -> Result<Vec<bool>> {
+    let w = vec![0.0; indices.len()];
+    let (ip, ix) = csr(indptr, indices, &w)?;
+    let n = ip.len() - 1;
+    let mut out = vec![false; n];
+    if mask.len() != n || start >= n {
+        return Err(CoreError::BadParameter {
+            name: "component",
+            value: start as f64,
+            expected: "a mask of one flag per node and a start node",
+        });
+    }
+    if !mask[start] {
+        return Ok(out);
+    }
+    out[start] = true;
+    let mut stack = vec![start];
+    while let Some(u) = stack.pop() {
+        for &v in &ix[ip[u]..ip[u + 1]] {
+            if mask[v] && !out[v] {
+                out[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// numpy's pairwise summation of a contiguous `f64` array (`np.sum`), bit for bit.
@@ -613,6 +743,18 @@ mod tests {
             genus(&tet, 3),
             Err(CoreError::FaceIndexOutOfRange { index: 3, .. })
         ));
+    }
+
+    /// A path 0 - 1 - 2 with weights 1 and 2, and a lone node 3.
+    #[test]
+    fn agd_and_component_of_a_path() {
+        let (ip, ix, w) = ([0, 1, 3, 4, 4], [1, 0, 2, 1], [1.0, 1.0, 2.0, 2.0]);
+        // Sources 0 then 2 (the farthest): distances (0, 1, 3, -) and (3, 2, 0, -).
+        let f = agd(&ip, &ix, &w, 2).unwrap();
+        assert_eq!(f, vec![1.5, 1.5, 1.5, 0.0]);
+        let c = component(&ip, &ix, &[true, true, false, true], 0).unwrap();
+        assert_eq!(c, vec![true, true, false, false]);
+        assert!(component(&ip, &ix, &[true; 3], 0).is_err());
     }
 
     #[test]

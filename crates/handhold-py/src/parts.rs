@@ -144,6 +144,35 @@ fn split_long_edges<'py>(
     ))
 }
 
+/// Mean geodesic distance to farthest-point samples over a CSR graph
+/// (`constrictions._agd`).
+#[pyfunction]
+fn agd<'py>(
+    py: Python<'py>,
+    indptr: PyReadonlyArray1<'_, i64>,
+    indices: PyReadonlyArray1<'_, i64>,
+    weights: PyReadonlyArray1<'_, f64>,
+    n_sources: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (ip, ix, w) = (indptr.as_slice()?, indices.as_slice()?, weights.as_slice()?);
+    let f = py.detach(|| parts::agd(ip, ix, w, n_sources)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, f))
+}
+
+/// The nodes of `mask` reachable from `start` through `mask` (`constrictions._component`).
+#[pyfunction]
+fn component<'py>(
+    py: Python<'py>,
+    indptr: PyReadonlyArray1<'_, i64>,
+    indices: PyReadonlyArray1<'_, i64>,
+    mask: PyReadonlyArray1<'_, bool>,
+    start: usize,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let (ip, ix, m) = (indptr.as_slice()?, indices.as_slice()?, mask.as_slice()?);
+    let out = py.detach(|| parts::component(ip, ix, m, start)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, out))
+}
+
 /// A closed mesh's bounding-volume hierarchy, built once, for repeated inside tests.
 #[pyclass(name = "InsideTest", module = "handhold._core", frozen)]
 struct PyInsideTest {
@@ -175,6 +204,8 @@ impl PyInsideTest {
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInsideTest>()?;
+    m.add_function(wrap_pyfunction!(agd, m)?)?;
+    m.add_function(wrap_pyfunction!(component, m)?)?;
     m.add_function(wrap_pyfunction!(face_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(face_components, m)?)?;
     m.add_function(wrap_pyfunction!(genus, m)?)?;
