@@ -21,6 +21,7 @@ __all__ = [
     "component",
     "distance_matrix",
     "face_components",
+    "face_normals",
     "face_pairs",
     "genus",
     "grasp",
@@ -202,6 +203,9 @@ def component(
 def face_pairs(
     faces: npt.NDArray[np.int64],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
+def face_normals(
+    vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
+) -> npt.NDArray[np.float64]: ...
 def face_components(faces: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.int64], int]: ...
 def genus(faces: npt.NDArray[np.int64], n_vertices: int) -> int: ...
 

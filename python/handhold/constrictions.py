@@ -266,8 +266,7 @@ def _split_once(
         # The connected piece that holds the tip.
         piece = _component(g, cand, m)
         # Its cut: the piece's vertices with a neighbour outside it.
-        outside = np.zeros(n, dtype=np.int64)
-        np.add.at(outside, g.indices, np.repeat(~piece, np.diff(g.indptr)))
+        outside = np.bincount(g.indices[np.repeat(~piece, np.diff(g.indptr))], minlength=n)
         ring = piece & (outside > 0)
         loop = vertices[verts[ring]]
         round_, facing = _cut_shape(loop, vertices[verts[m]])

@@ -196,11 +196,14 @@ def loop_aspect(points: FloatArray) -> float:
 
 
 def _face_normals(vertices: FloatArray, faces: IntArray) -> FloatArray:
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    ln = np.linalg.norm(n, axis=1, keepdims=True)
-    out: FloatArray = np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
-    return out
+    """Unit normal of every face, zero for a degenerate one (in the core,
+    ``parts::face_normals``: numpy's cross product and norm, bit for bit)."""
+    from handhold import _core
+
+    return _core.face_normals(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64),
+    )
 
 
 def _sections(

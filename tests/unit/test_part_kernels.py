@@ -314,6 +314,14 @@ def split_long_edges_ref(
     return v, f, parent, False
 
 
+def _face_normals_ref(vertices: FloatArray, faces: IntArray) -> FloatArray:
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    out: FloatArray = np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+    return out
+
+
 # ---- The comparisons ----
 
 SHAPES = ("stubby_body", "stepped_shaft", "short_hole_block", "flat_bar")
@@ -349,6 +357,8 @@ def test_face_pairs_components_and_genus(shared_data: Path) -> None:
         got, want = _face_components(sub), _face_components_ref(sub)
         assert [c.tolist() for c in got] == [c.tolist() for c in want], name
         assert genus(m.faces, len(m.vertices)) == genus_ref(m.faces, len(m.vertices)), name
+        ref = _face_normals_ref(m.vertices, m.faces)
+        assert np.array_equal(_face_normals(m.vertices, m.faces), ref), name  # bit for bit
 
 
 def test_known_genus() -> None:
@@ -482,6 +492,7 @@ def test_psb_labels_as_with_the_numpy_passes(
         (constrictions, "_inside", _ref_inside),
         (part_tubes, "_plane_loops", _plane_loops_ref),
         (part_tubes, "genus", genus_ref),
+        (part_tubes, "_face_normals", _face_normals_ref),
         (refine, "split_long_edges", split_long_edges_ref),
     ]:
         monkeypatch.setattr(mod, name, ref)

@@ -23,8 +23,8 @@ pub mod hand;
 pub mod ik;
 pub mod kinematics;
 pub mod merge_tree;
-pub mod parts;
 pub mod mesh;
+pub mod parts;
 pub mod plumber;
 pub mod sdf;
 

@@ -18,14 +18,13 @@ fn face(faces: &[i64], f: usize, n_vertices: usize) -> Result<[usize; 3]> {
     let mut out = [0usize; 3];
     for k in 0..3 {
         let x = faces[3 * f + k];
-        out[k] = usize::try_from(x)
-            .ok()
-            .filter(|&u| u < n_vertices)
-            .ok_or(CoreError::FaceIndexOutOfRange {
+        out[k] = usize::try_from(x).ok().filter(|&u| u < n_vertices).ok_or(
+            CoreError::FaceIndexOutOfRange {
                 face: f,
                 index: x as u64,
                 n_vertices,
-            })?;
+            },
+        )?;
     }
     Ok(out)
 }
@@ -50,22 +49,50 @@ fn vertex_bound(faces: &[i64]) -> Result<usize> {
     Ok(m)
 }
 
+/// Every corner's edge as (lower, higher) vertex and its position (face, corner), in
+/// the order of numpy's stable argsort of `lower * n + higher`: a counting sort by the
+/// lower vertex (positions stay in order), then each bucket (a vertex's few edges) by
+/// the higher one.
+fn sorted_edges(faces: &[i64]) -> Result<Vec<(usize, usize, usize)>> {
+    let nv = vertex_bound(faces)?;
+    let m = faces.len() / 3;
+    let mut count = vec![0usize; nv + 1];
+    for f in 0..m {
+        for k in 0..3 {
+            let (a, b) = (faces[3 * f + k], faces[3 * f + (k + 1) % 3]);
+            count[a.min(b) as usize + 1] += 1;
+        }
+    }
+    for i in 0..nv {
+        count[i + 1] += count[i];
+    }
+    let mut e = vec![(0usize, 0usize, 0usize); 3 * m];
+    let mut at = count.clone();
+    for f in 0..m {
+        for k in 0..3 {
+            let (a, b) = (faces[3 * f + k], faces[3 * f + (k + 1) % 3]);
+            let lo = a.min(b) as usize;
+            e[at[lo]] = (lo, a.max(b) as usize, f);
+            at[lo] += 1;
+        }
+    }
+    for w in count.windows(2) {
+        // Positions are unique and already increasing: sorting by (higher, position)
+        // keeps numpy's stable order.
+        e[w[0]..w[1]].sort_unstable();
+    }
+    Ok(e)
+}
+
 /// Pairs `(a, b)` of faces sharing an edge, as `constrictions._face_pairs`: the edges
 /// sorted by their (lower, higher) vertex ids, ties by position (face, then corner); each
 /// run of equal edges gives its consecutive pairs.
 pub fn face_pairs(faces: &[i64]) -> Result<(Vec<usize>, Vec<usize>)> {
-    vertex_bound(faces)?;
-    let m = faces.len() / 3;
-    let mut e: Vec<(i64, i64, usize)> = Vec::with_capacity(3 * m);
-    for f in 0..m {
-        for k in 0..3 {
-            let (a, b) = (faces[3 * f + k], faces[3 * f + (k + 1) % 3]);
-            e.push((a.min(b), a.max(b), f));
-        }
-    }
-    // Positions are unique and increase with the face, so this is numpy's stable order.
-    e.sort_unstable();
-    let (mut pa, mut pb) = (Vec::with_capacity(3 * m / 2), Vec::with_capacity(3 * m / 2));
+    let e = sorted_edges(faces)?;
+    let (mut pa, mut pb) = (
+        Vec::with_capacity(e.len() / 2),
+        Vec::with_capacity(e.len() / 2),
+    );
     for w in e.windows(2) {
         if w[0].0 == w[1].0 && w[0].1 == w[1].1 {
             pa.push(w[0].2);
@@ -73,6 +100,31 @@ pub fn face_pairs(faces: &[i64]) -> Result<(Vec<usize>, Vec<usize>)> {
         }
     }
     Ok((pa, pb))
+}
+
+/// Unit normal of every face (zero for a degenerate one), as `part_tubes._face_normals`:
+/// the cross product of the edges from the first corner, divided by its length, with
+/// numpy's operations in numpy's order (the same bits).
+pub fn face_normals(vertices: &[f64], faces: &[i64]) -> Result<Vec<f64>> {
+    let nv = vertices.len() / 3;
+    let m = faces.len() / 3;
+    let mut out = Vec::with_capacity(3 * m);
+    for f in 0..m {
+        let [a, b, c] = face(faces, f, nv)?.map(|i| v3(vertices, i));
+        let (u, w) = (sub(b, a), sub(c, a));
+        let n = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        let l = norm3(n);
+        if l > 0.0 {
+            out.extend([n[0] / l, n[1] / l, n[2] / l]);
+        } else {
+            out.extend([0.0; 3]);
+        }
+    }
+    Ok(out)
 }
 
 fn find(parent: &mut [usize], mut x: usize) -> usize {
@@ -113,21 +165,20 @@ pub fn face_components(faces: &[i64]) -> Result<(Vec<usize>, usize)> {
 /// `part_tubes.genus`: `max(0, (2 c - chi) // 2)` with chi over the used vertices.
 pub fn genus(faces: &[i64], n_vertices: usize) -> Result<i64> {
     let m = faces.len() / 3;
-    let mut edges: Vec<(usize, usize)> = Vec::with_capacity(3 * m);
     let mut used = vec![false; n_vertices];
     for f in 0..m {
-        let t = face(faces, f, n_vertices)?;
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            edges.push((a.min(b), a.max(b)));
-            used[a] = true;
+        for v in face(faces, f, n_vertices)? {
+            used[v] = true;
         }
     }
-    edges.sort_unstable();
-    edges.dedup();
+    let e = sorted_edges(faces)?;
+    let n_edges = 1 + e
+        .windows(2)
+        .filter(|w| (w[0].0, w[0].1) != (w[1].0, w[1].1))
+        .count();
     let (_, c) = face_components(faces)?;
     let n_used = used.iter().filter(|&&u| u).count() as i64;
-    let chi = n_used - edges.len() as i64 + m as i64;
+    let chi = n_used - if e.is_empty() { 0 } else { n_edges as i64 } + m as i64;
     Ok(((2 * c as i64 - chi).div_euclid(2)).max(0))
 }
 
@@ -144,12 +195,20 @@ fn csr(indptr: &[i64], indices: &[i64], weights: &[f64]) -> Result<(Vec<usize>, 
         .iter()
         .map(|&x| usize::try_from(x).map_err(|_| bad(x as f64)))
         .collect::<Result<_>>()?;
-    if ip.windows(2).any(|w| w[0] > w[1]) || ip[n] != indices.len() || weights.len() != indices.len() {
+    if ip.windows(2).any(|w| w[0] > w[1])
+        || ip[n] != indices.len()
+        || weights.len() != indices.len()
+    {
         return Err(bad(ip[n] as f64));
     }
     let ix: Vec<usize> = indices
         .iter()
-        .map(|&x| usize::try_from(x).ok().filter(|&u| u < n).ok_or(bad(x as f64)))
+        .map(|&x| {
+            usize::try_from(x)
+                .ok()
+                .filter(|&u| u < n)
+                .ok_or(bad(x as f64))
+        })
         .collect::<Result<_>>()?;
     Ok((ip, ix))
 }
@@ -232,7 +291,12 @@ pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -
 
 /// `constrictions._component`: the nodes of `mask` reachable from `start` through
 /// `mask` (none when `start` is not in it).
-pub fn component(indptr: &[i64], indices: &[i64], mask: &[bool], start: usize) -> Result<Vec<bool>> {
+pub fn component(
+    indptr: &[i64],
+    indices: &[i64],
+    mask: &[bool],
+    start: usize,
+) -> Result<Vec<bool>> {
     let w = vec![0.0; indices.len()];
     let (ip, ix) = csr(indptr, indices, &w)?;
     let n = ip.len() - 1;
@@ -390,7 +454,11 @@ fn make_loop(points: Vec<V3>, faces: Vec<usize>, normals: &[V3]) -> PlaneLoop {
     let mut length = Vec::with_capacity(k);
     for i in 0..k {
         let (p, q) = (points[i], points[(i + 1) % k]);
-        mid.push([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])]);
+        mid.push([
+            0.5 * (p[0] + q[0]),
+            0.5 * (p[1] + q[1]),
+            0.5 * (p[2] + q[2]),
+        ]);
         length.push(norm3(sub(q, p)));
     }
     let total = pairwise_sum(&length);
@@ -783,8 +851,8 @@ mod tests {
             .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
             .collect();
         let f: Vec<i64> = vec![
-            0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2,
-            2, 4, 6, 1, 3, 5, 3, 7, 5,
+            0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4,
+            6, 1, 3, 5, 3, 7, 5,
         ];
         let normals: Vec<f64> = (0..12).flat_map(|_| [0.0, 0.0, 1.0]).collect();
         let d: Vec<f64> = v.iter().map(|p| p[0] - 0.5).collect();

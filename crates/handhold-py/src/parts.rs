@@ -45,6 +45,19 @@ fn face_pairs<'py>(
     Ok((i64_array(py, &a), i64_array(py, &b)))
 }
 
+/// Unit normal of every face (`part_tubes._face_normals`), (m, 3).
+#[pyfunction]
+fn face_normals<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
+    let n = py.detach(|| parts::face_normals(v, f)).map_err(err)?;
+    let m = n.len() / 3;
+    Ok(PyArray1::from_vec(py, n).reshape([m, 3])?.into_any())
+}
+
 /// Per face its connected component (through shared edges), and their number.
 #[pyfunction]
 fn face_components<'py>(
@@ -115,7 +128,12 @@ fn plane_loops<'py>(
 }
 
 /// Vertices (n', 3), faces (m', 3), parent (m',) and complete (`refine.split_long_edges`).
-type RefinedOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, bool);
+type RefinedOut<'py> = (
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+    bool,
+);
 
 #[pyfunction]
 fn split_long_edges<'py>(
@@ -135,7 +153,9 @@ fn split_long_edges<'py>(
         .detach(|| parts::split_long_edges(&v, f, max_edge, max_faces, max_rounds))
         .map_err(err)?;
     let flat: Vec<i64> = f2.iter().flatten().copied().collect();
-    let f2 = PyArray1::from_vec(py, flat).reshape([f2.len(), 3])?.into_any();
+    let f2 = PyArray1::from_vec(py, flat)
+        .reshape([f2.len(), 3])?
+        .into_any();
     Ok((
         crate::v3_array(py, &v2)?,
         f2,
@@ -155,7 +175,9 @@ fn agd<'py>(
     n_sources: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let (ip, ix, w) = (indptr.as_slice()?, indices.as_slice()?, weights.as_slice()?);
-    let f = py.detach(|| parts::agd(ip, ix, w, n_sources)).map_err(err)?;
+    let f = py
+        .detach(|| parts::agd(ip, ix, w, n_sources))
+        .map_err(err)?;
     Ok(PyArray1::from_vec(py, f))
 }
 
@@ -169,7 +191,9 @@ fn component<'py>(
     start: usize,
 ) -> PyResult<Bound<'py, PyArray1<bool>>> {
     let (ip, ix, m) = (indptr.as_slice()?, indices.as_slice()?, mask.as_slice()?);
-    let out = py.detach(|| parts::component(ip, ix, m, start)).map_err(err)?;
+    let out = py
+        .detach(|| parts::component(ip, ix, m, start))
+        .map_err(err)?;
     Ok(PyArray1::from_vec(py, out))
 }
 
@@ -207,6 +231,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(agd, m)?)?;
     m.add_function(wrap_pyfunction!(component, m)?)?;
     m.add_function(wrap_pyfunction!(face_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(face_normals, m)?)?;
     m.add_function(wrap_pyfunction!(face_components, m)?)?;
     m.add_function(wrap_pyfunction!(genus, m)?)?;
     m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
