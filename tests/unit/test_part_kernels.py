@@ -24,7 +24,7 @@ from handhold.constrictions import (
     _inside,
 )
 from handhold.mesh import Mesh
-from handhold.part_tubes import PlaneLoop, _face_normals, _plane_loops, genus
+from handhold.part_tubes import PlaneLoop, _face_normals, _plane_loops, genus, loop_aspect
 from handhold.refine import _MAX_ROUNDS, MAX_REFINED_FACES, split_long_edges
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -178,17 +178,9 @@ def _loop_ref(points: FloatArray, faces: IntArray, normals: FloatArray) -> Plane
         centre=centre,
         radius=float((w * dist).sum()),
         perimeter=total,
-        aspect=loop_aspect_ref(points),
+        aspect=loop_aspect(points),
         convexity=convexity,
     )
-
-
-def loop_aspect_ref(points: FloatArray) -> float:
-    """Square root of the ratio of the two largest principal moments of ``points`` (1 for
-    a circle, ``a / b`` for an ellipse), as the core's ``loop_aspect``."""
-    c = points - points.mean(axis=0)
-    ev = np.linalg.eigvalsh(c.T @ c / max(len(points), 1))
-    return float(np.sqrt(ev[2] / ev[1])) if ev[1] > 0 else float("inf")
 
 
 def genus_ref(faces: IntArray, n_vertices: int) -> int:
@@ -228,35 +220,7 @@ def split_long_edges_ref(
     *,
     max_faces: int = MAX_REFINED_FACES,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], bool]:
-    """Split edges until none is longer than ``max_edge``.
-
-    Each pass cuts every long edge into equal pieces no longer than ``max_edge`` (the two
-    faces of an edge share its new vertices, so the mesh stays conforming) and
-    triangulates each face between its longest edge and the other two; passes repeat
-    until no edge is too long (the new edges inside a large face may still be).
-
-    Parameters
-    ----------
-    vertices : (n, 3) float64
-    faces : (m, 3) int
-    max_edge : float
-        Longest edge allowed (same unit as ``vertices``).
-    max_faces : int
-        Stop before the refined mesh would have more faces.
-
-    Returns
-    -------
-    vertices : (n', 3) float64
-        The original vertices first, then the new ones (all on the original edges or
-        faces: the surface does not change).
-    faces : (m', 3) int64
-        Same orientation as the faces they lie in.
-    parent : (m',) int64
-        For each face, the original face it lies in.
-    complete : bool
-        False when refinement stopped at ``max_faces`` with edges still too long.
-
-    """
+    """``refine.split_long_edges`` before the core (the reference)."""
     if not (np.isfinite(max_edge) and max_edge > 0):
         raise ValueError(f"max_edge must be a positive length, got {max_edge!r}")
     v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
