@@ -19,6 +19,7 @@ from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS
 
 if TYPE_CHECKING:
+    from handhold.human.walk import Footprint
     from handhold.sim import Frame, Simulation
 
 __all__ = ["animated_gif", "contact_sheet", "key_frames", "render_frame"]
@@ -121,7 +122,7 @@ def render_frame(
         parts.append((out, faces, np.tile(OBJECT_RGB[k % 3], (len(faces), 1))))
     for o in sim.obstacles:
         if o.height_m > 0.0:
-            parts.append(_table(o.min_xz, o.max_xz, o.height_m))
+            parts.append(_table(o))
     pts = np.vstack([p[0] for p in parts]) if frame_points is None else frame_points
     lo, hi = pts.min(axis=0) - 0.4, pts.max(axis=0) + 0.4
     floor = np.array(
@@ -146,27 +147,16 @@ def render_frame(
     )
 
 
-def _table(lo: tuple[float, float], hi: tuple[float, float], h: float) -> tuple[Any, Any, Any]:
-    """A table on the footprint: a 4 cm top at height ``h`` and four 5 cm legs."""
+def _table(o: Footprint) -> tuple[Any, Any, Any]:
+    """A table: its boxes (:meth:`Footprint.boxes`, the top and four legs)."""
     import trimesh
 
-    top = 0.04
-
-    def box(extents: tuple[float, float, float], centre: tuple[float, float, float]) -> Any:
+    parts = []
+    for lo, hi in o.boxes():
         t = np.eye(4)
-        t[:3, 3] = centre
-        return trimesh.creation.box(extents=extents, transform=t)
-
-    boxes = [
-        box(
-            (hi[0] - lo[0], top, hi[1] - lo[1]),
-            ((lo[0] + hi[0]) / 2, h - top / 2, (lo[1] + hi[1]) / 2),
-        )
-    ]
-    for x in (lo[0] + 0.04, hi[0] - 0.04):
-        for z in (lo[1] + 0.04, hi[1] - 0.04):
-            boxes.append(box((0.05, h - top, 0.05), (x, (h - top) / 2, z)))
-    m: Any = trimesh.util.concatenate(boxes)
+        t[:3, 3] = (lo + hi) / 2
+        parts.append(trimesh.creation.box(extents=hi - lo, transform=t))
+    m: Any = trimesh.util.concatenate(parts)
     faces = np.asarray(m.faces)
     return np.asarray(m.vertices), faces, np.tile(np.array(TABLE_RGB), (len(faces), 1))
 

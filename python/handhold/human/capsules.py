@@ -7,12 +7,14 @@ limbs along their bones. The hands are the hand model's own capsules
 (:func:`handhold.hand.forward_kinematics`). :data:`SELF_COLLISION_PAIRS` names the pairs
 that must not pass through each other (an arm through the torso, a hand through a thigh,
 one arm through the other); neighbours along the chain overlap by design and are not
-tested.
+tested. :func:`environment_penetration` tests the body against the scene's solid
+boxes (a table's top and legs, :meth:`handhold.human.walk.Footprint.boxes`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import Final
 
@@ -24,8 +26,11 @@ from handhold.human.body import BODY_JOINTS
 __all__ = [
     "CAPSULES",
     "SELF_COLLISION_PAIRS",
+    "arm_box_penetration",
     "arm_penetration",
     "body_capsules",
+    "box_penetration",
+    "environment_penetration",
     "self_penetration",
 ]
 
@@ -114,12 +119,119 @@ def self_penetration(stature_m: float, body_world: FloatArray) -> dict[tuple[str
     return {pair: float(x) for pair, x in zip(SELF_COLLISION_PAIRS, depth, strict=True) if x > 0}
 
 
-def arm_penetration(stature_m: FloatArray, bodies: FloatArray, side: str) -> FloatArray:
+#: Bones tested against the scene's boxes: all but the feet and toes, which stand on the
+#: floor (a table's legs stand there too, but a foot is kept off them by the walk).
+ENVIRONMENT_BONES: Final = tuple(n for n in CAPSULES if "Foot" not in n and "Toes" not in n)
+
+_Boxes = Sequence[tuple[FloatArray, FloatArray]]
+
+
+def _box_signed_distance(p: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Signed distance of points ``p`` (..., 3) to the boxes ``lo``-``hi`` (..., 3)
+    (negative inside)."""
+    c, e = (lo + hi) / 2, (hi - lo) / 2
+    q = np.abs(p - c) - e
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    inside = np.minimum(q.max(axis=-1), 0.0)
+    out: FloatArray = outside + inside
+    return out
+
+
+def box_penetration(
+    a: FloatArray, b: FloatArray, radius: FloatArray, lo: FloatArray, hi: FloatArray
+) -> FloatArray:
+    """How deep capsules ``a``-``b`` (k, 3) of ``radius`` (k,) sink into the boxes
+    ``lo``-``hi`` (k, 3) (m, 0 when clear), exactly: a box's signed distance is convex,
+    so along a segment it has one minimum, found by golden-section search (to 1e-7 of
+    the segment)."""
+    d = b - a
+    x0, x1 = np.zeros(len(a)), np.ones(len(a))
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+
+    def f(u: FloatArray) -> FloatArray:
+        return _box_signed_distance(a + u[:, None] * d, lo, hi)
+
+    c, e = x1 - g * (x1 - x0), x0 + g * (x1 - x0)
+    fc, fe = f(c), f(e)
+    for _ in range(34):
+        left = fc < fe  # the minimum lies in [x0, e]: drop (e, x1]
+        x1 = np.where(left, e, x1)
+        x0 = np.where(left, x0, c)
+        new = np.where(left, x1 - g * (x1 - x0), x0 + g * (x1 - x0))
+        fn = f(new)
+        c, e = np.where(left, new, e), np.where(left, c, new)
+        fc, fe = np.where(left, fn, fe), np.where(left, fc, fn)
+    ends = np.minimum(f(np.zeros(len(a))), f(np.ones(len(a))))
+    best = np.minimum(np.minimum(fc, fe), ends)
+    out: FloatArray = np.maximum(radius - best, 0.0)
+    return out
+
+
+def environment_penetration(
+    stature_m: float, body_world: FloatArray, boxes: _Boxes
+) -> dict[str, float]:
+    """How deep each bone of :data:`ENVIRONMENT_BONES` sinks into the scene's ``boxes``
+    (``(lo, hi)`` world corners, e.g. :meth:`Footprint.boxes
+    <handhold.human.walk.Footprint.boxes>`), the deepest box per bone (m, > 0 only)."""
+    if not boxes:
+        return {}
+    names, a, b, r = body_capsules(stature_m, body_world)
+    keep = [k for k, n in enumerate(names) if n in ENVIRONMENT_BONES]
+    nb = len(boxes)
+    lo = np.tile(np.array([x for x, _ in boxes]), (len(keep), 1))
+    hi = np.tile(np.array([y for _, y in boxes]), (len(keep), 1))
+    depth = (
+        box_penetration(
+            np.repeat(a[keep], nb, axis=0),
+            np.repeat(b[keep], nb, axis=0),
+            np.repeat(r[keep], nb),
+            lo,
+            hi,
+        )
+        .reshape(len(keep), nb)
+        .max(axis=1)
+    )
+    return {names[k]: float(x) for k, x in zip(keep, depth, strict=True) if x > 0}
+
+
+def arm_box_penetration(
+    stature_m: FloatArray, bodies: FloatArray, side: str, boxes: _Boxes
+) -> FloatArray:
+    """(n,) the deepest overlap (m, 0 when clear) of ``side``'s upper arm and forearm
+    with the scene's ``boxes``, for ``n`` bodies (n, J, 4, 4) of statures (n,) at once."""
+    n = len(bodies)
+    if not boxes:
+        return np.zeros(n)
+    bones = [f"{side}UpperArm", f"{side}LowerArm"]
+    ends = np.array([[CAPSULES[b][0], CAPSULES[b][1]] for b in bones])  # (2, 2, 3)
+    st = np.asarray(stature_m, dtype=np.float64).reshape(n)
+    m = bodies[:, [BODY_JOINTS.index(b) for b in bones]]  # (n, 2, 4, 4)
+    pts = np.einsum("ncij,cej->ncei", m[:, :, :3, :3], ends) * st[:, None, None, None]
+    pts = (pts + m[:, :, None, :3, 3]).reshape(-1, 2, 3)  # (2n, 2, 3)
+    r = (np.array([CAPSULES[b][2] for b in bones])[None, :] * st[:, None]).reshape(-1)
+    nb = len(boxes)
+    lo = np.tile(np.array([x for x, _ in boxes]), (len(pts), 1))
+    hi = np.tile(np.array([y for _, y in boxes]), (len(pts), 1))
+    depth = box_penetration(
+        np.repeat(pts[:, 0], nb, axis=0),
+        np.repeat(pts[:, 1], nb, axis=0),
+        np.repeat(r, nb),
+        lo,
+        hi,
+    )
+    out: FloatArray = depth.reshape(n, -1).max(axis=1)
+    return out
+
+
+def arm_penetration(
+    stature_m: FloatArray, bodies: FloatArray, side: str, boxes: _Boxes = ()
+) -> FloatArray:
     """(n,) the deepest overlap (m, 0 when clear) of ``side``'s arm with the rest of
     the body (its pairs in :data:`SELF_COLLISION_PAIRS`), for ``n`` bodies at once.
 
     ``stature_m`` (n,) and ``bodies`` (n, J, 4, 4) are the bodies' statures and joint
-    matrices.
+    matrices. With ``boxes`` (the scene's, :func:`environment_penetration`) the arm's
+    upper arm and forearm are also tested against them.
     """
     from handhold.capsule import segment_distances
 
@@ -142,4 +254,6 @@ def arm_penetration(stature_m: FloatArray, bodies: FloatArray, side: str) -> Flo
     ).reshape(n, k)
     depth = (radius[i] + radius[j])[None, :] * st[:, None] - d
     out: FloatArray = np.maximum(depth.max(axis=1), 0.0)
+    if boxes:
+        out = np.maximum(out, arm_box_penetration(st, bodies, side, boxes))
     return out

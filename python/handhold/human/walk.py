@@ -38,7 +38,35 @@ class Footprint:
     name: str
     min_xz: tuple[float, float]
     max_xz: tuple[float, float]
-    height_m: float = 0.0  # for pictures only (a table's top); walks go round it anyway
+    height_m: float = 0.0  # a table's top: the body keeps clear of it (walks go round it)
+
+    def boxes(self) -> list[tuple[FloatArray, FloatArray]]:
+        """The solid parts above the floor as axis-aligned boxes ``(lo, hi)`` (3,) each, in
+        the world (y up, the floor at 0): a footprint with a height is a table, a
+        :data:`TABLE_TOP_M` top on four :data:`TABLE_LEG_M` square legs set
+        :data:`TABLE_LEG_INSET_M` in from its corners (the space under the top is free, as
+        under a real table); one without a height has none (a walk goes round it, nothing
+        else touches it)."""
+        h = self.height_m
+        if h <= 0.0:
+            return []
+        (x0, z0), (x1, z1) = self.min_xz, self.max_xz
+        top = min(TABLE_TOP_M, h)
+        out = [(np.array([x0, h - top, z0]), np.array([x1, h, z1]))]
+        half, inset = TABLE_LEG_M / 2, TABLE_LEG_INSET_M
+        for x in (x0 + inset, x1 - inset):
+            for z in (z0 + inset, z1 - inset):
+                leg_lo = np.array([x - half, 0.0, z - half])
+                out.append((leg_lo, np.array([x + half, h - top, z + half])))
+        return out
+
+
+TABLE_TOP_M = 0.04
+"""Thickness of a table's top (m)."""
+TABLE_LEG_M = 0.05
+"""Side of a table's square legs (m) ..."""
+TABLE_LEG_INSET_M = 0.04
+"""... their centres this far in from the top's edges (m)."""
 
 
 @dataclass(frozen=True)
