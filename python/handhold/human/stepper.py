@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE, JOINT_LIMITS_DEG
@@ -300,7 +301,8 @@ def _clear_of_the_body(
     t: float,
     dt: float,
 ) -> None:
-    """An arm whose capsules sink into the torso, the head or the other arm by more than
+    """An arm whose capsules sink into the torso, the head, the other arm or the scene's
+    solid boxes (a table) by more than
     CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
     point, every limit kept; the hand's orientation off by HAND_SLACK_DEG at most, least
     first) to the first that clears the body, or else the least deep. ``rot`` (n, J, 3, 3)
@@ -315,7 +317,9 @@ def _clear_of_the_body(
         return
     m = fk_all(humans, rot)
     statures = np.array([h.body.stature_m for h in humans])
-    depth_now = {side: arm_penetration(statures, m, side) for side in ("left", "right")}
+    # The scene's solid boxes (a table's top and legs) count as the body does.
+    boxes = [box for o in humans[0].sim.obstacles for box in o.boxes()]
+    depth_now = {side: arm_penetration(statures, m, side, boxes) for side in ("left", "right")}
     sunk = [k for k in solved if depth_now[rows[k][1]][rows[k][0]] > CLEARANCE_M]
     # Hand orientations a little off the goal (least first), each with every swivel: more
     # slack on the way to a target or holding a moving one.
@@ -339,7 +343,7 @@ def _clear_of_the_body(
             waves.append([])
         waves[w].append(k)
     for wave in waves:
-        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave, tables)
+        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave, tables, boxes)
 
 
 def _clear_wave(
@@ -353,6 +357,7 @@ def _clear_wave(
     statures: FloatArray,
     todo: list[int],
     tables: dict[int, FloatArray],
+    boxes: list[tuple[FloatArray, FloatArray]],
 ) -> None:
     """:func:`_clear_of_the_body` for the sunk arms ``todo`` (rows), one per human."""
     from handhold.human.capsules import arm_penetration
@@ -399,7 +404,7 @@ def _clear_wave(
         for side in ("left", "right"):
             mine = np.repeat([s == side for s in sides], tries)
             if mine.any():
-                depth[mine] = arm_penetration(statures[owner[mine]], bodies[mine], side)
+                depth[mine] = arm_penetration(statures[owner[mine]], bodies[mine], side, boxes)
         missed = np.repeat(
             [humans[rows[k][0]].arms[rows[k][1]].orientation_error + 1e-9 for k in todo], tries
         )
@@ -435,6 +440,43 @@ def _clear_wave(
         j = _ARM[side][1]
         rot[i, j : j + 3] = shoulder, elbow, wrist
         humans[i].arms[side].swivel = float(swivel)
+
+
+def _clear_of_the_scene(
+    h: SimHuman,
+    side: str,
+    ok: npt.NDArray[np.bool_],
+    rot: FloatArray,
+    hips: FloatArray,
+    sol: ArmSolutions,
+) -> npt.NDArray[np.bool_]:
+    """Of the postures ``ok``, those whose arm (as solved in ``sol``) keeps clear of the
+    scene's solid boxes (a table's top) within CLEARANCE_M; all of ``ok`` when none
+    does or the scene has none."""
+    from handhold.human.capsules import arm_box_penetration
+
+    boxes = [box for o in h.sim.obstacles for box in o.boxes()]
+    if not boxes:
+        return ok
+    idx = np.flatnonzero(ok)
+    j = _ARM[side][1]
+    trial = rot[idx].copy()
+    trial[:, j], trial[:, j + 1], trial[:, j + 2] = (
+        sol.shoulder[idx],
+        sol.elbow[idx],
+        sol.wrist[idx],
+    )
+    n = len(idx)
+    m = body_matrices(
+        np.repeat(h.body.offsets[None], n, axis=0),
+        trial,
+        hips[idx],
+        np.repeat(h.root_matrix()[None], n, axis=0),
+        h.body.rest_rotations(),
+    )
+    clear = ok.copy()
+    clear[idx] = arm_box_penetration(np.full(n, h.body.stature_m), m, side, boxes) <= CLEARANCE_M
+    return clear if clear.any() else ok
 
 
 def posture_for(
@@ -484,6 +526,7 @@ def posture_for(
     ok = np.array([e is None for e in sol.error])
     if not ok.any():
         return None
+    ok = _clear_of_the_scene(h, side, ok, rot, hips, sol)
     if exact_orientation:
         exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
         if exact.any():
