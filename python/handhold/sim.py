@@ -518,8 +518,20 @@ class Simulation:
         """(vertices, faces) of an object in object space, if known."""
         return self._meshes.get(name)
 
-    def grasp_for(self, hand: HandModel, obj: str, region: str, params: str | None) -> GraspResult:
-        """The grasp of ``obj``'s region for ``hand`` (cached per hand size and side)."""
+    def grasp_for(
+        self,
+        hand: HandModel,
+        obj: str,
+        region: str,
+        params: str | None,
+        roll_rad: tuple[float, float] | None = None,
+        position: tuple[float, float] | None = None,
+    ) -> GraspResult:
+        """The grasp of ``obj``'s region for ``hand`` (cached per hand size and side);
+        ``roll_rad`` and ``position`` narrow the parameter set's wrist roll and wrist
+        position to those windows."""
+        from dataclasses import replace
+
         from handhold.field import ObjectSdf
         from handhold.grasp import grasp
 
@@ -529,7 +541,15 @@ class Simulation:
         sets = [p for p in sets if hand.side in p.hands] or sets
         if not sets:
             raise KeyError(f"grasp region {region!r} of {obj!r} has no parameter set {params!r}")
-        key = (so.name, region, sets[0].name, hand.side, hand.hand_length_m, hand.hand_breadth_m)
+        key = (
+            so.name, region, sets[0].name, hand.side, hand.hand_length_m, hand.hand_breadth_m,
+            roll_rad, position,
+        )  # fmt: skip
+        chosen = sets[0].to_grasp_params()
+        if roll_rad is not None:
+            chosen = replace(chosen, wrist_roll_rad=roll_rad)
+        if position is not None:
+            chosen = replace(chosen, wrist_position=position)
         if key not in self._grasps:
             mesh = self._meshes.get(obj)
             sdf = None
@@ -538,9 +558,9 @@ class Simulation:
                     self._sdfs[obj] = ObjectSdf.from_mesh(*mesh)
                 sdf = self._sdfs[obj]
             capsules = so.region_capsules(region)
-            result = grasp(capsules, hand, sets[0].to_grasp_params(), obstacle=sdf)
+            result = grasp(capsules, hand, chosen, obstacle=sdf)
             if not result.success and sdf is not None:
-                result = grasp(capsules, hand, sets[0].to_grasp_params())
+                result = grasp(capsules, hand, chosen)
             self._grasps[key] = result
         return self._grasps[key]
 
