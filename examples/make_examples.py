@@ -417,7 +417,10 @@ def build_mug(folder: Path) -> Path:
         mesh=mesh_path.name,
         description="A coffee mug on a table (its base at the origin, the floor 0.75 m below).",
     )
-    so.add_position("Front", position=(0.0, -0.75, 0.45), facing=(0.0, 0.0, -1.0))
+    # 0.25 m from the table's edge (the table is 0.6 m deep): a person's thighs and arms
+    # keep clear of it, and the hand reaches the handle with the arm out in front, not
+    # folded against the belly.
+    so.add_position("Front", position=(0.0, -0.75, 0.55), facing=(0.0, 0.0, -1.0))
     _add_handle_region(so, part, "drink")
     so.set_property("mass", 0.35)
     so.set_property("material", "ceramic")

@@ -133,6 +133,40 @@ def test_limits_catch_a_hyperextended_knee() -> None:
     assert limit_violations(pose) == ["leftLowerLeg.flexion = -10.00 deg outside [0.0, 135.0]"]
 
 
+@pytest.mark.parametrize(
+    ("a", "b", "radius", "depth"),
+    [
+        ((0.5, 1.2, -1.0), (0.5, 1.2, 2.0), 0.3, 0.1),  # above the top face, 0.2 m off
+        ((2.0, 0.5, 0.5), (1.5, 0.5, 0.5), 0.6, 0.1),  # its end 0.5 m off a side
+        ((1.1, 1.1, -3.0), (1.1, 1.1, 3.0), 0.2, 0.2 - math.hypot(0.1, 0.1)),  # an edge
+        ((0.5, 0.6, 0.5), (0.5, 0.6, 0.7), 0.05, 0.45),  # inside: 0.4 m from the top
+        ((3.0, 3.0, 3.0), (2.0, 4.0, 3.0), 0.5, 0.0),  # clear
+        ((-0.5, -1.0, 0.5), (1.5, 3.0, 0.5), 0.01, 0.01 + 1 / 3),  # through it, y = 2x
+    ],
+)
+def test_capsule_in_box_depth_is_exact(
+    a: tuple[float, ...], b: tuple[float, ...], radius: float, depth: float
+) -> None:
+    from handhold.human.capsules import box_penetration
+
+    got = box_penetration(
+        np.array([a]), np.array([b]), np.array([radius]), np.zeros((1, 3)), np.ones((1, 3))
+    )
+    assert got[0] == pytest.approx(depth, abs=1e-6)
+
+
+def test_a_table_is_its_top_and_four_legs() -> None:
+    from handhold.human.walk import Footprint
+
+    boxes = Footprint("t", (-0.4, -0.3), (0.4, 0.3), 0.75).boxes()
+    assert len(boxes) == 5 and Footprint("wall", (0, 0), (1, 1)).boxes() == []
+    top_lo, top_hi = boxes[0]
+    assert top_lo.tolist() == pytest.approx([-0.4, 0.71, -0.3])
+    assert top_hi.tolist() == pytest.approx([0.4, 0.75, 0.3])
+    assert boxes[1][0].tolist() == pytest.approx([-0.385, 0.0, -0.285])
+    assert boxes[1][1].tolist() == pytest.approx([-0.335, 0.71, -0.235])
+
+
 # ---- the arm solver ---------------------------------------------------------------------
 
 
@@ -207,32 +241,23 @@ def test_swivel_stays_continuous_along_a_moving_target() -> None:
 
 # Scenarios 1 and 2 for the issue's three bodies (3: the p5 female and the p95 male).
 SCENARIO_BODIES = ["p50-male", "p5-female", "p95-male"]
-# Known limit: the p95 male's reach of the mug's RightHand target ends 10 deg off its
-# orientation (his wrist's limits at the mug's stand position), so his mug scenario fails.
-# (test_mug_p95_male_known_limit).
-MUG_BODIES = ["p50-male", "p5-female"]
-
-
-@pytest.fixture(scope="module", params=MUG_BODIES)
+@pytest.fixture(scope="module", params=SCENARIO_BODIES)
 def mug_run(request: pytest.FixtureRequest) -> dict[str, object]:
     return _mug_run(request.param)
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: the p95 male's reach ends 10 deg off")
-def test_mug_p95_male_known_limit() -> None:
-    run = _mug_run("p95-male")
-    assert [run[k].status for k in ("walk", "reach", "pick", "put")] == ["done"] * 4  # type: ignore[attr-defined]
-
-
 def _mug_run(preset: str) -> dict[str, object]:
-    from handhold.human.capsules import self_penetration
+    from handhold.human.capsules import environment_penetration, self_penetration
 
     so = read(EXAMPLES / "mug" / "mug.xml")
     sim = Simulation()
     sim.add_object("mug", so, position=(0, 0.75, 0))
-    sim.add_obstacle("table", min_xz=(-0.4, -0.3), max_xz=(0.4, 0.3))
+    sim.add_obstacle("table", min_xz=(-0.4, -0.3), max_xz=(0.4, 0.3), height_m=0.75)
+    boxes = sim.obstacles[0].boxes()
     h = sim.add_human("bob", Human.preset(preset), position=(0.0, 0.0, 4.45), facing=(0, 0, -1))
     out: dict[str, object] = {"sim": sim, "human": h}
+    table: list[float] = []
+    table_pairs: list[tuple[float, dict[str, float]]] = []
     hand_errors: list[tuple[float, float]] = []
     violations: list[str] = []
     deepest: list[float] = []
@@ -255,6 +280,10 @@ def _mug_run(preset: str) -> dict[str, object]:
         deepest.append(max(deep.values(), default=0.0))
         if deepest[-1] > 0.01:
             deep_pairs.append((sim.time_s, deep))
+        env = environment_penetration(h.body.stature_m, m, boxes)
+        table.append(max(env.values(), default=0.0))
+        if table[-1] > 0.01:
+            table_pairs.append((sim.time_s, env))
 
     def run(handle: object, max_s: float) -> None:
         end = sim.time_s + max_s
@@ -278,6 +307,7 @@ def _mug_run(preset: str) -> dict[str, object]:
     out["hand_errors"], out["violations"] = hand_errors, violations
     out["deepest"] = max(deepest)
     out["deep_pairs"] = deep_pairs
+    out["table_deepest"], out["table_pairs"] = max(table), table_pairs
     return out
 
 
@@ -296,7 +326,7 @@ def test_mug_every_action_succeeds_in_order(mug_run: dict[str, object]) -> None:
 
 def test_mug_walk_ends_on_the_stand_position(mug_run: dict[str, object]) -> None:
     xz, yaw = mug_run["walk_end"]  # type: ignore[misc]
-    assert np.linalg.norm(xz - [0.0, 0.45]) <= 0.02
+    assert np.linalg.norm(xz - [0.0, 0.55]) <= 0.02
     assert abs(math.remainder(yaw - math.pi, 2 * math.pi)) <= math.radians(5)
 
 
@@ -313,15 +343,14 @@ def test_mug_hand_on_target_and_limits_hold(mug_run: dict[str, object]) -> None:
     assert mug_run["violations"] == []
 
 
-def test_mug_body_capsules_stay_apart(
-    mug_run: dict[str, object], request: pytest.FixtureRequest
-) -> None:
-    if request.node.callspec.params["mug_run"] == "p50-male":
-        # Known limit since the power grasp's oblique wrist (issue 7): at the start of the
-        # lift the p50 male's right forearm sinks 1.5-2.1 cm into the spine capsule for
-        # 0.2 s, and no elbow swivel within the hand's slack clears it.
-        request.applymarker(pytest.mark.xfail(strict=True, reason="forearm 2 cm into the spine"))
+def test_mug_body_capsules_stay_apart(mug_run: dict[str, object]) -> None:
     assert mug_run["deepest"] <= 0.01, mug_run["deep_pairs"][:3]  # type: ignore[index]
+
+
+def test_mug_body_keeps_out_of_the_table(mug_run: dict[str, object]) -> None:
+    # The table's top and legs (Footprint.boxes) against every body capsule but the feet,
+    # every frame of the walk, the reach, the lift and the put-down.
+    assert mug_run["table_deepest"] <= 0.01, mug_run["table_pairs"][:3]  # type: ignore[index]
 
 
 # ---- failures say why -------------------------------------------------------------------
@@ -335,7 +364,7 @@ def test_unreachable_target_fails_with_the_distance_short() -> None:
     r = h.reach("right", far)
     assert r.status == "failed"
     assert r.reason is not None and r.reason.startswith("the right hand target is out of reach: ")
-    assert "m beyond the arm even with the trunk bent 60 deg (walk closer)" in r.reason
+    assert "m beyond the arm even with the trunk bent 70 deg (walk closer)" in r.reason
     assert isinstance(sim.events.history[-1], ActionFailed)
 
 
@@ -343,7 +372,7 @@ def test_a_target_beyond_the_bent_trunk_is_reached_after_a_step() -> None:
     sim = Simulation()
     h = sim.add_human("ann", Human.preset("p50-male"))
     goal = np.eye(4)
-    goal[:3, 3] = (0.15, 1.1, 0.95)  # 0.45 m beyond the arm with the trunk bent 60 deg
+    goal[:3, 3] = (0.15, 1.1, 0.95)  # 0.24 m beyond the arm with the trunk bent 70 deg
     goal[:3, :3] = Rotation.from_euler("y", -90, degrees=True).as_matrix()
     r = h.reach("right", goal)
     assert r.status == "running" and h.gait is not None  # stepping first

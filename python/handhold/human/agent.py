@@ -90,6 +90,17 @@ REGRIP_JUMP_M: Final = 0.02
 STEP_STAND: Final = 0.55
 """A step towards a target beyond the arm ends with the target this far (a fraction of
 the arm's length) in front of the body, horizontally."""
+ROLL_STEP_RAD: Final = math.radians(5.0)
+"""A hand target on a grasp region whose orientation the arm cannot meet exactly is
+rolled about the region's tube in these steps (nearest first) ..."""
+ROLL_MAX_RAD: Final = math.radians(20.0)
+"""... up to half its parameter set's wrist-roll range, and at most this far: the same
+grasp of the handle, the hand turned round it a little (the grasp search's own range)."""
+APPROACH_CLEAR: Final = 0.04
+"""A reach's hand passes a table's edge this far (a fraction of stature, 6 cm at 1.5 m)
+above it, or as close as its goal lies, whichever is nearer ..."""
+APPROACH_ARCS: Final = (0.0, 0.04, 0.08, 0.12, 0.16, 0.2)
+"""... its path rising over the straight line by the least of these (m) that does."""
 CLOSE_S: Final = 0.35
 """Time for the fingers to close from open to the grasp posture (s)."""
 LOOK_TIME_S: Final = 0.15
@@ -98,7 +109,7 @@ LOOK_MAX_RATE: Final = 4.0
 """Fastest gaze turn (rad/s)."""
 EYE_SHARE: Final = 0.3
 """Share of a gaze turn the eyes take (the rest goes to the neck and head)."""
-LEAN_MAX_RAD: Final = math.radians(60.0)
+LEAN_MAX_RAD: Final = math.radians(70.0)
 """Deepest trunk bend for a far reach (within the three spine joints' 80 degrees)."""
 CROUCH_MAX: Final = 0.10
 """Deepest knee crouch for a low reach, as a fraction of stature (the pelvis lowered)."""
@@ -131,6 +142,39 @@ def _angle_between(a: FloatArray, b: FloatArray) -> float:
     return math.acos(min(1.0, max(-1.0, float(c))))
 
 
+def _rotation_about(axis: FloatArray, angle: float) -> FloatArray:
+    """(3, 3) rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    out: FloatArray = np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+    return out
+
+
+def _grasp_axis(segments: FloatArray, wrist_position: object) -> tuple[FloatArray, FloatArray]:
+    """Where the hand holds a region's capsule chain ``segments`` (k, 2, 3) and the tube's
+    direction there: the point at the middle of the parameter set's ``wrist_position``
+    range (a fraction of the chain's length, or one value) and the unit chord across that
+    range (the tangent there for a single value or a short range)."""
+    a, b = segments[:, 0], segments[:, 1]
+    lengths = np.linalg.norm(b - a, axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+
+    def at(f: float) -> FloatArray:
+        s = min(max(f, 0.0), 1.0) * cum[-1]
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(lengths) - 1)
+        u = (s - cum[k]) / max(float(lengths[k]), 1e-18)
+        out: FloatArray = a[k] + u * (b[k] - a[k])
+        return out
+
+    lo, hi = wrist_position if isinstance(wrist_position, tuple) else (wrist_position,) * 2
+    lo, hi = float(lo), float(hi)
+    mid = (lo + hi) / 2
+    if hi - lo < 0.1:
+        lo, hi = mid - 0.05, mid + 0.05
+    d = at(hi) - at(lo)
+    return at(mid), d / max(float(np.linalg.norm(d)), 1e-18)
+
+
 def _slerp_m(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
     qa, qb = quat_from_matrix(a), quat_from_matrix(b)
     return quat_to_matrix(quat_slerp(qa, qb, min(max(u, 0.0), 1.0)))
@@ -160,6 +204,7 @@ class _Arm:
     last_frame: FloatArray | None = None  # the hand frame reached last step (world)
     posture_checked_s: float = -math.inf
     need: tuple[float, float] = (0.0, 0.0)  # the trunk bend and crouch this arm asked for
+    arc_m: float = 0.0  # how high the approach's path rises over the straight line
 
 
 class SimHuman:
@@ -430,6 +475,8 @@ class SimHuman:
         from handhold.human.stepper import posture_for
 
         found = posture_for(self, hand, goal)
+        if found is not None and key is not None and not regrip:
+            fn, goal, found = self._rolled_to_fit(hand, key, fn, goal, found)
         if found is None:
             if (
                 _handle is None
@@ -463,7 +510,200 @@ class SimHuman:
         )
         arm.handle = handle
         arm.after = None
+        arm.arc_m = self._approach_arc(start[:3, 3], goal[:3, 3])
         return handle
+
+    def _orientation_miss(self, side: str, goal: FloatArray, posture: tuple[float, float]) -> float:
+        """How far (rad) the arm misses ``goal``'s orientation with the trunk bent and the
+        knees crouched as ``posture`` (lean, crouch), a joint limit's excess counted ten
+        times; inf when the wrist's position is out of reach."""
+        from handhold.human.body import HAND_FRAME_IN_BONE
+        from handhold.human.ik import solve_arms
+
+        lean, crouch = posture
+        saved_rot, saved_hips = self.rotations.copy(), self.hips_offset.copy()
+        try:
+            self.rotations[_SPINE] = _rot_x(lean / 3)
+            self.hips_offset = self.hips_offset - np.array([0.0, crouch - self.crouch, 0.0])
+            m = self.body.body_matrices(self.pose(), self.root_matrix())
+        finally:
+            self.rotations[:], self.hips_offset = saved_rot, saved_hips
+        r = m[_JOINT[f"{side}Shoulder"], :3, :3]
+        sol = solve_arms(
+            upper_m=[self.body.upper_arm_m],
+            lower_m=[self.body.forearm_m],
+            right=[side == "right"],
+            wrist_in_shoulder=[r.T @ (goal[:3, 3] - m[_JOINT[f"{side}UpperArm"], :3, 3])],
+            hand_in_shoulder=[r.T @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T],
+        )
+        if sol.error[0] is not None:
+            return math.inf
+        return float(sol.orientation_error[0] + 10.0 * sol.limit_excess[0])
+
+    def _rolled_to_fit(
+        self,
+        side: str,
+        key: tuple[str, str],
+        fn: Callable[[float], FloatArray],
+        goal: FloatArray,
+        found: tuple[float, float],
+    ) -> tuple[Callable[[float], FloatArray], FloatArray, tuple[float, float]]:
+        """A hand target on a grasp region that the arm cannot meet exactly, rolled about
+        the region's tube (the same grasp, the hand turned round the handle, within
+        :data:`ROLL_MAX_RAD` and half the region's wrist-roll range) to the nearest roll
+        it meets exactly, else the least missed; unchanged when it is met, or is no hand
+        target on a region. Returns the target function, its frame now and the posture."""
+        from handhold.human.stepper import posture_for
+        from handhold.transforms import transform_matrix
+
+        if self._orientation_miss(side, goal, found) < 1e-9:
+            return fn, goal, found
+        obj, name = key
+        so = self.sim.scene.instance(obj).definition
+        try:
+            target = so.hand_target(name)
+        except KeyError:
+            return fn, goal, found
+        if target.region is None:
+            return fn, goal, found
+        region = so.grasp_region(target.region)
+        sets = [p for p in region.params if target.params in (None, p.name)]
+        roll = sets[0].params.wrist_roll_rad if sets else 0.0
+        half = (roll[1] - roll[0]) / 2 if isinstance(roll, tuple) else 0.0
+        limit = min(half, ROLL_MAX_RAD)
+        if limit < ROLL_STEP_RAD:
+            return fn, goal, found
+        local = transform_matrix(target.position, target.rotation)
+        point, axis = _grasp_axis(
+            so.region_capsules(target.region).segments, sets[0].params.wrist_position
+        )
+        steps = int(limit / ROLL_STEP_RAD + 1e-9)
+        best = (self._orientation_miss(side, goal, found), fn, goal, found)
+        for k in range(1, steps + 1):
+            for sign in (1.0, -1.0):
+                turn = np.eye(4)
+                turn[:3, :3] = _rotation_about(axis, sign * k * ROLL_STEP_RAD)
+                turn[:3, 3] = point - turn[:3, :3] @ point
+                c = rigid_inverse(local) @ turn @ local
+                g = goal @ c
+                posture = posture_for(self, side, g)
+                if posture is None:
+                    continue
+                miss = self._orientation_miss(side, g, posture)
+                if miss < best[0] - 1e-12:
+                    base = fn
+
+                    def rolled(
+                        t: float, base: Callable[[float], FloatArray] = base, c: FloatArray = c
+                    ) -> FloatArray:
+                        out: FloatArray = base(t) @ c
+                        return out
+
+                    best = (miss, rolled, g, posture)
+                if miss < 1e-9:
+                    return rolled, g, posture
+        return best[1], best[2], best[3]
+
+    def _grasp_that_fits(
+        self, hand: str, obj: str, region: str, params: str | None, result: GraspResult
+    ) -> GraspResult:
+        """``result``, or when the arm cannot meet its wrist frame exactly from here, or
+        the wrist would rest on the scene's solid boxes (a big hand's wrist on the table
+        under a low handle), the grasp searched again in narrower windows of the
+        parameter set's ranges: the wrist's roll in 2 x :data:`ROLL_STEP_RAD` windows
+        (from the range's middle out), each on the whole wrist-position range, then its
+        far and its near half. The first that fits is kept, else the least bad."""
+        from handhold.human.capsules import CAPSULES, _box_signed_distance
+        from handhold.human.stepper import CLEARANCE_M, posture_for
+
+        boxes = [b for o in self.sim.obstacles for b in o.boxes()]
+        wrist_r = CAPSULES[f"{hand}LowerArm"][2] * self.body.stature_m
+
+        def badness(r: GraspResult) -> tuple[bool, float]:
+            frame = self.sim.scene.region_follow(obj, region, t=self.sim.time_s) @ r.wrist_in_object
+            on_box = (
+                bool(boxes)
+                and float(
+                    _box_signed_distance(
+                        frame[None, None, :3, 3],
+                        np.array([b[0] for b in boxes])[None],
+                        np.array([b[1] for b in boxes])[None],
+                    ).min()
+                )
+                < wrist_r - CLEARANCE_M
+            )
+            posture = posture_for(self, hand, frame)
+            miss = math.inf if posture is None else self._orientation_miss(hand, frame, posture)
+            return on_box, miss
+
+        def fits(b: tuple[bool, float]) -> bool:
+            return not b[0] and b[1] < 1e-9
+
+        best = (badness(result), result)
+        if fits(best[0]):
+            return result
+        spec = self.sim.scene.instance(obj).definition.grasp_region(region)
+        sets = [p for p in spec.params if params in (None, p.name)]
+        if not sets:
+            return result
+        roll, where = sets[0].params.wrist_roll_rad, sets[0].params.wrist_position
+        rolls: list[tuple[float, float] | None] = [None]
+        if isinstance(roll, tuple) and roll[1] - roll[0] > 2 * ROLL_STEP_RAD:
+            lo, hi = roll
+            mid = (lo + hi) / 2
+            n = int((hi - lo) / 2 / ROLL_STEP_RAD + 1e-9)
+            centres = [mid + k * ROLL_STEP_RAD for k in range(-n, n + 1)]
+            centres = [c for c in centres if lo + ROLL_STEP_RAD <= c <= hi - ROLL_STEP_RAD + 1e-12]
+            rolls += [
+                (c - ROLL_STEP_RAD, c + ROLL_STEP_RAD)
+                for c in sorted(centres, key=lambda c: abs(c - mid))
+            ]
+        spans: list[tuple[float, float] | None] = [None]
+        if isinstance(where, tuple) and where[1] > where[0]:
+            mid_w = (where[0] + where[1]) / 2
+            spans += [(mid_w, where[1]), (where[0], mid_w)]
+        hand_model = self.body.hand(hand)
+        for span in spans:
+            for window in rolls:
+                if window is None and span is None:
+                    continue
+                got = self.sim.grasp_for(
+                    hand_model, obj, region, params, roll_rad=window, position=span
+                )
+                if not got.success:
+                    continue
+                b = badness(got)
+                if b < best[0]:
+                    best = (b, got)
+                if fits(b):
+                    return got
+        return best[1]
+
+    def _approach_arc(self, start: FloatArray, goal: FloatArray) -> float:
+        """How high (m) a reach's path from ``start`` to ``goal`` (hand points) rises at
+        its middle (``arc * sin(pi u)`` over the straight line) so that the hand, as a
+        ball of :data:`APPROACH_CLEAR` of stature, passes over the scene's solid boxes (a
+        table's edge) on the way: the least of :data:`APPROACH_ARCS` that clears, else
+        the highest; 0 with nothing in the way."""
+        from handhold.human.capsules import _box_signed_distance
+
+        boxes = [b for o in self.sim.obstacles for b in o.boxes()]
+        if not boxes:
+            return 0.0
+        lo = np.array([b[0] for b in boxes])[None]
+        hi = np.array([b[1] for b in boxes])[None]
+        u = np.linspace(0.05, 0.85, 17)[:, None]
+        clear = APPROACH_CLEAR * self.body.stature_m
+        # Where the goal itself lies close to a box (a handle over a table) the path may
+        # come as close as the goal does.
+        near_goal = float(_box_signed_distance(goal[None, None], lo, hi).min())
+        need = min(clear, near_goal)
+        for arc in APPROACH_ARCS:
+            pts = start + (goal - start) * u
+            pts[:, 1] += arc * np.sin(np.pi * u[:, 0])
+            if float(_box_signed_distance(pts[:, None], lo, hi).min()) >= need:
+                return arc
+        return APPROACH_ARCS[-1]
 
     def _step_towards(
         self,
@@ -531,6 +771,7 @@ class SimHuman:
         if not result.success:
             return self._fail(handle, f"no grasp of {obj}.{name} for this hand: {result.reason}")
         scene = self.sim.scene
+        result = self._grasp_that_fits(hand, obj, name, params, result)
         wrist_in_object = result.wrist_in_object
 
         def frame(t: float) -> FloatArray:
@@ -748,6 +989,7 @@ class SimHuman:
                 return goal
             out = np.eye(4)
             out[:3, 3] = arm.start_frame[:3, 3] + (goal[:3, 3] - arm.start_frame[:3, 3]) * u
+            out[1, 3] += arm.arc_m * math.sin(math.pi * u)
             out[:3, :3] = _slerp_m(arm.start_frame[:3, :3], goal[:3, :3], u)
             return out
         return goal

@@ -252,6 +252,9 @@ def plan_path(
     return np.stack(out)
 
 
+SHORT_STEP_LIFT = 0.3
+"""The least swing-foot lift, as a fraction of :attr:`WalkParams.step_height` (a step in
+place)."""
 MAX_HIP_YAW = math.radians(35.0)
 """Largest angle between the pelvis' heading and a foot's (the hip's rotation is 45)."""
 START_LEAD = 0.2
@@ -435,7 +438,12 @@ class Gait:
                 u = _smooth(frac / p.swing_fraction)
                 a, b = self._plant(side, k - 1), self._plant(side, k)
                 ankles[side] = [a[i] + (b[i] - a[i]) * u for i in range(3)]
-                ankles[side][1] += p.step_height * self.stature_m * math.sin(math.pi * u)
+                # A short step (the last ones, setting the feet side by side) lifts the
+                # foot less: in proportion to its length up to half a stride, at least
+                # SHORT_STEP_LIFT of the full lift.
+                step = math.hypot(b[0] - a[0], b[2] - a[2]) / (0.5 * self.stride_m)
+                lift = p.step_height * self.stature_m * min(1.0, max(SHORT_STEP_LIFT, step))
+                ankles[side][1] += lift * math.sin(math.pi * u)
                 ya, yb = self._plant_yaw(side, k - 1), self._plant_yaw(side, k)
                 ankle_yaw[side] = ya + _wrap(yb - ya) * u
             else:
