@@ -241,6 +241,8 @@ def test_swivel_stays_continuous_along_a_moving_target() -> None:
 
 # Scenarios 1 and 2 for the three bodies (3: the p5 female and the p95 male).
 SCENARIO_BODIES = ["p50-male", "p5-female", "p95-male"]
+
+
 @pytest.fixture(scope="module", params=SCENARIO_BODIES)
 def mug_run(request: pytest.FixtureRequest) -> dict[str, object]:
     return _mug_run(request.param)
