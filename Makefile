@@ -31,7 +31,7 @@ $(DEPS): pyproject.toml | $(PY)
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q "maturin>=1.7,<2" numpy "trimesh>=4" scipy networkx manifold3d scikit-image pygltflib \
 	    matplotlib tqdm lxml lxml-stubs rtree charset-normalizer "lupa>=2.2" "distributed>=2024.1" pytest hypothesis ruff mypy \
-	    starlette uvicorn httpx2 playwright
+	    starlette uvicorn httpx2 playwright ikpy
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup)"; exit 1; }
 	@cargo clippy --version >/dev/null 2>&1 || rustup component add clippy
 	touch $@

@@ -15,7 +15,7 @@ numerical optimiser (URDF-style chain of seven revolute joints, full-pose target
 accuracy (position mm, orientation degrees) and time per solve.
 
 Run: ``.venv/bin/python bench/humans.py [--frames 60] [--counts 1 10 100 1000]``
-(ikpy: ``.venv/bin/pip install ikpy``; without it the peer row says so).
+(ikpy is installed by ``make test``, the ``bench`` extra; without it the peer row says so).
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def peer(n: int) -> None:
         from ikpy.chain import Chain
         from ikpy.link import OriginLink, URDFLink
     except ImportError:
-        print("| ikpy | - | not installed (.venv/bin/pip install ikpy) | | |")
+        print("| ikpy | - | not installed (make test installs it; or pip install ikpy) | | |")
         return
     links = [OriginLink()]
     axes = [(0, 1, 0), (0, 0, 1), (1, 0, 0), (0, 1, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0)]
