@@ -479,16 +479,82 @@ def test_walk_around_a_table_plants_feet_and_ends_on_the_mark(preset: str) -> No
     ) <= math.radians(5)
     assert h.stance.all()
     assert deepest <= 0.01 and violations == []
-    if preset == "p95-male":
-        # Known limit: on the path's sharp corner one leg swings through the other (the
-        # gait turns in a step, it does not pivot): about 10 cm for the p95 male.
-        assert legs > 0.01
-    else:
-        assert legs <= 0.01
+    assert legs <= 0.01  # the path's sharp corners are turned in pivot steps
     # It went round the table (grown by the walker's radius), not through it.
     pts = np.array(path)
     inside = (np.abs(pts[:, 0]) < 0.5) & (pts[:, 1] > 1.0) & (pts[:, 1] < 1.6)
     assert not inside.any()
+
+
+def _leg_gap(h: object) -> float:
+    """The least distance (m) between a left leg capsule and a right one (thigh, shank,
+    foot; negative: they overlap)."""
+    from handhold.capsule import segment_distances
+    from handhold.human.capsules import SELF_COLLISION_PAIRS, body_capsules
+
+    legs = [p for p in SELF_COLLISION_PAIRS if p[0].startswith("left") and "Arm" not in p[0]]
+    m = h.body.body_matrices(h.pose(), h.root_matrix())  # type: ignore[attr-defined]
+    names, a, b, r = body_capsules(h.body.stature_m, m)  # type: ignore[attr-defined]
+    i = [names.index(p) for p, _ in legs]
+    j = [names.index(q) for _, q in legs]
+    d = segment_distances(np.stack([a[i], b[i]], 1), np.stack([a[j], b[j]], 1))[0]
+    return float(np.min(np.asarray(d) - r[i] - r[j]))
+
+
+@pytest.mark.parametrize("preset", SCENARIO_BODIES)
+@pytest.mark.parametrize(
+    ("path", "facing"),
+    [
+        ([(0.0, 0.0), (0.0, 1.5), (1.5, 1.5)], (1.0, 0.0, 0.0)),  # a 90 degree corner
+        ([(0.0, 0.0), (0.0, 1.5), (0.3, 0.0)], (1.0, 0.0, 0.0)),  # a 169 degree hairpin
+        ([(0.0, 0.0), (0.0, 0.0)], (0.0, 0.0, -1.0)),  # a half turn on the spot
+        ([(0.0, 0.0), (0.0, 0.0)], (1.0, 0.0, 0.0)),  # a quarter turn on the spot, left
+    ],
+    ids=["corner", "hairpin", "half-turn", "quarter-turn"],
+)
+def test_sharp_turns_are_pivot_steps_the_legs_never_cross(
+    preset: str,
+    path: list[tuple[float, float]],
+    facing: tuple[float, float, float],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import handhold.human.agent as agent
+
+    monkeypatch.setattr(agent, "plan_path", lambda *a, **k: np.array(path))
+    sim = Simulation()
+    h = sim.add_human("w", Human.preset(preset))
+    walk = h.walk_to((path[-1][0], 0.0, path[-1][1]), facing)
+    toes = [BODY_JOINTS.index("leftToes"), BODY_JOINTS.index("rightToes")]
+    planted: list[np.ndarray | None] = [None, None]
+    gap, slide = math.inf, 0.0
+    while walk.status == "running" and sim.time_s < 30:
+        sim.step()
+        gap = min(gap, _leg_gap(h))
+        m = h.body.body_matrices(h.pose(), h.root_matrix())
+        for s in (0, 1):
+            if not h.stance[s]:
+                planted[s] = None
+                continue
+            start = planted[s] = m[toes[s], :3, 3].copy() if planted[s] is None else planted[s]
+            slide = max(slide, float(np.linalg.norm(m[toes[s], :3, 3] - start)))
+    assert walk.status == "done"
+    assert gap > 0.0 and slide <= 0.005
+    assert np.linalg.norm(h.root_xz - path[-1]) <= 0.02
+    want = math.atan2(facing[0], facing[2])
+    assert abs(math.remainder(h.yaw - want, 2 * math.pi)) <= math.radians(5)
+
+
+def test_pieces_of_a_path_at_its_sharp_corners() -> None:
+    from handhold.human.walk import split_at_corners
+
+    path = np.array([[0.0, 0.0], [0.0, 1.0], [0.3, 1.9], [1.3, 1.9], [1.3, 0.0]])
+    # 18 deg at (0, 1) is walked through; 72 and 90 deg are pivots.
+    pieces = split_at_corners(path)
+    assert [p.tolist() for p in pieces] == [
+        [[0.0, 0.0], [0.0, 1.0], [0.3, 1.9]],
+        [[0.3, 1.9], [1.3, 1.9]],
+        [[1.3, 1.9], [1.3, 0.0]],
+    ]
 
 
 # ---- the wheel: both hands follow the turning rim ---------------------------------------

@@ -27,6 +27,17 @@ Decisions where the issue is silent:
 - ``grasp`` computes :func:`handhold.grasp.grasp` for *this* human's hand on the region
   (so a small and a large hand grasp a handle differently), moves the hand to that wrist
   frame, then closes the fingers from open to the posture over :data:`CLOSE_S`.
+- A hand target on a grasp region is one grasp of the region's parameter set, whose wrist
+  roll spans a range: when the arm cannot meet the target's orientation exactly, the
+  target is rolled about the region's tube (at the middle of the wrist-position range) by
+  up to half that range (at most :data:`ROLL_MAX_RAD`) to the roll it meets. Likewise a
+  grasp whose wrist frame the arm cannot meet, or whose wrist would rest on a table, is
+  searched again with the roll and the wrist position narrowed to windows of the set's
+  ranges, and the first that fits is taken (a tall man's big hand on a low mug).
+- The scene's tables (obstacles with a height: :meth:`Footprint.boxes
+  <handhold.human.walk.Footprint.boxes>`) are solid for the body: a reach's path rises
+  over a table's edge (:data:`APPROACH_ARCS`), the posture for a reach prefers a bend
+  whose arm clears it, and the arm's clearance search swings the elbow off it.
 """
 
 from __future__ import annotations
@@ -42,7 +53,14 @@ import numpy.typing as npt
 from handhold._typing import FloatArray
 from handhold.hand import Posture, _rot_x, _rot_y, _rot_z
 from handhold.human.body import BODY_JOINTS, Human, Pose
-from handhold.human.walk import Gait, PathBlockedError, WalkParams, heading_of, plan_path
+from handhold.human.walk import (
+    Gait,
+    PathBlockedError,
+    WalkParams,
+    heading_of,
+    plan_path,
+    split_at_corners,
+)
 from handhold.sim import (
     ActionFailed,
     ActionHandle,
@@ -248,6 +266,7 @@ class SimHuman:
         self.gaze = np.zeros(2)  # yaw, pitch of the whole gaze (rad), relative to the chest
         self.look: tuple[Callable[[float], FloatArray], ActionHandle] | None = None
         self.gait: tuple[Gait, float, ActionHandle] | None = None
+        self._walk_legs: list[tuple[FloatArray, float]] = []  # a walk's pieces still to go
         ankles = self._standing_ankles()
         self.ankles = ankles
         self.ankle_yaw = np.full(2, self.yaw)
@@ -346,6 +365,18 @@ class SimHuman:
         if self.gait is not None:
             self._fail(self.gait[2], "replaced by walk_to")
         self._let_go_to_walk()
+        # Sharp corners are walked as walks of their own with a pivot turn at each.
+        pieces = split_at_corners(path)
+        ends = [heading_of((b[-1, 0] - b[0, 0], 0.0, b[-1, 1] - b[0, 1])) for b in pieces[1:]]
+        self._walk_legs = [
+            (piece, float(yaw)) for piece, yaw in zip(pieces, [*ends, end_yaw], strict=True)
+        ]
+        self._start_walk_leg(self.sim.time_s, handle)
+        return handle
+
+    def _start_walk_leg(self, t: float, handle: ActionHandle) -> None:
+        """Start the next piece of a walk (:meth:`walk_to`) from where the feet are."""
+        path, end_yaw = self._walk_legs.pop(0)
         spacing = 2 * abs(self.body.offsets[BODY_JOINTS.index("leftUpperLeg")][0])
         gait = Gait(
             path=path,
@@ -356,8 +387,7 @@ class SimHuman:
             start_plants=self.ankles.copy(),
             params=self.walk_params,
         )
-        self.gait = (gait, self.sim.time_s, handle)
-        return handle
+        self.gait = (gait, t, handle)
 
     def _let_go_to_walk(self) -> None:
         """A human that walks off lets go of what its hands hold or reach for (a grasp is
@@ -883,7 +913,9 @@ class SimHuman:
         self.stance = np.asarray(g["stance"], dtype=bool)
         self.hips_offset = np.asarray(g["hips_offset"], dtype=np.float64)
         self.arm_swing = float(g["arm_swing"])  # type: ignore[arg-type]
-        if g["done"]:
+        if g["done"] and self._walk_legs:
+            self._start_walk_leg(t, handle)  # on from a sharp corner, after its pivot
+        elif g["done"]:
             self.gait = None
             self._done(handle)
             self.sim.events.emit(WalkReached(t, self.name))

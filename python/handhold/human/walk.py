@@ -9,6 +9,12 @@ fixed on the floor, swing feet move on an arc from one plant to the next, the pe
 twice and sways once per cycle, and at the end the walker slows down, turns to the asked
 facing and steps both feet beside each other.
 
+Sharp turns are *pivot steps*, so the legs never cross: a turn at the end of more than
+:data:`PIVOT_MIN_RAD` is stepped with the foot on the turn's side first (the left foot
+turning left), the other closing beside it, in steps of at most :data:`PIVOT_STEP_RAD`
+about the end point; a path corner sharper than :data:`CORNER_PIVOT_RAD` is walked as two
+walks (:func:`split_at_corners`) with such a turn at the corner.
+
 Parameters with their units and reasons are in :class:`WalkParams`.
 """
 
@@ -24,7 +30,7 @@ import numpy.typing as npt
 
 from handhold._typing import FloatArray
 
-__all__ = ["Footprint", "Gait", "PathBlockedError", "WalkParams", "plan_path"]
+__all__ = ["Footprint", "Gait", "PathBlockedError", "WalkParams", "plan_path", "split_at_corners"]
 
 
 class PathBlockedError(ValueError):
@@ -252,9 +258,37 @@ def plan_path(
     return np.stack(out)
 
 
+PIVOT_STEP_RAD = math.radians(60.0)
+"""Largest turn of one pivot step (the feet turn about the walk's end point)."""
+PIVOT_MIN_RAD = math.radians(15.0)
+"""A turn at the end larger than this is stepped lead foot first (:data:`PIVOT_STEP_RAD`)."""
 SHORT_STEP_LIFT = 0.3
 """The least swing-foot lift, as a fraction of :attr:`WalkParams.step_height` (a step in
 place)."""
+CORNER_PIVOT_RAD = math.radians(30.0)
+"""A path corner sharper than this is walked as two walks: up to the corner, a pivot
+turn there (:data:`PIVOT_STEP_RAD` steps), then on (a walker turning in one stride
+would swing one leg through the other)."""
+
+
+def split_at_corners(path: FloatArray, max_turn_rad: float = CORNER_PIVOT_RAD) -> list[FloatArray]:
+    """``path`` (k, 2) cut at each inner point where its heading turns by more than
+    ``max_turn_rad``: the pieces share their end points, in order.
+
+    >>> [len(p) for p in split_at_corners(np.array([[0, 0], [0, 1], [1, 1], [1.5, 1.6]]))]
+    [2, 3]
+    """
+    pieces, start = [], 0
+    for k in range(1, len(path) - 1):
+        a, b = path[k] - path[k - 1], path[k + 1] - path[k]
+        turn = abs(_wrap(math.atan2(b[0], b[1]) - math.atan2(a[0], a[1])))
+        if turn > max_turn_rad:
+            pieces.append(path[start : k + 1])
+            start = k
+    pieces.append(path[start:])
+    return pieces
+
+
 MAX_HIP_YAW = math.radians(35.0)
 """Largest angle between the pelvis' heading and a foot's (the hip's rotation is 45)."""
 START_LEAD = 0.2
@@ -311,6 +345,29 @@ class Gait:
         self._seglen_l = [float(v) for v in self._seglen]
         self._plants: dict[tuple[int, int], tuple[float, float, float]] = {}
         self._plant_yaws: dict[tuple[int, int], float] = {}
+        # Pivot steps: a turn of more than PIVOT_STEP_RAD at the end is made in steps of at
+        # most that, the foot on the turn's side first (the left one turning left), the
+        # other closing beside it, the feet turning about the end point: never crossing.
+        if self.length_m > 1e-6:
+            (ax, az), (bx, bz) = self._path_l[-2], self._path_l[-1]
+            self._arrive_yaw = math.atan2(bx - ax, bz - az)
+        else:
+            self._arrive_yaw = self.start_yaw
+        self._turn = _wrap(self.end_yaw - self._arrive_yaw)
+        self._pivots = max(1, math.ceil(abs(self._turn) / PIVOT_STEP_RAD - 1e-9))
+        self._lead = 0 if self._turn > 0 else 1  # the left foot leads a left turn (+yaw)
+        # Each foot's first stance at the path's end, and which foot steps there first.
+        last = (self.length_m - 0.05 * self.stride_m) / self.stride_m
+        self._first_final = [max(0, math.ceil(last - side / 2 - 0.5 - 1e-12)) for side in (0, 1)]
+        first = 0 if self._first_final[0] <= self._first_final[1] + 0.5 else 1
+        # The lead foot's m-th step at the end turns to the m-th pivot heading and the other
+        # closes beside it; when the other foot gets there first, its first step there
+        # keeps the arrival heading, and it makes one step more.
+        self._lag = 1 if first != self._lead else 0
+        self._pivoting = abs(self._turn) > PIVOT_MIN_RAD
+        if self._pivoting:
+            self.end_phase += self._pivots - 1 + self._lag
+        self.duration_s = self._travel_s + (self.end_phase - self._arrive_phase) / p.cadence_hz
 
     # ---- path geometry ------------------------------------------------------------------
 
@@ -404,7 +461,7 @@ class Gait:
             s = (k + 0.5 * side + 0.5) * self.stride_m
             final = s >= self.length_m - 0.05 * self.stride_m
             if final:
-                p, yaw = self._path_l[-1], self.end_yaw
+                p, yaw = self._path_l[-1], self._final_yaw(side, k)
             else:
                 p, yaw = self._point(s)
             off = (0.5 if side == 0 else -0.5) * self.foot_spacing_m
@@ -504,11 +561,20 @@ class Gait:
             else:
                 s = (k + 0.5 * side + 0.5) * self.stride_m
                 if s >= self.length_m - 0.05 * self.stride_m:
-                    got = self.end_yaw
+                    got = self._final_yaw(side, k)
                 else:
                     got = self._point(s)[1]
             self._plant_yaws[key] = got
         return got
+
+    def _final_yaw(self, side: int, k: int) -> float:
+        """The heading of ``side``'s stance ``k`` at the path's end: the end facing, or
+        with pivot steps the pivot heading of that step."""
+        if not self._pivoting:
+            return self.end_yaw
+        m = k - self._first_final[side] + 1
+        j = min(max(m - (self._lag if side != self._lead else 0), 0), self._pivots)
+        return self._arrive_yaw + self._turn * j / self._pivots
 
 
 def _smooth(u: float) -> float:
