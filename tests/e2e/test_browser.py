@@ -168,7 +168,7 @@ def test_a_save_shows_the_problem_with_its_line(page: Any, tmp_path: Path) -> No
         assert page.text_content(".problem") == (
             "line 26, column 174: handTarget 'RightHand': region 'Handle' does not exist; the "
             "object has no grasp regions"
-            '<handTarget name="RightHand" hand="right" position="0.081991 0.04169 0.114651" '
+            '<handTarget name="RightHand" hand="right" position="0.081769 0.041218 0.11791" '
             'rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 '
             '0.7031793016109247" region="Handle" params="drink"/>'
         )

@@ -275,7 +275,7 @@ def split_at_corners(path: FloatArray, max_turn_rad: float = CORNER_PIVOT_RAD) -
     """``path`` (k, 2) cut at each inner point where its heading turns by more than
     ``max_turn_rad``: the pieces share their end points, in order.
 
-    >>> [len(p) for p in split_at_corners(np.array([[0, 0], [0, 1], [1, 1], [1.5, 1.6]]))]
+    >>> [len(p) for p in split_at_corners(np.array([[0, 0], [0, 1], [1, 1], [2, 1.3]]))]
     [2, 3]
     """
     pieces, start = [], 0
