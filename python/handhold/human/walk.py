@@ -9,6 +9,12 @@ fixed on the floor, swing feet move on an arc from one plant to the next, the pe
 twice and sways once per cycle, and at the end the walker slows down, turns to the asked
 facing and steps both feet beside each other.
 
+Sharp turns are *pivot steps*, so the legs never cross: a turn at the end of more than
+:data:`PIVOT_MIN_RAD` is stepped with the foot on the turn's side first (the left foot
+turning left), the other closing beside it, in steps of at most :data:`PIVOT_STEP_RAD`
+about the end point; a path corner sharper than :data:`CORNER_PIVOT_RAD` is walked as two
+walks (:func:`split_at_corners`) with such a turn at the corner.
+
 Parameters with their units and reasons are in :class:`WalkParams`.
 """
 
@@ -24,7 +30,7 @@ import numpy.typing as npt
 
 from handhold._typing import FloatArray
 
-__all__ = ["Footprint", "Gait", "PathBlockedError", "WalkParams", "plan_path"]
+__all__ = ["Footprint", "Gait", "PathBlockedError", "WalkParams", "plan_path", "split_at_corners"]
 
 
 class PathBlockedError(ValueError):
@@ -38,7 +44,35 @@ class Footprint:
     name: str
     min_xz: tuple[float, float]
     max_xz: tuple[float, float]
-    height_m: float = 0.0  # for pictures only (a table's top); walks go round it anyway
+    height_m: float = 0.0  # a table's top: the body keeps clear of it (walks go round it)
+
+    def boxes(self) -> list[tuple[FloatArray, FloatArray]]:
+        """The solid parts above the floor as axis-aligned boxes ``(lo, hi)`` (3,) each, in
+        the world (y up, the floor at 0): a footprint with a height is a table, a
+        :data:`TABLE_TOP_M` top on four :data:`TABLE_LEG_M` square legs set
+        :data:`TABLE_LEG_INSET_M` in from its corners (the space under the top is free, as
+        under a real table); one without a height has none (a walk goes round it, nothing
+        else touches it)."""
+        h = self.height_m
+        if h <= 0.0:
+            return []
+        (x0, z0), (x1, z1) = self.min_xz, self.max_xz
+        top = min(TABLE_TOP_M, h)
+        out = [(np.array([x0, h - top, z0]), np.array([x1, h, z1]))]
+        half, inset = TABLE_LEG_M / 2, TABLE_LEG_INSET_M
+        for x in (x0 + inset, x1 - inset):
+            for z in (z0 + inset, z1 - inset):
+                leg_lo = np.array([x - half, 0.0, z - half])
+                out.append((leg_lo, np.array([x + half, h - top, z + half])))
+        return out
+
+
+TABLE_TOP_M = 0.04
+"""Thickness of a table's top (m)."""
+TABLE_LEG_M = 0.05
+"""Side of a table's square legs (m) ..."""
+TABLE_LEG_INSET_M = 0.04
+"""... their centres this far in from the top's edges (m)."""
 
 
 @dataclass(frozen=True)
@@ -224,6 +258,37 @@ def plan_path(
     return np.stack(out)
 
 
+PIVOT_STEP_RAD = math.radians(60.0)
+"""Largest turn of one pivot step (the feet turn about the walk's end point)."""
+PIVOT_MIN_RAD = math.radians(15.0)
+"""A turn at the end larger than this is stepped lead foot first (:data:`PIVOT_STEP_RAD`)."""
+SHORT_STEP_LIFT = 0.3
+"""The least swing-foot lift, as a fraction of :attr:`WalkParams.step_height` (a step in
+place)."""
+CORNER_PIVOT_RAD = math.radians(30.0)
+"""A path corner sharper than this is walked as two walks: up to the corner, a pivot
+turn there (:data:`PIVOT_STEP_RAD` steps), then on (a walker turning in one stride
+would swing one leg through the other)."""
+
+
+def split_at_corners(path: FloatArray, max_turn_rad: float = CORNER_PIVOT_RAD) -> list[FloatArray]:
+    """``path`` (k, 2) cut at each inner point where its heading turns by more than
+    ``max_turn_rad``: the pieces share their end points, in order.
+
+    >>> [len(p) for p in split_at_corners(np.array([[0, 0], [0, 1], [1, 1], [2, 1.3]]))]
+    [2, 3]
+    """
+    pieces, start = [], 0
+    for k in range(1, len(path) - 1):
+        a, b = path[k] - path[k - 1], path[k + 1] - path[k]
+        turn = abs(_wrap(math.atan2(b[0], b[1]) - math.atan2(a[0], a[1])))
+        if turn > max_turn_rad:
+            pieces.append(path[start : k + 1])
+            start = k
+    pieces.append(path[start:])
+    return pieces
+
+
 MAX_HIP_YAW = math.radians(35.0)
 """Largest angle between the pelvis' heading and a foot's (the hip's rotation is 45)."""
 START_LEAD = 0.2
@@ -280,6 +345,29 @@ class Gait:
         self._seglen_l = [float(v) for v in self._seglen]
         self._plants: dict[tuple[int, int], tuple[float, float, float]] = {}
         self._plant_yaws: dict[tuple[int, int], float] = {}
+        # Pivot steps: a turn of more than PIVOT_STEP_RAD at the end is made in steps of at
+        # most that, the foot on the turn's side first (the left one turning left), the
+        # other closing beside it, the feet turning about the end point: never crossing.
+        if self.length_m > 1e-6:
+            (ax, az), (bx, bz) = self._path_l[-2], self._path_l[-1]
+            self._arrive_yaw = math.atan2(bx - ax, bz - az)
+        else:
+            self._arrive_yaw = self.start_yaw
+        self._turn = _wrap(self.end_yaw - self._arrive_yaw)
+        self._pivots = max(1, math.ceil(abs(self._turn) / PIVOT_STEP_RAD - 1e-9))
+        self._lead = 0 if self._turn > 0 else 1  # the left foot leads a left turn (+yaw)
+        # Each foot's first stance at the path's end, and which foot steps there first.
+        last = (self.length_m - 0.05 * self.stride_m) / self.stride_m
+        self._first_final = [max(0, math.ceil(last - side / 2 - 0.5 - 1e-12)) for side in (0, 1)]
+        first = 0 if self._first_final[0] <= self._first_final[1] + 0.5 else 1
+        # The lead foot's m-th step at the end turns to the m-th pivot heading and the other
+        # closes beside it; when the other foot gets there first, its first step there
+        # keeps the arrival heading, and it makes one step more.
+        self._lag = 1 if first != self._lead else 0
+        self._pivoting = abs(self._turn) > PIVOT_MIN_RAD
+        if self._pivoting:
+            self.end_phase += self._pivots - 1 + self._lag
+        self.duration_s = self._travel_s + (self.end_phase - self._arrive_phase) / p.cadence_hz
 
     # ---- path geometry ------------------------------------------------------------------
 
@@ -373,7 +461,7 @@ class Gait:
             s = (k + 0.5 * side + 0.5) * self.stride_m
             final = s >= self.length_m - 0.05 * self.stride_m
             if final:
-                p, yaw = self._path_l[-1], self.end_yaw
+                p, yaw = self._path_l[-1], self._final_yaw(side, k)
             else:
                 p, yaw = self._point(s)
             off = (0.5 if side == 0 else -0.5) * self.foot_spacing_m
@@ -407,7 +495,12 @@ class Gait:
                 u = _smooth(frac / p.swing_fraction)
                 a, b = self._plant(side, k - 1), self._plant(side, k)
                 ankles[side] = [a[i] + (b[i] - a[i]) * u for i in range(3)]
-                ankles[side][1] += p.step_height * self.stature_m * math.sin(math.pi * u)
+                # A short step (the last ones, setting the feet side by side) lifts the
+                # foot less: in proportion to its length up to half a stride, at least
+                # SHORT_STEP_LIFT of the full lift.
+                step = math.hypot(b[0] - a[0], b[2] - a[2]) / (0.5 * self.stride_m)
+                lift = p.step_height * self.stature_m * min(1.0, max(SHORT_STEP_LIFT, step))
+                ankles[side][1] += lift * math.sin(math.pi * u)
                 ya, yb = self._plant_yaw(side, k - 1), self._plant_yaw(side, k)
                 ankle_yaw[side] = ya + _wrap(yb - ya) * u
             else:
@@ -468,11 +561,20 @@ class Gait:
             else:
                 s = (k + 0.5 * side + 0.5) * self.stride_m
                 if s >= self.length_m - 0.05 * self.stride_m:
-                    got = self.end_yaw
+                    got = self._final_yaw(side, k)
                 else:
                     got = self._point(s)[1]
             self._plant_yaws[key] = got
         return got
+
+    def _final_yaw(self, side: int, k: int) -> float:
+        """The heading of ``side``'s stance ``k`` at the path's end: the end facing, or
+        with pivot steps the pivot heading of that step."""
+        if not self._pivoting:
+            return self.end_yaw
+        m = k - self._first_final[side] + 1
+        j = min(max(m - (self._lag if side != self._lead else 0), 0), self._pivots)
+        return self._arrive_yaw + self._turn * j / self._pivots
 
 
 def _smooth(u: float) -> float:
