@@ -98,6 +98,7 @@ class _Analysis(TypedDict):
     n_bodies: int
     graph: list[list[tuple[NeighbourKind, int]]]
     stats: list[dict[str, float]]
+    dropped_faces: list[npt.NDArray[np.uint32]]
 
 # PyO3 classes: final (no subclassing), built by __new__.
 @final

@@ -1175,6 +1175,7 @@ def _build_analysis(
     links: list[tuple[int, int]] = []
     stubs: list[dict[str, Any]] = []
     if params.split_bodies:
+        face_body, n_bodies, graph = _carve_dropped(mesh, face_body, n_bodies, graph, work)
         face_body, n_bodies, graph, links = _split(mesh, face_body, n_bodies, graph, work)
         if params.short_tubes:
             face_tube, face_body, n_bodies, graph, links, stubs = _stubs(
@@ -1250,19 +1251,65 @@ def _build_analysis(
     )
 
 
+def _carve_dropped(
+    mesh: Mesh, face_body: npt.NDArray[np.int64], n_bodies: int, graph: list[Any], raw: Any
+) -> tuple[npt.NDArray[np.int64], int, list[Any]]:
+    """Every degenerate tube the sweep dropped (the core's ``dropped_faces``: a glasses'
+    bridge, where both sweeps stopped at once) made a body of its own, and the rest of
+    the body it was in split into its connected pieces (the two rims either side of a
+    bridge), with the tube ends moved as in :func:`_split`. Dropped sets that overlap or
+    touch (the same bridge dropped at several scales) make one body."""
+    from handhold.constrictions import _face_components
+
+    dropped = [np.asarray(d, dtype=np.int64) for d in raw.get("dropped_faces", [])]
+    dropped = [d[face_body[d] >= 0] for d in dropped]
+    dropped = [d for d in dropped if len(d)]
+    if not dropped:
+        return face_body, n_bodies, graph
+    carved = np.zeros(len(face_body), dtype=np.bool_)
+    for d in dropped:
+        carved[d] = True
+    new_body = np.full(len(face_body), -1, dtype=np.int64)
+    n_new = 0
+    for j in range(n_bodies):
+        fj = np.flatnonzero((face_body == j) & ~carved)
+        comps = _face_components(mesh.faces[fj]) if len(fj) else []
+        for c in sorted(comps, key=lambda c: -len(c)):
+            new_body[fj[c]] = n_new
+            n_new += 1
+    # Overlapping or touching sets (the same bridge dropped at several scales) are one.
+    fc = np.flatnonzero(carved)
+    for c in _face_components(mesh.faces[fc]):
+        new_body[fc[c]] = n_new
+        n_new += 1
+    return new_body, n_new, _move_ends(mesh, face_body, new_body, graph, raw)
+
+
 def _split(
     mesh: Mesh, face_body: npt.NDArray[np.int64], n_bodies: int, graph: list[Any], raw: Any
 ) -> tuple[npt.NDArray[np.int64], int, list[Any], list[tuple[int, int]]]:
     """Bodies split at their constrictions (:func:`handhold.constrictions.split_bodies`),
     with every tube end that touched a body moved to the part of it nearest the end's
     last section."""
-    from scipy.spatial import cKDTree
-
     from handhold.constrictions import split_bodies
 
     new_body, n_new, links = split_bodies(mesh.vertices, mesh.faces, face_body, n_bodies)
     if n_new == n_bodies:
         return new_body, n_new, graph, links
+    return new_body, n_new, _move_ends(mesh, face_body, new_body, graph, raw), links
+
+
+def _move_ends(
+    mesh: Mesh,
+    face_body: npt.NDArray[np.int64],
+    new_body: npt.NDArray[np.int64],
+    graph: list[Any],
+    raw: Any,
+) -> list[Any]:
+    """The shape graph with every tube end that touched body ``j`` of ``face_body`` moved
+    to the body of ``new_body`` (its parts) nearest the end's last section."""
+    from scipy.spatial import cKDTree
+
     centroids = mesh.vertices[mesh.faces].mean(axis=1)
     trees: dict[int, tuple[Any, npt.NDArray[np.int64]]] = {}
     out = []
@@ -1282,7 +1329,7 @@ def _split(
                 target = int(vals[np.argmax(counts)])
             new_ends.append((kind, target))
         out.append(new_ends)
-    return new_body, n_new, out, links
+    return out
 
 
 def _scale_of(sections: Sequence[Any], radii: tuple[float, ...]) -> int:

@@ -208,6 +208,34 @@ def test_no_tube_without_length(shared_data: Path) -> None:
     assert [t.kind for t in a.tubes] == ["protrusion", "protrusion"]
 
 
+def test_dropped_bridge_is_a_part(shared_data: Path) -> None:
+    """PSB glasses 41: the bridge's faces, where the degenerate tube was dropped, are a
+    body of their own between the two rims: every human segmentation with one small
+    segment (the bridge, under 5 % of the faces) has at least 90 % of it in one of our
+    bodies, and that body holds under a third of each of the human's big segments (at
+    least 10 % of the faces: the rims, the temples); before, it was in a rim's body."""
+    seg_dir = shared_data / "psb" / "seg" / "41"
+    path = shared_data / "psb" / "off" / "41.off"
+    if not path.exists() or not seg_dir.exists():
+        pytest.skip(f"{path} or {seg_dir} missing")
+    a = analyze(load_mesh(path))
+    humans = [np.loadtxt(f, dtype=np.int64) for f in sorted(seg_dir.glob("41_*.seg"))]
+    checked = 0
+    for h in humans:
+        ids, counts = np.unique(h, return_counts=True)
+        small = ids[counts < 0.05 * len(h)]
+        if len(small) != 1:
+            continue
+        bridge = h == small[0]
+        lab, share = _main_label(a.face_labels[bridge])
+        assert lab >= len(a.tubes) and share >= 0.9, f"bridge: {share:.0%} in label {lab}"
+        for sid in ids[counts >= 0.1 * len(h)]:
+            held = float(np.mean(a.face_labels[h == sid] == lab))
+            assert held < 0.35, f"the bridge's body holds {held:.0%} of segment {sid}"
+        checked += 1
+    assert checked >= 1
+
+
 @functools.cache
 def _shaft(level: int) -> tuple[SyntheticShape, ShapeAnalysis]:
     return _analysed("stepped_shaft", level)

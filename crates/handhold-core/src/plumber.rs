@@ -361,6 +361,11 @@ pub struct Analysis {
     /// `[tube][end]`: what that end touches.
     pub graph: Vec<[Neighbour; 2]>,
     pub stats: Vec<ScaleStats>,
+    /// The faces of every degenerate tube the sweep dropped (fewer than two sections or
+    /// no length: both sweeps stopped at once, like the glasses' bridge), sorted, less
+    /// the faces a later tube took; empty sets are left out. Such a face set is a part
+    /// a person names (the bridge between two rims), not a piece of the body beside it.
+    pub dropped_faces: Vec<Vec<u32>>,
 }
 
 /// The stateful analyser: build once per mesh, then run scales smallest first.
@@ -373,6 +378,8 @@ pub struct Plumber {
     cap: Vec<u8>,
     tubes: Vec<Tube>,
     stats: Vec<ScaleStats>,
+    /// Faces of the degenerate tubes dropped so far ([`Analysis::dropped_faces`]).
+    dropped: Vec<Vec<u32>>,
     scratch: Scratch,
 }
 
@@ -389,6 +396,7 @@ impl Plumber {
             cap: vec![0; nf],
             tubes: Vec::new(),
             stats: Vec::new(),
+            dropped: Vec::new(),
             scratch,
         })
     }
@@ -733,8 +741,8 @@ impl Plumber {
             .sum();
         // A tube has a length: one section (both sweeps stopped at once, the glasses'
         // bridge) or coincident ones are not a tube.
-        let short =
-            sections.len() < 2 || length <= 0.0 || length < self.params.min_length_factor * radius;
+        let degenerate = sections.len() < 2 || length <= 0.0;
+        let short = degenerate || length < self.params.min_length_factor * radius;
         let flat = !short
             && self.params.max_section_aspect > 0.0
             && median(sections.iter().map(|s| loop_aspect(&s.lp.points)).collect())
@@ -743,6 +751,10 @@ impl Plumber {
             for &f in &marked {
                 self.owner[f as usize] = NONE;
                 self.cap[f as usize] = 0;
+            }
+            if degenerate {
+                marked.sort_unstable();
+                self.dropped.push(marked);
             }
             return Ok(if short { Grown::TooShort } else { Grown::Flat });
         }
@@ -1021,6 +1033,21 @@ impl Plumber {
                 [end_nb(0), end_nb(1)]
             })
             .collect();
+        let mut seen = vec![false; nf];
+        let dropped_faces = self
+            .dropped
+            .into_iter()
+            .map(|fs| {
+                fs.into_iter()
+                    .filter(|&f| {
+                        let free = face_tube[f as usize] == NONE && !seen[f as usize];
+                        seen[f as usize] = true;
+                        free
+                    })
+                    .collect::<Vec<u32>>()
+            })
+            .filter(|fs| !fs.is_empty())
+            .collect();
         Analysis {
             tubes: self.tubes,
             face_tube,
@@ -1029,6 +1056,7 @@ impl Plumber {
             n_bodies: n_bodies as usize,
             graph,
             stats: self.stats,
+            dropped_faces,
         }
     }
 }

@@ -279,6 +279,11 @@ impl Analyzer {
             stats.append(stats_dict(py, s)?)?;
         }
         d.set_item("stats", stats)?;
+        let dropped = PyList::empty(py);
+        for fs in a.dropped_faces {
+            dropped.append(PyArray1::from_vec(py, fs))?;
+        }
+        d.set_item("dropped_faces", dropped)?;
         Ok(d)
     }
 }
