@@ -174,20 +174,23 @@ def _cut_level(
     t_low: float,
     bin_w: float,
     p: BodySplitParams,
-) -> tuple[float, float] | None:
-    """The AGD level where a part that peaks at ``t_top`` ends, and its perimeter there;
-    None when the branch never narrows into a part.
+    crease: tuple[FloatArray, FloatArray] | None = None,
+) -> list[tuple[float, float]]:
+    """The AGD levels where a part that peaks at ``t_top`` may end, and the perimeter
+    there, best first; none when the branch never narrows into a part.
 
     The perimeter of the level sets, walking down from the tip, bends upwards at a
     junction (a plateau along a limb, then a steep rise onto the body) and at a neck (a
     fall, then a rise); on a round end or a plate it only bends downwards. The cut is
     where it bends upwards most (weighted by the depth below the tip), if the bend (the
     rise below minus the rise above, per unit AGD) is at least
-    :attr:`BodySplitParams.min_kink` times ``2 pi``.
+    :attr:`BodySplitParams.min_kink` times ``2 pi``. Given ``crease`` (the level and
+    concavity of every pair of faces across an edge), the most concave band near that
+    bend (:func:`_snap_to_crease`) comes first.
     """
     span = t_top - t_low
     if not (span > 4 * bin_w):
-        return None
+        return []
     n_bins = int(min(200, max(12, span / bin_w)))
     edges = np.linspace(t_low, t_top, n_bins + 1)
     ff = f[lf].mean(axis=1)
@@ -198,7 +201,7 @@ def _cut_level(
     w = max(2, n_bins // 10)
     ks = np.arange(w, n_bins - w)
     if len(ks) == 0:
-        return None
+        return []
     below = (per[ks - w] - per[ks]) / (w * width)  # rise going down, into the body
     above = (per[ks] - per[ks + w]) / (w * width)  # rise over the window above
     kink = below - above
@@ -207,9 +210,37 @@ def _cut_level(
     depth = (t_top - edges[ks]) / span
     best = int(np.argmax(kink * depth))
     if kink[best] < p.min_kink * 2 * np.pi:
-        return None
+        return []
     k = int(ks[best])
-    return float(edges[k]), float(per[k])
+    out = [(float(edges[k]), float(per[k]))]
+    if crease is not None:
+        j = _snap_to_crease(k, 2 * w, edges, crease)
+        if j != k:
+            out.insert(0, (float(edges[j]), float(per[j])))
+    return out
+
+
+def _snap_to_crease(
+    k: int,
+    w: int,
+    edges: FloatArray,
+    crease: tuple[FloatArray, FloatArray],
+) -> int:
+    """The bin within ``w`` of bin ``k`` whose band is the most concave (the mean
+    concavity of the face pairs whose level falls in it): a person cuts a limb off at
+    the crease where it meets the body (the minima rule), which the bend of the
+    perimeter only brackets."""
+    level, weight = crease
+    lo, hi = max(0, k - w), min(len(edges) - 2, k + w)
+    sel = (level >= edges[lo]) & (level < edges[hi + 1])
+    if not sel.any():
+        return k
+    idx = np.searchsorted(edges, level[sel], side="right") - 1
+    n = hi - lo + 1
+    tot = np.bincount(idx - lo, weights=weight[sel], minlength=n)[:n]
+    cnt = np.bincount(idx - lo, minlength=n)[:n]
+    mean = np.where(cnt > 0, tot / np.maximum(cnt, 1), -np.inf)
+    return lo + int(np.argmax(mean))
 
 
 def _split_once(
@@ -239,6 +270,16 @@ def _split_once(
     label, persistent = _branches(f, g.indptr, g.indices, p.min_persistence * scale)
     edge_len = float(np.mean(g.data)) if g.nnz else scale
     bin_w = 1.5 * edge_len
+    # Concavity of every pair of faces across an edge (0 where convex), at their level.
+    pa, pb = _face_pairs(lf)
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    fc = tri.mean(axis=1)
+    bend = 1.0 - np.einsum("ij,ij->i", fn[pa], fn[pb])
+    concave = np.einsum("ij,ij->i", fc[pb] - fc[pa], fn[pa]) > 0
+    pair_concave = np.where(concave, bend, 0.0)
+    ffc = f[lf].mean(axis=1)
+    pair_level = 0.5 * (ffc[pa] + ffc[pb])
     part_of = np.zeros(n, dtype=np.int64)  # 0 = core
     n_parts = 0
     fmin = float(f.min())
@@ -257,33 +298,17 @@ def _split_once(
             # junction is often just there), in the superlevel component of its tip.
             t_low = max(fmin, dies - (f[m] - dies))
             region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
-        cut = _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p)
-        if cut is None:
-            continue
-        t_cut, perimeter = cut
-        if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
-            continue
-        cand = in_branch & (f >= t_cut) & (part_of == 0)
-        # The connected piece that holds the tip.
-        piece = _component(g, cand, m)
-        # Its cut: the piece's vertices with a neighbour outside it.
-        outside = np.zeros(n, dtype=np.int64)
-        np.add.at(outside, g.indices, np.repeat(~piece, np.diff(g.indptr)))
-        ring = piece & (outside > 0)
-        loop = vertices[verts[ring]]
-        round_, facing = _cut_shape(loop, vertices[verts[m]])
-        if round_ < p.min_roundness or facing < p.min_facing:
-            continue  # a flat cut, or one along the surface: a plate's end, not a limb
-        if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
-            continue  # a cut round a hollow (a cup's wall), not across a limb
-        fsel = piece[lf].sum(axis=1) >= 2
-        a = float(area[fsel].sum())
-        if a < p.min_area * total or a > p.max_area * total:
-            continue
-        if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
-            continue  # its surface faces inwards: a cup's inside, not a limb
-        n_parts += 1
-        part_of[piece] = n_parts
+        pair_in = region[lf[pa]].all(axis=1) & region[lf[pb]].all(axis=1)
+        crease = (pair_level[pair_in], pair_concave[pair_in])
+        # The crease's cut first, the bend's if the crease's is no limb's cut.
+        for cut in _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease):
+            piece = _part_at(
+                cut, m, f, g, lf, area, tri, total, in_branch, part_of, vertices, verts, p, solid
+            )
+            if piece is not None:
+                n_parts += 1
+                part_of[piece] = n_parts
+                break
     if n_parts == 0:
         return whole
     vote = part_of[lf]
@@ -292,6 +317,51 @@ def _split_once(
     for k in range(1, n_parts + 1):
         face_part[(vote == k).sum(axis=1) >= 2] = k
     return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
+
+
+def _part_at(
+    cut: tuple[float, float],
+    m: int,
+    f: FloatArray,
+    g: csr_matrix,
+    lf: IntArray,
+    area: FloatArray,
+    tri: FloatArray,
+    total: float,
+    in_branch: npt.NDArray[np.bool_],
+    part_of: IntArray,
+    vertices: FloatArray,
+    verts: IntArray,
+    p: BodySplitParams,
+    solid: IndexArray | None,
+) -> npt.NDArray[np.bool_] | None:
+    """The vertices of the part with tip ``m`` cut at ``cut`` (level, perimeter), or
+    None when it is no part: too short for its cut, a flat or sideways cut, a cut round
+    a hollow, too small or too big, or a surface facing inwards."""
+    n = len(verts)
+    t_cut, perimeter = cut
+    if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
+        return None
+    cand = in_branch & (f >= t_cut) & (part_of == 0)
+    # The connected piece that holds the tip.
+    piece = _component(g, cand, m)
+    # Its cut: the piece's vertices with a neighbour outside it.
+    outside = np.zeros(n, dtype=np.int64)
+    np.add.at(outside, g.indices, np.repeat(~piece, np.diff(g.indptr)))
+    ring = piece & (outside > 0)
+    loop = vertices[verts[ring]]
+    round_, facing = _cut_shape(loop, vertices[verts[m]])
+    if round_ < p.min_roundness or facing < p.min_facing:
+        return None  # a flat cut, or one along the surface: a plate's end, not a limb
+    if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
+        return None  # a cut round a hollow (a cup's wall), not across a limb
+    fsel = piece[lf].sum(axis=1) >= 2
+    a = float(area[fsel].sum())
+    if a < p.min_area * total or a > p.max_area * total:
+        return None
+    if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
+        return None  # its surface faces inwards: a cup's inside, not a limb
+    return piece
 
 
 def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
@@ -413,19 +483,7 @@ def split_bodies(
             out[fb] = n_out
             n_out += 1
             continue
-        pieces = [fb]
-        rim = np.zeros(len(vertices), dtype=np.bool_)
-        for _ in range(p.depth):
-            core = pieces[0]
-            parts = _split_once(vertices, faces[core], p, rim, faces)
-            if len(parts) == 1:
-                break
-            pieces = [core[parts[0]]] + [core[q] for q in parts[1:]] + pieces[1:]
-            # The rims of the new cuts: vertices the core shares with the parts.
-            in_parts = np.zeros(len(vertices), dtype=np.bool_)
-            for q in parts[1:]:
-                in_parts[faces[core[q]].ravel()] = True
-            rim[np.unique(faces[pieces[0]])[in_parts[np.unique(faces[pieces[0]])]]] = True
+        pieces = _split_piece(vertices, faces, fb, p, np.zeros(len(vertices), np.bool_), 0)
         # A core may fall apart into several pieces once parts are cut off; slivers
         # along a cut (under min_area of the body) join a neighbouring piece.
         final: list[IntArray] = []
@@ -442,6 +500,35 @@ def split_bodies(
             out[fb[local[fb] == k]] = n_out + k
         n_out += len(big)
     return out, n_out, _links(faces, out)
+
+
+def _split_piece(
+    vertices: FloatArray,
+    faces: IndexArray,
+    piece: IntArray,
+    p: BodySplitParams,
+    rim: npt.NDArray[np.bool_],
+    depth: int,
+) -> list[IntArray]:
+    """Split ``piece`` (face indices) at its constrictions, then its core again and
+    each part again (a part cut off with two legs and the belly between them gets its
+    legs cut off; a head its ears), up to :attr:`BodySplitParams.depth` rounds in all;
+    the core first. ``rim`` marks the vertices on earlier cuts (no tip may be there)."""
+    if depth >= p.depth:
+        return [piece]
+    parts = _split_once(vertices, faces[piece], p, rim, faces)
+    if len(parts) == 1:
+        return [piece]
+    subs = [piece[q] for q in parts]
+    # The rims of the new cuts: the vertices two pieces share.
+    count = np.zeros(len(vertices), dtype=np.int64)
+    for q in subs:
+        count[np.unique(faces[q])] += 1
+    rim = rim | (count > 1)
+    out: list[IntArray] = []
+    for q in subs:
+        out.extend(_split_piece(vertices, faces, q, p, rim, depth + 1))
+    return out
 
 
 def _absorb_slivers(faces: IndexArray, fb: IntArray, local: IntArray) -> None:
