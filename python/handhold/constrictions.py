@@ -63,6 +63,16 @@ class BodySplitParams:
         upwards most (a limb's junction with a wider body, a neck); the bend (change of
         slope, per unit AGD) must be at least this times ``2 pi``. A round end or a plate
         only bends downwards.
+    max_neck_ratio : float, default 0.7
+        A level whose perimeter is under this times the widest level's both above it
+        (towards the tip) and below it is a neck (an ant's waist, a head's neck): it is
+        tried as the cut before the bend's.
+    min_crease : float, default 0.15
+        A cut that is no neck must lie at a concave fold: the concave turning of the
+        surface (dihedral angle times edge length) within half the cut's radius of it,
+        per unit of its perimeter, at least this (radians). A limb meets its body in a
+        fold (the synthetic stubby limbs at 0.30-0.97; the PSB cuts are unchanged up to
+        0.25); the corner of a convex plate turns only outwards (0). 0 turns it off.
     min_roundness : float, default 0.35
         The cut's loop must be at least this round (width over length, from its
         principal axes): a limb's cut is round, the level set across a plate is flat.
@@ -87,6 +97,8 @@ class BodySplitParams:
     min_area: float = 0.01
     max_area: float = 0.6
     min_kink: float = 0.15
+    max_neck_ratio: float = 0.7
+    min_crease: float = 0.15
     min_roundness: float = 0.35
     min_facing: float = 0.3
     min_convexity: float = 0.3
@@ -101,6 +113,8 @@ class BodySplitParams:
             "min_area": 0 <= self.min_area <= 1,
             "max_area": 0 < self.max_area <= 1,
             "min_kink": self.min_kink >= 0,
+            "max_neck_ratio": 0 <= self.max_neck_ratio <= 1,
+            "min_crease": self.min_crease >= 0,
             "min_roundness": 0 <= self.min_roundness <= 1,
             "min_facing": 0 <= self.min_facing <= 1,
             "min_convexity": -1 <= self.min_convexity <= 1,
@@ -175,7 +189,7 @@ def _cut_level(
     bin_w: float,
     p: BodySplitParams,
     crease: tuple[FloatArray, FloatArray] | None = None,
-) -> list[tuple[float, float]]:
+) -> list[tuple[float, float, bool]]:
     """The AGD levels where a part that peaks at ``t_top`` may end, and the perimeter
     there, best first; none when the branch never narrows into a part.
 
@@ -212,11 +226,20 @@ def _cut_level(
     if kink[best] < p.min_kink * 2 * np.pi:
         return []
     k = int(ks[best])
-    out = [(float(edges[k]), float(per[k]))]
+    out = [(float(edges[k]), float(per[k]), False)]
+    j = k
     if crease is not None:
         j = _snap_to_crease(k, 2 * w, edges, crease)
         if j != k:
-            out.insert(0, (float(edges[j]), float(per[j])))
+            out.insert(0, (float(edges[j]), float(per[j]), False))
+    # A neck: a level much narrower than the widest level both above and below it.
+    above = np.maximum.accumulate(per[::-1])[::-1]
+    below = np.maximum.accumulate(per)
+    ratio = per[ks] / np.maximum(np.minimum(above[ks], below[ks]), 1e-300)
+    neck = int(np.argmin(ratio))
+    if ratio[neck] < p.max_neck_ratio:
+        kn = int(ks[neck])
+        out = [(float(edges[kn]), float(per[kn]), True)] + [c for c in out if c[0] != edges[kn]]
     return out
 
 
@@ -278,6 +301,14 @@ def _split_once(
     bend = 1.0 - np.einsum("ij,ij->i", fn[pa], fn[pb])
     concave = np.einsum("ij,ij->i", fc[pb] - fc[pa], fn[pa]) > 0
     pair_concave = np.where(concave, bend, 0.0)
+    # The same pairs' turning: the dihedral angle times the shared edge's length.
+    shared = (lf[pa][:, :, None] == lf[pb][:, None, :]).any(axis=2)
+    ends = vertices[verts[lf[pa][shared].reshape(-1, 2)]]
+    pair_turn = np.where(
+        concave,
+        np.arccos(np.clip(1.0 - bend, -1.0, 1.0)) * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1),
+        0.0,
+    )
     ffc = f[lf].mean(axis=1)
     pair_level = 0.5 * (ffc[pa] + ffc[pb])
     part_of = np.zeros(n, dtype=np.int64)  # 0 = core
@@ -300,10 +331,25 @@ def _split_once(
             region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
         pair_in = region[lf[pa]].all(axis=1) & region[lf[pb]].all(axis=1)
         crease = (pair_level[pair_in], pair_concave[pair_in])
+        turn = (pair_level[pair_in], pair_turn[pair_in])
         # The crease's cut first, the bend's if the crease's is no limb's cut.
         for cut in _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease):
             piece = _part_at(
-                cut, m, f, g, lf, area, tri, total, in_branch, part_of, vertices, verts, p, solid
+                turn,
+                cut,
+                m,
+                f,
+                g,
+                lf,
+                area,
+                tri,
+                total,
+                in_branch,
+                part_of,
+                vertices,
+                verts,
+                p,
+                solid,
             )
             if piece is not None:
                 n_parts += 1
@@ -320,7 +366,8 @@ def _split_once(
 
 
 def _part_at(
-    cut: tuple[float, float],
+    turn: tuple[FloatArray, FloatArray],
+    cut: tuple[float, float, bool],
     m: int,
     f: FloatArray,
     g: csr_matrix,
@@ -339,9 +386,17 @@ def _part_at(
     None when it is no part: too short for its cut, a flat or sideways cut, a cut round
     a hollow, too small or too big, or a surface facing inwards."""
     n = len(verts)
-    t_cut, perimeter = cut
+    t_cut, perimeter, is_neck = cut
     if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
         return None
+    if not is_neck and p.min_crease > 0:
+        # A cut that is no neck must be at a crease: a limb meets its body in a concave
+        # fold; the corner of a convex plate turns only outwards.
+        level, amount = turn
+        half = 0.5 * perimeter / (2 * np.pi)
+        near = np.abs(level - t_cut) <= half
+        if float(amount[near].sum()) / max(perimeter, 1e-300) < p.min_crease:
+            return None
     cand = in_branch & (f >= t_cut) & (part_of == 0)
     # The connected piece that holds the tip.
     piece = _component(g, cand, m)

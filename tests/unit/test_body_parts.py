@@ -38,14 +38,6 @@ def stubby() -> tuple[SyntheticShape, ShapeAnalysis]:
     )
 
 
-#: Known misses, kept as strict expected failures so that a fix shows.
-_PLATE_CUT = pytest.mark.xfail(
-    strict=True,
-    reason="one corner of the plate (a convex tip, 2.2 % of its faces at level 0, 2.3 % at "
-    "level 1) is cut off as a part",
-)
-
-
 def _main_label(labels: np.ndarray) -> tuple[int, float]:
     """The most common label and the fraction of faces it holds."""
     vals, counts = np.unique(labels, return_counts=True)
@@ -116,8 +108,10 @@ def test_stubby_limbs_stay_in_the_body_without_splitting() -> None:
     assert a.tubes == () and len(a.bodies) == 1 and a.graph.body_links == ()
 
 
-@pytest.mark.parametrize("level", [pytest.param(lv, marks=_PLATE_CUT) for lv in LEVELS])
+@pytest.mark.parametrize("level", LEVELS)
 def test_plate_on_legs(level: int) -> None:
+    """The plate stays one body: its corners are convex tips whose cut lies at no
+    concave fold (``BodySplitParams.min_crease``); the legs are tubes."""
     shape, a = _analysed("plate_on_legs", level)
     assert sorted(t.kind for t in a.tubes) == ["protrusion"] * 4
     for k, tt in enumerate(shape.tubes):
