@@ -10,11 +10,17 @@ AGD; a tip whose branch of the merge tree (``crates/handhold-core/src/merge_tree
 tall enough (:attr:`BodySplitParams.min_persistence`) may be a part. Walking down from the
 tip, the area of the branch per unit AGD is its level-set perimeter; it bends upwards where
 a limb meets a wider body and at a neck, and only downwards over a round end or a plate.
-The part ends at the strongest upward bend (:attr:`BodySplitParams.min_kink`), if the cut
-there is a round loop across the part (:attr:`BodySplitParams.min_roundness`,
-:attr:`BodySplitParams.min_facing`) and the part is big enough. What is left is the core;
-it is split again the same way (a head is a part of the core once the ears are off),
-:attr:`BodySplitParams.depth` times, never from a tip on an earlier cut.
+The part ends at a neck (a level much narrower than the widest both above and below it,
+:attr:`BodySplitParams.max_neck_ratio`), else at the most concave band near the strongest
+upward bend (:attr:`BodySplitParams.min_kink`): a person cuts a limb off at the crease
+where it meets the body (the minima rule), which the bend only brackets; the bend itself
+when the crease's cut fails. A cut is kept if it is a round loop across the part
+(:attr:`BodySplitParams.min_roundness`, :attr:`BodySplitParams.min_facing`), lies at a
+neck or a concave fold (:attr:`BodySplitParams.min_crease`: the corner of a convex plate
+turns only outwards) and the part is big enough. What is left is the core; the core and
+every part are split again the same way (a head is a part of the core once the ears are
+off; a part cut off with both legs and the belly between them loses its legs),
+:attr:`BodySplitParams.depth` rounds deep, never from a tip on an earlier cut.
 
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
@@ -85,7 +91,7 @@ class BodySplitParams:
         at least this): a limb or a head does (near 1); the inside of a cup, cut off at
         its rim, faces inwards.
     depth : int, default 3
-        Rounds of splitting (the core of one round is split again).
+        Rounds of splitting (the core and the parts of one round are split again).
     min_faces : int, default 200
         Bodies with fewer faces are not split.
     """

@@ -143,7 +143,8 @@ class PlumberParams:
         the ratio of the loop points' two largest principal moments): a flat plate swept
         across, like a chair's backrest, is not a tube. On the PSB models real tubes are
         at 1.0-3.1, the backrest at 4.2. 0 keeps every tube. A tube with fewer than two
-        sections (no length) is always dropped.
+        sections (no length) is always dropped; its faces (the core's
+        ``dropped_faces``: a glasses' bridge) become a body of their own.
     max_edge_factor : float, default 1.0
         Before the sweep, edges longer than this times the smallest radius are split
         (CAD meshes with long thin triangles), and the results are given on the original
