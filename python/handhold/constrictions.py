@@ -10,11 +10,17 @@ AGD; a tip whose branch of the merge tree (``crates/handhold-core/src/merge_tree
 tall enough (:attr:`BodySplitParams.min_persistence`) may be a part. Walking down from the
 tip, the area of the branch per unit AGD is its level-set perimeter; it bends upwards where
 a limb meets a wider body and at a neck, and only downwards over a round end or a plate.
-The part ends at the strongest upward bend (:attr:`BodySplitParams.min_kink`), if the cut
-there is a round loop across the part (:attr:`BodySplitParams.min_roundness`,
-:attr:`BodySplitParams.min_facing`) and the part is big enough. What is left is the core;
-it is split again the same way (a head is a part of the core once the ears are off),
-:attr:`BodySplitParams.depth` times, never from a tip on an earlier cut.
+The part ends at a neck (a level much narrower than the widest both above and below it,
+:attr:`BodySplitParams.max_neck_ratio`), else at the most concave band near the strongest
+upward bend (:attr:`BodySplitParams.min_kink`): a person cuts a limb off at the crease
+where it meets the body (the minima rule), which the bend only brackets; the bend itself
+when the crease's cut fails. A cut is kept if it is a round loop across the part
+(:attr:`BodySplitParams.min_roundness`, :attr:`BodySplitParams.min_facing`), lies at a
+neck or a concave fold (:attr:`BodySplitParams.min_crease`: the corner of a convex plate
+turns only outwards) and the part is big enough. What is left is the core; the core and
+every part are split again the same way (a head is a part of the core once the ears are
+off; a part cut off with both legs and the belly between them loses its legs),
+:attr:`BodySplitParams.depth` rounds deep, never from a tip on an earlier cut.
 
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
@@ -66,6 +72,16 @@ class BodySplitParams:
         upwards most (a limb's junction with a wider body, a neck); the bend (change of
         slope, per unit AGD) must be at least this times ``2 pi``. A round end or a plate
         only bends downwards.
+    max_neck_ratio : float, default 0.7
+        A level whose perimeter is under this times the widest level's both above it
+        (towards the tip) and below it is a neck (an ant's waist, a head's neck): it is
+        tried as the cut before the bend's.
+    min_crease : float, default 0.15
+        A cut that is no neck must lie at a concave fold: the concave turning of the
+        surface (dihedral angle times edge length) within half the cut's radius of it,
+        per unit of its perimeter, at least this (radians). A limb meets its body in a
+        fold (the synthetic stubby limbs at 0.30-0.97; the PSB cuts are unchanged up to
+        0.25); the corner of a convex plate turns only outwards (0). 0 turns it off.
     min_roundness : float, default 0.35
         The cut's loop must be at least this round (width over length, from its
         principal axes): a limb's cut is round, the level set across a plate is flat.
@@ -78,7 +94,7 @@ class BodySplitParams:
         at least this): a limb or a head does (near 1); the inside of a cup, cut off at
         its rim, faces inwards.
     depth : int, default 3
-        Rounds of splitting (the core of one round is split again).
+        Rounds of splitting (the core and the parts of one round are split again).
     min_faces : int, default 200
         Bodies with fewer faces are not split.
     """
@@ -90,6 +106,8 @@ class BodySplitParams:
     min_area: float = 0.01
     max_area: float = 0.6
     min_kink: float = 0.15
+    max_neck_ratio: float = 0.7
+    min_crease: float = 0.15
     min_roundness: float = 0.35
     min_facing: float = 0.3
     min_convexity: float = 0.3
@@ -104,6 +122,8 @@ class BodySplitParams:
             "min_area": 0 <= self.min_area <= 1,
             "max_area": 0 < self.max_area <= 1,
             "min_kink": self.min_kink >= 0,
+            "max_neck_ratio": 0 <= self.max_neck_ratio <= 1,
+            "min_crease": self.min_crease >= 0,
             "min_roundness": 0 <= self.min_roundness <= 1,
             "min_facing": 0 <= self.min_facing <= 1,
             "min_convexity": -1 <= self.min_convexity <= 1,
@@ -173,20 +193,23 @@ def _cut_level(
     t_low: float,
     bin_w: float,
     p: BodySplitParams,
-) -> tuple[float, float] | None:
-    """The AGD level where a part that peaks at ``t_top`` ends, and its perimeter there;
-    None when the branch never narrows into a part.
+    crease: tuple[FloatArray, FloatArray] | None = None,
+) -> list[tuple[float, float, bool]]:
+    """The AGD levels where a part that peaks at ``t_top`` may end, and the perimeter
+    there, best first; none when the branch never narrows into a part.
 
     The perimeter of the level sets, walking down from the tip, bends upwards at a
     junction (a plateau along a limb, then a steep rise onto the body) and at a neck (a
     fall, then a rise); on a round end or a plate it only bends downwards. The cut is
     where it bends upwards most (weighted by the depth below the tip), if the bend (the
     rise below minus the rise above, per unit AGD) is at least
-    :attr:`BodySplitParams.min_kink` times ``2 pi``.
+    :attr:`BodySplitParams.min_kink` times ``2 pi``. Given ``crease`` (the level and
+    concavity of every pair of faces across an edge), the most concave band near that
+    bend (:func:`_snap_to_crease`) comes first.
     """
     span = t_top - t_low
     if not (span > 4 * bin_w):
-        return None
+        return []
     n_bins = int(min(200, max(12, span / bin_w)))
     edges = np.linspace(t_low, t_top, n_bins + 1)
     ff = f[lf].mean(axis=1)
@@ -197,7 +220,7 @@ def _cut_level(
     w = max(2, n_bins // 10)
     ks = np.arange(w, n_bins - w)
     if len(ks) == 0:
-        return None
+        return []
     below = (per[ks - w] - per[ks]) / (w * width)  # rise going down, into the body
     above = (per[ks] - per[ks + w]) / (w * width)  # rise over the window above
     kink = below - above
@@ -206,9 +229,46 @@ def _cut_level(
     depth = (t_top - edges[ks]) / span
     best = int(np.argmax(kink * depth))
     if kink[best] < p.min_kink * 2 * np.pi:
-        return None
+        return []
     k = int(ks[best])
-    return float(edges[k]), float(per[k])
+    out = [(float(edges[k]), float(per[k]), False)]
+    j = k
+    if crease is not None:
+        j = _snap_to_crease(k, 2 * w, edges, crease)
+        if j != k:
+            out.insert(0, (float(edges[j]), float(per[j]), False))
+    # A neck: a level much narrower than the widest level both above and below it.
+    above = np.maximum.accumulate(per[::-1])[::-1]
+    below = np.maximum.accumulate(per)
+    ratio = per[ks] / np.maximum(np.minimum(above[ks], below[ks]), 1e-300)
+    neck = int(np.argmin(ratio))
+    if ratio[neck] < p.max_neck_ratio:
+        kn = int(ks[neck])
+        out = [(float(edges[kn]), float(per[kn]), True)] + [c for c in out if c[0] != edges[kn]]
+    return out
+
+
+def _snap_to_crease(
+    k: int,
+    w: int,
+    edges: FloatArray,
+    crease: tuple[FloatArray, FloatArray],
+) -> int:
+    """The bin within ``w`` of bin ``k`` whose band is the most concave (the mean
+    concavity of the face pairs whose level falls in it): a person cuts a limb off at
+    the crease where it meets the body (the minima rule), which the bend of the
+    perimeter only brackets."""
+    level, weight = crease
+    lo, hi = max(0, k - w), min(len(edges) - 2, k + w)
+    sel = (level >= edges[lo]) & (level < edges[hi + 1])
+    if not sel.any():
+        return k
+    idx = np.searchsorted(edges, level[sel], side="right") - 1
+    n = hi - lo + 1
+    tot = np.bincount(idx - lo, weights=weight[sel], minlength=n)[:n]
+    cnt = np.bincount(idx - lo, minlength=n)[:n]
+    mean = np.where(cnt > 0, tot / np.maximum(cnt, 1), -np.inf)
+    return lo + int(np.argmax(mean))
 
 
 def _split_once(
@@ -238,6 +298,24 @@ def _split_once(
     label, persistent = _branches(f, g.indptr, g.indices, p.min_persistence * scale)
     edge_len = float(np.mean(g.data)) if g.nnz else scale
     bin_w = 1.5 * edge_len
+    # Concavity of every pair of faces across an edge (0 where convex), at their level.
+    pa, pb = _face_pairs(lf)
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    fc = tri.mean(axis=1)
+    bend = 1.0 - np.einsum("ij,ij->i", fn[pa], fn[pb])
+    concave = np.einsum("ij,ij->i", fc[pb] - fc[pa], fn[pa]) > 0
+    pair_concave = np.where(concave, bend, 0.0)
+    # The same pairs' turning: the dihedral angle times the shared edge's length.
+    shared = (lf[pa][:, :, None] == lf[pb][:, None, :]).any(axis=2)
+    ends = vertices[verts[lf[pa][shared].reshape(-1, 2)]]
+    pair_turn = np.where(
+        concave,
+        np.arccos(np.clip(1.0 - bend, -1.0, 1.0)) * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1),
+        0.0,
+    )
+    ffc = f[lf].mean(axis=1)
+    pair_level = 0.5 * (ffc[pa] + ffc[pb])
     part_of = np.zeros(n, dtype=np.int64)  # 0 = core
     n_parts = 0
     fmin = float(f.min())
@@ -256,32 +334,32 @@ def _split_once(
             # junction is often just there), in the superlevel component of its tip.
             t_low = max(fmin, dies - (f[m] - dies))
             region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
-        cut = _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p)
-        if cut is None:
-            continue
-        t_cut, perimeter = cut
-        if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
-            continue
-        cand = in_branch & (f >= t_cut) & (part_of == 0)
-        # The connected piece that holds the tip.
-        piece = _component(g, cand, m)
-        # Its cut: the piece's vertices with a neighbour outside it.
-        outside = np.bincount(g.indices[np.repeat(~piece, np.diff(g.indptr))], minlength=n)
-        ring = piece & (outside > 0)
-        loop = vertices[verts[ring]]
-        round_, facing = _cut_shape(loop, vertices[verts[m]])
-        if round_ < p.min_roundness or facing < p.min_facing:
-            continue  # a flat cut, or one along the surface: a plate's end, not a limb
-        if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
-            continue  # a cut round a hollow (a cup's wall), not across a limb
-        fsel = piece[lf].sum(axis=1) >= 2
-        a = float(area[fsel].sum())
-        if a < p.min_area * total or a > p.max_area * total:
-            continue
-        if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
-            continue  # its surface faces inwards: a cup's inside, not a limb
-        n_parts += 1
-        part_of[piece] = n_parts
+        pair_in = region[lf[pa]].all(axis=1) & region[lf[pb]].all(axis=1)
+        crease = (pair_level[pair_in], pair_concave[pair_in])
+        turn = (pair_level[pair_in], pair_turn[pair_in])
+        # The crease's cut first, the bend's if the crease's is no limb's cut.
+        for cut in _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease):
+            piece = _part_at(
+                turn,
+                cut,
+                m,
+                f,
+                g,
+                lf,
+                area,
+                tri,
+                total,
+                in_branch,
+                part_of,
+                vertices,
+                verts,
+                p,
+                solid,
+            )
+            if piece is not None:
+                n_parts += 1
+                part_of[piece] = n_parts
+                break
     if n_parts == 0:
         return whole
     vote = part_of[lf]
@@ -290,6 +368,59 @@ def _split_once(
     for k in range(1, n_parts + 1):
         face_part[(vote == k).sum(axis=1) >= 2] = k
     return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
+
+
+def _part_at(
+    turn: tuple[FloatArray, FloatArray],
+    cut: tuple[float, float, bool],
+    m: int,
+    f: FloatArray,
+    g: csr_matrix,
+    lf: IntArray,
+    area: FloatArray,
+    tri: FloatArray,
+    total: float,
+    in_branch: npt.NDArray[np.bool_],
+    part_of: IntArray,
+    vertices: FloatArray,
+    verts: IntArray,
+    p: BodySplitParams,
+    solid: IndexArray | None,
+) -> npt.NDArray[np.bool_] | None:
+    """The vertices of the part with tip ``m`` cut at ``cut`` (level, perimeter), or
+    None when it is no part: too short for its cut, a flat or sideways cut, a cut round
+    a hollow, too small or too big, or a surface facing inwards."""
+    n = len(verts)
+    t_cut, perimeter, is_neck = cut
+    if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
+        return None
+    if not is_neck and p.min_crease > 0:
+        # A cut that is no neck must be at a crease: a limb meets its body in a concave
+        # fold; the corner of a convex plate turns only outwards.
+        level, amount = turn
+        half = 0.5 * perimeter / (2 * np.pi)
+        near = np.abs(level - t_cut) <= half
+        if float(amount[near].sum()) / max(perimeter, 1e-300) < p.min_crease:
+            return None
+    cand = in_branch & (f >= t_cut) & (part_of == 0)
+    # The connected piece that holds the tip.
+    piece = _component(g, cand, m)
+    # Its cut: the piece's vertices with a neighbour outside it.
+    outside = np.bincount(g.indices[np.repeat(~piece, np.diff(g.indptr))], minlength=n)
+    ring = piece & (outside > 0)
+    loop = vertices[verts[ring]]
+    round_, facing = _cut_shape(loop, vertices[verts[m]])
+    if round_ < p.min_roundness or facing < p.min_facing:
+        return None  # a flat cut, or one along the surface: a plate's end, not a limb
+    if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
+        return None  # a cut round a hollow (a cup's wall), not across a limb
+    fsel = piece[lf].sum(axis=1) >= 2
+    a = float(area[fsel].sum())
+    if a < p.min_area * total or a > p.max_area * total:
+        return None
+    if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
+        return None  # its surface faces inwards: a cup's inside, not a limb
+    return piece
 
 
 #: The last mesh :func:`_inside` built a hierarchy for: (vertices, faces, test). The
@@ -417,19 +548,7 @@ def split_bodies(
             out[fb] = n_out
             n_out += 1
             continue
-        pieces = [fb]
-        rim = np.zeros(len(vertices), dtype=np.bool_)
-        for _ in range(p.depth):
-            core = pieces[0]
-            parts = _split_once(vertices, faces[core], p, rim, faces)
-            if len(parts) == 1:
-                break
-            pieces = [core[parts[0]]] + [core[q] for q in parts[1:]] + pieces[1:]
-            # The rims of the new cuts: vertices the core shares with the parts.
-            in_parts = np.zeros(len(vertices), dtype=np.bool_)
-            for q in parts[1:]:
-                in_parts[faces[core[q]].ravel()] = True
-            rim[np.unique(faces[pieces[0]])[in_parts[np.unique(faces[pieces[0]])]]] = True
+        pieces = _split_piece(vertices, faces, fb, p, np.zeros(len(vertices), np.bool_), 0)
         # A core may fall apart into several pieces once parts are cut off; slivers
         # along a cut (under min_area of the body) join a neighbouring piece.
         final: list[IntArray] = []
@@ -446,6 +565,35 @@ def split_bodies(
             out[fb[local[fb] == k]] = n_out + k
         n_out += len(big)
     return out, n_out, _links(faces, out)
+
+
+def _split_piece(
+    vertices: FloatArray,
+    faces: IndexArray,
+    piece: IntArray,
+    p: BodySplitParams,
+    rim: npt.NDArray[np.bool_],
+    depth: int,
+) -> list[IntArray]:
+    """Split ``piece`` (face indices) at its constrictions, then its core again and
+    each part again (a part cut off with two legs and the belly between them gets its
+    legs cut off; a head its ears), up to :attr:`BodySplitParams.depth` rounds in all;
+    the core first. ``rim`` marks the vertices on earlier cuts (no tip may be there)."""
+    if depth >= p.depth:
+        return [piece]
+    parts = _split_once(vertices, faces[piece], p, rim, faces)
+    if len(parts) == 1:
+        return [piece]
+    subs = [piece[q] for q in parts]
+    # The rims of the new cuts: the vertices two pieces share.
+    count = np.zeros(len(vertices), dtype=np.int64)
+    for q in subs:
+        count[np.unique(faces[q])] += 1
+    rim = rim | (count > 1)
+    out: list[IntArray] = []
+    for q in subs:
+        out.extend(_split_piece(vertices, faces, q, p, rim, depth + 1))
+    return out
 
 
 def _absorb_slivers(faces: IndexArray, fb: IntArray, local: IntArray) -> None:

@@ -38,14 +38,6 @@ def stubby() -> tuple[SyntheticShape, ShapeAnalysis]:
     )
 
 
-#: Known misses, kept as strict expected failures so that a fix shows.
-_PLATE_CUT = pytest.mark.xfail(
-    strict=True,
-    reason="one corner of the plate (a convex tip, 2.2 % of its faces at level 0, 2.3 % at "
-    "level 1) is cut off as a part",
-)
-
-
 def _main_label(labels: np.ndarray) -> tuple[int, float]:
     """The most common label and the fraction of faces it holds."""
     vals, counts = np.unique(labels, return_counts=True)
@@ -116,8 +108,10 @@ def test_stubby_limbs_stay_in_the_body_without_splitting() -> None:
     assert a.tubes == () and len(a.bodies) == 1 and a.graph.body_links == ()
 
 
-@pytest.mark.parametrize("level", [pytest.param(lv, marks=_PLATE_CUT) for lv in LEVELS])
+@pytest.mark.parametrize("level", LEVELS)
 def test_plate_on_legs(level: int) -> None:
+    """The plate stays one body: its corners are convex tips whose cut lies at no
+    concave fold (``BodySplitParams.min_crease``); the legs are tubes."""
     shape, a = _analysed("plate_on_legs", level)
     assert sorted(t.kind for t in a.tubes) == ["protrusion"] * 4
     for k, tt in enumerate(shape.tubes):
@@ -206,6 +200,34 @@ def test_no_tube_without_length(shared_data: Path) -> None:
     assert all(len(t.sections) >= 2 and t.length_m > 0 for t in a.tubes)
     assert sum(s["tubes_dropped_short"] for s in a.stats) >= 1
     assert [t.kind for t in a.tubes] == ["protrusion", "protrusion"]
+
+
+def test_dropped_bridge_is_a_part(shared_data: Path) -> None:
+    """PSB glasses 41: the bridge's faces, where the degenerate tube was dropped, are a
+    body of their own between the two rims: every human segmentation with one small
+    segment (the bridge, under 5 % of the faces) has at least 90 % of it in one of our
+    bodies, and that body holds under a third of each of the human's big segments (at
+    least 10 % of the faces: the rims, the temples); before, it was in a rim's body."""
+    seg_dir = shared_data / "psb" / "seg" / "41"
+    path = shared_data / "psb" / "off" / "41.off"
+    if not path.exists() or not seg_dir.exists():
+        pytest.skip(f"{path} or {seg_dir} missing")
+    a = analyze(load_mesh(path))
+    humans = [np.loadtxt(f, dtype=np.int64) for f in sorted(seg_dir.glob("41_*.seg"))]
+    checked = 0
+    for h in humans:
+        ids, counts = np.unique(h, return_counts=True)
+        small = ids[counts < 0.05 * len(h)]
+        if len(small) != 1:
+            continue
+        bridge = h == small[0]
+        lab, share = _main_label(a.face_labels[bridge])
+        assert lab >= len(a.tubes) and share >= 0.9, f"bridge: {share:.0%} in label {lab}"
+        for sid in ids[counts >= 0.1 * len(h)]:
+            held = float(np.mean(a.face_labels[h == sid] == lab))
+            assert held < 0.35, f"the bridge's body holds {held:.0%} of segment {sid}"
+        checked += 1
+    assert checked >= 1
 
 
 @functools.cache
