@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,10 +60,11 @@ def test_cylinders_are_grasped(radius: float, thumb: str) -> None:
     assert len([d for d in FINGERS if r.digits[d].touches_region]) >= 2
 
 
-#: The least winding fraction of every finger on a free bar: the goal 0.7 from 12.5 mm;
-#: below it rigid phalanges with the tube on the palm cannot reach it (the best tube
-#: position for the cylinder-wrap closing gives the middle finger 0.66 at 8 mm).
-BAR_FLOOR = {0.008: 0.55, 0.010: 0.6, 0.0125: 0.7, 0.015: 0.7, 0.020: 0.7, 0.025: 0.7}
+#: The least winding fraction of every finger on a free bar: the issue's goal 0.7 at
+#: every radius from 8 to 25 mm (below 12.5 mm it needs the thin bar held off the palm
+#: in the curled fingers, the small-diameter wrap; with the bar on the palm the middle
+#: finger reached 0.57-0.62 at 8 mm).
+BAR_FLOOR = dict.fromkeys((0.008, 0.010, 0.0125, 0.015, 0.0175, 0.020, 0.025), 0.7)
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
@@ -70,7 +72,7 @@ BAR_FLOOR = {0.008: 0.55, 0.010: 0.6, 0.0125: 0.7, 0.015: 0.7, 0.020: 0.7, 0.025
 @pytest.mark.parametrize("seed", [0, 3])
 def test_fingers_wind_round_free_bars(preset: str, radius: float, seed: int) -> None:
     """Every finger goes round a free bar in a power grasp: winding at least 0.7 of its
-    ceiling L / (R + r) from 12.5 mm (the numpy reference agrees with the core's), the
+    ceiling L / (R + r) from 8 mm (the numpy reference agrees with the core's), the
     thumb opposes (also for a small hand on a thick bar, where the thumb's farthest
     open abduction is the adducted one), and the score is reported."""
     hand = HandModel.preset(preset)
@@ -446,3 +448,80 @@ def test_fingers_without_room_curl_beside_the_others(mug) -> None:  # type: igno
                 assert r.posture.angles[i, 1:].sum() >= math.radians(20), (preset, d)
         assert all(s.state != "inside" for s in r.segments)
     assert free >= 4
+
+
+def _round_handle(r: GraspResult) -> list[str]:
+    """Fingers that take part, touch the region and wind at least a half-turn round it."""
+    return [
+        d
+        for d in FINGERS
+        if r.digits[d].takes_part
+        and r.digits[d].touches_region
+        and r.digits[d].winding_rad >= math.pi
+    ]
+
+
+def _handle(analysis):  # type: ignore[no-untyped-def]
+    tube = max(analysis.tubes_of_kind("handle"), key=lambda t: t.length_m)
+    return GraspRegion.from_analysis(analysis, tube.id, (1, len(tube.sections) - 1))
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_every_hand_puts_two_fingers_round_the_mug_handle_at_every_seed(mug, preset: str) -> None:  # type: ignore[no-untyped-def]
+    """The issue's handle goal on the bundled mug, every preset hand and seeds 0-4: two
+    fingers round the handle (>= 180 deg) touching it. The handle's mesh bulges past
+    the capsules of its mean section radius, so a finger stopped on the mesh hovered
+    just above the region (p50-male, seed 1: one finger round) until a phalanx resting
+    on the region's own surface was let sink into it by half the tolerance."""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    region = _handle(analysis)
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    hand = HandModel.preset(preset)
+    for seed in range(5):
+        r = grasp(region, hand, GraspParams(seed=seed), obstacle=sdf)
+        assert r.success and r.grasp_type == "hook", (seed, r.reason)
+        assert len(_round_handle(r)) >= 2, (seed, {d: r.digits[d] for d in FINGERS})
+        assert all(s.state != "inside" for s in r.segments)
+
+
+@pytest.mark.parametrize(("cup", "preset"), [(21, "p95-male"), (23, "p50-male")])
+def test_small_psb_handles_take_two_fingers_of_a_large_hand(
+    shared_data: Path, cup: int, preset: str
+) -> None:
+    """PSB cups 21 and 23 scaled to 10 cm, where the last search missed (p95-male on
+    cup 21 in every seed, p50-male on cup 23 in two of five): two fingers round."""
+    from handhold import load_mesh
+    from handhold.grasp import ObjectSdf
+
+    m = load_mesh(shared_data / "psb" / "off" / f"{cup}.off")
+    v = m.vertices - m.vertices.mean(axis=0)
+    v *= 0.10 / float((v.max(axis=0) - v.min(axis=0)).max())
+    f = m.faces
+    region = _handle(analyze(Mesh(v, f)))
+    sdf = ObjectSdf.from_mesh(v, f)
+    hand = HandModel.preset(preset)
+    for seed in range(5):
+        r = grasp(region, hand, GraspParams(seed=seed), obstacle=sdf)
+        assert r.success, (seed, r.reason)
+        assert len(_round_handle(r)) >= 2, (seed, r.grasp_type, {d: r.digits[d] for d in FINGERS})
+
+
+def test_a_hooks_free_thumb_rests_on_the_handle_or_curls(mug) -> None:  # type: ignore[no-untyped-def]
+    """A person's free thumb in a hook rests over the handle's top or curls; it does not
+    lie straight along the cup (the small hands' thumbs did: MCP + IP 17 deg)."""
+    from handhold.grasp import ObjectSdf
+
+    shape, analysis = mug
+    region = _handle(analysis)
+    sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    for preset in sorted(PRESETS):
+        r = grasp(region, HandModel.preset(preset), GraspParams(), obstacle=sdf)
+        assert r.success and r.grasp_type == "hook", (preset, r.reason)
+        thumb = r.posture.angles[0]
+        curl = float(thumb[2] + thumb[3])
+        on_handle = any(s.name.startswith("thumb") and s.on_region for s in r.segments)
+        assert curl >= math.radians(30), (preset, np.degrees(thumb))
+        assert on_handle or curl >= math.radians(90), (preset, np.degrees(thumb))
+        assert all(s.state != "inside" for s in r.segments)

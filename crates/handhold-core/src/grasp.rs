@@ -356,6 +356,27 @@ pub struct SearchSettings {
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
     /// of the best.
     pub pick_margin: f64,
+    /// Where the object's clearance is within this many tolerances of the region's, the
+    /// object's surface there is taken for the region's own: it only limits how deep a
+    /// phalanx may sink (the inside test, tolerance + pitch), and the phalanx rests on
+    /// the region's capsules. Reason: a handle's mesh bulges past the capsules of its
+    /// mean section radius by up to about a millimetre, so a finger stopped on the mesh
+    /// hovered 0.5–1 mm above the region and did not count as touching it (PSB cup 23:
+    /// the middle finger round the handle at 0.6 mm; the bundled mug, p50-male, seed 1).
+    /// 0 lets every object surface stop a phalanx.
+    pub region_surface_band: f64,
+    /// A thin tube in a power grasp lies this fraction of the middle finger's length
+    /// off the palm (below `small_diameter_full_m` of radius; none from
+    /// `small_diameter_none_m`, linearly between), held in the curled fingers as in the
+    /// *small diameter* wrap of Feix et al. Reason: with rigid phalanges and the tube on
+    /// the palm, the long proximal phalanx leaves the middle and distal ones too little
+    /// room to wind round an 8–10 mm bar (0.57–0.68 of the ceiling); a scan of the gap
+    /// (0–16 mm) on 8–20 mm bars for every preset hand gave the most winding of the worst
+    /// finger at 12–16 mm (≈ 0.14 of the middle finger) up to 10 mm of radius, 8–12 mm
+    /// at 12.5 mm and none needed from 20 mm (`bench/README.md`, grasp figures).
+    pub small_diameter_gap: f64,
+    pub small_diameter_full_m: f64,
+    pub small_diameter_none_m: f64,
     pub weights: ScoreWeights,
 }
 
@@ -379,6 +400,10 @@ impl Default for SearchSettings {
             patience: 24,
             excellent_score: 0.9,
             pick_margin: 0.05,
+            region_surface_band: 1.0,
+            small_diameter_gap: 0.14,
+            small_diameter_full_m: 0.010,
+            small_diameter_none_m: 0.020,
             weights: ScoreWeights {
                 winding: 0.35,
                 contacts: 0.25,
@@ -674,10 +699,11 @@ fn grip_point(
     // The thickest proximal phalanx rests on the tube; the others just above it.
     let prox_r: f64 = fingers.map(|d| hand.radii_m[d][0]).fold(0.0, f64::max);
     // Each sinks half the tolerance into the tube: touching, never inside.
+    let gap = small_diameter_gap(hand, tube_radius, s);
     let power = [
         mid[0] - back * towards_fingers[0],
         mid[1] - back * towards_fingers[1],
-        -(palm_r + tube_radius - 0.5 * tol),
+        -(palm_r + tube_radius - 0.5 * tol) - gap,
     ];
     // The longest proximal phalanx ends just past the tube (its PIP half a middle
     // phalanx beyond the tube's surface), so the middle phalanges curl down behind it —
@@ -689,6 +715,17 @@ fn grip_point(
     let hook = [hook_x, hook_y, -(prox_r + tube_radius - 0.5 * tol)];
     let u = depth.clamp(0.0, 1.0);
     std::array::from_fn(|k| power[k] + u * (hook[k] - power[k]))
+}
+
+/// How far (m) a power grasp holds a thin tube off the palm, in the curled fingers
+/// (Feix et al.'s *small diameter* wrap): `small_diameter_gap` × the middle finger's
+/// length up to `small_diameter_full_m` of radius, falling linearly to 0 at
+/// `small_diameter_none_m` (see [`SearchSettings::small_diameter_gap`]).
+fn small_diameter_gap(hand: &Hand, tube_radius: f64, s: &SearchSettings) -> f64 {
+    let (full, none) = (s.small_diameter_full_m, s.small_diameter_none_m);
+    let share = ((none - tube_radius) / (none - full)).clamp(0.0, 1.0);
+    let finger: f64 = hand.lengths_m[2].iter().sum();
+    share * s.small_diameter_gap * finger
 }
 
 /// The tilt (rad) a power grasp adds to the designer's: the hand's flexion axis turned
@@ -806,13 +843,22 @@ fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
 struct Around {
     region: f64,
     object: f64,
+    /// What the object gives a sweep's stop: `object` where the object is another part
+    /// than the region; where it is the region's own surface (see
+    /// [`SearchSettings::region_surface_band`]) only its inside limit, so a phalanx
+    /// resting on the real handle still settles onto the region's capsules.
+    object_stop: f64,
     palm: f64,
     others: f64,
 }
 
 impl Around {
+    /// The clearance a sweep stops on: > 0 free, in (−tolerance, 0] resting.
     fn least(&self) -> f64 {
-        self.region.min(self.object).min(self.palm).min(self.others)
+        self.region
+            .min(self.object_stop)
+            .min(self.palm)
+            .min(self.others)
     }
 }
 
@@ -873,6 +919,7 @@ impl Ctx<'_> {
         let mut out = Around {
             region: f64::INFINITY,
             object: f64::INFINITY,
+            object_stop: f64::INFINITY,
             palm: f64::INFINITY,
             others: f64::INFINITY,
         };
@@ -893,8 +940,22 @@ impl Ctx<'_> {
                     .object
                     .min(self.object_clearance(seg, self.hand.radii_m[d][k]));
             }
+            out.object_stop = self.object_stop(out.object, out.region);
         }
         out
+    }
+
+    /// The object's share of a sweep's stop (see [`Around::object_stop`]): where the
+    /// object's surface is the region's own ([`SearchSettings::region_surface_band`]) only
+    /// its inside limit, elsewhere its clearance.
+    fn object_stop(&self, object: f64, region: f64) -> f64 {
+        if object <= self.obstacle_limit() {
+            f64::NEG_INFINITY
+        } else if region - object < self.settings.region_surface_band * self.tol {
+            f64::INFINITY
+        } else {
+            object
+        }
     }
 
     /// The least clearance of digit `d`'s segments `segs` at `a` to the region capsules
@@ -1210,6 +1271,72 @@ impl Ctx<'_> {
         } else {
             *t = from;
         }
+    }
+
+    /// A hook's free thumb, as a person rests it: for a grid of CMC abductions and
+    /// flexions, MCP and IP (coupled) close from straight until the thumb rests on
+    /// something or reaches its limits. The posture kept scores best on: pad on the region
+    /// (over the handle's top) 1, resting on anything 0.5, plus its MCP + IP curl (0–1),
+    /// less half the CMC's strain (mean distance from mid-range over half-range, 0–1) — so
+    /// a curled thumb near its rest posture, not one splayed to a limit. A straight thumb
+    /// inside a finger or the object first curls out of it; a CMC whose metacarpal is
+    /// inside something is skipped (`None` when all are).
+    fn free_thumb(&self) -> Option<[f64; N_ANGLES]> {
+        let h = self.hand;
+        let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
+        let ratio = h.dip_pip_ratio;
+        let n = (self.settings.sweep_steps / 2).max(1);
+        let m = (n / 2).max(1);
+        let value = |a: &[f64; N_ANGLES], rests: bool| {
+            let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all) <= 0.0;
+            let curl = (a[2] + a[3]) / (hi[2] + hi[3]).max(1e-9);
+            let strain = (0..2)
+                .map(|k| {
+                    let half = 0.5 * (hi[k] - lo[k]);
+                    if half > 0.0 {
+                        (a[k] - 0.5 * (hi[k] + lo[k])).abs() / half
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+                / 2.0;
+            f64::from(u8::from(on_region)) + 0.5 * f64::from(u8::from(rests)) + curl - 0.5 * strain
+        };
+        let mut best: Option<(f64, [f64; N_ANGLES])> = None;
+        let mut consider = |a: [f64; N_ANGLES], v: f64| {
+            if best.is_none_or(|b| v > b.0) {
+                best = Some((v, a));
+            }
+        };
+        for i in 0..=n {
+            for j in 0..=m {
+                let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64;
+                let flex = lo[1] + (hi[1] - lo[1]) * j as f64 / m as f64;
+                let mut a = [abd, flex, lo[2].max(0.0), lo[3].max(0.0)];
+                if self.is_inside(&self.around(THUMB, &a, (0, 1), &self.all)) {
+                    continue;
+                }
+                let coupled = |a: &mut [f64; N_ANGLES], x: f64| {
+                    a[2] = x;
+                    a[3] = (ratio * x).clamp(lo[3], hi[3]);
+                };
+                let from2 = a[2];
+                // A straight thumb across the index finger or the cup curls out of it.
+                if let Ok(rests) = self.sweep(
+                    THUMB,
+                    &mut a,
+                    (from2, hi[2]),
+                    (1, 3),
+                    &self.all,
+                    Exit::Any,
+                    coupled,
+                ) {
+                    consider(a, value(&a, rests));
+                }
+            }
+        }
+        best.map(|b| b.1)
     }
 
     /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
@@ -1967,7 +2094,15 @@ fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Op
     }
     // A hook holds the tube from one side (its contacts span less than a half-turn); a
     // power grasp's palm, fingers and thumb surround it.
-    let surrounds = roles.kind != GraspType::Power || o.wrap_rad >= s.min_wrap_rad;
+    // A power grasp's palm, fingers and thumb surround it — or the fingers do by
+    // themselves: `min_wrapping_fingers` finger loops of more than a half-turn round a
+    // thin bar held off the palm enclose it, with the thumb pressing over them.
+    let enclosing = (1..N_DIGITS)
+        .filter(|&d| roles.wrap[d] && o.digits[d].touches_region && o.digits[d].winding_rad > PI)
+        .count();
+    let surrounds = roles.kind != GraspType::Power
+        || o.wrap_rad >= s.min_wrap_rad
+        || enclosing >= s.min_wrapping_fingers;
     if !enough_wind(roles, s, |d| o.digits[d]) || !surrounds {
         return Some(Failure::NoWrap);
     }
@@ -2195,9 +2330,51 @@ fn search(
     };
     let n_accepted = accepted.len();
     let mut o = accepted.swap_remove(pick);
+    if o.grasp_type == GraspType::Hook && p.digits[THUMB] && p.thumb == ThumbMode::Closed {
+        o = rest_free_thumb(hand, region, obstacle, p, s, o);
+    }
     o.postures_tried = tried;
     o.accepted = n_accepted;
     o
+}
+
+/// The returned hook's free thumb rests as a person's does ([`Ctx::free_thumb`]),
+/// instead of where the opposing closing left it (often straight along the body). Done
+/// once, on the chosen pose only: the thumb takes no part in a hook's acceptance or
+/// score, so it need not be done for every pose tried. The pose is measured and judged
+/// again; if the new thumb breaks a rule, the old one stays.
+fn rest_free_thumb(
+    hand: &Hand,
+    region: &[RegionCapsule],
+    obstacle: Option<&Sdf>,
+    p: &GraspParams,
+    s: &SearchSettings,
+    o: GraspOutcome,
+) -> GraspOutcome {
+    let (mut ctx, open) = place_hand(hand, region, obstacle, p, s, o.grasp_type, &o.wrist_params);
+    let (mut roles, _) = set_up(&ctx, p, o.grasp_type, &open);
+    for d in 1..N_DIGITS {
+        roles.wrap[d] = o.digits[d].takes_part;
+        for (k, sg) in ctx.world_segments(d, &o.angles[d]).iter().enumerate() {
+            ctx.closed.push((*sg, hand.radii_m[d][k]));
+        }
+    }
+    let Some(thumb) = ctx.free_thumb() else {
+        return o;
+    };
+    let mut angles = o.angles;
+    angles[THUMB] = thumb;
+    hand.clamp(&mut angles);
+    let mut new = GraspOutcome {
+        angles,
+        segments: Vec::new(),
+        ..o.clone()
+    };
+    if judge(&ctx, p, &roles, &mut new).is_some() {
+        return o;
+    }
+    new.score = score(&ctx, &roles, &new);
+    new
 }
 
 /// The state of one search: failures by reason, accepted poses, poses tried, and the
@@ -2753,5 +2930,69 @@ mod tests {
             let one = grasp(r.hand, r.region, None, r.params, &SearchSettings::default());
             assert_eq!(&one, m);
         }
+    }
+
+    /// An analytic field of an infinite bar of radius `r` along z (negative inside), on a
+    /// 3 mm grid round the origin.
+    fn bar_field(r: f64) -> Sdf {
+        let (pitch, origin, dims) = (0.003, [-0.15, -0.15, -0.1], [101, 101, 68]);
+        let mut values = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+        for _k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let (x, y) = (origin[0] + pitch * i as f64, origin[1] + pitch * j as f64);
+                    values.push(((x * x + y * y).sqrt() - r) as f32);
+                }
+            }
+        }
+        Sdf {
+            origin,
+            pitch,
+            dims,
+            values,
+        }
+    }
+
+    #[test]
+    fn fingers_settle_on_a_region_whose_mesh_bulges_past_its_capsules() {
+        // The object's surface 1.9 mm outside the region's capsule (a handle's mesh
+        // bulges past the capsules of its mean section radius): a finger stopped on the
+        // object hovers above the region; taking that surface for the region's own lets
+        // it sink onto the region (within the inside limit, tolerance + pitch).
+        let (h, field, region) = (hand(), bar_field(0.0139), bar(0.012));
+        let p = GraspParams::default();
+        let new = grasp(&h, &region, Some(&field), &p, &SearchSettings::default()).unwrap();
+        assert!(new.success, "{:?}", new.failure);
+        let touching = (1..N_DIGITS)
+            .filter(|&d| new.digits[d].touches_region)
+            .count();
+        assert!(touching >= 3, "{:?}", new.digits);
+        assert!(new.segments.iter().all(|sg| sg.state != Touch::Inside));
+        let old = SearchSettings {
+            region_surface_band: 0.0,
+            ..SearchSettings::default()
+        };
+        let before = grasp(&h, &region, Some(&field), &p, &old).unwrap();
+        let touched = (1..N_DIGITS)
+            .filter(|&d| before.digits[d].touches_region)
+            .count();
+        assert!(!before.success || touched < touching, "{:?}", before.digits);
+    }
+
+    #[test]
+    fn a_thin_bar_lies_off_the_palm_in_the_curled_fingers() {
+        let (h, s) = (hand(), SearchSettings::default());
+        let finger: f64 = h.lengths_m[2].iter().sum();
+        let gap = |r: f64| small_diameter_gap(&h, r, &s);
+        assert!((gap(0.008) - 0.14 * finger).abs() < 1e-12);
+        assert!((gap(0.010) - 0.14 * finger).abs() < 1e-12);
+        assert!((gap(0.015) - 0.07 * finger).abs() < 1e-12);
+        assert_eq!(gap(0.020), 0.0);
+        assert_eq!(gap(0.030), 0.0);
+        // The power grip point sinks by the gap below the palm.
+        let g = |r: f64| grip_point(&h, GraspType::Power, 0.0, r, 0.002, &s)[2];
+        let palm_r = h.palm_m.iter().map(|p| p.1).fold(0.0, f64::max);
+        assert!((g(0.008) + palm_r + 0.008 - 0.001 + 0.14 * finger).abs() < 1e-12);
+        assert!((g(0.025) + palm_r + 0.025 - 0.001).abs() < 1e-12);
     }
 }
