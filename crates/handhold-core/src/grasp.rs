@@ -358,13 +358,18 @@ pub struct SearchSettings {
     pub pick_margin: f64,
     /// Where the object's clearance is within this many tolerances of the region's, the
     /// object's surface there is taken for the region's own: it only limits how deep a
-    /// phalanx may sink (the inside test, tolerance + pitch), and the phalanx rests on
-    /// the region's capsules. Reason: a handle's mesh bulges past the capsules of its
+    /// phalanx may sink (the tolerance, as for a phalanx resting on the object), and the
+    /// phalanx rests on the region's capsules. Reason: a handle's mesh bulges past the capsules of its
     /// mean section radius by up to about a millimetre, so a finger stopped on the mesh
     /// hovered 0.5–1 mm above the region and did not count as touching it (PSB cup 23:
     /// the middle finger round the handle at 0.6 mm; the bundled mug, p50-male, seed 1).
     /// 0 lets every object surface stop a phalanx.
     pub region_surface_band: f64,
+    /// Only on an obstacle field at most this fine (m) is `region_surface_band` used.
+    /// Reason: a coarser grid cannot tell a millimetre's bulge from the capsule (a mug
+    /// scaled up to a 2.5 cm handle has a 2.9 mm pitch, where sinking let other poses win
+    /// and the palm end 3.0 mm deep in the real mesh).
+    pub region_surface_max_pitch_m: f64,
     /// A thin tube in a power grasp lies this fraction of the middle finger's length
     /// off the palm (below `small_diameter_full_m` of radius; none from
     /// `small_diameter_none_m`, linearly between), held in the curled fingers as in the
@@ -401,6 +406,7 @@ impl Default for SearchSettings {
             excellent_score: 0.9,
             pick_margin: 0.05,
             region_surface_band: 1.0,
+            region_surface_max_pitch_m: 0.001,
             small_diameter_gap: 0.14,
             small_diameter_full_m: 0.010,
             small_diameter_none_m: 0.020,
@@ -845,7 +851,7 @@ struct Around {
     object: f64,
     /// What the object gives a sweep's stop: `object` where the object is another part
     /// than the region; where it is the region's own surface (see
-    /// [`SearchSettings::region_surface_band`]) only its inside limit, so a phalanx
+    /// [`SearchSettings::region_surface_band`]) only a bound on the sinking, so a phalanx
     /// resting on the real handle still settles onto the region's capsules.
     object_stop: f64,
     palm: f64,
@@ -946,15 +952,20 @@ impl Ctx<'_> {
     }
 
     /// The object's share of a sweep's stop (see [`Around::object_stop`]): where the
-    /// object's surface is the region's own ([`SearchSettings::region_surface_band`]) only
-    /// its inside limit, elsewhere its clearance.
+    /// object's surface is the region's own ([`SearchSettings::region_surface_band`]) it
+    /// only bounds the sinking at the tolerance (as deep as a phalanx resting on the
+    /// object may be), elsewhere its clearance.
     fn object_stop(&self, object: f64, region: f64) -> f64 {
-        if object <= self.obstacle_limit() {
-            f64::NEG_INFINITY
-        } else if region - object < self.settings.region_surface_band * self.tol {
-            f64::INFINITY
-        } else {
+        let fine = self
+            .obstacle
+            .is_some_and(|o| o.pitch <= self.settings.region_surface_max_pitch_m);
+        if !fine || region - object >= self.settings.region_surface_band * self.tol {
             object
+        } else if object <= -self.tol {
+            // Never deeper into the object than a phalanx resting on it may sink.
+            f64::NEG_INFINITY
+        } else {
+            f64::INFINITY
         }
     }
 
@@ -1285,7 +1296,9 @@ impl Ctx<'_> {
         let h = self.hand;
         let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let ratio = h.dip_pip_ratio;
-        let n = (self.settings.sweep_steps / 2).max(1);
+        // 5 abductions × 3 flexions (of the default 12 sweep steps): the thumb's rest
+        // needs no finer choice, and it is the most costly step of a hook's last pose.
+        let n = (self.settings.sweep_steps / 3).max(1);
         let m = (n / 2).max(1);
         let value = |a: &[f64; N_ANGLES], rests: bool| {
             let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all) <= 0.0;
@@ -2933,9 +2946,9 @@ mod tests {
     }
 
     /// An analytic field of an infinite bar of radius `r` along z (negative inside), on a
-    /// 3 mm grid round the origin.
+    /// 1 mm grid within 4 cm of its axis (beyond, the field's lower bound).
     fn bar_field(r: f64) -> Sdf {
-        let (pitch, origin, dims) = (0.003, [-0.15, -0.15, -0.1], [101, 101, 68]);
+        let (pitch, origin, dims) = (0.001, [-0.04, -0.04, -0.1], [81, 81, 201]);
         let mut values = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
         for _k in 0..dims[2] {
             for j in 0..dims[1] {
@@ -2955,11 +2968,11 @@ mod tests {
 
     #[test]
     fn fingers_settle_on_a_region_whose_mesh_bulges_past_its_capsules() {
-        // The object's surface 1.9 mm outside the region's capsule (a handle's mesh
+        // The object's surface 1.5 mm outside the region's capsule (a handle's mesh
         // bulges past the capsules of its mean section radius): a finger stopped on the
         // object hovers above the region; taking that surface for the region's own lets
-        // it sink onto the region (within the inside limit, tolerance + pitch).
-        let (h, field, region) = (hand(), bar_field(0.0139), bar(0.012));
+        // it sink onto the region (at most the tolerance into the object).
+        let (h, field, region) = (hand(), bar_field(0.0135), bar(0.012));
         let p = GraspParams::default();
         let new = grasp(&h, &region, Some(&field), &p, &SearchSettings::default()).unwrap();
         assert!(new.success, "{:?}", new.failure);
