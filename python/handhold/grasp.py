@@ -218,8 +218,11 @@ class GraspParams:
         wrap.
     depth : float or (float, float) or None, default None
         Where the tube sits in the hand: 0 deep in the palm (power grasp: the tube on the
-        palm along the MCP line, each MCP joint 40 degrees round it), 1 across the
-        proximal phalanges (hook grasp). None: the grasp type's range (power 0-0.1,
+        palm along the MCP line, each MCP joint 40 degrees round it; a tube thinner than
+        2 cm radius lies off the palm in the curled fingers, by up to 0.14 of the middle
+        finger's length at 1 cm and below, as in the small-diameter wrap), 1 across the
+        proximal phalanges (hook grasp, the thumb free: it rests over the handle's top
+        or curls). None: the grasp type's range (power 0-0.1,
         hook 0.8-1).
     grasp_type : {'auto', 'power', 'hook', 'pinch'}, default 'auto'
         See :data:`GRASP_TYPES`.

@@ -15,14 +15,21 @@
 //! - **The thumb** closes after the fingers, against the region, the object and the posed
 //!   fingers: CMC flexion (then abduction) until the thumb's base rests, then MCP and IP;
 //!   when that thumb does not reach round the tube's far side, again from the fully
-//!   abducted (then adducted) thumb. A side thumb lies along the tube instead.
+//!   abducted (then adducted) thumb. A side thumb lies along the tube instead. A hook's
+//!   thumb is free: on the returned grasp it rests over the handle's top, or curls.
+//! - **Where the tube sits**: a power grasp lays it on the palm along the MCP line; a
+//!   thin one (below 2 cm radius) lies off the palm in the curled fingers (the *small
+//!   diameter* wrap). Where the object's surface is the region's own (a handle's mesh
+//!   round its capsules), a phalanx settles onto the region instead of stopping on the
+//!   mesh just above it.
 //! - **Fingers that fit** (`auto_fingers`): the selected fingers whose finger plane meets
 //!   the region take part; the others curl freely (all joints together, as far as they
 //!   go without entering anything) and do not fail the grasp.
 //!
 //! A posture is a grasp when, for its grasp type, enough fingers *wind* round the tube
 //! (winding angle close to what their length allows), the thumb opposes (power), every
-//! required digit touches the region, the contacts surround the tube, nothing is inside
+//! required digit touches the region, the contacts surround the tube (or two fingers
+//! each wind more than a half-turn round it), nothing is inside
 //! and the joint limits hold. Several wrist poses are tried in dichotomy order; the
 //! accepted ones are scored for realism ([`RealismScore`]) and the best is returned, or,
 //! with a non-zero seed, one of the good ones (so repeated grasps differ). The search
