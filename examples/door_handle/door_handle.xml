@@ -35,7 +35,7 @@
     <position name="Front" position="0.05 -1.0 0.5" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.08226 0.093756 0.126925" rotation="-0.6537549616809678 0.6524921979942293 0.2699672848162727 0.27198537968630854" node="lever" region="Lever" params="press"/>
+    <handTarget name="RightHand" hand="right" position="0.087275 0.067424 0.080309" rotation="-0.5638890862156283 0.7315536322189425 0.3028721947130948 0.2347910034559439" node="lever" region="Lever" params="press"/>
   </handTargets>
   <animations>
     <animation name="Press" node="lever" duration="1.6">

@@ -165,12 +165,17 @@ def test_a_save_shows_the_problem_with_its_line(page: Any, tmp_path: Path) -> No
         page.click("#save")
         page.wait_for_selector("#status.error")
         assert page.text_content("#status") == "not saved: 1 problem(s)"
+        # The problem quotes the mug's own hand target line (make_examples writes its
+        # position from the grasp) and points at its region attribute.
+        target = next(
+            line
+            for line in (REPO / "examples" / "mug" / "mug.xml").read_text().splitlines()
+            if '<handTarget name="RightHand"' in line
+        )
+        assert 'region="Handle" params="drink"/>' in target
         assert page.text_content(".problem") == (
-            "line 26, column 174: handTarget 'RightHand': region 'Handle' does not exist; the "
-            "object has no grasp regions"
-            '<handTarget name="RightHand" hand="right" position="0.081769 0.041218 0.11791" '
-            'rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 '
-            '0.7031793016109247" region="Handle" params="drink"/>'
+            f"line 26, column {target.index('region=') + 1}: handTarget 'RightHand': region "
+            f"'Handle' does not exist; the object has no grasp regions{target.strip()}"
         )
         # Undo brings the region back; the save goes through.
         page.click("#undo")
