@@ -94,7 +94,7 @@ lint: $(BUILT)
 	$(PY) -m mypy.stubtest handhold._core
 
 pytest: $(BUILT) $(GLTF_VALIDATOR) $(WEB_BUILT) browser blender
-	$(VENV)/bin/pytest -q -m "not slow"
+	$(VENV)/bin/pytest -q
 
 test: test-rust lint test-web pytest
 
