@@ -90,6 +90,87 @@ impl Scratch {
     }
 }
 
+/// A copy of a mesh renumbered for memory locality: vertices in Morton (Z-curve) order
+/// of their positions, faces by their lowest new vertex. A bubble touches the vertices
+/// and faces of one ball; in this order they sit in a few runs of memory instead of all
+/// over it, and bubbles at successive samples (taken in the new order) share their cache
+/// lines. [`Mesh::permuted`] keeps every list's order, so a bubble on the copy from the
+/// mapped seeds yields the same loops, lengths included, bit for bit.
+#[derive(Debug, Clone)]
+pub struct LocalMesh {
+    pub mesh: Mesh,
+    /// The copy's number of each vertex of the original.
+    pub new_vertex: Vec<u32>,
+}
+
+impl LocalMesh {
+    pub fn new(mesh: &Mesh) -> Self {
+        let (lo, hi) = mesh.positions.iter().fold(
+            ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                    [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+                )
+            },
+        );
+        let cells = f64::from((1u32 << 21) - 1);
+        let code = |p: &V3| -> u64 {
+            (0..3).fold(0u64, |c, a| {
+                let ext = hi[a] - lo[a];
+                let q = if ext > 0.0 {
+                    ((p[a] - lo[a]) / ext * cells) as u64
+                } else {
+                    0
+                };
+                c | spread3(q) << a
+            })
+        };
+        let mut order: Vec<(u64, u32)> = mesh
+            .positions
+            .iter()
+            .enumerate()
+            .map(|(v, p)| (code(p), v as u32))
+            .collect();
+        order.sort_unstable();
+        let mut new_vertex = vec![0u32; mesh.n_vertices()];
+        for (k, &(_, v)) in order.iter().enumerate() {
+            new_vertex[v as usize] = k as u32;
+        }
+        let mut faces: Vec<(u32, u32)> = mesh
+            .faces
+            .iter()
+            .enumerate()
+            .map(|(f, t)| {
+                (
+                    t.map(|v| new_vertex[v as usize])
+                        .into_iter()
+                        .min()
+                        .unwrap_or(0),
+                    f as u32,
+                )
+            })
+            .collect();
+        faces.sort_unstable();
+        let old_face: Vec<u32> = faces.into_iter().map(|(_, f)| f).collect();
+        LocalMesh {
+            mesh: mesh.permuted(&new_vertex, &old_face),
+            new_vertex,
+        }
+    }
+}
+
+/// The low 21 bits of `x` spread to every third bit.
+fn spread3(x: u64) -> u64 {
+    let mut x = x & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f_0000_0000_ffff;
+    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
 /// Grow the component of the ball `(centre, radius)` from the seeds that lie inside it.
 /// Returns the component's vertices (empty when no seed is inside); the ones with a
 /// neighbour outside the ball, where loops start, are left in `s.border`.
@@ -172,6 +253,30 @@ where
     I: Fn(u32) -> bool,
     P: Fn(u32) -> V3,
 {
+    trace_loops_until(mesh, hstamp, stamp, starts, inside, point, full, |_, _| {
+        false
+    })
+    .unwrap_or_default()
+}
+
+/// [`trace_loops`], giving up (`None`) as soon as `stop(loop, loops so far)` holds for a
+/// loop just traced; otherwise the same loops in the same order.
+#[allow(clippy::too_many_arguments)]
+fn trace_loops_until<I, P, S>(
+    mesh: &Mesh,
+    hstamp: &mut [u32],
+    stamp: u32,
+    starts: &[u32],
+    inside: I,
+    point: P,
+    full: bool,
+    stop: S,
+) -> Option<Vec<Loop>>
+where
+    I: Fn(u32) -> bool,
+    P: Fn(u32) -> V3,
+    S: Fn(&Loop, usize) -> bool,
+{
     let exit_of_face = |entry: u32| -> Option<u32> {
         // In the face of `entry` (outside -> inside), the half-edge inside -> outside.
         for h in [next_he(entry), prev_he(entry)] {
@@ -238,15 +343,19 @@ where
                 back.extend(hes);
                 hes = back;
             }
-            loops.push(if full {
+            let l = if full {
                 make_loop(mesh, hes, closed, &point)
             } else {
                 loop_length_only(hes, closed, &point)
-            });
+            };
+            if stop(&l, loops.len() + 1) {
+                return None;
+            }
+            loops.push(l);
         }
     }
     loops.sort_by(|a, b| b.length.total_cmp(&a.length));
-    loops
+    Some(loops)
 }
 
 /// A loop with only its length, `closed` and half-edges filled in: what seed
@@ -355,6 +464,21 @@ pub fn bubble_loops(
     seeds: &[u32],
     full: bool,
 ) -> Result<Vec<Loop>> {
+    Ok(bubble_loops_until(mesh, s, centre, radius, seeds, full, |_, _| false)?.unwrap_or_default())
+}
+
+/// [`bubble_loops`] that gives up (`Ok(None)`) as soon as `stop(loop, loops so far)`
+/// holds for a loop just traced (seed classification stops at a third loop, an open one
+/// or one too long to be a tube's section).
+pub fn bubble_loops_until<S: Fn(&Loop, usize) -> bool>(
+    mesh: &Mesh,
+    s: &mut Scratch,
+    centre: V3,
+    radius: f64,
+    seeds: &[u32],
+    full: bool,
+    stop: S,
+) -> Result<Option<Vec<Loop>>> {
     if !(radius.is_finite() && radius > 0.0) {
         return Err(CoreError::BadRadius(radius));
     }
@@ -370,7 +494,16 @@ pub fn bubble_loops(
             let (a, b) = mesh.he(h);
             sphere_crossing(mesh.pos(a), mesh.pos(b), centre, radius)
         };
-        trace_loops(mesh, &mut s.hstamp, stamp, &s.border, inside, point, full)
+        trace_loops_until(
+            mesh,
+            &mut s.hstamp,
+            stamp,
+            &s.border,
+            inside,
+            point,
+            full,
+            stop,
+        )
     };
     s.queue = comp;
     Ok(loops)
@@ -436,6 +569,204 @@ pub(crate) mod tests {
             f.push([t, idx(i, n_along), idx(i + 1, n_along)]);
         }
         Mesh::new(p, f).unwrap()
+    }
+
+    /// A PSB model from the shared data (`$HANDHOLD_TEST_DATA` or `../shared/data`
+    /// beside the repository), or `None` where the data is absent.
+    fn psb_model(id: u32) -> Option<Mesh> {
+        let root = std::env::var("HANDHOLD_TEST_DATA").map_or_else(
+            |_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
+            std::path::PathBuf::from,
+        );
+        let text = std::fs::read_to_string(root.join(format!("psb/off/{id}.off"))).ok()?;
+        let mut it = text.split_whitespace().skip(1);
+        let mut next = || it.next().unwrap();
+        let (nv, nf): (usize, usize) = (next().parse().unwrap(), next().parse().unwrap());
+        next();
+        let p = (0..nv)
+            .map(|_| [0; 3].map(|_: i32| next().parse::<f64>().unwrap()))
+            .collect();
+        let f = (0..nf)
+            .map(|_| {
+                assert_eq!(next(), "3");
+                [0; 3].map(|_: i32| next().parse::<u64>().unwrap())
+            })
+            .collect();
+        Some(Mesh::new(p, f).unwrap())
+    }
+
+    /// The cylinder with its vertices numbered at random (a fixed LCG), so that the
+    /// Morton renumbering has something to undo.
+    fn shuffled_cylinder() -> Mesh {
+        let m = cylinder(1.0, 20.0, 40, 120);
+        let n = m.n_vertices();
+        let mut perm: Vec<u32> = (0..n as u32).collect();
+        let mut x = 12345u64;
+        for i in (1..n).rev() {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            perm.swap(i, (x >> 33) as usize % (i + 1));
+        }
+        let p = (0..n)
+            .map(|o| m.positions[perm.iter().position(|&v| v as usize == o).unwrap()])
+            .collect();
+        let f = m
+            .faces
+            .iter()
+            .map(|t| t.map(|v| u64::from(perm[v as usize])))
+            .collect();
+        Mesh::new(p, f).unwrap()
+    }
+
+    /// Every vertex's bubble on the renumbered copy has the same loops as on the mesh,
+    /// bit for bit and in the same order, over the same edges.
+    fn assert_local_bubbles_equal(m: &Mesh, radii: &[f64]) {
+        let local = LocalMesh::new(m);
+        let lm = &local.mesh;
+        let (mut s, mut ls) = (Scratch::new(m), Scratch::new(lm));
+        let mut loops_seen = 0;
+        for &r in radii {
+            for v in 0..m.n_vertices() as u32 {
+                let nv = local.new_vertex[v as usize];
+                assert_eq!(m.pos(v), lm.pos(nv));
+                for full in [false, true] {
+                    let a = bubble_loops(m, &mut s, m.pos(v), r, &[v], full).unwrap();
+                    let b = bubble_loops(lm, &mut ls, lm.pos(nv), r, &[nv], full).unwrap();
+                    assert_eq!(a.len(), b.len(), "vertex {v}, radius {r}");
+                    for (x, y) in a.iter().zip(&b) {
+                        let edges =
+                            |l: &Loop, mesh: &Mesh, map: &dyn Fn(u32) -> u32| -> Vec<(u32, u32)> {
+                                l.half_edges
+                                    .iter()
+                                    .map(|&h| {
+                                        let (p, q) = mesh.he(h);
+                                        (map(p), map(q))
+                                    })
+                                    .collect()
+                            };
+                        let to_new = |w: u32| local.new_vertex[w as usize];
+                        assert_eq!(edges(x, m, &to_new), edges(y, lm, &|w| w));
+                        assert_eq!(
+                            (
+                                x.length,
+                                x.closed,
+                                &x.points,
+                                x.barycentre,
+                                x.mean_normal,
+                                x.radius,
+                                x.convexity
+                            ),
+                            (
+                                y.length,
+                                y.closed,
+                                &y.points,
+                                y.barycentre,
+                                y.mean_normal,
+                                y.radius,
+                                y.convexity
+                            ),
+                            "vertex {v}, radius {r}"
+                        );
+                    }
+                    loops_seen += a.len();
+                }
+            }
+        }
+        assert!(loops_seen > 0);
+    }
+
+    #[test]
+    fn renumbered_mesh_has_the_same_bubbles() {
+        let m = cylinder(1.0, 20.0, 40, 120);
+        assert_local_bubbles_equal(&m, &[0.4, 3.0]);
+        let m = shuffled_cylinder();
+        let local = LocalMesh::new(&m);
+        // The random numbering is undone: neighbours are near in the copy's numbering.
+        let spread = |mesh: &Mesh| -> u64 {
+            (0..mesh.n_vertices() as u32)
+                .flat_map(|v| {
+                    mesh.neighbours(v)
+                        .iter()
+                        .map(move |&w| u64::from(v.abs_diff(w)))
+                })
+                .sum()
+        };
+        assert!(
+            spread(&local.mesh) * 4 < spread(&m),
+            "{} {}",
+            spread(&local.mesh),
+            spread(&m)
+        );
+        assert_local_bubbles_equal(&m, &[0.4, 3.0]);
+        let mut found = 0;
+        for id in [1, 161, 341] {
+            if let Some(m) = psb_model(id) {
+                found += 1;
+                let d = m.diagonal;
+                assert_local_bubbles_equal(&m, &[0.02 * d, 0.08 * d]);
+            }
+        }
+        eprintln!("renumbered bubbles checked on {found} PSB models");
+    }
+
+    /// `Plumber::classify` (bubbles on the renumbered copy) against the summaries of
+    /// bubbles on the mesh itself, every vertex, on shuffled and PSB meshes.
+    #[test]
+    fn classify_on_the_copy_equals_bubbles_on_the_mesh() {
+        use crate::plumber::{Plumber, PlumberParams};
+        let mut meshes = vec![(shuffled_cylinder(), vec![0.4, 3.0])];
+        for id in [21, 161] {
+            if let Some(m) = psb_model(id) {
+                let d = m.diagonal;
+                meshes.push((m, vec![0.03 * d, 0.1 * d]));
+            }
+        }
+        for (m, radii) in meshes {
+            let m = std::sync::Arc::new(m);
+            let params = PlumberParams {
+                sample_spacing_factor: 0.0,
+                ..PlumberParams::default()
+            };
+            let p = Plumber::new(m.clone(), params.clone()).unwrap();
+            let mut s = Scratch::new(&m);
+            for r in radii {
+                let got = p.classify(r).unwrap();
+                // The sweep's classification stops early on non-seeds only.
+                let max_loop = params.max_loop_factor * PI * r;
+                let is_seed = |g: &crate::plumber::VertexBubble| {
+                    g.n_loops == 2
+                        && g.all_closed
+                        && g.len1 > 0.0
+                        && g.len0 <= max_loop
+                        && g.len0 <= params.seed_loop_ratio * g.len1
+                };
+                let seeds = p.classify_seeds(r).unwrap();
+                let mut n_seeds = 0;
+                for (g, q) in got.iter().zip(&seeds) {
+                    assert_eq!(is_seed(g), is_seed(q));
+                    if is_seed(g) {
+                        n_seeds += 1;
+                        assert_eq!((g.n_loops, g.len0, g.len1), (q.n_loops, q.len0, q.len1));
+                    }
+                }
+                eprintln!("radius {r}: {n_seeds} seeds");
+                for v in 0..m.n_vertices() as u32 {
+                    let l = bubble_loops(&m, &mut s, m.pos(v), r, &[v], false).unwrap();
+                    let g = got[v as usize];
+                    assert_eq!(
+                        (g.n_loops, g.len0, g.len1, g.all_closed),
+                        (
+                            l.len() as u32,
+                            l.first().map_or(0.0, |l| l.length),
+                            l.get(1).map_or(0.0, |l| l.length),
+                            l.iter().all(|l| l.closed)
+                        ),
+                        "vertex {v}, radius {r}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -234,6 +234,75 @@ impl Mesh {
         self.positions[v as usize]
     }
 
+    /// The same mesh with its vertices and faces renumbered: vertex `v` becomes
+    /// `new_vertex[v]`, new face `g` is old face `old_face[g]` (both permutations). Each
+    /// face keeps its corner order, so half-edge `3 f + i` becomes `3 g + i`, and every
+    /// star and neighbour list keeps its order (mapped, not re-sorted): a traversal from
+    /// mapped seeds visits the mapped vertices and half-edges in the same order as on
+    /// `self`, and so computes the same numbers bit for bit.
+    pub fn permuted(&self, new_vertex: &[u32], old_face: &[u32]) -> Mesh {
+        let (n, nf) = (self.n_vertices(), self.n_faces());
+        assert!(new_vertex.len() == n && old_face.len() == nf);
+        let mut old_vertex = vec![0u32; n];
+        for (o, &v) in new_vertex.iter().enumerate() {
+            old_vertex[v as usize] = o as u32;
+        }
+        let mut new_face = vec![0u32; nf];
+        for (g, &o) in old_face.iter().enumerate() {
+            new_face[o as usize] = g as u32;
+        }
+        let new_he = |h: u32| {
+            if h == NONE {
+                NONE
+            } else {
+                3 * new_face[face_of(h) as usize] + h % 3
+            }
+        };
+        let faces = old_face
+            .iter()
+            .map(|&o| self.faces[o as usize].map(|v| new_vertex[v as usize]))
+            .collect();
+        let twin = old_face
+            .iter()
+            .flat_map(|&o| (0..3).map(move |i| 3 * o + i))
+            .map(|h| new_he(self.twin[h as usize]))
+            .collect();
+        let face_normals = old_face
+            .iter()
+            .map(|&o| self.face_normals[o as usize])
+            .collect();
+        let (mut star_start, mut star) = (
+            Vec::with_capacity(n + 1),
+            Vec::with_capacity(self.star.len()),
+        );
+        let (mut nbr_start, mut nbr) = (
+            Vec::with_capacity(n + 1),
+            Vec::with_capacity(self.nbr.len()),
+        );
+        star_start.push(0);
+        nbr_start.push(0);
+        for &o in &old_vertex {
+            star.extend(self.star_of(o).iter().map(|&h| new_he(h)));
+            star_start.push(star.len() as u32);
+            nbr.extend(self.neighbours(o).iter().map(|&w| new_vertex[w as usize]));
+            nbr_start.push(nbr.len() as u32);
+        }
+        Mesh {
+            positions: old_vertex
+                .iter()
+                .map(|&o| self.positions[o as usize])
+                .collect(),
+            faces,
+            twin,
+            face_normals,
+            star_start,
+            star,
+            nbr_start,
+            nbr,
+            diagonal: self.diagonal,
+        }
+    }
+
     /// Count every defect Plumber cares about.
     pub fn check(&self) -> MeshReport {
         let mut r = MeshReport {

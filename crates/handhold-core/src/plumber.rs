@@ -19,7 +19,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::bubble::{self, component_faces, trace_loops, Loop, Scratch};
+use crate::bubble::{self, component_faces, trace_loops, LocalMesh, Loop, Scratch};
 use crate::error::{CoreError, Result};
 use crate::geom::{dist, V3};
 use crate::mesh::{face_of, Mesh, NONE};
@@ -381,6 +381,8 @@ pub struct Plumber {
     /// Faces of the degenerate tubes dropped so far ([`Analysis::dropped_faces`]).
     dropped: Vec<Vec<u32>>,
     scratch: Scratch,
+    /// The mesh renumbered for locality, built at the first [`Plumber::classify`].
+    local: std::sync::OnceLock<LocalMesh>,
 }
 
 impl Plumber {
@@ -398,6 +400,7 @@ impl Plumber {
             stats: Vec::new(),
             dropped: Vec::new(),
             scratch,
+            local: std::sync::OnceLock::new(),
         })
     }
 
@@ -409,6 +412,18 @@ impl Plumber {
     /// see [`PlumberParams::sample_spacing_factor`]). Vertices on faces already owned by a
     /// tube get an empty summary.
     pub fn classify(&self, radius: f64) -> Result<Vec<VertexBubble>> {
+        self.classify_with(radius, false)
+    }
+
+    /// [`Plumber::classify`] exact only where it matters to the sweep: a vertex whose
+    /// bubble has a third loop, an open loop or one longer than the longest seed loop is
+    /// not a seed whatever the rest, so its bubble stops there and its summary is the
+    /// empty one (also not a seed). Seeds get the same summary as from `classify`.
+    pub fn classify_seeds(&self, radius: f64) -> Result<Vec<VertexBubble>> {
+        self.classify_with(radius, true)
+    }
+
+    fn classify_with(&self, radius: f64, seeds_only: bool) -> Result<Vec<VertexBubble>> {
         if !(radius.is_finite() && radius > 0.0) {
             return Err(CoreError::BadRadius(radius));
         }
@@ -427,16 +442,38 @@ impl Plumber {
         } else {
             (0..n as u32).filter(|&v| eligible[v as usize]).collect()
         };
+        // The bubbles run on the renumbered copy, samples in its order (the same loops,
+        // bit for bit; see `LocalMesh`), and go back to the samples' order.
+        let local = self.local.get_or_init(|| LocalMesh::new(mesh));
+        let max_loop = self.max_loop(radius);
+        let lm = &local.mesh;
+        let mut order: Vec<u32> = samples
+            .iter()
+            .map(|&v| local.new_vertex[v as usize])
+            .collect();
+        order.sort_unstable();
         // One scratch per chunk (not per rayon job): a scratch is O(mesh) to zero.
         let chunk = (samples.len() / (4 * rayon::current_num_threads().max(1))).max(64);
-        let summaries: Vec<VertexBubble> = samples
+        let by_new: Vec<VertexBubble> = order
             .par_chunks(chunk)
             .flat_map_iter(|part| {
-                let mut s = Scratch::new(mesh);
+                let mut s = Scratch::new(lm);
                 part.iter()
                     .map(|&v| {
-                        match bubble::bubble_loops(mesh, &mut s, mesh.pos(v), radius, &[v], false) {
-                            Ok(loops) => VertexBubble {
+                        let stop = |l: &Loop, k: usize| {
+                            seeds_only && (k > 2 || !l.closed || l.length > max_loop)
+                        };
+                        match bubble::bubble_loops_until(
+                            lm,
+                            &mut s,
+                            lm.pos(v),
+                            radius,
+                            &[v],
+                            false,
+                            stop,
+                        ) {
+                            Ok(None) => VertexBubble::default(),
+                            Ok(Some(loops)) => VertexBubble {
                                 n_loops: loops.len() as u32,
                                 len0: loops.first().map_or(0.0, |l| l.length),
                                 len1: loops.get(1).map_or(0.0, |l| l.length),
@@ -447,6 +484,14 @@ impl Plumber {
                     })
                     .collect::<Vec<_>>()
             })
+            .collect();
+        let mut rank = vec![0u32; lm.n_vertices()];
+        for (k, &v) in order.iter().enumerate() {
+            rank[v as usize] = k as u32;
+        }
+        let summaries: Vec<VertexBubble> = samples
+            .iter()
+            .map(|&v| by_new[rank[local.new_vertex[v as usize] as usize] as usize])
             .collect();
         let mut out = vec![VertexBubble::default(); n];
         if spacing > 0.0 {
@@ -475,7 +520,7 @@ impl Plumber {
 
     /// Run one scale. `scale_index` is recorded on the tubes it finds.
     pub fn run_scale(&mut self, radius: f64, scale_index: usize) -> Result<ScaleStats> {
-        let vb = self.classify(radius)?;
+        let vb = self.classify_seeds(radius)?;
         self.run_scale_with(radius, scale_index, &vb)
     }
 
