@@ -74,13 +74,15 @@ impl Scratch {
             border: Vec::new(),
         }
     }
+    /// A fresh stamp. Stamps go up by two: [`grow`] marks the vertices it found outside
+    /// the ball with `stamp + 1`, so that each is measured once.
     fn next_stamp(&mut self) -> u32 {
-        if self.stamp == u32::MAX - 1 {
+        if self.stamp >= u32::MAX - 3 {
             self.vstamp.iter_mut().for_each(|s| *s = 0);
             self.hstamp.iter_mut().for_each(|s| *s = 0);
             self.stamp = 0;
         }
-        self.stamp += 1;
+        self.stamp += 2;
         self.stamp
     }
     /// True when `v` is in the component of the latest bubble.
@@ -177,6 +179,7 @@ fn spread3(x: u64) -> u64 {
 pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]) -> Vec<u32> {
     let r2 = radius * radius;
     let stamp = s.next_stamp();
+    let outside = stamp + 1;
     let mut comp = std::mem::take(&mut s.queue);
     comp.clear();
     s.border.clear();
@@ -197,13 +200,15 @@ pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]
         let mut on_border = false;
         for &w in mesh.neighbours(v) {
             let wi = w as usize;
-            if s.vstamp[wi] == stamp {
+            let sw = s.vstamp[wi];
+            if sw == stamp {
                 continue;
             }
-            if crate::geom::dist2(mesh.positions[wi], centre) < r2 {
+            if sw != outside && crate::geom::dist2(mesh.positions[wi], centre) < r2 {
                 s.vstamp[wi] = stamp;
                 comp.push(w);
             } else {
+                s.vstamp[wi] = outside;
                 on_border = true;
             }
         }
