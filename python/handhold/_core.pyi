@@ -11,6 +11,7 @@ from handhold.kinds import NeighbourKind, StopRule
 __version__: str
 __all__ = [
     "Analyzer",
+    "Hand",
     "InsideTest",
     "Sdf",
     "__version__",
@@ -129,8 +130,13 @@ def check_plumber_param(name: str, value: float) -> None: ...
 def stop_rules() -> list[str]: ...
 def neighbour_kinds() -> list[str]: ...
 
+class Hand:
+    """A hand converted once from its arrays (``HandModel.to_arrays()``)."""
+
+    def __new__(cls, arrays: dict[str, Any]) -> Self: ...
+
 def grasp(
-    hand: dict[str, Any],
+    hand: dict[str, Any] | Hand,
     region_segments: npt.NDArray[np.float64],
     region_radii: npt.NDArray[np.float64],
     params: dict[str, Any],
@@ -139,7 +145,7 @@ def grasp(
 def grasp_many(
     requests: list[
         tuple[
-            dict[str, Any],
+            dict[str, Any] | Hand,
             npt.NDArray[np.float64],
             npt.NDArray[np.float64],
             dict[str, Any],

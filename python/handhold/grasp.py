@@ -21,6 +21,7 @@ import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -504,15 +505,16 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
     wrist = np.eye(4)
     wrist[:3, :3] = np.asarray(raw["wrist_rotation"])
     wrist[:3, 3] = np.asarray(raw["wrist_origin"])
+    # The core gives floats, bools and (x, y, z) tuples already: no conversion.
     segments = tuple(
         SegmentState(
-            name=capsule_name(int(d), int(k)),
+            name=capsule_name(d, k),
             state=state,
-            clearance_m=float(c),
-            start=tuple(float(x) for x in a),  # type: ignore[arg-type]
-            end=tuple(float(x) for x in b),  # type: ignore[arg-type]
-            radius_m=float(r),
-            on_region=bool(on),
+            clearance_m=c,
+            start=a,
+            end=b,
+            radius_m=r,
+            on_region=on,
         )
         for d, k, state, on, c, a, b, r in raw["segments"]
     )
@@ -549,6 +551,15 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
         score=RealismScore(*(float(x) for x in raw["score"])) if success else None,
         accepted=int(raw["accepted"]),
     )
+
+
+@lru_cache(maxsize=64)
+def _core_hand(hand: HandModel) -> Any:
+    """The hand converted for the core once (a frozen model of four numbers is its own
+    key): a repeated grasp skips computing and reading its arrays."""
+    from handhold import _core
+
+    return _core.Hand(dict(hand.to_arrays()))
 
 
 def grasp(
@@ -591,7 +602,7 @@ def grasp(
     params = params or GraspParams()
     t0 = time.perf_counter()
     raw = _core.grasp(
-        dict(hand.to_arrays()),
+        _core_hand(hand),
         region.segments,
         region.radii,
         _core_params(params, region, obstacle),
@@ -623,14 +634,11 @@ def grasp_many(requests: Sequence[GraspRequest]) -> list[GraspResult]:
     """
     from handhold import _core
 
-    arrays: dict[int, dict[str, Any]] = {}
     batch = []
     for r in requests:
-        if id(r.hand) not in arrays:
-            arrays[id(r.hand)] = dict(r.hand.to_arrays())
         batch.append(
             (
-                arrays[id(r.hand)],
+                _core_hand(r.hand),
                 r.region.segments,
                 r.region.radii,
                 _core_params(r.params, r.region, r.obstacle),

@@ -67,3 +67,18 @@ def test_capsule_checks_are_the_cores() -> None:
     assert d.tolist() == [0.0, 0.0]
     codes = _core.classify_touch(np.array([[3.0, 2.0], [1.75, 1.5]]).T, 2.0, 0.5)
     assert codes.tolist() == [[0, 1], [1, 2]]
+
+
+def test_a_converted_hand_grasps_as_its_arrays() -> None:
+    """``_core.Hand`` (converted once, as ``grasp`` caches it) gives the same search as the
+    arrays it was made from; anything else is refused by name."""
+    core = GraspParams(seed=2)._core()
+    region = np.array([[[0.0, 0.0, -0.1], [0.0, 0.0, 0.1]]])
+    by_dict = _core.grasp(HAND, region, RADII, core)
+    by_hand = _core.grasp(_core.Hand(HAND), region, RADII, core)
+    assert by_dict["success"] and by_hand == by_dict
+    with pytest.raises(ValueError) as info:
+        _core.grasp([1, 2], region, RADII, core)  # type: ignore[arg-type]
+    assert str(info.value) == "hand: expected a dict of hand arrays or a _core.Hand, got list"
+    with pytest.raises(ValueError, match='hand arrays: missing key "origins"'):
+        _core.Hand({})

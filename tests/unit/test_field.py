@@ -85,3 +85,21 @@ def test_repr_is_short(sphere: trimesh.Trimesh) -> None:
     sdf = ObjectSdf.from_mesh(sphere.vertices, sphere.faces, pitch_m=0.004)
     assert repr(sdf).startswith("ObjectSdf(shape=(") and len(repr(sdf)) < 120
     assert sdf.values.shape == sdf.shape
+
+
+def test_values_in_give_the_same_values_and_samples_out() -> None:
+    """The core stores the field in bricks; what goes in comes back unchanged, and samples
+    are the trilinear interpolation of the given values (scipy's, a peer) on a grid whose
+    sides are not whole bricks."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    rng = np.random.default_rng(4)
+    vals = rng.uniform(-0.01, 0.01, size=(21, 10, 17)).astype(np.float32)
+    origin, pitch = np.array([0.01, -0.02, 0.03]), 0.002
+    sdf = ObjectSdf(origin, pitch, vals)
+    flat = np.asarray(sdf._handle.values_flat(), dtype=np.float32)
+    assert np.array_equal(flat.reshape(17, 10, 21).transpose(2, 1, 0), vals)
+    axes = [origin[k] + pitch * np.arange(vals.shape[k]) for k in range(3)]
+    peer = RegularGridInterpolator(axes, vals.astype(np.float64))
+    pts = origin + rng.uniform(0, 1, size=(3000, 3)) * (np.array(vals.shape) - 1) * pitch
+    assert np.abs(sdf.sample(pts) - peer(pts)).max() < 1e-12

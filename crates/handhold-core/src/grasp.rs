@@ -776,28 +776,66 @@ fn wrist_pose(
 // Clearances
 // --------------------------------------------------------------------------------------
 
-/// Capsule clearance against a set of region capsules: min of `D − Rsum`. A capsule
-/// whose bounding sphere is already farther than the best so far is skipped (the
-/// segments' midpoints are at least `D` minus both half-lengths apart), so the least
-/// value is the same as testing every capsule.
+/// Capsule clearance against a set of region capsules: min of `D − Rsum` (see
+/// [`least_clearance`]).
 fn clearance(seg: &[V3; 2], r: f64, region: &[RegionCapsule], which: &[usize]) -> f64 {
-    let mid = scale(add(seg[0], seg[1]), 0.5);
-    let half = 0.5 * dist(seg[0], seg[1]);
-    which.iter().fold(f64::INFINITY, |best, &i| {
-        let c = &region[i];
-        let near = dist(mid, scale(add(c.a, c.b), 0.5)) - half - 0.5 * dist(c.a, c.b);
-        if near - (r + c.radius_m) >= best {
-            return best;
-        }
-        best.min(segment_distance(seg[0], seg[1], c.a, c.b).distance - (r + c.radius_m))
+    least_clearance(seg, r, which.len(), |n| {
+        let c = &region[which[n]];
+        ([c.a, c.b], c.radius_m)
     })
 }
 
 /// Clearance against a list of capsules.
 fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
-    others.iter().fold(f64::INFINITY, |best, (s, ro)| {
-        best.min(segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro))
-    })
+    least_clearance(seg, r, others.len(), |n| others[n])
+}
+
+/// The least `D − Rsum` of a capsule against `count` others (`other(n)` gives each). A
+/// capsule whose bounding sphere is already farther than the best so far is skipped (the
+/// segments' midpoints are at least `D` minus both half-lengths apart), so the least
+/// value is the same as testing every capsule; the one with the nearest bounding sphere
+/// is tested first, so that the others are mostly skipped.
+fn least_clearance(
+    seg: &[V3; 2],
+    r: f64,
+    count: usize,
+    other: impl Fn(usize) -> ([V3; 2], f64),
+) -> f64 {
+    let mid = scale(add(seg[0], seg[1]), 0.5);
+    let half = 0.5 * dist(seg[0], seg[1]);
+    let near = |(s, ro): ([V3; 2], f64)| {
+        dist(mid, scale(add(s[0], s[1]), 0.5)) - half - 0.5 * dist(s[0], s[1]) - (r + ro)
+    };
+    let exact =
+        |(s, ro): ([V3; 2], f64)| segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro);
+    const HELD: usize = 64;
+    if count > HELD {
+        return (0..count).fold(f64::INFINITY, |best, n| {
+            let c = other(n);
+            if near(c) >= best {
+                return best;
+            }
+            best.min(exact(c))
+        });
+    }
+    let mut bounds = [0.0f64; HELD];
+    let (mut first, mut nearest) = (0, f64::INFINITY);
+    for (n, b) in bounds.iter_mut().enumerate().take(count) {
+        *b = near(other(n));
+        if *b < nearest {
+            (first, nearest) = (n, *b);
+        }
+    }
+    if count == 0 {
+        return f64::INFINITY;
+    }
+    let mut best = exact(other(first));
+    for (n, &b) in bounds.iter().enumerate().take(count) {
+        if n != first && b < best {
+            best = best.min(exact(other(n)));
+        }
+    }
+    best
 }
 
 /// What a set of segments has around it: the least clearance to the region, the rest of
@@ -918,17 +956,20 @@ impl Ctx<'_> {
 
     /// Clearance of a capsule against the whole object. Far from it, a lower bound is
     /// enough (the field is 1-Lipschitz: from the capsule's midpoint, no point of its
-    /// axis is nearer than the half-length), which skips the sampling along the axis.
+    /// axis is nearer than the half-length; the field's brick bound at the midpoint is
+    /// below the field there), which skips the sampling along the axis.
     fn object_clearance(&self, seg: &[V3; 2], r: f64) -> f64 {
         let Some(o) = self.obstacle else {
             return f64::INFINITY;
         };
         let mid = scale(add(seg[0], seg[1]), 0.5);
-        let bound = o.sample(mid) - 0.5 * dist(seg[0], seg[1]) - r;
+        let bound = o.sample_lower_bound(mid) - 0.5 * dist(seg[0], seg[1]) - r;
         if bound > 0.0 {
             return bound;
         }
-        o.capsule_clearance(seg[0], seg[1], r)
+        // Every decision compares this with 0, −tol or the obstacle limit: the scan may
+        // stop once a sample is that deep.
+        o.capsule_clearance_until(seg[0], seg[1], r, self.obstacle_limit())
     }
 
     fn is_inside(&self, c: &Around) -> bool {
@@ -2383,6 +2424,43 @@ mod tests {
             b: [0.0, 0.0, 0.1],
             radius_m: r,
         }]
+    }
+
+    /// The pruned, nearest-first clearance is the plain minimum over every capsule, to
+    /// the bit, for capsules near and far, overlapping or not, and for no capsules.
+    #[test]
+    fn pruned_clearances_are_the_plain_minimum() {
+        let mut st = 17u64;
+        let mut rand = || splitmix(&mut st) as f64 / u64::MAX as f64 - 0.5;
+        let mut pruned = 0;
+        for case in 0..300 {
+            let count = [0, 1, 3, 12, 70][case % 5];
+            let others: Vec<([V3; 2], f64)> = (0..count)
+                .map(|_| {
+                    let a = [rand(), rand(), rand()];
+                    let b = add(a, scale([rand(), rand(), rand()], 0.3));
+                    ([a, b], 0.05 * (rand() + 0.5))
+                })
+                .collect();
+            let seg = [[rand(), rand(), rand()], [rand(), rand(), rand()]];
+            let r = 0.03;
+            let plain = others.iter().fold(f64::INFINITY, |best, (s, ro)| {
+                best.min(segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro))
+            });
+            assert_eq!(clearance_to(&seg, r, &others), plain, "case {case}");
+            let region: Vec<RegionCapsule> = others
+                .iter()
+                .map(|(s, ro)| RegionCapsule {
+                    a: s[0],
+                    b: s[1],
+                    radius_m: *ro,
+                })
+                .collect();
+            let which: Vec<usize> = (0..count).rev().collect();
+            assert_eq!(clearance(&seg, r, &region, &which), plain, "case {case}");
+            pruned += (count > 3) as usize;
+        }
+        assert!(pruned > 100);
     }
 
     #[test]

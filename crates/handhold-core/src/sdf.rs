@@ -31,6 +31,19 @@ pub const BAND_PITCHES: f64 = 1.5;
 /// Grid layers handled together by one task of the band and sign passes.
 const SLAB_LAYERS: usize = 4;
 
+/// Nodes per side of a brick of the stored field (a power of two).
+const BRICK: usize = 8;
+const BRICK_SHIFT: u32 = BRICK.trailing_zeros();
+const BRICK_MASK: usize = BRICK - 1;
+const BRICK_NODES: usize = BRICK * BRICK * BRICK;
+
+/// The object field. The node values are stored in bricks of [`BRICK`]³ nodes (x fastest
+/// inside a brick, bricks x fastest), not row by row: the eight corners of a cell, and the
+/// cells a capsule passes, then lie in one or a few neighbouring cache lines of one small
+/// block instead of four lines a whole layer apart (the grasp search spent half its time
+/// waiting on those). Each brick also keeps the least value of its nodes and of the next
+/// node layer beyond it: a lower bound of the field over every cell whose lower corner is
+/// in the brick, held in a small array that stays in the cache.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sdf {
     /// Position of node (0, 0, 0).
@@ -38,21 +51,136 @@ pub struct Sdf {
     /// Node spacing (m).
     pub pitch: f64,
     pub dims: [usize; 3],
-    /// Values, x fastest: `values[i + nx * (j + ny * k)]`.
-    pub values: Vec<f32>,
+    /// Bricks per axis.
+    bricks: [usize; 3],
+    /// Node values by brick; padding nodes beyond `dims` are never read.
+    values: Vec<f32>,
+    /// Per brick, the least value of the trilinear field over its cells.
+    lower: Vec<f32>,
+}
+
+/// Where a point falls in the grid: its cell's lower corner, the fractions within the
+/// cell, and the squared distance (in pitches²) to the grid when outside it.
+struct Located {
+    cell: [usize; 3],
+    t: [f64; 3],
+    outside2: f64,
 }
 
 impl Sdf {
-    /// The distance at `p`. Outside the grid it is a lower bound: the object lies inside
-    /// the grid, so the distance is at least `δ`, the distance to the grid, and at least
-    /// the value at the nearest grid point minus `δ` (a distance field is 1-Lipschitz).
-    pub fn sample(&self, p: V3) -> f64 {
+    /// A field from node values, x fastest: `values[i + nx * (j + ny * k)]`.
+    ///
+    /// # Errors
+    /// When `values` does not hold `nx · ny · nz` values.
+    pub fn from_values(origin: V3, pitch: f64, dims: [usize; 3], values: &[f32]) -> Result<Sdf> {
+        let [nx, ny, nz] = dims;
+        let count = nx.checked_mul(ny).and_then(|n| n.checked_mul(nz));
+        if count != Some(values.len()) {
+            return Err(CoreError::BadParameter {
+                name: "field values",
+                value: values.len() as f64,
+                expected: "one value per node (nx * ny * nz)",
+            });
+        }
+        let bricks = dims.map(|n| n.div_ceil(BRICK));
+        let n_bricks = bricks.iter().product::<usize>();
+        let mut sdf = Sdf {
+            origin,
+            pitch,
+            dims,
+            bricks,
+            values: vec![f32::INFINITY; n_bricks * BRICK_NODES],
+            lower: vec![f32::INFINITY; n_bricks],
+        };
+        if n_bricks == 0 {
+            return Ok(sdf);
+        }
+        // One task per z-layer of bricks: they own disjoint parts of both arrays.
+        let layer = bricks[0] * bricks[1];
+        sdf.values
+            .par_chunks_mut(layer * BRICK_NODES)
+            .zip(sdf.lower.par_chunks_mut(layer))
+            .enumerate()
+            .for_each(|(bk, (out, low))| {
+                for bj in 0..bricks[1] {
+                    for bi in 0..bricks[0] {
+                        let b = bi + bricks[0] * bj;
+                        let brick = &mut out[b * BRICK_NODES..(b + 1) * BRICK_NODES];
+                        let mut least = f32::INFINITY;
+                        // The brick's nodes and the next layer on each axis (the far
+                        // corners of its last cells).
+                        for k in bk * BRICK..(bk * BRICK + BRICK + 1).min(nz) {
+                            for j in bj * BRICK..(bj * BRICK + BRICK + 1).min(ny) {
+                                for i in bi * BRICK..(bi * BRICK + BRICK + 1).min(nx) {
+                                    let v = values[i + nx * (j + ny * k)];
+                                    least = least.min(v);
+                                    let (li, lj, lk) =
+                                        (i - bi * BRICK, j - bj * BRICK, k - bk * BRICK);
+                                    if li < BRICK && lj < BRICK && lk < BRICK {
+                                        brick[li + BRICK * (lj + BRICK * lk)] = v;
+                                    }
+                                }
+                            }
+                        }
+                        // A NaN node (never made by `from_triangles`) bounds nothing.
+                        low[b] = if least.is_nan() {
+                            f32::NEG_INFINITY
+                        } else {
+                            least
+                        };
+                    }
+                }
+            });
+        if sdf.values.iter().any(|v| v.is_nan()) {
+            sdf.lower.fill(f32::NEG_INFINITY);
+        }
+        Ok(sdf)
+    }
+
+    /// The node values, x fastest: `values[i + nx * (j + ny * k)]`.
+    pub fn node_values(&self) -> Vec<f32> {
         let [nx, ny, nz] = self.dims;
-        if nx < 2 || ny < 2 || nz < 2 {
-            return f64::INFINITY;
+        let mut out = Vec::with_capacity(nx * ny * nz);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    out.push(self.node(i, j, k));
+                }
+            }
+        }
+        out
+    }
+
+    /// The brick holding node (i, j, k).
+    #[inline]
+    fn brick_of(&self, [i, j, k]: [usize; 3]) -> usize {
+        (i >> BRICK_SHIFT)
+            + self.bricks[0] * ((j >> BRICK_SHIFT) + self.bricks[1] * (k >> BRICK_SHIFT))
+    }
+
+    /// Index of node (i, j, k) in `values`.
+    #[inline]
+    fn index(&self, i: usize, j: usize, k: usize) -> usize {
+        self.brick_of([i, j, k]) * BRICK_NODES
+            + (i & BRICK_MASK)
+            + BRICK * ((j & BRICK_MASK) + BRICK * (k & BRICK_MASK))
+    }
+
+    /// The value at node (i, j, k).
+    #[inline]
+    pub fn node(&self, i: usize, j: usize, k: usize) -> f32 {
+        self.values[self.index(i, j, k)]
+    }
+
+    /// The cell of `p` (clamped into the grid); `None` for a grid of fewer than two nodes
+    /// on an axis.
+    #[inline]
+    fn locate(&self, p: V3) -> Option<Located> {
+        if self.dims.iter().any(|&n| n < 2) {
+            return None;
         }
         let q = scale(sub(p, self.origin), 1.0 / self.pitch);
-        let mut i = [0usize; 3];
+        let mut cell = [0usize; 3];
         let mut t = [0.0f64; 3];
         let mut outside2 = 0.0;
         for k in 0..3 {
@@ -64,19 +192,19 @@ impl Sdf {
                 q[k].clamp(0.0, hi)
             };
             outside2 += (q[k] - c) * (q[k] - c);
-            let f = c.floor().min(hi - 1.0);
-            i[k] = f as usize;
-            t[k] = c - f;
+            // c ≥ 0: truncation is the floor (and no call into libm).
+            let f = (c as usize).min(n - 2);
+            cell[k] = f;
+            t[k] = c - f as f64;
         }
-        let at = |a: usize, b: usize, c: usize| self.values[a + nx * (b + ny * c)] as f64;
-        let mut v = 0.0;
-        for (dz, wz) in [(0, 1.0 - t[2]), (1, t[2])] {
-            for (dy, wy) in [(0, 1.0 - t[1]), (1, t[1])] {
-                for (dx, wx) in [(0, 1.0 - t[0]), (1, t[0])] {
-                    v += wx * wy * wz * at(i[0] + dx, i[1] + dy, i[2] + dz);
-                }
-            }
-        }
+        Some(Located { cell, t, outside2 })
+    }
+
+    /// A value `v` at the clamped point, seen from a point `outside2` pitches² outside
+    /// the grid: the object lies inside the grid, so the distance is at least `δ`, the
+    /// distance to the grid, and at least `v − δ` (a distance field is 1-Lipschitz).
+    #[inline]
+    fn seen_from_outside(&self, v: f64, outside2: f64) -> f64 {
         if outside2 > 0.0 {
             let delta = outside2.sqrt() * self.pitch;
             return (v - delta).max(delta);
@@ -84,38 +212,144 @@ impl Sdf {
         v
     }
 
+    /// The eight corner values of cell `(i, j, k)`, x fastest; inside one brick they
+    /// are at fixed offsets.
+    #[inline]
+    fn corners(&self, [i, j, k]: [usize; 3]) -> [f32; 8] {
+        let mut c = [0f32; 8];
+        if (i & BRICK_MASK) < BRICK_MASK
+            && (j & BRICK_MASK) < BRICK_MASK
+            && (k & BRICK_MASK) < BRICK_MASK
+        {
+            const OFFSETS: [usize; 8] = [
+                0,
+                1,
+                BRICK,
+                BRICK + 1,
+                BRICK * BRICK,
+                BRICK * BRICK + 1,
+                BRICK * BRICK + BRICK,
+                BRICK * BRICK + BRICK + 1,
+            ];
+            let base = self.index(i, j, k);
+            let brick = &self.values[base..base + OFFSETS[7] + 1];
+            for (v, o) in c.iter_mut().zip(OFFSETS) {
+                *v = brick[o];
+            }
+        } else {
+            for (n, v) in c.iter_mut().enumerate() {
+                *v = self.node(i + (n & 1), j + ((n >> 1) & 1), k + (n >> 2));
+            }
+        }
+        c
+    }
+
+    /// Trilinear blend of a cell's corners at fractions `t`.
+    #[inline]
+    fn blend(c: &[f32; 8], t: [f64; 3]) -> f64 {
+        let mut v = 0.0;
+        for (dz, wz) in [(0, 1.0 - t[2]), (1, t[2])] {
+            for (dy, wy) in [(0, 1.0 - t[1]), (1, t[1])] {
+                for (dx, wx) in [(0, 1.0 - t[0]), (1, t[0])] {
+                    v += wx * wy * wz * c[dx + 2 * dy + 4 * dz] as f64;
+                }
+            }
+        }
+        v
+    }
+
+    /// The distance at `p`, trilinear between nodes. Outside the grid it is a lower
+    /// bound (see [`Sdf::seen_from_outside`]).
+    pub fn sample(&self, p: V3) -> f64 {
+        let Some(l) = self.locate(p) else {
+            return f64::INFINITY;
+        };
+        self.seen_from_outside(Self::blend(&self.corners(l.cell), l.t), l.outside2)
+    }
+
+    /// A lower bound of [`Sdf::sample`] at `p` from the brick of its cell alone: one read
+    /// of a small array, no node values.
+    #[inline]
+    pub fn sample_lower_bound(&self, p: V3) -> f64 {
+        let Some(l) = self.locate(p) else {
+            return f64::INFINITY;
+        };
+        self.seen_from_outside(self.lower[self.brick_of(l.cell)] as f64, l.outside2)
+    }
+
     /// Clearance of a capsule: the least field value along its axis minus its radius,
     /// sampled every pitch or every half radius, whichever is longer (between samples a
-    /// capsule's own roundness hides less than `spacing² / 8 r` of the surface).
-    ///
-    /// Samples that surely clear the capsule are skipped: the trilinear field changes by
-    /// at most √3 per unit of length (each axis at most 1), so from a sample with value
-    /// `v > radius` the next `(v − radius) / √3` of the axis is clear. A result ≤ 0 is
-    /// therefore exactly the least sample's; a positive one is positive but may exceed it.
+    /// capsule's own roundness hides less than `spacing² / 8 r` of the surface). The same
+    /// as [`Sdf::capsule_clearance_until`] with no early stop.
     pub fn capsule_clearance(&self, a: V3, b: V3, radius: f64) -> f64 {
+        self.capsule_clearance_until(a, b, radius, f64::NEG_INFINITY)
+    }
+
+    /// [`Sdf::capsule_clearance`] for a caller that only compares the result with
+    /// thresholds at or below 0 and at or above `stop`:
+    ///
+    /// - a result ≤ 0 and > `stop` is exactly the least sample's;
+    /// - a result ≤ `stop` means the least sample's is too (the scan ends at the first
+    ///   sample that deep);
+    /// - a positive result means every sample clears the capsule (it may exceed the
+    ///   least sample's: a sample whose brick's lower bound already clears the capsule is
+    ///   not read, the bound stands for it).
+    pub fn capsule_clearance_until(&self, a: V3, b: V3, radius: f64, stop: f64) -> f64 {
         let spacing = self.pitch.max(0.5 * radius);
         let length = dist(a, b);
         let n = ((length / spacing).ceil() as usize).clamp(1, 256);
         let d = sub(b, a);
-        let step = length / n as f64;
         let mut least = f64::INFINITY;
-        let mut k = 0;
-        while k <= n {
-            let v = self.sample(add(a, scale(d, k as f64 / n as f64)));
-            least = least.min(v);
-            let clear = (v - radius) / SQRT_3;
-            // Skip the samples strictly within the clear stretch.
-            k += if clear > step && step > 0.0 {
-                ((clear / step).ceil() as usize).max(1)
-            } else {
-                1
+        // Samples the bounds do not clear are read a batch at a time: the reads of one
+        // batch do not wait on each other, so their cache misses overlap.
+        const BATCH: usize = 8;
+        let mut batch: [Option<Located>; BATCH] = Default::default();
+        let mut held = 0;
+        for k in 0..=n {
+            let p = add(a, scale(d, k as f64 / n as f64));
+            let Some(l) = self.locate(p) else {
+                return f64::INFINITY;
             };
+            let bound =
+                self.seen_from_outside(self.lower[self.brick_of(l.cell)] as f64, l.outside2);
+            if bound > radius {
+                least = least.min(bound);
+                continue;
+            }
+            batch[held] = Some(l);
+            held += 1;
+            if held == BATCH || k == n {
+                least = least.min(self.least_of(&batch[..held]));
+                held = 0;
+                if least - radius <= stop {
+                    break;
+                }
+            }
+        }
+        if held > 0 {
+            least = least.min(self.least_of(&batch[..held]));
         }
         least - radius
     }
-}
 
-const SQRT_3: f64 = 1.732_050_807_568_877_2;
+    /// The least sample of located points: all corners first, then the blends.
+    #[inline]
+    fn least_of(&self, points: &[Option<Located>]) -> f64 {
+        let mut c = [[0f32; 8]; 8];
+        for (c, l) in c.iter_mut().zip(points) {
+            if let Some(l) = l {
+                *c = self.corners(l.cell);
+            }
+        }
+        c.iter()
+            .zip(points)
+            .filter_map(|(c, l)| {
+                l.as_ref()
+                    .map(|l| self.seen_from_outside(Self::blend(c, l.t), l.outside2))
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
 
 /// Nodes of a grid covering `[lo - margin, hi + margin]` at `pitch`, per axis.
 fn grid_dims(lo: V3, hi: V3, margin: f64, pitch: f64) -> [f64; 3] {
@@ -553,12 +787,7 @@ impl Sdf {
                     }
                 }
             });
-        Ok(Sdf {
-            origin,
-            pitch: h,
-            dims,
-            values,
-        })
+        Sdf::from_values(origin, h, dims, &values)
     }
 }
 
@@ -583,12 +812,7 @@ mod tests {
                 }
             }
         }
-        Sdf {
-            origin,
-            pitch: h,
-            dims: [n; 3],
-            values,
-        }
+        Sdf::from_values(origin, h, [n; 3], &values).unwrap()
     }
 
     #[test]
@@ -623,15 +847,166 @@ mod tests {
             let b = [1.2 * (0.5 * t).sin(), -0.9, h - 0.6 * t.cos()];
             let r = 0.02 + 0.1 * ((i * 3) % 7) as f64 / 7.0;
             let (fast, slow) = (s.capsule_clearance(a, b, r), uniform(a, b, r));
+            // With an early stop: deeper than the stop stays deeper, the rest is exact.
+            let stop = -0.05;
+            let until = s.capsule_clearance_until(a, b, r, stop);
+            if slow <= stop {
+                assert!(until <= stop, "capsule {i}: {until} {slow}");
+            } else if slow <= 0.0 {
+                assert_eq!(until, slow, "capsule {i}");
+            } else {
+                assert!(until > 0.0, "capsule {i}: {until} {slow}");
+            }
             if slow <= 0.0 {
                 assert_eq!(fast, slow, "capsule {i}");
                 touched += 1;
             } else {
-                assert!(fast > 0.0 && fast >= slow, "capsule {i}: {fast} {slow}");
-                skipped += (fast > slow) as usize;
+                // Positive, but a brick's bound may stand for a clear sample.
+                assert!(fast > 0.0, "capsule {i}: {fast} {slow}");
+                skipped += (fast != slow) as usize;
             }
         }
         assert!(touched > 50 && skipped > 50, "{touched} {skipped}");
+    }
+
+    /// A field of random values on a grid whose sides are not whole bricks.
+    fn random_field(seed: u64) -> (Vec<f32>, Sdf) {
+        let dims = [19usize, 13, 11];
+        let mut st = seed;
+        let mut next = move || {
+            // splitmix64
+            st = st.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = st;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let values: Vec<f32> = (0..dims.iter().product::<usize>())
+            .map(|_| (2.0 * next() - 1.0) as f32)
+            .collect();
+        let sdf = Sdf::from_values([0.1, -0.2, 0.3], 0.05, dims, &values).unwrap();
+        (values, sdf)
+    }
+
+    /// Trilinear interpolation straight from x-fastest rows, as the field was stored
+    /// before the bricks.
+    fn direct_sample(values: &[f32], s: &Sdf, p: V3) -> f64 {
+        let [nx, ny, _] = s.dims;
+        let q = scale(sub(p, s.origin), 1.0 / s.pitch);
+        let (mut i, mut t, mut outside2) = ([0usize; 3], [0.0; 3], 0.0);
+        for k in 0..3 {
+            let hi = (s.dims[k] - 1) as f64;
+            let c = q[k].clamp(0.0, hi);
+            outside2 += (q[k] - c) * (q[k] - c);
+            let f = c.floor().min(hi - 1.0);
+            i[k] = f as usize;
+            t[k] = c - f;
+        }
+        let at = |a: usize, b: usize, c: usize| values[a + nx * (b + ny * c)] as f64;
+        let mut v = 0.0;
+        for (dz, wz) in [(0, 1.0 - t[2]), (1, t[2])] {
+            for (dy, wy) in [(0, 1.0 - t[1]), (1, t[1])] {
+                for (dx, wx) in [(0, 1.0 - t[0]), (1, t[0])] {
+                    v += wx * wy * wz * at(i[0] + dx, i[1] + dy, i[2] + dz);
+                }
+            }
+        }
+        if outside2 > 0.0 {
+            let delta = outside2.sqrt() * s.pitch;
+            return (v - delta).max(delta);
+        }
+        v
+    }
+
+    /// The bricked field gives the values of a direct trilinear sample of the rows it
+    /// was made from, at random points inside, across brick seams and outside the grid;
+    /// its brick bound is never above the sample; its rows come back unchanged.
+    #[test]
+    fn bricks_sample_as_the_rows_they_hold() {
+        for seed in [1u64, 2, 3] {
+            let (values, s) = random_field(seed);
+            assert_eq!(s.node_values(), values);
+            let ext: V3 = std::array::from_fn(|k| (s.dims[k] - 1) as f64 * s.pitch);
+            let mut st = seed.wrapping_mul(7919);
+            let mut rand = move || {
+                st = st
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (st >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let mut seams = 0;
+            for n in 0..5000 {
+                // 10 % of points outside the grid (up to a quarter of its size away).
+                let spread = if n % 10 == 0 { 1.5 } else { 1.0 };
+                let p: V3 =
+                    std::array::from_fn(|k| s.origin[k] + ext[k] * (0.5 + spread * (rand() - 0.5)));
+                let (got, want) = (s.sample(p), direct_sample(&values, &s, p));
+                assert!((got - want).abs() <= 1e-12, "{p:?}: {got} vs {want}");
+                let bound = s.sample_lower_bound(p);
+                assert!(bound <= got, "{p:?}: bound {bound} above {got}");
+                let i = ((p[0] - s.origin[0]) / s.pitch).floor();
+                seams += (i as i64 % BRICK as i64 == BRICK as i64 - 1) as usize;
+            }
+            assert!(seams > 200, "{seams} points in cells across a brick seam");
+            // Nodes themselves, the last ones included.
+            let [nx, ny, nz] = s.dims;
+            for (i, j, k) in [(0, 0, 0), (7, 8, 9), (8, 7, 7), (nx - 1, ny - 1, nz - 1)] {
+                let p = [
+                    s.origin[0] + s.pitch * i as f64,
+                    s.origin[1] + s.pitch * j as f64,
+                    s.origin[2] + s.pitch * k as f64,
+                ];
+                let want = values[i + nx * (j + ny * k)] as f64;
+                assert!((s.sample(p) - want).abs() <= 1e-12, "node {i} {j} {k}");
+                assert_eq!(s.node(i, j, k) as f64, want);
+            }
+        }
+    }
+
+    /// Known answer: a capsule of radius `r` parallel to the plane field `±(z − 0.5)`
+    /// (the object below or above the plane) at height `z` has the clearance
+    /// `|z − 0.5| − r` wherever it touches or enters, whichever bricks the bounds skip;
+    /// a clear one is positive. The field falls towards a brick's last node layer when
+    /// the object is above: a bound that missed that layer would skip contacts.
+    #[test]
+    fn the_brick_bound_never_skips_a_contact() {
+        let (n, h) = (40usize, 0.025);
+        for sign in [1.0, -1.0] {
+            let values: Vec<f32> = (0..n * n * n)
+                .map(|x| (sign * ((x / (n * n)) as f64 * h - 0.5)) as f32)
+                .collect();
+            let s = Sdf::from_values([0.0; 3], h, [n; 3], &values).unwrap();
+            let mut touching = 0;
+            for step in 0..400 {
+                let z = 0.05 + 0.9 * step as f64 / 400.0;
+                let r = 0.04;
+                let c = s.capsule_clearance([0.1, 0.2, z], [0.8, 0.6, z], r);
+                let exact = sign * (z - 0.5) - r;
+                if exact <= 0.0 && exact > -0.05 {
+                    assert!((c - exact).abs() < 1e-6, "{sign} z {z}: {c} vs {exact}");
+                    touching += 1;
+                } else if exact > 0.0 {
+                    assert!(c > 0.0, "{sign} z {z}: {c}");
+                }
+                let p = [0.3, 0.4, z];
+                assert!(s.sample_lower_bound(p) <= s.sample(p), "{sign} z {z}");
+            }
+            assert!(touching > 15, "{touching}");
+        }
+        let values: Vec<f32> = (0..n * n * n)
+            .map(|x| ((x / (n * n)) as f64 * h - 0.5) as f32)
+            .collect();
+        // A wrong number of values is refused.
+        let e = Sdf::from_values([0.0; 3], h, [n, n, n - 1], &values).unwrap_err();
+        assert!(
+            e.to_string().starts_with("parameter field values = "),
+            "{e}"
+        );
+        // A NaN node makes every bound useless rather than wrong.
+        let mut bad = values.clone();
+        bad[5] = f32::NAN;
+        let s = Sdf::from_values([0.0; 3], h, [n; 3], &bad).unwrap();
+        assert_eq!(s.sample_lower_bound([0.5; 3]), f64::NEG_INFINITY);
     }
 
     /// A UV sphere of radius `r` at `c`, counter-clockwise seen from outside.
@@ -679,7 +1054,7 @@ mod tests {
                         sdf.origin[2] + h * k as f64,
                     ];
                     let exact = bvh.signed_distance(p);
-                    let got = sdf.values[i + nx * (j + ny * k)] as f64;
+                    let got = sdf.node(i, j, k) as f64;
                     if exact.abs() <= band {
                         assert!(
                             (got - exact).abs() < 1e-5,

@@ -59,14 +59,9 @@ impl PySdf {
         let (nx, ny, nz) = (v.shape()[0], v.shape()[1], v.shape()[2]);
         // Python gives values[i, j, k] (x first); store x fastest.
         let flat: Vec<f32> = v.t().iter().copied().collect();
-        Ok(PySdf {
-            inner: Sdf {
-                origin,
-                pitch,
-                dims: [nx, ny, nz],
-                values: flat,
-            },
-        })
+        let inner =
+            Sdf::from_values(origin, pitch, [nx, ny, nz], &flat).map_err(|e| bad(e.to_string()))?;
+        Ok(PySdf { inner })
     }
 
     /// The field of a closed mesh (see `handhold_core::sdf`).
@@ -115,7 +110,7 @@ impl PySdf {
 
     /// The node values, x fastest (reshape to (nz, ny, nx)).
     fn values_flat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
-        PyArray1::from_slice(py, &self.inner.values)
+        PyArray1::from_vec(py, self.inner.node_values())
     }
 }
 

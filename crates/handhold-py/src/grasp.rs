@@ -101,6 +101,53 @@ fn hand_from(d: &Bound<'_, PyDict>) -> PyResult<Hand> {
     })
 }
 
+/// A hand converted once (`_core.Hand(arrays)`), so repeated grasps with the same hand
+/// skip reading its arrays.
+#[pyclass(module = "handhold._core", name = "Hand", frozen)]
+pub struct PyHand {
+    inner: Hand,
+}
+
+#[pymethods]
+impl PyHand {
+    #[new]
+    fn new(arrays: &Bound<'_, PyDict>) -> PyResult<Self> {
+        Ok(PyHand {
+            inner: hand_from(arrays)?,
+        })
+    }
+}
+
+/// A hand given as a converted [`PyHand`] or as its arrays (a dict).
+enum HandArg<'py> {
+    Converted(PyRef<'py, PyHand>),
+    Arrays(Box<Hand>),
+}
+
+impl HandArg<'_> {
+    fn hand(&self) -> &Hand {
+        match self {
+            HandArg::Converted(h) => &h.inner,
+            HandArg::Arrays(h) => h,
+        }
+    }
+}
+
+fn hand_arg<'py>(hand: &Bound<'py, PyAny>) -> PyResult<HandArg<'py>> {
+    if let Ok(h) = hand.cast::<PyHand>() {
+        return Ok(HandArg::Converted(h.borrow()));
+    }
+    let d = hand.cast::<PyDict>().map_err(|_| {
+        bad(format!(
+            "hand: expected a dict of hand arrays or a _core.Hand, got {}",
+            hand.get_type()
+                .name()
+                .map_or_else(|_| "?".to_string(), |n| n.to_string())
+        ))
+    })?;
+    Ok(HandArg::Arrays(Box::new(hand_from(d)?)))
+}
+
 fn range(d: &Bound<'_, PyDict>, key: &str) -> PyResult<Range> {
     let (lo, hi): (f64, f64) = get(d, "grasp params", key)?.extract()?;
     Ok(Range { lo, hi })
@@ -224,8 +271,8 @@ fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, P
             s.state.as_str(),
             s.on_region,
             s.clearance_m,
-            s.start.to_vec(),
-            s.end.to_vec(),
+            (s.start[0], s.start[1], s.start[2]),
+            (s.end[0], s.end[1], s.end[2]),
             s.radius_m,
         ))?;
     }
@@ -259,24 +306,25 @@ fn hand_segments<'py>(
 #[pyo3(name = "grasp", signature = (hand, region_segments, region_radii, params, obstacle=None))]
 fn grasp_py<'py>(
     py: Python<'py>,
-    hand: &Bound<'py, PyDict>,
+    hand: &Bound<'py, PyAny>,
     region_segments: PyReadonlyArray3<'py, f64>,
     region_radii: PyReadonlyArray1<'py, f64>,
     params: &Bound<'py, PyDict>,
     obstacle: Option<PyRef<'py, PySdf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let h = hand_from(hand)?;
+    let h = hand_arg(hand)?;
+    let h = h.hand();
     let region = region_from(&region_segments, &region_radii)?;
     let gp = params_from(params)?;
     let sdf = obstacle.as_ref().map(|o| &o.inner);
     let o = py
-        .detach(|| grasp::grasp(&h, &region, sdf, &gp, &SearchSettings::default()))
+        .detach(|| grasp::grasp(h, &region, sdf, &gp, &SearchSettings::default()))
         .map_err(core_err)?;
     outcome_dict(py, &o)
 }
 
 type BatchItem<'py> = (
-    Bound<'py, PyDict>,
+    Bound<'py, PyAny>,
     PyReadonlyArray3<'py, f64>,
     PyReadonlyArray1<'py, f64>,
     Bound<'py, PyDict>,
@@ -290,7 +338,7 @@ fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<B
     let mut parsed = Vec::with_capacity(requests.len());
     for (hand, seg, rad, params, _) in &requests {
         parsed.push((
-            hand_from(hand)?,
+            hand_arg(hand)?,
             region_from(seg, rad)?,
             params_from(params)?,
         ));
@@ -303,7 +351,7 @@ fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<B
         .iter()
         .zip(&sdfs)
         .map(|((h, region, p), sdf)| Request {
-            hand: h,
+            hand: h.hand(),
             region,
             obstacle: *sdf,
             params: p,
@@ -321,6 +369,7 @@ fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<B
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyHand>()?;
     m.add_function(wrap_pyfunction!(grasp_py, m)?)?;
     m.add_function(wrap_pyfunction!(grasp_many, m)?)?;
     m.add_function(wrap_pyfunction!(hand_segments, m)?)?;
