@@ -791,20 +791,29 @@ fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
 }
 
 /// The least `D − Rsum` of a capsule against `count` others (`other(n)` gives each). A
-/// capsule whose bounding sphere is already farther than the best so far is skipped (the
-/// segments' midpoints are at least `D` minus both half-lengths apart), so the least
-/// value is the same as testing every capsule; the one with the nearest bounding sphere
-/// is tested first, so that the others are mostly skipped.
+/// capsule that cannot come nearer than the best so far is skipped (no point of its axis
+/// is farther than its half-length from its midpoint, so `D` is at least the distance
+/// from that midpoint to this segment minus the half-length), so the least value is the
+/// same as testing every capsule; the one with the lowest such bound is tested first, so
+/// that the others are mostly skipped. The bound keeps a margin of rounding.
 fn least_clearance(
     seg: &[V3; 2],
     r: f64,
     count: usize,
     other: impl Fn(usize) -> ([V3; 2], f64),
 ) -> f64 {
-    let mid = scale(add(seg[0], seg[1]), 0.5);
-    let half = 0.5 * dist(seg[0], seg[1]);
+    let axis = sub(seg[1], seg[0]);
+    let len2 = dot(axis, axis);
+    let scale_m = norm(seg[0]) + norm(seg[1]) + 1.0;
     let near = |(s, ro): ([V3; 2], f64)| {
-        dist(mid, scale(add(s[0], s[1]), 0.5)) - half - 0.5 * dist(s[0], s[1]) - (r + ro)
+        let m = scale(add(s[0], s[1]), 0.5);
+        let t = if len2 > 0.0 {
+            (dot(sub(m, seg[0]), axis) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let margin = 1e-12 * (scale_m + norm(m));
+        dist(m, add(seg[0], scale(axis, t))) - 0.5 * dist(s[0], s[1]) - (r + ro) - margin
     };
     let exact =
         |(s, ro): ([V3; 2], f64)| segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro);
@@ -930,6 +939,10 @@ impl Ctx<'_> {
                 out.object = out
                     .object
                     .min(self.object_clearance(seg, self.hand.radii_m[d][k]));
+                // Deeper than the limit decides every comparison: the rest cannot matter.
+                if out.object <= self.obstacle_limit() {
+                    break;
+                }
             }
         }
         out
