@@ -3,8 +3,9 @@
 Each human runs one Lua script (in its own sandboxed Lua state): pick a free wheel by a
 semantic query (``FreeSlots("turn", Human)``, nearest first), claim it, walk to it, reach
 its rim, turn it (its 4 s animation), release the claim and pick the next. Measured for
-N = 10, 100, 1000 over 10 simulated seconds at 60 Hz: the median and 95th-percentile CPU
-time (the process's, all threads) and wall time of one step (simulation + scripts), the
+N = 10, 100, 1000 over 10 simulated seconds at 60 Hz: the median, 95th and 99th percentile,
+max and mean CPU time (the process's, all threads) of one step (simulation + scripts) and
+the share of steps over the 16.7 ms of 60 Hz, the median and p95 wall time, the
 scripts' share, events per CPU and per wall second, and the checks that no event was lost
 (every claim released or still held by a running script, every action ended or running, no
 script failure). On a loaded machine read the CPU columns: wall time there is several
@@ -29,6 +30,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -117,6 +120,9 @@ def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
         "p95_ms": frames[int(0.95 * (len(frames) - 1))] * 1e3,
         "cpu_median_ms": statistics.median(cpu) * 1e3,
         "cpu_p95_ms": cpu[int(0.95 * (len(cpu) - 1))] * 1e3,
+        "cpu_p99_ms": cpu[int(0.99 * (len(cpu) - 1))] * 1e3,
+        "cpu_max_ms": cpu[-1] * 1e3,
+        "cpu_over_pct": 100.0 * sum(1 for c in cpu if c > 1 / 60) / len(cpu),
         "cpu_mean_ms": cpu_total / steps * 1e3,
         "scripts_ms": statistics.mean(script_s) * 1e3,
         "scripts_cpu_ms": statistics.mean(script_cpu) * 1e3,
@@ -127,6 +133,41 @@ def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
         "uses": freed,
         "lost": (taken - freed - held) + ended_wrong + len(runner.failures),
     }
+
+
+def query_cost(objects: int, repeat: int = 200) -> tuple[float, float]:
+    """CPU ms of one ``FreeSlots("turn", near)`` query over ``objects`` wheels, half of them
+    claimed: the scene's free-slot index against the scan of every object it replaced."""
+    so = load_smart_object(REPO / "examples" / "wheel" / "wheel.xml")
+    scene = Scene()
+    side = int(objects**0.5) + 1
+    for i in range(objects):
+        scene.add_object(f"wheel{i}", so, position=(3.0 * (i % side), 1.05, 3.0 * (i // side)))
+    for i in range(0, objects, 2):
+        scene.claim_slot(f"h{i}", f"wheel{i}", "operator")
+    here = np.array([10.0, 0.0, 10.0])
+
+    def scan() -> list[tuple[str, str]]:
+        hits = []
+        for inst in scene.instances():
+            free = scene.free_slots(inst.name)
+            d = float(((scene.world_matrix(inst.name)[:3, 3] - here) ** 2).sum())
+            hits += [(d, inst.name, s.name) for s in inst.definition.slots if s.name in free]
+        return [(o, s) for _, o, s in sorted(hits)]
+
+    if scan() != scene.free_slots_offering("turn", near=here):
+        raise AssertionError("the index and the scan disagree")
+
+    def index() -> list[tuple[str, str]]:
+        return scene.free_slots_offering("turn", near=here)
+
+    out = []
+    for query in (index, scan):
+        c = time.process_time()
+        for _ in range(repeat):
+            query()
+        out.append((time.process_time() - c) / repeat * 1e3)
+    return out[0], out[1]
 
 
 def main() -> None:
@@ -141,7 +182,8 @@ def main() -> None:
         f"humans: {args.humans}"
     )
     print(
-        f"{'N':>5}  {'CPU ms/step med / p95 / mean':>28}  {'wall ms/step med / p95':>22}  "
+        f"{'N':>5}  {'CPU ms/step med / p95 / p99 / max / mean':>40}  {'> 16.7 ms':>9}  "
+        f"{'wall ms/step med / p95':>22}  "
         f"{'scripts CPU / wall ms':>21}  {'events/CPU s':>12}  {'events/s':>8}  "
         f"{'x real time CPU / wall':>22}  {'uses':>5}  {'lost':>4}"
     )
@@ -149,7 +191,8 @@ def main() -> None:
         r = one(n, args.seconds, args.humans)
         print(
             f"{r['n']:>5}  "
-            f"{r['cpu_median_ms']:>8.2f} / {r['cpu_p95_ms']:>6.2f} / {r['cpu_mean_ms']:>6.2f}  "
+            f"{r['cpu_median_ms']:>8.2f} / {r['cpu_p95_ms']:>6.2f} / {r['cpu_p99_ms']:>6.2f} / "
+            f"{r['cpu_max_ms']:>6.2f} / {r['cpu_mean_ms']:>6.2f}  {r['cpu_over_pct']:>8.1f}%  "
             f"{r['median_ms']:>13.2f} / {r['p95_ms']:>6.2f}  "
             f"{r['scripts_cpu_ms']:>12.2f} / {r['scripts_ms']:>6.2f}  "
             f"{r['events_per_cpu_s']:>12.0f}  {r['events_per_s']:>8.0f}  "
@@ -161,6 +204,11 @@ def main() -> None:
         "CPU second (what a quiet machine's wall clock gives)."
     )
     print("goal: N = 100 at 60 Hz in real time (step under 16.7 ms, x real time >= 1), lost = 0")
+    index_ms, scan_ms = query_cost(500)
+    print(
+        f"FreeSlots query over 500 wheels (half claimed), CPU ms: index {index_ms:.3f}, "
+        f"scan of every object {scan_ms:.3f} (x{scan_ms / index_ms:.0f})"
+    )
 
 
 if __name__ == "__main__":

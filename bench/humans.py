@@ -3,8 +3,10 @@ against a numerical IK library (ikpy) on the same reaches.
 
 Scene: N p50 humans on a grid 2 m apart, each walking 3 m forward while its right hand
 reaches a target that circles in front of it (so the arm IK runs every frame for every
-human, and the legs' IK too). Timed: ``Simulation.step()`` at 60 Hz with recording off,
-after a warm-up; the table gives CPU milliseconds per frame (the process's CPU time, all
+human, and the legs' IK too; the target's palm-in rotation is beyond the wrist at most
+swivels, so the solver takes its slowest path, and the forearm sinks into the body, so the
+clearance search runs). Timed: every ``Simulation.step()`` at 60 Hz with recording off, from
+the first; the table gives CPU milliseconds per frame (the process's CPU time, all
 threads: what a quiet machine's wall clock would show, and what a loaded one cannot) beside
 wall milliseconds, per human, the growth with the count, and whether the frame fits the
 16.7 ms budget of 60 Hz.
@@ -14,7 +16,7 @@ hand orientation) solved by our analytic solver (batched, one Rust call) and by 
 numerical optimiser (URDF-style chain of seven revolute joints, full-pose target), for
 accuracy (position mm, orientation degrees) and time per solve.
 
-Run: ``.venv/bin/python bench/humans.py [--frames 60] [--counts 1 10 100 1000]``
+Run: ``.venv/bin/python bench/humans.py [--frames 180] [--counts 1 10 100 1000]``
 (ikpy is installed by ``make test``, the ``bench`` extra; without it the peer row says so).
 """
 
@@ -57,26 +59,26 @@ def scene(n: int) -> Simulation:
 
 
 def time_frames(n: int, frames: int) -> dict[str, float]:
-    """Milliseconds per frame: wall (median, p90) and the process's CPU time (median, p90,
-    and the total over all frames / frames: every thread, the core's included)."""
+    """Milliseconds per frame over every frame of the run from its first step (walk, reach,
+    hold): wall and the process's CPU time (every thread, the core's included) at the
+    median, p90, p99 and max, and the CPU mean."""
+    warm = scene(1)  # imports and caches, outside the timed run
+    for _ in range(3):
+        warm.step()
     sim = scene(n)
-    for _ in range(10):
-        sim.step()
     wall, cpu = [], []
-    c_all = time.process_time()
     for _ in range(frames):
         c0, t0 = time.process_time(), time.perf_counter()
         sim.step()
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
-    c_all = time.process_time() - c_all
     ms = {"wall": wall, "cpu": cpu}
     out = {
         f"{k}_{q}": float(np.percentile(v, p)) * 1e3
         for k, v in ms.items()
-        for q, p in (("med", 50), ("p90", 90))
+        for q, p in (("med", 50), ("p90", 90), ("p99", 99), ("max", 100))
     }
-    out["cpu_mean"] = c_all / frames * 1e3
+    out["cpu_mean"] = float(np.mean(cpu)) * 1e3
     return out
 
 
@@ -157,29 +159,36 @@ def peer(n: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--frames", type=int, default=180)
     ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 100, 1000])
     args = ap.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}\n"
+        f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.1f}\n"
     )
     print(
-        "| humans | CPU ms / frame (median / p90 / mean) | wall ms / frame (median / p90) | "
-        "CPU ms per human | CPU growth vs previous row | fits 60 Hz (CPU p90 <= 16.7 ms) |"
+        f"Every frame of {args.frames} (60 Hz: {args.frames / 60:.1f} s of walking, reaching "
+        "and holding) from the first step.\n"
     )
-    print("|---|---|---|---|---|---|")
+    print(
+        "| humans | CPU ms / frame (median / p90 / p99 / max) | CPU mean | "
+        "wall ms / frame (median / p90 / p99 / max) | CPU ms per human | "
+        "CPU growth vs previous row | every frame fits 60 Hz (CPU max <= 16.7 ms) |"
+    )
+    print("|---|---|---|---|---|---|---|")
     prev: tuple[int, float] | None = None
     for n in args.counts:
-        frames = args.frames if n <= 100 else max(5, args.frames // 10)
-        r = time_frames(n, frames)
+        r = time_frames(n, args.frames)
         cpu = r["cpu_med"]
         growth = f"x{cpu / prev[1]:.1f} for x{n / prev[0]:g} humans" if prev else "-"
         prev = (n, cpu)
+        cpu_q, wall_q = (
+            " / ".join(f"{r[f'{clock}_{q}']:.2f}" for q in ("med", "p90", "p99", "max"))
+            for clock in ("cpu", "wall")
+        )
         print(
-            f"| {n} | {cpu:.2f} / {r['cpu_p90']:.2f} / {r['cpu_mean']:.2f} | "
-            f"{r['wall_med']:.2f} / {r['wall_p90']:.2f} | {cpu / n:.3f} | {growth} | "
-            f"{'yes' if r['cpu_p90'] <= 16.7 else 'no'} |"
+            f"| {n} | {cpu_q} | {r['cpu_mean']:.2f} | {wall_q} | {cpu / n:.3f} | {growth} | "
+            f"{'yes' if r['cpu_max'] <= 16.7 else 'no'} |"
         )
     print(
         "\nCPU: the process's CPU time (all threads; time.process_time) per frame. Wall is "

@@ -18,6 +18,7 @@ __all__ = [
     "body_matrices",
     "check_plumber_param",
     "classify_touch",
+    "clear_arms",
     "component",
     "distance_matrix",
     "face_components",
@@ -258,6 +259,23 @@ def solve_arms(
     swivel_hint: npt.NDArray[np.float64],
     ranges: npt.NDArray[np.float64],
     cones: npt.NDArray[np.float64],
+) -> dict[str, Any]: ...
+def clear_arms(
+    upper_m: npt.NDArray[np.float64],
+    lower_m: npt.NDArray[np.float64],
+    right: npt.NDArray[np.bool_],
+    wrist: npt.NDArray[np.float64],
+    hands: npt.NDArray[np.float64],
+    swivel: npt.NDArray[np.float64],
+    max_orientation_error: npt.NDArray[np.float64],
+    arm_capsules: npt.NDArray[np.float64],
+    against: npt.NDArray[np.float64],
+    against_lower: npt.NDArray[np.bool_],
+    to_world: npt.NDArray[np.float64],
+    boxes: npt.NDArray[np.float64],
+    ranges: npt.NDArray[np.float64],
+    cones: npt.NDArray[np.float64],
+    search: bool,
 ) -> dict[str, Any]: ...
 def body_matrices(
     parents: npt.NDArray[np.int64],

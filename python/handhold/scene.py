@@ -239,6 +239,12 @@ class Scene:
         self._starts: dict[tuple[str, str], float] = {}
         self._claims: dict[int, tuple[Claim, ClaimState | Literal["released"]]] = {}
         self._holders: dict[tuple[str, ClaimKind, str], int] = {}
+        # The free slots by activity ("" for any): kept up to date by claims and releases,
+        # so that a crowd's queries need not scan every object.
+        self._free_slots: dict[str, set[tuple[str, str]]] = {"": set()}
+        # World transforms of nodes, dropped when a node (or, for a parent, any) moves.
+        self._world: dict[str, FloatArray] = {}
+        self._parents: set[str] = set()
         self._next_claim = 1
         self.time_s = 0.0
         self.events = EventBus()
@@ -259,6 +265,8 @@ class Scene:
         if node.parent is not None and node.parent not in self._nodes:
             raise KeyError(f"parent {node.parent!r} of {node.name!r} is not in the scene")
         self._nodes[node.name] = node
+        if node.parent is not None:
+            self._parents.add(node.parent)
         return node
 
     def add_group(
@@ -296,6 +304,8 @@ class Scene:
         self._add(SceneNode(name, "object", parent, _v3(position), _q(rotation)))
         inst = ObjectInstance(name, definition, {p.name: p.value for p in definition.properties})
         self._objects[name] = inst
+        for slot in definition.slots:
+            self._index_slot(name, slot.name, free=True)
         return inst
 
     def set_transform(
@@ -315,6 +325,10 @@ class Scene:
             old.rotation if rotation is None else _q(rotation),
         )
         self._nodes[name] = new
+        if name in self._parents:
+            self._world.clear()
+        else:
+            self._world.pop(name, None)
         return new
 
     def node(self, name: str) -> SceneNode:
@@ -347,6 +361,12 @@ class Scene:
 
     def world_matrix(self, name: str) -> FloatArray:
         """(4, 4) world transform of scene node ``name``."""
+        got = self._world.get(name)
+        if got is None:
+            got = self._world[name] = self._compose(name)
+        return got.copy()
+
+    def _compose(self, name: str) -> FloatArray:
         m = np.eye(4)
         cur: str | None = name
         seen = 0
@@ -632,6 +652,8 @@ class Scene:
         self._next_claim += 1
         self._claims[claim.id] = (claim, "claimed")
         self._holders[key] = claim.id
+        if kind == "slot":
+            self._index_slot(obj, target, free=False)
         self.events.emit(ClaimChanged(self.time_s, claim, "free", "claimed"))
         return claim
 
@@ -686,6 +708,8 @@ class Scene:
         state = self._active(claim, "release")
         self._claims[claim.id] = (claim, "released")
         del self._holders[(claim.object, claim.kind, claim.target)]
+        if claim.kind == "slot":
+            self._index_slot(claim.object, claim.target, free=True)
         self.events.emit(ClaimChanged(self.time_s, claim, state, "free"))
 
     def claim_state(self, claim: Claim) -> ClaimState | Literal["released"]:
@@ -712,6 +736,39 @@ class Scene:
         """The slots of ``obj`` nobody holds, in file order."""
         so = self.instance(obj).definition
         return [s.name for s in so.slots if (obj, "slot", s.name) not in self._holders]
+
+    def _index_slot(self, obj: str, slot: str, *, free: bool) -> None:
+        activities = self._objects[obj].definition.slot(slot).activities
+        for activity in ("", *activities):
+            entries = self._free_slots.setdefault(activity, set())
+            if free:
+                entries.add((obj, slot))
+            else:
+                entries.discard((obj, slot))
+
+    def free_slots_offering(
+        self, activity: str = "", *, near: npt.ArrayLike | None = None
+    ) -> list[tuple[str, str]]:
+        """Every free slot that offers ``activity`` ("" for any), as (object, slot): nearest
+        first to the point ``near`` (world; by the object's origin), then by object and slot
+        name. From an index kept by claims and releases: the cost grows with the free slots
+        offering the activity, not with the scene.
+
+        Examples
+        --------
+        >>> Scene().free_slots_offering("turn")
+        []
+        """
+        hits = self._free_slots.get(activity, set())
+        if near is None:
+            return sorted(hits)
+        here = np.asarray(near, dtype=np.float64).reshape(3)
+        objects = sorted({obj for obj, _ in hits})
+        if not objects:
+            return []
+        where = np.array([self.world_matrix(obj)[:3, 3] for obj in objects])
+        d2 = dict(zip(objects, ((where - here) ** 2).sum(axis=1).tolist(), strict=True))
+        return sorted(hits, key=lambda h: (d2[h[0]], h[0], h[1]))
 
     def free_hand_targets(self, obj: str, *, hand: str | None = None) -> list[str]:
         """The hand targets of ``obj`` (of one ``hand``) nobody holds, in file order."""

@@ -123,7 +123,7 @@ pub struct ArmSolution {
 
 const MIRROR: V3 = [-1.0, 1.0, 1.0];
 
-fn mirror_m(m: &M3) -> M3 {
+pub(crate) fn mirror_m(m: &M3) -> M3 {
     let mut out = *m;
     for (i, row) in out.iter_mut().enumerate() {
         for (j, x) in row.iter_mut().enumerate() {
@@ -133,7 +133,7 @@ fn mirror_m(m: &M3) -> M3 {
     out
 }
 
-fn mul(a: &M3, b: &M3) -> M3 {
+pub(crate) fn mul(a: &M3, b: &M3) -> M3 {
     let mut out = [[0.0; 3]; 3];
     for (i, row) in out.iter_mut().enumerate() {
         for (j, x) in row.iter_mut().enumerate() {
@@ -143,7 +143,7 @@ fn mul(a: &M3, b: &M3) -> M3 {
     out
 }
 
-fn transpose(a: &M3) -> M3 {
+pub(crate) fn transpose(a: &M3) -> M3 {
     let mut out = [[0.0; 3]; 3];
     for (i, row) in out.iter_mut().enumerate() {
         for (j, x) in row.iter_mut().enumerate() {
@@ -238,11 +238,19 @@ pub fn quat_of(r: &M3) -> [f64; 4] {
 /// about the hanging arm's axis -y, of `r Rz(pi/2)` (the rotation from the arm hanging at
 /// the side, palm facing the thigh, the anatomical zero) after its swing.
 pub fn humeral_twist(r: &M3) -> f64 {
-    let q = quat_of(&mul(r, &rot_z(std::f64::consts::FRAC_PI_2)));
+    let q = quat_of(&mul(r, &RZ_QUARTER));
     wrap(2.0 * (-q[1]).atan2(q[3]))
 }
 
-fn wrap(t: f64) -> f64 {
+/// `rot_z(pi / 2)`, as [`rot_z`] computes it (its cosine is 6.1e-17, not 0): the twist
+/// of every candidate swivel needs it.
+const RZ_QUARTER: M3 = [
+    [6.123233995736766e-17, -1.0, 0.0],
+    [1.0, 6.123233995736766e-17, 0.0],
+    [0.0, 0.0, 1.0],
+];
+
+pub(crate) fn wrap(t: f64) -> f64 {
     let tau = std::f64::consts::TAU;
     (t + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI
 }
@@ -257,26 +265,37 @@ fn excess(v: f64, (lo, hi): (f64, f64)) -> f64 {
     }
 }
 
-struct Geometry {
+#[derive(Clone, Copy)]
+pub(crate) struct Geometry {
     n: V3,
     u: V3,
     v: V3,
     cos_a: f64,
     sin_a: f64,
     elbow: f64,
+    /// `rot_y(-elbow)`, the elbow's pose rotation.
+    elbow_m: M3,
     hand: M3,
 }
 
-struct Candidate {
+impl Geometry {
+    /// The same elbow circle with another goal hand rotation.
+    pub(crate) fn with_hand(&self, hand: M3) -> Geometry {
+        Geometry { hand, ..*self }
+    }
+}
+
+pub(crate) struct Candidate {
     shoulder: M3,
     wrist: M3,
     twist: f64,
     wrist_angles: (f64, f64, f64),
-    shoulder_excess: f64,
-    wrist_excess: f64,
+    pub(crate) shoulder_excess: f64,
+    pub(crate) wrist_excess: f64,
 }
 
-fn candidate(g: &Geometry, limits: &ArmLimits, phi: f64) -> Candidate {
+/// The elbow's direction `r(phi)` on its circle and the upper arm's direction `d1`.
+fn elbow_directions(g: &Geometry, phi: f64) -> (V3, V3) {
     let (s, c) = phi.sin_cos();
     let r = [
         c * g.u[0] + s * g.v[0],
@@ -288,6 +307,24 @@ fn candidate(g: &Geometry, limits: &ArmLimits, phi: f64) -> Candidate {
         g.cos_a * g.n[1] + g.sin_a * r[1],
         g.cos_a * g.n[2] + g.sin_a * r[2],
     ]);
+    (r, d1)
+}
+
+/// The upper arm's direction at swivel `phi` (canonical frame).
+pub(crate) fn upper_arm_direction(g: &Geometry, phi: f64) -> V3 {
+    elbow_directions(g, phi).1
+}
+
+/// The hand-independent part of a [`Candidate`]: the upper arm and forearm at a swivel.
+pub(crate) struct Upper {
+    shoulder: M3,
+    forearm: M3,
+    twist: f64,
+    pub(crate) shoulder_excess: f64,
+}
+
+pub(crate) fn upper_at(g: &Geometry, limits: &ArmLimits, phi: f64) -> Upper {
+    let (r, d1) = elbow_directions(g, phi);
     let y = normalize(cross(g.n, r));
     let shoulder = from_columns(d1, y, cross(d1, y));
     let twist = humeral_twist(&shoulder);
@@ -298,21 +335,34 @@ fn candidate(g: &Geometry, limits: &ArmLimits, phi: f64) -> Candidate {
             shoulder_excess += half - angle;
         }
     }
-    let forearm = mul(&shoulder, &rot_y(-g.elbow));
-    let wrist = mul(&transpose(&forearm), &g.hand);
+    Upper {
+        shoulder,
+        forearm: mul(&shoulder, &g.elbow_m),
+        twist,
+        shoulder_excess,
+    }
+}
+
+/// The candidate of `upper`'s arm with the goal hand rotation `hand`.
+pub(crate) fn with_hand(upper: &Upper, hand: &M3, limits: &ArmLimits) -> Candidate {
+    let wrist = mul(&transpose(&upper.forearm), hand);
     let (a, b, cc) = euler_xzy(&wrist);
     let (pron, flex, dev) = (a, -b, -cc);
     let wrist_excess = excess(pron, limits.pronation)
         + excess(flex, limits.flexion)
         + excess(dev, limits.deviation);
     Candidate {
-        shoulder,
+        shoulder: upper.shoulder,
         wrist,
-        twist,
+        twist: upper.twist,
         wrist_angles: (pron, flex, dev),
-        shoulder_excess,
+        shoulder_excess: upper.shoulder_excess,
         wrist_excess,
     }
+}
+
+pub(crate) fn candidate(g: &Geometry, limits: &ArmLimits, phi: f64) -> Candidate {
+    with_hand(&upper_at(g, limits, phi), &g.hand, limits)
 }
 
 fn geometry(w: V3, hand: M3, l1: f64, l2: f64, d: f64) -> Geometry {
@@ -332,6 +382,7 @@ fn geometry(w: V3, hand: M3, l1: f64, l2: f64, d: f64) -> Geometry {
         cos_a,
         sin_a: (1.0 - cos_a * cos_a).max(0.0).sqrt(),
         elbow: cos_e.acos(),
+        elbow_m: rot_y(-cos_e.acos()),
         hand,
     }
 }
@@ -340,16 +391,23 @@ fn angular_gap(a: f64, b: f64) -> f64 {
     wrap(a - b).abs()
 }
 
-/// Solve one arm (module docs).
+/// The arm's problem in the canonical frame: its elbow circle and goal hand.
+pub(crate) struct Prepared {
+    pub(crate) g: Geometry,
+    /// The wrist in the canonical frame.
+    pub(crate) w: V3,
+    pub(crate) right: bool,
+}
+
+/// Check `req`, mirror a right arm into the canonical frame and place its elbow circle.
 ///
 /// # Errors
-/// [`IkError::TooFar`] / [`IkError::TooClose`] when the wrist cannot be placed at all,
-/// [`IkError::NotFinite`] for a non-finite input.
-pub fn solve_arm(
+/// As [`solve_arm`].
+pub(crate) fn prepare(
     req: &ArmRequest,
     limits: &ArmLimits,
     params: &ArmParams,
-) -> Result<ArmSolution, IkError> {
+) -> Result<Prepared, IkError> {
     let finite = req.wrist.iter().all(|x| x.is_finite())
         && req.hand.iter().flatten().all(|x| x.is_finite())
         && req.upper_m.is_finite()
@@ -386,113 +444,136 @@ pub fn solve_arm(
             min_m: min_d,
         });
     }
-    let g = geometry(w, hand, l1, l2, d.min(reach));
+    Ok(Prepared {
+        g: geometry(w, hand, l1, l2, d.min(reach)),
+        w,
+        right: req.right,
+    })
+}
+
+/// Solve one arm (module docs).
+///
+/// # Errors
+/// [`IkError::TooFar`] / [`IkError::TooClose`] when the wrist cannot be placed at all,
+/// [`IkError::NotFinite`] for a non-finite input.
+pub fn solve_arm(
+    req: &ArmRequest,
+    limits: &ArmLimits,
+    params: &ArmParams,
+) -> Result<ArmSolution, IkError> {
+    let p = prepare(req, limits, params)?;
     let want = req.swivel_hint.unwrap_or(params.preferred_swivel);
+    let phi = choose_swivel(&p.g, limits, params, want);
+    Ok(finish(&p.g, limits, phi, p.right))
+}
+
+/// The feasible swivel nearest `want` (step 4 of the module docs), or the least-bad one.
+fn choose_swivel(g: &Geometry, limits: &ArmLimits, params: &ArmParams, want: f64) -> f64 {
     let total = |c: &Candidate| c.shoulder_excess + c.wrist_excess;
-    let mut phi = want;
-    let first = candidate(&g, limits, want);
-    if total(&first) > 0.0 {
-        // The nearest feasible sample, then bisect from it towards `want`.
-        let k = params.swivel_samples.max(8);
-        let step = std::f64::consts::TAU / k as f64;
-        let mut best: Option<(f64, f64)> = None; // (gap, phi)
-        let mut least = (f64::INFINITY, want);
-        // The samples in rings of growing distance from `want` (i and k - i): the first
-        // ring with a feasible sample holds the nearest one, so the rest need no solving
-        // (the hint of a followed target is usually next to its feasible boundary). The
-        // least-bad sample only matters when no ring has a feasible one, and then every
-        // sample has been scored.
-        for ring in 0..=k / 2 {
-            let pair = [ring, k - ring];
-            let in_ring = if ring == 0 || 2 * ring == k { 1 } else { 2 };
-            for &i in &pair[..in_ring] {
-                let p = want + (i as f64) * step;
-                let c = candidate(&g, limits, p);
-                let t = total(&c);
-                let gap = angular_gap(p, want);
-                if t == 0.0 && best.is_none_or(|(bg, _)| gap < bg) {
-                    best = Some((gap, p));
-                }
-                let score = c.shoulder_excess * 10.0 + c.wrist_excess;
-                if score < least.0 {
-                    least = (score, p);
-                }
+    let first = candidate(g, limits, want);
+    if total(&first) == 0.0 {
+        return want;
+    }
+    // The nearest feasible sample, then bisect from it towards `want`.
+    let k = params.swivel_samples.max(8);
+    let step = std::f64::consts::TAU / k as f64;
+    let mut best: Option<(f64, f64)> = None; // (gap, phi)
+    let mut least = (f64::INFINITY, want);
+    // The samples in rings of growing distance from `want` (i and k - i): the first
+    // ring with a feasible sample holds the nearest one, so the rest need no solving
+    // (the hint of a followed target is usually next to its feasible boundary). The
+    // least-bad sample only matters when no ring has a feasible one, and then every
+    // sample has been scored.
+    for ring in 0..=k / 2 {
+        let pair = [ring, k - ring];
+        let in_ring = if ring == 0 || 2 * ring == k { 1 } else { 2 };
+        for &i in &pair[..in_ring] {
+            let p = want + (i as f64) * step;
+            let c = candidate(g, limits, p);
+            let t = total(&c);
+            let gap = angular_gap(p, want);
+            if t == 0.0 && best.is_none_or(|(bg, _)| gap < bg) {
+                best = Some((gap, p));
             }
-            if best.is_some() {
-                break;
+            let score = c.shoulder_excess * 10.0 + c.wrist_excess;
+            if score < least.0 {
+                least = (score, p);
             }
         }
-        phi = match best {
-            Some((_, p)) => {
-                // Bisect along the shorter way from the feasible p towards want.
-                let delta = wrap(want - p);
-                let (mut ok, mut bad) = (0.0f64, delta);
-                for _ in 0..params.bisection_steps {
-                    let mid = 0.5 * (ok + bad);
-                    if total(&candidate(&g, limits, p + mid)) == 0.0 {
-                        ok = mid;
-                    } else {
-                        bad = mid;
-                    }
-                }
-                p + ok
-            }
-            None => {
-                // Nothing feasible on the samples: refine the least-bad swivel between its
-                // neighbours (golden-section search on the same score).
-                let score = |p: f64| {
-                    let c = candidate(&g, limits, p);
-                    c.shoulder_excess * 10.0 + c.wrist_excess
-                };
-                let (mut a, mut b) = (least.1 - step, least.1 + step);
-                let r = 0.5 * (5f64.sqrt() - 1.0);
-                // Each step keeps one of its two inner points as the next step's other one
-                // (r^2 = 1 - r), so a step solves one new swivel, not two.
-                let (mut c1, mut c2) = (b - r * (b - a), a + r * (b - a));
-                let (mut s1, mut s2) = (score(c1), score(c2));
-                for _ in 0..40 {
-                    if s1 < s2 {
-                        b = c2;
-                        (c2, s2) = (c1, s1);
-                        c1 = b - r * (b - a);
-                        s1 = score(c1);
-                    } else {
-                        a = c1;
-                        (c1, s1) = (c2, s2);
-                        c2 = a + r * (b - a);
-                        s2 = score(c2);
-                    }
-                }
-                let mid = 0.5 * (a + b);
-                if score(mid) < least.0 {
-                    mid
-                } else {
-                    least.1
-                }
-            }
-        };
+        if best.is_some() {
+            break;
+        }
     }
+    match best {
+        Some((_, p)) => {
+            // Bisect along the shorter way from the feasible p towards want.
+            let delta = wrap(want - p);
+            let (mut ok, mut bad) = (0.0f64, delta);
+            for _ in 0..params.bisection_steps {
+                let mid = 0.5 * (ok + bad);
+                if total(&candidate(g, limits, p + mid)) == 0.0 {
+                    ok = mid;
+                } else {
+                    bad = mid;
+                }
+            }
+            p + ok
+        }
+        None => {
+            // Nothing feasible on the samples: refine the least-bad swivel between its
+            // neighbours (golden-section search on the same score).
+            let score = |p: f64| {
+                let c = candidate(g, limits, p);
+                c.shoulder_excess * 10.0 + c.wrist_excess
+            };
+            let (mut a, mut b) = (least.1 - step, least.1 + step);
+            let r = 0.5 * (5f64.sqrt() - 1.0);
+            // Each step keeps one of its two inner points as the next step's other one
+            // (r^2 = 1 - r), so a step solves one new swivel, not two.
+            let (mut c1, mut c2) = (b - r * (b - a), a + r * (b - a));
+            let (mut s1, mut s2) = (score(c1), score(c2));
+            for _ in 0..40 {
+                if s1 < s2 {
+                    b = c2;
+                    (c2, s2) = (c1, s1);
+                    c1 = b - r * (b - a);
+                    s1 = score(c1);
+                } else {
+                    a = c1;
+                    (c1, s1) = (c2, s2);
+                    c2 = a + r * (b - a);
+                    s2 = score(c2);
+                }
+            }
+            let mid = 0.5 * (a + b);
+            if score(mid) < least.0 {
+                mid
+            } else {
+                least.1
+            }
+        }
+    }
+}
+
+/// The arm's solution at swivel `phi`: the wrist clamped to its limits where the goal
+/// orientation is out of them (step 5 of the module docs), mirrored back for a right arm.
+pub(crate) fn finish(g: &Geometry, limits: &ArmLimits, phi: f64, right: bool) -> ArmSolution {
     let elbow = g.elbow;
-    let c = candidate(&g, limits, phi);
+    let c = candidate(g, limits, phi);
     let (mut pron, mut flex, mut dev) = c.wrist_angles;
     let mut wrist = c.wrist;
     let mut orientation_error = 0.0;
     if c.wrist_excess > 0.0 {
-        pron = pron.clamp(limits.pronation.0, limits.pronation.1);
-        flex = flex.clamp(limits.flexion.0, limits.flexion.1);
-        dev = dev.clamp(limits.deviation.0, limits.deviation.1);
-        let clamped = mul(&mul(&rot_x(pron), &rot_z(-flex)), &rot_y(-dev));
-        orientation_error = rotation_angle(&mul(&transpose(&clamped), &wrist));
-        wrist = clamped;
+        (pron, flex, dev, wrist, orientation_error) = clamp_wrist(&c, limits);
     }
     let mut shoulder = c.shoulder;
-    let mut elbow_m = rot_y(-elbow);
-    if req.right {
+    let mut elbow_m = g.elbow_m;
+    if right {
         shoulder = mirror_m(&shoulder);
         elbow_m = mirror_m(&elbow_m);
         wrist = mirror_m(&wrist);
     }
-    Ok(ArmSolution {
+    ArmSolution {
         shoulder,
         elbow: elbow_m,
         wrist,
@@ -504,7 +585,19 @@ pub fn solve_arm(
         deviation: dev,
         orientation_error,
         limit_excess: c.shoulder_excess,
-    })
+    }
+}
+
+/// The wrist angles clamped to their ranges, the rotation they make and its angle from
+/// the goal's wrist rotation.
+pub(crate) fn clamp_wrist(c: &Candidate, limits: &ArmLimits) -> (f64, f64, f64, M3, f64) {
+    let (pron, flex, dev) = c.wrist_angles;
+    let pron = pron.clamp(limits.pronation.0, limits.pronation.1);
+    let flex = flex.clamp(limits.flexion.0, limits.flexion.1);
+    let dev = dev.clamp(limits.deviation.0, limits.deviation.1);
+    let clamped = mul(&mul(&rot_x(pron), &rot_z(-flex)), &rot_y(-dev));
+    let error = rotation_angle(&mul(&transpose(&clamped), &c.wrist));
+    (pron, flex, dev, clamped, error)
 }
 
 /// Solve many arms (every human's, every frame) in one call, in request order.
@@ -515,7 +608,7 @@ pub fn solve_arms(
 ) -> Vec<Result<ArmSolution, IkError>> {
     // Arms are independent: split across threads once there are enough to pay for it.
     reqs.par_iter()
-        .with_min_len(64)
+        .with_min_len(16)
         .map(|r| solve_arm(r, limits, params))
         .collect()
 }
@@ -538,10 +631,11 @@ pub fn arm_fk(sol: &ArmSolution, upper_m: f64, lower_m: f64, right: bool) -> (V3
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn limits() -> ArmLimits {
+    /// Limits like the body's (the clearance tests share them).
+    pub(crate) fn limits() -> ArmLimits {
         let d = f64::to_radians;
         ArmLimits {
             twist: (d(-90.0), d(70.0)),
@@ -670,6 +764,11 @@ mod tests {
         for (r, b) in reqs.iter().zip(batch) {
             assert_eq!(b, solve_arm(r, &limits(), &ArmParams::default()));
         }
+    }
+
+    #[test]
+    fn the_quarter_turn_constant_is_rot_z() {
+        assert_eq!(RZ_QUARTER, rot_z(std::f64::consts::FRAC_PI_2));
     }
 
     #[test]

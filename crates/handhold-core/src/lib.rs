@@ -7,7 +7,8 @@
 //! - [`plumber`]: Plumber's seeds, medial loops, sweeps, tubes, caps, bodies and graph.
 //! - [`bvh`]: exact point-to-mesh distances and inside tests; [`sdf`]: the object's
 //!   signed distance field on a grid, built from them with a bounded number of nodes.
-//! - [`ik`]: analytic 7-DOF arm inverse kinematics (Tolani, Goswami & Badler), batched.
+//! - [`ik`]: analytic 7-DOF arm inverse kinematics (Tolani, Goswami & Badler), batched;
+//!   [`clearance`]: the elbow swivel that keeps a solved arm out of the body.
 //! - [`kinematics`]: forward kinematics of many skeletons at once (the humans' bodies).
 //! - [`merge_tree`]: the merge tree of a function's superlevel sets (body splitting).
 //! - [`parts`]: kernels of the passes after the sweep (face adjacency and components,
@@ -16,6 +17,7 @@
 pub mod bubble;
 pub mod bvh;
 pub mod capsule;
+pub mod clearance;
 pub mod error;
 pub mod geom;
 pub mod grasp;

@@ -1,6 +1,9 @@
 //! Bindings of `handhold_core::ik` (arrays of arm problems in, arrays of solutions out)
 //! and of `handhold_core::kinematics` (the bodies' forward kinematics).
 
+use handhold_core::clearance::{
+    self, ArmBone, ArmCapsules, Capsule, ClearanceParams, ClearanceRequest,
+};
 use handhold_core::geom::normalize;
 use handhold_core::ik::{self, ArmLimits, ArmParams, ArmRequest, IkError, M3};
 use handhold_core::kinematics;
@@ -160,6 +163,165 @@ fn solve_arms<'py>(
     Ok(d)
 }
 
+/// Keep `n` solved arms clear of the body; see `handhold.human.ik.clear_arms`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (upper_m, lower_m, right, wrist, hands, swivel, max_orientation_error, arm_capsules, against, against_lower, to_world, boxes, ranges, cones, search))]
+fn clear_arms<'py>(
+    py: Python<'py>,
+    upper_m: PyReadonlyArray1<'py, f64>,
+    lower_m: PyReadonlyArray1<'py, f64>,
+    right: PyReadonlyArray1<'py, bool>,
+    wrist: PyReadonlyArray2<'py, f64>,
+    hands: PyReadonlyArray4<'py, f64>,
+    swivel: PyReadonlyArray1<'py, f64>,
+    max_orientation_error: PyReadonlyArray1<'py, f64>,
+    arm_capsules: PyReadonlyArray2<'py, f64>,
+    against: PyReadonlyArray3<'py, f64>,
+    against_lower: PyReadonlyArray1<'py, bool>,
+    to_world: PyReadonlyArray3<'py, f64>,
+    boxes: PyReadonlyArray3<'py, f64>,
+    ranges: PyReadonlyArray1<'py, f64>,
+    cones: PyReadonlyArray2<'py, f64>,
+    search: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let limits = limits_from(&ranges, &cones)?;
+    let (u, l, s, w, h, sw, me, caps, ag, low) = (
+        upper_m.as_array(),
+        lower_m.as_array(),
+        right.as_array(),
+        wrist.as_array(),
+        hands.as_array(),
+        swivel.as_array(),
+        max_orientation_error.as_array(),
+        arm_capsules.as_array(),
+        against.as_array(),
+        against_lower.as_array(),
+    );
+    let n = u.len();
+    let k = low.len();
+    let t = h.shape()[1];
+    if l.len() != n
+        || s.len() != n
+        || sw.len() != n
+        || me.len() != n
+        || w.shape() != [n, 3]
+        || h.shape() != [n, t, 3, 3]
+        || caps.shape() != [n, 4]
+        || ag.shape() != [n, k, 7]
+        || to_world.shape() != [n, 3, 4]
+        || boxes.shape()[1..] != [2, 3]
+    {
+        return Err(bad(format!(
+            "clear_arms: upper_m, lower_m, right, swivel, max_orientation_error must be ({n},), wrist ({n}, 3), hands ({n}, t, 3, 3), arm_capsules ({n}, 4), against ({n}, {k}, 7) for {k} against_lower flags, to_world ({n}, 3, 4), boxes (b, 2, 3); got {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}",
+            l.shape(), s.shape(), sw.shape(), me.shape(), w.shape(), h.shape(), caps.shape(), ag.shape(), to_world.shape(), boxes.shape()
+        )));
+    }
+    let (tw, bx) = (to_world.as_array(), boxes.as_array());
+    let world_boxes: Vec<([f64; 3], [f64; 3])> = (0..bx.shape()[0])
+        .map(|b| {
+            (
+                std::array::from_fn(|c| bx[[b, 0, c]]),
+                std::array::from_fn(|c| bx[[b, 1, c]]),
+            )
+        })
+        .collect();
+    let m3 = |i: usize, j: usize| -> M3 {
+        std::array::from_fn(|r| std::array::from_fn(|c| h[[i, j, r, c]]))
+    };
+    let reqs: Vec<ClearanceRequest> = (0..n)
+        .map(|i| ClearanceRequest {
+            arm: ArmRequest {
+                upper_m: u[i],
+                lower_m: l[i],
+                right: s[i],
+                wrist: [w[[i, 0]], w[[i, 1]], w[[i, 2]]],
+                hand: m3(i, 0),
+                swivel_hint: Some(sw[i]),
+            },
+            hands: (0..t).map(|j| m3(i, j)).collect(),
+            capsules: ArmCapsules {
+                upper_length_m: caps[[i, 0]],
+                upper_radius_m: caps[[i, 1]],
+                lower_length_m: caps[[i, 2]],
+                lower_radius_m: caps[[i, 3]],
+            },
+            against: (0..k)
+                .map(|j| {
+                    let c = |q: usize| ag[[i, j, q]];
+                    let bone = if low[j] {
+                        ArmBone::Lower
+                    } else {
+                        ArmBone::Upper
+                    };
+                    let cap = Capsule {
+                        a: [c(0), c(1), c(2)],
+                        b: [c(3), c(4), c(5)],
+                        radius_m: c(6),
+                    };
+                    (bone, cap)
+                })
+                .collect(),
+            max_orientation_error: me[i],
+            to_world: (
+                std::array::from_fn(|r| std::array::from_fn(|c| tw[[i, r, c]])),
+                std::array::from_fn(|r| tw[[i, r, 3]]),
+            ),
+            boxes: world_boxes.clone(),
+        })
+        .collect();
+    let arm = ArmParams::default();
+    let params = ClearanceParams::default();
+    let outs: Vec<Result<clearance::Clearance, IkError>> = py.detach(|| {
+        if search {
+            clearance::clear_arms(&reqs, &limits, &arm, &params)
+        } else {
+            clearance::arm_depths(&reqs, &limits, &arm)
+                .into_iter()
+                .map(|d| {
+                    d.map(|depth| clearance::Clearance {
+                        depth_before_m: depth,
+                        depth_m: depth,
+                        solution: None,
+                    })
+                })
+                .collect()
+        }
+    });
+    let mut mats: [Vec<f64>; 3] = [vec![0.0; n * 9], vec![0.0; n * 9], vec![0.0; n * 9]];
+    let mut before = vec![f64::NAN; n];
+    let mut after = vec![f64::NAN; n];
+    let mut new_swivel = vec![f64::NAN; n];
+    let mut changed = vec![false; n];
+    let mut errors: Vec<Option<String>> = vec![None; n];
+    for (i, out) in outs.iter().enumerate() {
+        match out {
+            Ok(c) => {
+                before[i] = c.depth_before_m;
+                after[i] = c.depth_m;
+                if let Some(sol) = &c.solution {
+                    changed[i] = true;
+                    new_swivel[i] = sol.swivel;
+                    for (dst, m) in mats.iter_mut().zip([&sol.shoulder, &sol.elbow, &sol.wrist]) {
+                        dst[i * 9..i * 9 + 9].copy_from_slice(&m.concat());
+                    }
+                }
+            }
+            Err(e) => errors[i] = Some(e.to_string()),
+        }
+    }
+    let d = PyDict::new(py);
+    for (name, m) in ["shoulder", "elbow", "wrist"].iter().zip(mats) {
+        d.set_item(*name, PyArray1::from_vec(py, m).reshape([n, 3, 3])?)?;
+    }
+    d.set_item("depth_before", PyArray1::from_vec(py, before))?;
+    d.set_item("depth", PyArray1::from_vec(py, after))?;
+    d.set_item("swivel", PyArray1::from_vec(py, new_swivel))?;
+    d.set_item("changed", PyArray1::from_vec(py, changed))?;
+    d.set_item("error", errors)?;
+    Ok(d)
+}
+
 /// Forward kinematics of `n` bodies; see `handhold.human.ik.body_matrices`.
 #[pyfunction]
 #[pyo3(signature = (parents, rest, offsets, rotations, hips, roots))]
@@ -289,6 +451,7 @@ fn solve_legs<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_legs, m)?)?;
     m.add_function(wrap_pyfunction!(solve_arms, m)?)?;
+    m.add_function(wrap_pyfunction!(clear_arms, m)?)?;
     m.add_function(wrap_pyfunction!(body_matrices, m)?)?;
     Ok(())
 }

@@ -27,9 +27,11 @@ __all__ = [
     "CAPSULES",
     "SELF_COLLISION_PAIRS",
     "arm_box_penetration",
+    "arm_pairs",
     "arm_penetration",
     "body_capsules",
     "box_penetration",
+    "capsule_ends",
     "environment_penetration",
     "self_penetration",
 ]
@@ -223,11 +225,35 @@ def arm_box_penetration(
     return out
 
 
+def arm_pairs(side: str) -> tuple[tuple[str, str], ...]:
+    """The pairs of :data:`SELF_COLLISION_PAIRS` that hold one of ``side``'s arm bones
+    (``<side>UpperArm``, ``<side>LowerArm``), that bone first: what the arm must stay out
+    of (the torso, the head, the thighs, the other arm)."""
+    own = (f"{side}UpperArm", f"{side}LowerArm")
+    return tuple(
+        (p, q) if p in own else (q, p) for p, q in SELF_COLLISION_PAIRS if p in own or q in own
+    )
+
+
+def capsule_ends(
+    stature_m: FloatArray, bodies: FloatArray, bones: tuple[str, ...]
+) -> tuple[FloatArray, FloatArray]:
+    """The capsules of ``bones`` for ``n`` bodies at once: ends (n, c, 2, 3) in the
+    bodies' frame and radii (n, c), from statures (n,) and joint matrices (n, J, 4, 4)."""
+    ends = np.array([[CAPSULES[b][0], CAPSULES[b][1]] for b in bones])  # (c, 2, 3)
+    radius = np.array([CAPSULES[b][2] for b in bones])
+    m = bodies[:, [BODY_JOINTS.index(b) for b in bones]]  # (n, c, 4, 4)
+    st = np.asarray(stature_m, dtype=np.float64).reshape(len(bodies))
+    # (n, c, 2, 3): each end turned by its bone's rotation (matmul: einsum is slower here)
+    pts = np.swapaxes(m[:, :, :3, :3] @ np.swapaxes(ends, 1, 2)[None], 2, 3)
+    return pts * st[:, None, None, None] + m[:, :, None, :3, 3], radius[None, :] * st[:, None]
+
+
 def arm_penetration(
     stature_m: FloatArray, bodies: FloatArray, side: str, boxes: _Boxes = ()
 ) -> FloatArray:
     """(n,) the deepest overlap (m, 0 when clear) of ``side``'s arm with the rest of
-    the body (its pairs in :data:`SELF_COLLISION_PAIRS`), for ``n`` bodies at once.
+    the body (its pairs :func:`arm_pairs`), for ``n`` bodies at once.
 
     ``stature_m`` (n,) and ``bodies`` (n, J, 4, 4) are the bodies' statures and joint
     matrices. With ``boxes`` (the scene's, :func:`environment_penetration`) the arm's
@@ -235,25 +261,16 @@ def arm_penetration(
     """
     from handhold.capsule import segment_distances
 
-    pairs = [p for p in SELF_COLLISION_PAIRS if side in p[0].lower() or side in p[1].lower()]
-    names = tuple(CAPSULES)
-    k = len(pairs)
-    n = len(bodies)
-    ends = np.array([[CAPSULES[b][0], CAPSULES[b][1]] for b in names])  # (c, 2, 3)
-    radius = np.array([CAPSULES[b][2] for b in names])
-    idx = np.array([BODY_JOINTS.index(b) for b in names])
-    m = bodies[:, idx]  # (n, c, 4, 4)
-    st = np.asarray(stature_m, dtype=np.float64).reshape(n)
-    pts = np.einsum("ncij,cej->ncei", m[:, :, :3, :3], ends) * st[:, None, None, None]
-    pts = pts + m[:, :, None, :3, 3]
-    i = [names.index(p) for p, _ in pairs]
-    j = [names.index(q) for _, q in pairs]
+    pairs = arm_pairs(side)
+    k, n = len(pairs), len(bodies)
+    pts_a, r_a = capsule_ends(stature_m, bodies, tuple(p for p, _ in pairs))
+    pts_b, r_b = capsule_ends(stature_m, bodies, tuple(q for _, q in pairs))
     d = np.asarray(
-        segment_distances(pts[:, i].reshape(n * k, 2, 3), pts[:, j].reshape(n * k, 2, 3))[0],
+        segment_distances(pts_a.reshape(n * k, 2, 3), pts_b.reshape(n * k, 2, 3))[0],
         dtype=np.float64,
     ).reshape(n, k)
-    depth = (radius[i] + radius[j])[None, :] * st[:, None] - d
-    out: FloatArray = np.maximum(depth.max(axis=1), 0.0)
+    out: FloatArray = np.maximum((r_a + r_b - d).max(axis=1), 0.0)
     if boxes:
+        st = np.asarray(stature_m, dtype=np.float64).reshape(n)
         out = np.maximum(out, arm_box_penetration(st, bodies, side, boxes))
     return out

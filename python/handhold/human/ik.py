@@ -6,7 +6,10 @@ chosen within the joint limits of :data:`~handhold.human.body.JOINT_LIMITS_DEG`,
 the previous frame's). :func:`solve_legs` is the analytic two-bone leg (hip, knee, ankle;
 the knee in the plane of the hip-ankle line and the foot's forward direction) for many
 legs at once, and :func:`body_matrices` the forward kinematics of many bodies at once
-(both ``crates/handhold-core/src/kinematics.rs``). Every function is vectorised over its first axis.
+(both ``crates/handhold-core/src/kinematics.rs``). :func:`clear_arms` swings the elbow of
+solved arms that sink into the body to the nearest swivel that clears it
+(``crates/handhold-core/src/clearance.rs``). Every function is vectorised over its first
+axis.
 """
 
 from __future__ import annotations
@@ -21,7 +24,14 @@ import numpy.typing as npt
 from handhold._typing import FloatArray
 from handhold.human.body import _ARM_FORBIDDEN, BODY_PARENTS, JOINT_LIMITS_DEG
 
-__all__ = ["ArmSolutions", "body_matrices", "solve_arms", "solve_legs"]
+__all__ = [
+    "ArmClearance",
+    "ArmSolutions",
+    "body_matrices",
+    "clear_arms",
+    "solve_arms",
+    "solve_legs",
+]
 
 
 def _limit_arrays() -> tuple[FloatArray, FloatArray]:
@@ -128,6 +138,120 @@ def solve_arms(
         orientation_error=raw["orientation_error"],
         limit_excess=raw["limit_excess"],
         short_m=raw["short_m"],
+        error=list(raw["error"]),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ArmClearance:
+    """The core's answer to :func:`clear_arms` for ``n`` arms (rows in request order).
+
+    Attributes
+    ----------
+    depth_before, depth : (n,) float64
+        The arm's deepest overlap with the body (m, 0 when clear) at its own swivel, and
+        after the search (NaN where the arm could not be solved).
+    changed : (n,) bool
+        Whether the arm takes a new swivel (the rows below); else it keeps its own.
+    shoulder, elbow, wrist : (n, 3, 3) float64
+        The new pose rotations where ``changed`` (zeros elsewhere).
+    swivel : (n,) float64
+        The new swivel where ``changed`` (NaN elsewhere).
+    error : list of (str or None)
+        Why an arm could not be solved.
+    """
+
+    depth_before: FloatArray
+    depth: FloatArray
+    changed: npt.NDArray[np.bool_]
+    shoulder: FloatArray
+    elbow: FloatArray
+    wrist: FloatArray
+    swivel: FloatArray
+    error: list[str | None]
+
+
+def clear_arms(
+    *,
+    upper_m: npt.ArrayLike,
+    lower_m: npt.ArrayLike,
+    right: npt.ArrayLike,
+    wrist_in_shoulder: npt.ArrayLike,
+    hands_in_shoulder: npt.ArrayLike,
+    swivel: npt.ArrayLike,
+    max_orientation_error: npt.ArrayLike,
+    arm_capsules: npt.ArrayLike,
+    against: npt.ArrayLike,
+    against_lower: npt.ArrayLike,
+    to_world: npt.ArrayLike | None = None,
+    boxes: npt.ArrayLike | None = None,
+    search: bool = True,
+) -> ArmClearance:
+    """Keep ``n`` solved arms out of the body: an arm sunk deeper than 5 mm takes the
+    nearest swivel that leaves it within 4 mm, its hand on the same point and every
+    limit kept (``crates/handhold-core/src/clearance.rs`` has the search and its bounds).
+
+    Parameters
+    ----------
+    upper_m, lower_m, right, wrist_in_shoulder :
+        As :func:`solve_arms`.
+    hands_in_shoulder : (n, t, 3, 3) float
+        The hand rotations the arm may take, least off its goal first (``[:, 0]`` the
+        goal itself).
+    swivel : (n,) float
+        The swivel each arm was solved with (:attr:`ArmSolutions.swivel`).
+    max_orientation_error : (n,) float
+        How far (rad) a new pose's wrist may miss its hand rotation (the arm's own
+        :attr:`ArmSolutions.orientation_error`).
+    arm_capsules : (n, 4) float
+        The upper arm's capsule length and radius, then the forearm's (m; each runs from
+        its joint along its bone).
+    against : (n, k, 7) float
+        The body capsules to stay out of, in the same shoulder frames: end a, end b,
+        radius.
+    against_lower : (k,) bool
+        Whether each is tested against the forearm (else the upper arm).
+    to_world : (n, 3, 4) float, optional
+        Each shoulder frame in the world (rotation, origin), for ``boxes``.
+    boxes : (b, 2, 3) float, optional
+        Solid axis-aligned boxes (world corners low, high: a table's top and legs) the arm
+        must stay out of as well.
+    search : bool
+        False: only measure ``depth_before`` (nothing changes).
+    """
+    from handhold import _core
+
+    f64 = np.float64
+    up = np.ascontiguousarray(upper_m, dtype=f64).ravel()
+    n = len(up)
+    hands = np.ascontiguousarray(hands_in_shoulder, dtype=f64)
+    raw = _core.clear_arms(
+        up,
+        np.ascontiguousarray(lower_m, dtype=f64).ravel(),
+        np.ascontiguousarray(right, dtype=np.bool_).ravel(),
+        np.ascontiguousarray(wrist_in_shoulder, dtype=f64).reshape(n, 3),
+        hands.reshape(n, -1, 3, 3) if n else hands.reshape(0, 1, 3, 3),
+        np.ascontiguousarray(swivel, dtype=f64).ravel(),
+        np.ascontiguousarray(max_orientation_error, dtype=f64).ravel(),
+        np.ascontiguousarray(arm_capsules, dtype=f64).reshape(n, 4),
+        np.ascontiguousarray(against, dtype=f64).reshape(n, -1, 7) if n else np.zeros((0, 0, 7)),
+        np.ascontiguousarray(against_lower, dtype=np.bool_).ravel(),
+        np.zeros((n, 3, 4)) if to_world is None else np.ascontiguousarray(to_world, dtype=f64),
+        np.zeros((0, 2, 3))
+        if boxes is None
+        else np.ascontiguousarray(boxes, dtype=f64).reshape(-1, 2, 3),
+        _RANGES,
+        _CONES,
+        search,
+    )
+    return ArmClearance(
+        depth_before=raw["depth_before"],
+        depth=raw["depth"],
+        changed=raw["changed"],
+        shoulder=raw["shoulder"],
+        elbow=raw["elbow"],
+        wrist=raw["wrist"],
+        swivel=raw["swivel"],
         error=list(raw["error"]),
     )
 

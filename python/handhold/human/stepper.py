@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from handhold._typing import FloatArray
 from handhold.human.body import BODY_JOINTS, HAND_FRAME_IN_BONE, JOINT_LIMITS_DEG
-from handhold.human.ik import ArmSolutions, body_matrices, solve_arms, solve_legs
+from handhold.human.ik import ArmSolutions, body_matrices, clear_arms, solve_arms, solve_legs
 
 if TYPE_CHECKING:
     from handhold.human.agent import SimHuman
@@ -35,9 +35,8 @@ FULL_REACH = 0.97
 """Fraction of the arm's length beyond which a held target makes the trunk bend."""
 
 CLEARANCE_M = 0.005
-"""An arm sunk deeper than this into the body (m) looks for a clearer elbow swivel."""
-SWIVEL_TRIES_DEG = np.array([d * s for d in range(10, 181, 10) for s in (1, -1)][:-1], float)
-"""Swivels tried for that, nearest the current one first (degrees from it)."""
+"""An arm sunk deeper than this into the body (m) looks for a clearer elbow swivel (the
+core's ``ClearanceParams::sunk_m``; it swings to within 4 mm)."""
 HAND_SLACK_DEG = (0.45, 0.9)
 """When no swivel clears the body with the hand exactly on its goal orientation (a tight
 wrist leaves one swivel), the hand may turn this far off it about one of its axes (its
@@ -48,13 +47,15 @@ where only the position is held)."""
 
 
 def _axis_turns(slack: tuple[float, ...]) -> FloatArray:
-    from scipy.spatial.transform import Rotation
-
+    """The identity, then turns by each angle of ``slack`` (degrees) about +-x, +-y, +-z
+    (Rodrigues' formula: no scipy import on a simulation's first step)."""
     turns = [np.eye(3)]
     for a in slack:
         for axis in np.eye(3):
             for sign in (1.0, -1.0):
-                turns.append(Rotation.from_rotvec(axis * sign * math.radians(a)).as_matrix())
+                k = np.cross(np.eye(3), axis * sign)  # the cross-product matrix of the axis
+                t = math.radians(a)
+                turns.append(np.eye(3) + math.sin(t) * k + (1.0 - math.cos(t)) * (k @ k))
     return np.array(turns)
 
 
@@ -124,16 +125,28 @@ def _roots(humans: list[SimHuman]) -> FloatArray:
     return out
 
 
-def fk_all(humans: list[SimHuman], rotations: FloatArray | None = None) -> FloatArray:
+def _placement(humans: list[SimHuman]) -> tuple[FloatArray, FloatArray]:
+    """The bodies' hips positions (n, 3) and node transforms (n, 4, 4) now: fixed while a
+    step solves the limbs."""
+    b = _bodies(humans)
+    return b.hips_rest + np.stack([h.hips_offset for h in humans]), _roots(humans)
+
+
+def fk_all(
+    humans: list[SimHuman],
+    rotations: FloatArray | None = None,
+    placement: tuple[FloatArray, FloatArray] | None = None,
+) -> FloatArray:
     """(n, J, 4, 4) world matrices of the humans' bodies now (one vectorised pass);
-    ``rotations`` (n, J, 3, 3) stands in for the humans' own pose rotations."""
+    ``rotations`` (n, J, 3, 3) stands in for the humans' own pose rotations and
+    ``placement`` (:func:`_placement`) for their hips and nodes."""
     if not humans:
         return np.zeros((0, len(BODY_JOINTS), 4, 4))
     b = _bodies(humans)
     if rotations is None:
         rotations = np.stack([h.rotations for h in humans])
-    hips = b.hips_rest + np.stack([h.hips_offset for h in humans])
-    return body_matrices(b.offsets, rotations, hips, _roots(humans), b.rest)
+    hips, roots = _placement(humans) if placement is None else placement
+    return body_matrices(b.offsets, rotations, hips, roots, b.rest)
 
 
 def _foot_forward(yaw: FloatArray) -> FloatArray:
@@ -162,7 +175,8 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         h._update_look(dt, t)
     bodies = _bodies(humans)
     rot = np.stack([h.rotations for h in humans])  # written back after the limbs
-    m = fk_all(humans, rot)
+    place = _placement(humans)
+    m = fk_all(humans, rot, place)
     # ---- arms, one batch
     rows: list[tuple[int, str]] = []
     goals = []
@@ -238,7 +252,7 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         rot[wo, jo] = sol.shoulder[ok]
         rot[wo, jo + 1] = sol.elbow[ok]
         rot[wo, jo + 2] = sol.wrist[ok]
-        _clear_of_the_body(humans, rot, rows, w_arr, hands, uppers, lowers, errors, t, dt)
+        _clear_of_the_body(humans, rot, place, rows, g, w_arr, hands, uppers, lowers, errors, t, dt)
     # ---- legs, one batch (left then right leg of each human)
     legs = {
         "hip": m[:, _LEGS][:, :, :3, 3].reshape(-1, 3),
@@ -282,17 +296,49 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
     for i, h in enumerate(humans):
         h.rotations[:] = rot[i]
     # ---- where the hands are now
-    m = fk_all(humans, rot)
+    m = fk_all(humans, rot, place)
     hand_j = {side: _J[f"{side}Hand"] for side in _SIDES}
     for i, h in enumerate(humans):
         reached = {side: m[i, hand_j[side]] for side in _SIDES if h.arms[side].mode != "rest"}
         h._after_arms(t, reached, errors.get(i, {}))
 
 
+def _arm_tables() -> tuple[dict[str, tuple[str, ...]], FloatArray, FloatArray]:
+    """Per side, the body bones its arm must stay out of (the forearm's first, then the
+    upper arm's; both sides in the same order of arm bones); which of them the forearm
+    is tested against; the arm's own capsules (upper length, radius, forearm length,
+    radius) / stature."""
+    from handhold.human.capsules import CAPSULES, arm_pairs
+
+    against: dict[str, tuple[str, ...]] = {}
+    lower: list[list[bool]] = []
+    for side in _SIDES:
+        pairs = sorted(arm_pairs(side), key=lambda pq: not pq[0].endswith("LowerArm"))
+        against[side] = tuple(q for _, q in pairs)
+        lower.append([p.endswith("LowerArm") for p, _ in pairs])
+    if lower[0] != lower[1]:
+        raise AssertionError("the arms' collision pairs differ between the sides")
+    own = []
+    for bone in ("UpperArm", "LowerArm"):
+        a, b, r = CAPSULES[f"left{bone}"]
+        # The core runs each arm capsule from its joint along its bone's axis.
+        if a != (0.0, 0.0, 0.0) or b[1:] != (0.0, 0.0):
+            raise AssertionError(f"{bone}'s capsule must start at its joint along x")
+        own += [abs(b[0]), r]
+    return against, np.array(lower[0]), np.array(own)
+
+
+_AGAINST, _AGAINST_LOWER, _ARM_CAPSULES = _arm_tables()
+_BONES = tuple(sorted({b for bones in _AGAINST.values() for b in bones}))
+_COLUMNS = {side: [_BONES.index(b) for b in _AGAINST[side]] for side in _SIDES}
+
+
 def _clear_of_the_body(
     humans: list[SimHuman],
     rot: FloatArray,
+    place: tuple[FloatArray, FloatArray],
     rows: list[tuple[int, str]],
+    goals: FloatArray,
     wrists: FloatArray,
     hands: FloatArray,
     uppers: FloatArray,
@@ -301,145 +347,131 @@ def _clear_of_the_body(
     t: float,
     dt: float,
 ) -> None:
-    """An arm whose capsules sink into the torso, the head, the other arm or the scene's
-    solid boxes (a table) by more than
-    CLEARANCE_M swings its elbow round (other swivels, nearest first, the hand on the same
-    point, every limit kept; the hand's orientation off by HAND_SLACK_DEG at most, least
-    first) to the first that clears the body, or else the least deep. ``rot`` (n, J, 3, 3)
-    are the humans' pose rotations this step, the arms' solutions in them (updated).
+    """An arm whose capsules sink into the torso, the head, a thigh, the other arm or the
+    scene's solid boxes (a table) by more than CLEARANCE_M swings its elbow to the nearest
+    swivel that clears them (the hand on the same point, every limit kept; the hand's
+    orientation off by HAND_SLACK_DEG at most, least first), or else the least deep: the
+    core's :func:`~handhold.human.ik.clear_arms`. ``rot`` (n, J, 3, 3) are the humans' pose
+    rotations this step, the arms' solutions in them (updated); ``goals`` (rows, 4, 4) the
+    hand frames the arms were solved for.
 
-    Every sunk arm of the step is tried at once, one hand orientation at a time (least off
-    first): an arm that a swivel clears at one orientation needs none of the others."""
-    from handhold.human.capsules import arm_penetration
-
+    A human's second arm is measured and cleared with its first arm's new pose."""
     solved = [k for k, (i, side) in enumerate(rows) if side not in errors.get(i, {})]
     if not solved:
         return
-    m = fk_all(humans, rot)
+    waves: tuple[list[int], list[int]] = ([], [])
+    seen: set[int] = set()
+    for k in solved:
+        waves[rows[k][0] in seen].append(k)
+        seen.add(rows[k][0])
     statures = np.array([h.body.stature_m for h in humans])
-    # The scene's solid boxes (a table's top and legs) count as the body does.
-    boxes = [box for o in humans[0].sim.obstacles for box in o.boxes()]
-    depth_now = {side: arm_penetration(statures, m, side, boxes) for side in ("left", "right")}
-    sunk = [k for k in solved if depth_now[rows[k][1]][rows[k][0]] > CLEARANCE_M]
-    # Hand orientations a little off the goal (least first), each with every swivel: more
-    # slack on the way to a target or holding a moving one.
-    tables: dict[int, FloatArray] = {}
-    for k in sunk:
-        arm = humans[rows[k][0]].arms[rows[k][1]]
-        on_way = arm.mode == "reach" and t < arm.start_s + arm.duration_s
-        moving = (
-            arm.mode == "hold"
-            and arm.target is not None
-            and not np.allclose(arm.target(t), arm.target(t - dt))
-        )
-        tables[k] = _HAND_TURNS_MOVING if on_way or moving else _HAND_TURNS
-    # A human's second sunk arm is tried with its first arm's new pose: in waves.
-    waves: list[list[int]] = []
-    count: dict[int, int] = {}
-    for k in sunk:
-        w = count.get(rows[k][0], 0)
-        count[rows[k][0]] = w + 1
-        if w == len(waves):
-            waves.append([])
-        waves[w].append(k)
+    m = fk_all(humans, rot, place)
+    moved: set[int] = set()
     for wave in waves:
-        _clear_wave(humans, rot, rows, wrists, hands, uppers, lowers, statures, wave, tables, boxes)
+        if not wave:
+            continue
+        if any(rows[k][0] in moved for k in wave):
+            m = fk_all(humans, rot, place)
+        moved |= _clear_wave(
+            humans, rot, rows, m, statures, wave, goals, wrists, hands, uppers, lowers, t, dt
+        )
+
+
+def arm_obstacles(
+    m: FloatArray, statures: FloatArray, who: npt.NDArray[np.intp], sides: list[str]
+) -> FloatArray:
+    """(r, k, 7) the body capsules that arm ``r`` (of body ``who[r]``, side ``sides[r]``)
+    must stay out of (:func:`~handhold.human.capsules.arm_pairs`, forearm pairs first), in
+    that arm's shoulder frame (origin at its upper arm's joint, axes of its shoulder
+    joint): end a, end b, radius. ``m`` (n, J, 4, 4) and ``statures`` (n,) are the bodies'.
+    """
+    from handhold.human.capsules import capsule_ends
+
+    pts, rad = capsule_ends(statures, m, _BONES)
+    cols = np.array([_COLUMNS[side] for side in sides])
+    ends, radius = pts[who[:, None], cols], rad[who[:, None], cols]
+    parent_j = np.array([_ARM[side][0] for side in sides])
+    r_t = np.swapaxes(m[who, parent_j, :3, :3], 1, 2)
+    origin = m[who, parent_j + 1, :3, 3]
+    rel = (ends - origin[:, None, None, :]).reshape(len(who), -1, 3)
+    local = rel @ np.swapaxes(r_t, 1, 2)  # each row's points turned by r_t
+    out: FloatArray = np.concatenate([local.reshape(len(who), -1, 6), radius[..., None]], axis=2)
+    return out
 
 
 def _clear_wave(
     humans: list[SimHuman],
     rot: FloatArray,
     rows: list[tuple[int, str]],
+    m: FloatArray,
+    statures: FloatArray,
+    wave: list[int],
+    goals: FloatArray,
     wrists: FloatArray,
     hands: FloatArray,
     uppers: FloatArray,
     lowers: FloatArray,
-    statures: FloatArray,
-    todo: list[int],
-    tables: dict[int, FloatArray],
-    boxes: list[tuple[FloatArray, FloatArray]],
-) -> None:
-    """:func:`_clear_of_the_body` for the sunk arms ``todo`` (rows), one per human."""
-    from handhold.human.capsules import arm_penetration
-
-    b = _bodies(humans)
-    tries = len(SWIVEL_TRIES_DEG)
-    # The least deep clear-enough-of-limits candidate so far, per arm: (depth, solution).
-    least: dict[int, tuple[float, tuple[FloatArray, FloatArray, FloatArray, float]]] = {}
-    for ti in range(len(_HAND_TURNS)):
-        if not todo:
-            break
-        turn = np.array([tables[k][ti] for k in todo])
-        n = len(todo) * tries
-        who = np.array([rows[k][0] for k in todo])
-        sides = [rows[k][1] for k in todo]
-        sol = solve_arms(
-            upper_m=np.repeat(uppers[todo], tries),
-            lower_m=np.repeat(lowers[todo], tries),
-            right=np.repeat([side == "right" for side in sides], tries),
-            wrist_in_shoulder=np.repeat(wrists[todo], tries, axis=0),
-            hand_in_shoulder=np.repeat(hands[todo] @ turn, tries, axis=0),
-            swivel_hint=np.concatenate(
-                [
-                    humans[rows[k][0]].arms[rows[k][1]].swivel + np.radians(SWIVEL_TRIES_DEG)
-                    for k in todo
-                ]
-            ),
-        )
-        upper_j = np.repeat([_ARM[side][1] for side in sides], tries)
-        trial = np.repeat(rot[who], tries, axis=0)
-        cand = np.arange(n)
-        trial[cand, upper_j] = sol.shoulder
-        trial[cand, upper_j + 1] = sol.elbow
-        trial[cand, upper_j + 2] = sol.wrist
-        owner = np.repeat(who, tries)
-        bodies = body_matrices(
-            b.offsets[owner],
-            trial,
-            b.hips_rest[owner] + np.stack([humans[i].hips_offset for i in owner]),
-            _roots(humans)[owner],
-            b.rest,
-        )
-        depth = np.empty(n)
-        for side in ("left", "right"):
-            mine = np.repeat([s == side for s in sides], tries)
-            if mine.any():
-                depth[mine] = arm_penetration(statures[owner[mine]], bodies[mine], side, boxes)
-        missed = np.repeat(
-            [humans[rows[k][0]].arms[rows[k][1]].orientation_error + 1e-9 for k in todo], tries
-        )
-        ok = (
-            np.array([e is None for e in sol.error])
-            & (sol.limit_excess < 1e-9)
-            & (sol.orientation_error <= missed)
-        )
-        left = []
-        for a, k in enumerate(todo):
-            span = slice(a * tries, (a + 1) * tries)
-            ok_k, depth_k = ok[span], depth[span]
-            good = np.flatnonzero(ok_k & (depth_k <= CLEARANCE_M))
-            if len(good):
-                pick = a * tries + int(good[0])
-                least[k] = (
-                    -1.0,
-                    (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
-                )
-                continue
-            left.append(k)
-            if ok_k.any():
-                q = int(np.argmin(np.where(ok_k, depth_k, np.inf)))
-                if k not in least or depth_k[q] < least[k][0]:
-                    pick = a * tries + q
-                    least[k] = (
-                        float(depth_k[q]),
-                        (sol.shoulder[pick], sol.elbow[pick], sol.wrist[pick], sol.swivel[pick]),
-                    )
-        todo = left
-    for k, (_, (shoulder, elbow, wrist, swivel)) in least.items():
-        i, side = rows[k]
+    t: float,
+    dt: float,
+) -> set[int]:
+    """:func:`_clear_of_the_body` for the arms ``wave`` (rows, one per human), with the
+    bodies' matrices ``m`` now; returns the humans whose arm moved."""
+    ks = np.array(wave)
+    who = np.array([rows[k][0] for k in wave])
+    sides = [rows[k][1] for k in wave]
+    against = arm_obstacles(m, statures, who, sides)
+    parent_j = np.array([_ARM[side][0] for side in sides])
+    arms = [humans[i].arms[side] for i, side in (rows[k] for k in wave)]
+    common = {
+        "upper_m": uppers[ks],
+        "lower_m": lowers[ks],
+        "right": np.array([side == "right" for side in sides]),
+        "wrist_in_shoulder": wrists[ks],
+        "swivel": np.array([a.swivel for a in arms]),
+        "max_orientation_error": np.array([a.orientation_error for a in arms]),
+        "arm_capsules": _ARM_CAPSULES[None, :] * statures[who][:, None],
+        "against": against,
+        "against_lower": _AGAINST_LOWER,
+        "to_world": np.concatenate(
+            [m[who, parent_j, :3, :3], m[who, parent_j + 1, :3, 3, None]], axis=2
+        ),
+        # The scene's solid boxes (a table's top and legs) count as the body does.
+        "boxes": np.array([box for o in humans[0].sim.obstacles for box in o.boxes()]).reshape(
+            -1, 2, 3
+        ),
+    }
+    depth = clear_arms(**common, hands_in_shoulder=hands[ks][:, None], search=False).depth_before
+    sunk = np.flatnonzero(depth > CLEARANCE_M)
+    if not len(sunk):
+        return set()
+    # Hand orientations a little off the goal (least first): more slack on the way to a
+    # target or holding one that moves (a held arm's goal is its target now).
+    slack = np.zeros(len(sunk), dtype=bool)
+    held: list[int] = []
+    for b, a in enumerate(sunk):
+        arm = arms[a]
+        slack[b] = arm.mode == "reach" and t < arm.start_s + arm.duration_s
+        if arm.mode == "hold" and arm.target is not None:
+            held.append(b)
+    if held:
+        before = np.array([arms[sunk[b]].target(t - dt) for b in held])
+        now = goals[np.array(wave)[sunk[held]]]
+        # np.allclose's test, row by row
+        same = (np.abs(now - before) <= 1e-8 + 1e-5 * np.abs(before)).all(axis=(1, 2))
+        slack[held] = ~same
+    tables = np.where(slack[:, None, None, None], _HAND_TURNS_MOVING[None], _HAND_TURNS[None])
+    picked = clear_arms(
+        **{k: v if k in ("against_lower", "boxes") else v[sunk] for k, v in common.items()},
+        hands_in_shoulder=hands[ks[sunk]][:, None] @ tables,
+    )
+    out = set()
+    for c in np.flatnonzero(picked.changed):
+        i, side = rows[wave[sunk[c]]]
         j = _ARM[side][1]
-        rot[i, j : j + 3] = shoulder, elbow, wrist
-        humans[i].arms[side].swivel = float(swivel)
+        rot[i, j : j + 3] = picked.shoulder[c], picked.elbow[c], picked.wrist[c]
+        humans[i].arms[side].swivel = float(picked.swivel[c])
+        out.add(i)
+    return out
 
 
 def _clear_of_the_scene(
@@ -515,18 +547,29 @@ def posture_for(
     r_t = np.swapaxes(m[:, _J[f"{side}Shoulder"], :3, :3], 1, 2)
     wrists = np.einsum("nij,nj->ni", r_t, goal[:3, 3] - m[:, _J[f"{side}UpperArm"], :3, 3])
     hands = r_t @ goal[:3, :3] @ HAND_FRAME_IN_BONE[side].T
-    sol = solve_arms(
-        upper_m=np.full(n, h.body.upper_arm_m),
-        lower_m=np.full(n, h.body.forearm_m),
-        right=np.full(n, side == "right"),
-        wrist_in_shoulder=wrists,
-        hand_in_shoulder=hands,
-    )
     cost = np.array([math.degrees(a) + CROUCH_COST * c for a, c in cands])
-    ok = np.array([e is None for e in sol.error])
-    if not ok.any():
-        return None
-    ok = _clear_of_the_scene(h, side, ok, rot, hips, sol)
+    l1, l2 = h.body.upper_arm_m, h.body.forearm_m
+    dist = np.linalg.norm(wrists, axis=1)
+    boxes = any(o.boxes() for o in h.sim.obstacles)
+    if not exact_orientation and not boxes:
+        # Only the wrist's position counts: reachable is the solver's own distance test
+        # (within the straight arm, beyond the folded one), no swivel to search.
+        folded = math.sqrt(max(0.0, l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(ELBOW_MAX_RAD)))
+        ok = (dist <= (l1 + l2) * (1.0 + 1e-9)) & (dist >= folded)
+        if not ok.any():
+            return None
+    else:
+        sol = solve_arms(
+            upper_m=np.full(n, l1),
+            lower_m=np.full(n, l2),
+            right=np.full(n, side == "right"),
+            wrist_in_shoulder=wrists,
+            hand_in_shoulder=hands,
+        )
+        ok = np.array([e is None for e in sol.error])
+        if not ok.any():
+            return None
+        ok = _clear_of_the_scene(h, side, ok, rot, hips, sol)
     if exact_orientation:
         exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
         if exact.any():
@@ -537,7 +580,6 @@ def posture_for(
         near = ok & (err <= best + math.radians(5.0))
         return cands[int(np.argmin(np.where(near, cost, np.inf)))]
     # Reach only: the cheapest posture that leaves some slack in the arm.
-    dist = np.linalg.norm(wrists, axis=1)
-    slack = ok & (dist <= FULL_REACH * (h.body.upper_arm_m + h.body.forearm_m))
+    slack = ok & (dist <= FULL_REACH * (l1 + l2))
     pick = slack if slack.any() else ok
     return cands[int(np.argmin(np.where(pick, cost, np.inf)))]

@@ -313,26 +313,10 @@ class ScriptHost:
 
     def op_free_slots_all(self, activity: str, near: str) -> str:
         """Free slots offering ``activity`` of every object, nearest to human ``near`` first
-        (then by object and slot name)."""
+        (then by object and slot name): the scene's index of free slots."""
         here = self.scene.world_matrix(near)[:3, 3] if near else None
-        hits = []
-        for inst in self.scene.instances():
-            so = inst.definition
-            if not so.slots:
-                continue
-            free = self.scene.free_slots(inst.name)
-            if not free:
-                continue
-            d = (
-                0.0
-                if here is None
-                else float(((self.scene.world_matrix(inst.name)[:3, 3] - here) ** 2).sum())
-            )
-            for s in so.slots:
-                if s.name in free and (not activity or activity in s.activities):
-                    hits.append((d, inst.name, s.name))
-        hits.sort()
-        return "".join(f"{o} {s}\n" for _, o, s in hits)
+        hits = self.scene.free_slots_offering(str(activity), near=here)
+        return "".join(f"{o} {s}\n" for o, s in hits)
 
     def op_send_event(self, name: str, *flat: Any) -> None:
         fields = tuple((str(flat[i]), flat[i + 1]) for i in range(0, len(flat) - 1, 2))
