@@ -3056,12 +3056,7 @@ mod tests {
                 }
             }
         }
-        Sdf {
-            origin,
-            pitch,
-            dims,
-            values,
-        }
+        Sdf::from_values(origin, pitch, dims, &values).expect("one value per node")
     }
 
     #[test]
