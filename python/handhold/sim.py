@@ -422,6 +422,7 @@ class Simulation:
             )
         self.clock = Clock(step_s)
         self.humans: dict[str, SimHuman] = {}
+        self._node_yaw: dict[str, float] = {}  # the heading each human's scene node has
         self.obstacles: list[Footprint] = []
         self.record = record
         self.frames: list[Frame] = []
@@ -584,9 +585,30 @@ class Simulation:
         t = self.clock.tick()
         self.scene.advance_to(t)
         step_humans(self, t, self.clock.step_s)
+        self._sync_human_nodes()
         if self.record:
             self.frames.append(self.snapshot())
         return self.events.since(first)
+
+    def _sync_human_nodes(self) -> None:
+        """Move each human's scene node to where the human now stands (its root: on the
+        floor, facing its heading), so scene queries near a human (``FreeSlots(activity,
+        human)``, ``HumanPosition``) see where it walked, not where it was added."""
+        import math
+
+        for name, h in self.humans.items():
+            node = self.scene.node(name)
+            x, z = h.root_xz
+            if node.position == (x, h.floor_y, z) and self._node_yaw.get(name) == h.yaw:
+                continue
+            half = 0.5 * h.yaw
+            # The root matrix's rotation: about +y by yaw, as a unit quaternion (x, y, z, w).
+            self.scene.set_transform(
+                name,
+                position=(x, h.floor_y, z),
+                rotation=(0.0, math.sin(half), 0.0, math.cos(half)),
+            )
+            self._node_yaw[name] = h.yaw
 
     def run(self, until_s: float) -> tuple[Event, ...]:
         """Step until the clock reaches ``until_s``; returns the events of those frames."""
@@ -618,6 +640,7 @@ class Simulation:
         }
         objects = {i.name: self.scene.world_matrix(i.name) for i in self.scene.instances()}
         return Frame(self.time_s, humans, objects)
+
 
 # ---- events that scripts add -------------------------------------------------------------
 

@@ -670,3 +670,18 @@ def test_small_and_large_hands_grasp_the_handle_differently(mug_run: dict[str, o
     assert small.success and large.success
     assert not np.allclose(small.posture.angles, large.posture.angles, atol=1e-3)
     assert not np.allclose(small.wrist_in_object, large.wrist_in_object, atol=1e-4)
+
+
+def test_the_scene_node_follows_the_human_that_walks() -> None:
+    # Scene queries near a human (FreeSlots(activity, human), HumanPosition) read its scene
+    # node: after a walk and a turn it is where the human stands, facing its heading.
+    sim = Simulation()
+    h = sim.add_human("ann", Human.preset("p50-female"))
+    start = sim.scene.world_matrix("ann")[:3, 3].copy()
+    w = h.walk_to((1.0, 0.0, 1.5), facing=(1.0, 0.0, 0.0))
+    sim.run_until(lambda: w.status != "running", max_s=20.0)
+    assert w.status == "done"
+    m = sim.scene.world_matrix("ann")
+    np.testing.assert_allclose(m, h.root_matrix(), atol=1e-12)
+    assert np.linalg.norm(m[:3, 3] - start) > 1.7  # it moved about 1.8 m
+    np.testing.assert_allclose(m[:3, 0], (0.0, 0.0, -1.0), atol=0.09)  # facing +x: 5 deg
