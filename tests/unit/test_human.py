@@ -571,8 +571,18 @@ def _wheel_run(preset: str) -> dict[str, object]:
     sim.run_until(lambda: w.status != "running", max_s=20)
     grips = [h.grasp("left", ("wheel", "RimLeft")), h.grasp("right", ("wheel", "RimRight"))]
     sim.run_until(lambda: all(g.status != "running" for g in grips), max_s=6)
+    # Where each hand's grip (the tube's axis in the hand) lies on the rim before it turns.
+    on_rim = 0.0
+    for side, region in (("left", "RimLeft"), ("right", "RimRight")):
+        grip = h.arms[side].grip
+        assert grip is not None, f"the {side} hand holds no tube"
+        line = sim.scene.region_centre_line("wheel", region)
+        p = h.arms[side].target(sim.time_s)  # type: ignore[misc]
+        point = p[:3, :3] @ grip.point + p[:3, 3]
+        on_rim = max(on_rim, _to_polyline(point, line))
     sim.scene.start_animation("wheel", "Turn")
     worst, deepest, held, regrips = 0.0, 0.0, 0, 0
+    grip_worst, off_worst, roll_outside = 0.0, 0.0, 0.0
     modes = {"left": "hold", "right": "hold"}
     violations: list[str] = []
     for _ in range(round(so.animation("Turn").duration_s / sim.clock.step_s)):
@@ -585,9 +595,27 @@ def _wheel_run(preset: str) -> dict[str, object]:
             if mode != "hold":
                 continue  # re-gripping: letting go and taking hold one window back
             held += 1
-            want = h.arms[side].target(sim.time_s)  # type: ignore[misc]
+            arm = h.arms[side]
             got = m[BODY_JOINTS.index(f"{side}Hand")]
-            worst = max(worst, float(np.linalg.norm(got[:3, 3] - want[:3, 3])))
+            wrist = h._held_frame(side, sim.time_s)  # the target turned by the hand's roll
+            worst = max(worst, float(np.linalg.norm(got[:3, 3] - wrist[:3, 3])))
+            # Against the unturned target: the grip point stays on the rim, the hand turns
+            # only about the rim's tangent there, within the grip's roll range.
+            want = arm.target(sim.time_s)  # type: ignore[misc]
+            assert arm.grip is not None
+            g = arm.grip.point
+            grip_worst = max(
+                grip_worst,
+                float(
+                    np.linalg.norm(got[:3, :3] @ g + got[:3, 3] - want[:3, :3] @ g - want[:3, 3])
+                ),
+            )
+            turn = Rotation.from_matrix(got[:3, :3] @ want[:3, :3].T).as_rotvec()
+            tangent = want[:3, :3] @ arm.grip.axis
+            roll = float(turn @ tangent)
+            off_worst = max(off_worst, float(np.linalg.norm(turn - roll * tangent)))
+            lo, hi = arm.grip.roll_range_rad
+            roll_outside = max(roll_outside, lo - roll, roll - hi)
         assert any(v == "hold" for v in modes.values()), "both hands let go of the rim"
         deepest = max([deepest, *self_penetration(h.body.stature_m, m).values()])
         violations += limit_violations(h.pose())
@@ -599,7 +627,19 @@ def _wheel_run(preset: str) -> dict[str, object]:
         "violations": violations,
         "held": held,
         "regrips": regrips,
+        "on_rim": on_rim,
+        "grip": grip_worst,
+        "off_axis": off_worst,
+        "roll_outside": roll_outside,
+        "preset": preset,
     }
+
+
+def _to_polyline(point: np.ndarray, line: np.ndarray) -> float:
+    """Distance (m) from ``point`` (3,) to the polyline ``line`` (k, 3)."""
+    a, b = line[:-1], line[1:]
+    u = np.clip(np.einsum("ij,ij->i", point - a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0, 1)
+    return float(np.min(np.linalg.norm(a + u[:, None] * (b - a) - point, axis=1)))
 
 
 @pytest.fixture(scope="module", params=SCENARIO_BODIES)
@@ -617,6 +657,24 @@ def test_wheel_hands_follow_the_turn(wheel_run: dict[str, object]) -> None:
     assert wheel_run["held"] >= 360 * 2 * 0.6  # type: ignore[operator]
     assert wheel_run["worst"] <= 0.005  # type: ignore[operator]
     assert wheel_run["violations"] == []
+
+
+# The worst orientation error of a held hand off the rim's tangent, and of its grip point
+# off the rim, per body. The old solver (no roll) missed by 2.85 / 12.3 / 6.8 deg. What is
+# left: the p5 female's left wrist at its limit with the roll at the end of the region's
+# range (2.8 deg), and the p95 male's right forearm, which the roll that meets the wrist's
+# limits would sink 3-4 cm into the spine, so the clearance search turns the hand 3 deg
+# about the wrist (3.0 deg, and the grip point 12 cm away 6.3 mm off the rim).
+WHEEL_OFF_AXIS_DEG = {"p50-male": 1.0, "p5-female": 3.0, "p95-male": 3.5}
+WHEEL_GRIP_M = {"p50-male": 0.005, "p5-female": 0.005, "p95-male": 0.007}
+
+
+def test_wheel_hands_turn_only_about_the_rim(wheel_run: dict[str, object]) -> None:
+    preset = wheel_run["preset"]
+    assert wheel_run["on_rim"] <= 0.002  # type: ignore[operator]
+    assert math.degrees(wheel_run["off_axis"]) <= WHEEL_OFF_AXIS_DEG[preset]  # type: ignore[arg-type, index]
+    assert wheel_run["grip"] <= WHEEL_GRIP_M[preset]  # type: ignore[index, operator]
+    assert wheel_run["roll_outside"] <= 1e-6  # type: ignore[operator]
 
 
 def test_wheel_arms_stay_clear_of_the_body(wheel_run: dict[str, object]) -> None:

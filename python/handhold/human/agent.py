@@ -34,6 +34,19 @@ Decisions where the issue is silent:
   grasp whose wrist frame the arm cannot meet, or whose wrist would rest on a table, is
   searched again with the roll and the wrist position narrowed to windows of the set's
   ranges, and the first that fits is taken (a tall man's big hand on a low mug).
+- **What a hand holding a moving target may do** (follow, NewReachTarget): a hand on a
+  grasp region (a grasp, or a hand target on a region) keeps where the region's tube
+  crosses the hand (the grip point stays on the tube) and the tube's direction in the
+  hand, but may *roll about the tube's axis* (the rim's tangent there): the power grasp
+  round a tube is the same grasp turned about the tube. The roll stays within the
+  region's wrist-roll range (for a grasp: the range left beside the grasp's own roll; for
+  a hand target: half the range either way, at most :data:`ROLL_MAX_RAD`), turns at most
+  :data:`FOLLOW_ROLL_RATE_RAD_S`, and is chosen each step as the one the arm meets within
+  its joint limits and clear of the body, nearest the grasp's own (see
+  :meth:`SimHuman._follow_roll`). A re-grip one window back keeps the roll. Any other
+  turn of the hand off its target is an error the arm could not avoid (the wrist at a
+  limit with the roll at the range's end, or the clearance search's slack). A target on
+  no region (a bare frame) is held exactly, with no roll.
 - The scene's tables (obstacles with a height: :meth:`Footprint.boxes
   <handhold.human.walk.Footprint.boxes>`) are solid for the body: a reach's path rises
   over a table's edge (:data:`APPROACH_ARCS`), the posture for a reach prefers a bend
@@ -44,7 +57,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Final, Literal
 
 import numpy as np
@@ -114,6 +127,17 @@ rolled about the region's tube in these steps (nearest first) ..."""
 ROLL_MAX_RAD: Final = math.radians(20.0)
 """... up to half its parameter set's wrist-roll range, and at most this far: the same
 grasp of the handle, the hand turned round it a little (the grasp search's own range)."""
+FOLLOW_ROLL_RATE_RAD_S: Final = math.radians(180.0)
+"""Fastest turn (rad/s) of a hand holding a moving grasp region (a turning rim) about the
+region's tube: the hand may roll round the tube it holds, the same grasp, to a roll its
+arm meets within the joint limits (see :class:`_Grip`) ..."""
+FOLLOW_ROLL_TRIES: Final = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0)
+"""... trying each step these fractions of that rate's turn in one step (the arm solved
+for each at once), to the one it meets with the least orientation error, of those it
+meets exactly the one nearest the grasp's own roll."""
+FOLLOW_DEPTH_COST: Final = 10.0
+"""Radians of orientation error a metre of the arm sunk into the body costs when choosing
+that roll (1 cm: 5.7 degrees)."""
 APPROACH_CLEAR: Final = 0.04
 """A reach's hand passes a table's edge this far (a fraction of stature, 6 cm at 1.5 m)
 above it, or as close as its goal lies, whichever is nearer ..."""
@@ -198,6 +222,54 @@ def _slerp_m(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
     return quat_to_matrix(quat_slerp(qa, qb, min(max(u, 0.0), 1.0)))
 
 
+@dataclass(frozen=True)
+class _Grip:
+    """The tube a hand target on a grasp region holds, in the hand's own frame: the hand
+    may turn about this line (the power grasp round a tube is the same grasp turned about
+    the tube's axis) by a roll in ``roll_range_rad``, relative to the target's own roll.
+
+    Attributes
+    ----------
+    point : (3,) float64
+        Where the tube's axis crosses the hand (m, hand frame): the grasp's point on the
+        region's centre line. It stays on the tube whatever the roll.
+    axis : (3,) float64
+        The tube's unit direction there (hand frame).
+    roll_range_rad : tuple of float
+        The rolls allowed (low, high), within the grasp's parameter set's wrist-roll range.
+    """
+
+    point: FloatArray
+    axis: FloatArray
+    roll_range_rad: tuple[float, float]
+
+    def turns(self, rolls: FloatArray) -> FloatArray:
+        """(k, 4, 4) the hand-frame rigid turns about the grip line by ``rolls`` (k,)."""
+        out = np.tile(np.eye(4), (len(rolls), 1, 1))
+        for k, a in enumerate(rolls):
+            r = _rotation_about(self.axis, float(a))
+            out[k, :3, :3] = r
+            out[k, :3, 3] = self.point - r @ self.point
+        return out
+
+
+def _grip_of(
+    segments: FloatArray, wrist_position: object, local: FloatArray, roll_range_rad: object
+) -> _Grip | None:
+    """The :class:`_Grip` of the hand frame ``local`` (4, 4) on the region whose capsule
+    chain is ``segments`` (k, 2, 3), both in the region's frame, held at ``wrist_position``
+    (:func:`_grasp_axis`); None when ``roll_range_rad`` is no range."""
+    if not isinstance(roll_range_rad, tuple) or roll_range_rad[1] <= roll_range_rad[0]:
+        return None
+    point, axis = _grasp_axis(segments, wrist_position)
+    inv = rigid_inverse(local)
+    return _Grip(
+        point=inv[:3, :3] @ point + inv[:3, 3],
+        axis=inv[:3, :3] @ axis,
+        roll_range_rad=(float(roll_range_rad[0]), float(roll_range_rad[1])),
+    )
+
+
 @dataclass
 class _Arm:
     """What one hand is doing."""
@@ -223,6 +295,8 @@ class _Arm:
     posture_checked_s: float = -math.inf
     need: tuple[float, float] = (0.0, 0.0)  # the trunk bend and crouch this arm asked for
     arc_m: float = 0.0  # how high the approach's path rises over the straight line
+    grip: _Grip | None = None  # the tube held, when the target is on a grasp region
+    roll_rad: float = 0.0  # the hand's turn about the grip's tube, chosen while it holds
 
 
 class SimHuman:
@@ -474,6 +548,7 @@ class SimHuman:
         duration_s: float | None = None,
         action: str = "reach",
         _handle: ActionHandle | None = None,
+        _grip: _Grip | None = None,
     ) -> ActionHandle:
         """Move ``hand`` to ``target`` (:data:`TargetSpec`) with a minimum-jerk approach;
         ``ReachReached`` on arrival, then the hand holds (follows) the target. A target
@@ -505,13 +580,18 @@ class SimHuman:
         from handhold.human.stepper import posture_for
 
         found = posture_for(self, hand, goal)
+        # A re-grip keeps the tube it holds and its roll about it (chosen as it follows).
+        grip = arm.grip if regrip else _grip or self._target_grip(key)
         if found is not None and key is not None and not regrip:
-            fn, goal, found = self._rolled_to_fit(hand, key, fn, goal, found)
+            fn, goal, found, roll = self._rolled_to_fit(hand, grip, fn, goal, found)
+            if grip is not None:
+                lo, hi = grip.roll_range_rad
+                grip = replace(grip, roll_range_rad=(lo - roll, hi - roll))
         if found is None:
             if (
                 _handle is None
                 and self.gait is None
-                and self._step_towards(hand, target, goal, handle, duration_s, action)
+                and self._step_towards(hand, target, goal, handle, duration_s, action, _grip)
             ):
                 return handle
             shoulder = self._shoulder_at_lean(hand, LEAN_MAX_RAD)
@@ -533,6 +613,8 @@ class SimHuman:
         arm.target = fn
         arm.key = key
         arm.regrip = regrip
+        arm.grip = grip
+        arm.roll_rad = arm.roll_rad if regrip else 0.0
         arm.start_frame = start.copy()
         arm.start_s = self.sim.time_s
         arm.duration_s = (
@@ -570,69 +652,83 @@ class SimHuman:
             return math.inf
         return float(sol.orientation_error[0] + 10.0 * sol.limit_excess[0])
 
-    def _rolled_to_fit(
-        self,
-        side: str,
-        key: tuple[str, str],
-        fn: Callable[[float], FloatArray],
-        goal: FloatArray,
-        found: tuple[float, float],
-    ) -> tuple[Callable[[float], FloatArray], FloatArray, tuple[float, float]]:
-        """A hand target on a grasp region that the arm cannot meet exactly, rolled about
-        the region's tube (the same grasp, the hand turned round the handle, within
-        :data:`ROLL_MAX_RAD` and half the region's wrist-roll range) to the nearest roll
-        it meets exactly, else the least missed; unchanged when it is met, or is no hand
-        target on a region. Returns the target function, its frame now and the posture."""
-        from handhold.human.stepper import posture_for
+    def _target_grip(self, key: tuple[str, str] | None) -> _Grip | None:
+        """The :class:`_Grip` of hand target ``key = (object, name)`` on a grasp region,
+        the hand held at the middle of its parameter set's wrist-position range and free
+        to roll half the set's wrist-roll range (at most :data:`ROLL_MAX_RAD`) either way
+        (the target's own roll is not recorded: taken as the range's middle); None for a
+        target on no region (or no hand target)."""
         from handhold.transforms import transform_matrix
 
-        if self._orientation_miss(side, goal, found) < 1e-9:
-            return fn, goal, found
+        if key is None:
+            return None
         obj, name = key
         so = self.sim.scene.instance(obj).definition
         try:
             target = so.hand_target(name)
         except KeyError:
-            return fn, goal, found
+            return None
         if target.region is None:
-            return fn, goal, found
+            return None
         region = so.grasp_region(target.region)
         sets = [p for p in region.params if target.params in (None, p.name)]
-        roll = sets[0].params.wrist_roll_rad if sets else 0.0
+        if not sets:
+            return None
+        roll = sets[0].params.wrist_roll_rad
         half = (roll[1] - roll[0]) / 2 if isinstance(roll, tuple) else 0.0
         limit = min(half, ROLL_MAX_RAD)
-        if limit < ROLL_STEP_RAD:
-            return fn, goal, found
-        local = transform_matrix(target.position, target.rotation)
-        point, axis = _grasp_axis(
-            so.region_capsules(target.region).segments, sets[0].params.wrist_position
+        return _grip_of(
+            so.region_capsules(target.region).segments,
+            sets[0].params.wrist_position,
+            transform_matrix(target.position, target.rotation),
+            (-limit, limit),
         )
+
+    def _rolled_to_fit(
+        self,
+        side: str,
+        grip: _Grip | None,
+        fn: Callable[[float], FloatArray],
+        goal: FloatArray,
+        found: tuple[float, float],
+    ) -> tuple[Callable[[float], FloatArray], FloatArray, tuple[float, float], float]:
+        """A hand target on a grasp region (``grip``) that the arm cannot meet exactly,
+        rolled about the region's tube (the same grasp, the hand turned round the handle,
+        within the grip's roll range and :data:`ROLL_MAX_RAD`) to the nearest roll it
+        meets exactly, else the least missed; unchanged when it is met, or ``grip`` is
+        None. Returns the target function, its frame now, the posture and the roll."""
+        from handhold.human.stepper import posture_for
+
+        if grip is None or self._orientation_miss(side, goal, found) < 1e-9:
+            return fn, goal, found, 0.0
+        lo, hi = grip.roll_range_rad
+        limit = min(-lo, hi, ROLL_MAX_RAD)
         steps = int(limit / ROLL_STEP_RAD + 1e-9)
-        best = (self._orientation_miss(side, goal, found), fn, goal, found)
+        best = (self._orientation_miss(side, goal, found), 0.0, goal, found)
         for k in range(1, steps + 1):
             for sign in (1.0, -1.0):
-                turn = np.eye(4)
-                turn[:3, :3] = _rotation_about(axis, sign * k * ROLL_STEP_RAD)
-                turn[:3, 3] = point - turn[:3, :3] @ point
-                c = rigid_inverse(local) @ turn @ local
-                g = goal @ c
+                roll = sign * k * ROLL_STEP_RAD
+                g = goal @ grip.turns(np.array([roll]))[0]
                 posture = posture_for(self, side, g)
                 if posture is None:
                     continue
                 miss = self._orientation_miss(side, g, posture)
                 if miss < best[0] - 1e-12:
-                    base = fn
-
-                    def rolled(
-                        t: float, base: Callable[[float], FloatArray] = base, c: FloatArray = c
-                    ) -> FloatArray:
-                        out: FloatArray = base(t) @ c
-                        return out
-
-                    best = (miss, rolled, g, posture)
+                    best = (miss, roll, g, posture)
                 if miss < 1e-9:
-                    return rolled, g, posture
-        return best[1], best[2], best[3]
+                    break
+            if best[0] < 1e-9:
+                break
+        _, roll, g, posture = best
+        if roll == 0.0:
+            return fn, goal, found, 0.0
+        c = grip.turns(np.array([roll]))[0]
+
+        def rolled(t: float) -> FloatArray:
+            out: FloatArray = fn(t) @ c
+            return out
+
+        return rolled, g, posture, roll
 
     def _grasp_that_fits(
         self, hand: str, obj: str, region: str, params: str | None, result: GraspResult
@@ -743,6 +839,7 @@ class SimHuman:
         handle: ActionHandle,
         duration_s: float | None,
         action: str,
+        grip: _Grip | None,
     ) -> bool:
         """Start a step towards a target beyond the arm (then the reach); False when it
         would take more than a stride, or the floor there is not free."""
@@ -763,7 +860,9 @@ class SimHuman:
             return False
 
         def then_reach(t: float) -> None:
-            self.reach(hand, target, duration_s=duration_s, action=action, _handle=handle)
+            self.reach(
+                hand, target, duration_s=duration_s, action=action, _handle=handle, _grip=grip
+            )
 
         walk._on_done = then_reach
         return True
@@ -785,6 +884,26 @@ class SimHuman:
 
     def _grasp_result(self, hand: str, obj: str, region: str, params: str | None) -> GraspResult:
         return self.sim.grasp_for(self.body.hand(hand), obj, region, params)
+
+    def _grasp_grip(
+        self, hand: str, obj: str, region: str, params: str | None, result: GraspResult
+    ) -> _Grip | None:
+        """The :class:`_Grip` of grasp ``result`` of ``obj``'s ``region``: the tube's
+        axis where the grasp holds it (its wrist position), free to roll over what is left
+        of the parameter set's wrist-roll range beside the grasp's own roll."""
+        so = self.sim.scene.instance(obj).definition
+        sets = [p for p in so.grasp_region(region).params if params in (None, p.name)]
+        sets = [p for p in sets if hand in p.hands] or sets  # as Simulation.grasp_for
+        roll = sets[0].params.wrist_roll_rad if sets else 0.0
+        if not isinstance(roll, tuple):
+            return None
+        own = result.wrist_params["roll_rad"]
+        return _grip_of(
+            so.region_capsules(region).segments,
+            result.wrist_params["position"],
+            result.wrist_in_object,
+            (roll[0] - own, roll[1] - own),
+        )
 
     def grasp(self, hand: str, region: tuple[str, str], params: str | None = None) -> ActionHandle:
         """Grasp ``region = (object, region name)`` with ``hand`` using parameter set
@@ -808,7 +927,9 @@ class SimHuman:
             out: FloatArray = scene.region_follow(obj, name, t=t) @ wrist_in_object
             return out
 
-        reach = self.reach(hand, frame, action="grasp")
+        reach = self.reach(
+            hand, frame, action="grasp", _grip=self._grasp_grip(hand, obj, name, params, result)
+        )
         arm = self.arms[hand]
         # The grasp handle is the reach's: it ends when the fingers have closed.
         arm.handle = None
@@ -1004,7 +1125,7 @@ class SimHuman:
         arm = self.arms[side]
         if arm.mode == "rest" or arm.target is None:
             return None
-        goal = arm.target(t)
+        goal = self._held_frame(side, t)
         if (
             arm.mode == "hold"
             and arm.last_frame is not None
@@ -1015,6 +1136,8 @@ class SimHuman:
             arm.mode, arm.start_frame, arm.handle = "reach", arm.last_frame.copy(), None
             arm.regrip = True
             arm.start_s, arm.duration_s = t - self.sim.clock.step_s, REGRIP_S
+        if arm.grip is not None and (arm.mode == "hold" or arm.regrip):
+            goal = self._follow_roll(side, t)
         if arm.mode == "reach" and arm.start_frame is not None:
             u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
             if u >= 1.0:
@@ -1025,6 +1148,84 @@ class SimHuman:
             out[:3, :3] = _slerp_m(arm.start_frame[:3, :3], goal[:3, :3], u)
             return out
         return goal
+
+    def _held_frame(self, side: str, t: float) -> FloatArray:
+        """The (4, 4) world frame the ``side`` hand holds at time ``t``: its target, turned
+        about the tube it grips by the roll chosen as it follows (:meth:`_follow_roll`)."""
+        arm = self.arms[side]
+        assert arm.target is not None
+        goal = arm.target(t)
+        if arm.grip is None or arm.roll_rad == 0.0:
+            return goal
+        out: FloatArray = goal @ arm.grip.turns(np.array([arm.roll_rad]))[0]
+        return out
+
+    def _follow_roll(self, side: str, t: float) -> FloatArray:
+        """Choose the ``side`` hand's roll about the tube it holds for this step and return
+        its held frame (:meth:`_held_frame`).
+
+        The hand holds a moving target on a grasp region (a turning rim): its position on
+        the tube and the tube's place in the hand are kept, but its turn about the tube's
+        axis is free within the grip's roll range (the grasp region's wrist-roll range):
+        the same power grasp round the tube, the hand turned about it. Each step the arm
+        is solved for the rolls :data:`FOLLOW_ROLL_TRIES` x :data:`FOLLOW_ROLL_RATE_RAD_S`
+        x step from the current one (kept within the range), with the trunk and shoulder
+        as they are now and the elbow's swivel hinted by the last; of the rolls the arm
+        meets exactly within its joint limits the one nearest the target's own roll (0) is
+        taken, else the one it misses least (the wrist at a limit). The roll turns at
+        most at that rate, so the hand turns smoothly."""
+        from handhold.human.body import HAND_FRAME_IN_BONE
+        from handhold.human.capsules import arm_penetration
+        from handhold.human.ik import body_matrices, solve_arms
+        from handhold.human.stepper import CLEARANCE_M
+
+        arm = self.arms[side]
+        assert arm.grip is not None and arm.target is not None
+        lo, hi = arm.grip.roll_range_rad
+        turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
+        rolls = np.unique(np.clip(arm.roll_rad + turn * np.array(FOLLOW_ROLL_TRIES), lo, hi))
+        goals = arm.target(t)[None] @ arm.grip.turns(rolls)
+        m = self.body.body_matrices(self.pose(), self.root_matrix())
+        r = m[_JOINT[f"{side}Shoulder"], :3, :3]
+        n = len(rolls)
+        sol = solve_arms(
+            upper_m=np.full(n, self.body.upper_arm_m),
+            lower_m=np.full(n, self.body.forearm_m),
+            right=np.full(n, side == "right"),
+            wrist_in_shoulder=(goals[:, :3, 3] - m[_JOINT[f"{side}UpperArm"], :3, 3]) @ r,
+            hand_in_shoulder=r.T @ goals[:, :3, :3] @ HAND_FRAME_IN_BONE[side].T,
+            swivel_hint=np.full(n, arm.swivel),
+        )
+        reached = np.array([e is None for e in sol.error])
+        if reached.any():
+            miss = np.where(reached, sol.orientation_error + 10.0 * sol.limit_excess, np.inf)
+            # An arm sunk into the body would be swung clear with the hand turned off the
+            # grip (stepper._clear_of_the_body): a sunk roll counts as missed.
+            rot = np.repeat(self.rotations[None], n, axis=0)
+            j = _JOINT[f"{side}UpperArm"]
+            rot[reached, j], rot[reached, j + 1], rot[reached, j + 2] = (
+                sol.shoulder[reached],
+                sol.elbow[reached],
+                sol.wrist[reached],
+            )
+            bodies = body_matrices(
+                np.repeat(self.body.offsets[None], n, axis=0),
+                rot,
+                np.repeat((self.body.offsets[0] + self.hips_offset)[None], n, axis=0),
+                np.repeat(self.root_matrix()[None], n, axis=0),
+                self.body.rest_rotations(),
+            )
+            boxes = [b for o in self.sim.obstacles for b in o.boxes()]
+            depth = arm_penetration(np.full(n, self.body.stature_m), bodies, side, boxes)
+            miss += FOLLOW_DEPTH_COST * np.maximum(depth - CLEARANCE_M, 0.0)
+            exact = miss < 1e-9
+            pick = (
+                int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
+                if exact.any()
+                else int(np.argmin(miss))
+            )
+            arm.roll_rad = float(rolls[pick])
+        return self._held_frame(side, t)
 
     def _after_arms(self, t: float, reached: dict[str, FloatArray], errors: dict[str, str]) -> None:
         for side in _SIDES:
@@ -1037,7 +1238,7 @@ class SimHuman:
             if side in reached:
                 arm.last_frame = reached[side]
             if arm.mode == "reach" and t >= arm.start_s + arm.duration_s and arm.target is not None:
-                goal = arm.target(t)
+                goal = self._held_frame(side, t)
                 got = reached.get(side)
                 if got is None:
                     continue
