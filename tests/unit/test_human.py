@@ -631,7 +631,6 @@ def _wheel_run(preset: str) -> dict[str, object]:
         "grip": grip_worst,
         "off_axis": off_worst,
         "roll_outside": roll_outside,
-        "preset": preset,
     }
 
 
@@ -659,21 +658,18 @@ def test_wheel_hands_follow_the_turn(wheel_run: dict[str, object]) -> None:
     assert wheel_run["violations"] == []
 
 
-# The worst orientation error of a held hand off the rim's tangent, and of its grip point
-# off the rim, per body. The old solver (no roll) missed by 2.85 / 12.3 / 6.8 deg. What is
-# left: the p5 female's left wrist at its limit with the roll at the end of the region's
-# range (2.8 deg), and the p95 male's right forearm, which the roll that meets the wrist's
-# limits would sink 3-4 cm into the spine, so the clearance search turns the hand 3 deg
-# about the wrist (3.0 deg, and the grip point 12 cm away 6.3 mm off the rim).
-WHEEL_OFF_AXIS_DEG = {"p50-male": 1.0, "p5-female": 3.0, "p95-male": 3.5}
-WHEEL_GRIP_M = {"p50-male": 0.005, "p5-female": 0.005, "p95-male": 0.007}
+# A held hand may turn about the rim's tangent only (agent.py, "What a hand holding a
+# moving target may do"). Without the roll (the old code) it turned off the tangent by up
+# to 5.96 / 12.2 / 7.42 deg (p50-m / p5-f / p95-m) and its grip point left the rim by
+# 11 / 20 / 16 mm; with it, 0.69 / 0.33 / 1.09 deg and at most 2.3 mm.
+WHEEL_OFF_AXIS_DEG = 1.5
+WHEEL_GRIP_M = 0.005
 
 
 def test_wheel_hands_turn_only_about_the_rim(wheel_run: dict[str, object]) -> None:
-    preset = wheel_run["preset"]
     assert wheel_run["on_rim"] <= 0.002  # type: ignore[operator]
-    assert math.degrees(wheel_run["off_axis"]) <= WHEEL_OFF_AXIS_DEG[preset]  # type: ignore[arg-type, index]
-    assert wheel_run["grip"] <= WHEEL_GRIP_M[preset]  # type: ignore[index, operator]
+    assert math.degrees(wheel_run["off_axis"]) <= WHEEL_OFF_AXIS_DEG  # type: ignore[arg-type]
+    assert wheel_run["grip"] <= WHEEL_GRIP_M  # type: ignore[operator]
     assert wheel_run["roll_outside"] <= 1e-6  # type: ignore[operator]
 
 
