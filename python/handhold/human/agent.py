@@ -1174,6 +1174,34 @@ class SimHuman:
         meets exactly within its joint limits the one nearest the target's own roll (0) is
         taken, else the one it misses least (the wrist at a limit). The roll turns at
         most at that rate, so the hand turns smoothly."""
+        arm = self.arms[side]
+        assert arm.grip is not None and arm.target is not None
+        lo, hi = arm.grip.roll_range_rad
+        turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
+        rolls = np.unique(np.clip(arm.roll_rad + turn * np.array(FOLLOW_ROLL_TRIES), lo, hi))
+        # The try nearest the target's own roll wins whenever the arm meets it exactly: it
+        # alone is solved first (most frames of a hold), the others only when it misses.
+        near = int(np.argmin(np.abs(rolls)))
+        if self._roll_misses(side, t, rolls[near : near + 1])[0] < 1e-9:
+            arm.roll_rad = float(rolls[near])
+            return self._held_frame(side, t)
+        miss = self._roll_misses(side, t, rolls)
+        if np.isfinite(miss).any():
+            exact = miss < 1e-9
+            pick = (
+                int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
+                if exact.any()
+                else int(np.argmin(miss))
+            )
+            arm.roll_rad = float(rolls[pick])
+        return self._held_frame(side, t)
+
+    def _roll_misses(self, side: str, t: float, rolls: FloatArray) -> FloatArray:
+        """How far the ``side`` arm misses the held frame turned by each of ``rolls`` about
+        the grip's tube, solved with the trunk and shoulder as they are now and the swivel
+        hinted by the last: the wrist's orientation error plus 10 x its limit excess plus
+        :data:`FOLLOW_DEPTH_COST` x its depth in the body beyond the clearance (0 when met
+        exactly; inf when the wrist is out of reach)."""
         from handhold.human.body import HAND_FRAME_IN_BONE
         from handhold.human.capsules import arm_penetration
         from handhold.human.ik import body_matrices, solve_arms
@@ -1181,9 +1209,6 @@ class SimHuman:
 
         arm = self.arms[side]
         assert arm.grip is not None and arm.target is not None
-        lo, hi = arm.grip.roll_range_rad
-        turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
-        rolls = np.unique(np.clip(arm.roll_rad + turn * np.array(FOLLOW_ROLL_TRIES), lo, hi))
         goals = arm.target(t)[None] @ arm.grip.turns(rolls)
         m = self.body.body_matrices(self.pose(), self.root_matrix())
         r = m[_JOINT[f"{side}Shoulder"], :3, :3]
@@ -1197,35 +1222,28 @@ class SimHuman:
             swivel_hint=np.full(n, arm.swivel),
         )
         reached = np.array([e is None for e in sol.error])
-        if reached.any():
-            miss = np.where(reached, sol.orientation_error + 10.0 * sol.limit_excess, np.inf)
-            # An arm sunk into the body would be swung clear with the hand turned off the
-            # grip (stepper._clear_of_the_body): a sunk roll counts as missed.
-            rot = np.repeat(self.rotations[None], n, axis=0)
-            j = _JOINT[f"{side}UpperArm"]
-            rot[reached, j], rot[reached, j + 1], rot[reached, j + 2] = (
-                sol.shoulder[reached],
-                sol.elbow[reached],
-                sol.wrist[reached],
-            )
-            bodies = body_matrices(
-                np.repeat(self.body.offsets[None], n, axis=0),
-                rot,
-                np.repeat((self.body.offsets[0] + self.hips_offset)[None], n, axis=0),
-                np.repeat(self.root_matrix()[None], n, axis=0),
-                self.body.rest_rotations(),
-            )
-            boxes = [b for o in self.sim.obstacles for b in o.boxes()]
-            depth = arm_penetration(np.full(n, self.body.stature_m), bodies, side, boxes)
-            miss += FOLLOW_DEPTH_COST * np.maximum(depth - CLEARANCE_M, 0.0)
-            exact = miss < 1e-9
-            pick = (
-                int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
-                if exact.any()
-                else int(np.argmin(miss))
-            )
-            arm.roll_rad = float(rolls[pick])
-        return self._held_frame(side, t)
+        miss = np.where(reached, sol.orientation_error + 10.0 * sol.limit_excess, np.inf)
+        if not reached.any():
+            return miss
+        # An arm sunk into the body would be swung clear with the hand turned off the
+        # grip (stepper._clear_of_the_body): a sunk roll counts as missed.
+        rot = np.repeat(self.rotations[None], n, axis=0)
+        j = _JOINT[f"{side}UpperArm"]
+        rot[reached, j], rot[reached, j + 1], rot[reached, j + 2] = (
+            sol.shoulder[reached],
+            sol.elbow[reached],
+            sol.wrist[reached],
+        )
+        bodies = body_matrices(
+            np.repeat(self.body.offsets[None], n, axis=0),
+            rot,
+            np.repeat((self.body.offsets[0] + self.hips_offset)[None], n, axis=0),
+            np.repeat(self.root_matrix()[None], n, axis=0),
+            self.body.rest_rotations(),
+        )
+        boxes = [b for o in self.sim.obstacles for b in o.boxes()]
+        depth = arm_penetration(np.full(n, self.body.stature_m), bodies, side, boxes)
+        return np.asarray(miss + FOLLOW_DEPTH_COST * np.maximum(depth - CLEARANCE_M, 0.0))
 
     def _after_arms(self, t: float, reached: dict[str, FloatArray], errors: dict[str, str]) -> None:
         for side in _SIDES:
