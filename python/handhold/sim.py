@@ -422,7 +422,6 @@ class Simulation:
             )
         self.clock = Clock(step_s)
         self.humans: dict[str, SimHuman] = {}
-        self._node_yaw: dict[str, float] = {}  # the heading each human's scene node has
         self.obstacles: list[Footprint] = []
         self.record = record
         self.frames: list[Frame] = []
@@ -594,21 +593,15 @@ class Simulation:
         """Move each human's scene node to where the human now stands (its root: on the
         floor, facing its heading), so scene queries near a human (``FreeSlots(activity,
         human)``, ``HumanPosition``) see where it walked, not where it was added."""
-        import math
+        from handhold.transforms import quat_from_axis_angle
 
         for name, h in self.humans.items():
             node = self.scene.node(name)
             x, z = h.root_xz
-            if node.position == (x, h.floor_y, z) and self._node_yaw.get(name) == h.yaw:
-                continue
-            half = 0.5 * h.yaw
-            # The root matrix's rotation: about +y by yaw, as a unit quaternion (x, y, z, w).
-            self.scene.set_transform(
-                name,
-                position=(x, h.floor_y, z),
-                rotation=(0.0, math.sin(half), 0.0, math.cos(half)),
-            )
-            self._node_yaw[name] = h.yaw
+            # The root matrix: on the floor at (x, z), turned about +y by the heading.
+            position, rotation = (x, h.floor_y, z), quat_from_axis_angle((0.0, 1.0, 0.0), h.yaw)
+            if node.position != position or node.rotation != rotation:
+                self.scene.set_transform(name, position=position, rotation=rotation)
 
     def run(self, until_s: float) -> tuple[Event, ...]:
         """Step until the clock reaches ``until_s``; returns the events of those frames."""
