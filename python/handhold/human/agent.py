@@ -1182,10 +1182,11 @@ class SimHuman:
         # The try nearest the target's own roll wins whenever the arm meets it exactly: it
         # alone is solved first (most frames of a hold), the others only when it misses.
         near = int(np.argmin(np.abs(rolls)))
-        if self._roll_misses(side, t, rolls[near : near + 1])[0] < 1e-9:
+        m = self.body.body_matrices(self.pose(), self.root_matrix())
+        if self._roll_misses(side, t, rolls[near : near + 1], m)[0] < 1e-9:
             arm.roll_rad = float(rolls[near])
             return self._held_frame(side, t)
-        miss = self._roll_misses(side, t, rolls)
+        miss = self._roll_misses(side, t, rolls, m)
         if np.isfinite(miss).any():
             exact = miss < 1e-9
             pick = (
@@ -1196,12 +1197,13 @@ class SimHuman:
             arm.roll_rad = float(rolls[pick])
         return self._held_frame(side, t)
 
-    def _roll_misses(self, side: str, t: float, rolls: FloatArray) -> FloatArray:
+    def _roll_misses(self, side: str, t: float, rolls: FloatArray, m: FloatArray) -> FloatArray:
         """How far the ``side`` arm misses the held frame turned by each of ``rolls`` about
-        the grip's tube, solved with the trunk and shoulder as they are now and the swivel
-        hinted by the last: the wrist's orientation error plus 10 x its limit excess plus
-        :data:`FOLLOW_DEPTH_COST` x its depth in the body beyond the clearance (0 when met
-        exactly; inf when the wrist is out of reach)."""
+        the grip's tube, solved with the trunk and shoulder as they are now (``m``: the
+        body's matrices in this pose) and the swivel hinted by the last: the wrist's
+        orientation error plus 10 x its limit excess plus :data:`FOLLOW_DEPTH_COST` x its
+        depth in the body beyond the clearance (0 when met exactly; inf when the wrist is
+        out of reach)."""
         from handhold.human.body import HAND_FRAME_IN_BONE
         from handhold.human.capsules import arm_penetration
         from handhold.human.ik import body_matrices, solve_arms
@@ -1210,7 +1212,6 @@ class SimHuman:
         arm = self.arms[side]
         assert arm.grip is not None and arm.target is not None
         goals = arm.target(t)[None] @ arm.grip.turns(rolls)
-        m = self.body.body_matrices(self.pose(), self.root_matrix())
         r = m[_JOINT[f"{side}Shoulder"], :3, :3]
         n = len(rolls)
         sol = solve_arms(
