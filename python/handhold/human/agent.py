@@ -167,6 +167,7 @@ _JOINT: Final = {name: k for k, name in enumerate(BODY_JOINTS)}
 _SPINE: Final = slice(_JOINT["spine"], _JOINT["upperChest"] + 1)
 assert _SPINE.stop - _SPINE.start == 3, "spine, chest, upperChest follow each other"
 _EYE3: Final = np.eye(3)
+_ROLL_TRIES: Final = np.array(FOLLOW_ROLL_TRIES)
 #: Each side's resting upper arm (before the walk's swing) and elbow rotations.
 _REST_ARM: Final = {
     side: (_rot_z(-sign * ARM_REST_DOWN_RAD), _rot_y(-sign * ELBOW_REST_RAD))
@@ -182,14 +183,6 @@ def _min_jerk(u: float) -> float:
 def _angle_between(a: FloatArray, b: FloatArray) -> float:
     c = (np.trace(a.T @ b) - 1.0) / 2.0
     return math.acos(min(1.0, max(-1.0, float(c))))
-
-
-def _rotation_about(axis: FloatArray, angle: float) -> FloatArray:
-    """(3, 3) rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
-    x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    out: FloatArray = np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-    return out
 
 
 def _grasp_axis(segments: FloatArray, wrist_position: object) -> tuple[FloatArray, FloatArray]:
@@ -244,12 +237,15 @@ class _Grip:
     roll_range_rad: tuple[float, float]
 
     def turns(self, rolls: FloatArray) -> FloatArray:
-        """(k, 4, 4) the hand-frame rigid turns about the grip line by ``rolls`` (k,)."""
-        out = np.tile(np.eye(4), (len(rolls), 1, 1))
-        for k, a in enumerate(rolls):
-            r = _rotation_about(self.axis, float(a))
-            out[k, :3, :3] = r
-            out[k, :3, 3] = self.point - r @ self.point
+        """(k, 4, 4) the hand-frame rigid turns about the grip line by ``rolls`` (k,)
+        (Rodrigues' formula, all the rolls at once)."""
+        x, y, z = self.axis
+        k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        a = np.asarray(rolls, dtype=np.float64)
+        out = np.tile(np.eye(4), (len(a), 1, 1))
+        r = np.eye(3) + np.sin(a)[:, None, None] * k + (1.0 - np.cos(a))[:, None, None] * (k @ k)
+        out[:, :3, :3] = r
+        out[:, :3, 3] = self.point - r @ self.point
         return out
 
 
@@ -1120,24 +1116,55 @@ class SimHuman:
             or abs(self.crouch - self.crouch_target) > 1e-9
         )
 
-    def _arm_goal(self, side: str, t: float) -> FloatArray | None:
-        """The hand frame the arm should take this step (None: at rest)."""
+    def _arm_target(self, side: str, t: float) -> FloatArray | None:
+        """The frame the ``side`` hand holds or reaches for now (:meth:`_held_frame`, with
+        the roll of the last step), None at rest. A held target that jumped (a rim held
+        hand over hand, one window back) starts the re-grip: the hand lets go and takes
+        hold there with a quick reach."""
         arm = self.arms[side]
         if arm.mode == "rest" or arm.target is None:
             return None
-        goal = self._held_frame(side, t)
+        target = arm.target(t)
+        goal = self._turned(side, target)
         if (
             arm.mode == "hold"
             and arm.last_frame is not None
             and float(np.linalg.norm(goal[:3, 3] - arm.last_frame[:3, 3])) > REGRIP_JUMP_M
         ):
-            # The held target jumped (a rim held hand over hand, one window back): let go
-            # and take hold there with a quick reach.
             arm.mode, arm.start_frame, arm.handle = "reach", arm.last_frame.copy(), None
             arm.regrip = True
             arm.start_s, arm.duration_s = t - self.sim.clock.step_s, REGRIP_S
-        if arm.grip is not None and (arm.mode == "hold" or arm.regrip):
-            goal = self._follow_roll(side, t)
+        return target
+
+    def _follows_roll(self, side: str) -> bool:
+        """Whether the ``side`` hand chooses its roll about the tube it holds this step
+        (holding, or re-gripping, a target on a grasp region: the stepper's
+        :func:`~handhold.human.stepper.follow_rolls`)."""
+        arm = self.arms[side]
+        return (
+            arm.grip is not None and arm.target is not None and (arm.mode == "hold" or arm.regrip)
+        )
+
+    def _roll_tries(self, side: str) -> FloatArray:
+        """The rolls the ``side`` hand may take this step: :data:`FOLLOW_ROLL_TRIES` x
+        :data:`FOLLOW_ROLL_RATE_RAD_S` x step from the current one, within the grip's
+        range (sorted, no repeats)."""
+        arm = self.arms[side]
+        assert arm.grip is not None
+        lo, hi = arm.grip.roll_range_rad
+        turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
+        return np.unique(np.clip(arm.roll_rad + turn * _ROLL_TRIES, lo, hi))
+
+    def _arm_goal(self, side: str, t: float, target: FloatArray | None = None) -> FloatArray | None:
+        """The hand frame the arm should take this step (None: at rest). ``target`` is
+        :meth:`_arm_target` of this step, after the roll was chosen (else it is asked for
+        now, and a held hand keeps the roll it has)."""
+        arm = self.arms[side]
+        if target is None:
+            target = self._arm_target(side, t)
+        if target is None:
+            return None
+        goal = self._turned(side, target)
         if arm.mode == "reach" and arm.start_frame is not None:
             u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
             if u >= 1.0:
@@ -1149,102 +1176,22 @@ class SimHuman:
             return out
         return goal
 
-    def _held_frame(self, side: str, t: float) -> FloatArray:
-        """The (4, 4) world frame the ``side`` hand holds at time ``t``: its target, turned
-        about the tube it grips by the roll chosen as it follows (:meth:`_follow_roll`)."""
+    def _turned(self, side: str, target: FloatArray) -> FloatArray:
+        """The target frame ``target`` (4, 4) turned about the tube the ``side`` hand grips
+        by its roll."""
         arm = self.arms[side]
-        assert arm.target is not None
-        goal = arm.target(t)
         if arm.grip is None or arm.roll_rad == 0.0:
-            return goal
-        out: FloatArray = goal @ arm.grip.turns(np.array([arm.roll_rad]))[0]
+            return target
+        out: FloatArray = target @ arm.grip.turns(np.array([arm.roll_rad]))[0]
         return out
 
-    def _follow_roll(self, side: str, t: float) -> FloatArray:
-        """Choose the ``side`` hand's roll about the tube it holds for this step and return
-        its held frame (:meth:`_held_frame`).
-
-        The hand holds a moving target on a grasp region (a turning rim): its position on
-        the tube and the tube's place in the hand are kept, but its turn about the tube's
-        axis is free within the grip's roll range (the grasp region's wrist-roll range):
-        the same power grasp round the tube, the hand turned about it. Each step the arm
-        is solved for the rolls :data:`FOLLOW_ROLL_TRIES` x :data:`FOLLOW_ROLL_RATE_RAD_S`
-        x step from the current one (kept within the range), with the trunk and shoulder
-        as they are now and the elbow's swivel hinted by the last; of the rolls the arm
-        meets exactly within its joint limits the one nearest the target's own roll (0) is
-        taken, else the one it misses least (the wrist at a limit). The roll turns at
-        most at that rate, so the hand turns smoothly."""
+    def _held_frame(self, side: str, t: float) -> FloatArray:
+        """The (4, 4) world frame the ``side`` hand holds at time ``t``: its target, turned
+        about the tube it grips by the roll chosen as it follows
+        (:func:`~handhold.human.stepper.follow_rolls`)."""
         arm = self.arms[side]
-        assert arm.grip is not None and arm.target is not None
-        lo, hi = arm.grip.roll_range_rad
-        turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
-        rolls = np.unique(np.clip(arm.roll_rad + turn * np.array(FOLLOW_ROLL_TRIES), lo, hi))
-        # The try nearest the target's own roll wins whenever the arm meets it exactly: it
-        # alone is solved first (most frames of a hold), the others only when it misses.
-        near = int(np.argmin(np.abs(rolls)))
-        m = self.body.body_matrices(self.pose(), self.root_matrix())
-        if self._roll_misses(side, t, rolls[near : near + 1], m)[0] < 1e-9:
-            arm.roll_rad = float(rolls[near])
-            return self._held_frame(side, t)
-        miss = self._roll_misses(side, t, rolls, m)
-        if np.isfinite(miss).any():
-            exact = miss < 1e-9
-            pick = (
-                int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
-                if exact.any()
-                else int(np.argmin(miss))
-            )
-            arm.roll_rad = float(rolls[pick])
-        return self._held_frame(side, t)
-
-    def _roll_misses(self, side: str, t: float, rolls: FloatArray, m: FloatArray) -> FloatArray:
-        """How far the ``side`` arm misses the held frame turned by each of ``rolls`` about
-        the grip's tube, solved with the trunk and shoulder as they are now (``m``: the
-        body's matrices in this pose) and the swivel hinted by the last: the wrist's
-        orientation error plus 10 x its limit excess plus :data:`FOLLOW_DEPTH_COST` x its
-        depth in the body beyond the clearance (0 when met exactly; inf when the wrist is
-        out of reach)."""
-        from handhold.human.body import HAND_FRAME_IN_BONE
-        from handhold.human.capsules import arm_penetration
-        from handhold.human.ik import body_matrices, solve_arms
-        from handhold.human.stepper import CLEARANCE_M
-
-        arm = self.arms[side]
-        assert arm.grip is not None and arm.target is not None
-        goals = arm.target(t)[None] @ arm.grip.turns(rolls)
-        r = m[_JOINT[f"{side}Shoulder"], :3, :3]
-        n = len(rolls)
-        sol = solve_arms(
-            upper_m=np.full(n, self.body.upper_arm_m),
-            lower_m=np.full(n, self.body.forearm_m),
-            right=np.full(n, side == "right"),
-            wrist_in_shoulder=(goals[:, :3, 3] - m[_JOINT[f"{side}UpperArm"], :3, 3]) @ r,
-            hand_in_shoulder=r.T @ goals[:, :3, :3] @ HAND_FRAME_IN_BONE[side].T,
-            swivel_hint=np.full(n, arm.swivel),
-        )
-        reached = np.array([e is None for e in sol.error])
-        miss = np.where(reached, sol.orientation_error + 10.0 * sol.limit_excess, np.inf)
-        if not reached.any():
-            return miss
-        # An arm sunk into the body would be swung clear with the hand turned off the
-        # grip (stepper._clear_of_the_body): a sunk roll counts as missed.
-        rot = np.repeat(self.rotations[None], n, axis=0)
-        j = _JOINT[f"{side}UpperArm"]
-        rot[reached, j], rot[reached, j + 1], rot[reached, j + 2] = (
-            sol.shoulder[reached],
-            sol.elbow[reached],
-            sol.wrist[reached],
-        )
-        bodies = body_matrices(
-            np.repeat(self.body.offsets[None], n, axis=0),
-            rot,
-            np.repeat((self.body.offsets[0] + self.hips_offset)[None], n, axis=0),
-            np.repeat(self.root_matrix()[None], n, axis=0),
-            self.body.rest_rotations(),
-        )
-        boxes = [b for o in self.sim.obstacles for b in o.boxes()]
-        depth = arm_penetration(np.full(n, self.body.stature_m), bodies, side, boxes)
-        return np.asarray(miss + FOLLOW_DEPTH_COST * np.maximum(depth - CLEARANCE_M, 0.0))
+        assert arm.target is not None
+        return self._turned(side, arm.target(t))
 
     def _after_arms(self, t: float, reached: dict[str, FloatArray], errors: dict[str, str]) -> None:
         for side in _SIDES:

@@ -1,7 +1,8 @@
 """One simulation step of every virtual human, with the limbs solved in batches.
 
 Order within a step (all humans at once where it says *batch*): each human's walk, trunk
-lean and resting arms; the bodies' forward kinematics (*batch*, numpy); the gaze; every
+lean and resting arms; the bodies' forward kinematics (*batch*, numpy); the gaze; the roll
+of every hand holding a moving grasp region (*batch*, :func:`follow_rolls`); every
 arm that has a target, in one call of the Rust arm solver (*batch*); every leg
 (*batch*, numpy two-bone IK); the forward kinematics again to read where the hands are;
 then each human's arrivals, finger closing and carried objects.
@@ -62,7 +63,7 @@ def _axis_turns(slack: tuple[float, ...]) -> FloatArray:
 _HAND_TURNS = _axis_turns(HAND_SLACK_DEG)
 _HAND_TURNS_MOVING = _axis_turns(HAND_SLACK_MOVING_DEG)
 
-__all__ = ["fk_all", "step_humans"]
+__all__ = ["fk_all", "follow_rolls", "step_humans"]
 
 _J = {name: k for k, name in enumerate(BODY_JOINTS)}
 HEEL_OFF_RAD = math.radians(15.0)
@@ -178,14 +179,16 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
     place = _placement(humans)
     m = fk_all(humans, rot, place)
     # ---- arms, one batch
-    rows: list[tuple[int, str]] = []
-    goals = []
+    targets: dict[tuple[int, str], FloatArray] = {}
     for i, h in enumerate(humans):
         for side in _SIDES:
-            goal = h._arm_goal(side, t)
-            if goal is not None:
-                rows.append((i, side))
-                goals.append(goal)
+            target = h._arm_target(side, t)
+            if target is not None:
+                targets[i, side] = target
+    held = [(i, side) for i, side in targets if humans[i]._follows_roll(side)]
+    follow_rolls(humans, m, held, [targets[row] for row in held])
+    rows = list(targets)
+    goals = [humans[i]._arm_goal(side, t, target) for (i, side), target in targets.items()]
     errors: dict[int, dict[str, str]] = {}
     if rows:
         who = np.array([i for i, _ in rows])
@@ -399,6 +402,138 @@ def arm_obstacles(
     return out
 
 
+def follow_rolls(
+    humans: list[SimHuman],
+    m: FloatArray,
+    rows: list[tuple[int, str]],
+    targets: list[FloatArray],
+) -> None:
+    """Choose this step's roll about the tube it holds for every hand of ``rows``
+    (human index, side): each holds a moving target on a grasp region (a turning rim),
+    whose frame now is ``targets`` (4, 4) each; ``m`` (n, J, 4, 4) are the bodies'
+    matrices this step. Sets each arm's ``roll_rad``.
+
+    The hand's position on the tube and the tube's place in the hand are kept, but its
+    turn about the tube's axis is free within the grip's roll range (the grasp region's
+    wrist-roll range): the same power grasp round the tube, the hand turned about it.
+    Each step the arm is tried at the rolls :meth:`SimHuman._roll_tries
+    <handhold.human.agent.SimHuman._roll_tries>` (:data:`~handhold.human.agent.FOLLOW_ROLL_TRIES`
+    x :data:`~handhold.human.agent.FOLLOW_ROLL_RATE_RAD_S` x step from the current one,
+    kept within the range), with the trunk and shoulder as they are now and the elbow's
+    swivel hinted by the last (:func:`_roll_misses`); of the rolls the arm meets exactly
+    within its joint limits and clear of the body, the one nearest the target's own roll
+    (0) is taken, else the one it misses least (the wrist at a limit). The roll turns at
+    most at that rate, so the hand turns smoothly.
+
+    The try nearest the target's own roll wins whenever the arm meets it exactly, so it
+    alone is tried first (most steps of a hold), for every hand at once; the other tries
+    only for the hands that missed it, again all at once."""
+    if not rows:
+        return
+    tries = [humans[i]._roll_tries(side) for i, side in rows]
+    near = [int(np.argmin(np.abs(r))) for r in tries]
+    first = _roll_misses(
+        humans, m, rows, targets, [r[k : k + 1] for r, k in zip(tries, near, strict=True)]
+    )
+    again = []
+    for q, (i, side) in enumerate(rows):
+        if first[q] < 1e-9:
+            humans[i].arms[side].roll_rad = float(tries[q][near[q]])
+        else:
+            again.append(q)
+    if not again:
+        return
+    sub = [rows[q] for q in again]
+    miss = _roll_misses(humans, m, sub, [targets[q] for q in again], [tries[q] for q in again])
+    ends = np.cumsum([len(tries[q]) for q in again])
+    for q, lo, hi in zip(again, ends - [len(tries[q]) for q in again], ends, strict=True):
+        got, rolls = miss[lo:hi], tries[q]
+        if not np.isfinite(got).any():
+            continue  # out of reach at every roll: keep the roll
+        exact = got < 1e-9
+        pick = (
+            int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
+            if exact.any()
+            else int(np.argmin(got))
+        )
+        i, side = rows[q]
+        humans[i].arms[side].roll_rad = float(rolls[pick])
+
+
+def _roll_misses(
+    humans: list[SimHuman],
+    m: FloatArray,
+    rows: list[tuple[int, str]],
+    targets: list[FloatArray],
+    rolls: list[FloatArray],
+) -> FloatArray:
+    """How far each arm of ``rows`` misses its target frame (``targets``) turned by each
+    of its ``rolls`` about its grip's tube, all flattened in order: solved with the trunk
+    and shoulder of the bodies ``m`` and the swivel hinted by the arm's last, the wrist's
+    orientation error plus 10 x its limit excess plus
+    :data:`~handhold.human.agent.FOLLOW_DEPTH_COST` x its depth in the body and the
+    scene's boxes beyond :data:`CLEARANCE_M` (an arm sunk deeper would be swung clear with
+    the hand turned off the grip, :func:`_clear_of_the_body`): 0 when met exactly, inf
+    when the wrist is out of reach. One arm solve and one depth measure (the core's
+    :func:`~handhold.human.ik.clear_arms`, no search) for all the tries."""
+    from handhold.human.agent import FOLLOW_DEPTH_COST
+
+    counts = [len(r) for r in rolls]
+    who = np.repeat([i for i, _ in rows], counts)
+    sides = [side for (_, side), c in zip(rows, counts, strict=True) for _ in range(c)]
+    goals = np.concatenate(
+        [
+            target[None] @ humans[i].arms[side].grip.turns(r)  # type: ignore[union-attr]
+            for (i, side), target, r in zip(rows, targets, rolls, strict=True)
+        ]
+    )
+    parent_j = np.array([_ARM[side][0] for side in sides])
+    r_t = np.swapaxes(m[who, parent_j, :3, :3], 1, 2)
+    wrists = np.einsum("kij,kj->ki", r_t, goals[:, :3, 3] - m[who, parent_j + 1, :3, 3])
+    hands = r_t @ goals[:, :3, :3] @ np.array([_HAND_BONE_T[side] for side in sides])
+    bodies = _bodies(humans)
+    right = np.array([side == "right" for side in sides])
+    sol = solve_arms(
+        upper_m=bodies.upper[who],
+        lower_m=bodies.lower[who],
+        right=right,
+        wrist_in_shoulder=wrists,
+        hand_in_shoulder=hands,
+        swivel_hint=np.repeat([humans[i].arms[side].swivel for i, side in rows], counts),
+    )
+    reached = np.array([e is None for e in sol.error])
+    miss = np.where(reached, sol.orientation_error + 10.0 * sol.limit_excess, np.inf)
+    ok = np.flatnonzero(reached)
+    if not len(ok):
+        return miss
+    statures = np.array([h.body.stature_m for h in humans])
+    w = who[ok]
+    depth = clear_arms(
+        upper_m=bodies.upper[w],
+        lower_m=bodies.lower[w],
+        right=right[ok],
+        wrist_in_shoulder=wrists[ok],
+        hands_in_shoulder=hands[ok][:, None],
+        swivel=sol.swivel[ok],
+        max_orientation_error=sol.orientation_error[ok],
+        arm_capsules=_ARM_CAPSULES[None, :] * statures[w][:, None],
+        against=arm_obstacles(m, statures, w, [sides[k] for k in ok]),
+        against_lower=_AGAINST_LOWER,
+        to_world=np.concatenate(
+            [m[w, parent_j[ok], :3, :3], m[w, parent_j[ok] + 1, :3, 3, None]], axis=2
+        ),
+        boxes=_scene_boxes(humans),
+        search=False,
+    ).depth_before
+    miss[ok] += FOLLOW_DEPTH_COST * np.maximum(depth - CLEARANCE_M, 0.0)
+    return miss
+
+
+def _scene_boxes(humans: list[SimHuman]) -> FloatArray:
+    """(b, 2, 3) the scene's solid boxes (a table's top and legs: world corners low, high)."""
+    return np.array([box for o in humans[0].sim.obstacles for box in o.boxes()]).reshape(-1, 2, 3)
+
+
 def _clear_wave(
     humans: list[SimHuman],
     rot: FloatArray,
@@ -436,9 +571,7 @@ def _clear_wave(
             [m[who, parent_j, :3, :3], m[who, parent_j + 1, :3, 3, None]], axis=2
         ),
         # The scene's solid boxes (a table's top and legs) count as the body does.
-        "boxes": np.array([box for o in humans[0].sim.obstacles for box in o.boxes()]).reshape(
-            -1, 2, 3
-        ),
+        "boxes": _scene_boxes(humans),
     }
     depth = clear_arms(**common, hands_in_shoulder=hands[ks][:, None], search=False).depth_before
     sunk = np.flatnonzero(depth > CLEARANCE_M)
