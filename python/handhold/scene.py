@@ -36,6 +36,7 @@ float64 with the translation in the last column.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterable
@@ -60,6 +61,7 @@ from handhold.sim import (
 from handhold.smartobject.model import (
     Animation,
     Keyframes,
+    Node,
     Property,
     PropertyValue,
     Rotate,
@@ -87,6 +89,34 @@ __all__ = [
 ]
 
 NodeKind = Literal["group", "object", "human"]
+
+
+# Rest transforms of a smart object's nodes and hand targets (frozen values, so cached by
+# value): a crowd's held hands ask for their moving targets every step.
+@functools.lru_cache(maxsize=4096)
+def _rest_matrix(position: Vec3, rotation: Quat) -> FloatArray:
+    """:func:`~handhold.transforms.transform_matrix` of a rest frame (read-only)."""
+    m = transform_matrix(position, rotation)
+    m.setflags(write=False)
+    return m
+
+
+@functools.lru_cache(maxsize=1024)
+def _chain_at_rest(chain: tuple[Node, ...]) -> FloatArray:
+    """A node chain's rest transform in its object (read-only)."""
+    m = np.eye(4)
+    for node in chain:
+        m = m @ _rest_matrix(node.position, node.rotation)
+    m.setflags(write=False)
+    return m
+
+
+@functools.lru_cache(maxsize=1024)
+def _chain_at_rest_inverse(chain: tuple[Node, ...]) -> FloatArray:
+    """The inverse of :func:`_chain_at_rest` (read-only)."""
+    m = rigid_inverse(_chain_at_rest(chain))
+    m.setflags(write=False)
+    return m
 
 
 class ClaimError(RuntimeError):
@@ -414,13 +444,15 @@ class Scene:
         t: float | None,
         regrip: tuple[float, float] | None = None,
     ) -> FloatArray:
+        chain = inst.definition.node_chain(part)
+        if t is None:
+            return _chain_at_rest(tuple(chain)).copy()
         m = np.eye(4)
-        for node in inst.definition.node_chain(part):
-            m = m @ transform_matrix(node.position, node.rotation)
-            if t is not None:
-                for a in inst.definition.animations:
-                    if a.node == node.name:
-                        m = m @ self._delta(inst.name, a, t, regrip if a.node == part else None)
+        for node in chain:
+            m = m @ _rest_matrix(node.position, node.rotation)
+            for a in inst.definition.animations:
+                if a.node == node.name:
+                    m = m @ self._delta(inst.name, a, t, regrip if a.node == part else None)
         return m
 
     def _follow(
@@ -434,8 +466,8 @@ class Scene:
             return world
         now = self.time_s if t is None else t
         moved = self._part_in_object(inst, part, now, regrip)
-        rest = self._part_in_object(inst, part, None)
-        out: FloatArray = world @ moved @ rigid_inverse(rest)
+        rest_inverse = _chain_at_rest_inverse(tuple(inst.definition.node_chain(part)))
+        out: FloatArray = world @ moved @ rest_inverse
         return out
 
     def part_matrix(self, obj: str, part: str, *, t: float | None = None) -> FloatArray:
@@ -461,7 +493,7 @@ class Scene:
         target on a region turned hand over hand follows it as :meth:`region_follow`)."""
         so = self.instance(obj).definition
         h = so.hand_target(name)
-        local = transform_matrix(h.position, h.rotation)
+        local = _rest_matrix(h.position, h.rotation)
         if h.region is not None and h.node is not None:
             r = so.grasp_region(h.region)
             if r.regrip_rad is not None and r.node == h.node:

@@ -237,16 +237,31 @@ class _Grip:
     roll_range_rad: tuple[float, float]
 
     def turns(self, rolls: FloatArray) -> FloatArray:
-        """(k, 4, 4) the hand-frame rigid turns about the grip line by ``rolls`` (k,)
-        (Rodrigues' formula, all the rolls at once)."""
-        x, y, z = self.axis
-        k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        """(k, 4, 4) the hand-frame rigid turns about the grip line by ``rolls`` (k,)."""
         a = np.asarray(rolls, dtype=np.float64)
-        out = np.tile(np.eye(4), (len(a), 1, 1))
-        r = np.eye(3) + np.sin(a)[:, None, None] * k + (1.0 - np.cos(a))[:, None, None] * (k @ k)
-        out[:, :3, :3] = r
-        out[:, :3, 3] = self.point - r @ self.point
-        return out
+        k = len(a)
+        return grip_turns(
+            np.broadcast_to(self.axis, (k, 3)), np.broadcast_to(self.point, (k, 3)), a
+        )
+
+
+def grip_turns(axis: FloatArray, point: FloatArray, angles: FloatArray) -> FloatArray:
+    """(k, 4, 4) rigid turns by ``angles`` (k,) about the lines through ``point`` (k, 3)
+    along the unit ``axis`` (k, 3) (Rodrigues' formula): :meth:`_Grip.turns` for many
+    grips at once."""
+    k = np.zeros((len(angles), 3, 3))
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -z, y, -x
+    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = z, -y, x
+    r = (
+        np.eye(3)
+        + np.sin(angles)[:, None, None] * k
+        + (1.0 - np.cos(angles))[:, None, None] * (k @ k)
+    )
+    out = np.tile(np.eye(4), (len(angles), 1, 1))
+    out[:, :3, :3] = r
+    out[:, :3, 3] = point - (r @ point[:, :, None])[:, :, 0]
+    return out
 
 
 def _grip_of(

@@ -390,9 +390,10 @@ def arm_obstacles(
     """
     from handhold.human.capsules import capsule_ends
 
-    pts, rad = capsule_ends(statures, m, _BONES)
+    bodies, row = np.unique(who, return_inverse=True)  # each body's capsules once
+    pts, rad = capsule_ends(statures[bodies], m[bodies], _BONES)
     cols = np.array([_COLUMNS[side] for side in sides])
-    ends, radius = pts[who[:, None], cols], rad[who[:, None], cols]
+    ends, radius = pts[row[:, None], cols], rad[row[:, None], cols]
     parent_j = np.array([_ARM[side][0] for side in sides])
     r_t = np.swapaxes(m[who, parent_j, :3, :3], 1, 2)
     origin = m[who, parent_j + 1, :3, 3]
@@ -428,26 +429,35 @@ def follow_rolls(
     The try nearest the target's own roll wins whenever the arm meets it exactly, so it
     alone is tried first (most steps of a hold), for every hand at once; the other tries
     only for the hands that missed it, again all at once."""
+    from handhold.human.agent import FOLLOW_ROLL_RATE_RAD_S, FOLLOW_ROLL_TRIES
+
     if not rows:
         return
-    tries = [humans[i]._roll_tries(side) for i, side in rows]
-    near = [int(np.argmin(np.abs(r))) for r in tries]
-    first = _roll_misses(
-        humans, m, rows, targets, [r[k : k + 1] for r, k in zip(tries, near, strict=True)]
+    arms = [humans[i].arms[side] for i, side in rows]
+    # Each hand's tries (:meth:`SimHuman._roll_tries`, ascending: the clip keeps their
+    # order), and of them the nearest the target's own roll.
+    turn = FOLLOW_ROLL_RATE_RAD_S * humans[0].sim.clock.step_s
+    ranges = np.array([a.grip.roll_range_rad for a in arms])  # type: ignore[union-attr]
+    roll = np.array([a.roll_rad for a in arms])
+    cand = np.clip(
+        roll[:, None] + turn * np.array(FOLLOW_ROLL_TRIES)[None], ranges[:, :1], ranges[:, 1:]
     )
+    near = cand[np.arange(len(rows)), np.argmin(np.abs(cand), axis=1)]
+    first = _roll_misses(humans, m, rows, targets, [near[q : q + 1] for q in range(len(rows))])
     again = []
-    for q, (i, side) in enumerate(rows):
+    for q, arm in enumerate(arms):
         if first[q] < 1e-9:
-            humans[i].arms[side].roll_rad = float(tries[q][near[q]])
+            arm.roll_rad = float(near[q])
         else:
             again.append(q)
     if not again:
         return
     sub = [rows[q] for q in again]
-    miss = _roll_misses(humans, m, sub, [targets[q] for q in again], [tries[q] for q in again])
-    ends = np.cumsum([len(tries[q]) for q in again])
-    for q, lo, hi in zip(again, ends - [len(tries[q]) for q in again], ends, strict=True):
-        got, rolls = miss[lo:hi], tries[q]
+    tries = [humans[i]._roll_tries(side) for i, side in sub]
+    miss = _roll_misses(humans, m, sub, [targets[q] for q in again], tries)
+    ends = np.cumsum([len(r) for r in tries])
+    for q, rolls, lo, hi in zip(again, tries, ends - [len(r) for r in tries], ends, strict=True):
+        got = miss[lo:hi]
         if not np.isfinite(got).any():
             continue  # out of reach at every roll: keep the roll
         exact = got < 1e-9
@@ -456,8 +466,7 @@ def follow_rolls(
             if exact.any()
             else int(np.argmin(got))
         )
-        i, side = rows[q]
-        humans[i].arms[side].roll_rad = float(rolls[pick])
+        arms[q].roll_rad = float(rolls[pick])
 
 
 def _roll_misses(
@@ -476,17 +485,18 @@ def _roll_misses(
     the hand turned off the grip, :func:`_clear_of_the_body`): 0 when met exactly, inf
     when the wrist is out of reach. One arm solve and one depth measure (the core's
     :func:`~handhold.human.ik.clear_arms`, no search) for all the tries."""
-    from handhold.human.agent import FOLLOW_DEPTH_COST
+    from handhold.human.agent import FOLLOW_DEPTH_COST, grip_turns
 
     counts = [len(r) for r in rolls]
     who = np.repeat([i for i, _ in rows], counts)
     sides = [side for (_, side), c in zip(rows, counts, strict=True) for _ in range(c)]
-    goals = np.concatenate(
-        [
-            target[None] @ humans[i].arms[side].grip.turns(r)  # type: ignore[union-attr]
-            for (i, side), target, r in zip(rows, targets, rolls, strict=True)
-        ]
+    grips = [humans[i].arms[side].grip for i, side in rows]
+    turns = grip_turns(
+        np.repeat([g.axis for g in grips], counts, axis=0),  # type: ignore[union-attr]
+        np.repeat([g.point for g in grips], counts, axis=0),  # type: ignore[union-attr]
+        np.concatenate(rolls),
     )
+    goals = np.repeat(np.array(targets), counts, axis=0) @ turns
     parent_j = np.array([_ARM[side][0] for side in sides])
     r_t = np.swapaxes(m[who, parent_j, :3, :3], 1, 2)
     wrists = np.einsum("kij,kj->ki", r_t, goals[:, :3, 3] - m[who, parent_j + 1, :3, 3])
