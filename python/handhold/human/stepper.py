@@ -452,21 +452,41 @@ def follow_rolls(
             again.append(q)
     if not again:
         return
-    sub = [rows[q] for q in again]
-    tries = [humans[i]._roll_tries(side) for i, side in sub]
-    miss = _roll_misses(humans, m, sub, [targets[q] for q in again], tries)
-    ends = np.cumsum([len(r) for r in tries])
-    for q, rolls, lo, hi in zip(again, tries, ends - [len(r) for r in tries], ends, strict=True):
-        got = miss[lo:hi]
-        if not np.isfinite(got).any():
-            continue  # out of reach at every roll: keep the roll
-        exact = got < 1e-9
-        pick = (
-            int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))
-            if exact.any()
-            else int(np.argmin(got))
+    # The hands that missed it: their next nearest try (most often the pick), then the
+    # rest of the tries of those that missed that too. Each miss is the arm's own (the
+    # solver and the depth measure work arm by arm), so the pick is the one the whole
+    # set of tries at once would give.
+    tries = [humans[rows[q][0]]._roll_tries(rows[q][1]) for q in again]
+    order = [np.lexsort((np.arange(len(r)), np.abs(r))).tolist() for r in tries]  # nearest first
+    miss = [np.full(len(r), np.nan) for r in tries]
+    for q, o, got in zip(again, order, miss, strict=True):
+        got[o[0]] = first[q]  # the nearest try is the first pass's
+    wave = [(b, o[1:2]) for b, o in enumerate(order)]
+    for _ in range(2):
+        wave = [(b, ks) for b, ks in wave if ks]
+        if not wave:
+            break
+        got = _roll_misses(
+            humans,
+            m,
+            [rows[again[b]] for b, _ in wave],
+            [targets[again[b]] for b, _ in wave],
+            [tries[b][ks] for b, ks in wave],
         )
-        arms[q].roll_rad = float(rolls[pick])
+        lo = 0
+        for b, ks in wave:
+            miss[b][ks] = got[lo : lo + len(ks)]
+            lo += len(ks)
+        # The next wave: the remaining tries of the hands whose tries so far all missed.
+        wave = [(b, order[b][2:]) for b, _ in wave if not (miss[b] < 1e-9).any()]
+    for b, q in enumerate(again):
+        got, rolls = miss[b], tries[b]
+        exact = got < 1e-9
+        if exact.any():
+            arms[q].roll_rad = float(rolls[int(np.argmin(np.where(exact, np.abs(rolls), np.inf)))])
+        elif np.isfinite(got).any():
+            arms[q].roll_rad = float(rolls[int(np.argmin(got))])
+        # else out of reach at every roll: the roll is kept
 
 
 def _roll_misses(
