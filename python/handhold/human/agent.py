@@ -85,9 +85,6 @@ from handhold.sim import (
     WalkReached,
 )
 from handhold.transforms import (
-    quat_from_matrix,
-    quat_slerp,
-    quat_to_matrix,
     rigid_inverse,
 )
 
@@ -208,11 +205,6 @@ def _grasp_axis(segments: FloatArray, wrist_position: object) -> tuple[FloatArra
         lo, hi = mid - 0.05, mid + 0.05
     d = at(hi) - at(lo)
     return at(mid), d / max(float(np.linalg.norm(d)), 1e-18)
-
-
-def _slerp_m(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
-    qa, qb = quat_from_matrix(a), quat_from_matrix(b)
-    return quat_to_matrix(quat_slerp(qa, qb, min(max(u, 0.0), 1.0)))
 
 
 @dataclass(frozen=True)
@@ -1170,26 +1162,17 @@ class SimHuman:
         turn = FOLLOW_ROLL_RATE_RAD_S * self.sim.clock.step_s
         return np.unique(np.clip(arm.roll_rad + turn * _ROLL_TRIES, lo, hi))
 
-    def _arm_goal(self, side: str, t: float, target: FloatArray | None = None) -> FloatArray | None:
-        """The hand frame the arm should take this step (None: at rest). ``target`` is
-        :meth:`_arm_target` of this step, after the roll was chosen (else it is asked for
-        now, and a held hand keeps the roll it has)."""
+    def _approach_u(self, side: str, t: float) -> float | None:
+        """How far (0..1, minimum-jerk) the ``side`` hand is along its approach to its
+        target this step; None once it is there (or holds it). On its way the hand's goal
+        is the straight line from where it started (:attr:`_Arm.start_frame`) rising
+        :attr:`_Arm.arc_m` over it, its orientation slerped
+        (:func:`~handhold.human.stepper.approach_frames`)."""
         arm = self.arms[side]
-        if target is None:
-            target = self._arm_target(side, t)
-        if target is None:
+        if arm.mode != "reach" or arm.start_frame is None:
             return None
-        goal = self._turned(side, target)
-        if arm.mode == "reach" and arm.start_frame is not None:
-            u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
-            if u >= 1.0:
-                return goal
-            out = np.eye(4)
-            out[:3, 3] = arm.start_frame[:3, 3] + (goal[:3, 3] - arm.start_frame[:3, 3]) * u
-            out[1, 3] += arm.arc_m * math.sin(math.pi * u)
-            out[:3, :3] = _slerp_m(arm.start_frame[:3, :3], goal[:3, :3], u)
-            return out
-        return goal
+        u = _min_jerk((t - arm.start_s) / max(arm.duration_s, 1e-9))
+        return None if u >= 1.0 else u
 
     def _turned(self, side: str, target: FloatArray) -> FloatArray:
         """The target frame ``target`` (4, 4) turned about the tube the ``side`` hand grips

@@ -63,7 +63,7 @@ def _axis_turns(slack: tuple[float, ...]) -> FloatArray:
 _HAND_TURNS = _axis_turns(HAND_SLACK_DEG)
 _HAND_TURNS_MOVING = _axis_turns(HAND_SLACK_MOVING_DEG)
 
-__all__ = ["fk_all", "follow_rolls", "step_humans"]
+__all__ = ["approach_frames", "fk_all", "follow_rolls", "step_humans"]
 
 _J = {name: k for k, name in enumerate(BODY_JOINTS)}
 HEEL_OFF_RAD = math.radians(15.0)
@@ -188,7 +188,23 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
     held = [(i, side) for i, side in targets if humans[i]._follows_roll(side)]
     follow_rolls(humans, m, held, [targets[row] for row in held])
     rows = list(targets)
-    goals = [humans[i]._arm_goal(side, t, target) for (i, side), target in targets.items()]
+    goals = [humans[i]._turned(side, target) for (i, side), target in targets.items()]
+    # The hands on their way: the goal on the approach, all at once.
+    on_way = [
+        (k, u)
+        for k, (i, side) in enumerate(rows)
+        if (u := humans[i]._approach_u(side, t)) is not None
+    ]
+    if on_way:
+        arms = [humans[rows[k][0]].arms[rows[k][1]] for k, _ in on_way]
+        frames = approach_frames(
+            np.array([a.start_frame for a in arms]),
+            np.array([goals[k] for k, _ in on_way]),
+            np.array([u for _, u in on_way]),
+            np.array([a.arc_m for a in arms]),
+        )
+        for (k, _), frame in zip(on_way, frames, strict=True):
+            goals[k] = frame
     errors: dict[int, dict[str, str]] = {}
     if rows:
         who = np.array([i for i, _ in rows])
@@ -401,6 +417,66 @@ def arm_obstacles(
     local = rel @ np.swapaxes(r_t, 1, 2)  # each row's points turned by r_t
     out: FloatArray = np.concatenate([local.reshape(len(who), -1, 6), radius[..., None]], axis=2)
     return out
+
+
+def approach_frames(
+    starts: FloatArray, goals: FloatArray, u: FloatArray, arcs: FloatArray
+) -> FloatArray:
+    """(k, 4, 4) the hand frames ``u`` (k,) of the way (0..1) from ``starts`` to
+    ``goals`` (k, 4, 4): the position on the straight line, raised by ``arcs`` (k,) x
+    sin(pi u) (over a table's edge), the rotation by quaternion slerp, the short way
+    round (as :func:`handhold.transforms.quat_slerp`, linear where the rotations differ
+    by less than 3.6 degrees)."""
+    from handhold.transforms import _SLERP_LINEAR_DOT
+
+    out = np.zeros((len(u), 4, 4))
+    out[:, 3, 3] = 1.0
+    out[:, :3, 3] = starts[:, :3, 3] + (goals[:, :3, 3] - starts[:, :3, 3]) * u[:, None]
+    out[:, 1, 3] += arcs * np.sin(np.pi * u)
+    qa, qb = _quats_of(starts[:, :3, :3]), _quats_of(goals[:, :3, :3])
+    dot = np.einsum("ki,ki->k", qa, qb)
+    qb = np.where(dot[:, None] < 0, -qb, qb)
+    dot = np.abs(dot)
+    theta = np.arccos(np.minimum(dot, 1.0))
+    st = np.sin(theta)
+    linear = dot > _SLERP_LINEAR_DOT
+    st = np.where(linear, 1.0, st)
+    ka = np.where(linear, 1.0 - u, np.sin((1.0 - u) * theta) / st)
+    kb = np.where(linear, u, np.sin(u * theta) / st)
+    q = ka[:, None] * qa + kb[:, None] * qb
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    x, y, z, w = q.T
+    out[:, 0, :3] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], 1)
+    out[:, 1, :3] = np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], 1)
+    out[:, 2, :3] = np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], 1)
+    return out
+
+
+def _quats_of(r: FloatArray) -> FloatArray:
+    """(k, 4) the unit quaternions ``x y z w`` (``w >= 0``) of rotations ``r`` (k, 3, 3):
+    :func:`handhold.transforms.quat_from_matrix` (Shepperd's method) for many at once."""
+    r00, r11, r22 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    tr = r00 + r11 + r22
+    case = np.where(tr > 0, 0, np.where((r00 > r11) & (r00 > r22), 1, np.where(r11 > r22, 2, 3)))
+    # The square root of each row's own case (the largest of the four, so positive).
+    s = 2.0 * np.sqrt(
+        np.choose(
+            case, [tr + 1.0, 1.0 + r00 - r11 - r22, 1.0 + r11 - r00 - r22, 1.0 + r22 - r00 - r11]
+        )
+    )
+    d21, d02, d10 = r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]
+    s01, s02, s12 = r[:, 0, 1] + r[:, 1, 0], r[:, 0, 2] + r[:, 2, 0], r[:, 1, 2] + r[:, 2, 1]
+    q = np.choose(
+        case[:, None],
+        [
+            np.stack([d21 / s, d02 / s, d10 / s, 0.25 * s], 1),
+            np.stack([0.25 * s, s01 / s, s02 / s, d21 / s], 1),
+            np.stack([s01 / s, 0.25 * s, s12 / s, d02 / s], 1),
+            np.stack([s02 / s, s12 / s, 0.25 * s, d10 / s], 1),
+        ],
+    )
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    return np.where(q[:, 3:] < 0, -q, q)
 
 
 def follow_rolls(
