@@ -43,7 +43,8 @@ Decisions where the issue is silent:
   a hand target: half the range either way, at most :data:`ROLL_MAX_RAD`), turns at most
   :data:`FOLLOW_ROLL_RATE_RAD_S`, and is chosen each step as the one the arm meets within
   its joint limits and clear of the body, nearest the grasp's own (see
-  :meth:`SimHuman._follow_roll`). A re-grip one window back keeps the roll. Any other
+  :func:`handhold.human.stepper.follow_rolls`: every held hand of a step at once). A
+  re-grip one window back keeps the roll. Any other
   turn of the hand off its target is an error the arm could not avoid (the wrist at a
   limit with the roll at the range's end, or the clearance search's slack). A target on
   no region (a bare frame) is held exactly, with no roll.
