@@ -301,6 +301,8 @@ class _Arm:
     arc_m: float = 0.0  # how high the approach's path rises over the straight line
     grip: _Grip | None = None  # the tube held, when the target is on a grasp region
     roll_rad: float = 0.0  # the hand's turn about the grip's tube, chosen while it holds
+    # The grip's turn by roll_rad (grip, roll, (4, 4)): most steps of a hold keep the roll.
+    turn: tuple[_Grip, float, FloatArray] | None = None
 
 
 class SimHuman:
@@ -1181,7 +1183,10 @@ class SimHuman:
         arm = self.arms[side]
         if arm.grip is None or arm.roll_rad == 0.0:
             return target
-        out: FloatArray = target @ arm.grip.turns(np.array([arm.roll_rad]))[0]
+        turn = arm.turn
+        if turn is None or turn[0] is not arm.grip or turn[1] != arm.roll_rad:
+            turn = arm.turn = (arm.grip, arm.roll_rad, arm.grip.turns(np.array([arm.roll_rad]))[0])
+        out: FloatArray = target @ turn[2]
         return out
 
     def _held_frame(self, side: str, t: float) -> FloatArray:

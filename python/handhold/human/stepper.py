@@ -232,10 +232,14 @@ def step_humans(sim: Simulation, t: float, dt: float) -> None:
         sol = solve()
         # A held target that moves (a turning wheel) is looked at LOOKAHEAD_S ahead: if it
         # will be near the arm's full reach, the trunk starts bending for it now.
+        from handhold.human.agent import POSTURE_CHECK_S
+
         for k, (i, side) in enumerate(rows):
             arm = humans[i].arms[side]
             if arm.mode != "hold" or arm.target is None:
                 continue
+            if t - arm.posture_checked_s < POSTURE_CHECK_S:
+                continue  # checked a moment ago (_near_full_reach would not look again)
             ahead = arm.target(t + LOOKAHEAD_S)
             far = np.linalg.norm(ahead[:3, 3] - m[i, upper_j[k], :3, 3]) > FULL_REACH * (
                 uppers[k] + lowers[k]
