@@ -17,9 +17,12 @@ where it meets the body (the minima rule), which the bend only brackets; the ben
 when the crease's cut fails. A cut is kept if it is a round loop across the part
 (:attr:`BodySplitParams.min_roundness`, :attr:`BodySplitParams.min_facing`), lies at a
 neck or a concave fold (:attr:`BodySplitParams.min_crease`: the corner of a convex plate
-turns only outwards) and the part is big enough. What is left is the core; the core and
-every part are split again the same way (a head is a part of the core once the ears are
-off; a part cut off with both legs and the belly between them loses its legs),
+turns only outwards) and the part is big enough. Below the level where a sibling limb's
+branch joins the part's (two legs at the crotch) the level loop runs round both, so the
+cut is tried first just above that level (:attr:`BodySplitParams.min_sibling`). What is
+left is the core; the core and every part are split again the same way (a head is a part
+of the core once the ears are off; a part cut off with both legs and the belly between
+them loses its legs),
 :attr:`BodySplitParams.depth` rounds deep, never from a tip on an earlier cut.
 
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
@@ -82,6 +85,14 @@ class BodySplitParams:
         per unit of its perimeter, at least this (radians). A limb meets its body in a
         fold (the synthetic stubby limbs at 0.30-0.97; the PSB cuts are unchanged up to
         0.25); the corner of a convex plate turns only outwards (0). 0 turns it off.
+    min_sibling : float, default 0.35
+        A cut that is no neck is tried first just above the level where another uncut
+        tip's branch joins the part's, when that branch holds at least this times the
+        part's area and its tip reaches about as far (within 40 % of the part's depth,
+        the tip's level less the cut's): a leg beside a leg is a limb of its own, an ear
+        on a head or an arm below a foot is not. On the two-legged ball the legs then
+        come off without the belly; the PSB teddies go from 0.138 to 0.117. 0 turns it
+        off.
     min_roundness : float, default 0.35
         The cut's loop must be at least this round (width over length, from its
         principal axes): a limb's cut is round, the level set across a plate is flat.
@@ -108,6 +119,7 @@ class BodySplitParams:
     min_kink: float = 0.15
     max_neck_ratio: float = 0.7
     min_crease: float = 0.15
+    min_sibling: float = 0.35
     min_roundness: float = 0.35
     min_facing: float = 0.3
     min_convexity: float = 0.3
@@ -124,6 +136,7 @@ class BodySplitParams:
             "min_kink": self.min_kink >= 0,
             "max_neck_ratio": 0 <= self.max_neck_ratio <= 1,
             "min_crease": self.min_crease >= 0,
+            "min_sibling": self.min_sibling >= 0,
             "min_roundness": 0 <= self.min_roundness <= 1,
             "min_facing": 0 <= self.min_facing <= 1,
             "min_convexity": -1 <= self.min_convexity <= 1,
@@ -316,6 +329,10 @@ def _split_once(
     )
     ffc = f[lf].mean(axis=1)
     pair_level = 0.5 * (ffc[pa] + ffc[pb])
+    # The area of every branch (a face belongs to its first vertex's).
+    branch_area = np.asarray(
+        np.bincount(label[lf[:, 0]], weights=area, minlength=n), dtype=np.float64
+    )
     part_of = np.zeros(n, dtype=np.int64)  # 0 = core
     n_parts = 0
     fmin = float(f.min())
@@ -338,24 +355,34 @@ def _split_once(
         crease = (pair_level[pair_in], pair_concave[pair_in])
         turn = (pair_level[pair_in], pair_turn[pair_in])
         # The crease's cut first, the bend's if the crease's is no limb's cut.
-        for cut in _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease):
-            piece = _part_at(
-                turn,
-                cut,
-                m,
-                f,
-                g,
-                lf,
-                area,
-                tri,
-                total,
-                in_branch,
-                part_of,
-                vertices,
-                verts,
-                p,
-                solid,
+        cuts = _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease)
+        piece = None
+        for cut in cuts:
+            # Above where a sibling limb joins first, where the level set says if that
+            # is no part.
+            lifted = _above_siblings(
+                cut, m, f, g, lf, area, label, branch_area, persistent, part_of, p
             )
+            for c in dict.fromkeys((lifted, cut)):
+                piece = _part_at(
+                    turn,
+                    c,
+                    m,
+                    f,
+                    g,
+                    lf,
+                    area,
+                    tri,
+                    total,
+                    in_branch,
+                    part_of,
+                    vertices,
+                    verts,
+                    p,
+                    solid,
+                )
+                if piece is not None:
+                    break
             if piece is not None:
                 n_parts += 1
                 part_of[piece] = n_parts
@@ -368,6 +395,60 @@ def _split_once(
     for k in range(1, n_parts + 1):
         face_part[(vote == k).sum(axis=1) >= 2] = k
     return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
+
+
+#: A sibling limb reaches within this fraction of the part's depth (its tip's level
+#: less the cut's) as far as the part's own tip (:func:`_above_siblings`).
+_SIBLING_GAP = 0.4
+
+
+def _above_siblings(
+    cut: tuple[float, float, bool],
+    m: int,
+    f: FloatArray,
+    g: csr_matrix,
+    lf: IntArray,
+    area: FloatArray,
+    label: IntArray,
+    branch_area: FloatArray,
+    persistent: dict[int, float],
+    part_of: IntArray,
+    p: BodySplitParams,
+) -> tuple[float, float, bool]:
+    """The cut moved up to just above the level where a sibling limb joins the part.
+
+    Below the level where another tip's branch merges into the part's (two legs
+    meeting at the crotch), the level loop of the cut runs round both: the part would
+    take the other limb's base and the belly between them, and be bounded by the
+    merge tree's border instead of its loop. A sibling whose branch holds at least
+    :attr:`BodySplitParams.min_sibling` times the part's area, and whose tip reaches
+    within ``_SIBLING_GAP`` of the part's depth as far as the part's own, is a limb of
+    its own, and the cut goes just above where the highest such one joins: each leg is
+    then cut at the crotch's level. A smaller or much lower one is a feature of the
+    part (an ear on a head; an armadillo's arm below its foot), and a neck's cut stays
+    where it is. The caller tries the cut where it was when the lifted one is no
+    part."""
+    t_cut, perimeter, is_neck = cut
+    if is_neck or p.min_sibling <= 0:
+        return cut
+    joined = [
+        b for b, dies in persistent.items() if b != m and part_of[b] == 0 and t_cut < dies < f[b]
+    ]
+    if not joined:
+        return cut
+    free = (f >= t_cut) & (part_of == 0)
+    reach = _component(g, free, m)
+    own = (reach & (label == m))[lf].all(axis=1)
+    least = p.min_sibling * float(area[own].sum())
+    depth = float(f[m]) - t_cut
+    levels = [
+        persistent[b]
+        for b in joined
+        if reach[b] and branch_area[b] >= least and f[m] - f[b] <= _SIBLING_GAP * depth
+    ]
+    if not levels:
+        return cut
+    return (float(max(levels)), perimeter, False)
 
 
 def _part_at(

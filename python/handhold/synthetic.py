@@ -787,6 +787,11 @@ _STUB_SPECS: Final = (
     (0.018, 0.016, (0.3, -1.0, 0.35)),
     (0.018, 0.016, (-0.3, -1.0, -0.35)),
 )
+#: The two legs of :func:`two_legged_ball`: a teddy bear's, sitting (radius, length, direction).
+_TWO_LEG_SPECS: Final = (
+    (0.018, 0.02, (0.45, -1.0, 0.25)),
+    (0.018, 0.02, (-0.45, -1.0, 0.25)),
+)
 #: Half sizes (m) of the plate of :func:`plate_on_legs`, and its legs' radius and length.
 _PLATE_HALF_M: Final = (0.09, 0.008, 0.06)
 _LEG_RADIUS_M: Final = 0.008
@@ -804,6 +809,20 @@ def stubby_body(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShap
         finds none of them; body splitting (:mod:`handhold.constrictions`) must.
     """
     return _ball_with_limbs("stubby_body", _STUB_SPECS, edge_length)
+
+
+def two_legged_ball(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A ball of radius 5 cm on two stubby legs side by side (radius 18 mm, 20 mm long,
+    50 degrees apart), like a sitting teddy bear's.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="two_legged_ball"``, genus 0; the legs as two ``"protrusion"`` tubes (face
+        mask: nearest primitive surface). The right split is the ball and each leg: the
+        lower belly between the legs is neither a part of its own nor part of a leg.
+    """
+    return _ball_with_limbs("two_legged_ball", _TWO_LEG_SPECS, edge_length)
 
 
 def plate_on_legs(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
@@ -955,6 +974,7 @@ def short_hole_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> Syntheti
 
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
+    "two_legged_ball": two_legged_ball,
     "plate_on_legs": plate_on_legs,
     "stepped_shaft": stepped_shaft,
     "flat_bar": flat_bar,

@@ -94,6 +94,42 @@ def test_stubby_limbs_have_radii_and_axes(level: int) -> None:
             assert np.linalg.norm(off - (off @ true_dir) * true_dir) < 0.2 * tt.radius_m
 
 
+@pytest.mark.parametrize("level", LEVELS)
+def test_two_legs_come_off_without_the_belly(level: int) -> None:
+    """A ball on two stubby legs side by side is the ball and two legs: three parts.
+    Below the crotch every level loop runs round both legs, so a cut there would take
+    the lower belly with the legs (``BodySplitParams.min_sibling``); each leg is cut
+    just above where the other joins, and the belly stays with the ball."""
+    shape, a = _analysed("two_legged_ball", level)
+    assert len(np.unique(a.face_labels)) == 3, np.unique(a.face_labels, return_counts=True)
+    rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
+    core, share = _main_label(a.face_labels[rest])
+    assert share >= 0.97, f"the ball is cut: only {share:.0%} of it in one part"
+    legs = []
+    for k, tt in enumerate(shape.tubes):
+        lab, share = _main_label(a.face_labels[tt.face_mask])
+        # The cut is at the crotch's level: the outer side of each leg's base stays
+        # with the ball (measured 77-85 %).
+        assert lab != core and share >= 0.7, f"leg {k}: {share:.0%} in label {lab}"
+        legs.append(lab)
+    assert len(set(legs)) == 2
+
+
+def test_two_legs_take_the_belly_without_the_sibling_rule() -> None:
+    """The rule is what keeps the belly on the ball: without it one part holds the
+    lower belly and both legs' bases."""
+    shape = _shape("two_legged_ball", 0)
+    fb = np.zeros(len(shape.faces), dtype=np.int64)
+    out, n, _ = split_bodies(shape.vertices, shape.faces, fb, 1, BodySplitParams(min_sibling=0))
+    rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
+    _, share = _main_label(out[rest])
+    assert share < 0.9, f"{share:.0%} of the ball in one part"
+    out, n, _ = split_bodies(shape.vertices, shape.faces, fb, 1)
+    assert n == 3
+    _, share = _main_label(out[rest])
+    assert share >= 0.97
+
+
 def test_stubby_limbs_are_linked_parts_without_short_tubes(
     stubby: tuple[SyntheticShape, ShapeAnalysis],
 ) -> None:
@@ -159,6 +195,7 @@ def test_split_disabled_keeps_bodies() -> None:
         ({"min_kink": -1.0}, "BodySplitParams.min_kink = -1.0 is out of range"),
         ({"min_roundness": 2.0}, "BodySplitParams.min_roundness = 2.0 is out of range"),
         ({"depth": -1}, "BodySplitParams.depth = -1 is out of range"),
+        ({"min_sibling": -0.5}, "BodySplitParams.min_sibling = -0.5 is out of range"),
     ],
 )
 def test_bad_split_params(kwargs: dict[str, float], message: str) -> None:
