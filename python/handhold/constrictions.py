@@ -23,7 +23,9 @@ cut is tried first just above that level (:attr:`BodySplitParams.min_sibling`). 
 left is the core; the core and every part are split again the same way (a head is a part
 of the core once the ears are off; a part cut off with both legs and the belly between
 them loses its legs),
-:attr:`BodySplitParams.depth` rounds deep, never from a tip on an earlier cut.
+:attr:`BodySplitParams.depth` rounds deep; a tip on an earlier cut gives a band between two
+cuts, kept only if it is a long tube (:attr:`BodySplitParams.min_band_length`: an ant's
+thorax, not a cow's middle).
 
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
@@ -93,6 +95,15 @@ class BodySplitParams:
         on a head or an arm below a foot is not. On the two-legged ball the legs then
         come off without the belly; the PSB teddies go from 0.138 to 0.117. 0 turns it
         off.
+    min_band_length : float, default 3.0
+        A part whose tip lies on an earlier cut is a band between two cuts (an ant's
+        thorax between its abdomen's cut and its head); it is kept only if it is a tube
+        at least this many radii long, measured on its own cut: its area at least this
+        times ``L**2 / (2 pi)``, ``L`` the length of the level loop where it is cut (a
+        tube's area is ``L`` times its length, ``L = 2 pi r``). A fat body's band (a
+        cow's middle) is shorter than it is wide; a piece bounded by the merge tree's
+        border, with no level loop of its own, is refused. 0: no part has its tip on an
+        earlier cut.
     min_roundness : float, default 0.35
         The cut's loop must be at least this round (width over length, from its
         principal axes): a limb's cut is round, the level set across a plate is flat.
@@ -120,6 +131,7 @@ class BodySplitParams:
     max_neck_ratio: float = 0.7
     min_crease: float = 0.15
     min_sibling: float = 0.35
+    min_band_length: float = 3.0
     min_roundness: float = 0.35
     min_facing: float = 0.3
     min_convexity: float = 0.3
@@ -137,6 +149,7 @@ class BodySplitParams:
             "max_neck_ratio": 0 <= self.max_neck_ratio <= 1,
             "min_crease": self.min_crease >= 0,
             "min_sibling": self.min_sibling >= 0,
+            "min_band_length": self.min_band_length >= 0,
             "min_roundness": 0 <= self.min_roundness <= 1,
             "min_facing": 0 <= self.min_facing <= 1,
             "min_convexity": -1 <= self.min_convexity <= 1,
@@ -293,8 +306,9 @@ def _split_once(
 ) -> list[IntArray]:
     """Split one connected face set; returns per-part arrays of local face indices
     (the core first), or a single part. ``rim`` (per mesh vertex): the cuts of earlier
-    rounds, where no part may have its tip (the rim of a cut is a maximum of the core's
-    AGD, and the band below it would be cut off as a ring). ``solid``: the faces of the
+    rounds (the rim of a cut is a maximum of the core's AGD, and the band below it would
+    be cut off as a ring): a part with its tip there must be a long band
+    (:attr:`BodySplitParams.min_band_length`). ``solid``: the faces of the
     whole closed mesh, for telling whether a cut's centre is inside it."""
     whole = [np.arange(len(faces), dtype=np.int64)]
     if len(faces) < p.min_faces:
@@ -342,7 +356,8 @@ def _split_once(
         near_rim[g.indices[np.repeat(on, np.diff(g.indptr))]] = True
         near_rim |= on
     for m, dies in sorted(persistent.items(), key=lambda kv: -f[kv[0]]):
-        if near_rim[m]:
+        from_rim = bool(near_rim[m])
+        if from_rim and p.min_band_length <= 0:
             continue
         in_branch = label == m
         region, t_low = in_branch, fmin
@@ -380,6 +395,7 @@ def _split_once(
                     verts,
                     p,
                     solid,
+                    from_rim,
                 )
                 if piece is not None:
                     break
@@ -400,6 +416,9 @@ def _split_once(
 #: A sibling limb reaches within this fraction of the part's depth (its tip's level
 #: less the cut's) as far as the part's own tip (:func:`_above_siblings`).
 _SIBLING_GAP = 0.4
+#: ... and the body left below where they join holds at least this fraction of the
+#: part's area (the two ends of a dumbbell, a pair of glasses' bridge, are no limbs).
+_CORE_BELOW = 0.5
 
 
 def _above_siblings(
@@ -426,8 +445,9 @@ def _above_siblings(
     its own, and the cut goes just above where the highest such one joins: each leg is
     then cut at the crotch's level. A smaller or much lower one is a feature of the
     part (an ear on a head; an armadillo's arm below its foot), and a neck's cut stays
-    where it is. The caller tries the cut where it was when the lifted one is no
-    part."""
+    where it is; so does the cut of a dumbbell's end, with less than ``_CORE_BELOW``
+    times the part's area left below the join. The caller tries the cut where it was
+    when the lifted one is no part."""
     t_cut, perimeter, is_neck = cut
     if is_neck or p.min_sibling <= 0:
         return cut
@@ -448,7 +468,12 @@ def _above_siblings(
     ]
     if not levels:
         return cut
-    return (float(max(levels)), perimeter, False)
+    level = float(max(levels))
+    # Two ends of a dumbbell are no limbs: a body must be left below where they join.
+    below = ((f < level) & (part_of == 0))[lf].all(axis=1)
+    if float(area[below].sum()) < _CORE_BELOW * float(area[own].sum()):
+        return cut
+    return (level, perimeter, False)
 
 
 def _part_at(
@@ -467,10 +492,13 @@ def _part_at(
     verts: IntArray,
     p: BodySplitParams,
     solid: IndexArray | None,
+    from_rim: bool = False,
 ) -> npt.NDArray[np.bool_] | None:
     """The vertices of the part with tip ``m`` cut at ``cut`` (level, perimeter), or
     None when it is no part: too short for its cut, a flat or sideways cut, a cut round
-    a hollow, too small or too big, or a surface facing inwards."""
+    a hollow, too small or too big, or a surface facing inwards; with ``from_rim`` (the
+    tip on an earlier cut: the part is a band), also a band shorter than
+    :attr:`BodySplitParams.min_band_length` radii of its own cut loop."""
     n = len(verts)
     t_cut, perimeter, is_neck = cut
     if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
@@ -501,7 +529,37 @@ def _part_at(
         return None
     if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
         return None  # its surface faces inwards: a cup's inside, not a limb
+    if from_rim:
+        length = _loop_length(f, lf, vertices[verts], piece, t_cut)
+        if not length > 0 or a < p.min_band_length * length**2 / (2 * np.pi):
+            return None  # a band shorter than it is wide, or no level loop of its own
     return piece
+
+
+def _loop_length(
+    f: FloatArray, lf: IntArray, points: FloatArray, piece: npt.NDArray[np.bool_], t: float
+) -> float:
+    """Length of the level set ``f = t`` across the faces that touch ``piece``: the
+    piece's own cut loop (0 when no such face crosses the level)."""
+    fv = f[lf]
+    above = fv >= t
+    n_above = above.sum(axis=1)
+    sel = piece[lf].any(axis=1) & (n_above > 0) & (n_above < 3)
+    fv, above, tri = fv[sel], above[sel], points[lf[sel]]
+    crossings = []
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        crosses = above[:, a] != above[:, b]
+        den = np.where(crosses, fv[:, b] - fv[:, a], 1.0)
+        s = np.where(crosses, (t - fv[:, a]) / den, 0.0)
+        crossings.append((crosses, tri[:, a] + s[:, None] * (tri[:, b] - tri[:, a])))
+    # A face across the level has exactly two edges across it: its segment joins them.
+    cross = np.stack([c for c, _ in crossings], axis=1)
+    point = np.stack([q for _, q in crossings], axis=1)
+    first = np.argmax(cross, axis=1)
+    last = 2 - np.argmax(cross[:, ::-1], axis=1)
+    rows = np.arange(len(cross))
+    seg = point[rows, first] - point[rows, last]
+    return float(np.linalg.norm(seg, axis=1).sum())
 
 
 #: The last mesh :func:`_inside` built a hierarchy for: (vertices, faces, test). The
@@ -659,7 +717,7 @@ def _split_piece(
     """Split ``piece`` (face indices) at its constrictions, then its core again and
     each part again (a part cut off with two legs and the belly between them gets its
     legs cut off; a head its ears), up to :attr:`BodySplitParams.depth` rounds in all;
-    the core first. ``rim`` marks the vertices on earlier cuts (no tip may be there)."""
+    the core first. ``rim`` marks the vertices on earlier cuts (a tip there gives a band)."""
     if depth >= p.depth:
         return [piece]
     parts = _split_once(vertices, faces[piece], p, rim, faces)

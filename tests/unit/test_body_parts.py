@@ -346,3 +346,22 @@ def test_rocker_arm_bore_is_a_tunnel(shared_data: Path) -> None:
     t = tunnels[0]
     assert t.average_radius_m == pytest.approx(0.124, rel=0.03)
     assert 0 < t.length_m < 2 * t.average_radius_m
+
+
+@pytest.mark.parametrize("level", LEVELS)
+@pytest.mark.parametrize("height", [0.0, 0.03])
+def test_cut_loop_length_is_the_level_circle(level: int, height: float) -> None:
+    """The own cut loop of a piece (``_loop_length``, the band test's ``L``): on the 5 cm
+    sphere with ``f = z``, the cap ``z >= h`` is cut by the circle of radius
+    ``sqrt(R^2 - h^2)``; the polygon inscribed in it is at most 1 % shorter. A piece
+    whose faces do not cross the level has no loop of its own (0)."""
+    from handhold.constrictions import _loop_length
+
+    s = synthetic.sphere(edge_length=synthetic.edge_length_for_level(level))
+    f = s.vertices[:, 2].copy()
+    cap = f >= height
+    want = 2 * np.pi * np.sqrt(0.05**2 - height**2)
+    got = _loop_length(f, s.faces, s.vertices, cap, height)
+    assert want * 0.99 <= got <= want * 1.0001, (got, want)
+    top = f >= 0.049
+    assert _loop_length(f, s.faces, s.vertices, top, 0.0) == 0.0
