@@ -193,30 +193,146 @@ pub fn grow(mesh: &Mesh, s: &mut Scratch, centre: V3, radius: f64, seeds: &[u32]
             comp.push(v);
         }
     }
+    let n = mesh.n_vertices();
+    assert!(s.vstamp.len() >= n && mesh.positions.len() >= n);
+    let (vstamp, pos) = (&mut s.vstamp[..n], &mesh.positions[..n]);
+    let (nbr_start, nbr) = (&mesh.nbr_start, &mesh.nbr);
     let mut head = 0;
     while head < comp.len() {
-        let v = comp[head];
+        let v = comp[head] as usize;
         head += 1;
         let mut on_border = false;
-        for &w in mesh.neighbours(v) {
+        let (a, b) = (nbr_start[v] as usize, nbr_start[v + 1] as usize);
+        for &w in &nbr[a..b] {
             let wi = w as usize;
-            let sw = s.vstamp[wi];
+            if wi >= n {
+                continue; // never: neighbours are vertices (lets the checks below go)
+            }
+            let sw = vstamp[wi];
             if sw == stamp {
                 continue;
             }
-            if sw != outside && crate::geom::dist2(mesh.positions[wi], centre) < r2 {
-                s.vstamp[wi] = stamp;
+            if sw != outside && crate::geom::dist2(pos[wi], centre) < r2 {
+                vstamp[wi] = stamp;
                 comp.push(w);
             } else {
-                s.vstamp[wi] = outside;
+                vstamp[wi] = outside;
                 on_border = true;
             }
         }
         if on_border {
-            s.border.push(v);
+            s.border.push(v as u32);
         }
     }
     comp
+}
+
+/// A quick proof that the bubble of the ball `(centre, radius)` grown from `seed` has a
+/// loop that is open or longer than `max_len`, without growing its component: walk from
+/// the seed away from the centre, through vertices inside the ball, to one with a
+/// neighbour outside it, and trace the loop through that crossing. `false` when the walk
+/// gets stuck or the loop is closed and not surely longer (then only the whole bubble
+/// tells).
+///
+/// The loop is one of the component's: the walk moves along edges with both ends in the
+/// ball, so it stays in the seed's component, and every face the tracer enters holds a
+/// component vertex, whose neighbours in the ball are in the component too, so "inside
+/// the ball" and "in the component" agree on every vertex it looks at. Whether the chain
+/// closes does not depend on where it starts; its length summed from another start
+/// differs in the last bits only, so the test has a margin of 1e-9 (far above the
+/// rounding of any reordered sum of nonnegative terms). A closed loop is at least as
+/// long as the part traced so far plus the chord back to its start, which ends most
+/// traces before half the loop.
+pub fn has_long_loop(
+    mesh: &Mesh,
+    s: &mut Scratch,
+    centre: V3,
+    radius: f64,
+    seed: u32,
+    max_len: f64,
+) -> bool {
+    let r2 = radius * radius;
+    let n = mesh.n_vertices();
+    if seed as usize >= n {
+        return false;
+    }
+    let d2 = |v: u32| crate::geom::dist2(mesh.positions[v as usize], centre);
+    let inside = |v: u32| d2(v) < r2;
+    let (mut u, mut du) = (seed, d2(seed));
+    if !inside(seed) {
+        return false;
+    }
+    // Strictly away from the centre each step, so the walk ends.
+    let h0 = loop {
+        let (mut far, mut dfar) = (u, du);
+        let mut out = false;
+        for &w in mesh.neighbours(u) {
+            let dw = d2(w);
+            if !inside(w) {
+                out = true;
+                break;
+            }
+            if dw > dfar {
+                (far, dfar) = (w, dw);
+            }
+        }
+        if out {
+            match mesh
+                .star_of(u)
+                .iter()
+                .copied()
+                .find(|&h| !inside(mesh.he(h).1))
+            {
+                Some(h) => break h,
+                None => return false,
+            }
+        }
+        if far == u {
+            return false; // a local maximum of the distance inside the ball
+        }
+        (u, du) = (far, dfar);
+    };
+    let point = |h: u32| {
+        let (a, b) = mesh.he(h);
+        sphere_crossing(mesh.pos(a), mesh.pos(b), centre, radius)
+    };
+    let limit = max_len * (1.0 + 1e-9);
+    let stamp = s.next_stamp();
+    s.hstamp[h0 as usize] = stamp;
+    let first = point(h0);
+    let (mut prev, mut length, mut h) = (first, 0.0, h0);
+    loop {
+        let t = mesh.twin[h as usize];
+        if t == NONE {
+            return true; // open
+        }
+        // In the face of `t` (outside -> inside), the exit leaves from the inside end
+        // to the third corner when that is outside, else from the third corner to the
+        // outside end: the first of `next(t)`, `prev(t)` going inside -> outside.
+        let nt = next_he(t);
+        let nx = if inside(mesh.he(nt).1) {
+            prev_he(t)
+        } else {
+            nt
+        };
+        if nx == h0 {
+            return length + dist(prev, first) > limit;
+        }
+        if s.hstamp[nx as usize] == stamp {
+            return true; // open (never on a manifold)
+        }
+        s.hstamp[nx as usize] = stamp;
+        let p = point(nx);
+        length += dist(prev, p);
+        prev = p;
+        // A closed loop is at least as long as the part traced plus the chord back to
+        // its start (an open one is no seed's anyway).
+        let rest = limit - length;
+        if rest < 0.0 || rest * rest < crate::geom::dist2(p, first) {
+            return true;
+        }
+        h = nx;
+    }
 }
 
 /// The exact crossing of the sphere on the edge from `a` (inside) to `b` (outside).
@@ -258,14 +374,24 @@ where
     I: Fn(u32) -> bool,
     P: Fn(u32) -> V3,
 {
-    trace_loops_until(mesh, hstamp, stamp, starts, inside, point, full, |_, _| {
-        false
-    })
+    trace_loops_until(
+        mesh,
+        hstamp,
+        stamp,
+        starts,
+        inside,
+        point,
+        full,
+        f64::INFINITY,
+        |_, _| false,
+    )
     .unwrap_or_default()
 }
 
 /// [`trace_loops`], giving up (`None`) as soon as `stop(loop, loops so far)` holds for a
-/// loop just traced; otherwise the same loops in the same order.
+/// loop just traced, or (with `full` false) as soon as a loop's length summed so far
+/// exceeds `max_len` (the sum only grows, in the order [`loop_length_only`] sums it, so
+/// the whole loop would be longer); otherwise the same loops in the same order.
 #[allow(clippy::too_many_arguments)]
 fn trace_loops_until<I, P, S>(
     mesh: &Mesh,
@@ -275,6 +401,7 @@ fn trace_loops_until<I, P, S>(
     inside: I,
     point: P,
     full: bool,
+    max_len: f64,
     stop: S,
 ) -> Option<Vec<Loop>>
 where
@@ -313,6 +440,9 @@ where
             hstamp[h0 as usize] = stamp;
             let mut closed = false;
             let mut h = h0;
+            // Without `full`: the running length, summed as `loop_length_only` sums it.
+            let first = if full { [0.0; 3] } else { point(h0) };
+            let (mut prev, mut length) = (first, 0.0);
             loop {
                 let t = mesh.twin[h as usize];
                 if t == NONE {
@@ -327,6 +457,14 @@ where
                         hstamp[nx as usize] = stamp;
                         hes.push(nx);
                         h = nx;
+                        if !full {
+                            let p = point(nx);
+                            length += dist(prev, p);
+                            prev = p;
+                            if length > max_len {
+                                return None;
+                            }
+                        }
                     }
                     _ => break,
                 }
@@ -350,6 +488,17 @@ where
             }
             let l = if full {
                 make_loop(mesh, hes, closed, &point)
+            } else if closed {
+                // `loop_length_only` of a closed loop: the same sum, closed.
+                if hes.len() > 1 {
+                    length += dist(prev, first);
+                }
+                Loop {
+                    half_edges: hes,
+                    length,
+                    closed,
+                    ..Loop::default()
+                }
             } else {
                 loop_length_only(hes, closed, &point)
             };
@@ -469,12 +618,24 @@ pub fn bubble_loops(
     seeds: &[u32],
     full: bool,
 ) -> Result<Vec<Loop>> {
-    Ok(bubble_loops_until(mesh, s, centre, radius, seeds, full, |_, _| false)?.unwrap_or_default())
+    Ok(bubble_loops_until(
+        mesh,
+        s,
+        centre,
+        radius,
+        seeds,
+        full,
+        f64::INFINITY,
+        |_, _| false,
+    )?
+    .unwrap_or_default())
 }
 
 /// [`bubble_loops`] that gives up (`Ok(None)`) as soon as `stop(loop, loops so far)`
-/// holds for a loop just traced (seed classification stops at a third loop, an open one
+/// holds for a loop just traced, or (with `full` false) a loop grows longer than
+/// `max_len` while it is traced (seed classification stops at a third loop, an open one
 /// or one too long to be a tube's section).
+#[allow(clippy::too_many_arguments)]
 pub fn bubble_loops_until<S: Fn(&Loop, usize) -> bool>(
     mesh: &Mesh,
     s: &mut Scratch,
@@ -482,6 +643,7 @@ pub fn bubble_loops_until<S: Fn(&Loop, usize) -> bool>(
     radius: f64,
     seeds: &[u32],
     full: bool,
+    max_len: f64,
     stop: S,
 ) -> Result<Option<Vec<Loop>>> {
     if !(radius.is_finite() && radius > 0.0) {
@@ -507,6 +669,7 @@ pub fn bubble_loops_until<S: Fn(&Loop, usize) -> bool>(
             inside,
             point,
             full,
+            max_len,
             stop,
         )
     };
@@ -769,6 +932,68 @@ pub(crate) mod tests {
                         ),
                         "vertex {v}, radius {r}"
                     );
+                }
+            }
+        }
+    }
+
+    /// `has_long_loop` only says yes where the whole bubble has an open loop or one
+    /// longer than the bound (so seed classification may skip it), and says it for the
+    /// patches wider than a tube: known answers on a cylinder of radius 1 (a ball of
+    /// radius 0.5 on its side cuts one loop of about pi; one of radius 3 cuts two
+    /// circles of 2 pi), and every vertex of shuffled and PSB meshes.
+    #[test]
+    fn long_loop_probe_agrees_with_the_whole_bubble() {
+        let m = cylinder(1.0, 20.0, 40, 120);
+        let mut s = Scratch::new(&m);
+        let mid = (60 * 40) as u32; // on the side, half way up
+        assert!(has_long_loop(
+            &m,
+            &mut s,
+            m.pos(mid),
+            0.5,
+            mid,
+            1.3 * PI * 0.5
+        ));
+        assert!(!has_long_loop(&m, &mut s, m.pos(mid), 0.5, mid, 1.1 * PI));
+        assert!(!has_long_loop(
+            &m,
+            &mut s,
+            m.pos(mid),
+            3.0,
+            mid,
+            1.3 * PI * 3.0
+        ));
+        assert!(!has_long_loop(&m, &mut s, m.pos(mid), 0.5, 1 << 30, 1.0));
+        let mut meshes = vec![(shuffled_cylinder(), vec![0.4, 1.4, 3.0])];
+        for id in [1, 161] {
+            if let Some(m) = psb_model(id) {
+                let d = m.diagonal;
+                meshes.push((m, vec![0.03 * d, 0.08 * d]));
+            }
+        }
+        for (m, radii) in meshes {
+            let mut s = Scratch::new(&m);
+            for r in radii {
+                let max_len = 1.3 * PI * r;
+                let mut yes = 0;
+                for v in 0..m.n_vertices() as u32 {
+                    if has_long_loop(&m, &mut s, m.pos(v), r, v, max_len) {
+                        yes += 1;
+                        let loops = bubble_loops(&m, &mut s, m.pos(v), r, &[v], false).unwrap();
+                        assert!(
+                            loops.iter().any(|l| !l.closed || l.length > max_len),
+                            "vertex {v}, radius {r}: {loops:?}"
+                        );
+                    }
+                }
+                // Most bubbles are wider than a tube at these radii, but for the
+                // cylinder's circles at radius 3 (its caps: most of the ends).
+                let share = yes as f64 / m.n_vertices() as f64;
+                if r < 2.0 {
+                    assert!(share > 0.3, "radius {r}: {yes} of {}", m.n_vertices());
+                } else {
+                    assert!(share < 0.2, "radius {r}: {yes} of {}", m.n_vertices());
                 }
             }
         }

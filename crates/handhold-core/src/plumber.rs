@@ -417,8 +417,9 @@ impl Plumber {
 
     /// [`Plumber::classify`] exact only where it matters to the sweep: a vertex whose
     /// bubble has a third loop, an open loop or one longer than the longest seed loop is
-    /// not a seed whatever the rest, so its bubble stops there and its summary is the
-    /// empty one (also not a seed). Seeds get the same summary as from `classify`.
+    /// not a seed whatever the rest, so its bubble stops there (most are found by
+    /// [`bubble::has_long_loop`] without growing the bubble at all). Seeds get the same
+    /// summary as from `classify`, every other vertex the empty one (also not a seed).
     pub fn classify_seeds(&self, radius: f64) -> Result<Vec<VertexBubble>> {
         self.classify_with(radius, true)
     }
@@ -463,6 +464,13 @@ impl Plumber {
                         let stop = |l: &Loop, k: usize| {
                             seeds_only && (k > 2 || !l.closed || l.length > max_loop)
                         };
+                        // Most bubbles are no seed for a loop too long (a patch of
+                        // surface wider than a tube): found without the component.
+                        if seeds_only
+                            && bubble::has_long_loop(lm, &mut s, lm.pos(v), radius, v, max_loop)
+                        {
+                            return VertexBubble::default();
+                        }
                         match bubble::bubble_loops_until(
                             lm,
                             &mut s,
@@ -470,6 +478,7 @@ impl Plumber {
                             radius,
                             &[v],
                             false,
+                            if seeds_only { max_loop } else { f64::INFINITY },
                             stop,
                         ) {
                             Ok(None) => VertexBubble::default(),
@@ -489,11 +498,23 @@ impl Plumber {
         for (k, &v) in order.iter().enumerate() {
             rank[v as usize] = k as u32;
         }
-        let summaries: Vec<VertexBubble> = samples
+        let mut summaries: Vec<VertexBubble> = samples
             .iter()
             .map(|&v| by_new[rank[local.new_vertex[v as usize] as usize] as usize])
             .collect();
         let mut out = vec![VertexBubble::default(); n];
+        if seeds_only {
+            // Only seeds matter: the others' summaries are the empty one, and with no
+            // seed among the samples there is nothing to hand out.
+            for b in &mut summaries {
+                if !self.is_seed(b, radius) {
+                    *b = VertexBubble::default();
+                }
+            }
+            if !summaries.iter().any(|b| self.is_seed(b, radius)) {
+                return Ok(out);
+            }
+        }
         if spacing > 0.0 {
             // Every eligible vertex takes the summary of its nearest sample along edges.
             let nearest = nearest_source(mesh, &eligible, &samples);
