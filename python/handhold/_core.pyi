@@ -38,6 +38,7 @@ __all__ = [
     "signed_distance",
     "solve_arms",
     "solve_legs",
+    "split_geometry",
     "split_long_edges",
     "stop_rules",
 ]
@@ -236,6 +237,19 @@ def split_long_edges(
     max_faces: int,
     max_rounds: int,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
+def split_geometry(
+    vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
+) -> tuple[
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.int64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+]: ...
 @final
 class InsideTest:
     """A closed mesh's bounding-volume hierarchy, built once for repeated queries."""

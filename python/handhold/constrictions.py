@@ -154,6 +154,28 @@ def _graph(vertices: FloatArray, faces: IndexArray) -> tuple[IntArray, IndexArra
     return verts.astype(np.int64), lf, g
 
 
+def _split_geometry(
+    vertices: FloatArray, faces: IndexArray
+) -> tuple[IntArray, IndexArray, csr_matrix, IntArray, IntArray, FloatArray, FloatArray]:
+    """:func:`_graph` of a face set, its face pairs (:func:`_face_pairs` of the local
+    faces), and per pair the concavity (``1 - cos`` of the angle between the unit
+    normals where the centre of the second face lies above the plane of the first, else
+    0) and the turning (the dihedral angle times the shared edge's length where concave,
+    else 0), in one pass of the core (``parts::split_geometry``: the same bits as the
+    numpy code it replaced, ``tests/unit/test_part_kernels.py``)."""
+    from handhold import _core
+
+    verts, lf, indptr, indices, data, pa, pb, concave, length = _core.split_geometry(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3),
+    )
+    n = len(verts)
+    g = csr_matrix((data, indices, indptr), shape=(n, n))
+    # numpy's arccos (its last bits are not libm's); 0 on convex pairs (length 0).
+    turn = np.arccos(np.clip(1.0 - concave, -1.0, 1.0)) * length
+    return verts, lf, g, pa, pb, concave, turn
+
+
 def _agd(g: csr_matrix, n: int, n_sources: int) -> FloatArray:
     """Mean geodesic distance to ``n_sources`` farthest-point samples (the first at
     vertex 0; in the core, ``parts::agd``: the same distances as scipy's ``dijkstra``)."""
@@ -286,7 +308,7 @@ def _split_once(
     whole = [np.arange(len(faces), dtype=np.int64)]
     if len(faces) < p.min_faces:
         return whole
-    verts, lf, g = _graph(vertices, faces)
+    verts, lf, g, pa, pb, pair_concave, pair_turn = _split_geometry(vertices, faces)
     n = len(verts)
     tri = vertices[faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -298,22 +320,8 @@ def _split_once(
     label, persistent = _branches(f, g.indptr, g.indices, p.min_persistence * scale)
     edge_len = float(np.mean(g.data)) if g.nnz else scale
     bin_w = 1.5 * edge_len
-    # Concavity of every pair of faces across an edge (0 where convex), at their level.
-    pa, pb = _face_pairs(lf)
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
-    fc = tri.mean(axis=1)
-    bend = 1.0 - np.einsum("ij,ij->i", fn[pa], fn[pb])
-    concave = np.einsum("ij,ij->i", fc[pb] - fc[pa], fn[pa]) > 0
-    pair_concave = np.where(concave, bend, 0.0)
-    # The same pairs' turning: the dihedral angle times the shared edge's length.
-    shared = (lf[pa][:, :, None] == lf[pb][:, None, :]).any(axis=2)
-    ends = vertices[verts[lf[pa][shared].reshape(-1, 2)]]
-    pair_turn = np.where(
-        concave,
-        np.arccos(np.clip(1.0 - bend, -1.0, 1.0)) * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1),
-        0.0,
-    )
+    # The concavity of every pair of faces across an edge and its turning came with the
+    # graph (:func:`_split_geometry`); both at the pair's level.
     ffc = f[lf].mean(axis=1)
     pair_level = 0.5 * (ffc[pa] + ffc[pb])
     part_of = np.zeros(n, dtype=np.int64)  # 0 = core

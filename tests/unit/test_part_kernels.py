@@ -22,6 +22,7 @@ from handhold.constrictions import (
     _face_pairs,
     _graph,
     _inside,
+    _split_geometry,
 )
 from handhold.mesh import Mesh
 from handhold.part_tubes import PlaneLoop, _face_normals, _plane_loops, genus, loop_aspect
@@ -288,6 +289,29 @@ def _face_normals_ref(vertices: FloatArray, faces: IntArray) -> FloatArray:
 
 # ---- The comparisons ----
 
+
+def _split_geometry_ref(
+    vertices: FloatArray, faces: IndexArray
+) -> tuple[IntArray, IndexArray, csr_matrix, IntArray, IntArray, FloatArray, FloatArray]:
+    verts, lf, g = _graph(vertices, faces)
+    tri = vertices[faces]
+    pa, pb = _face_pairs_ref(lf)
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    fc = tri.mean(axis=1)
+    bend = 1.0 - np.einsum("ij,ij->i", fn[pa], fn[pb])
+    concave = np.einsum("ij,ij->i", fc[pb] - fc[pa], fn[pa]) > 0
+    pair_concave = np.where(concave, bend, 0.0)
+    shared = (lf[pa][:, :, None] == lf[pb][:, None, :]).any(axis=2)
+    ends = vertices[verts[lf[pa][shared].reshape(-1, 2)]]
+    pair_turn = np.where(
+        concave,
+        np.arccos(np.clip(1.0 - bend, -1.0, 1.0)) * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1),
+        0.0,
+    )
+    return verts, lf, g, pa, pb, pair_concave, pair_turn
+
+
 SHAPES = ("stubby_body", "stepped_shaft", "short_hole_block", "flat_bar")
 PSB = (21, 161, 341)
 
@@ -420,6 +444,26 @@ def test_agd_and_component(shared_data: Path) -> None:
         assert not _component(g, mask, int(np.argmin(f))).any()
 
 
+def test_split_geometry(shared_data: Path) -> None:
+    """The body split's graph, face pairs, concavity and turning, bit for bit, on whole
+    meshes and on face sets with a rim (every third face, the first half)."""
+    concave_seen = 0
+    for name, m in _meshes(shared_data):
+        for sel in (m.faces, m.faces[::3], m.faces[: len(m.faces) // 2]):
+            got = _split_geometry(m.vertices, sel)
+            want = _split_geometry_ref(m.vertices, sel)
+            for k in (0, 1, 3, 4, 5, 6):
+                assert np.array_equal(got[k], want[k]), (name, k)
+            g, h = got[2], want[2]
+            assert np.array_equal(g.indptr, h.indptr), name
+            assert np.array_equal(g.indices, h.indices), name
+            assert np.array_equal(g.data, h.data), name
+            concave_seen += int((got[6] > 0).sum())
+    assert concave_seen > 0
+    with pytest.raises(ValueError, match="face 0 refers to vertex 5, but the mesh has only 3"):
+        _split_geometry(np.zeros((3, 3)), np.array([[0, 1, 5]]))
+
+
 def test_inside_reuses_the_hierarchy() -> None:
     m = _synthetic("stubby_body", 0)
     c = m.vertices.mean(axis=0)
@@ -450,6 +494,7 @@ def test_psb_labels_as_with_the_numpy_passes(
     fast = analyze(mesh)
     for mod, name, ref in [
         (constrictions, "_face_pairs", _face_pairs_ref),
+        (constrictions, "_split_geometry", _split_geometry_ref),
         (constrictions, "_face_components", _face_components_ref),
         (constrictions, "_agd", _agd_ref),
         (constrictions, "_component", _component_ref),

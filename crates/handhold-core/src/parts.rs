@@ -1,7 +1,7 @@
 //! Kernels of the Python passes after the sweep (`handhold.constrictions`,
 //! `handhold.part_tubes`, `handhold.refine`): face adjacency and components, the genus,
-//! plane sections of a face set, long-edge refinement, and the graph walks of the body
-//! split (average geodesic distance, connected pieces).
+//! plane sections of a face set, long-edge refinement, and the body split's graph, fold
+//! measures and graph walks (average geodesic distance, connected pieces).
 //!
 //! Each kernel computes exactly what its numpy reference did (same orders, same
 //! floating-point operations where a comparison depends on them), so the decisions the
@@ -125,6 +125,158 @@ pub fn face_normals(vertices: &[f64], faces: &[i64]) -> Result<Vec<f64>> {
         }
     }
     Ok(out)
+}
+
+/// What the body split (`constrictions._split_once`) needs of one face set before its
+/// AGD: the local vertex ids, the edge graph, and the concavity of every pair of faces
+/// across an edge.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SplitGeometry {
+    /// The face set's vertices (global ids), ascending: `np.unique(faces)`.
+    pub verts: Vec<usize>,
+    /// The faces in local ids, flat (m, 3).
+    pub local_faces: Vec<usize>,
+    /// The edge graph in CSR as `constrictions._graph` builds it with scipy: each row's
+    /// columns ascending, an edge's weight its length (at least 1e-300) once per corner
+    /// that runs along it either way (twice on a shared edge, once on the set's rim).
+    pub indptr: Vec<usize>,
+    pub indices: Vec<usize>,
+    pub weights: Vec<f64>,
+    /// Pairs of faces across an edge ([`face_pairs`] of the local faces).
+    pub pa: Vec<usize>,
+    pub pb: Vec<usize>,
+    /// Per pair `1 - cos` of the angle between the unit normals where the pair is
+    /// concave (the centre of `pb` above the plane of `pa`), else 0.
+    pub concave: Vec<f64>,
+    /// Per concave pair the length of the shared edge, else 0 (times the dihedral angle
+    /// `arccos(1 - concave)`, the pair's turning; numpy's `arccos` is left to Python,
+    /// whose last bits differ from `f64::acos`).
+    pub edge_len: Vec<f64>,
+}
+
+/// [`SplitGeometry`] of a face set (global vertex ids into `vertices`), with numpy's
+/// operations in numpy's order (`np.cross`, `np.linalg.norm`, `mean`, and `einsum`'s
+/// sum of three products: the first and third, then the second), so every number is
+/// the same bits as the numpy reference's.
+pub fn split_geometry(vertices: &[f64], faces: &[i64]) -> Result<SplitGeometry> {
+    let nv = vertices.len() / 3;
+    let m = faces.len() / 3;
+    let mut local = vec![usize::MAX; nv];
+    let mut fs = Vec::with_capacity(m);
+    for f in 0..m {
+        let t = face(faces, f, nv)?;
+        for &v in &t {
+            local[v] = 0;
+        }
+        fs.push(t);
+    }
+    let mut verts = Vec::new();
+    for (v, l) in local.iter_mut().enumerate() {
+        if *l == 0 {
+            *l = verts.len();
+            verts.push(v);
+        }
+    }
+    let n = verts.len();
+    let lf: Vec<usize> = fs.iter().flat_map(|t| t.map(|v| local[v])).collect();
+    // The corners' edges both ways, bucketed by row; each row sorted by column and
+    // equal columns summed (all copies of one edge have the same length).
+    let mut count = vec![0usize; n + 1];
+    for f in 0..m {
+        for k in 0..3 {
+            count[lf[3 * f + k] + 1] += 1;
+            count[lf[3 * f + (k + 1) % 3] + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let mut entries = vec![(0usize, 0.0f64); count[n]];
+    let mut at = count.clone();
+    for f in 0..m {
+        for k in 0..3 {
+            let (a, b) = (lf[3 * f + k], lf[3 * f + (k + 1) % 3]);
+            let d = sub(v3(vertices, verts[a]), v3(vertices, verts[b]));
+            let w = norm3(d).max(1e-300);
+            entries[at[a]] = (b, w);
+            at[a] += 1;
+            entries[at[b]] = (a, w);
+            at[b] += 1;
+        }
+    }
+    let (mut indptr, mut indices, mut weights) = (
+        Vec::with_capacity(n + 1),
+        Vec::with_capacity(count[n] / 2),
+        Vec::with_capacity(count[n] / 2),
+    );
+    indptr.push(0);
+    for r in 0..n {
+        let row = &mut entries[count[r]..count[r + 1]];
+        row.sort_by_key(|e| e.0);
+        let mut i = 0;
+        while i < row.len() {
+            let (c, mut w) = row[i];
+            let mut j = i + 1;
+            while j < row.len() && row[j].0 == c {
+                w += row[j].1;
+                j += 1;
+            }
+            indices.push(c);
+            weights.push(w);
+            i = j;
+        }
+        indptr.push(indices.len());
+    }
+    let lf64: Vec<i64> = lf.iter().map(|&x| x as i64).collect();
+    let (pa, pb) = face_pairs(&lf64)?;
+    // Unit normals (divided by at least 1e-300) and centres of the faces.
+    let (mut nrm, mut ctr) = (Vec::with_capacity(m), Vec::with_capacity(m));
+    for t in &fs {
+        let [a, b, c] = t.map(|i| v3(vertices, i));
+        let (u, w) = (sub(b, a), sub(c, a));
+        let x = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        let l = norm3(x).max(1e-300);
+        nrm.push([x[0] / l, x[1] / l, x[2] / l]);
+        ctr.push([0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0));
+    }
+    let dot = |p: V3, q: V3| (p[0] * q[0] + p[2] * q[2]) + p[1] * q[1];
+    let (mut concave, mut edge_len) = (Vec::with_capacity(pa.len()), Vec::with_capacity(pa.len()));
+    for (&fa, &fb) in pa.iter().zip(&pb) {
+        let bend = 1.0 - dot(nrm[fa], nrm[fb]);
+        if dot(sub(ctr[fb], ctr[fa]), nrm[fa]) > 0.0 {
+            // The shared edge: the corners of `fa` that are corners of `fb`, in order.
+            let ta = &lf[3 * fa..3 * fa + 3];
+            let tb = &lf[3 * fb..3 * fb + 3];
+            let mut ends = ta
+                .iter()
+                .filter(|v| tb.contains(v))
+                .map(|&v| v3(vertices, verts[v]));
+            let len = match (ends.next(), ends.next()) {
+                (Some(p), Some(q)) => norm3(sub(q, p)),
+                _ => 0.0,
+            };
+            concave.push(bend);
+            edge_len.push(len);
+        } else {
+            concave.push(0.0);
+            edge_len.push(0.0);
+        }
+    }
+    Ok(SplitGeometry {
+        verts,
+        local_faces: lf,
+        indptr,
+        indices,
+        weights,
+        pa,
+        pb,
+        concave,
+        edge_len,
+    })
 }
 
 fn find(parent: &mut [usize], mut x: usize) -> usize {

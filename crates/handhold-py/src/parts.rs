@@ -6,6 +6,7 @@ use handhold_core::parts;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use crate::err;
 
@@ -56,6 +57,37 @@ fn face_normals<'py>(
     let n = py.detach(|| parts::face_normals(v, f)).map_err(err)?;
     let m = n.len() / 3;
     Ok(PyArray1::from_vec(py, n).reshape([m, 3])?.into_any())
+}
+
+/// The body split's geometry of one face set (`constrictions._split_geometry`): local
+/// vertex ids, local faces (m, 3), the edge graph's CSR, the face pairs, their
+/// concavity and their shared edge's length where concave.
+#[pyfunction]
+fn split_geometry<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
+    let g = py.detach(|| parts::split_geometry(v, f)).map_err(err)?;
+    let m = g.local_faces.len() / 3;
+    let lf = PyArray1::from_vec(py, g.local_faces.iter().map(|&x| x as i64).collect())
+        .reshape([m, 3])?
+        .into_any();
+    PyTuple::new(
+        py,
+        [
+            i64_array(py, &g.verts),
+            lf,
+            i64_array(py, &g.indptr),
+            i64_array(py, &g.indices),
+            PyArray1::from_vec(py, g.weights).into_any(),
+            i64_array(py, &g.pa),
+            i64_array(py, &g.pb),
+            PyArray1::from_vec(py, g.concave).into_any(),
+            PyArray1::from_vec(py, g.edge_len).into_any(),
+        ],
+    )
 }
 
 /// Per face its connected component (through shared edges), and their number.
@@ -236,5 +268,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(genus, m)?)?;
     m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
     m.add_function(wrap_pyfunction!(split_long_edges, m)?)?;
+    m.add_function(wrap_pyfunction!(split_geometry, m)?)?;
     Ok(())
 }
