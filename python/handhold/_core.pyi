@@ -31,6 +31,7 @@ __all__ = [
     "hand_segments",
     "merge_tree",
     "neighbour_kinds",
+    "parse_floats",
     "plane_loops",
     "plumber_defaults",
     "segment_distance",
@@ -237,6 +238,7 @@ def split_long_edges(
     max_faces: int,
     max_rounds: int,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
+def parse_floats(text: str) -> npt.NDArray[np.float64] | None: ...
 def split_geometry(
     vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
 ) -> tuple[

@@ -295,8 +295,8 @@ def load_mesh(
 def _plain_off(p: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None:
     """The vertices and faces of a plain OFF file (the header ``OFF``, the counts, three
     coordinates per vertex, triangles ``3 a b c``, nothing else: no comments, colours or
-    polygons), parsed in C; None for anything else, which trimesh then reads (slower, in
-    Python, with the same numbers: both round every decimal correctly)."""
+    polygons), its numbers parsed in the core; None for anything else, which trimesh then
+    reads (slower, in Python, with the same numbers: both round every decimal correctly)."""
     data = p.read_bytes()
     if b"#" in data or not data.lstrip().startswith(b"OFF"):
         return None
@@ -312,12 +312,11 @@ def _plain_off(p: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]
     if len(counts) != 3 or not all(c.isdigit() for c in counts):
         return None
     nv, nf = int(counts[0]), int(counts[1])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        try:
-            nums = np.fromstring(body, dtype=np.float64, sep=" ")
-        except (ValueError, DeprecationWarning):
-            return None
+    from handhold import _core
+
+    nums = _core.parse_floats(body)  # numpy's fromstring's numbers, a few times faster
+    if nums is None:
+        return None
     if nv == 0 or nf == 0 or len(nums) != 3 * nv + 4 * nf:
         return None
     tri = nums[3 * nv :].reshape(nf, 4)

@@ -533,8 +533,16 @@ def test_plain_off_reads_as_trimesh(shared_data: Path, model: int) -> None:
         "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 3 2\n",
         "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 255 0 0\n",
         "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+        "OFF\n3 1 0\n0 0 0\n1 0 0x1\n0 1 0\n3 0 1 2\n",
     ],
-    ids=["comment", "counts on the header line", "quad", "face colour", "index out of range"],
+    ids=[
+        "comment",
+        "counts on the header line",
+        "quad",
+        "face colour",
+        "index out of range",
+        "a word that is no decimal",
+    ],
 )
 def test_other_off_files_go_to_trimesh(tmp_path: Path, text: str) -> None:
     from handhold.mesh import _plain_off

@@ -90,6 +90,18 @@ fn split_geometry<'py>(
     )
 }
 
+/// The whitespace-separated decimal numbers of `text` (a plain OFF file's body), each
+/// rounded correctly as numpy's `fromstring` rounds it; None when a word is no number.
+#[pyfunction]
+fn parse_floats<'py>(py: Python<'py>, text: &str) -> Option<Bound<'py, PyAny>> {
+    let nums: Vec<f64> = text
+        .split_ascii_whitespace()
+        .map(str::parse::<f64>)
+        .collect::<Result<_, _>>()
+        .ok()?;
+    Some(PyArray1::from_vec(py, nums).into_any())
+}
+
 /// Per face its connected component (through shared edges), and their number.
 #[pyfunction]
 fn face_components<'py>(
@@ -269,5 +281,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
     m.add_function(wrap_pyfunction!(split_long_edges, m)?)?;
     m.add_function(wrap_pyfunction!(split_geometry, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_floats, m)?)?;
     Ok(())
 }
