@@ -493,12 +493,7 @@ where
                 if hes.len() > 1 {
                     length += dist(prev, first);
                 }
-                Loop {
-                    half_edges: hes,
-                    length,
-                    closed,
-                    ..Loop::default()
-                }
+                length_loop(hes, length, closed)
             } else {
                 loop_length_only(hes, closed, &point)
             };
@@ -529,8 +524,13 @@ fn loop_length_only<P: Fn(u32) -> V3>(hes: Vec<u32>, closed: bool, point: &P) ->
             length += dist(prev, first);
         }
     }
+    length_loop(hes, length, closed)
+}
+
+/// A loop of only its half-edges, length and closure.
+fn length_loop(half_edges: Vec<u32>, length: f64, closed: bool) -> Loop {
     Loop {
-        half_edges: hes,
+        half_edges,
         length,
         closed,
         ..Loop::default()
