@@ -264,8 +264,11 @@ def _mug_run(preset: str) -> dict[str, object]:
     violations: list[str] = []
     deepest: list[float] = []
     deep_pairs: list[tuple[float, dict[tuple[str, str], float]]] = []
+    postures: list[dict[str, float]] = []
 
     def watch() -> None:
+        if h.gait is None:
+            postures.append(_posture_now(h))
         for side in ("left", "right"):
             arm = h.arms[side]
             if arm.mode == "hold" and arm.target is not None:
@@ -310,6 +313,32 @@ def _mug_run(preset: str) -> dict[str, object]:
     out["deepest"] = max(deepest)
     out["deep_pairs"] = deep_pairs
     out["table_deepest"], out["table_pairs"] = max(table), table_pairs
+    out["postures"] = postures
+    return out
+
+
+def _posture_now(h: object) -> dict[str, float]:
+    """What a person sees of human ``h``'s posture now: the pelvis's drop below standing
+    (m), its forward pitch (hip flexion, deg), the spine's flexion (its three joints,
+    deg), and each upper arm's angle from the vertical in the body's sagittal plane (deg,
+    + forward)."""
+    rot = h.rotations  # type: ignore[attr-defined]
+    m = h.body.body_matrices(h.pose(), h.root_matrix())  # type: ignore[attr-defined]
+    inv = np.linalg.inv(h.root_matrix())  # type: ignore[attr-defined]
+    hips = rot[BODY_JOINTS.index("hips")]
+    out = {
+        "drop": float(h.body.offsets[0][1] - (inv @ m[0, :, 3])[1]),  # type: ignore[attr-defined]
+        "hip": math.degrees(math.atan2(hips[2, 1], hips[1, 1])),
+        "spine": sum(
+            math.degrees(joint_angles(n, rot[BODY_JOINTS.index(n)])["flexion"])
+            for n in ("spine", "chest", "upperChest")
+        ),
+    }
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        j = BODY_JOINTS.index(f"{side}UpperArm")
+        d = inv[:3, :3] @ m[j, :3, :3] @ np.array([sign, 0.0, 0.0])
+        out[f"{side}_arm"] = math.degrees(math.atan2(d[2], -d[1]))
+        out[f"{side}_rest"] = float(h.arms[side].mode == "rest")  # type: ignore[attr-defined]
     return out
 
 
@@ -353,6 +382,35 @@ def test_mug_body_keeps_out_of_the_table(mug_run: dict[str, object]) -> None:
     # The table's top and legs (Footprint.boxes) against every body capsule but the feet,
     # every frame of the walk, the reach, the lift and the put-down.
     assert mug_run["table_deepest"] <= 0.01, mug_run["table_pairs"][:3]  # type: ignore[index]
+
+
+# The posture a person takes for a mug on a table at 0.25 m from its edge: a hip hinge,
+# the knees barely bent. Before the hip hinge (the trunk bent at the spine only, a knee
+# crouch cheap) the pelvis dropped 15.9 / 18.3 / 19.4 cm (p5-f / p50-m / p95-m, 0.10 of
+# stature: the deepest crouch allowed), the pelvis did not pitch, and the resting arm,
+# fixed to the bent trunk, swung back 20 / 45 / 70 degrees from the vertical.
+MUG_DROP_MAX = 0.05  # of stature
+HIP_SHARE_MIN = 0.4  # of the trunk's bend, once it bends more than 20 degrees
+REST_ARM_MAX_DEG = 5.0  # from the vertical
+
+
+def test_mug_reach_bends_at_the_hips_not_the_knees(mug_run: dict[str, object]) -> None:
+    h, postures = mug_run["human"], mug_run["postures"]
+    stature = h.body.stature_m  # type: ignore[attr-defined]
+    drop = max(p["drop"] for p in postures)  # type: ignore[attr-defined]
+    assert drop <= MUG_DROP_MAX * stature, f"the pelvis dropped {100 * drop:.1f} cm"
+    bent = [p for p in postures if p["hip"] + p["spine"] > 20.0]  # type: ignore[attr-defined]
+    assert bent, "the trunk never bent for the mug"
+    share = min(p["hip"] / (p["hip"] + p["spine"]) for p in bent)
+    assert share >= HIP_SHARE_MIN - 1e-9, f"the hips took only {100 * share:.0f} % of the bend"
+
+
+def test_mug_resting_arm_hangs_while_the_trunk_bends(mug_run: dict[str, object]) -> None:
+    postures = mug_run["postures"]
+    rest = [p for p in postures if p["left_rest"] and p["hip"] + p["spine"] > 20.0]  # type: ignore[attr-defined]
+    assert rest, "the left arm never rested while the trunk bent"
+    worst = max(abs(p["left_arm"]) for p in rest)
+    assert worst <= REST_ARM_MAX_DEG, f"the resting arm is {worst:.0f} deg off the vertical"
 
 
 # ---- failures say why -------------------------------------------------------------------
@@ -581,7 +639,7 @@ def _wheel_run(preset: str) -> dict[str, object]:
         point = p[:3, :3] @ grip.point + p[:3, 3]
         on_rim = max(on_rim, _to_polyline(point, line))
     sim.scene.start_animation("wheel", "Turn")
-    worst, deepest, held, regrips = 0.0, 0.0, 0, 0
+    worst, deepest, held, regrips, drop = 0.0, 0.0, 0, 0, 0.0
     grip_worst, off_worst, roll_outside = 0.0, 0.0, 0.0
     modes = {"left": "hold", "right": "hold"}
     violations: list[str] = []
@@ -617,6 +675,7 @@ def _wheel_run(preset: str) -> dict[str, object]:
             lo, hi = arm.grip.roll_range_rad
             roll_outside = max(roll_outside, lo - roll, roll - hi)
         assert any(v == "hold" for v in modes.values()), "both hands let go of the rim"
+        drop = max(drop, _posture_now(h)["drop"])
         deepest = max([deepest, *self_penetration(h.body.stature_m, m).values()])
         violations += limit_violations(h.pose())
     return {
@@ -631,6 +690,7 @@ def _wheel_run(preset: str) -> dict[str, object]:
         "grip": grip_worst,
         "off_axis": off_worst,
         "roll_outside": roll_outside,
+        "drop": drop,
     }
 
 
@@ -671,6 +731,53 @@ def test_wheel_hands_turn_only_about_the_rim(wheel_run: dict[str, object]) -> No
     assert math.degrees(wheel_run["off_axis"]) <= WHEEL_OFF_AXIS_DEG  # type: ignore[arg-type]
     assert wheel_run["grip"] <= WHEEL_GRIP_M  # type: ignore[operator]
     assert wheel_run["roll_outside"] <= 1e-6  # type: ignore[operator]
+
+
+# The wheel's centre is at 1.05 m, between waist and chest: the operator turns it
+# standing. Before, the trunk's bend for the rim's low side was costed like a deep knee
+# crouch and the pelvis dropped 3.7 / 11.2 / 15.7 cm while the hands held (p5-f / p50-m
+# / p95-m).
+WHEEL_DROP_MAX = 0.015  # of stature
+
+
+def test_wheel_operator_stands_upright(wheel_run: dict[str, object]) -> None:
+    stature = wheel_run["sim"].humans["op"].body.stature_m  # type: ignore[attr-defined]
+    drop = wheel_run["drop"]
+    assert drop <= WHEEL_DROP_MAX * stature, f"the pelvis dropped {100 * drop:.1f} cm"  # type: ignore[operator]
+
+
+def test_a_hand_let_go_returns_its_arm_to_the_side_smoothly() -> None:
+    # Walking off after holding a target in front of the chest: the arm comes down to
+    # the side over REST_RETURN_S (before: in one frame, 80 degrees) and then hangs
+    # ARM_REST_DOWN_RAD from the horizontal, swinging only fore and aft with the gait.
+    from handhold.human.agent import ARM_REST_DOWN_RAD, REST_RETURN_S
+
+    sim = Simulation()
+    h = sim.add_human("ann", Human.preset("p50-male"), facing=(0, 0, 1))
+    target = np.eye(4)
+    target[:3, :3] = Rotation.from_euler("z", 90, degrees=True).as_matrix()
+    target[:3, 3] = (-0.2, 1.2, 0.45)
+    r = h.reach("right", target)
+    sim.run_until(lambda: r.status != "running", max_s=3)
+    assert r.status == "done", r.reason
+    j = BODY_JOINTS.index("rightUpperArm")
+
+    def arm() -> np.ndarray:
+        m = h.body.body_matrices(h.pose(), h.root_matrix())
+        d = np.linalg.inv(h.root_matrix())[:3, :3] @ m[j, :3, :3] @ np.array([-1.0, 0.0, 0.0])
+        return np.asarray(d)
+
+    w = h.walk_to((0.0, 0.0, 2.0))
+    dirs = [arm()]
+    for _ in range(round(1.5 / sim.clock.step_s)):
+        sim.step()
+        dirs.append(arm())
+    assert w.status == "running"
+    steps = [math.degrees(math.acos(np.clip(a @ b, -1, 1))) for a, b in itertools.pairwise(dirs)]
+    assert max(steps) <= 5.0, f"the arm jumped {max(steps):.1f} deg in one frame"
+    after = dirs[round(REST_RETURN_S / sim.clock.step_s) + 1 :]
+    out = [math.degrees(math.asin(-d[0])) for d in after]  # the right arm out to -x
+    assert max(abs(o - (90.0 - math.degrees(ARM_REST_DOWN_RAD))) for o in out) <= 0.5
 
 
 def test_wheel_arms_stay_clear_of_the_body(wheel_run: dict[str, object]) -> None:

@@ -18,8 +18,12 @@ Decisions where the issue is silent:
 - The approach is minimum-jerk: ``s = 10u^3 - 15u^4 + 6u^5`` over a duration that grows
   with the distance (:data:`REACH_BASE_S` + distance / :data:`REACH_SPEED_M_S`); the
   interpolation runs towards the target's *current* frame, so a moving target is met.
-- A target out of the arm's reach is first approached by bending the trunk forward
-  (spine, chest, upper chest, up to their limits); if even that is not enough, a step (a
+- A target out of the arm's reach is first approached by bending the trunk forward,
+  hinged at the hips and the spine together (:func:`~handhold.human.body.trunk_bend`:
+  the pelvis pitches and moves back for balance), the knees crouching only for what
+  the bend cannot reach (:data:`~handhold.human.stepper.CROUCH_COST`); a resting arm
+  keeps hanging down meanwhile, and a hand that lets go brings its arm back to the side
+  over :data:`REST_RETURN_S`. If even the bend is not enough, a step (a
   walk of at most one stride that ends facing the target, :data:`STEP_STAND` of an arm
   away) brings it closer, and only a target farther than that, or one whose floor is
   blocked, fails with the distance short. A target the wrist cannot meet within its limits fails
@@ -66,7 +70,7 @@ import numpy.typing as npt
 
 from handhold._typing import FloatArray
 from handhold.hand import Posture, _rot_x, _rot_y, _rot_z
-from handhold.human.body import BODY_JOINTS, Human, Pose
+from handhold.human.body import BODY_JOINTS, Human, Pose, trunk_bend_one
 from handhold.human.walk import (
     Gait,
     PathBlockedError,
@@ -86,6 +90,9 @@ from handhold.sim import (
     WalkReached,
 )
 from handhold.transforms import (
+    quat_from_matrix,
+    quat_slerp,
+    quat_to_matrix,
     rigid_inverse,
 )
 
@@ -150,19 +157,25 @@ LOOK_MAX_RATE: Final = 4.0
 EYE_SHARE: Final = 0.3
 """Share of a gaze turn the eyes take (the rest goes to the neck and head)."""
 LEAN_MAX_RAD: Final = math.radians(70.0)
-"""Deepest trunk bend for a far reach (within the three spine joints' 80 degrees)."""
+"""Deepest trunk bend for a far reach: 40 degrees at the hips and 30 in the spine
+(:func:`~handhold.human.body.trunk_bend`), within their 120 and 80."""
 CROUCH_MAX: Final = 0.10
 """Deepest knee crouch for a low reach, as a fraction of stature (the pelvis lowered)."""
 CROUCH_RATE: Final = 0.25
 """How fast the pelvis lowers or rises for a crouch (m/s)."""
-ARM_REST_DOWN_RAD: Final = math.radians(80.0)
-"""Arms hang 10 degrees out from the body at rest ..."""
+ARM_REST_DOWN_RAD: Final = math.radians(84.0)
+"""Arms hang 6 degrees out from the body at rest (the least with which the forearm's
+capsule clears the pelvis's, :mod:`~handhold.human.capsules`) ..."""
 ELBOW_REST_RAD: Final = math.radians(12.0)
 """... with the elbows slightly bent."""
+REST_RETURN_S: Final = 0.6
+"""A hand that lets go (a release, a walk off, a failed reach) brings its arm back to
+the side over this long (minimum jerk from where it was), not in one frame."""
 
 _SIDES: Final = ("left", "right")
 _JOINT: Final = {name: k for k, name in enumerate(BODY_JOINTS)}
 _SPINE: Final = slice(_JOINT["spine"], _JOINT["upperChest"] + 1)
+_HIPS: Final = _JOINT["hips"]
 assert _SPINE.stop - _SPINE.start == 3, "spine, chest, upperChest follow each other"
 _EYE3: Final = np.eye(3)
 _ROLL_TRIES: Final = np.array(FOLLOW_ROLL_TRIES)
@@ -303,6 +316,8 @@ class _Arm:
     roll_rad: float = 0.0  # the hand's turn about the grip's tube, chosen while it holds
     # The grip's turn by roll_rad (grip, roll, (4, 4)): most steps of a hold keep the roll.
     turn: tuple[_Grip, float, FloatArray] | None = None
+    posed: bool = False  # the arm was posed by its IK (not resting) last step
+    rest_from: tuple[FloatArray, float] | None = None  # returning to rest: from, since
 
 
 class SimHuman:
@@ -392,14 +407,32 @@ class SimHuman:
 
     def _rest_arms(self) -> None:
         for side in _SIDES:
-            if self.arms[side].mode != "rest":
-                continue
+            arm = self.arms[side]
             j = _JOINT[f"{side}UpperArm"]
-            swing = self.arm_swing * (1.0 if side == "right" else -1.0)
+            if arm.mode != "rest":
+                arm.posed, arm.rest_from = True, None
+                continue
+            if arm.posed:  # it just let go: return to the side from where it is
+                arm.posed = False
+                arm.rest_from = (self.rotations[j : j + 3].copy(), self.sim.time_s)
+            # A resting arm hangs: the trunk's forward bend (pelvis and spine) is undone
+            # at the shoulder, so it keeps pointing down however deep the bend.
+            swing = self.arm_swing * (1.0 if side == "right" else -1.0) + self.lean
             down, elbow = _REST_ARM[side]
             self.rotations[j] = _rot_x(-swing) @ down if swing else down
             self.rotations[j + 1] = elbow
             self.rotations[j + 2] = _EYE3
+            if arm.rest_from is not None:
+                start, t0 = arm.rest_from
+                u = _min_jerk((self.sim.time_s - t0) / REST_RETURN_S)
+                if u >= 1.0:
+                    arm.rest_from = None
+                    continue
+                for k in range(3):
+                    q = quat_slerp(
+                        quat_from_matrix(start[k]), quat_from_matrix(self.rotations[j + k]), u
+                    )
+                    self.rotations[j + k] = quat_to_matrix(q)
 
     # ---- actions ------------------------------------------------------------------------
 
@@ -641,8 +674,8 @@ class SimHuman:
         lean, crouch = posture
         saved_rot, saved_hips = self.rotations.copy(), self.hips_offset.copy()
         try:
-            self.rotations[_SPINE] = _rot_x(lean / 3)
-            self.hips_offset = self.hips_offset - np.array([0.0, crouch - self.crouch, 0.0])
+            self._bend_trunk(lean)
+            self.hips_offset = self._hips_for(lean, crouch)
             m = self.body.body_matrices(self.pose(), self.root_matrix())
         finally:
             self.rotations[:], self.hips_offset = saved_rot, saved_hips
@@ -703,14 +736,27 @@ class SimHuman:
         within the grip's roll range and :data:`ROLL_MAX_RAD`) to the nearest roll it
         meets exactly, else the least missed; unchanged when it is met, or ``grip`` is
         None. Returns the target function, its frame now, the posture and the roll."""
-        from handhold.human.stepper import posture_for
+        from handhold.human.stepper import COMFORT_CROUCH, posture_cost, posture_for
 
-        if grip is None or self._orientation_miss(side, goal, found) < 1e-9:
+        if grip is None:
             return fn, goal, found, 0.0
+        comfort = COMFORT_CROUCH * self.body.stature_m
+
+        def badness(miss: float, posture: tuple[float, float]) -> tuple[float, float]:
+            return (miss if miss >= 1e-9 else 0.0, posture_cost(posture))
+
+        def good(b: tuple[float, float], posture: tuple[float, float]) -> bool:
+            return b[0] == 0.0 and posture[1] <= comfort + 1e-12
+
+        first = badness(self._orientation_miss(side, goal, found), found)
+        if good(first, found):
+            return fn, goal, found, 0.0
+        # Met only with a deep crouch, or not exactly: the nearest roll that the arm
+        # meets exactly with the knees straight(er), else the least missed.
         lo, hi = grip.roll_range_rad
         limit = min(-lo, hi, ROLL_MAX_RAD)
         steps = int(limit / ROLL_STEP_RAD + 1e-9)
-        best = (self._orientation_miss(side, goal, found), 0.0, goal, found)
+        best = (first, 0.0, goal, found)
         for k in range(1, steps + 1):
             for sign in (1.0, -1.0):
                 roll = sign * k * ROLL_STEP_RAD
@@ -718,12 +764,12 @@ class SimHuman:
                 posture = posture_for(self, side, g)
                 if posture is None:
                     continue
-                miss = self._orientation_miss(side, g, posture)
-                if miss < best[0] - 1e-12:
-                    best = (miss, roll, g, posture)
-                if miss < 1e-9:
+                b = badness(self._orientation_miss(side, g, posture), posture)
+                if b < best[0]:
+                    best = (b, roll, g, posture)
+                if good(b, posture):
                     break
-            if best[0] < 1e-9:
+            if good(best[0], best[3]):
                 break
         _, roll, g, posture = best
         if roll == 0.0:
@@ -746,12 +792,18 @@ class SimHuman:
         (from the range's middle out), each on the whole wrist-position range, then its
         far and its near half. The first that fits is kept, else the least bad."""
         from handhold.human.capsules import CAPSULES, _box_signed_distance
-        from handhold.human.stepper import CLEARANCE_M, posture_for
+        from handhold.human.stepper import (
+            CLEARANCE_M,
+            COMFORT_CROUCH,
+            posture_cost,
+            posture_for,
+        )
 
         boxes = [b for o in self.sim.obstacles for b in o.boxes()]
         wrist_r = CAPSULES[f"{hand}LowerArm"][2] * self.body.stature_m
+        comfort = COMFORT_CROUCH * self.body.stature_m
 
-        def badness(r: GraspResult) -> tuple[bool, float]:
+        def badness(r: GraspResult) -> tuple[bool, float, bool, float]:
             frame = self.sim.scene.region_follow(obj, region, t=self.sim.time_s) @ r.wrist_in_object
             on_box = (
                 bool(boxes)
@@ -765,11 +817,19 @@ class SimHuman:
                 < wrist_r - CLEARANCE_M
             )
             posture = posture_for(self, hand, frame)
-            miss = math.inf if posture is None else self._orientation_miss(hand, frame, posture)
-            return on_box, miss
+            if posture is None:
+                return on_box, math.inf, True, math.inf
+            miss = self._orientation_miss(hand, frame, posture)
+            # Met exactly, a deep knee crouch is worse than a straighter grasp's.
+            return (
+                on_box,
+                miss if miss >= 1e-9 else 0.0,
+                posture[1] > comfort + 1e-12,
+                posture_cost(posture),
+            )
 
-        def fits(b: tuple[bool, float]) -> bool:
-            return not b[0] and b[1] < 1e-9
+        def fits(b: tuple[bool, float, bool, float]) -> bool:
+            return not b[0] and b[1] == 0.0 and not b[2]
 
         best = (badness(result), result)
         if fits(best[0]):
@@ -879,14 +939,14 @@ class SimHuman:
         return self.reach(hand, target, action="new_reach_target")
 
     def _shoulder_at_lean(self, side: str, lean: float) -> FloatArray:
-        saved = self.rotations.copy()
-        for name in ("spine", "chest", "upperChest"):
-            self.rotations[BODY_JOINTS.index(name)] = _rot_x(lean / 3)
+        saved, saved_hips = self.rotations.copy(), self.hips_offset.copy()
+        self._bend_trunk(lean)
+        self.hips_offset = self._hips_for(lean, self.crouch)
         try:
             m = self.body.body_matrices(self.pose(), self.root_matrix())
             return np.asarray(m[BODY_JOINTS.index(f"{side}UpperArm"), :3, 3])
         finally:
-            self.rotations[:] = saved
+            self.rotations[:], self.hips_offset = saved, saved_hips
 
     def _grasp_result(self, hand: str, obj: str, region: str, params: str | None) -> GraspResult:
         return self.sim.grasp_for(self.body.hand(hand), obj, region, params)
@@ -1096,9 +1156,38 @@ class SimHuman:
         self.lean += min(max(self.lean_target - self.lean, -rate), rate)
         step = CROUCH_RATE * dt
         self.crouch += min(max(self.crouch_target - self.crouch, -step), step)
+        pelvis, spine, (_, down, back) = trunk_bend_one(self.lean, self.body.stature_m)
         if self.gait is None:
-            self.hips_offset = np.array([0.0, -0.004 * self.body.stature_m - self.crouch, 0.0])
-        self.rotations[_SPINE] = _rot_x(self.lean / 3)
+            self.hips_offset = np.array(
+                [0.0, -0.004 * self.body.stature_m - self.crouch + down, back]
+            )
+        if self.lean == 0.0:
+            self.rotations[_HIPS] = self.rotations[_SPINE] = _EYE3
+            return
+        self.rotations[_HIPS] = _rot_x(pelvis)
+        self.rotations[_SPINE] = _rot_x(spine)
+
+    def _trunk_move(self, lean: float, crouch: float) -> FloatArray:
+        """The hips joint's move (body frame) for a trunk bend ``lean`` and knee crouch
+        ``crouch``: :func:`~handhold.human.body.trunk_bend`'s, lowered by the crouch."""
+        _, _, (x, y, z) = trunk_bend_one(lean, self.body.stature_m)
+        return np.array([x, y - crouch, z])
+
+    def _hips_for(self, lean: float, crouch: float) -> FloatArray:
+        """:attr:`hips_offset` with the trunk bent ``lean`` and the knees crouched
+        ``crouch`` instead of as now (the walk's bob and sway kept)."""
+        out: FloatArray = (
+            self.hips_offset
+            - self._trunk_move(self.lean, self.crouch)
+            + self._trunk_move(lean, crouch)
+        )
+        return out
+
+    def _bend_trunk(self, lean: float) -> None:
+        """Set the pelvis's and the spine's rotations for a trunk bend ``lean``."""
+        pelvis, spine, _ = trunk_bend_one(lean, self.body.stature_m)
+        self.rotations[_HIPS] = _rot_x(pelvis)
+        self.rotations[_SPINE] = _rot_x(spine)
 
     def _near_full_reach(self, side: str, goal: FloatArray, t: float) -> None:
         """A held target drifting towards the arm's full reach: bend and crouch for it

@@ -85,6 +85,8 @@ __all__ = [
     "Pose",
     "joint_angles",
     "limit_violations",
+    "trunk_bend",
+    "trunk_bend_one",
 ]
 
 Side = Literal["left", "right"]
@@ -477,6 +479,78 @@ class Human:
             wrist = body[BODY_JOINTS.index(f"{side}Hand")]
             parts.append(segment_frames(self.hand(side), posture, wrist).reshape(15, 4, 4))
         return np.concatenate(parts)
+
+
+# --------------------------------------------------------------------------------------
+# The trunk's forward bend: shared between the hips and the spine
+# --------------------------------------------------------------------------------------
+
+HIP_SHARE: Final = (0.4, 0.7)
+"""Share of a forward trunk bend the hips take (pelvis pitch, i.e. hip flexion) over its
+first :data:`HIP_SHARE_KNEE_RAD` and beyond it; the rest is the spine's (lumbar and
+thoracic flexion). The lumbopelvic rhythm of standing forward bending: the lumbar spine
+leads early in the bend and the pelvis (the hips) dominates late, the pelvis taking over
+half of a deep bend (Vazirian, Van Dillen & Bazrgari 2016, *Lumbopelvic rhythm in the
+sagittal plane: a review of the effects of participants and task characteristics*,
+Int. Musculoskelet. Med. 38(2):51-58; Esola et al. 1996, Spine 21(1):71-78). The two
+shares are ours within that pattern: at a 45 degree bend the hips take 50 %, at the 70
+degree deepest 57 % (40 of the 80 degrees of hip flexion the trunk may use, and the
+spine's 30 of its 80)."""
+HIP_SHARE_KNEE_RAD: Final = math.radians(30.0)
+"""Where the hips' share of the bend changes (see :data:`HIP_SHARE`)."""
+BALANCE_BACK: Final = 0.07
+"""A bent trunk moves the pelvis back by this x stature x sin(bend) (6.1 cm at a 30
+degree bend for 1.76 m), so the body's centre of mass stays over the feet: the pelvic
+posterior shift of a standing forward bend. Ours: the trunk, head and arms (68 % of the
+body's mass, Winter 2009, Table 4.1) have their centre about 0.14 H above the hip
+joints, and the feet give some 0.06 H of support in front of the ankle's normal
+centre of pressure, so the pelvis goes back about 0.1 H sin(bend) less that margin."""
+_STAND_LEG: Final = 0.487
+"""The standing hip-to-ankle height (/ stature; the knees just soft, 0.4 % below
+straight): a pelvis moved back keeps this leg length, lowering a little."""
+
+
+def trunk_bend(
+    lean_rad: npt.ArrayLike, stature_m: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """How a forward trunk bend of ``lean_rad`` (radians, the trunk's pitch from upright;
+    one angle or an array) is made: the pelvis pitch (hip flexion), the pitch of each of
+    the three spine joints (``spine``, ``chest``, ``upperChest``: the spine's share split
+    evenly), and the hips joint's move (3,) in the body frame (back by
+    :data:`BALANCE_BACK`, down by what keeps the legs' standing length).
+
+    Examples
+    --------
+    >>> pelvis, spine, move = trunk_bend(math.radians(45.0), 1.75)
+    >>> round(math.degrees(float(pelvis)), 1), round(math.degrees(3 * float(spine)), 1)
+    (22.5, 22.5)
+    >>> [round(float(v), 3) for v in move]
+    [0.0, -0.004, -0.087]
+    """
+    a = np.asarray(lean_rad, dtype=np.float64)
+    early, late = HIP_SHARE
+    pelvis = early * np.minimum(a, HIP_SHARE_KNEE_RAD) + late * np.maximum(
+        a - HIP_SHARE_KNEE_RAD, 0.0
+    )
+    spine = (a - pelvis) / 3.0
+    back = BALANCE_BACK * stature_m * np.sin(np.maximum(a, 0.0))
+    leg = _STAND_LEG * stature_m
+    down = leg - np.sqrt(np.maximum(leg * leg - back * back, 0.0))
+    move = np.stack([np.zeros_like(a), -down, -back], axis=-1)
+    return pelvis, spine, move
+
+
+def trunk_bend_one(
+    lean_rad: float, stature_m: float
+) -> tuple[float, float, tuple[float, float, float]]:
+    """:func:`trunk_bend` of one angle, in plain floats (a simulation step's)."""
+    early, late = HIP_SHARE
+    k = HIP_SHARE_KNEE_RAD
+    pelvis = early * min(lean_rad, k) + late * max(lean_rad - k, 0.0)
+    back = BALANCE_BACK * stature_m * math.sin(max(lean_rad, 0.0))
+    leg = _STAND_LEG * stature_m
+    down = leg - math.sqrt(max(leg * leg - back * back, 0.0))
+    return pelvis, (lean_rad - pelvis) / 3.0, (0.0, -down, -back)
 
 
 # --------------------------------------------------------------------------------------

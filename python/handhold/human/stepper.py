@@ -27,9 +27,14 @@ if TYPE_CHECKING:
     from handhold.sim import Simulation
 
 ELBOW_MAX_RAD = math.radians(JOINT_LIMITS_DEG["lowerArm"]["flexion"][1])
-CROUCH_COST = 100.0
-"""Degrees of trunk bend a metre of knee crouch costs when choosing a posture: a 10 cm
-crouch weighs as much as a 10 degree bend."""
+CROUCH_COST = 600.0
+"""Degrees of trunk bend a metre of knee crouch costs when choosing a posture: a 5 cm
+crouch weighs as much as a 30 degree bend. A standing person reaching down to table
+height hinges at the hips and barely flexes the knees; the knees bend for what the
+bent trunk cannot reach (a low shelf, the floor)."""
+CROUCH_STEPS = (0.0, 0.01, 0.02, 0.04, 0.07, 0.10)
+"""The knee crouches tried (fractions of stature, up to
+:data:`~handhold.human.agent.CROUCH_MAX`): finer where a small one will do."""
 LOOKAHEAD_S = 0.6
 """How far ahead (s) a held, moving target is checked against the arm's reach."""
 FULL_REACH = 0.97
@@ -754,6 +759,19 @@ def _clear_of_the_scene(
     return clear if clear.any() else ok
 
 
+COMFORT_CROUCH = 0.02
+"""A posture whose knee crouch is deeper than this (a fraction of stature) is worth
+another grasp of the same region, or a roll of the hand about its handle, that the arm
+meets with the knees straighter (:meth:`SimHuman._rolled_to_fit
+<handhold.human.agent.SimHuman._rolled_to_fit>`, ``_grasp_that_fits``)."""
+
+
+def posture_cost(posture: tuple[float, float]) -> float:
+    """The cost :func:`posture_for` weighs a ``(lean_rad, crouch_m)`` posture by:
+    degrees of trunk bend + :data:`CROUCH_COST` x metres of knee crouch."""
+    return math.degrees(posture[0]) + CROUCH_COST * posture[1]
+
+
 def posture_for(
     h: SimHuman, side: str, goal: FloatArray, *, exact_orientation: bool = True
 ) -> tuple[float, float] | None:
@@ -761,25 +779,32 @@ def posture_for(
     arm meets ``goal`` exactly within its limits (or, failing that, reaches its position
     with the least orientation error); None when no bend and crouch bring it within reach.
 
-    With ``exact_orientation`` False only the wrist's position counts (a held, moving
-    target near full reach), and the posture leaves the arm some slack.
+    With ``exact_orientation`` False (a held, moving target near full reach) the posture
+    leaves the arm some slack, and of those the cheapest whose wrist meets the goal's
+    orientation within its limits, else the cheapest with slack.
 
-    Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps, crouch 0..CROUCH_MAX of stature in
-    2 % steps; the cost is degrees of lean + CROUCH_COST x metres of crouch.
+    Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps (shared between the hips and the
+    spine, :func:`~handhold.human.body.trunk_bend`), crouch :data:`CROUCH_STEPS` of
+    CROUCH_MAX; the cost is degrees of lean + CROUCH_COST x metres of crouch.
     """
     from handhold.human.agent import CROUCH_MAX, LEAN_MAX_RAD
+    from handhold.human.body import trunk_bend
 
     leans = np.arange(0.0, LEAN_MAX_RAD + 1e-9, math.radians(5.0))
-    crouches = np.arange(0.0, CROUCH_MAX + 1e-9, 0.02) * h.body.stature_m
+    crouches = np.minimum(CROUCH_STEPS, CROUCH_MAX) * h.body.stature_m
     cands = [(float(a), float(c)) for a in leans for c in crouches]
     n = len(cands)
-    # Every candidate's body at once: the spine bent, the pelvis lowered.
+    # Every candidate's body at once: the pelvis pitched and the spine bent, the hips
+    # moved back for balance and lowered by the crouch.
     rot = np.repeat(h.rotations[None], n, axis=0)
-    bend = _rot_x_batch(np.array([lean / 3 for lean, _ in cands]))
+    cand_lean = np.array([lean for lean, _ in cands])
+    pelvis, spine, move = trunk_bend(cand_lean, h.body.stature_m)
+    rot[:, _HIPS] = _rot_x_batch(pelvis)
+    bend = _rot_x_batch(spine)
     for name in ("spine", "chest", "upperChest"):
         rot[:, _J[name]] = bend
-    lowered = np.array([[0.0, c - h.crouch, 0.0] for _, c in cands])
-    hips = h.body.offsets[0] + h.hips_offset - lowered
+    move[:, 1] -= np.array([c for _, c in cands])
+    hips = h.body.offsets[0] + h._hips_for(0.0, 0.0) + move
     m = body_matrices(
         np.repeat(h.body.offsets[None], n, axis=0),
         rot,
@@ -793,26 +818,17 @@ def posture_for(
     cost = np.array([math.degrees(a) + CROUCH_COST * c for a, c in cands])
     l1, l2 = h.body.upper_arm_m, h.body.forearm_m
     dist = np.linalg.norm(wrists, axis=1)
-    boxes = any(o.boxes() for o in h.sim.obstacles)
-    if not exact_orientation and not boxes:
-        # Only the wrist's position counts: reachable is the solver's own distance test
-        # (within the straight arm, beyond the folded one), no swivel to search.
-        folded = math.sqrt(max(0.0, l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * math.cos(ELBOW_MAX_RAD)))
-        ok = (dist <= (l1 + l2) * (1.0 + 1e-9)) & (dist >= folded)
-        if not ok.any():
-            return None
-    else:
-        sol = solve_arms(
-            upper_m=np.full(n, l1),
-            lower_m=np.full(n, l2),
-            right=np.full(n, side == "right"),
-            wrist_in_shoulder=wrists,
-            hand_in_shoulder=hands,
-        )
-        ok = np.array([e is None for e in sol.error])
-        if not ok.any():
-            return None
-        ok = _clear_of_the_scene(h, side, ok, rot, hips, sol)
+    sol = solve_arms(
+        upper_m=np.full(n, l1),
+        lower_m=np.full(n, l2),
+        right=np.full(n, side == "right"),
+        wrist_in_shoulder=wrists,
+        hand_in_shoulder=hands,
+    )
+    ok = np.array([e is None for e in sol.error])
+    if not ok.any():
+        return None
+    ok = _clear_of_the_scene(h, side, ok, rot, hips, sol)
     if exact_orientation:
         exact = ok & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
         if exact.any():
@@ -823,6 +839,9 @@ def posture_for(
         near = ok & (err <= best + math.radians(5.0))
         return cands[int(np.argmin(np.where(near, cost, np.inf)))]
     # Reach only: the cheapest posture that leaves some slack in the arm.
+    # Of those, the ones whose wrist also meets the target's orientation within its
+    # limits (a rim held upright, near full reach, would turn the hand off the rim).
     slack = ok & (dist <= FULL_REACH * (l1 + l2))
-    pick = slack if slack.any() else ok
+    met = slack & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
+    pick = met if met.any() else slack if slack.any() else ok
     return cands[int(np.argmin(np.where(pick, cost, np.inf)))]
