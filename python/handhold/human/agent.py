@@ -1198,7 +1198,13 @@ class SimHuman:
         if t - arm.posture_checked_s < POSTURE_CHECK_S:
             return
         arm.posture_checked_s = t
-        found = posture_for(self, side, goal, exact_orientation=False)
+        turns = None
+        if arm.grip is not None:
+            # The hand may roll about the tube it holds: a posture that meets the target
+            # at one of those rolls will do.
+            lo, hi = arm.grip.roll_range_rad
+            turns = arm.grip.turns(np.linspace(lo, hi, 5))
+        found = posture_for(self, side, goal, exact_orientation=False, turns=turns)
         if found is not None:
             arm.need = found
             needs = [a.need for a in self.arms.values() if a.mode == "hold"]

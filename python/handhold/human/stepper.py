@@ -773,7 +773,12 @@ def posture_cost(posture: tuple[float, float]) -> float:
 
 
 def posture_for(
-    h: SimHuman, side: str, goal: FloatArray, *, exact_orientation: bool = True
+    h: SimHuman,
+    side: str,
+    goal: FloatArray,
+    *,
+    exact_orientation: bool = True,
+    turns: FloatArray | None = None,
 ) -> tuple[float, float] | None:
     """The least trunk bend and knee crouch ``(lean_rad, crouch_m)`` with which ``side``'s
     arm meets ``goal`` exactly within its limits (or, failing that, reaches its position
@@ -781,7 +786,9 @@ def posture_for(
 
     With ``exact_orientation`` False (a held, moving target near full reach) the posture
     leaves the arm some slack, and of those the cheapest whose wrist meets the goal's
-    orientation within its limits, else the cheapest with slack.
+    orientation within its limits, else the cheapest with slack; ``turns`` (k, 4, 4),
+    hand-frame turns the held hand may take (its rolls about the tube it grips), count a
+    posture as meeting the orientation when the arm meets any of them.
 
     Candidates: lean 0..LEAN_MAX_RAD in 5 degree steps (shared between the hips and the
     spine, :func:`~handhold.human.body.trunk_bend`), crouch :data:`CROUCH_STEPS` of
@@ -843,5 +850,23 @@ def posture_for(
     # limits (a rim held upright, near full reach, would turn the hand off the rim).
     slack = ok & (dist <= FULL_REACH * (l1 + l2))
     met = slack & (sol.orientation_error < 1e-9) & (sol.limit_excess < 1e-9)
+    if turns is not None and len(turns) and slack.any():
+        idx = np.flatnonzero(slack & ~met)
+        k = len(turns)
+        g = goal[None] @ turns  # (k, 4, 4)
+        sub = m[idx]
+        r_k = np.repeat(np.swapaxes(sub[:, _J[f"{side}Shoulder"], :3, :3], 1, 2), k, axis=0)
+        origin = np.repeat(sub[:, _J[f"{side}UpperArm"], :3, 3], k, axis=0)
+        g_k = np.tile(g, (len(idx), 1, 1))
+        rolled = solve_arms(
+            upper_m=np.full(len(idx) * k, l1),
+            lower_m=np.full(len(idx) * k, l2),
+            right=np.full(len(idx) * k, side == "right"),
+            wrist_in_shoulder=np.einsum("nij,nj->ni", r_k, g_k[:, :3, 3] - origin),
+            hand_in_shoulder=r_k @ g_k[:, :3, :3] @ HAND_FRAME_IN_BONE[side].T,
+        )
+        exact = np.array([e is None for e in rolled.error])
+        exact &= (rolled.orientation_error < 1e-9) & (rolled.limit_excess < 1e-9)
+        met[idx] = exact.reshape(len(idx), k).any(axis=1)
     pick = met if met.any() else slack if slack.any() else ok
     return cands[int(np.argmin(np.where(pick, cost, np.inf)))]
