@@ -151,30 +151,47 @@ def main() -> int:
             f"{'pass' if rate >= GOAL_SUCCESS else 'FAIL'}: {preset} grasps {rate:.0%} of "
             f"{len(tally)} grasps of handles with radius 0.8-2.5 cm (goal >= 95%)"
         )
-    # Batch: every request above at once on all cores, against the same one by one.
-    rates, cpu_rates = [], []
-    for _ in range(3):
-        t0, c0 = time.perf_counter(), time.process_time()
-        batch = grasp_many(requests)
-        rates.append(len(requests) / (time.perf_counter() - t0))
-        # All threads' CPU: grasps per CPU-second, times the cores, is the rate the
-        # batch would reach on an idle machine if it scales.
-        cpu_rates.append(len(requests) / (time.process_time() - c0))
-    same = all(
-        np.array_equal(a.posture.angles, b.posture.angles) and a.success == b.success
-        for a, b in zip(batch, one_by_one, strict=True)
-    )
-    rate = float(np.median(rates))
+    # Batch: every request above at once, on one thread and on every core, against the
+    # same one by one.
+    n_cores = os.cpu_count() or 1
+    batch_rates: dict[int, tuple[float, float]] = {}
+    same = True
+    for threads in sorted({1, n_cores}):
+        rates, cpu_rates = [], []
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            batch = grasp_many(requests, threads=threads)
+            rates.append(len(requests) / (time.perf_counter() - t0))
+            # All threads' CPU: grasps per CPU-second, times the cores, is the rate the
+            # batch would reach on an idle machine if it scales.
+            cpu_rates.append(len(requests) / (time.process_time() - c0))
+        same = same and all(
+            np.array_equal(a.posture.angles, b.posture.angles) and a.success == b.success
+            for a, b in zip(batch, one_by_one, strict=True)
+        )
+        batch_rates[threads] = (float(np.median(rates)), float(np.median(cpu_rates)))
+        print(
+            f"grasp_many on {threads} thread(s): {batch_rates[threads][0]:.0f} grasps/s wall, "
+            f"{batch_rates[threads][1]:.0f} grasps per CPU-second (median of 3 batches of "
+            f"{len(requests)})"
+        )
+    rate, cpu_rate = batch_rates[n_cores]
+    if n_cores > 1:
+        print(
+            f"scaling 1 -> {n_cores} threads: x{rate / batch_rates[1][0]:.2f} wall "
+            f"(CPU per grasp x{batch_rates[1][1] / cpu_rate:.2f}; load average "
+            f"{os.getloadavg()[0]:.1f})"
+        )
     print(
         f"{'pass' if rate >= GOAL_BATCH_PER_S else 'FAIL'}: grasp_many {rate:.0f} grasps/s "
-        f"(median of 3 batches of {len(requests)}, {os.cpu_count()} cores; one by one "
-        f"{1 / np.mean(times):.0f}/s; goal >= {GOAL_BATCH_PER_S}); same results as one "
-        f"by one: {'yes' if same else 'NO'}"
+        f"({n_cores} threads; one by one {1 / np.mean(times):.0f}/s; goal >= "
+        f"{GOAL_BATCH_PER_S}); same results as one by one on every thread count: "
+        f"{'yes' if same else 'NO'}"
     )
     print(
-        f"grasp_many: {np.median(cpu_rates):.0f} grasps per CPU-second "
-        f"(x {os.cpu_count()} cores = {np.median(cpu_rates) * (os.cpu_count() or 1):.0f}/s "
-        "on an idle machine if the batch scales)"
+        f"grasp_many: {cpu_rate:.0f} grasps per CPU-second "
+        f"(x {n_cores} cores = {cpu_rate * n_cores:.0f}/s on an idle machine if the batch "
+        "scales)"
     )
     verdict = "pass" if inside_total == 0 else "FAIL"
     print(f"{verdict}: {inside_total} inside segments in returned grasps")

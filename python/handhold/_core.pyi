@@ -156,6 +156,7 @@ def grasp_many(
             Sdf | None,
         ]
     ],
+    threads: int | None = None,
 ) -> list[dict[str, Any] | str]: ...
 
 @final

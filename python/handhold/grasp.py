@@ -624,18 +624,27 @@ class GraspRequest:
     obstacle: ObjectSdf | None = None
 
 
-def grasp_many(requests: Sequence[GraspRequest]) -> list[GraspResult]:
-    """Run many searches at once in the Rust core on all cores.
+def grasp_many(
+    requests: Sequence[GraspRequest], *, threads: int | None = None
+) -> list[GraspResult]:
+    """Run many searches at once in the Rust core on all cores (or ``threads`` threads).
 
-    The results are the same as calling :func:`grasp` on each request, in order; each
-    result's ``seconds`` is the batch's wall time divided by its size.
+    The results are the same as calling :func:`grasp` on each request, in order, on any
+    number of threads; each result's ``seconds`` is the batch's wall time divided by its
+    size.
 
     Raises
     ------
     ValueError
-        If a request is refused by the core (its index and the reason are given).
+        If a request is refused by the core (its index and the reason are given), or
+        ``threads`` is not a positive integer.
     """
     from handhold import _core
+
+    if threads is not None and (
+        isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
+    ):
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
     batch = []
     for r in requests:
@@ -649,7 +658,7 @@ def grasp_many(requests: Sequence[GraspRequest]) -> list[GraspResult]:
             )
         )
     t0 = time.perf_counter()
-    raws = _core.grasp_many(batch)
+    raws = _core.grasp_many(batch, threads)
     each = (time.perf_counter() - t0) / max(len(batch), 1)
     out = []
     for i, raw in enumerate(raws):

@@ -246,6 +246,19 @@ def test_grasp_many_equals_one_by_one() -> None:
         assert np.array_equal(one.posture.angles, m.posture.angles)
         assert np.array_equal(one.wrist_in_object, m.wrist_in_object)
         assert one.success == m.success and one.score == m.score
+    # One thread and two give the same results in the same order.
+    for threads in (1, 2):
+        other = grasp_many(reqs, threads=threads)
+        for a, b in zip(many, other, strict=True):
+            assert np.array_equal(a.posture.angles, b.posture.angles)
+            assert a.success == b.success and a.score == b.score
+
+
+@pytest.mark.parametrize("threads", [0, -2, 1.5, True])
+def test_grasp_many_refuses_a_bad_thread_count(threads: object) -> None:
+    req = GraspRequest(bar(0.01), HandModel.preset("p50-male"))
+    with pytest.raises(ValueError, match=f"threads must be a positive integer, got {threads!r}"):
+        grasp_many([req], threads=threads)  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")

@@ -358,6 +358,32 @@ pub struct SearchSettings {
     /// largest hand finds its first two-finger hook within 8–20 samples when one exists;
     /// 24 bounds the extra cost where none does.
     pub patience: usize,
+    /// `auto` gives up the preferred type (power) after this many wrist samples on which
+    /// it failed while a hook was accepted, and then stops at `candidates` hooks without
+    /// waiting `2 × candidates` samples for a power grasp. Reason: on the mug handles
+    /// of `bench/grasp_speed.py` (240 grasps) power poses were 60 % of the poses tried
+    /// and 43 % of the time (6.4 failures per grasp at about twice a hook's cost) but
+    /// found a power grasp in 9 grasps, 8 of them after the second sample (seeded orders
+    /// on the synthetic mugs, no handle size in particular); free bars find theirs on
+    /// the first sample. 1 saved 4 % more than 2 (`bench/README.md`, grasp figures).
+    pub preferred_patience: usize,
+    /// Coarse steps of the sweeps of a hook's free thumb ([`Ctx::free_thumb`], once on
+    /// the returned pose). Reason: its 15 closings were a fifth of a hook grasp's time;
+    /// a sixth of the thumb MCP's 70° (the IP coupled) moves the largest preset thumb's
+    /// tip about 20 mm, under the 2 (R + r) ≥ 22 mm it takes to cross a 4.3 mm handle
+    /// with its 7–9 mm distal phalanx, so no handle is stepped over; 12 → 6 took its
+    /// evaluations from 190 to 116 per grasp.
+    pub free_thumb_sweep_steps: usize,
+    /// A hook's free thumb (closed, selected, fingers `auto`) is left open while wrist
+    /// poses are searched and closed on the returned pose only: its capsules neither
+    /// fail nor score a pose in the search. Reason: the thumb takes no part in a hook's
+    /// rules, and the returned hook's thumb is re-posed anyway ([`Ctx::free_thumb`]); its
+    /// closing was a third of an accepted hook's evaluations (107 → 70). When the free
+    /// thumb does not fit the chosen pose, the search's own hook thumb is closed there;
+    /// when neither fits, the next accepted pose is taken, and when none is left the
+    /// search runs again with the thumb closed on every pose (`false`; not met on the
+    /// benchmarks: 2 of 240 grasps took the search's hook thumb).
+    pub defer_hook_thumb: bool,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
@@ -410,6 +436,9 @@ impl Default for SearchSettings {
             thumb_min_flex_rad: 10f64.to_radians(),
             candidates: 3,
             patience: 24,
+            preferred_patience: 2,
+            free_thumb_sweep_steps: 6,
+            defer_hook_thumb: true,
             excellent_score: 0.9,
             pick_margin: 0.05,
             region_surface_band: 1.0,
@@ -1324,6 +1353,16 @@ impl Ctx<'_> {
         curl(angles, 1.0);
     }
 
+    /// A hook's thumb in the search: closed as an opposing one at the open abduction
+    /// (left open when it rests nowhere), then relaxed.
+    fn hook_thumb(&self, t: &mut [f64; N_ANGLES], index: &[f64; N_ANGLES]) {
+        if self.oppose_thumb(t, index).is_err() {
+            // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
+            *t = [t[0], self.hand.lower_rad[THUMB][1], 0.0, 0.0];
+        }
+        self.relax_thumb(t);
+    }
+
     /// A hook's free thumb relaxes: MCP and IP flex together from where the thumb
     /// stopped to halfway to their limits, as far as they go without entering anything
     /// (instead of staying straight, pointing away from the hand).
@@ -1357,10 +1396,9 @@ impl Ctx<'_> {
         let h = self.hand;
         let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let ratio = h.dip_pip_ratio;
-        // 5 abductions × 3 flexions (of the default 12 sweep steps): the thumb's rest
-        // needs no finer choice, and it is the most costly step of a hook's last pose.
-        let n = (self.settings.sweep_steps / 3).max(1);
-        let m = (n / 2).max(1);
+        // 5 abductions × 3 flexions: the thumb's rest needs no finer choice, and it is
+        // the most costly step of a hook's last pose.
+        let (n, m) = (4, 2);
         let value = |a: &[f64; N_ANGLES], rests: bool| {
             let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all) <= 0.0;
             let curl = (a[2] + a[3]) / (hi[2] + hi[3]).max(1e-9);
@@ -1708,6 +1746,10 @@ struct Roles {
     /// alone for a pinch). The score counts those that found no room as not winding.
     wanted: [bool; N_DIGITS],
     thumb_closes: bool,
+    /// A hook's free thumb is left open in the search and closed on the returned pose
+    /// only ([`SearchSettings::defer_hook_thumb`]): its capsules neither fail nor score
+    /// a pose.
+    thumb_deferred: bool,
 }
 
 /// One wrist pose, start to end: [`place_hand`] (pose set-up), [`set_up`] (roles),
@@ -1822,6 +1864,7 @@ fn set_up(
             d != THUMB && p.digits[d] && (kind != GraspType::Pinch || d == 1)
         }),
         thumb_closes: p.digits[THUMB],
+        thumb_deferred: defers_thumb(ctx.settings, p, kind),
     };
     let mut failure = None;
     for d in 1..N_DIGITS {
@@ -1847,6 +1890,17 @@ fn set_up(
         failure = failure.or(Some(Failure::Penetration));
     }
     (roles, failure)
+}
+
+/// Whether a pose of `kind` leaves its thumb open in the search (see
+/// [`SearchSettings::defer_hook_thumb`]): a closed, selected thumb that no rule of a hook
+/// needs (fingers `auto`).
+fn defers_thumb(s: &SearchSettings, p: &GraspParams, kind: GraspType) -> bool {
+    s.defer_hook_thumb
+        && kind == GraspType::Hook
+        && p.digits[THUMB]
+        && p.thumb == ThumbMode::Closed
+        && p.auto_fingers
 }
 
 /// Close the fingers (wrapping or curling freely), then the thumb. With `fail_fast`
@@ -1901,7 +1955,7 @@ fn close_digits(
             return Err(Failure::NoWrap);
         }
     }
-    if !roles.thumb_closes {
+    if !roles.thumb_closes || roles.thumb_deferred {
         return Ok(());
     }
     let mut t = angles[THUMB];
@@ -1911,15 +1965,10 @@ fn close_digits(
     } else if p.thumb == ThumbMode::Side {
         ctx.side_thumb(&mut t)?;
     } else {
-        let r = ctx.oppose_thumb(&mut t, &angles[1]);
         if roles.kind == GraspType::Hook {
-            if r.is_err() {
-                // A hook grasp leaves the thumb free: open when it cannot rest anywhere.
-                t = [t[0], ctx.hand.lower_rad[THUMB][1], 0.0, 0.0];
-            }
-            ctx.relax_thumb(&mut t);
+            ctx.hook_thumb(&mut t, &angles[1]);
         } else {
-            r?;
+            ctx.oppose_thumb(&mut t, &angles[1])?;
         }
     }
     angles[THUMB] = t;
@@ -2155,7 +2204,10 @@ fn thumb_opposes(ctx: &Ctx<'_>, o: &GraspOutcome, kind: GraspType) -> bool {
 /// The first acceptance rule the posture breaks, if any.
 fn accept(ctx: &Ctx<'_>, p: &GraspParams, roles: &Roles, o: &GraspOutcome) -> Option<Failure> {
     let s = ctx.settings;
-    if o.segments.iter().any(|sg| sg.state == Touch::Inside) {
+    if o.segments
+        .iter()
+        .any(|sg| sg.state == Touch::Inside && !(roles.thumb_deferred && sg.digit == THUMB))
+    {
         return Some(Failure::Penetration);
     }
     for d in (0..N_DIGITS).filter(|&d| roles.required[d]) {
@@ -2230,7 +2282,8 @@ fn score(ctx: &Ctx<'_>, roles: &Roles, o: &GraspOutcome) -> RealismScore {
     };
     let mut strain = 0.0;
     let mut n = 0.0f64;
-    for d in 0..N_DIGITS {
+    let first = usize::from(roles.thumb_deferred);
+    for d in first..N_DIGITS {
         for k in 1..N_ANGLES {
             let half = 0.5 * (h.upper_rad[d][k] - h.lower_rad[d][k]);
             if half > 0.0 {
@@ -2346,6 +2399,7 @@ fn search(
         accepted: Vec::new(),
         tried: 0,
         first: None,
+        missed: 0,
     };
     // Auto tries power and hook poses side by side and keeps the power grasps when there
     // are any: a power grasp where the palm and fingers fit round the tube, else a hook.
@@ -2386,30 +2440,48 @@ fn search(
         out.postures_tried = tried;
         return out;
     }
+    let n_accepted = accepted.len();
+    let mut st = p.seed ^ 0xA5A5_A5A5_5A5A_5A5A;
+    while !accepted.is_empty() {
+        let pick = choose(&accepted, p, s, &mut st);
+        let mut o = accepted.swap_remove(pick);
+        if o.grasp_type == GraspType::Hook && p.digits[THUMB] && p.thumb == ThumbMode::Closed {
+            match rest_free_thumb(hand, region, obstacle, p, s, o) {
+                Some(r) => o = r,
+                // Neither thumb fits this pose: the next one.
+                None => continue,
+            }
+        }
+        o.postures_tried = tried;
+        o.accepted = n_accepted;
+        return o;
+    }
+    // No accepted hook takes a thumb without it entering something (not met on the
+    // benchmarks): search again closing every hook's thumb in the search.
+    let closing = SearchSettings {
+        defer_hook_thumb: false,
+        ..*s
+    };
+    search(hand, region, obstacle, p, &closing)
+}
+
+/// The accepted pose returned: the best (ties to the first found, the centre of the
+/// ranges first), or with a non-zero seed one drawn (from `st`) among those scoring
+/// within `pick_margin` of the best.
+fn choose(accepted: &[GraspOutcome], p: &GraspParams, s: &SearchSettings, st: &mut u64) -> usize {
     let best = accepted
         .iter()
         .map(|o| o.score.total)
         .fold(f64::NEG_INFINITY, f64::max);
+    if p.seed == 0 {
+        return (0..accepted.len())
+            .find(|&i| accepted[i].score.total == best)
+            .unwrap_or(0);
+    }
     let good: Vec<usize> = (0..accepted.len())
         .filter(|&i| accepted[i].score.total >= best - s.pick_margin)
         .collect();
-    let pick = if p.seed == 0 {
-        // The best; ties go to the first found (the centre of the ranges first).
-        (0..accepted.len())
-            .find(|&i| accepted[i].score.total == best)
-            .unwrap_or(0)
-    } else {
-        let mut st = p.seed ^ 0xA5A5_A5A5_5A5A_5A5A;
-        good[(splitmix(&mut st) % good.len() as u64) as usize]
-    };
-    let n_accepted = accepted.len();
-    let mut o = accepted.swap_remove(pick);
-    if o.grasp_type == GraspType::Hook && p.digits[THUMB] && p.thumb == ThumbMode::Closed {
-        o = rest_free_thumb(hand, region, obstacle, p, s, o);
-    }
-    o.postures_tried = tried;
-    o.accepted = n_accepted;
-    o
+    good[(splitmix(st) % good.len() as u64) as usize]
 }
 
 /// The returned hook's free thumb rests as a person's does ([`Ctx::free_thumb`]),
@@ -2424,31 +2496,57 @@ fn rest_free_thumb(
     p: &GraspParams,
     s: &SearchSettings,
     o: GraspOutcome,
-) -> GraspOutcome {
-    let (mut ctx, open) = place_hand(hand, region, obstacle, p, s, o.grasp_type, &o.wrist_params);
+) -> Option<GraspOutcome> {
+    // The free thumb's closings take coarser steps (see `free_thumb_sweep_steps`).
+    let coarse = SearchSettings {
+        sweep_steps: s.free_thumb_sweep_steps,
+        ..*s
+    };
+    let (mut ctx, open) = place_hand(
+        hand,
+        region,
+        obstacle,
+        p,
+        &coarse,
+        o.grasp_type,
+        &o.wrist_params,
+    );
     let (mut roles, _) = set_up(&ctx, p, o.grasp_type, &open);
+    // Searched with the thumb left open: the thumb closed here is judged.
+    let deferred = roles.thumb_deferred;
+    roles.thumb_deferred = false;
     for d in 1..N_DIGITS {
         roles.wrap[d] = o.digits[d].takes_part;
         for (k, sg) in ctx.world_segments(d, &o.angles[d]).iter().enumerate() {
             ctx.closed.push((*sg, hand.radii_m[d][k]));
         }
     }
-    let Some(thumb) = ctx.free_thumb() else {
-        return o;
+    let judged = |ctx: &Ctx<'_>, thumb: [f64; N_ANGLES]| {
+        let mut angles = o.angles;
+        angles[THUMB] = thumb;
+        hand.clamp(&mut angles);
+        let mut new = GraspOutcome {
+            angles,
+            segments: Vec::new(),
+            ..o.clone()
+        };
+        if judge(ctx, p, &roles, &mut new).is_some() {
+            return None;
+        }
+        new.score = score(ctx, &roles, &new);
+        Some(new)
     };
-    let mut angles = o.angles;
-    angles[THUMB] = thumb;
-    hand.clamp(&mut angles);
-    let mut new = GraspOutcome {
-        angles,
-        segments: Vec::new(),
-        ..o.clone()
-    };
-    if judge(&ctx, p, &roles, &mut new).is_some() {
-        return o;
+    if let Some(new) = ctx.free_thumb().and_then(|t| judged(&ctx, t)) {
+        return Some(new);
     }
-    new.score = score(&ctx, &roles, &new);
-    new
+    if !deferred {
+        return Some(o);
+    }
+    // The thumb as the search closes it for a hook, at the search's own steps.
+    ctx.settings = s;
+    let mut t = open[THUMB];
+    ctx.hook_thumb(&mut t, &o.angles[1]);
+    judged(&ctx, t)
 }
 
 /// The state of one search: failures by reason, accepted poses, poses tried, and the
@@ -2458,6 +2556,8 @@ struct Run {
     accepted: Vec<GraspOutcome>,
     tried: usize,
     first: Option<GraspOutcome>,
+    /// Samples on which the preferred type failed while a fallback was accepted.
+    missed: usize,
 }
 
 impl Run {
@@ -2477,10 +2577,17 @@ impl Run {
     ) {
         let budget = self.tried + limit;
         let gather = norm(p.toward) > 0.0;
+        // Samples on which the preferred type (auto: power) failed while a fallback
+        // (hook) was accepted; at `preferred_patience` the preferred type is given up.
         for k in 0..n {
             let mut u = sample(k, p.seed, n);
             u[1] = roll_fraction(u[1], gather);
-            for &(kind, depth) in types {
+            let given_up = types.len() > 1 && self.missed >= s.preferred_patience;
+            let mut preferred_ok = false;
+            for (i, &(kind, depth)) in types.iter().enumerate() {
+                if i == 0 && given_up {
+                    continue;
+                }
                 let dims = [p.position, p.roll_rad, p.tilt_rad, p.spread_rad, depth];
                 let w: [f64; N_WRIST] = std::array::from_fn(|j| {
                     if dims[j].is_range() {
@@ -2493,14 +2600,16 @@ impl Run {
                 match try_posture(hand, region, obstacle, p, s, kind, w, self.first.is_none()) {
                     Ok(o) => {
                         let preferred = o.grasp_type == types[0].0;
+                        preferred_ok |= preferred;
                         let excellent =
                             preferred && p.seed == 0 && o.score.total >= s.excellent_score;
                         self.accepted.push(o);
                         // Enough once one of the preferred type (auto: power) is among
-                        // them; fallbacks alone (hooks) wait a few samples more for it.
+                        // them; fallbacks alone (hooks) wait a few samples more for it,
+                        // unless it was given up.
                         let any_preferred =
                             self.accepted.iter().any(|a| a.grasp_type == types[0].0);
-                        let waited = k + 1 >= 2 * s.candidates;
+                        let waited = k + 1 >= 2 * s.candidates || given_up;
                         // Keep looking (up to `patience` samples) while no accepted pose
                         // has `min_wrapping_fingers` fingers round the tube: a large hand
                         // at a small handle often finds one-finger hooks first.
@@ -2525,6 +2634,13 @@ impl Run {
                         }
                     }
                 }
+            }
+            let fallback = self.accepted.iter().any(|a| a.grasp_type != types[0].0);
+            if !preferred_ok
+                && fallback
+                && !self.accepted.iter().any(|a| a.grasp_type == types[0].0)
+            {
+                self.missed += 1;
             }
             if self.tried >= budget {
                 return;
@@ -2912,6 +3028,7 @@ mod tests {
             required: [false; N_DIGITS],
             wanted: [false, true, true, true, true],
             thumb_closes: true,
+            thumb_deferred: false,
         };
         let all = roles([false, true, true, true, true]);
         let one = roles([false, false, true, false, false]);
@@ -3041,6 +3158,80 @@ mod tests {
             let one = grasp(r.hand, r.region, None, r.params, &SearchSettings::default());
             assert_eq!(&one, m);
         }
+    }
+
+    #[test]
+    fn auto_gives_up_power_after_its_patience_once_hooks_are_found() {
+        // No thumb can flex this far: every power pose fails (its thumb does not
+        // oppose), every hook of a free bar is accepted.
+        let h = hand();
+        let b = bar(0.015);
+        let p = GraspParams::default();
+        let run = |patience: usize| {
+            let s = SearchSettings {
+                thumb_min_flex_rad: 10.0,
+                preferred_patience: patience,
+                ..SearchSettings::default()
+            };
+            grasp(&h, &b, None, &p, &s).expect("valid")
+        };
+        let (gives_up, waits) = (run(2), run(usize::MAX));
+        for o in [&gives_up, &waits] {
+            assert!(o.success);
+            assert_eq!(o.grasp_type, GraspType::Hook);
+        }
+        // Power and hook on samples 0 and 1, then hooks only: the third hook ends it.
+        assert_eq!((gives_up.postures_tried, gives_up.accepted), (5, 3));
+        // Without giving up, hooks alone wait 2 × candidates samples for a power grasp.
+        assert_eq!((waits.postures_tried, waits.accepted), (12, 6));
+    }
+
+    #[test]
+    fn a_hook_thumb_left_open_in_the_search_is_closed_on_the_returned_pose() {
+        let h = hand();
+        let b = bar(0.015);
+        let p = GraspParams {
+            grasp_type: GraspType::Hook,
+            ..GraspParams::default()
+        };
+        let closing = SearchSettings {
+            defer_hook_thumb: false,
+            ..SearchSettings::default()
+        };
+        let deferred = grasp(&h, &b, None, &p, &SearchSettings::default()).expect("valid");
+        let closed = grasp(&h, &b, None, &p, &closing).expect("valid");
+        assert!(deferred.success && closed.success);
+        // The returned thumb is closed and judged: moved from the open thumb, no
+        // capsule inside.
+        assert_ne!(deferred.angles[THUMB], [0.0; N_ANGLES]);
+        assert!(deferred.segments.iter().all(|sg| sg.state != Touch::Inside));
+        assert!(deferred.segments.iter().any(|sg| sg.digit == THUMB));
+        // Here the same pose wins either way, so the grasp is the same: leaving the
+        // thumb open only saves its closing on the poses not returned.
+        assert_eq!(deferred.wrist_params, closed.wrist_params);
+        assert_eq!(deferred.angles, closed.angles);
+        assert_eq!(deferred.score, closed.score);
+        // The thumb must touch when the fingers are explicit: then it is closed in the
+        // search as before.
+        let explicit = GraspParams {
+            auto_fingers: false,
+            ..p.clone()
+        };
+        assert!(!defers_thumb(
+            &SearchSettings::default(),
+            &explicit,
+            GraspType::Hook
+        ));
+        assert!(defers_thumb(
+            &SearchSettings::default(),
+            &p,
+            GraspType::Hook
+        ));
+        assert!(!defers_thumb(
+            &SearchSettings::default(),
+            &p,
+            GraspType::Power
+        ));
     }
 
     /// An analytic field of an infinite bar of radius `r` along z (negative inside), on a

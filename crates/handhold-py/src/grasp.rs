@@ -11,7 +11,7 @@ use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 
 use crate::field::PySdf;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -331,10 +331,16 @@ type BatchItem<'py> = (
     Option<PyRef<'py, PySdf>>,
 );
 
-/// Many searches on all cores: a list of (hand, region segments, radii, params,
-/// obstacle) in, a list of result dicts (or an error string each) out, in order.
+/// Many searches on all cores (or on `threads` threads): a list of (hand, region
+/// segments, radii, params, obstacle) in, a list of result dicts (or an error string
+/// each) out, in order.
 #[pyfunction]
-fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (requests, threads=None))]
+fn grasp_many<'py>(
+    py: Python<'py>,
+    requests: Vec<BatchItem<'py>>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyList>> {
     let mut parsed = Vec::with_capacity(requests.len());
     for (hand, seg, rad, params, _) in &requests {
         parsed.push((
@@ -357,7 +363,22 @@ fn grasp_many<'py>(py: Python<'py>, requests: Vec<BatchItem<'py>>) -> PyResult<B
             params: p,
         })
         .collect();
-    let results = py.detach(|| grasp::grasp_many(&batch, &SearchSettings::default()));
+    let settings = SearchSettings::default();
+    let results = match threads {
+        None => py.detach(|| grasp::grasp_many(&batch, &settings)),
+        Some(0) => {
+            return Err(PyValueError::new_err(
+                "threads must be a positive number of threads, got 0",
+            ))
+        }
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| PyRuntimeError::new_err(format!("grasp_many threads: {e}")))?;
+            py.detach(|| pool.install(|| grasp::grasp_many(&batch, &settings)))
+        }
+    };
     let out = PyList::empty(py);
     for r in &results {
         match r {
