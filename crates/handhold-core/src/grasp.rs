@@ -1915,9 +1915,13 @@ fn close_digits(
     fail_fast: bool,
 ) -> Result<(), Failure> {
     let mut wound = [false; N_DIGITS];
+    // The wrapping fingers first, then the free ones (those that take no part, or found
+    // no room): a finger's closing depends on the region, the object and the palm, not
+    // on the other fingers, so the order changes no posture, but a pose that leaves too
+    // few fingers winding fails before any finger curls freely.
+    let mut free = [false; N_DIGITS];
     for d in 1..N_DIGITS {
         let mut a = angles[d];
-        let open = a;
         if roles.kind == GraspType::Pinch && d == 1 {
             // The index holds its pre-shape, its pad on the part.
             let pre = pinch_index(ctx.hand);
@@ -1930,30 +1934,42 @@ fn close_digits(
                 // unless the designer required it.
                 Err(_) if !roles.required[d] => {
                     roles.wrap[d] = false;
-                    a = open;
-                    ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
+                    free[d] = true;
                 }
                 Err(f) => return Err(f),
             }
         } else {
-            ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
+            free[d] = true;
         }
-        angles[d] = a;
-        for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
-            ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
+        if !free[d] {
+            angles[d] = a;
+            for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
+                ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
+            }
+            if roles.wrap[d] {
+                wound[d] = winds(&finger_report(ctx, d, &a), ctx.settings);
+            }
         }
-        if roles.wrap[d] {
-            wound[d] = winds(&finger_report(ctx, d, &a), ctx.settings);
-        }
-        let last = d + 1 == N_DIGITS;
         if roles.kind != GraspType::Pinch
-            && (fail_fast || last)
+            && fail_fast
             && !can_still_wind(roles, ctx.settings, &wound, d)
         {
             // Fail fast: the fingers still to close, the thumb and the full report
             // cannot make up for the fingers closed so far.
             return Err(Failure::NoWrap);
         }
+    }
+    for d in (1..N_DIGITS).filter(|&d| free[d]) {
+        let mut a = angles[d];
+        ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
+        angles[d] = a;
+        for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
+            ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
+        }
+    }
+    if roles.kind != GraspType::Pinch && !can_still_wind(roles, ctx.settings, &wound, N_DIGITS - 1)
+    {
+        return Err(Failure::NoWrap);
     }
     if !roles.thumb_closes || roles.thumb_deferred {
         return Ok(());
