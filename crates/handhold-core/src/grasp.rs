@@ -855,18 +855,52 @@ fn wrist_pose(
 // Clearances
 // --------------------------------------------------------------------------------------
 
-/// Capsule clearance against a set of region capsules: min of `D − Rsum` (see
-/// [`least_clearance`]).
-fn clearance(seg: &[V3; 2], r: f64, region: &[RegionCapsule], which: &[usize]) -> f64 {
-    least_clearance(seg, r, which.len(), |n| {
-        let c = &region[which[n]];
-        ([c.a, c.b], c.radius_m)
-    })
+/// A capsule with what the pruning bound of [`least_clearance`] needs of it: its
+/// midpoint, half-length and the midpoint's norm, computed once per pose for the
+/// region's and the palm's capsules instead of at every clearance.
+#[derive(Debug, Clone, Copy)]
+struct Cap {
+    seg: [V3; 2],
+    r: f64,
+    mid: V3,
+    half: f64,
+    mid_norm: f64,
+}
+
+impl Cap {
+    fn new(seg: [V3; 2], r: f64) -> Self {
+        let mid = scale(add(seg[0], seg[1]), 0.5);
+        Cap {
+            seg,
+            r,
+            mid,
+            half: 0.5 * dist(seg[0], seg[1]),
+            mid_norm: norm(mid),
+        }
+    }
+
+    fn of_region(region: &[RegionCapsule]) -> Vec<Cap> {
+        region
+            .iter()
+            .map(|c| Cap::new([c.a, c.b], c.radius_m))
+            .collect()
+    }
+}
+
+/// Capsule clearance against a set of region capsules (`which` of `region`): min of
+/// `D − Rsum` (see [`least_clearance`]).
+fn clearance(seg: &[V3; 2], r: f64, region: &[Cap], which: &[usize]) -> f64 {
+    least_clearance(seg, r, which.len(), |n| region[which[n]])
+}
+
+/// Clearance against capsules whose bounds are computed already.
+fn clearance_to_caps(seg: &[V3; 2], r: f64, others: &[Cap]) -> f64 {
+    least_clearance(seg, r, others.len(), |n| others[n])
 }
 
 /// Clearance against a list of capsules.
 fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
-    least_clearance(seg, r, others.len(), |n| others[n])
+    least_clearance(seg, r, others.len(), |n| Cap::new(others[n].0, others[n].1))
 }
 
 /// The least `D − Rsum` of a capsule against `count` others (`other(n)` gives each). A
@@ -875,27 +909,21 @@ fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
 /// from that midpoint to this segment minus the half-length), so the least value is the
 /// same as testing every capsule; the one with the lowest such bound is tested first, so
 /// that the others are mostly skipped. The bound keeps a margin of rounding.
-fn least_clearance(
-    seg: &[V3; 2],
-    r: f64,
-    count: usize,
-    other: impl Fn(usize) -> ([V3; 2], f64),
-) -> f64 {
+fn least_clearance(seg: &[V3; 2], r: f64, count: usize, other: impl Fn(usize) -> Cap) -> f64 {
     let axis = sub(seg[1], seg[0]);
     let len2 = dot(axis, axis);
     let scale_m = norm(seg[0]) + norm(seg[1]) + 1.0;
-    let near = |(s, ro): ([V3; 2], f64)| {
-        let m = scale(add(s[0], s[1]), 0.5);
+    let near = |c: Cap| {
+        let m = c.mid;
         let t = if len2 > 0.0 {
             (dot(sub(m, seg[0]), axis) / len2).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        let margin = 1e-12 * (scale_m + norm(m));
-        dist(m, add(seg[0], scale(axis, t))) - 0.5 * dist(s[0], s[1]) - (r + ro) - margin
+        let margin = 1e-12 * (scale_m + c.mid_norm);
+        dist(m, add(seg[0], scale(axis, t))) - c.half - (r + c.r) - margin
     };
-    let exact =
-        |(s, ro): ([V3; 2], f64)| segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro);
+    let exact = |c: Cap| segment_distance(seg[0], seg[1], c.seg[0], c.seg[1]).distance - (r + c.r);
     const HELD: usize = 64;
     if count > HELD {
         return (0..count).fold(f64::INFINITY, |best, n| {
@@ -970,6 +998,9 @@ struct Ctx<'a> {
     all: Vec<usize>,
     wrist: Pose,
     palm_world: Vec<([V3; 2], f64)>,
+    /// The region's and the posed palm's capsules with their pruning bounds' terms.
+    region_caps: Vec<Cap>,
+    palm_caps: Vec<Cap>,
     /// Posed capsules of the digits closed so far (the thumb rests on them).
     closed: Vec<([V3; 2], f64)>,
     tol: f64,
@@ -1015,9 +1046,9 @@ impl Ctx<'_> {
         let parts = || world.iter().enumerate().take(segs.1).skip(segs.0);
         for (k, seg) in parts() {
             let r = self.hand.radii_m[d][k];
-            out.region = out.region.min(clearance(seg, r, self.region, which));
+            out.region = out.region.min(clearance(seg, r, &self.region_caps, which));
             if d != THUMB && k > 0 {
-                out.palm = out.palm.min(clearance_to(seg, r, &self.palm_world));
+                out.palm = out.palm.min(clearance_to_caps(seg, r, &self.palm_caps));
             }
             if d == THUMB {
                 out.others = out.others.min(clearance_to(seg, r, &self.closed));
@@ -1071,7 +1102,7 @@ impl Ctx<'_> {
             .enumerate()
             .take(segs.1)
             .skip(segs.0)
-            .map(|(k, seg)| clearance(seg, self.hand.radii_m[d][k], self.region, which))
+            .map(|(k, seg)| clearance(seg, self.hand.radii_m[d][k], &self.region_caps, which))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -1606,7 +1637,7 @@ impl Ctx<'_> {
                     continue;
                 }
                 let distal = self.world_segments(THUMB, &t)[2];
-                if clearance(&distal, h.radii_m[THUMB][2], self.region, &self.all) > 0.0 {
+                if clearance(&distal, h.radii_m[THUMB][2], &self.region_caps, &self.all) > 0.0 {
                     continue;
                 }
                 let ang = angles_round(&cap, &[opposite, distal[1]]);
@@ -1813,7 +1844,7 @@ fn place_hand<'a>(
     w: &[f64; N_WRIST],
 ) -> (Ctx<'a>, [[f64; N_ANGLES]; N_DIGITS]) {
     let wrist = wrist_pose(hand, region, p, kind, w, s);
-    let palm_world = hand
+    let palm_world: Vec<([V3; 2], f64)> = hand
         .palm_segments()
         .into_iter()
         .map(|(sg, r)| ([wrist.apply(sg[0]), wrist.apply(sg[1])], r))
@@ -1824,6 +1855,8 @@ fn place_hand<'a>(
         obstacle,
         all: (0..region.len()).collect(),
         wrist,
+        region_caps: Cap::of_region(region),
+        palm_caps: palm_world.iter().map(|&(sg, r)| Cap::new(sg, r)).collect(),
         palm_world,
         closed: Vec::with_capacity(12),
         tol: p.tolerance_m,
@@ -2023,7 +2056,7 @@ fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
     let world = ctx.world_segments(d, a);
     let touches_region = world.iter().enumerate().any(|(k, sg)| {
         classify(
-            clearance(sg, ctx.hand.radii_m[d][k], ctx.region, &ctx.all),
+            clearance(sg, ctx.hand.radii_m[d][k], &ctx.region_caps, &ctx.all),
             0.0,
             ctx.tol,
         ) == Touch::Touching
@@ -2074,7 +2107,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
     };
     let mut segs = Vec::with_capacity(ctx.palm_world.len() + 15);
     for (i, (sg, r)) in ctx.palm_world.iter().enumerate() {
-        let c = clearance(sg, *r, ctx.region, &ctx.all);
+        let c = clearance(sg, *r, &ctx.region_caps, &ctx.all);
         let on = classify(c, 0.0, ctx.tol);
         let st = worst(on, object_state(sg, *r));
         if on == Touch::Touching {
@@ -2108,7 +2141,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
         };
         for (k, sg) in world.iter().enumerate() {
             let r = ctx.hand.radii_m[d][k];
-            let c = clearance(sg, r, ctx.region, &ctx.all);
+            let c = clearance(sg, r, &ctx.region_caps, &ctx.all);
             let on = classify(c, 0.0, ctx.tol);
             let mut st = worst(on, object_state(sg, r));
             if d == THUMB {
@@ -2799,7 +2832,9 @@ mod tests {
                 })
                 .collect();
             let which: Vec<usize> = (0..count).rev().collect();
-            assert_eq!(clearance(&seg, r, &region, &which), plain, "case {case}");
+            let caps = Cap::of_region(&region);
+            assert_eq!(clearance(&seg, r, &caps, &which), plain, "case {case}");
+            assert_eq!(clearance_to_caps(&seg, r, &caps), plain, "case {case}");
             pruned += (count > 3) as usize;
         }
         assert!(pruned > 100);
