@@ -11,7 +11,9 @@ Reported: median and 99th-percentile time per grasp and grasps per second; succe
 the handles with radius 0.8-2.5 cm, per hand; inside segments in any returned grasp
 (must be 0); and, for the first successful grasp of each handle and hand, the deepest
 point of the hand inside the real mesh (sampled capsule surfaces against the mesh's
-inside test), which must be at most the touch tolerance plus 1 mm.
+inside test), which must be at most the touch tolerance plus 1 mm. Then ``grasp_many``
+of every request on 1 thread and on all cores: grasps per second (wall) and per
+CPU-second, the scaling, and whether the results equal the one-by-one results.
 
 Run: ``.venv/bin/python bench/grasp_speed.py [--seeds 20]``.
 """

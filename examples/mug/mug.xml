@@ -34,7 +34,7 @@
     <position name="Front" position="0.0 -0.75 0.55" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.082265 0.040708 0.119515" rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 0.7031793016109247" region="Handle" params="drink"/>
+    <handTarget name="RightHand" hand="right" position="0.084054 0.041672 0.114167" rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 0.7031793016109247" region="Handle" params="drink"/>
   </handTargets>
   <properties>
     <mass unit="kg">0.35</mass>

@@ -16,7 +16,8 @@
 //!   fingers: CMC flexion (then abduction) until the thumb's base rests, then MCP and IP;
 //!   when that thumb does not reach round the tube's far side, again from the fully
 //!   abducted (then adducted) thumb. A side thumb lies along the tube instead. A hook's
-//!   thumb is free: on the returned grasp it rests over the handle's top, or curls.
+//!   thumb is free: it is left open while wrist poses are searched (no rule of a hook
+//!   needs it), and on the returned grasp it rests over the handle's top, or curls.
 //! - **Where the tube sits**: a power grasp lays it on the palm along the MCP line; a
 //!   thin one (below 2 cm radius) lies off the palm in the curled fingers (the *small
 //!   diameter* wrap). Where the object's surface is the region's own (a handle's mesh
