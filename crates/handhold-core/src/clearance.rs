@@ -30,14 +30,16 @@
 //! (the earlier search solved the full IK for 35 swivel hints x 13 hands, each up to 115
 //! swivels, and compared whole bodies in Python: ~13 ms per sunk arm against ~30 us).
 
+use std::cell::Cell;
+
 use rayon::prelude::*;
 
 use crate::capsule::segment_distance;
 use crate::geom::{add, dist, dot, norm, normalize, scale, sub, V3};
 use crate::ik::{
-    candidate, clamp_wrist, finish, mirror_m, prepare, upper_arm_direction, upper_at, with_hand,
-    ArmLimits, ArmParams, ArmRequest, ArmSolution, Candidate, Geometry, IkError, Prepared, Upper,
-    M3,
+    candidate, clamp_wrist, finish, mirror_m, mul, prepare, rotation_angle, transpose,
+    upper_arm_direction, upper_at, with_hand, wrist_miss_bound, ArmLimits, ArmParams, ArmRequest,
+    ArmSolution, Candidate, Geometry, IkError, Prepared, Upper, M3,
 };
 
 /// Which of the arm's two capsules a body capsule is tested against.
@@ -328,11 +330,38 @@ pub fn clear_arm(
     // A wrist beyond its limits is clamped, and misses its hand rotation: allowed only
     // when the arm's own solution missed as much (with an exact one, no clamping).
     let clamp_allowed = req.max_orientation_error > 0.0;
+    // Wrists proved further than this from every allowed rotation miss (the bound's
+    // rounding is far below the margin, so the pick is the exact checks').
+    let miss = if clamp_allowed { max_error } else { 0.0 } + 1e-6;
     let wrist_ok = |c: &Candidate| {
-        c.wrist_excess == 0.0 || (clamp_allowed && clamp_wrist(c, limits).4 <= max_error)
+        c.wrist_excess == 0.0
+            || (clamp_allowed
+                && wrist_miss_bound(c, limits) <= miss
+                && clamp_wrist(c, limits).4 <= max_error)
     };
-    let allowed = |i: usize, hand: &M3| {
-        uppers[i].shoulder_excess < 1e-9 && wrist_ok(&with_hand(&uppers[i], hand, limits))
+    // Hand `j`'s wrist is `turn[j]` from the first hand's at every swivel (the forearm is
+    // the same), so it misses wherever the first one's is further than that plus `miss`
+    // from every allowed rotation: one bound per sample for all the hands.
+    let turn: Vec<f64> = hands
+        .iter()
+        .map(|h| rotation_angle(&mul(&transpose(&hands[0]), h)))
+        .collect();
+    let first_miss: Vec<Cell<f64>> = (0..k).map(|_| Cell::new(f64::NAN)).collect();
+    let allowed_with = |i: usize, j: usize| {
+        if uppers[i].shoulder_excess >= 1e-9 {
+            return false;
+        }
+        if j > 0 {
+            let mut m = first_miss[i].get();
+            if m.is_nan() {
+                m = wrist_miss_bound(&with_hand(&uppers[i], &hands[0], limits), limits);
+                first_miss[i].set(m);
+            }
+            if m - turn[j] > miss {
+                return false;
+            }
+        }
+        wrist_ok(&with_hand(&uppers[i], &hands[j], limits))
     };
     let allowed_at = |g: &Geometry, phi: f64| {
         let c = candidate(g, limits, phi);
@@ -345,8 +374,8 @@ pub fn clear_arm(
             solution: Some(finish(&base.with_hand(*hand), limits, phi, right)),
         })
     };
-    for hand in &hands {
-        let first = (1..k).find(|&i| depths[i] <= params.clear_to_m && allowed(i, hand));
+    for (j, hand) in hands.iter().enumerate() {
+        let first = (1..k).find(|&i| depths[i] <= params.clear_to_m && allowed_with(i, j));
         if let Some(i) = first {
             // Every sample nearer the own swivel failed for this hand: the boundary lies
             // between this one and its neighbour on the way back.
@@ -367,10 +396,17 @@ pub fn clear_arm(
     // of depth, so that only the deeper ones are checked against every hand rotation); the
     // arm moves only if that is shallower than its own by more than the tolerance, to the
     // nearest allowed sample within the tolerance of it.
+    // The clear samples were tried with every hand above and none was allowed.
     let near = ((params.descent_window_rad / step).floor() as usize * 2 + 1).min(k);
     let mut first_hand: Vec<Option<Option<usize>>> = vec![None; near];
-    let mut hand_for =
-        |i: usize| *first_hand[i].get_or_insert_with(|| hands.iter().position(|h| allowed(i, h)));
+    let mut hand_for = |i: usize| {
+        *first_hand[i].get_or_insert_with(|| {
+            if depths[i] <= params.clear_to_m {
+                return None;
+            }
+            (0..hands.len()).find(|&j| allowed_with(i, j))
+        })
+    };
     let shallower = |i: &usize| depths[*i] < before - params.tolerance_m;
     let mut by_depth: Vec<usize> = (1..near).filter(shallower).collect();
     by_depth.sort_by(|&a, &b| depths[a].total_cmp(&depths[b]).then(a.cmp(&b)));

@@ -600,6 +600,31 @@ pub(crate) fn clamp_wrist(c: &Candidate, limits: &ArmLimits) -> (f64, f64, f64, 
     (pron, flex, dev, clamped, error)
 }
 
+/// A lower bound (rad) of how far the candidate's wrist rotation is from every rotation
+/// within the wrist's limits (so of [`clamp_wrist`]'s error too), from its angles alone.
+/// With `wrist = Rx(a) Rz(b) Ry(c)` (pronation `a`, flexion `-b`, deviation `-c`): a
+/// rotation moves no vector further than its angle, so the wrist is at least as far from
+/// an allowed rotation as its `y` column (latitude `b` from the `x` pole, longitude `a`)
+/// and its `x` row (latitude `b` from `y`, longitude `c`) are from theirs: at least the
+/// flexion's excess, and `asin(cos b sin d)` for a longitude `d` (wrapped, at most pi/2)
+/// off its range, the distance to the nearest allowed meridian's great circle.
+pub(crate) fn wrist_miss_bound(c: &Candidate, limits: &ArmLimits) -> f64 {
+    if c.wrist_excess == 0.0 {
+        return 0.0;
+    }
+    let (pron, flex, dev) = c.wrist_angles;
+    let tau = std::f64::consts::TAU;
+    let off = |v: f64, range: (f64, f64)| {
+        let d = excess(v, range)
+            .min(excess(v - tau, range))
+            .min(excess(v + tau, range));
+        d.min(std::f64::consts::FRAC_PI_2)
+    };
+    let cos_b = (1.0 - c.wrist[0][1] * c.wrist[0][1]).max(0.0).sqrt();
+    let along = off(pron, limits.pronation).max(off(dev, limits.deviation));
+    excess(flex, limits.flexion).max((cos_b * along.sin()).min(1.0).asin())
+}
+
 /// Solve many arms (every human's, every frame) in one call, in request order.
 pub fn solve_arms(
     reqs: &[ArmRequest],
@@ -776,5 +801,62 @@ pub(crate) mod tests {
         let r = mul(&mul(&rot_x(0.3), &rot_z(-0.4)), &rot_y(0.7));
         let (a, b, c) = euler_xzy(&r);
         assert!((a - 0.3).abs() < 1e-12 && (b + 0.4).abs() < 1e-12 && (c - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_wrist_miss_bound_is_below_every_allowed_rotation() {
+        // Wrists on a grid of angles in and far out of the limits: the bound is never more
+        // than the clamped error nor than the nearest allowed rotation of a dense grid, and
+        // it is not vacuous (two in five wrists well out of range get half their clamped error).
+        let lim = limits();
+        let span = |(lo, hi): (f64, f64), k: usize, n: usize| lo + (hi - lo) * k as f64 / n as f64;
+        let mut allowed = Vec::new();
+        for i in 0..=12 {
+            for j in 0..=12 {
+                for k in 0..=12 {
+                    let (a, b, c) = (
+                        span(lim.pronation, i, 12),
+                        -span(lim.flexion, j, 12),
+                        -span(lim.deviation, k, 12),
+                    );
+                    allowed.push(mul(&mul(&rot_x(a), &rot_z(b)), &rot_y(c)));
+                }
+            }
+        }
+        let upper = Upper {
+            shoulder: rot_x(0.0),
+            forearm: rot_x(0.0),
+            twist: 0.0,
+            shoulder_excess: 0.0,
+        };
+        let (mut out, mut tight) = (0, 0);
+        for i in 0..11 {
+            for j in 0..9 {
+                for k in 0..9 {
+                    let a = -3.1 + 6.2 * f64::from(i) / 10.0;
+                    let b = -1.5 + 3.0 * f64::from(j) / 8.0;
+                    let c = -3.1 + 6.2 * f64::from(k) / 8.0;
+                    let w = mul(&mul(&rot_x(a), &rot_z(b)), &rot_y(c));
+                    let cand = with_hand(&upper, &w, &lim);
+                    let bound = wrist_miss_bound(&cand, &lim);
+                    let nearest = allowed
+                        .iter()
+                        .map(|s| rotation_angle(&mul(&transpose(s), &w)))
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(bound <= nearest + 1e-12, "{a} {b} {c}: {bound} > {nearest}");
+                    if cand.wrist_excess == 0.0 {
+                        assert_eq!(bound, 0.0);
+                        continue;
+                    }
+                    let error = clamp_wrist(&cand, &lim).4;
+                    assert!(bound <= error + 1e-12, "{a} {b} {c}: {bound} > {error}");
+                    if error > 0.2 {
+                        out += 1;
+                        tight += usize::from(bound >= 0.5 * error);
+                    }
+                }
+            }
+        }
+        assert!(out > 400 && tight * 5 >= out * 2, "{tight} of {out}");
     }
 }
