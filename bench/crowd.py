@@ -18,6 +18,7 @@ scheduler, the scene's claims, queries and animations, not of bodies and IK.
 arm IK); the column "scripts" is the scripts' share in both.
 
     .venv/bin/python bench/crowd.py [--n 10 100 1000] [--seconds 10] [--humans real]
+        [--reach-starts 4]
 """
 
 from __future__ import annotations
@@ -63,7 +64,9 @@ end
 """
 
 
-def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
+def one(
+    n: int, seconds: float, humans: str = "double", reach_starts: int | None = None
+) -> dict[str, float]:
     so = load_smart_object(REPO / "examples" / "wheel" / "wheel.xml")
     scene = Scene()
     wheels = max(1, n // 2)
@@ -75,7 +78,7 @@ def one(n: int, seconds: float, humans: str = "double") -> dict[str, float]:
         from handhold.human import Human
         from handhold.sim import Simulation
 
-        sim = Simulation(scene, record=False)
+        sim = Simulation(scene, record=False, reach_starts_per_step=reach_starts)
         body = Human.preset("p50-male")
         for i in range(n):
             at = (3.0 * (i % side) + 0.5, 0.0, 3.0 * (i // side) + 1.5)
@@ -175,11 +178,19 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[10, 100, 1000])
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--humans", choices=["double", "real"], default="double")
+    ap.add_argument(
+        "--reach-starts",
+        type=int,
+        default=None,
+        help="real humans: at most this many reaches start in one step, the rest in the next "
+        "(Simulation(reach_starts_per_step=...)); default: all at once",
+    )
     args = ap.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}; {args.seconds:g} simulated s at 60 Hz; "
         f"humans: {args.humans}"
+        + (f", reach starts per step {args.reach_starts}" if args.reach_starts else "")
     )
     print(
         f"{'N':>5}  {'CPU ms/step med / p95 / p99 / max / mean':>40}  {'> 16.7 ms':>9}  "
@@ -188,7 +199,7 @@ def main() -> None:
         f"{'x real time CPU / wall':>22}  {'uses':>5}  {'lost':>4}"
     )
     for n in args.n:
-        r = one(n, args.seconds, args.humans)
+        r = one(n, args.seconds, args.humans, args.reach_starts)
         print(
             f"{r['n']:>5}  "
             f"{r['cpu_median_ms']:>8.2f} / {r['cpu_p95_ms']:>6.2f} / {r['cpu_p99_ms']:>6.2f} / "

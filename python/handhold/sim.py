@@ -397,6 +397,12 @@ class Simulation:
         The fixed step (default 1/60 s).
     record : bool
         Keep every frame in :attr:`frames` (for export and pictures).
+    reach_starts_per_step : int, optional
+        At most this many reaches (:meth:`SimHuman.reach <handhold.human.agent.SimHuman.
+        reach>`) start in one step, the rest wait in call order and start in the next
+        steps (their handles run meanwhile): a crowd whose humans all arrive together
+        spreads the reaches' posture search (2-3 ms each) over the steps. None (the
+        default): every reach starts when it is called.
 
     Examples
     --------
@@ -411,9 +417,24 @@ class Simulation:
     """
 
     def __init__(
-        self, scene: Scene | None = None, *, step_s: float = DEFAULT_STEP_S, record: bool = True
+        self,
+        scene: Scene | None = None,
+        *,
+        step_s: float = DEFAULT_STEP_S,
+        record: bool = True,
+        reach_starts_per_step: int | None = None,
     ) -> None:
         from handhold.scene import Scene
+
+        if reach_starts_per_step is not None and (
+            isinstance(reach_starts_per_step, bool)
+            or not isinstance(reach_starts_per_step, int)
+            or reach_starts_per_step < 1
+        ):
+            raise ValueError(
+                "reach_starts_per_step is a whole number of reaches, at least 1, or None; "
+                f"got {reach_starts_per_step!r}"
+            )
 
         self.scene = Scene() if scene is None else scene
         if self.scene.time_s != 0.0:
@@ -428,6 +449,10 @@ class Simulation:
         self._meshes: dict[str, tuple[Any, Any]] = {}
         self._sdfs: dict[str, ObjectSdf] = {}
         self._grasps: dict[tuple[Any, ...], GraspResult] = {}
+        self.reach_starts_per_step = reach_starts_per_step
+        self._reach_starts = 0  # reaches started since the last step began
+        # Reaches waiting for a step with room: (human, hand, target, duration, handle).
+        self._reach_queue: list[tuple[SimHuman, str, Any, float | None, ActionHandle]] = []
 
     @property
     def events(self) -> EventBus:

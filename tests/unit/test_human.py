@@ -846,3 +846,59 @@ def test_the_scene_node_follows_the_human_that_walks() -> None:
     np.testing.assert_allclose(m, h.root_matrix(), atol=1e-12)
     assert np.linalg.norm(m[:3, 3] - start) > 1.7  # it moved about 1.8 m
     np.testing.assert_allclose(m[:3, 0], (0.0, 0.0, -1.0), atol=0.09)  # facing +x: 5 deg
+
+
+# ---- reach starts spread over steps -----------------------------------------------------
+
+
+def _three_reaching(budget: int | None) -> tuple[Simulation, list[object], list[object]]:
+    sim = Simulation(record=False, reach_starts_per_step=budget)
+    humans, handles = [], []
+    for k in range(3):
+        h = sim.add_human(f"h{k}", Human.preset("p50-male"), position=(2.0 * k, 0.0, 0.0))
+        goal = h.hand_frame("right")
+        goal[:3, 3] += h.root_matrix()[:3, :3] @ np.array([0.0, 0.25, 0.3])
+        humans.append(h)
+        handles.append(h.reach("right", goal))
+    return sim, humans, handles
+
+
+def test_reach_starts_beyond_the_step_budget_wait_for_the_next_steps() -> None:
+    sim, humans, handles = _three_reaching(1)
+    started = [[h.arms["right"].mode == "reach" for h in humans]]  # type: ignore[attr-defined]
+    for _ in range(2):
+        sim.step()
+        started.append([h.arms["right"].mode == "reach" for h in humans])  # type: ignore[attr-defined]
+    assert started == [[True, False, False], [True, True, False], [True, True, True]]
+    assert all(r.status == "running" for r in handles)  # type: ignore[attr-defined]
+    starts = [h.arms["right"].start_s for h in humans]  # type: ignore[attr-defined]
+    assert starts == [0.0, sim.clock.step_s, 2 * sim.clock.step_s]
+    sim.run_until(lambda: all(r.status != "running" for r in handles), max_s=4)  # type: ignore[attr-defined]
+    assert [r.status for r in handles] == ["done"] * 3  # type: ignore[attr-defined]
+    # Without a budget every reach starts when it is called.
+    _, humans, _ = _three_reaching(None)
+    assert [h.arms["right"].mode for h in humans] == ["reach"] * 3  # type: ignore[attr-defined]
+
+
+def test_a_waiting_reach_out_of_range_fails_with_its_reason_when_it_starts() -> None:
+    sim = Simulation(reach_starts_per_step=1)
+    a = sim.add_human("a", Human.preset("p50-male"))
+    b = sim.add_human("b", Human.preset("p5-female"), position=(2.0, 0.0, 0.0))
+    a.reach("right", a.hand_frame("right"))
+    far = np.eye(4)
+    far[:3, 3] = (2.0, 1.2, 2.0)
+    r = b.reach("right", far)
+    assert r.status == "running"
+    sim.step()
+    assert r.status == "failed" and r.reason is not None
+    assert r.reason.startswith("the right hand target is out of reach: ")
+    assert any(isinstance(e, ActionFailed) and e.human == "b" for e in sim.events.history)
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5, True, "4"])
+def test_reach_starts_per_step_must_be_a_positive_count(bad: object) -> None:
+    with pytest.raises(ValueError) as e:
+        Simulation(reach_starts_per_step=bad)  # type: ignore[arg-type]
+    assert str(e.value) == (
+        f"reach_starts_per_step is a whole number of reaches, at least 1, or None; got {bad!r}"
+    )

@@ -588,11 +588,14 @@ class SimHuman:
         action: str = "reach",
         _handle: ActionHandle | None = None,
         _grip: _Grip | None = None,
+        _queued: bool = False,
     ) -> ActionHandle:
         """Move ``hand`` to ``target`` (:data:`TargetSpec`) with a minimum-jerk approach;
         ``ReachReached`` on arrival, then the hand holds (follows) the target. A target
         beyond the arm even with the trunk bent is first approached by a step (a walk of
-        at most a stride, turning to face it) when the floor is free."""
+        at most a stride, turning to face it) when the floor is free. With the
+        simulation's ``reach_starts_per_step`` used up in this step, the reach waits for
+        the next step with room (its handle runs)."""
         handle = self._handle(action) if _handle is None else _handle
         if hand not in _SIDES:
             return self._fail(handle, f"a hand is 'left' or 'right', got {hand!r}")
@@ -600,6 +603,13 @@ class SimHuman:
             fn = self._target_fn(target)
         except (KeyError, ValueError) as e:
             return self._fail(handle, str(e).strip('"'))
+        sim = self.sim
+        budget = sim.reach_starts_per_step
+        if budget is not None and action == "reach" and _handle is None and _grip is None:
+            if sim._reach_queue or sim._reach_starts >= budget:
+                sim._reach_queue.append((self, hand, target, duration_s, handle))
+                return handle
+            sim._reach_starts += 1
         arm = self.arms[hand]
         key = target if isinstance(target, tuple) else None
         same = key is not None and arm.key == key and arm.mode != "rest"
@@ -628,7 +638,7 @@ class SimHuman:
                 grip = replace(grip, roll_range_rad=(lo - roll, hi - roll))
         if found is None:
             if (
-                _handle is None
+                (_handle is None or _queued)
                 and self.gait is None
                 and self._step_towards(hand, target, goal, handle, duration_s, action, _grip)
             ):

@@ -168,11 +168,26 @@ def _rot_x_batch(a: FloatArray) -> FloatArray:
     return out
 
 
+def start_queued_reaches(sim: Simulation) -> None:
+    """A new step's room for reach starts (``Simulation(reach_starts_per_step=...)``):
+    the reaches waiting since earlier steps start first, in call order; what is left is
+    for the scripts after this step."""
+    sim._reach_starts = 0
+    budget = sim.reach_starts_per_step
+    queue = sim._reach_queue
+    while queue and budget is not None and sim._reach_starts < budget:
+        h, hand, target, duration_s, handle = queue.pop(0)
+        if handle.status == "running":
+            sim._reach_starts += 1
+            h.reach(hand, target, duration_s=duration_s, _handle=handle, _queued=True)
+
+
 def step_humans(sim: Simulation, t: float, dt: float) -> None:
     """Advance every human of ``sim`` to time ``t`` (module docstring)."""
     humans = list(sim.humans.values())
     if not humans:
         return
+    start_queued_reaches(sim)
     for h in humans:
         h._update_walk(t)
         h._update_lean(dt)
