@@ -75,6 +75,7 @@ def one(
         scene.add_object(f"wheel{i}", so, position=(3.0 * (i % side), 1.05, 3.0 * (i // side)))
     sim: Any
     if humans == "real":
+        import handhold.human.stepper  # noqa: F401  (imports outside the timed steps, as humans.py)
         from handhold.human import Human
         from handhold.sim import Simulation
 
