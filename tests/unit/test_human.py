@@ -857,7 +857,7 @@ def _three_reaching(budget: int | None) -> tuple[Simulation, list[object], list[
     for k in range(3):
         h = sim.add_human(f"h{k}", Human.preset("p50-male"), position=(2.0 * k, 0.0, 0.0))
         goal = h.hand_frame("right")
-        goal[:3, 3] += h.root_matrix()[:3, :3] @ np.array([0.0, 0.25, 0.3])
+        goal[:3, 3] += h.root_matrix()[:3, :3] @ np.array([0.0, 0.1, 0.15])
         humans.append(h)
         handles.append(h.reach("right", goal))
     return sim, humans, handles
