@@ -75,6 +75,18 @@ def write(folder: Path, text: str) -> Path:
         ),
         ('[humans.a]\nbehaviour = "w.Turn"\n', "[humans.a] behaviour: expected OBJECT.BEHAVIOUR"),
         ("[run]\nduration_s = -1\n", "[run] duration_s: expected a positive number"),
+        (
+            "[run]\nreach_starts_per_step = 0\n",
+            "[run] reach_starts_per_step: expected a whole number of reaches, at least 1, got 0",
+        ),
+        (
+            "[run]\nreach_starts_per_step = 1.5\n",
+            "[run] reach_starts_per_step: expected a whole number of reaches, at least 1, got 1.5",
+        ),
+        (
+            "[run]\nreach_starts_per_step = true\n",
+            "[run] reach_starts_per_step: expected a whole number of reaches, at least 1, got True",
+        ),
         ("[objects.w\n", "not valid TOML"),
     ],
 )
@@ -83,3 +95,13 @@ def test_bad_scene_files_are_refused(tmp_path: Path, text: str, message: str) ->
     with pytest.raises(SceneFileError) as err:
         load_scene_file(p)
     assert message in str(err.value)
+
+
+def test_the_run_table_sets_the_reach_start_budget(tmp_path: Path) -> None:
+    text = '[run]\nreach_starts_per_step = 2\n[objects.w]\nfile = "wheel.xml"\n'
+    spec = load_scene_file(write(tmp_path, text))
+    assert spec.reach_starts_per_step == 2
+    assert build_runner(spec).sim.reach_starts_per_step == 2
+    plain = load_scene_file(write(tmp_path, '[objects.w]\nfile = "wheel.xml"\n'))
+    assert plain.reach_starts_per_step is None
+    assert build_runner(plain).sim.reach_starts_per_step is None

@@ -5,6 +5,8 @@ Format (``*.scene.toml``, all lengths in metres, rotations ``x y z w``)::
     [run]
     duration_s = 20.0          # stop here if the scripts have not all ended (default 60)
     step_s = 0.016666666666667 # the simulation step (default 1/60)
+    reach_starts_per_step = 2  # optional: at most this many reaches start in one step, the
+                               # rest in the next steps (evens out a crowd's frames)
 
     [objects.wheel]            # an instance name
     file = "wheel.xml"         # a smart object, relative to this file's folder
@@ -83,6 +85,7 @@ class SceneSpec:
     step_s: float
     objects: list[ObjectSpec]
     humans: list[HumanSpec]
+    reach_starts_per_step: int | None = None
 
 
 def _floats(where: str, v: Any, n: int) -> tuple[float, ...]:
@@ -147,7 +150,9 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
     except tomllib.TOMLDecodeError as exc:
         raise SceneFileError(f"{where}: not valid TOML: {exc}") from None
     _keys(where, doc, {"run", "objects", "humans"})
-    run = _keys(f"{where}: [run]", doc.get("run", {}), {"duration_s", "step_s"})
+    run = _keys(
+        f"{where}: [run]", doc.get("run", {}), {"duration_s", "step_s", "reach_starts_per_step"}
+    )
     duration = run.get("duration_s", DEFAULT_DURATION_S)
     step = run.get("step_s", 1.0 / 60.0)
     for key, v in (("duration_s", duration), ("step_s", step)):
@@ -155,6 +160,14 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
             raise SceneFileError(
                 f"{where}: [run] {key}: expected a positive number of seconds, got {v!r}"
             )
+    reach_starts = run.get("reach_starts_per_step")
+    if reach_starts is not None and not (
+        isinstance(reach_starts, int) and not isinstance(reach_starts, bool) and reach_starts >= 1
+    ):
+        raise SceneFileError(
+            f"{where}: [run] reach_starts_per_step: expected a whole number of reaches, "
+            f"at least 1, got {reach_starts!r}"
+        )
     folder = p.parent
     objects = []
     for name, t in _keys(
@@ -225,7 +238,7 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
                 {str(k): str(v) for k, v in bindings.items()},
             )
         )
-    return SceneSpec(p, float(duration), float(step), objects, humans)
+    return SceneSpec(p, float(duration), float(step), objects, humans, reach_starts)
 
 
 def build_runner(spec: SceneSpec, make_sim: Any = None, *, limits: Any = None) -> Any:
@@ -241,7 +254,11 @@ def build_runner(spec: SceneSpec, make_sim: Any = None, *, limits: Any = None) -
     from handhold.sim import Simulation
     from handhold.smartobject import load as load_smart_object
 
-    sim = Simulation(step_s=spec.step_s) if make_sim is None else make_sim(spec.step_s)
+    sim = (
+        Simulation(step_s=spec.step_s, reach_starts_per_step=spec.reach_starts_per_step)
+        if make_sim is None
+        else make_sim(spec.step_s)
+    )
     for o in spec.objects:
         sim.add_object(o.name, load_smart_object(o.file), position=o.position, rotation=o.rotation)
     for h in spec.humans:
