@@ -413,6 +413,42 @@ def test_mug_resting_arm_hangs_while_the_trunk_bends(mug_run: dict[str, object])
     assert worst <= REST_ARM_MAX_DEG, f"the resting arm is {worst:.0f} deg off the vertical"
 
 
+# A person at 0.25 m from a table's edge takes a mug with the trunk bent some 20-35
+# degrees and the knees a little flexed. Ours bend 56 / 70 / 70 degrees (p5-f / p50-m /
+# p95-m, hips + spine): the hand target's wrist is 0.61 m below the p50's shoulder and
+# 0.44 m ahead of it (0.76 m, the arm is 0.58 m), and its hand lies level on the upright
+# handle (wristTilt 0), so with 20 degrees of radial deviation the forearm comes in
+# nearly level and the shoulder has to come down to about 1.2 m. Not fixed yet: the
+# balance shift, the hips' share and the crouch's cost together do not bring the p50
+# under 45 degrees without the hand pitched down on the handle (a grasp-parameter change
+# of the mug); see bench/README.md, postures.py.
+MUG_TRUNK_BEND_MAX_DEG = 40.0
+
+
+@pytest.mark.xfail(
+    strict=True, reason="the mug's level hand target needs a 56-70 degree bend (issue 11)"
+)
+def test_mug_trunk_bend_reads_as_a_persons(mug_run: dict[str, object]) -> None:
+    postures = mug_run["postures"]
+    bend = max(p["hip"] + p["spine"] for p in postures)  # type: ignore[attr-defined]
+    assert bend <= MUG_TRUNK_BEND_MAX_DEG, f"the trunk bent {bend:.0f} deg for the mug"
+
+
+def test_mug_scenario_ends_standing_upright() -> None:
+    # The canned scenario's last frame (the contact sheet's "end"): the trunk straight
+    # again and both arms hanging at rest. It used to end 0.5 s after the release, the
+    # trunk still bent 40 degrees (it straightens at 60 deg/s from 70).
+    from handhold.human.scenarios import run_scenario
+
+    sim = run_scenario("mug", "p50-male")
+    h = sim.humans["human"]
+    now = _posture_now(h)
+    assert abs(now["hip"]) + abs(now["spine"]) < 0.5, now
+    assert all(a.mode == "rest" for a in h.arms.values())
+    assert max(abs(now["left_arm"]), abs(now["right_arm"])) <= REST_ARM_MAX_DEG, now
+    assert np.allclose(sim.frames[-1].humans["human"][2], h.rotations)
+
+
 # ---- failures say why -------------------------------------------------------------------
 
 

@@ -1,7 +1,8 @@
 """The canned scenarios of ``handhold simulate``: the mug and the paper's wheel.
 
 ``mug``: a human walks about 4 m to the mug on a table (0.75 m), reaches its hand target,
-picks the mug up by its handle (lifted 0.15 m), puts it back down and lets go.
+picks the mug up by its handle (lifted 0.15 m), puts it back down, lets go and
+straightens up.
 ``wheel``: a human walks to the wheel's ``FrontPosition``, grasps both rim regions, and
 the wheel's ``Turn`` animation plays while the hands follow it.
 
@@ -21,6 +22,8 @@ from handhold.sim import Simulation
 __all__ = ["SCENARIOS", "add_parser", "run_scenario"]
 
 SCENARIOS: Final = ("mug", "wheel")
+END_UPRIGHT_MAX_S: Final = 3.0
+"""How long (s) the mug scenario waits after the release for the trunk to straighten."""
 _EXAMPLES: Final = Path(__file__).resolve().parents[3] / "examples"
 
 
@@ -64,6 +67,9 @@ def run_scenario(name: str, preset: str = "p50-male", *, objects: Path | None = 
         _wait(sim, [h.put_down("right", (0.0, 0.75, 0.0))], 6, "put the mug down")
         _wait(sim, [h.release("right")], 1, "release the mug")
         h.stop_looking()
+        # The end: the trunk straightens (60 deg/s: over a second from the deepest bend)
+        # and the released arm swings back to the side, then the human stands a moment.
+        sim.run_until(lambda: h.lean == 0.0 and h.crouch == 0.0, max_s=END_UPRIGHT_MAX_S)
         sim.run(sim.time_s + 0.5)
     else:
         sim.add_object("wheel", so, position=(0.0, 1.05, 0.0))
