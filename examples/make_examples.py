@@ -41,6 +41,9 @@ ROLL_CANDIDATES = tuple(math.radians(d) for d in range(-180, 180, 15))
 #: Half-width of the roll range stored with a hand target's parameter set: the run-time
 #: search explores this far either side of the designer's roll.
 ROLL_HALF_RANGE_RAD = math.radians(20)
+#: Wrist tilts tried for a vessel's handle (radians): the hand pitched fingers-down on the
+#: upright handle, as a person takes a mug from a table, so the forearm comes down to it.
+HANDLE_TILT_CANDIDATES = tuple(math.radians(d) for d in (0, -15, -30, 15, 30))
 #: Shoulder height above the floor and half the shoulder width of an average adult (m).
 SHOULDER_HEIGHT_M = 1.4
 SHOULDER_HALF_WIDTH_M = 0.18
@@ -145,8 +148,10 @@ def _hand_target(
     stand: str,
     sdf: ObjectSdf,
     base: GraspParamSet,
+    tilts: Sequence[float] = (0.0,),
 ) -> tuple[GraspParamSet, np.ndarray]:
-    """Grasp ``region`` with a p50 hand at every candidate roll; keep the successful grasp
+    """Grasp ``region`` with a p50 hand at every candidate roll (and tilt of ``tilts``);
+    keep the successful grasp
     whose forearm (-x of the hand frame) points most towards the shoulder of a person
     standing at position ``stand``.
 
@@ -156,21 +161,24 @@ def _hand_target(
     hand = HandModel.preset(HAND_PRESET, side=side)  # type: ignore[arg-type]
     capsules = so.region_capsules(region)
     shoulder = _shoulder(so, stand, side)
-    best: tuple[float, float, np.ndarray] | None = None
+    best: tuple[float, float, float, np.ndarray] | None = None
     # With the whole object as an obstacle first; a region too tight for any whole-object
     # grasp falls back to the paper's region-only test (none of the examples needs it
     # since the search puts fingers through a handle's opening).
     for obstacle in (sdf, None):
-        for roll in ROLL_CANDIDATES:
-            params = replace(base.params, wrist_position=0.5, wrist_roll_rad=roll)
-            result = grasp(capsules, hand, params, obstacle=obstacle)
-            if not result.success:
-                continue
-            wrist = result.wrist_in_object
-            to_shoulder = shoulder - wrist[:3, 3]
-            score = float(-wrist[:3, 0] @ (to_shoulder / np.linalg.norm(to_shoulder)))
-            if best is None or score > best[0] + 1e-9:
-                best = (score, roll, wrist)
+        for tilt in tilts:
+            for roll in ROLL_CANDIDATES:
+                params = replace(
+                    base.params, wrist_position=0.5, wrist_roll_rad=roll, wrist_tilt_rad=tilt
+                )
+                result = grasp(capsules, hand, params, obstacle=obstacle)
+                if not result.success:
+                    continue
+                wrist = result.wrist_in_object
+                to_shoulder = shoulder - wrist[:3, 3]
+                score = float(-wrist[:3, 0] @ (to_shoulder / np.linalg.norm(to_shoulder)))
+                if best is None or score > best[0] + 1e-9:
+                    best = (score, roll, tilt, wrist)
         if best is not None:
             if obstacle is None:
                 print(
@@ -180,9 +188,11 @@ def _hand_target(
             break
     if best is None:
         raise RuntimeError(f"no grasp of region {region!r} for a {side} {HAND_PRESET} hand")
-    _, roll, wrist = best
+    _, roll, tilt, wrist = best
     roll_range = (roll - ROLL_HALF_RANGE_RAD, roll + ROLL_HALF_RANGE_RAD)
-    chosen = replace(base, params=replace(base.params, wrist_roll_rad=roll_range))
+    chosen = replace(
+        base, params=replace(base.params, wrist_roll_rad=roll_range, wrist_tilt_rad=tilt)
+    )
     return chosen, wrist
 
 
@@ -204,6 +214,7 @@ def _add_region_with_target(
     sdf: ObjectSdf,
     node: str | None = None,
     regrip: tuple[float, float] | None = None,
+    tilts: Sequence[float] = (0.0,),
 ) -> None:
     side = params.hands[0]
     so.add_grasp_region(
@@ -216,7 +227,9 @@ def _add_region_with_target(
         regrip_rad=None if regrip is None else regrip[0],
         regrip_phase=0.0 if regrip is None else regrip[1],
     )
-    chosen, wrist = _hand_target(so, region, side=side, stand=stand, sdf=sdf, base=params)
+    chosen, wrist = _hand_target(
+        so, region, side=side, stand=stand, sdf=sdf, base=params, tilts=tilts
+    )
     i = next(k for k, r in enumerate(so.grasp_regions) if r.name == region)
     so.grasp_regions[i] = replace(so.grasp_regions[i], params=(chosen,))
     position, rotation = _frame(wrist)
@@ -248,6 +261,7 @@ def _add_handle_region(
         stand="Front",
         sdf=ObjectSdf.from_mesh(part.vertices, part.faces),
         node=node,
+        tilts=HANDLE_TILT_CANDIDATES,
     )
 
 

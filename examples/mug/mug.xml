@@ -24,7 +24,7 @@
       <graspParams name="drink" hands="right" thumb="closed" maxPostures="64" seed="0">
         <wristPosition min="0.4" max="0.6"/>
         <wristRoll unit="rad" min="-0.3490658503988659" max="0.3490658503988659"/>
-        <wristTilt unit="rad" value="0.0"/>
+        <wristTilt unit="rad" value="-0.5235987755982988"/>
         <spread unit="rad" value="0.08726646259971647"/>
         <touchTolerance unit="m" value="0.002"/>
       </graspParams>
@@ -34,7 +34,7 @@
     <position name="Front" position="0.0 -0.75 0.55" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="RightHand" hand="right" position="0.084054 0.041672 0.114167" rotation="0.07442355198090365 0.7031793083655655 -0.07442355126600159 0.7031793016109247" region="Handle" params="drink"/>
+    <handTarget name="RightHand" hand="right" position="0.095424 0.09996 0.10713" rotation="-0.11010856618450486 0.6984812871192198 -0.2538838256307763 0.6599568154660973" region="Handle" params="drink"/>
   </handTargets>
   <properties>
     <mass unit="kg">0.35</mass>
