@@ -104,6 +104,7 @@ __all__ = [
     "Wait",
     "WalkReached",
     "event_record",
+    "is_reach_start_budget",
 ]
 
 ClaimKind = Literal["slot", "handTarget"]
@@ -113,6 +114,12 @@ _E = TypeVar("_E", bound="Event")
 
 #: The default simulation rate: 60 steps a second, a display's frame rate.
 DEFAULT_STEP_S: Final = 1.0 / 60.0
+
+
+def is_reach_start_budget(value: object) -> bool:
+    """Whether ``value`` may be a :class:`Simulation`'s ``reach_starts_per_step``: None
+    or a whole number of reaches, at least 1 (a bool is not a number here)."""
+    return value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= 1)
 
 
 class Clock:
@@ -426,11 +433,7 @@ class Simulation:
     ) -> None:
         from handhold.scene import Scene
 
-        if reach_starts_per_step is not None and (
-            isinstance(reach_starts_per_step, bool)
-            or not isinstance(reach_starts_per_step, int)
-            or reach_starts_per_step < 1
-        ):
+        if not is_reach_start_budget(reach_starts_per_step):
             raise ValueError(
                 "reach_starts_per_step is a whole number of reaches, at least 1, or None; "
                 f"got {reach_starts_per_step!r}"

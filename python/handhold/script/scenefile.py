@@ -161,13 +161,14 @@ def load_scene_file(path: str | os.PathLike[str], *, allow_outside: bool = False
                 f"{where}: [run] {key}: expected a positive number of seconds, got {v!r}"
             )
     reach_starts = run.get("reach_starts_per_step")
-    if reach_starts is not None and not (
-        isinstance(reach_starts, int) and not isinstance(reach_starts, bool) and reach_starts >= 1
-    ):
-        raise SceneFileError(
-            f"{where}: [run] reach_starts_per_step: expected a whole number of reaches, "
-            f"at least 1, got {reach_starts!r}"
-        )
+    if reach_starts is not None:
+        from handhold.sim import is_reach_start_budget  # only for a scene that sets it
+
+        if not is_reach_start_budget(reach_starts):
+            raise SceneFileError(
+                f"{where}: [run] reach_starts_per_step: expected a whole number of reaches, "
+                f"at least 1, got {reach_starts!r}"
+            )
     folder = p.parent
     objects = []
     for name, t in _keys(
