@@ -384,6 +384,23 @@ def test_mug_body_keeps_out_of_the_table(mug_run: dict[str, object]) -> None:
     assert mug_run["table_deepest"] <= 0.01, mug_run["table_pairs"][:3]  # type: ignore[index]
 
 
+@pytest.mark.parametrize("stature_m", [1.52, 1.76, 1.87])
+def test_a_steps_trunk_bend_is_the_vectorised_one(stature_m: float) -> None:
+    # trunk_bend_one is trunk_bend in plain floats for the per-frame path; the two must
+    # not drift apart (both sides of the hips' share knee, upright and a back bend).
+    from handhold.human.body import HIP_SHARE_KNEE_RAD, trunk_bend, trunk_bend_one
+
+    leans = [-0.2, 0.0, 0.1, HIP_SHARE_KNEE_RAD, 0.9, math.radians(70.0)]
+    pelvis, spine, move = trunk_bend(leans, stature_m)
+    for i, lean in enumerate(leans):
+        p1, s1, m1 = trunk_bend_one(lean, stature_m)
+        assert p1 == pytest.approx(float(pelvis[i]), abs=1e-15)
+        assert s1 == pytest.approx(float(spine[i]), abs=1e-15)
+        assert m1 == pytest.approx(tuple(move[i]), abs=1e-15)
+    # and the bend is all there: the hips' pitch plus the spine's three joints
+    assert pelvis + 3 * spine == pytest.approx(leans, abs=1e-15)
+
+
 # The posture a person takes for a mug on a table at 0.25 m from its edge: a hip hinge,
 # the knees barely bent. Before the hip hinge (the trunk bent at the spine only, a knee
 # crouch cheap) the pelvis dropped 15.9 / 18.3 / 19.4 cm (p5-f / p50-m / p95-m, 0.10 of
