@@ -503,8 +503,10 @@ BALANCE_BACK: Final = 0.07
 degree bend for 1.76 m), so the body's centre of mass stays over the feet: the pelvic
 posterior shift of a standing forward bend. Ours: the trunk, head and arms (68 % of the
 body's mass, Winter 2009, Table 4.1) have their centre about 0.14 H above the hip
-joints, and the feet give some 0.06 H of support in front of the ankle's normal
-centre of pressure, so the pelvis goes back about 0.1 H sin(bend) less that margin."""
+joints, so keeping it exactly over the ankles would take about 0.1 H sin(bend). The
+feet give some 0.06 H of support in front of the ankle's normal centre of pressure, so
+less than that is needed; the coefficient 0.07 is ours, and the shift is applied from
+the first degree of bend (smooth), not only once that margin is used up."""
 _STAND_LEG: Final = 0.487
 """The standing hip-to-ankle height (/ stature; the knees just soft, 0.4 % below
 straight): a pelvis moved back keeps this leg length, lowering a little."""
