@@ -27,6 +27,13 @@ them loses its legs),
 cuts, kept only if it is a long tube (:attr:`BodySplitParams.min_band_length`: an ant's
 thorax, not a cow's middle).
 
+The AGD finds the parts; where a limb's cut lies is then decided on the geodesic distance
+from its tip (:attr:`BodySplitParams.join_cut`, :func:`_cut_at_join`): the cut level of the
+AGD is often not the cut (its level loop runs round a sibling leg and the belly between
+them, or the part is the whole merge-tree branch, bounded by the branch border), while a
+ball round the tip grows along the limb and spreads once it reaches the body; the limb is
+cut at the most concave band before that, its own closed loop where it joins the body.
+
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
 Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
@@ -93,8 +100,8 @@ class BodySplitParams:
         part's area and its tip reaches about as far (within 40 % of the part's depth,
         the tip's level less the cut's): a leg beside a leg is a limb of its own, an ear
         on a head or an arm below a foot is not. On the two-legged ball the legs then
-        come off without the belly; the PSB teddies go from 0.138 to 0.117. 0 turns it
-        off.
+        come off without the belly; the PSB teddies went from 0.138 to 0.117 (before
+        :attr:`join_cut`, which now cuts each leg at its own join). 0 turns it off.
     min_band_length : float, default 3.0
         A part whose tip lies on an earlier cut is a band between two cuts (an ant's
         thorax between its abdomen's cut and its head); it is kept only if it is a tube
@@ -119,6 +126,12 @@ class BodySplitParams:
         Rounds of splitting (the core and the parts of one round are split again).
     min_faces : int, default 200
         Bodies with fewer faces are not split.
+    join_cut : bool, default True
+        Place a limb's cut where the limb joins the body, on the geodesic distance from
+        its tip (:func:`_cut_at_join`), instead of at the AGD level: a level set runs
+        round a leg's neighbour and the belly between them, a geodesic ball from the
+        foot only round its own leg. False keeps the level set's cut (the earlier
+        rule).
     """
 
     enabled: bool = True
@@ -137,6 +150,7 @@ class BodySplitParams:
     min_convexity: float = 0.3
     depth: int = 3
     min_faces: int = 200
+    join_cut: bool = True
 
     def __post_init__(self) -> None:
         checks = {
@@ -155,6 +169,7 @@ class BodySplitParams:
             "min_convexity": -1 <= self.min_convexity <= 1,
             "depth": self.depth >= 0,
             "min_faces": self.min_faces >= 1,
+            "join_cut": isinstance(self.join_cut, bool),
         }
         for name, ok in checks.items():
             if not ok:
@@ -408,6 +423,24 @@ def _split_once(
                 if piece is not None:
                     break
             if piece is not None:
+                if p.join_cut and not cut[2] and not from_rim:
+                    piece = _cut_at_join(
+                        m,
+                        piece,
+                        persistent,
+                        g,
+                        lf,
+                        area,
+                        tri,
+                        total,
+                        part_of,
+                        vertices,
+                        verts,
+                        p,
+                        solid,
+                        (pa, pb, pair_turn),
+                        bin_w,
+                    )
                 n_parts += 1
                 part_of[piece] = n_parts
                 break
@@ -542,6 +575,166 @@ def _part_at(
         if not length > 0 or a < p.min_band_length * length**2 / (2 * np.pi):
             return None  # a band shorter than it is wide, or no level loop of its own
     return piece
+
+
+#: The join is looked for up to this fraction of the way to the nearest other tip, and
+#: no further than this many times the level set's part reaches (:func:`_cut_at_join`).
+_JOIN_REACH = (0.9, 3.0)
+#: Past a tip's round end: the perimeter grows at less than one over this of its mean
+#: rate from the tip (a hemisphere's end, a cone's point).
+_CAP_RATE = 3.0
+#: The ball has spread onto the body once its perimeter is this many times the
+#: narrowest past the round end.
+_JOIN_SPREAD = 2.0
+#: Parts (face sets, by area) overlap when this much of one is in the other.
+_JOIN_COVER = 0.9
+#: The rest of a level set's part beyond a limb's join is a band round the body (a
+#: belly between two legs) when its area is under this times ``L**2 / (2 pi)``, ``L``
+#: its longest border loop (a tube this many radii long); else a part of its own (a
+#: head, of which the limb is an ear).
+_REST_RADII = 0.5
+
+
+def _cut_at_join(
+    m: int,
+    piece: npt.NDArray[np.bool_],
+    persistent: dict[int, float],
+    g: csr_matrix,
+    lf: IntArray,
+    area: FloatArray,
+    tri: FloatArray,
+    total: float,
+    part_of: IntArray,
+    vertices: FloatArray,
+    verts: IntArray,
+    p: BodySplitParams,
+    solid: IndexArray | None,
+    pairs: tuple[IntArray, IntArray, FloatArray],
+    bin_w: float,
+) -> npt.NDArray[np.bool_]:
+    """The part of tip ``m`` cut where the limb joins the body; ``piece`` (the level
+    set's part) when there is no such cut or it should stay.
+
+    People cut a teddy's legs, arms and ears where they meet the body, at the crease
+    there (the minima rule). The cut level of the AGD is often not that: its level set
+    runs round a sibling leg and the belly between them, and where it has no loop of
+    its own the part is the whole merge-tree branch, bounded by the branch border.
+    Here the geodesic distance ``d`` from the tip is used instead: a ball round the tip
+    grows along the limb with about the limb's perimeter, then spreads onto the body
+    (the perimeter, from the area per unit ``d``, :data:`_JOIN_SPREAD` times its
+    narrowest past the round end). The cut is the most concave band (concave turning
+    per unit area) between the round end and the spread, stopping at a neck's
+    narrowest (an ant's waist); the part is the ball there, which may take faces of
+    parts cut before it in this round (an ear's base, left to the head) but no other
+    tip. It is checked as every part (:func:`_part_at`).
+
+    It replaces the level set's part unless that part holds it and the rest is a part
+    of its own (:data:`_REST_RADII`: a head, of which the tip is an ear; the next round
+    cuts the ear).
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    pa, pb, pair_turn = pairs
+    d = dijkstra(g, indices=m)
+    others = [float(d[b]) for b in persistent if b != m]
+    reach = min([_JOIN_REACH[0] * x for x in others] + [_JOIN_REACH[1] * float(d[piece].max())])
+    if not (np.isfinite(reach) and reach > 4 * bin_w):
+        return piece
+    n_bins = int(min(400, max(12, reach / bin_w)))
+    edges = np.linspace(0.0, reach, n_bins + 1)
+    width = edges[1] - edges[0]
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    fd = d[lf].mean(axis=1)
+    sel = (d <= reach)[lf].all(axis=1)
+    hist, _ = np.histogram(fd[sel], bins=edges, weights=area[sel])
+    per = np.convolve(hist / width, np.ones(3) / 3, mode="same")
+    w = 3
+    ahead = np.full(n_bins, np.inf)
+    ahead[: n_bins - w] = (per[w:] - per[:-w]) / (w * width)
+    ends = np.flatnonzero(ahead < per / (_CAP_RATE * mid))
+    if len(ends) == 0:
+        return piece
+    past_cap = np.arange(n_bins) >= ends[0]
+    narrowest = np.minimum.accumulate(np.where(past_cap, per, np.inf))
+    spread = np.flatnonzero(per >= _JOIN_SPREAD * narrowest)
+    if len(spread) == 0:
+        return piece
+    last = min(n_bins, int(spread[0]) + w + 1)
+    # No further than a neck's narrowest (an ant's waist beyond its abdomen).
+    dropped = np.flatnonzero(past_cap & (per <= p.max_neck_ratio * np.maximum.accumulate(per)))
+    if len(dropped):
+        q = int(dropped[0])
+        while q + 1 < n_bins and per[q + 1] <= per[q]:
+            q += 1
+        last = min(last, q + w + 1)
+    pair_d = 0.5 * (fd[pa] + fd[pb])
+    pin = sel[pa] & sel[pb]
+    turning, _ = np.histogram(pair_d[pin], bins=edges, weights=pair_turn[pin])
+    crease = turning / np.maximum(per * width, 1e-300)
+    crease = np.where(past_cap & (per >= 0.5 * narrowest), crease, -1.0)[:last]
+    k = int(np.argmax(crease))
+    if crease[k] <= 0:
+        return piece
+    got = _part_at(
+        (-pair_d[pin], pair_turn[pin]),
+        (-float(mid[k]), float(per[k]), False),
+        m,
+        -d,
+        g,
+        lf,
+        area,
+        tri,
+        total,
+        d <= reach,
+        np.zeros_like(part_of),
+        vertices,
+        verts,
+        p,
+        solid,
+    )
+    if got is None or any(got[b] for b in persistent if b != m):
+        return piece
+    return got if _prefer_join(piece, got, lf, area, vertices[verts]) else piece
+
+
+def _prefer_join(
+    level: npt.NDArray[np.bool_],
+    join: npt.NDArray[np.bool_],
+    lf: IntArray,
+    area: FloatArray,
+    points: FloatArray,
+) -> bool:
+    """Does the join's part (vertex mask ``join``) replace the level set's (``level``)?
+    Yes, unless the level set's part holds it and the rest is no band round the body
+    but a part of its own (:data:`_REST_RADII`)."""
+    a_sel = level[lf].sum(axis=1) >= 2
+    j_sel = join[lf].sum(axis=1) >= 2
+    shared = float(area[a_sel & j_sel].sum())
+    if shared >= _JOIN_COVER * float(area[a_sel].sum()):
+        return True  # the limb reaches further in than the level set's cut
+    if shared < _JOIN_COVER * float(area[j_sel].sum()):
+        return True  # the two cross: the join is the limb's own
+    rest = float(area[a_sel & ~j_sel].sum())
+    longest = max(_border_loop_lengths(lf[a_sel], points), default=0.0)
+    return rest < _REST_RADII * longest**2 / (2 * np.pi)
+
+
+def _border_loop_lengths(faces: IndexArray, points: FloatArray) -> list[float]:
+    """Length of every loop of border edges (edges of one face only) of a face set."""
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    n = int(faces.max()) + 1 if len(faces) else 0
+    key, cnt = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
+    border = key[cnt == 1]
+    if len(border) == 0:
+        return []
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = border // n, border % n
+    adj = coo_matrix((np.ones(len(border)), (a, b)), shape=(n, n))
+    _, lab = connected_components(adj, directed=False)
+    length = np.linalg.norm(points[a] - points[b], axis=1)
+    _, loop = np.unique(lab[a], return_inverse=True)
+    return [float(x) for x in np.bincount(loop, weights=length)]
 
 
 def _loop_length(

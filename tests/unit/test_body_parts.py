@@ -98,8 +98,8 @@ def test_stubby_limbs_have_radii_and_axes(level: int) -> None:
 def test_two_legs_come_off_without_the_belly(level: int) -> None:
     """A ball on two stubby legs side by side is the ball and two legs: three parts.
     Below the crotch every level loop runs round both legs, so a cut there would take
-    the lower belly with the legs (``BodySplitParams.min_sibling``); each leg is cut
-    just above where the other joins, and the belly stays with the ball."""
+    the lower belly with the legs; each leg is cut where it joins the ball
+    (``BodySplitParams.join_cut``), and the belly stays with the ball."""
     shape, a = _analysed("two_legged_ball", level)
     assert len(np.unique(a.face_labels)) == 3, np.unique(a.face_labels, return_counts=True)
     rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
@@ -108,26 +108,85 @@ def test_two_legs_come_off_without_the_belly(level: int) -> None:
     legs = []
     for k, tt in enumerate(shape.tubes):
         lab, share = _main_label(a.face_labels[tt.face_mask])
-        # The cut is at the crotch's level: the outer side of each leg's base stays
-        # with the ball (measured 77-85 %).
-        assert lab != core and share >= 0.7, f"leg {k}: {share:.0%} in label {lab}"
+        # The nearest-surface mask reaches a little onto the ball (measured 100 %).
+        assert lab != core and share >= 0.9, f"leg {k}: {share:.0%} in label {lab}"
         legs.append(lab)
     assert len(set(legs)) == 2
 
 
-def test_two_legs_take_the_belly_without_the_sibling_rule() -> None:
-    """The rule is what keeps the belly on the ball: without it one part holds the
-    lower belly and both legs' bases."""
+@pytest.mark.parametrize(
+    ("params", "ball_whole"),
+    [
+        (BodySplitParams(min_sibling=0, join_cut=False), False),
+        (BodySplitParams(min_sibling=0), True),
+        (BodySplitParams(join_cut=False), True),
+        (BodySplitParams(), True),
+    ],
+)
+def test_two_legs_take_the_belly_without_either_rule(
+    params: BodySplitParams, ball_whole: bool
+) -> None:
+    """Either rule keeps the belly on the ball: the cut at each leg's join, or the level
+    cut moved above where the sibling joins (``min_sibling``). Without both one part
+    holds the lower belly and both legs' bases."""
     shape = _shape("two_legged_ball", 0)
     fb = np.zeros(len(shape.faces), dtype=np.int64)
-    out, n, _ = split_bodies(shape.vertices, shape.faces, fb, 1, BodySplitParams(min_sibling=0))
+    out, n, _ = split_bodies(shape.vertices, shape.faces, fb, 1, params)
     rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
     _, share = _main_label(out[rest])
-    assert share < 0.9, f"{share:.0%} of the ball in one part"
+    if ball_whole:
+        assert n == 3 and share >= 0.97, f"{n} parts, {share:.0%} of the ball in one"
+    else:
+        assert share < 0.9, f"{share:.0%} of the ball in one part"
+
+
+def _cut_offsets(shape: SyntheticShape, labels: np.ndarray) -> list[np.ndarray]:
+    """Per limb, where its cut lies along its axis, from where the limb's cylinder meets
+    the ball (``sqrt(R**2 - r**2)`` from the centre), in limb radii: the midpoints of the
+    edges between the limb's part and the ball's."""
+    from handhold.constrictions import _face_pairs
+
+    rest = ~np.any([t.face_mask for t in shape.tubes], axis=0)
+    core, _ = _main_label(labels[rest])
+    pa, pb = _face_pairs(shape.faces)
+    out = []
+    for tt in shape.tubes:
+        lab, _ = _main_label(labels[tt.face_mask])
+        assert lab != core
+        cut = ((labels[pa] == lab) & (labels[pb] == core)) | (
+            (labels[pb] == lab) & (labels[pa] == core)
+        )
+        fa, fb = np.sort(shape.faces[pa[cut]], axis=1), np.sort(shape.faces[pb[cut]], axis=1)
+        # The shared edge of two faces: the two vertices of one that the other has.
+        shared = np.array([np.intersect1d(x, y) for x, y in zip(fa, fb, strict=True)])
+        mid = shape.vertices[shared].mean(axis=1)
+        axis = tt.axis[-1] - tt.axis[0]
+        axis /= np.linalg.norm(axis)
+        join = np.sqrt(BALL_RADIUS_M**2 - tt.radius_m**2)
+        out.append((mid @ axis - join) / tt.radius_m)
+    return out
+
+
+#: The ball of ``stubby_body`` and ``two_legged_ball``.
+BALL_RADIUS_M = 0.05
+
+
+@pytest.mark.parametrize("level", LEVELS)
+@pytest.mark.parametrize("name", ["stubby_body", "two_legged_ball"])
+def test_limbs_are_cut_where_they_join_the_ball(name: str, level: int) -> None:
+    """Each stubby limb's cut lies where its cylinder meets the ball, 90 % of it within
+    a third of the limb's radius along the axis (measured 0.02-0.23); the level set's
+    cut (``join_cut=False``) lies up to a radius further out (0.33-1.1)."""
+    shape = _shape(name, level)
+    fb = np.zeros(len(shape.faces), dtype=np.int64)
     out, n, _ = split_bodies(shape.vertices, shape.faces, fb, 1)
-    assert n == 3
-    _, share = _main_label(out[rest])
-    assert share >= 0.97
+    assert n == len(shape.tubes) + 1
+    for k, off in enumerate(_cut_offsets(shape, out)):
+        far = float(np.percentile(np.abs(off), 90))
+        assert far <= 1 / 3, f"limb {k}: 90 % of its cut within {far:.2f} radii of the join"
+    old, _, _ = split_bodies(shape.vertices, shape.faces, fb, 1, BodySplitParams(join_cut=False))
+    worst = max(float(np.percentile(np.abs(off), 90)) for off in _cut_offsets(shape, old))
+    assert worst > 1 / 3, f"the level cut is within {worst:.2f} radii too"
 
 
 def test_stubby_limbs_are_linked_parts_without_short_tubes(
@@ -196,6 +255,7 @@ def test_split_disabled_keeps_bodies() -> None:
         ({"min_roundness": 2.0}, "BodySplitParams.min_roundness = 2.0 is out of range"),
         ({"depth": -1}, "BodySplitParams.depth = -1 is out of range"),
         ({"min_sibling": -0.5}, "BodySplitParams.min_sibling = -0.5 is out of range"),
+        ({"join_cut": 1}, "BodySplitParams.join_cut = 1 is out of range"),
     ],
 )
 def test_bad_split_params(kwargs: dict[str, float], message: str) -> None:
