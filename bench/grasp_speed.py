@@ -13,7 +13,9 @@ the handles with radius 0.8-2.5 cm, per hand; inside segments in any returned gr
 point of the hand inside the real mesh (sampled capsule surfaces against the mesh's
 inside test), which must be at most the touch tolerance plus 1 mm. Then ``grasp_many``
 of every request on 1 thread and on all cores: grasps per second (wall) and per
-CPU-second, the scaling, and whether the results equal the one-by-one results.
+CPU-second, the scaling, and whether the results equal the one-by-one results (every
+field of every result; the batch's arrays are compared with no Python object made in
+the timed call, then each ``GraspResult`` is made from them, timed apart).
 
 Run: ``.venv/bin/python bench/grasp_speed.py [--seeds 20]``.
 """
@@ -21,6 +23,7 @@ Run: ``.venv/bin/python bench/grasp_speed.py [--seeds 20]``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -63,6 +66,19 @@ def _handles() -> list[tuple[str, np.ndarray, np.ndarray]]:
     for r in SYNTHETIC_HANDLE_RADII_M:
         out.append((f"mug r={r * 1e3:.1f} mm", base.vertices * (r / r0), base.faces))
     return out
+
+
+def _same(a: GraspResult, b: GraspResult) -> bool:
+    """Every field of two results equal but ``seconds`` (arrays to the bit)."""
+    for f in dataclasses.fields(GraspResult):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "posture":
+            x, y = x.angles, y.angles
+        if f.name != "seconds" and not (
+            np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y
+        ):
+            return False
+    return True
 
 
 def main() -> int:
@@ -137,7 +153,8 @@ def main() -> int:
     med, p99 = float(np.median(times)), float(np.percentile(times, 99))
     print(
         f"\nall grasps: {len(times)}, median {med * 1e3:.3f} ms, p99 {p99 * 1e3:.3f} ms, "
-        f"{1 / np.mean(times):.0f} grasps/s (one thread)\n"
+        f"{1 / np.mean(times):.0f} grasps/s (one thread); wrist poses per grasp "
+        f"{np.mean([r.postures_tried for r in one_by_one]):.1f}\n"
     )
     cmed = float(np.median(cpu))
     print(
@@ -167,15 +184,20 @@ def main() -> int:
             # All threads' CPU: grasps per CPU-second, times the cores, is the rate the
             # batch would reach on an idle machine if it scales.
             cpu_rates.append(len(requests) / (time.process_time() - c0))
-        same = same and all(
-            np.array_equal(a.posture.angles, b.posture.angles) and a.success == b.success
-            for a, b in zip(batch, one_by_one, strict=True)
-        )
+        # The arrays against the one-by-one results, then every field of every result
+        # made from them (their making timed apart: it is not part of the batch).
+        same = same and np.array_equal(batch.angles, [r.posture.angles for r in one_by_one])
+        c0 = time.process_time()
+        made = list(batch)
+        make_s = (time.process_time() - c0) / len(made)
+        same = same and all(_same(a, b) for a, b in zip(made, one_by_one, strict=True))
         batch_rates[threads] = (float(np.median(rates)), float(np.median(cpu_rates)))
         print(
             f"grasp_many on {threads} thread(s): {batch_rates[threads][0]:.0f} grasps/s wall, "
-            f"{batch_rates[threads][1]:.0f} grasps per CPU-second (median of 3 batches of "
-            f"{len(requests)})"
+            f"{batch_rates[threads][1]:.0f} grasps per CPU-second "
+            f"({1e3 / batch_rates[threads][1]:.3f} ms CPU per grasp; median of 3 batches of "
+            f"{len(requests)}); making every GraspResult from the arrays afterwards: "
+            f"{make_s * 1e6:.0f} us CPU each"
         )
     rate, cpu_rate = batch_rates[n_cores]
     if n_cores > 1:

@@ -157,7 +157,7 @@ def grasp_many(
         ]
     ],
     threads: int | None = None,
-) -> list[dict[str, Any] | str]: ...
+) -> dict[str, Any]: ...
 
 @final
 class Sdf:

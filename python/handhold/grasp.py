@@ -19,11 +19,11 @@ import json
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +37,7 @@ from handhold.shape import ShapeAnalysis
 __all__ = [
     "GRASP_TYPES",
     "DigitRealism",
+    "GraspBatch",
     "GraspParams",
     "GraspRegion",
     "GraspRequest",
@@ -624,14 +625,182 @@ class GraspRequest:
     obstacle: ObjectSdf | None = None
 
 
-def grasp_many(
-    requests: Sequence[GraspRequest], *, threads: int | None = None
-) -> list[GraspResult]:
+#: The columns of :attr:`GraspBatch.score`, in order.
+SCORE_TERMS: tuple[str, ...] = ("total", "winding", "contacts", "thumb", "joints", "wrist")
+#: The columns of :attr:`GraspBatch.wrist_params`, in order.
+WRIST_PARAMS: tuple[str, ...] = ("position", "roll_rad", "tilt_rad", "spread_rad", "depth")
+
+
+class GraspBatch(Sequence[GraspResult]):
+    """The results of :func:`grasp_many` as arrays, one row per request, in order.
+
+    ``batch[i]`` is the :class:`GraspResult` of request ``i`` (made on first access and
+    kept; equal field by field to what :func:`grasp` returns for it), so a batch can be
+    used as the list of results; the arrays give every result at once without making
+    them. Rows of failed grasps hold what :class:`GraspResult` holds for them (the
+    first pose tried); their ``score`` row is NaN.
+
+    Attributes
+    ----------
+    success : (n,) bool
+    wrist_in_object : (n, 4, 4) float64
+    angles : (n, 5, 4) float64
+        Posture joint angles (thumb, index, middle, ring, little).
+    postures_tried, accepted : (n,) int64
+    grasp_type : (n,) str
+    wrist_params : (n, 5) float64
+        Columns :data:`WRIST_PARAMS` (position, roll, tilt, spread, depth).
+    wrap_rad : (n,) float64
+    takes_part, touches_region : (n, 5) bool
+    winding_rad, ceiling_rad : (n, 5) float64
+    thumb_opposition_rad : (n,) float64
+    thumb_opposes : (n,) bool
+    score : (n, 6) float64
+        Columns :data:`SCORE_TERMS` (total first); NaN where ``success`` is False.
+    segment_offsets : (n + 1,) int64
+        Grasp ``i``'s capsules are rows ``segment_offsets[i]:segment_offsets[i + 1]`` of
+        the ``segment_*`` arrays (palm capsules, then the digits' 3 each).
+    segment_digit, segment_index : (m,) int64
+        The digit (-1 for the palm) and the capsule within it.
+    segment_state : (m,) str
+    segment_on_region : (m,) bool
+    segment_clearance_m, segment_radius_m : (m,) float64
+    segment_start, segment_end : (m, 3) float64
+    seconds : float
+        The batch's wall time divided by its size (each result's ``seconds``).
+    """
+
+    def __init__(self, raw: dict[str, Any], seconds: float) -> None:
+        types = np.asarray(raw["type_names"] or [""], dtype=str)
+        states = np.asarray(raw["state_names"] or [""], dtype=str)
+        self.success: npt.NDArray[np.bool_] = raw["success"]
+        self.wrist_in_object: FloatArray = raw["wrist"]
+        self.angles: FloatArray = raw["angles"]
+        self.postures_tried: npt.NDArray[np.int64] = raw["postures_tried"]
+        self.accepted: npt.NDArray[np.int64] = raw["accepted"]
+        self.grasp_type: npt.NDArray[np.str_] = types[raw["grasp_type"]]
+        self.wrist_params: FloatArray = raw["wrist_params"]
+        self.wrap_rad: FloatArray = raw["wrap"]
+        self.takes_part: npt.NDArray[np.bool_] = raw["takes_part"]
+        self.touches_region: npt.NDArray[np.bool_] = raw["touches_region"]
+        self.winding_rad: FloatArray = raw["winding"]
+        self.ceiling_rad: FloatArray = raw["ceiling"]
+        self.thumb_opposition_rad: FloatArray = raw["thumb_opposition"]
+        self.thumb_opposes: npt.NDArray[np.bool_] = raw["thumb_opposes"]
+        score: FloatArray = raw["score"]
+        score[~self.success] = np.nan
+        self.score = score
+        self.segment_offsets: npt.NDArray[np.int64] = raw["seg_offsets"]
+        self.segment_digit: npt.NDArray[np.int64] = raw["seg_digit"]
+        self.segment_index: npt.NDArray[np.int64] = raw["seg_index"]
+        self.segment_state: npt.NDArray[np.str_] = states[raw["seg_state"]]
+        self.segment_on_region: npt.NDArray[np.bool_] = raw["seg_on_region"]
+        self.segment_clearance_m: FloatArray = raw["seg_clearance"]
+        self.segment_start: FloatArray = raw["seg_start"]
+        self.segment_end: FloatArray = raw["seg_end"]
+        self.segment_radius_m: FloatArray = raw["seg_radius"]
+        self.seconds = seconds
+        self._failure: npt.NDArray[np.int64] = raw["failure"]
+        self._failure_digit: npt.NDArray[np.int64] = raw["failure_digit"]
+        self._failure_names: list[str] = raw["failure_names"]
+        self._made: dict[int, GraspResult] = {}
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+    @overload
+    def __getitem__(self, i: int) -> GraspResult: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[GraspResult]: ...
+    def __getitem__(self, i: int | slice) -> GraspResult | list[GraspResult]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        n = len(self)
+        k = int(i) + n if int(i) < 0 else int(i)
+        if not 0 <= k < n:
+            raise IndexError(f"grasp batch index {i} out of range for {n} results")
+        made = self._made.get(k)
+        if made is None:
+            made = self._made[k] = self._result(k)
+        return made
+
+    def __iter__(self) -> Iterator[GraspResult]:
+        return (self[k] for k in range(len(self)))
+
+    def reason(self, i: int) -> str | None:
+        """Why grasp ``i`` failed (as :attr:`GraspResult.reason`), None for a success."""
+        code = int(self._failure[i])
+        if code < 0 or self.success[i]:
+            return None
+        digit = int(self._failure_digit[i])
+        return _REASONS[self._failure_names[code]].format(digit=DIGITS[digit] if digit >= 0 else "")
+
+    def _result(self, i: int) -> GraspResult:
+        a, b = int(self.segment_offsets[i]), int(self.segment_offsets[i + 1])
+        digit, index = self.segment_digit[a:b].tolist(), self.segment_index[a:b].tolist()
+        segments = tuple(
+            SegmentState(
+                name=capsule_name(d, k),
+                state=state,
+                clearance_m=c,
+                start=tuple(p),
+                end=tuple(q),
+                radius_m=r,
+                on_region=on,
+            )
+            for d, k, state, c, p, q, r, on in zip(
+                digit,
+                index,
+                self.segment_state[a:b].tolist(),
+                self.segment_clearance_m[a:b].tolist(),
+                self.segment_start[a:b].tolist(),
+                self.segment_end[a:b].tolist(),
+                self.segment_radius_m[a:b].tolist(),
+                self.segment_on_region[a:b].tolist(),
+                strict=True,
+            )
+        )
+        success = bool(self.success[i])
+        digits = {
+            name: DigitRealism(bool(p), bool(t), float(w), float(c))
+            for name, p, t, w, c in zip(
+                DIGITS,
+                self.takes_part[i],
+                self.touches_region[i],
+                self.winding_rad[i],
+                self.ceiling_rad[i],
+                strict=True,
+            )
+        }
+        return GraspResult(
+            success=success,
+            wrist_in_object=self.wrist_in_object[i].copy(),
+            posture=Posture(angles=self.angles[i].copy()),
+            segments=segments,
+            postures_tried=int(self.postures_tried[i]),
+            seconds=self.seconds,
+            reason=self.reason(i),
+            wrap_rad=float(self.wrap_rad[i]),
+            wrist_params=dict(zip(WRIST_PARAMS, self.wrist_params[i].tolist(), strict=True)),
+            grasp_type=str(self.grasp_type[i]),
+            digits=digits,
+            thumb_opposition_rad=float(self.thumb_opposition_rad[i]),
+            thumb_opposes=bool(self.thumb_opposes[i]),
+            score=RealismScore(*self.score[i].tolist()) if success else None,
+            accepted=int(self.accepted[i]),
+        )
+
+
+def grasp_many(requests: Sequence[GraspRequest], *, threads: int | None = None) -> GraspBatch:
     """Run many searches at once in the Rust core on all cores (or ``threads`` threads).
 
     The results are the same as calling :func:`grasp` on each request, in order, on any
-    number of threads; each result's ``seconds`` is the batch's wall time divided by its
-    size.
+    number of threads. They come back as a :class:`GraspBatch`: arrays with one row per
+    request, which also acts as the list of :class:`GraspResult` (each made on first
+    access), so a crowd's grasps cost no Python object per grasp unless asked for. Each
+    result's ``seconds`` is the batch's wall time divided by its size. Requests sharing
+    the same parameters, region and object have their inputs converted once (no result
+    is shared: every request is searched).
 
     Raises
     ------
@@ -647,25 +816,30 @@ def grasp_many(
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
 
     batch = []
+    # One params dict per distinct (params, region, object), so the core reads it once.
+    # (The requests hold the objects, so their ids stay distinct while this runs.)
+    core: dict[tuple[int, int, int], dict[str, Any]] = {}
     for r in requests:
+        key = (id(r.params), id(r.region), id(r.obstacle))
+        c = core.get(key)
+        if c is None:
+            c = core[key] = _core_params(r.params, r.region, r.obstacle)
         batch.append(
             (
                 _core_hand(r.hand),
                 r.region.segments,
                 r.region.radii,
-                _core_params(r.params, r.region, r.obstacle),
+                c,
                 None if r.obstacle is None else r.obstacle._handle,
             )
         )
     t0 = time.perf_counter()
-    raws = _core.grasp_many(batch, threads)
+    raw = _core.grasp_many(batch, threads)
     each = (time.perf_counter() - t0) / max(len(batch), 1)
-    out = []
-    for i, raw in enumerate(raws):
-        if isinstance(raw, str):
-            raise ValueError(f"grasp request {i}: {raw}")
-        out.append(_result(raw, each))
-    return out
+    if raw["errors"]:
+        i, why = raw["errors"][0]
+        raise ValueError(f"grasp request {i}: {why}")
+    return GraspBatch(raw, each)
 
 
 def hand_capsules(result: GraspResult) -> list[tuple[str, FloatArray, FloatArray, float]]:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -538,3 +540,87 @@ def test_a_hooks_free_thumb_rests_on_the_handle_or_curls(mug) -> None:  # type: 
         assert curl >= math.radians(30), (preset, np.degrees(thumb))
         assert on_handle or curl >= math.radians(90), (preset, np.degrees(thumb))
         assert all(s.state != "inside" for s in r.segments)
+
+
+def _fields_equal(a: GraspResult, b: GraspResult) -> None:
+    """Every field of two results equal (not ``seconds``), arrays to the bit."""
+    for f in dataclasses.fields(GraspResult):
+        if f.name == "seconds":
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "posture":
+            x, y = x.angles, y.angles
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and np.array_equal(x, y), f.name
+        else:
+            assert x == y, (f.name, x, y)
+
+
+def test_a_varied_batch_equals_one_by_one_and_its_arrays_the_results(mug) -> None:  # type: ignore[no-untyped-def]
+    """Bars, a pinch, the mug's handle with the whole object, a tube too thick to wrap
+    (a failure), explicit fingers; three hands (one left), two seeds: each batch result
+    equals the one-by-one grasp field by field, on 1 and 2 threads, and the batch's
+    arrays hold the same values as its results."""
+    from handhold.grasp import GraspBatch, ObjectSdf
+
+    shape, analysis = mug
+    handle, sdf = _handle(analysis), ObjectSdf.from_mesh(shape.vertices, shape.faces)
+    hands = [
+        HandModel.preset("p5-female"),
+        HandModel.preset("p95-male"),
+        HandModel.preset("p50-male", side="left"),
+    ]
+    three: tuple[str, ...] | Literal["auto"] = ("thumb", "index", "middle")
+    cases: list[tuple[GraspRegion, ObjectSdf | None, tuple[str, ...] | Literal["auto"]]] = [
+        (bar(0.012), None, "auto"),
+        (bar(0.002), None, "auto"),
+        (bar(0.08), None, "auto"),
+        (bar(0.02), None, three),
+        (handle, sdf, "auto"),
+    ]
+    reqs = [
+        GraspRequest(region, hand, GraspParams(seed=seed, fingers=fingers), obstacle)
+        for region, obstacle, fingers in cases
+        for hand in hands
+        for seed in (0, 2)
+    ]
+    one = [grasp(q.region, q.hand, q.params, obstacle=q.obstacle) for q in reqs]
+    assert {r.grasp_type for r in one} >= {"power", "hook", "pinch"}
+    assert not all(r.success for r in one) and any(r.success for r in one)
+    for threads in (1, 2):
+        many = grasp_many(reqs, threads=threads)
+        assert isinstance(many, GraspBatch) and len(many) == len(reqs)
+        for a, b in zip(one, many, strict=True):
+            _fields_equal(a, b)
+    # The arrays are the results' fields, row by row.
+    assert np.array_equal(many.success, [r.success for r in one])
+    assert np.array_equal(many.postures_tried, [r.postures_tried for r in one])
+    assert list(many.grasp_type) == [r.grasp_type for r in one]
+    for i, r in enumerate(one):
+        assert np.array_equal(many.angles[i], r.posture.angles)
+        assert np.array_equal(many.wrist_in_object[i], r.wrist_in_object)
+        assert many.reason(i) == r.reason
+        assert list(many.wrist_params[i]) == list(r.wrist_params.values())
+        assert list(many.winding_rad[i]) == [r.digits[d].winding_rad for d in DIGITS]
+        assert list(many.touches_region[i]) == [r.digits[d].touches_region for d in DIGITS]
+        if r.score is None:
+            assert np.isnan(many.score[i]).all()
+        else:
+            assert list(many.score[i]) == list(dataclasses.astuple(r.score))
+        a, b = many.segment_offsets[i], many.segment_offsets[i + 1]
+        assert list(many.segment_state[a:b]) == [s.state for s in r.segments]
+        assert [tuple(p) for p in many.segment_start[a:b]] == [s.start for s in r.segments]
+    # Indexing as a list: negative indices, slices, out of range named.
+    assert many[-1] is many[len(many) - 1]
+    assert [r.success for r in many[1:3]] == [r.success for r in one[1:3]]
+    with pytest.raises(IndexError, match=f"grasp batch index {len(reqs)} out of range"):
+        many[len(reqs)]
+
+
+def test_a_refused_batch_request_is_named_by_its_index() -> None:
+    good = GraspRequest(bar(0.01), HandModel.preset("p50-male"))
+    region = GraspRegion(np.array([[[0.0, 0, 0], [0, 0, 0.1]]]), np.array([0.01]))
+    object.__setattr__(region, "radii", np.array([-1.0]))
+    bad = GraspRequest(region, HandModel.preset("p50-male"))
+    with pytest.raises(ValueError, match="grasp request 1: "):
+        grasp_many([good, bad])

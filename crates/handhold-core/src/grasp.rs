@@ -366,7 +366,10 @@ pub struct SearchSettings {
     /// and 43 % of the time (6.4 failures per grasp at about twice a hook's cost) but
     /// found a power grasp in 9 grasps, 8 of them after the second sample (seeded orders
     /// on the synthetic mugs, no handle size in particular); free bars find theirs on
-    /// the first sample. 1 saved 4 % more than 2 (`bench/README.md`, grasp figures).
+    /// the first sample. 2 → 1 (grasp-batch): with power given up after 2 samples it
+    /// was still found in 1 of those 240 grasps, on the first sample, while its second
+    /// failing sample was an eighth of the search's time (`bench/README.md`, grasp
+    /// figures).
     pub preferred_patience: usize,
     /// Coarse steps of the sweeps of a hook's free thumb ([`Ctx::free_thumb`], once on
     /// the returned pose). Reason: its 15 closings were a fifth of a hook grasp's time;
@@ -387,6 +390,26 @@ pub struct SearchSettings {
     pub defer_hook_thumb: bool,
     /// A pose scoring at least this ends the search at once (seed 0 only).
     pub excellent_score: f64,
+    /// An accepted hook with enough fingers round the tube ([`full_wrap`]) scoring at
+    /// least this, whose free thumb rests as a person's ([`thumb_rests_well`]), ends the
+    /// search (any seed) once hooks are the type to return (asked for, or power given
+    /// up): the search keeps the first good hook instead of collecting `candidates`.
+    /// Power grasps still collect `candidates` (their winding varies more between poses:
+    /// stopping at the first one from 0.68 lost a bar's worst finger below 0.7 of its
+    /// ceiling for the largest hand). Reason: on the 240
+    /// handle grasps of `bench/grasp_speed.py` the accepted hooks with two fingers round
+    /// scored 0.61–0.89 (median 0.72); stopping at the first one from 0.68 tried 7 poses
+    /// instead of 14 (half the time), for a mean loss of 0.02 of score against the best
+    /// of the full search (90th percentile 0.07; `early_stop_loses_little_score_on_
+    /// synthetic_handles`). A seeded search still returns different grasps: its order
+    /// reaches a different good pose first. `f64::INFINITY` turns it off.
+    pub good_score: f64,
+    /// A hook's rested free thumb looks like a person's when MCP + IP flex at least this
+    /// (rad) and it rests on the handle or flexes `free_thumb_curled_rad`. Reason: a
+    /// straight thumb along the cup is what the small hands did before the free thumb
+    /// was rested (MCP + IP 17°).
+    pub free_thumb_min_curl_rad: f64,
+    pub free_thumb_curled_rad: f64,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
     /// of the best.
     pub pick_margin: f64,
@@ -437,10 +460,13 @@ impl Default for SearchSettings {
             thumb_min_flex_rad: 10f64.to_radians(),
             candidates: 3,
             patience: 24,
-            preferred_patience: 2,
+            preferred_patience: 1,
             free_thumb_sweep_steps: 6,
             defer_hook_thumb: true,
             excellent_score: 0.9,
+            good_score: 0.68,
+            free_thumb_min_curl_rad: 30f64.to_radians(),
+            free_thumb_curled_rad: 90f64.to_radians(),
             pick_margin: 0.05,
             region_surface_band: 1.0,
             region_surface_max_pitch_m: 0.001,
@@ -575,7 +601,8 @@ pub struct GraspOutcome {
 }
 
 impl GraspOutcome {
-    fn empty() -> Self {
+    /// A failed outcome with nothing measured (the identity wrist, open digits).
+    pub fn empty() -> Self {
         GraspOutcome {
             success: false,
             wrist: Pose::IDENTITY,
@@ -2447,6 +2474,8 @@ fn search(
     let mut run = Run {
         tally: Vec::new(),
         accepted: Vec::new(),
+        rested: Vec::new(),
+        good: false,
         tried: 0,
         first: None,
         missed: 0,
@@ -2472,6 +2501,12 @@ fn search(
     }
     if let Some(&(first, _)) = types.first() {
         if run.accepted.iter().any(|o| o.grasp_type == first) {
+            let keep: Vec<bool> = run.accepted.iter().map(|o| o.grasp_type == first).collect();
+            let mut i = 0;
+            run.rested.retain(|_| {
+                i += 1;
+                keep[i - 1]
+            });
             run.accepted.retain(|o| o.grasp_type == first);
         }
     }
@@ -2483,6 +2518,7 @@ fn search(
     }
     let tried = run.tried;
     let mut accepted = run.accepted;
+    let mut rested = run.rested;
     if accepted.is_empty() {
         let mut out = run.first.unwrap_or_else(GraspOutcome::empty);
         out.success = false;
@@ -2495,7 +2531,9 @@ fn search(
     while !accepted.is_empty() {
         let pick = choose(&accepted, p, s, &mut st);
         let mut o = accepted.swap_remove(pick);
-        if o.grasp_type == GraspType::Hook && p.digits[THUMB] && p.thumb == ThumbMode::Closed {
+        // A good hook's thumb was rested when it was found.
+        let done = rested.swap_remove(pick);
+        if !done && rests_thumb(p, o.grasp_type) {
             match rest_free_thumb(hand, region, obstacle, p, s, o) {
                 Some(r) => o = r,
                 // Neither thumb fits this pose: the next one.
@@ -2513,6 +2551,25 @@ fn search(
         ..*s
     };
     search(hand, region, obstacle, p, &closing)
+}
+
+/// Whether the returned pose of `kind` has its free thumb rested ([`rest_free_thumb`]):
+/// a hook's closed, selected thumb.
+fn rests_thumb(p: &GraspParams, kind: GraspType) -> bool {
+    kind == GraspType::Hook && p.digits[THUMB] && p.thumb == ThumbMode::Closed
+}
+
+/// Whether a rested free thumb looks like a person's in a hook: curled at least
+/// `free_thumb_min_curl_rad` (MCP + IP), and resting on the handle or curled past
+/// `free_thumb_curled_rad`; not lying straight along the cup.
+fn thumb_rests_well(o: &GraspOutcome, s: &SearchSettings) -> bool {
+    let t = &o.angles[THUMB];
+    let curl = t[2] + t[3];
+    let on_handle = o
+        .segments
+        .iter()
+        .any(|sg| sg.digit == THUMB && sg.on_region);
+    curl >= s.free_thumb_min_curl_rad && (on_handle || curl >= s.free_thumb_curled_rad)
 }
 
 /// The accepted pose returned: the best (ties to the first found, the centre of the
@@ -2604,6 +2661,10 @@ fn rest_free_thumb(
 struct Run {
     tally: Vec<(Failure, usize)>,
     accepted: Vec<GraspOutcome>,
+    /// Whether each accepted pose's free thumb is rested already.
+    rested: Vec<bool>,
+    /// A good pose ([`SearchSettings::good_score`]) is among the accepted ones.
+    good: bool,
     tried: usize,
     first: Option<GraspOutcome>,
     /// Samples on which the preferred type failed while a fallback was accepted.
@@ -2648,28 +2709,34 @@ impl Run {
                 });
                 self.tried += 1;
                 match try_posture(hand, region, obstacle, p, s, kind, w, self.first.is_none()) {
-                    Ok(o) => {
+                    Ok(mut o) => {
                         let preferred = o.grasp_type == types[0].0;
                         preferred_ok |= preferred;
                         let excellent =
                             preferred && p.seed == 0 && o.score.total >= s.excellent_score;
-                        self.accepted.push(o);
-                        // Enough once one of the preferred type (auto: power) is among
-                        // them; fallbacks alone (hooks) wait a few samples more for it,
-                        // unless it was given up.
-                        let any_preferred =
-                            self.accepted.iter().any(|a| a.grasp_type == types[0].0);
-                        let waited = k + 1 >= 2 * s.candidates || given_up;
-                        // Keep looking (up to `patience` samples) while no accepted pose
-                        // has `min_wrapping_fingers` fingers round the tube: a large hand
-                        // at a small handle often finds one-finger hooks first.
-                        let wraps =
-                            self.accepted.iter().any(|a| full_wrap(a, p, s)) || k + 1 >= s.patience;
-                        if excellent
-                            || self.accepted.len() >= s.candidates
-                                && (any_preferred || waited)
-                                && wraps
+                        let mut rested = false;
+                        if o.grasp_type == GraspType::Hook
+                            && o.score.total >= s.good_score
+                            && full_wrap(&o, p, s)
                         {
+                            // A good hook ends the search if its free thumb rests as a
+                            // person's does (rested now, once: it is returned).
+                            self.good |= if rests_thumb(p, o.grasp_type) {
+                                match rest_free_thumb(hand, region, obstacle, p, s, o.clone()) {
+                                    Some(r) if thumb_rests_well(&r, s) => {
+                                        o = r;
+                                        rested = true;
+                                        true
+                                    }
+                                    _ => false,
+                                }
+                            } else {
+                                true
+                            };
+                        }
+                        self.accepted.push(o);
+                        self.rested.push(rested);
+                        if excellent || self.enough(p, s, types[0].0, k, given_up) {
                             return;
                         }
                     }
@@ -2691,11 +2758,47 @@ impl Run {
                 && !self.accepted.iter().any(|a| a.grasp_type == types[0].0)
             {
                 self.missed += 1;
+                // Given up now: a good fallback already in hand ends the search.
+                let given_up = types.len() > 1 && self.missed >= s.preferred_patience;
+                if given_up && self.enough(p, s, types[0].0, k, given_up) {
+                    return;
+                }
             }
             if self.tried >= budget {
                 return;
             }
         }
+    }
+}
+
+impl Run {
+    /// Whether the poses accepted by sample `k` end the search: a good pose
+    /// ([`SearchSettings::good_score`]) of the type to return, or `candidates` poses,
+    /// one of the preferred type (or, after `2 × candidates` samples or once it was given
+    /// up, of any type), one with enough fingers round the tube (or `patience` samples
+    /// without one).
+    fn enough(
+        &self,
+        p: &GraspParams,
+        s: &SearchSettings,
+        preferred: GraspType,
+        k: usize,
+        given_up: bool,
+    ) -> bool {
+        // A good hook is the type to return when hooks are preferred or power was given
+        // up.
+        if self.good && (preferred == GraspType::Hook || given_up) {
+            return true;
+        }
+        // Enough once one of the preferred type (auto: power) is among them; fallbacks
+        // alone (hooks) wait a few samples more for it, unless it was given up.
+        let any_preferred = self.accepted.iter().any(|a| a.grasp_type == preferred);
+        let waited = k + 1 >= 2 * s.candidates || given_up;
+        // Keep looking (up to `patience` samples) while no accepted pose has
+        // `min_wrapping_fingers` fingers round the tube: a large hand at a small handle
+        // often finds one-finger hooks first.
+        let wraps = self.accepted.iter().any(|a| full_wrap(a, p, s)) || k + 1 >= s.patience;
+        self.accepted.len() >= s.candidates && (any_preferred || waited) && wraps
     }
 }
 
@@ -3223,16 +3326,20 @@ mod tests {
             let s = SearchSettings {
                 thumb_min_flex_rad: 10.0,
                 preferred_patience: patience,
+                // No early stop at a good hook: the count of candidates ends the search.
+                good_score: f64::INFINITY,
                 ..SearchSettings::default()
             };
             grasp(&h, &b, None, &p, &s).expect("valid")
         };
-        let (gives_up, waits) = (run(2), run(usize::MAX));
-        for o in [&gives_up, &waits] {
+        let (first, gives_up, waits) = (run(1), run(2), run(usize::MAX));
+        for o in [&first, &gives_up, &waits] {
             assert!(o.success);
             assert_eq!(o.grasp_type, GraspType::Hook);
         }
-        // Power and hook on samples 0 and 1, then hooks only: the third hook ends it.
+        // Power and hook on sample 0, then hooks only: the third hook ends it.
+        assert_eq!((first.postures_tried, first.accepted), (4, 3));
+        // Power and hook on samples 0 and 1, then hooks only.
         assert_eq!((gives_up.postures_tried, gives_up.accepted), (5, 3));
         // Without giving up, hooks alone wait 2 × candidates samples for a power grasp.
         assert_eq!((waits.postures_tried, waits.accepted), (12, 6));
@@ -3300,6 +3407,98 @@ mod tests {
             }
         }
         Sdf::from_values(origin, pitch, dims, &values).expect("one value per node")
+    }
+
+    /// A synthetic mug: a capped body cylinder (radius 4 cm, 10 cm tall, axis z) and a
+    /// half-ring handle of ring radius `ring` and tube radius `r` in the x–z plane, as
+    /// an analytic field on a 1 mm grid, and the handle's region (the ring from −60° to
+    /// 60°, without the junctions).
+    fn mug_field(ring: f64, r: f64) -> (Sdf, Vec<RegionCapsule>) {
+        let (body_r, cz) = (0.04, 0.05);
+        let centre = [body_r, 0.0, cz];
+        let arc = |t: f64| [centre[0] + ring * t.cos(), 0.0, cz + ring * t.sin()];
+        let (pitch, origin) = (0.001, [-0.05, -0.045, -0.01]);
+        let dims = [
+            ((body_r + ring + r + 0.05 - origin[0]) / pitch) as usize,
+            91,
+            ((0.11 - origin[2]) / pitch) as usize,
+        ];
+        let mut values = Vec::with_capacity(dims[0] * dims[1] * dims[2]);
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let q = [
+                        origin[0] + pitch * i as f64,
+                        origin[1] + pitch * j as f64,
+                        origin[2] + pitch * k as f64,
+                    ];
+                    // The body: a capped cylinder's exact distance.
+                    let dr = (q[0] * q[0] + q[1] * q[1]).sqrt() - body_r;
+                    let dz = (q[2] - 0.05).abs() - 0.05;
+                    let body = dr.max(dz).min(0.0) + norm([dr.max(0.0), dz.max(0.0), 0.0]);
+                    // The handle: distance to the half-ring's centre line, less its radius.
+                    let t = (q[2] - cz).atan2(q[0] - centre[0]).clamp(-0.5 * PI, 0.5 * PI);
+                    let handle = dist(q, arc(t)) - r;
+                    values.push(body.min(handle) as f32);
+                }
+            }
+        }
+        let field = Sdf::from_values(origin, pitch, dims, &values).expect("one value per node");
+        let n = 8;
+        let region = (0..n)
+            .map(|i| {
+                let t = |i: usize| (-60.0 + 120.0 * i as f64 / n as f64).to_radians();
+                RegionCapsule {
+                    a: arc(t(i)),
+                    b: arc(t(i + 1)),
+                    radius_m: r,
+                }
+            })
+            .collect();
+        (field, region)
+    }
+
+    /// The first good pose ([`SearchSettings::good_score`]) with power given up after one
+    /// sample, against the search without early stops (good score off, power given up
+    /// after two samples as before), on synthetic mug handles, five seeds each: a
+    /// success wherever the full search succeeds, with enough fingers round; its score
+    /// is below the full search's best by at most the documented bound (the hook's
+    /// largest possible score, 0.925, less `good_score`) and by 0.03 on average; and
+    /// fewer poses are tried.
+    #[test]
+    fn early_stop_loses_little_score_on_synthetic_handles() {
+        let h = hand();
+        let early = SearchSettings::default();
+        let full = SearchSettings {
+            good_score: f64::INFINITY,
+            preferred_patience: 2,
+            ..early
+        };
+        let (mut losses, mut tried) = (Vec::new(), [0usize; 2]);
+        for (ring, r) in [(0.035, 0.005), (0.04, 0.008), (0.045, 0.012)] {
+            let (field, region) = mug_field(ring, r);
+            let mid = scale(add(region[3].a, region[4].b), 0.5);
+            for seed in 0..5 {
+                let p = GraspParams {
+                    seed,
+                    toward: sub([0.0, 0.0, 0.05], mid),
+                    ..GraspParams::default()
+                };
+                let run = |s: &SearchSettings| grasp(&h, &region, Some(&field), &p, s).unwrap();
+                let (e, f) = (run(&early), run(&full));
+                tried[0] += e.postures_tried;
+                tried[1] += f.postures_tried;
+                assert!(f.success, "ring {ring} r {r} seed {seed}: {:?}", f.failure);
+                assert!(e.success && full_wrap(&e, &p, &early), "{:?}", e.failure);
+                let loss = f.score.total - e.score.total;
+                let bound = 0.925 - early.good_score;
+                assert!(loss <= bound, "ring {ring} r {r} seed {seed}: lost {loss}");
+                losses.push(loss);
+            }
+        }
+        let mean = losses.iter().sum::<f64>() / losses.len() as f64;
+        assert!(mean <= 0.03, "mean loss {mean}: {losses:?}");
+        assert!(tried[0] < tried[1], "{tried:?}");
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Bindings of `handhold_core::grasp` and `handhold_core::hand`: dicts and arrays in,
-//! a dict out. No logic.
+//! a dict out (a batch: a dict of arrays, one row per grasp). No logic.
 
 use std::str::FromStr;
 
@@ -8,7 +8,7 @@ use handhold_core::grasp::{
     SearchSettings, ThumbMode,
 };
 use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
-use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 
 use crate::field::PySdf;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -331,36 +331,207 @@ type BatchItem<'py> = (
     Option<PyRef<'py, PySdf>>,
 );
 
+/// Codes of names (a failure reason, a grasp type, a segment state) for the columns of
+/// a batch: each name once, in order of first use.
+#[derive(Default)]
+struct Names(Vec<&'static str>);
+
+impl Names {
+    fn code(&mut self, name: &'static str) -> i64 {
+        let i = self.0.iter().position(|&n| n == name).unwrap_or_else(|| {
+            self.0.push(name);
+            self.0.len() - 1
+        });
+        i as i64
+    }
+}
+
+/// The outcomes of a batch as columns, one row per grasp (segments: one row per
+/// capsule, grasp `i`'s rows `seg_offsets[i]..seg_offsets[i + 1]`).
+#[derive(Default)]
+struct Columns {
+    success: Vec<bool>,
+    wrist: Vec<f64>,
+    angles: Vec<f64>,
+    postures_tried: Vec<i64>,
+    accepted: Vec<i64>,
+    failure: Vec<i64>,
+    failure_digit: Vec<i64>,
+    failure_names: Names,
+    wrist_params: Vec<f64>,
+    wrap: Vec<f64>,
+    grasp_type: Vec<i64>,
+    type_names: Names,
+    takes_part: Vec<bool>,
+    touches_region: Vec<bool>,
+    winding: Vec<f64>,
+    ceiling: Vec<f64>,
+    thumb_opposition: Vec<f64>,
+    thumb_opposes: Vec<bool>,
+    score: Vec<f64>,
+    seg_offsets: Vec<i64>,
+    seg_digit: Vec<i64>,
+    seg_index: Vec<i64>,
+    seg_state: Vec<i64>,
+    state_names: Names,
+    seg_on_region: Vec<bool>,
+    seg_clearance: Vec<f64>,
+    seg_start: Vec<f64>,
+    seg_end: Vec<f64>,
+    seg_radius: Vec<f64>,
+}
+
+impl Columns {
+    /// A row of `o`, the same values as [`outcome_dict`] gives.
+    fn push(&mut self, o: &GraspOutcome) {
+        self.success.push(o.success);
+        for row in 0..3 {
+            self.wrist.extend((0..3).map(|c| o.wrist.rot[c][row]));
+            self.wrist.push(o.wrist.origin[row]);
+        }
+        self.wrist.extend([0.0, 0.0, 0.0, 1.0]);
+        self.angles.extend(o.angles.iter().flatten());
+        self.postures_tried.push(o.postures_tried as i64);
+        self.accepted.push(o.accepted as i64);
+        let (code, digit) = match o.failure.map(failure_tuple) {
+            Some((name, digit)) => (self.failure_names.code(name), digit),
+            None => (-1, -1),
+        };
+        self.failure.push(code);
+        self.failure_digit.push(digit);
+        self.wrist_params.extend(o.wrist_params);
+        self.wrap.push(o.wrap_rad);
+        self.grasp_type
+            .push(self.type_names.code(o.grasp_type.as_str()));
+        for r in &o.digits {
+            self.takes_part.push(r.takes_part);
+            self.touches_region.push(r.touches_region);
+            self.winding.push(r.winding_rad);
+            self.ceiling.push(r.ceiling_rad);
+        }
+        self.thumb_opposition.push(o.thumb_opposition_rad);
+        self.thumb_opposes.push(o.thumb_opposes);
+        let sc = &o.score;
+        self.score
+            .extend([sc.total, sc.winding, sc.contacts, sc.thumb, sc.joints, sc.wrist]);
+        if self.seg_offsets.is_empty() {
+            self.seg_offsets.push(0);
+        }
+        for sg in &o.segments {
+            self.seg_digit.push(if sg.digit == usize::MAX {
+                -1
+            } else {
+                sg.digit as i64
+            });
+            self.seg_index.push(sg.segment as i64);
+            self.seg_state.push(self.state_names.code(sg.state.as_str()));
+            self.seg_on_region.push(sg.on_region);
+            self.seg_clearance.push(sg.clearance_m);
+            self.seg_start.extend(sg.start);
+            self.seg_end.extend(sg.end);
+            self.seg_radius.push(sg.radius_m);
+        }
+        self.seg_offsets.push(self.seg_digit.len() as i64);
+    }
+
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let n = self.success.len();
+        let m = self.seg_digit.len();
+        let d = PyDict::new(py);
+        d.set_item("success", PyArray1::from_vec(py, self.success))?;
+        d.set_item("wrist", PyArray1::from_vec(py, self.wrist).reshape([n, 4, 4])?)?;
+        d.set_item(
+            "angles",
+            PyArray1::from_vec(py, self.angles).reshape([n, N_DIGITS, N_ANGLES])?,
+        )?;
+        d.set_item("postures_tried", PyArray1::from_vec(py, self.postures_tried))?;
+        d.set_item("accepted", PyArray1::from_vec(py, self.accepted))?;
+        d.set_item("failure", PyArray1::from_vec(py, self.failure))?;
+        d.set_item("failure_digit", PyArray1::from_vec(py, self.failure_digit))?;
+        d.set_item("failure_names", self.failure_names.0)?;
+        d.set_item(
+            "wrist_params",
+            PyArray1::from_vec(py, self.wrist_params).reshape([n, 5])?,
+        )?;
+        d.set_item("wrap", PyArray1::from_vec(py, self.wrap))?;
+        d.set_item("grasp_type", PyArray1::from_vec(py, self.grasp_type))?;
+        d.set_item("type_names", self.type_names.0)?;
+        for (key, v) in [
+            ("takes_part", self.takes_part),
+            ("touches_region", self.touches_region),
+        ] {
+            d.set_item(key, PyArray1::from_vec(py, v).reshape([n, N_DIGITS])?)?;
+        }
+        for (key, v) in [("winding", self.winding), ("ceiling", self.ceiling)] {
+            d.set_item(key, PyArray1::from_vec(py, v).reshape([n, N_DIGITS])?)?;
+        }
+        d.set_item("thumb_opposition", PyArray1::from_vec(py, self.thumb_opposition))?;
+        d.set_item("thumb_opposes", PyArray1::from_vec(py, self.thumb_opposes))?;
+        d.set_item("score", PyArray1::from_vec(py, self.score).reshape([n, 6])?)?;
+        let mut offsets = self.seg_offsets;
+        if offsets.is_empty() {
+            offsets.push(0);
+        }
+        d.set_item("seg_offsets", PyArray1::from_vec(py, offsets))?;
+        d.set_item("seg_digit", PyArray1::from_vec(py, self.seg_digit))?;
+        d.set_item("seg_index", PyArray1::from_vec(py, self.seg_index))?;
+        d.set_item("seg_state", PyArray1::from_vec(py, self.seg_state))?;
+        d.set_item("state_names", self.state_names.0)?;
+        d.set_item("seg_on_region", PyArray1::from_vec(py, self.seg_on_region))?;
+        d.set_item("seg_clearance", PyArray1::from_vec(py, self.seg_clearance))?;
+        d.set_item("seg_start", PyArray1::from_vec(py, self.seg_start).reshape([m, 3])?)?;
+        d.set_item("seg_end", PyArray1::from_vec(py, self.seg_end).reshape([m, 3])?)?;
+        d.set_item("seg_radius", PyArray1::from_vec(py, self.seg_radius))?;
+        Ok(d)
+    }
+}
+
 /// Many searches on all cores (or on `threads` threads): a list of (hand, region
-/// segments, radii, params, obstacle) in, a list of result dicts (or an error string
-/// each) out, in order.
+/// segments, radii, params, obstacle) in; out, a dict of columns (one row per request,
+/// in order; see [`Columns`]) and `errors`, a list of (index, message) of the requests
+/// the core refused (their rows are empty outcomes). Requests that share a params dict
+/// or a region's arrays are converted once.
 #[pyfunction]
 #[pyo3(signature = (requests, threads=None))]
 fn grasp_many<'py>(
     py: Python<'py>,
     requests: Vec<BatchItem<'py>>,
     threads: Option<usize>,
-) -> PyResult<Bound<'py, PyList>> {
-    let mut parsed = Vec::with_capacity(requests.len());
-    for (hand, seg, rad, params, _) in &requests {
-        parsed.push((
-            hand_arg(hand)?,
-            region_from(seg, rad)?,
-            params_from(params)?,
-        ));
+) -> PyResult<Bound<'py, PyDict>> {
+    // Each distinct params dict and region (by its arrays' addresses) converted once.
+    let mut params: Vec<(usize, GraspParams)> = Vec::new();
+    let mut regions: Vec<((usize, usize), Vec<RegionCapsule>)> = Vec::new();
+    let mut which = Vec::with_capacity(requests.len());
+    let mut hands = Vec::with_capacity(requests.len());
+    for (hand, seg, rad, dict, _) in &requests {
+        hands.push(hand_arg(hand)?);
+        let key = dict.as_ptr() as usize;
+        let pi = match params.iter().rposition(|e| e.0 == key) {
+            Some(i) => i,
+            None => {
+                params.push((key, params_from(dict)?));
+                params.len() - 1
+            }
+        };
+        let rkey = (seg.data() as usize, rad.data() as usize);
+        let ri = match regions.iter().rposition(|e| e.0 == rkey) {
+            Some(i) => i,
+            None => {
+                regions.push((rkey, region_from(seg, rad)?));
+                regions.len() - 1
+            }
+        };
+        which.push((pi, ri));
     }
-    let sdfs: Vec<Option<&handhold_core::sdf::Sdf>> = requests
+    let batch: Vec<Request<'_>> = requests
         .iter()
-        .map(|r| r.4.as_ref().map(|o| &o.inner))
-        .collect();
-    let batch: Vec<Request<'_>> = parsed
-        .iter()
-        .zip(&sdfs)
-        .map(|((h, region, p), sdf)| Request {
+        .zip(&hands)
+        .zip(&which)
+        .map(|((r, h), &(pi, ri))| Request {
             hand: h.hand(),
-            region,
-            obstacle: *sdf,
-            params: p,
+            region: &regions[ri].1,
+            obstacle: r.4.as_ref().map(|o| &o.inner),
+            params: &params[pi].1,
         })
         .collect();
     let settings = SearchSettings::default();
@@ -379,14 +550,21 @@ fn grasp_many<'py>(
             py.detach(|| pool.install(|| grasp::grasp_many(&batch, &settings)))
         }
     };
-    let out = PyList::empty(py);
-    for r in &results {
+    let mut cols = Columns::default();
+    let errors = PyList::empty(py);
+    let empty = GraspOutcome::empty();
+    for (i, r) in results.iter().enumerate() {
         match r {
-            Ok(o) => out.append(outcome_dict(py, o)?)?,
-            Err(e) => out.append(e.to_string())?,
+            Ok(o) => cols.push(o),
+            Err(e) => {
+                errors.append((i, e.to_string()))?;
+                cols.push(&empty);
+            }
         }
     }
-    Ok(out)
+    let d = cols.into_dict(py)?;
+    d.set_item("errors", errors)?;
+    Ok(d)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
