@@ -2474,7 +2474,7 @@ fn search(
     let mut run = Run {
         tally: Vec::new(),
         accepted: Vec::new(),
-        rested: Vec::new(),
+        thumbs: Vec::new(),
         good: false,
         tried: 0,
         first: None,
@@ -2503,7 +2503,7 @@ fn search(
         if run.accepted.iter().any(|o| o.grasp_type == first) {
             let keep: Vec<bool> = run.accepted.iter().map(|o| o.grasp_type == first).collect();
             let mut i = 0;
-            run.rested.retain(|_| {
+            run.thumbs.retain(|_| {
                 i += 1;
                 keep[i - 1]
             });
@@ -2518,7 +2518,7 @@ fn search(
     }
     let tried = run.tried;
     let mut accepted = run.accepted;
-    let mut rested = run.rested;
+    let mut thumbs = run.thumbs;
     if accepted.is_empty() {
         let mut out = run.first.unwrap_or_else(GraspOutcome::empty);
         out.success = false;
@@ -2530,16 +2530,20 @@ fn search(
     let mut st = p.seed ^ 0xA5A5_A5A5_5A5A_5A5A;
     while !accepted.is_empty() {
         let pick = choose(&accepted, p, s, &mut st);
-        let mut o = accepted.swap_remove(pick);
+        let o = accepted.swap_remove(pick);
         // A good hook's thumb was rested when it was found.
-        let done = rested.swap_remove(pick);
-        if !done && rests_thumb(p, o.grasp_type) {
-            match rest_free_thumb(hand, region, obstacle, p, s, o) {
-                Some(r) => o = r,
-                // Neither thumb fits this pose: the next one.
-                None => continue,
+        let rested = match thumbs.swap_remove(pick) {
+            Thumb::Final => Some(o),
+            Thumb::Rested(r) => r.map(|b| *b),
+            Thumb::Open if rests_thumb(p, o.grasp_type) => {
+                rest_free_thumb(hand, region, obstacle, p, s, o)
             }
-        }
+            Thumb::Open => Some(o),
+        };
+        // Neither thumb fits this pose: the next one.
+        let Some(mut o) = rested else {
+            continue;
+        };
         o.postures_tried = tried;
         o.accepted = n_accepted;
         return o;
@@ -2656,13 +2660,24 @@ fn rest_free_thumb(
     judged(&ctx, t)
 }
 
+/// An accepted pose's free thumb ([`rest_free_thumb`]).
+enum Thumb {
+    /// Not rested yet (rested if the pose is returned and [`rests_thumb`]).
+    Open,
+    /// Rested: the accepted pose is the one to return.
+    Final,
+    /// Rested, not well enough to end the search: the pose to return if it is chosen
+    /// (None: no thumb fits it).
+    Rested(Option<Box<GraspOutcome>>),
+}
+
 /// The state of one search: failures by reason, accepted poses, poses tried, and the
 /// first pose's full report (shown when every pose fails).
 struct Run {
     tally: Vec<(Failure, usize)>,
     accepted: Vec<GraspOutcome>,
-    /// Whether each accepted pose's free thumb is rested already.
-    rested: Vec<bool>,
+    /// Each accepted pose's free thumb, if it was rested already.
+    thumbs: Vec<Thumb>,
     /// A good pose ([`SearchSettings::good_score`]) is among the accepted ones.
     good: bool,
     tried: usize,
@@ -2714,7 +2729,7 @@ impl Run {
                         preferred_ok |= preferred;
                         let excellent =
                             preferred && p.seed == 0 && o.score.total >= s.excellent_score;
-                        let mut rested = false;
+                        let mut thumb = Thumb::Open;
                         if o.grasp_type == GraspType::Hook
                             && o.score.total >= s.good_score
                             && full_wrap(&o, p, s)
@@ -2725,17 +2740,21 @@ impl Run {
                                 match rest_free_thumb(hand, region, obstacle, p, s, o.clone()) {
                                     Some(r) if thumb_rests_well(&r, s) => {
                                         o = r;
-                                        rested = true;
+                                        thumb = Thumb::Final;
                                         true
                                     }
-                                    _ => false,
+                                    // Kept: the pose may still be returned.
+                                    r => {
+                                        thumb = Thumb::Rested(r.map(Box::new));
+                                        false
+                                    }
                                 }
                             } else {
                                 true
                             };
                         }
                         self.accepted.push(o);
-                        self.rested.push(rested);
+                        self.thumbs.push(thumb);
                         if excellent || self.enough(p, s, types[0].0, k, given_up) {
                             return;
                         }
