@@ -113,8 +113,8 @@
     <position name="FrontPosition" position="0.0 -1.05 0.45" facing="0.0 0.0 -1.0"/>
   </positions>
   <handTargets>
-    <handTarget name="LeftHand" hand="left" position="-0.256578 0.120967 0.007535" rotation="-0.9694594461294509 0.20763236108242616 0.12763296076975816 0.02733152514699281" node="wheel" region="RimLeft" params="turn"/>
-    <handTarget name="RightHand" hand="right" position="0.189232 0.112446 0.102912" rotation="-0.22944216136482382 0.7594662375200506 0.1763687609200871 0.5826331511567887" node="wheel" region="RimRight" params="turn"/>
+    <handTarget name="LeftHand" hand="left" position="-0.257382 0.121117 0.007922" rotation="-0.9694594461294509 0.20763236108242616 0.12763296076975816 0.02733152514699281" node="wheel" region="RimLeft" params="turn"/>
+    <handTarget name="RightHand" hand="right" position="0.189106 0.112549 0.102206" rotation="-0.22944216136482382 0.7594662375200506 0.1763687609200871 0.5826331511567887" node="wheel" region="RimRight" params="turn"/>
   </handTargets>
   <animations>
     <animation name="Turn" node="wheel" duration="6.0">

@@ -3456,7 +3456,9 @@ mod tests {
                     let dz = (q[2] - 0.05).abs() - 0.05;
                     let body = dr.max(dz).min(0.0) + norm([dr.max(0.0), dz.max(0.0), 0.0]);
                     // The handle: distance to the half-ring's centre line, less its radius.
-                    let t = (q[2] - cz).atan2(q[0] - centre[0]).clamp(-0.5 * PI, 0.5 * PI);
+                    let t = (q[2] - cz)
+                        .atan2(q[0] - centre[0])
+                        .clamp(-0.5 * PI, 0.5 * PI);
                     let handle = dist(q, arc(t)) - r;
                     values.push(body.min(handle) as f32);
                 }

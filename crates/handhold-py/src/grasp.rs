@@ -412,8 +412,14 @@ impl Columns {
         self.thumb_opposition.push(o.thumb_opposition_rad);
         self.thumb_opposes.push(o.thumb_opposes);
         let sc = &o.score;
-        self.score
-            .extend([sc.total, sc.winding, sc.contacts, sc.thumb, sc.joints, sc.wrist]);
+        self.score.extend([
+            sc.total,
+            sc.winding,
+            sc.contacts,
+            sc.thumb,
+            sc.joints,
+            sc.wrist,
+        ]);
         if self.seg_offsets.is_empty() {
             self.seg_offsets.push(0);
         }
@@ -424,7 +430,8 @@ impl Columns {
                 sg.digit as i64
             });
             self.seg_index.push(sg.segment as i64);
-            self.seg_state.push(self.state_names.code(sg.state.as_str()));
+            self.seg_state
+                .push(self.state_names.code(sg.state.as_str()));
             self.seg_on_region.push(sg.on_region);
             self.seg_clearance.push(sg.clearance_m);
             self.seg_start.extend(sg.start);
@@ -439,12 +446,18 @@ impl Columns {
         let m = self.seg_digit.len();
         let d = PyDict::new(py);
         d.set_item("success", PyArray1::from_vec(py, self.success))?;
-        d.set_item("wrist", PyArray1::from_vec(py, self.wrist).reshape([n, 4, 4])?)?;
+        d.set_item(
+            "wrist",
+            PyArray1::from_vec(py, self.wrist).reshape([n, 4, 4])?,
+        )?;
         d.set_item(
             "angles",
             PyArray1::from_vec(py, self.angles).reshape([n, N_DIGITS, N_ANGLES])?,
         )?;
-        d.set_item("postures_tried", PyArray1::from_vec(py, self.postures_tried))?;
+        d.set_item(
+            "postures_tried",
+            PyArray1::from_vec(py, self.postures_tried),
+        )?;
         d.set_item("accepted", PyArray1::from_vec(py, self.accepted))?;
         d.set_item("failure", PyArray1::from_vec(py, self.failure))?;
         d.set_item("failure_digit", PyArray1::from_vec(py, self.failure_digit))?;
@@ -465,7 +478,10 @@ impl Columns {
         for (key, v) in [("winding", self.winding), ("ceiling", self.ceiling)] {
             d.set_item(key, PyArray1::from_vec(py, v).reshape([n, N_DIGITS])?)?;
         }
-        d.set_item("thumb_opposition", PyArray1::from_vec(py, self.thumb_opposition))?;
+        d.set_item(
+            "thumb_opposition",
+            PyArray1::from_vec(py, self.thumb_opposition),
+        )?;
         d.set_item("thumb_opposes", PyArray1::from_vec(py, self.thumb_opposes))?;
         d.set_item("score", PyArray1::from_vec(py, self.score).reshape([n, 6])?)?;
         let mut offsets = self.seg_offsets;
@@ -479,8 +495,14 @@ impl Columns {
         d.set_item("state_names", self.state_names.0)?;
         d.set_item("seg_on_region", PyArray1::from_vec(py, self.seg_on_region))?;
         d.set_item("seg_clearance", PyArray1::from_vec(py, self.seg_clearance))?;
-        d.set_item("seg_start", PyArray1::from_vec(py, self.seg_start).reshape([m, 3])?)?;
-        d.set_item("seg_end", PyArray1::from_vec(py, self.seg_end).reshape([m, 3])?)?;
+        d.set_item(
+            "seg_start",
+            PyArray1::from_vec(py, self.seg_start).reshape([m, 3])?,
+        )?;
+        d.set_item(
+            "seg_end",
+            PyArray1::from_vec(py, self.seg_end).reshape([m, 3])?,
+        )?;
         d.set_item("seg_radius", PyArray1::from_vec(py, self.seg_radius))?;
         Ok(d)
     }
