@@ -615,6 +615,8 @@ def test_a_varied_batch_equals_one_by_one_and_its_arrays_the_results(mug) -> Non
     assert [r.success for r in many[1:3]] == [r.success for r in one[1:3]]
     with pytest.raises(IndexError, match=f"grasp batch index {len(reqs)} out of range"):
         many[len(reqs)]
+    empty = grasp_many([])
+    assert len(empty) == 0 and empty.angles.shape == (0, 5, 4) and list(empty) == []
 
 
 def test_a_refused_batch_request_is_named_by_its_index() -> None:
