@@ -4,8 +4,8 @@
 use std::str::FromStr;
 
 use handhold_core::grasp::{
-    self, Failure, GraspError, GraspOutcome, GraspParams, GraspType, Range, RegionCapsule, Request,
-    SearchSettings, ThumbMode,
+    self, Failure, GraspError, GraspOutcome, GraspParams, GraspType, Range, RealismScore,
+    RegionCapsule, Request, SearchSettings, ThumbMode,
 };
 use handhold_core::hand::{Hand, Rot, N_ANGLES, N_DIGITS};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
@@ -220,6 +220,18 @@ fn region_from(
         .collect())
 }
 
+/// The score's terms in the order of Python's `RealismScore` (total first).
+fn score_terms(sc: &RealismScore) -> [f64; 6] {
+    [
+        sc.total,
+        sc.winding,
+        sc.contacts,
+        sc.thumb,
+        sc.joints,
+        sc.wrist,
+    ]
+}
+
 fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("success", o.success)?;
@@ -246,18 +258,7 @@ fn outcome_dict<'py>(py: Python<'py>, o: &GraspOutcome) -> PyResult<Bound<'py, P
     d.set_item("digits", digits)?;
     d.set_item("thumb_opposition", o.thumb_opposition_rad)?;
     d.set_item("thumb_opposes", o.thumb_opposes)?;
-    let sc = &o.score;
-    d.set_item(
-        "score",
-        (
-            sc.total,
-            sc.winding,
-            sc.contacts,
-            sc.thumb,
-            sc.joints,
-            sc.wrist,
-        ),
-    )?;
+    d.set_item("score", score_terms(&o.score))?;
     let segs = PyList::empty(py);
     for s in &o.segments {
         let digit: i64 = if s.digit == usize::MAX {
@@ -411,15 +412,7 @@ impl Columns {
         }
         self.thumb_opposition.push(o.thumb_opposition_rad);
         self.thumb_opposes.push(o.thumb_opposes);
-        let sc = &o.score;
-        self.score.extend([
-            sc.total,
-            sc.winding,
-            sc.contacts,
-            sc.thumb,
-            sc.joints,
-            sc.wrist,
-        ]);
+        self.score.extend(score_terms(&o.score));
         if self.seg_offsets.is_empty() {
             self.seg_offsets.push(0);
         }
