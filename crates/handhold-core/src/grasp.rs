@@ -891,17 +891,73 @@ impl Cap {
 /// Capsule clearance against a set of region capsules (`which` of `region`): min of
 /// `D − Rsum` (see [`least_clearance`]).
 fn clearance(seg: &[V3; 2], r: f64, region: &[Cap], which: &[usize]) -> f64 {
-    least_clearance(seg, r, which.len(), |n| region[which[n]])
+    clearance_below(seg, r, region, which, f64::INFINITY)
 }
 
-/// Clearance against capsules whose bounds are computed already.
-fn clearance_to_caps(seg: &[V3; 2], r: f64, others: &[Cap]) -> f64 {
-    least_clearance(seg, r, others.len(), |n| others[n])
+/// [`clearance`] for a caller that compares it only with thresholds at or below `floor`:
+/// exact at or below `floor`, else a value above it (see [`least_clearance`]).
+fn clearance_below(seg: &[V3; 2], r: f64, region: &[Cap], which: &[usize], floor: f64) -> f64 {
+    least_clearance(seg, r, which.len(), |n| region[which[n]], floor)
 }
 
-/// Clearance against a list of capsules.
-fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
-    least_clearance(seg, r, others.len(), |n| Cap::new(others[n].0, others[n].1))
+/// Clearance against capsules whose bounds are computed already, exact at or below
+/// `floor`.
+fn clearance_to_caps(seg: &[V3; 2], r: f64, others: &[Cap], floor: f64) -> f64 {
+    least_clearance(seg, r, others.len(), |n| others[n], floor)
+}
+
+/// Clearance against a list of capsules, exact at or below `floor`.
+fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)], floor: f64) -> f64 {
+    least_clearance(
+        seg,
+        r,
+        others.len(),
+        |n| Cap::new(others[n].0, others[n].1),
+        floor,
+    )
+}
+
+/// A ball holding a set of capsules whole, with the pruning bound of [`least_clearance`]
+/// for all of them at once.
+#[derive(Debug, Clone, Copy)]
+struct Ball {
+    centre: V3,
+    radius: f64,
+    centre_norm: f64,
+}
+
+impl Ball {
+    /// The ball round the capsules' midpoints' mean (`None` for no capsule).
+    fn round(caps: &[Cap]) -> Option<Ball> {
+        if caps.is_empty() {
+            return None;
+        }
+        let sum = caps.iter().fold([0.0; 3], |s, c| add(s, c.mid));
+        let centre = scale(sum, 1.0 / caps.len() as f64);
+        let radius = caps
+            .iter()
+            .map(|c| dist(c.mid, centre) + c.half + c.r)
+            .fold(0.0, f64::max);
+        Some(Ball {
+            centre,
+            radius: radius * (1.0 + 1e-12),
+            centre_norm: norm(centre),
+        })
+    }
+
+    /// A lower bound of the clearance of a capsule to everything in the ball (its
+    /// distance to the centre less the ball's radius; a margin of rounding kept).
+    fn clearance(&self, seg: &[V3; 2], r: f64) -> f64 {
+        let axis = sub(seg[1], seg[0]);
+        let len2 = dot(axis, axis);
+        let t = if len2 > 0.0 {
+            (dot(sub(self.centre, seg[0]), axis) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let margin = 1e-12 * (norm(seg[0]) + norm(seg[1]) + 1.0 + self.centre_norm);
+        dist(self.centre, add(seg[0], scale(axis, t))) - self.radius - r - margin
+    }
 }
 
 /// The least `D − Rsum` of a capsule against `count` others (`other(n)` gives each). A
@@ -910,7 +966,18 @@ fn clearance_to(seg: &[V3; 2], r: f64, others: &[([V3; 2], f64)]) -> f64 {
 /// from that midpoint to this segment minus the half-length), so the least value is the
 /// same as testing every capsule; the one with the lowest such bound is tested first, so
 /// that the others are mostly skipped. The bound keeps a margin of rounding.
-fn least_clearance(seg: &[V3; 2], r: f64, count: usize, other: impl Fn(usize) -> Cap) -> f64 {
+///
+/// At or below `floor` the value is exact; a capsule whose bound is above `floor` is not
+/// tested either, so a result above `floor` may be a bound, above `floor` too
+/// (`f64::INFINITY`: always exact). A caller that only compares the result with
+/// thresholds at or below `floor` decides the same as with the exact value.
+fn least_clearance(
+    seg: &[V3; 2],
+    r: f64,
+    count: usize,
+    other: impl Fn(usize) -> Cap,
+    floor: f64,
+) -> f64 {
     let axis = sub(seg[1], seg[0]);
     let len2 = dot(axis, axis);
     let scale_m = norm(seg[0]) + norm(seg[1]) + 1.0;
@@ -929,7 +996,8 @@ fn least_clearance(seg: &[V3; 2], r: f64, count: usize, other: impl Fn(usize) ->
     if count > HELD {
         return (0..count).fold(f64::INFINITY, |best, n| {
             let c = other(n);
-            if near(c) >= best {
+            let b = near(c);
+            if b >= best || b > floor {
                 return best;
             }
             best.min(exact(c))
@@ -946,9 +1014,12 @@ fn least_clearance(seg: &[V3; 2], r: f64, count: usize, other: impl Fn(usize) ->
     if count == 0 {
         return f64::INFINITY;
     }
+    if nearest > floor {
+        return nearest;
+    }
     let mut best = exact(other(first));
     for (n, &b) in bounds.iter().enumerate().take(count) {
-        if n != first && b < best {
+        if n != first && b < best && b <= floor {
             best = best.min(exact(other(n)));
         }
     }
@@ -1002,6 +1073,8 @@ struct Ctx<'a> {
     /// The region's and the posed palm's capsules with their pruning bounds' terms.
     region_caps: Vec<Cap>,
     palm_caps: Vec<Cap>,
+    /// A ball round the posed palm's capsules: a phalanx clear of it is clear of all.
+    palm_ball: Option<Ball>,
     /// Posed capsules of the digits closed so far (the thumb rests on them).
     closed: Vec<([V3; 2], f64)>,
     tol: f64,
@@ -1045,14 +1118,24 @@ impl Ctx<'_> {
             others: f64::INFINITY,
         };
         let parts = || world.iter().enumerate().take(segs.1).skip(segs.0);
+        // Every decision on the region's clearance compares it with 0, −tolerance, or
+        // (in `object_stop`) the object's plus the surface band; on the palm's and the
+        // digits' with 0 and −tolerance: above those, bounds decide the same.
+        let region_floor = self.region_floor();
         for (k, seg) in parts() {
             let r = self.hand.radii_m[d][k];
-            out.region = out.region.min(clearance(seg, r, &self.region_caps, which));
+            out.region = out.region.min(clearance_below(
+                seg,
+                r,
+                &self.region_caps,
+                which,
+                region_floor,
+            ));
             if d != THUMB && k > 0 {
-                out.palm = out.palm.min(clearance_to_caps(seg, r, &self.palm_caps));
+                out.palm = out.palm.min(self.palm_clearance(seg, r));
             }
             if d == THUMB {
-                out.others = out.others.min(clearance_to(seg, r, &self.closed));
+                out.others = out.others.min(clearance_to(seg, r, &self.closed, 0.0));
             }
         }
         if out.least() > -self.tol {
@@ -1068,6 +1151,26 @@ impl Ctx<'_> {
             out.object_stop = self.object_stop(out.object, out.region);
         }
         out
+    }
+
+    /// At or below this the region's clearance in [`Ctx::around`] is exact; above it
+    /// every decision is the same whatever its value: in [`Ctx::object_stop`] the
+    /// object's clearance matters only at or below 0, so a region more than the surface
+    /// band clear is as far from it as an exact one.
+    fn region_floor(&self) -> f64 {
+        (self.settings.region_surface_band * self.tol).max(0.0)
+    }
+
+    /// Clearance of a phalanx to the posed palm, exact at or below 0 (a positive value
+    /// may be a bound: every decision compares it with 0 and −tolerance).
+    fn palm_clearance(&self, seg: &[V3; 2], r: f64) -> f64 {
+        if let Some(b) = self.palm_ball {
+            let c = b.clearance(seg, r);
+            if c > 0.0 {
+                return c;
+            }
+        }
+        clearance_to_caps(seg, r, &self.palm_caps, 0.0)
     }
 
     /// The object's share of a sweep's stop (see [`Around::object_stop`]): where the
@@ -1089,13 +1192,15 @@ impl Ctx<'_> {
     }
 
     /// The least clearance of digit `d`'s segments `segs` at `a` to the region capsules
-    /// `which` alone (no object, palm or digits).
+    /// `which` alone (no object, palm or digits), exact at or below `floor` (above, it
+    /// may be a bound; `f64::INFINITY`: exact).
     fn region_clearance(
         &self,
         d: usize,
         a: &[f64; N_ANGLES],
         segs: (usize, usize),
         which: &[usize],
+        floor: f64,
     ) -> f64 {
         let world = self.world_segments(d, a);
         world
@@ -1103,7 +1208,9 @@ impl Ctx<'_> {
             .enumerate()
             .take(segs.1)
             .skip(segs.0)
-            .map(|(k, seg)| clearance(seg, self.hand.radii_m[d][k], &self.region_caps, which))
+            .map(|(k, seg)| {
+                clearance_below(seg, self.hand.radii_m[d][k], &self.region_caps, which, floor)
+            })
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -1238,14 +1345,15 @@ impl Ctx<'_> {
         set: F,
     ) {
         let x = get(angles);
-        if self.region_clearance(d, angles, segs, which) > -self.tol {
+        // Compared with −tolerance and 0 only: exact up to 0.
+        if self.region_clearance(d, angles, segs, which, 0.0) > -self.tol {
             return;
         }
         let (mut a, mut b) = (lo, x);
         for _ in 0..self.settings.bisections {
             let m = 0.5 * (a + b);
             set(angles, m);
-            let c = self.region_clearance(d, angles, segs, which);
+            let c = self.region_clearance(d, angles, segs, which, 0.0);
             if c > -self.tol {
                 a = m;
                 if c <= 0.0 {
@@ -1274,13 +1382,13 @@ impl Ctx<'_> {
         angles[2] = h.lower_rad[d][2].max(0.0);
         angles[3] = (ratio * angles[2]).clamp(lo3, hi3);
         let mut lo1 = angles[1];
-        if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
+        if self.region_clearance(d, angles, (0, 1), which, 0.0) <= -self.tol {
             // The proximal phalanx starts in the tube (a curved handle comes nearer under
             // this finger than under the hand's middle): lift it onto the tube by
             // extending the MCP.
             let ext = h.lower_rad[d][1].min(0.0);
             self.back_off(d, angles, ext, (0, 1), which, |a| a[1], |a, x| a[1] = x);
-            if self.region_clearance(d, angles, (0, 1), which) <= -self.tol {
+            if self.region_clearance(d, angles, (0, 1), which, 0.0) <= -self.tol {
                 return Err(Failure::StartsInside(d));
             }
             lo1 = angles[1];
@@ -1432,7 +1540,7 @@ impl Ctx<'_> {
         // the most costly step of a hook's last pose.
         let (n, m) = (4, 2);
         let value = |a: &[f64; N_ANGLES], rests: bool| {
-            let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all) <= 0.0;
+            let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all, 0.0) <= 0.0;
             let curl = (a[2] + a[3]) / (hi[2] + hi[3]).max(1e-9);
             let strain = (0..2)
                 .map(|k| {
@@ -1595,7 +1703,8 @@ impl Ctx<'_> {
                 h.lower_rad[THUMB][2].max(0.0),
                 h.lower_rad[THUMB][3].max(0.0),
             ];
-            let c = self.region_clearance(THUMB, &a, (0, 3), &self.all);
+            // The farthest: exact values.
+            let c = self.region_clearance(THUMB, &a, (0, 3), &self.all, f64::INFINITY);
             if c > best.0 {
                 best = (c, abd);
             }
@@ -1638,7 +1747,8 @@ impl Ctx<'_> {
                     continue;
                 }
                 let distal = self.world_segments(THUMB, &t)[2];
-                if clearance(&distal, h.radii_m[THUMB][2], &self.region_caps, &self.all) > 0.0 {
+                let (r, all) = (h.radii_m[THUMB][2], &self.all);
+                if clearance_below(&distal, r, &self.region_caps, all, 0.0) > 0.0 {
                     continue;
                 }
                 let ang = angles_round(&cap, &[opposite, distal[1]]);
@@ -1676,7 +1786,7 @@ impl Ctx<'_> {
                     Exit::Never,
                     |a, x| a[1] = x,
                 ) {
-                    Ok(true) if self.region_clearance(THUMB, &t, (0, 3), &self.all) <= 0.0 => {
+                    Ok(true) if self.region_clearance(THUMB, &t, (0, 3), &self.all, 0.0) <= 0.0 => {
                         let score = self.thumb_alignment(&t);
                         if best.is_none_or(|b| score > b.0) {
                             best = Some((score, t));
@@ -1850,6 +1960,7 @@ fn place_hand<'a>(
         .into_iter()
         .map(|(sg, r)| ([wrist.apply(sg[0]), wrist.apply(sg[1])], r))
         .collect();
+    let palm_caps: Vec<Cap> = palm_world.iter().map(|&(sg, r)| Cap::new(sg, r)).collect();
     let ctx = Ctx {
         hand,
         region,
@@ -1857,7 +1968,8 @@ fn place_hand<'a>(
         all: (0..region.len()).collect(),
         wrist,
         region_caps: Cap::of_region(region),
-        palm_caps: palm_world.iter().map(|&(sg, r)| Cap::new(sg, r)).collect(),
+        palm_ball: Ball::round(&palm_caps),
+        palm_caps,
         palm_world,
         closed: Vec::with_capacity(12),
         tol: p.tolerance_m,
@@ -2056,11 +2168,9 @@ fn enough_wind(roles: &Roles, s: &SearchSettings, report: impl Fn(usize) -> Digi
 fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
     let world = ctx.world_segments(d, a);
     let touches_region = world.iter().enumerate().any(|(k, sg)| {
-        classify(
-            clearance(sg, ctx.hand.radii_m[d][k], &ctx.region_caps, &ctx.all),
-            0.0,
-            ctx.tol,
-        ) == Touch::Touching
+        // Touching is at or below 0: exact there.
+        let c = clearance_below(sg, ctx.hand.radii_m[d][k], &ctx.region_caps, &ctx.all, 0.0);
+        classify(c, 0.0, ctx.tol) == Touch::Touching
     });
     let tip = add(
         world[2][1],
@@ -2146,7 +2256,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             let on = classify(c, 0.0, ctx.tol);
             let mut st = worst(on, object_state(sg, r));
             if d == THUMB {
-                st = worst(st, classify(clearance_to(sg, r, &fingers), 0.0, ctx.tol));
+                st = worst(st, classify(clearance_to(sg, r, &fingers, 0.0), 0.0, ctx.tol));
             }
             if on == Touch::Touching {
                 rep.touches_region = true;
@@ -2808,7 +2918,7 @@ mod tests {
     fn pruned_clearances_are_the_plain_minimum() {
         let mut st = 17u64;
         let mut rand = || splitmix(&mut st) as f64 / u64::MAX as f64 - 0.5;
-        let mut pruned = 0;
+        let (mut pruned, mut floored) = (0, 0);
         for case in 0..300 {
             let count = [0, 1, 3, 12, 70][case % 5];
             let others: Vec<([V3; 2], f64)> = (0..count)
@@ -2823,7 +2933,7 @@ mod tests {
             let plain = others.iter().fold(f64::INFINITY, |best, (s, ro)| {
                 best.min(segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro))
             });
-            assert_eq!(clearance_to(&seg, r, &others), plain, "case {case}");
+            assert_eq!(clearance_to(&seg, r, &others, f64::INFINITY), plain, "case {case}");
             let region: Vec<RegionCapsule> = others
                 .iter()
                 .map(|(s, ro)| RegionCapsule {
@@ -2835,10 +2945,53 @@ mod tests {
             let which: Vec<usize> = (0..count).rev().collect();
             let caps = Cap::of_region(&region);
             assert_eq!(clearance(&seg, r, &caps, &which), plain, "case {case}");
-            assert_eq!(clearance_to_caps(&seg, r, &caps), plain, "case {case}");
+            assert_eq!(
+                clearance_to_caps(&seg, r, &caps, f64::INFINITY),
+                plain,
+                "case {case}"
+            );
+            // With a floor: exact at or below it (to the bit), above it only above it —
+            // on both sides of the plain value and exactly at it.
+            for floor in [-0.3, -0.05, 0.0, 0.02, 0.1, plain, f64::NEG_INFINITY] {
+                for got in [
+                    clearance_below(&seg, r, &caps, &which, floor),
+                    clearance_to_caps(&seg, r, &caps, floor),
+                    clearance_to(&seg, r, &others, floor),
+                ] {
+                    if plain <= floor {
+                        assert_eq!(got, plain, "case {case} floor {floor}");
+                    } else {
+                        assert!(got > floor, "case {case} floor {floor}: {got} vs {plain}");
+                        floored += (got != plain) as usize;
+                    }
+                }
+            }
+            // The ball round the capsules never claims more room than there is.
+            if let Some(ball) = Ball::round(&caps) {
+                assert!(ball.clearance(&seg, r) <= plain, "case {case}");
+            }
             pruned += (count > 3) as usize;
         }
-        assert!(pruned > 100);
+        assert!(pruned > 100 && floored > 100, "{pruned} {floored}");
+    }
+
+    /// Known answers of the ball round capsules: it holds each capsule whole, and its
+    /// bound is the distance to its centre less its radius.
+    #[test]
+    fn the_ball_round_capsules_holds_them_whole() {
+        let caps = [
+            Cap::new([[-0.1, 0.0, 0.0], [0.1, 0.0, 0.0]], 0.01),
+            Cap::new([[0.0, -0.05, 0.0], [0.0, 0.05, 0.0]], 0.02),
+        ];
+        let ball = Ball::round(&caps).unwrap();
+        assert!(norm(ball.centre) < 1e-15);
+        assert!((ball.radius - 0.11).abs() < 1e-12, "{}", ball.radius);
+        // A capsule of radius 0.01 along z at x = 0.5: 0.5 − 0.11 − 0.01 from the ball,
+        // 0.5 − 0.1 − 0.02 from the first capsule.
+        let seg = [[0.5, 0.0, -1.0], [0.5, 0.0, 1.0]];
+        assert!((ball.clearance(&seg, 0.01) - 0.38).abs() < 1e-9);
+        assert!((clearance_to_caps(&seg, 0.01, &caps, f64::INFINITY) - 0.38).abs() < 1e-12);
+        assert!(Ball::round(&[]).is_none());
     }
 
     #[test]

@@ -57,6 +57,11 @@ pub struct Sdf {
     values: Vec<f32>,
     /// Per brick, the least value of the trilinear field over its cells.
     lower: Vec<f32>,
+    /// Per axis, the largest difference between two neighbouring nodes on that axis over
+    /// the pitch (infinite when a node is not finite): the trilinear field changes by at
+    /// most `Σ lipschitz[k] · |Δp[k]|` between two points of the grid (see
+    /// [`Sdf::capsule_clearance_until`]). About 1 for a distance field.
+    lipschitz: V3,
 }
 
 /// Where a point falls in the grid: its cell's lower corner, the fractions within the
@@ -91,6 +96,7 @@ impl Sdf {
             bricks,
             values: vec![f32::INFINITY; n_bricks * BRICK_NODES],
             lower: vec![f32::INFINITY; n_bricks],
+            lipschitz: node_slopes(values, dims, pitch),
         };
         if n_bricks == 0 {
             return Ok(sdf);
@@ -291,67 +297,204 @@ impl Sdf {
     /// - a result ≤ 0 and > `stop` is exactly the least sample's;
     /// - a result ≤ `stop` means the least sample's is too (the scan ends at the first
     ///   sample that deep);
-    /// - a positive result means every sample clears the capsule (it may exceed the
+    /// - a positive result means every sample clears the capsule (it may differ from the
     ///   least sample's: a sample whose brick's lower bound already clears the capsule is
     ///   not read, the bound stands for it).
+    ///
+    /// Inside the grid, every fourth sample (and the last) is read first; a sample
+    /// between two of them is read only where they leave room for it to reach the
+    /// capsule: the trilinear field changes by at most [`Sdf::lipschitz`] per unit along
+    /// each axis (each cell's derivative along an axis is a blend of its edges' slopes),
+    /// so `m` samples from a sample of value `v` it is at least `v − m · step`.
     pub fn capsule_clearance_until(&self, a: V3, b: V3, radius: f64, stop: f64) -> f64 {
         let spacing = self.pitch.max(0.5 * radius);
         let length = dist(a, b);
-        let n = ((length / spacing).ceil() as usize).clamp(1, 256);
+        let n = ((length / spacing).ceil() as usize).clamp(1, MAX_STEPS);
         let d = sub(b, a);
-        let mut least = f64::INFINITY;
-        // Samples the bounds do not clear are read a batch at a time: the reads of one
-        // batch do not wait on each other, so their cache misses overlap.
-        const BATCH: usize = 8;
-        let mut batch: [Option<Located>; BATCH] = Default::default();
-        let mut held = 0;
-        for k in 0..=n {
-            let p = add(a, scale(d, k as f64 / n as f64));
-            let Some(l) = self.locate(p) else {
-                return f64::INFINITY;
-            };
-            let bound =
-                self.seen_from_outside(self.lower[self.brick_of(l.cell)] as f64, l.outside2);
-            if bound > radius {
-                least = least.min(bound);
-                continue;
-            }
-            batch[held] = Some(l);
-            held += 1;
-            if held == BATCH || k == n {
-                least = least.min(self.least_of(&batch[..held]));
-                held = 0;
-                if least - radius <= stop {
-                    break;
-                }
-            }
-        }
-        if held > 0 {
-            least = least.min(self.least_of(&batch[..held]));
-        }
-        least - radius
+        let mut scan = Scan {
+            sdf: self,
+            a,
+            d,
+            n,
+            radius,
+            stop,
+            least: f64::INFINITY,
+            held: Default::default(),
+            count: 0,
+            ends: [f64::INFINITY; MAX_STEPS / STRIDE + 1],
+        };
+        // The most the field can change from one sample to the next.
+        let step = (0..3).map(|k| self.lipschitz[k] * d[k].abs()).sum::<f64>() / n as f64;
+        // A scan that ends early (`Deep`) leaves the least sample it read.
+        let _ = if step.is_finite() && self.holds(a) && self.holds(b) {
+            scan.traced(step)
+        } else {
+            // Outside the grid the field is only a bound: every sample in order.
+            scan.all()
+        };
+        scan.least - radius
     }
 
-    /// The least sample of located points: all corners first, then the blends.
-    #[inline]
-    fn least_of(&self, points: &[Option<Located>]) -> f64 {
-        let mut c = [[0f32; 8]; 8];
-        for (c, l) in c.iter_mut().zip(points) {
-            if let Some(l) = l {
-                *c = self.corners(l.cell);
-            }
-        }
-        c.iter()
-            .zip(points)
-            .filter_map(|(c, l)| {
-                l.as_ref()
-                    .map(|l| self.seen_from_outside(Self::blend(c, l.t), l.outside2))
-            })
-            .fold(f64::INFINITY, f64::min)
+    /// Whether `p` lies in the grid's box, where the field is trilinear and
+    /// [`Sdf::lipschitz`] bounds it.
+    fn holds(&self, p: V3) -> bool {
+        (0..3).all(|k| {
+            let q = (p[k] - self.origin[k]) / self.pitch;
+            q >= 0.0 && q <= self.dims[k].saturating_sub(1) as f64
+        })
     }
 }
 
-/// Nodes of a grid covering `[lo - margin, hi + margin]` at `pitch`, per axis.
+/// Most samples along one capsule.
+const MAX_STEPS: usize = 256;
+/// Samples the bounds do not clear are read a batch at a time: the reads of one batch do
+/// not wait on each other, so their cache misses overlap.
+const BATCH: usize = 8;
+/// A capsule scan inside the grid reads every this many samples first.
+const STRIDE: usize = 4;
+
+/// One capsule scan of [`Sdf::capsule_clearance_until`]: the least value so far, the
+/// samples waiting to be read (each with the coarse sample it is, if any), and the
+/// coarse samples' values (or lower bounds).
+struct Scan<'a> {
+    sdf: &'a Sdf,
+    a: V3,
+    d: V3,
+    n: usize,
+    radius: f64,
+    stop: f64,
+    least: f64,
+    held: [(Option<Located>, Option<usize>); BATCH],
+    count: usize,
+    ends: [f64; MAX_STEPS / STRIDE + 1],
+}
+
+/// The scan read a sample at or below the stop (plus the radius): it ends there.
+struct Deep;
+
+impl Scan<'_> {
+    /// Every sample in order (the scan before the Lipschitz bound).
+    fn all(&mut self) -> std::result::Result<(), Deep> {
+        for k in 0..=self.n {
+            self.visit(k, None)?;
+        }
+        self.flush()
+    }
+
+    /// Inside the grid: every [`STRIDE`]-th sample and the last first; then a sample
+    /// between two of them only where neither leaves it clear: a field that changes by at
+    /// most `step` per sample is at least `v − step · m` `m` samples from a sample of
+    /// (at least) `v`.
+    fn traced(&mut self, step: f64) -> std::result::Result<(), Deep> {
+        let n = self.n;
+        let coarse = |c: usize| (c * STRIDE).min(n);
+        let n_coarse = n.div_ceil(STRIDE) + 1;
+        for c in 0..n_coarse {
+            self.visit(coarse(c), Some(c))?;
+        }
+        self.flush()?;
+        // A sample is skipped only when its bound clears it by this much (rounding).
+        let margin = 1e-9 * (1.0 + self.radius);
+        for c in 0..n_coarse - 1 {
+            let (k0, k1) = (coarse(c), coarse(c + 1));
+            let (v0, v1) = (self.ends[c], self.ends[c + 1]);
+            for k in k0 + 1..k1 {
+                let from =
+                    (v0 - step * (k - k0) as f64).max(v1 - step * (k1 - k) as f64) - margin;
+                if from > self.radius {
+                    self.least = self.least.min(from);
+                } else {
+                    self.visit(k, None)?;
+                }
+            }
+        }
+        self.flush()
+    }
+
+    /// Sample `k`: cleared by its brick's bound, or held to be read. `slot`: the coarse
+    /// sample it is, whose value (or bound) is kept.
+    fn visit(&mut self, k: usize, slot: Option<usize>) -> std::result::Result<(), Deep> {
+        let s = self.sdf;
+        let p = add(self.a, scale(self.d, k as f64 / self.n as f64));
+        let Some(l) = s.locate(p) else {
+            // No grid: nothing to stop a capsule.
+            return Ok(());
+        };
+        let bound = s.seen_from_outside(s.lower[s.brick_of(l.cell)] as f64, l.outside2);
+        if let Some(c) = slot {
+            self.ends[c] = bound;
+        }
+        if bound > self.radius {
+            self.least = self.least.min(bound);
+            return Ok(());
+        }
+        self.held[self.count] = (Some(l), slot);
+        self.count += 1;
+        if self.count == BATCH {
+            return self.flush();
+        }
+        Ok(())
+    }
+
+    /// Read the held samples: all corners first, then the blends.
+    fn flush(&mut self) -> std::result::Result<(), Deep> {
+        let s = self.sdf;
+        let mut c = [[0f32; 8]; BATCH];
+        for (c, (l, _)) in c.iter_mut().zip(&self.held[..self.count]) {
+            if let Some(l) = l {
+                *c = s.corners(l.cell);
+            }
+        }
+        for (c, (l, slot)) in c.iter().zip(&self.held[..self.count]) {
+            if let Some(l) = l {
+                let v = s.seen_from_outside(Sdf::blend(c, l.t), l.outside2);
+                self.least = self.least.min(v);
+                if let Some(i) = slot {
+                    self.ends[*i] = v;
+                }
+            }
+        }
+        let read = self.count > 0;
+        self.count = 0;
+        if read && self.least - self.radius <= self.stop {
+            return Err(Deep);
+        }
+        Ok(())
+    }
+}
+
+/// Per axis, the largest difference between neighbouring nodes over `pitch`, from node
+/// values x fastest (infinite where a difference is not finite: NaN or infinite nodes).
+fn node_slopes(values: &[f32], [nx, ny, nz]: [usize; 3], pitch: f64) -> V3 {
+    let finite = |d: f64| if d.is_nan() { f64::INFINITY } else { d };
+    let most = |a: V3, b: V3| std::array::from_fn(|k| a[k].max(b[k]));
+    let layer = nx * ny;
+    let steepest = (0..nz)
+        .into_par_iter()
+        .map(|k| {
+            let mut m = [0.0f64; 3];
+            for j in 0..ny {
+                for i in 0..nx {
+                    let at = i + nx * j + layer * k;
+                    let v = values[at] as f64;
+                    let next = [
+                        (i + 1 < nx).then(|| at + 1),
+                        (j + 1 < ny).then(|| at + nx),
+                        (k + 1 < nz).then(|| at + layer),
+                    ];
+                    for (m, q) in m.iter_mut().zip(next) {
+                        if let Some(q) = q {
+                            *m = m.max(finite((values[q] as f64 - v).abs()));
+                        }
+                    }
+                }
+            }
+            m
+        })
+        .reduce(|| [0.0; 3], most);
+    steepest.map(|d| d / pitch)
+}
+
 fn grid_dims(lo: V3, hi: V3, margin: f64, pitch: f64) -> [f64; 3] {
     std::array::from_fn(|k| ((hi[k] - lo[k] + 2.0 * margin) / pitch).floor() + 2.0)
 }
@@ -822,9 +965,12 @@ mod tests {
         assert!((s.sample([1.2, 0.0, 0.0]) - 0.2).abs() < 2e-3);
         // Outside the grid: a lower bound, here the distance to the grid (3.5).
         assert!((s.sample([5.0, 0.0, 0.0]) - 3.5).abs() < 1e-9);
-        // A capsule of radius 0.1 along x at height 1.3: clearance 0.2.
+        // A capsule along x at height 1.3 (0.3 from the sphere at x = 0): radius 0.35
+        // sinks 0.05 in; radius 0.1 is clear (positive; a bound may stand for the value).
+        let c = s.capsule_clearance([-0.5, 0.0, 1.3], [0.5, 0.0, 1.3], 0.35);
+        assert!((c + 0.05).abs() < 5e-3, "{c}");
         let c = s.capsule_clearance([-0.5, 0.0, 1.3], [0.5, 0.0, 1.3], 0.1);
-        assert!((c - 0.2).abs() < 5e-3, "{c}");
+        assert!(c > 0.0 && c <= 0.2 + 5e-3, "{c}");
     }
 
     /// The skipping capsule test gives exactly the least sample wherever a capsule
@@ -1007,6 +1153,90 @@ mod tests {
         bad[5] = f32::NAN;
         let s = Sdf::from_values([0.0; 3], h, [n; 3], &bad).unwrap();
         assert_eq!(s.sample_lower_bound([0.5; 3]), f64::NEG_INFINITY);
+    }
+
+    /// Every capsule sample at or below the radius is read, whatever the Lipschitz bound
+    /// skips: against a plain scan of every sample, on a mesh's field (band and far
+    /// nodes), the sphere's exact field and random node values (steep: the bound seldom
+    /// clears there), for capsules inside the grid, across its sides and outside it.
+    #[test]
+    fn the_lipschitz_bound_never_skips_a_contact() {
+        let (v, f) = uv_sphere([0.1, -0.05, 0.02], 0.3, 12);
+        let tris = crate::bvh::triangles(&v, &f).unwrap();
+        let mesh = Sdf::from_triangles(&tris, 0.02, 0.1, 1 << 22).unwrap();
+        let fields = [mesh, sphere(), random_field(4).1];
+        let mut st = 99u64;
+        let mut rand = move || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (st >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (i, s) in fields.iter().enumerate() {
+            let size: V3 = std::array::from_fn(|k| (s.dims[k] - 1) as f64 * s.pitch);
+            let plain = |a: V3, b: V3, r: f64| {
+                let n = ((dist(a, b) / s.pitch.max(0.5 * r)).ceil() as usize).clamp(1, 256);
+                (0..=n)
+                    .map(|k| s.sample(add(a, scale(sub(b, a), k as f64 / n as f64))))
+                    .fold(f64::INFINITY, f64::min)
+                    - r
+            };
+            let (mut touching, mut inside_grid) = (0, 0);
+            for case in 0..3000 {
+                // 20 % of the capsules reach out of the grid.
+                let spread = if case % 5 == 0 { 1.4 } else { 1.0 };
+                let mut point = || -> V3 {
+                    std::array::from_fn(|k| s.origin[k] + size[k] * (0.5 + spread * (rand() - 0.5)))
+                };
+                let (a, b) = (point(), point());
+                let r = size[0] * (0.01 + 0.1 * rand());
+                let want = plain(a, b, r);
+                inside_grid += (s.holds(a) && s.holds(b)) as usize;
+                for stop in [f64::NEG_INFINITY, -0.02 * size[0]] {
+                    let got = s.capsule_clearance_until(a, b, r, stop);
+                    if want <= stop {
+                        assert!(got <= stop, "field {i} case {case}: {got} vs {want}");
+                    } else if want <= 0.0 {
+                        assert_eq!(got, want, "field {i} case {case}");
+                    } else {
+                        assert!(got > 0.0, "field {i} case {case}: {got} vs {want}");
+                    }
+                }
+                touching += (want <= 0.0) as usize;
+            }
+            assert!(touching > 300 && inside_grid > 1500, "field {i}: {touching} {inside_grid}");
+        }
+        // The mesh's field and the exact one change by about a pitch per pitch.
+        for s in &fields[..2] {
+            for k in 0..3 {
+                assert!((0.9..1.2).contains(&s.lipschitz[k]), "{:?}", s.lipschitz);
+            }
+        }
+    }
+
+    /// Known answers of the node slopes: a plane field `z − 0.5` has slopes (0, 0, 1);
+    /// one steeper in y has that slope in y; a NaN node makes them infinite (no bound).
+    #[test]
+    fn node_slopes_of_plane_fields() {
+        let (n, h) = (12usize, 0.025);
+        let plane = |gy: f64| -> Vec<f32> {
+            (0..n * n * n)
+                .map(|x| ((x / (n * n)) as f64 * h - 0.5 + gy * ((x / n) % n) as f64 * h) as f32)
+                .collect()
+        };
+        let s = Sdf::from_values([0.0; 3], h, [n; 3], &plane(0.0)).unwrap();
+        assert_eq!(s.lipschitz[0], 0.0);
+        assert_eq!(s.lipschitz[1], 0.0);
+        assert!((s.lipschitz[2] - 1.0).abs() < 1e-5, "{:?}", s.lipschitz);
+        let s = Sdf::from_values([0.0; 3], h, [n; 3], &plane(3.0)).unwrap();
+        assert!((s.lipschitz[1] - 3.0).abs() < 1e-5, "{:?}", s.lipschitz);
+        let mut bad = plane(0.0);
+        bad[40] = f32::NAN;
+        let s = Sdf::from_values([0.0; 3], h, [n; 3], &bad).unwrap();
+        assert!(s.lipschitz.iter().all(|l| *l == f64::INFINITY), "{:?}", s.lipschitz);
+        // Such a field still scans every sample: a capsule through it touches exactly.
+        let c = s.capsule_clearance([0.05, 0.05, 0.25], [0.2, 0.2, 0.25], 0.01);
+        assert!((c + 0.26).abs() < 1e-6, "{c}");
     }
 
     /// A UV sphere of radius `r` at `c`, counter-clockwise seen from outside.
