@@ -1209,7 +1209,13 @@ impl Ctx<'_> {
             .take(segs.1)
             .skip(segs.0)
             .map(|(k, seg)| {
-                clearance_below(seg, self.hand.radii_m[d][k], &self.region_caps, which, floor)
+                clearance_below(
+                    seg,
+                    self.hand.radii_m[d][k],
+                    &self.region_caps,
+                    which,
+                    floor,
+                )
             })
             .fold(f64::INFINITY, f64::min)
     }
@@ -2256,7 +2262,10 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
             let on = classify(c, 0.0, ctx.tol);
             let mut st = worst(on, object_state(sg, r));
             if d == THUMB {
-                st = worst(st, classify(clearance_to(sg, r, &fingers, 0.0), 0.0, ctx.tol));
+                st = worst(
+                    st,
+                    classify(clearance_to(sg, r, &fingers, 0.0), 0.0, ctx.tol),
+                );
             }
             if on == Touch::Touching {
                 rep.touches_region = true;
@@ -2933,7 +2942,11 @@ mod tests {
             let plain = others.iter().fold(f64::INFINITY, |best, (s, ro)| {
                 best.min(segment_distance(seg[0], seg[1], s[0], s[1]).distance - (r + ro))
             });
-            assert_eq!(clearance_to(&seg, r, &others, f64::INFINITY), plain, "case {case}");
+            assert_eq!(
+                clearance_to(&seg, r, &others, f64::INFINITY),
+                plain,
+                "case {case}"
+            );
             let region: Vec<RegionCapsule> = others
                 .iter()
                 .map(|(s, ro)| RegionCapsule {

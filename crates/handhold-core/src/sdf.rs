@@ -399,8 +399,7 @@ impl Scan<'_> {
             let (k0, k1) = (coarse(c), coarse(c + 1));
             let (v0, v1) = (self.ends[c], self.ends[c + 1]);
             for k in k0 + 1..k1 {
-                let from =
-                    (v0 - step * (k - k0) as f64).max(v1 - step * (k1 - k) as f64) - margin;
+                let from = (v0 - step * (k - k0) as f64).max(v1 - step * (k1 - k) as f64) - margin;
                 if from > self.radius {
                     self.least = self.least.min(from);
                 } else {
@@ -1204,7 +1203,10 @@ mod tests {
                 }
                 touching += (want <= 0.0) as usize;
             }
-            assert!(touching > 300 && inside_grid > 1500, "field {i}: {touching} {inside_grid}");
+            assert!(
+                touching > 300 && inside_grid > 1500,
+                "field {i}: {touching} {inside_grid}"
+            );
         }
         // The mesh's field and the exact one change by about a pitch per pitch.
         for s in &fields[..2] {
@@ -1233,7 +1235,11 @@ mod tests {
         let mut bad = plane(0.0);
         bad[40] = f32::NAN;
         let s = Sdf::from_values([0.0; 3], h, [n; 3], &bad).unwrap();
-        assert!(s.lipschitz.iter().all(|l| *l == f64::INFINITY), "{:?}", s.lipschitz);
+        assert!(
+            s.lipschitz.iter().all(|l| *l == f64::INFINITY),
+            "{:?}",
+            s.lipschitz
+        );
         // Such a field still scans every sample: a capsule through it touches exactly.
         let c = s.capsule_clearance([0.05, 0.05, 0.25], [0.2, 0.2, 0.25], 0.01);
         assert!((c + 0.26).abs() < 1e-6, "{c}");
