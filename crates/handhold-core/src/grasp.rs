@@ -1026,6 +1026,13 @@ fn least_clearance(
     best
 }
 
+/// A closed digit's posed capsules and the ball round them.
+#[derive(Debug, Clone, Copy)]
+struct Closed {
+    ball: Ball,
+    caps: [Cap; 3],
+}
+
 /// What a set of segments has around it: the least clearance to the region, the rest of
 /// the object, the palm and the other digits.
 #[derive(Debug, Clone, Copy)]
@@ -1076,7 +1083,7 @@ struct Ctx<'a> {
     /// A ball round the posed palm's capsules: a phalanx clear of it is clear of all.
     palm_ball: Option<Ball>,
     /// Posed capsules of the digits closed so far (the thumb rests on them).
-    closed: Vec<([V3; 2], f64)>,
+    closed: Vec<Closed>,
     tol: f64,
     settings: &'a SearchSettings,
     /// The pose's grasp type and depth (where the tube sits in the hand).
@@ -1135,7 +1142,7 @@ impl Ctx<'_> {
                 out.palm = out.palm.min(self.palm_clearance(seg, r));
             }
             if d == THUMB {
-                out.others = out.others.min(clearance_to(seg, r, &self.closed, 0.0));
+                out.others = out.others.min(self.closed_clearance(seg, r));
             }
         }
         if out.least() > -self.tol {
@@ -1159,6 +1166,31 @@ impl Ctx<'_> {
     /// band clear is as far from it as an exact one.
     fn region_floor(&self) -> f64 {
         (self.settings.region_surface_band * self.tol).max(0.0)
+    }
+
+    /// Clearance of a phalanx to the digits closed so far, exact at or below 0 (a
+    /// positive value may be a bound; see [`Ctx::palm_clearance`]).
+    fn closed_clearance(&self, seg: &[V3; 2], r: f64) -> f64 {
+        self.closed
+            .iter()
+            .map(|c| {
+                let b = c.ball.clearance(seg, r);
+                if b > 0.0 {
+                    b
+                } else {
+                    clearance_to_caps(seg, r, &c.caps, 0.0)
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Digit `d` is closed at `a`: its posed capsules join those the thumb rests on.
+    fn close(&mut self, d: usize, a: &[f64; N_ANGLES]) {
+        let world = self.world_segments(d, a);
+        let caps = std::array::from_fn(|k| Cap::new(world[k], self.hand.radii_m[d][k]));
+        if let Some(ball) = Ball::round(&caps) {
+            self.closed.push(Closed { ball, caps });
+        }
     }
 
     /// Clearance of a phalanx to the posed palm, exact at or below 0 (a positive value
@@ -1977,7 +2009,7 @@ fn place_hand<'a>(
         palm_ball: Ball::round(&palm_caps),
         palm_caps,
         palm_world,
-        closed: Vec::with_capacity(12),
+        closed: Vec::with_capacity(N_DIGITS - 1),
         tol: p.tolerance_m,
         settings: s,
         kind,
@@ -2095,9 +2127,7 @@ fn close_digits(
         }
         if !free[d] {
             angles[d] = a;
-            for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
-                ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
-            }
+            ctx.close(d, &a);
             if roles.wrap[d] {
                 wound[d] = winds(&finger_report(ctx, d, &a), ctx.settings);
             }
@@ -2115,9 +2145,7 @@ fn close_digits(
         let mut a = angles[d];
         ctx.curl_free(d, &mut a).map_err(|_| Failure::Penetration)?;
         angles[d] = a;
-        for (k, sg) in ctx.world_segments(d, &a).iter().enumerate() {
-            ctx.closed.push((*sg, ctx.hand.radii_m[d][k]));
-        }
+        ctx.close(d, &a);
     }
     if roles.kind != GraspType::Pinch && !can_still_wind(roles, ctx.settings, &wound, N_DIGITS - 1)
     {
@@ -2178,6 +2206,17 @@ fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
         let c = clearance_below(sg, ctx.hand.radii_m[d][k], &ctx.region_caps, &ctx.all, 0.0);
         classify(c, 0.0, ctx.tol) == Touch::Touching
     });
+    let (winding_rad, ceiling_rad) = finger_shape(ctx, d, &world);
+    DigitReport {
+        takes_part: true,
+        touches_region,
+        winding_rad,
+        ceiling_rad,
+    }
+}
+
+/// Winding and ceiling of digit `d` posed at `world` (see [`finger_report`]).
+fn finger_shape(ctx: &Ctx<'_>, d: usize, world: &[[V3; 2]; 3]) -> (f64, f64) {
     let tip = add(
         world[2][1],
         scale(
@@ -2189,12 +2228,7 @@ fn finger_report(ctx: &Ctx<'_>, d: usize, a: &[f64; N_ANGLES]) -> DigitReport {
     let cap = ctx.nearest_capsule(world[1][1]);
     let length: f64 = ctx.hand.lengths_m[d].iter().sum();
     let r_mean = ctx.hand.radii_m[d].iter().sum::<f64>() / 3.0;
-    DigitReport {
-        takes_part: true,
-        touches_region,
-        winding_rad: winding_round(cap, &pts),
-        ceiling_rad: length / (cap.radius_m + r_mean),
-    }
+    (winding_round(cap, &pts), length / (cap.radius_m + r_mean))
 }
 
 /// Every capsule's state, each digit's winding and contacts, the thumb's opposition and
@@ -2284,9 +2318,7 @@ fn measure(ctx: &Ctx<'_>, roles: &Roles, o: &mut GraspOutcome) {
                 radius_m: r,
             });
         }
-        let shape = finger_report(ctx, d, &o.angles[d]);
-        rep.winding_rad = shape.winding_rad;
-        rep.ceiling_rad = shape.ceiling_rad;
+        (rep.winding_rad, rep.ceiling_rad) = finger_shape(ctx, d, &world);
         o.digits[d] = rep;
     }
     o.segments = segs;
@@ -2686,9 +2718,7 @@ fn rest_free_thumb(
     roles.thumb_deferred = false;
     for d in 1..N_DIGITS {
         roles.wrap[d] = o.digits[d].takes_part;
-        for (k, sg) in ctx.world_segments(d, &o.angles[d]).iter().enumerate() {
-            ctx.closed.push((*sg, hand.radii_m[d][k]));
-        }
+        ctx.close(d, &o.angles[d]);
     }
     let judged = |ctx: &Ctx<'_>, thumb: [f64; N_ANGLES]| {
         let mut angles = o.angles;
@@ -3211,7 +3241,7 @@ mod tests {
         for (d, a) in angles.iter().enumerate().skip(1) {
             assert!(a[1] + a[2] > 0.5, "finger {d} did not close: {a:?}");
         }
-        assert_eq!(ctx.closed.len(), 12);
+        assert_eq!(ctx.closed.len(), 4);
         // A 12 cm bar where a half-turn is wanted: no finger can wind, so failing fast
         // stops after the third finger (one left cannot make two); the full closing
         // closes all four, the first three the same way.
@@ -3226,14 +3256,14 @@ mod tests {
             close_digits(&mut fast, &p, &mut r, &mut a, true),
             Err(Failure::NoWrap)
         );
-        assert_eq!(fast.closed.len(), 9);
+        assert_eq!(fast.closed.len(), 3);
         let (mut full, mut b) = hook_pose(&h, &thick, &p, &strict);
         let (mut r, _) = set_up(&full, &p, GraspType::Hook, &b);
         assert_eq!(
             close_digits(&mut full, &p, &mut r, &mut b, false),
             Err(Failure::NoWrap)
         );
-        assert_eq!(full.closed.len(), 12);
+        assert_eq!(full.closed.len(), 4);
         assert_eq!(a[1..4], b[1..4]);
     }
 

@@ -62,6 +62,8 @@ pub struct Sdf {
     /// most `Σ lipschitz[k] · |Δp[k]|` between two points of the grid (see
     /// [`Sdf::capsule_clearance_until`]). About 1 for a distance field.
     lipschitz: V3,
+    /// `1 / pitch`, once.
+    inv_pitch: f64,
 }
 
 /// Where a point falls in the grid: its cell's lower corner, the fractions within the
@@ -97,6 +99,7 @@ impl Sdf {
             values: vec![f32::INFINITY; n_bricks * BRICK_NODES],
             lower: vec![f32::INFINITY; n_bricks],
             lipschitz: node_slopes(values, dims, pitch),
+            inv_pitch: 1.0 / pitch,
         };
         if n_bricks == 0 {
             return Ok(sdf);
@@ -185,7 +188,7 @@ impl Sdf {
         if self.dims.iter().any(|&n| n < 2) {
             return None;
         }
-        let q = scale(sub(p, self.origin), 1.0 / self.pitch);
+        let q = scale(sub(p, self.origin), self.inv_pitch);
         let mut cell = [0usize; 3];
         let mut t = [0.0f64; 3];
         let mut outside2 = 0.0;
