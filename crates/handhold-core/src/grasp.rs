@@ -1116,6 +1116,32 @@ impl Ctx<'_> {
         segs: (usize, usize),
         which: &[usize],
     ) -> Around {
+        self.around_above(d, a, segs, which, -self.tol)
+    }
+
+    /// Whether digit `d`'s segments `segs` at `a` rest on or enter anything
+    /// (`around(…).least() <= 0`), the object sampled only when nothing else does.
+    fn touches(
+        &self,
+        d: usize,
+        a: &[f64; N_ANGLES],
+        segs: (usize, usize),
+        which: &[usize],
+    ) -> bool {
+        self.around_above(d, a, segs, which, 0.0).least() <= 0.0
+    }
+
+    /// [`Ctx::around`], the object sampled only while the others' least clearance is
+    /// above `above` (the object can only lower it: a caller that compares the result's
+    /// `least()` with thresholds at or above `above` alone decides the same).
+    fn around_above(
+        &self,
+        d: usize,
+        a: &[f64; N_ANGLES],
+        segs: (usize, usize),
+        which: &[usize],
+        above: f64,
+    ) -> Around {
         let world = self.world_segments(d, a);
         let mut out = Around {
             region: f64::INFINITY,
@@ -1145,7 +1171,7 @@ impl Ctx<'_> {
                 out.others = out.others.min(self.closed_clearance(seg, r));
             }
         }
-        if out.least() > -self.tol {
+        if out.least() > above {
             for (k, seg) in parts() {
                 out.object = out
                     .object
@@ -1317,6 +1343,10 @@ impl Ctx<'_> {
             set(a, x);
             self.around(d, a, segs, which)
         };
+        let touch = |x: f64, a: &mut [f64; N_ANGLES]| {
+            set(a, x);
+            self.touches(d, a, segs, which)
+        };
         let steps = self.settings.sweep_steps.max(1);
         let c0 = eval(lo, angles);
         if c0.region <= -self.tol && exit != Exit::Any {
@@ -1330,7 +1360,8 @@ impl Ctx<'_> {
             let mut out = None;
             for i in 1..=steps {
                 let x = lo + (hi - lo) * i as f64 / steps as f64;
-                let c = eval(x, angles);
+                set(angles, x);
+                let c = self.around_above(d, angles, segs, which, 0.0);
                 if exit == Exit::AvoidingRegion && c.region <= -self.tol {
                     return Err(Failure::HitObject(d));
                 }
@@ -1346,7 +1377,7 @@ impl Ctx<'_> {
         let mut prev = start;
         for i in 1..=steps {
             let x = start + (hi - start) * i as f64 / steps as f64;
-            if eval(x, angles).least() <= 0.0 {
+            if touch(x, angles) {
                 let (mut a, mut b) = (prev, x);
                 for _ in 0..self.settings.bisections {
                     let m = 0.5 * (a + b);
@@ -1456,7 +1487,7 @@ impl Ctx<'_> {
             coupled,
         )?;
         // The distal pad settles onto the tube when the coupled closing left it hovering.
-        if self.around(d, angles, (2, 3), which).least() > 0.0 {
+        if !self.touches(d, angles, (2, 3), which) {
             let from = angles[3];
             self.sweep(
                 d,
