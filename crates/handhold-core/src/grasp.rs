@@ -980,14 +980,13 @@ fn least_clearance(
 ) -> f64 {
     let axis = sub(seg[1], seg[0]);
     let len2 = dot(axis, axis);
-    let scale_m = norm(seg[0]) + norm(seg[1]) + 1.0;
+    let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
+    // The margin's scale: the sum of the coordinates' magnitudes is at least the norm.
+    let l1 = |p: V3| p[0].abs() + p[1].abs() + p[2].abs();
+    let scale_m = l1(seg[0]) + l1(seg[1]) + 1.0;
     let near = |c: Cap| {
         let m = c.mid;
-        let t = if len2 > 0.0 {
-            (dot(sub(m, seg[0]), axis) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let t = (dot(sub(m, seg[0]), axis) * inv_len2).clamp(0.0, 1.0);
         let margin = 1e-12 * (scale_m + c.mid_norm);
         dist(m, add(seg[0], scale(axis, t))) - c.half - (r + c.r) - margin
     };
