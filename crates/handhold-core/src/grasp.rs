@@ -3554,6 +3554,72 @@ mod tests {
         assert!(!before.success || touched < touching, "{:?}", before.digits);
     }
 
+    /// The evaluations that skip exact work (clearances exact only up to the thresholds
+    /// compared with, the palm's and the closed digits' balls, the touch test that scans
+    /// the object only when nothing else stops the phalanx) against the exact values, for
+    /// random postures of every digit near a bar and its field, the fingers closed first.
+    #[test]
+    fn cheap_evaluations_decide_as_the_exact_ones() {
+        let (h, field, region) = (hand(), bar_field(0.0135), bar(0.012));
+        let (p, s) = (GraspParams::default(), SearchSettings::default());
+        let w = [0.5, 0.0, 0.0, 0.1, 0.9];
+        let (mut ctx, _) = place_hand(&h, &region, Some(&field), &p, &s, GraspType::Hook, &w);
+        let mut st = 5u64;
+        let mut rand = || splitmix(&mut st) as f64 / u64::MAX as f64;
+        let (floor, mut near, mut touching) = (ctx.region_floor(), 0, 0);
+        for case in 0..4000 {
+            let d = [1, 2, 3, 4, THUMB][(case / 800) % N_DIGITS];
+            let a: [f64; N_ANGLES] = std::array::from_fn(|k| {
+                h.lower_rad[d][k] + (h.upper_rad[d][k] - h.lower_rad[d][k]) * rand()
+            });
+            let segs = [(0, 1), (1, 3), (2, 3), (0, 3)][case % 4];
+            let all = ctx.all.clone();
+            let got = ctx.around(d, &a, segs, &all);
+            let world = ctx.world_segments(d, &a);
+            let (mut region_c, mut palm, mut others) =
+                (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            for k in segs.0..segs.1 {
+                let (sg, r) = (&world[k], h.radii_m[d][k]);
+                region_c = region_c.min(clearance(sg, r, &ctx.region_caps, &all));
+                if d != THUMB && k > 0 {
+                    palm = palm.min(clearance_to_caps(sg, r, &ctx.palm_caps, f64::INFINITY));
+                }
+                if d == THUMB {
+                    for c in &ctx.closed {
+                        others = others.min(clearance_to_caps(sg, r, &c.caps, f64::INFINITY));
+                    }
+                }
+            }
+            let what = format!("case {case} digit {d} {segs:?}");
+            for (got, want, floor) in [
+                (got.region, region_c, floor),
+                (got.palm, palm, 0.0),
+                (got.others, others, 0.0),
+            ] {
+                if want <= floor {
+                    assert_eq!(got, want, "{what}");
+                } else {
+                    assert!(got > floor, "{what}: {got} vs {want}");
+                }
+            }
+            let touch = ctx.touches(d, &a, segs, &all);
+            assert_eq!(touch, got.least() <= 0.0, "{what}");
+            near += (region_c <= floor) as usize;
+            touching += touch as usize;
+            if case == 3199 {
+                // The fingers closed somewhere: the thumb now tests them too.
+                for f in 1..N_DIGITS {
+                    let a = [0.0, 0.8, 0.8, 0.5];
+                    ctx.close(f, &a);
+                }
+            }
+        }
+        assert!(
+            near > 200 && touching > 400 && touching < 3600,
+            "{near} {touching}"
+        );
+    }
+
     #[test]
     fn a_thin_bar_lies_off_the_palm_in_the_curled_fingers() {
         let (h, s) = (hand(), SearchSettings::default());

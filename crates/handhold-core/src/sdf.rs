@@ -975,18 +975,34 @@ mod tests {
         assert!(c > 0.0 && c <= 0.2 + 5e-3, "{c}");
     }
 
+    /// The capsule clearance from every sample, one by one (no bound skips any).
+    fn every_sample(s: &Sdf, a: V3, b: V3, r: f64) -> f64 {
+        let n = ((dist(a, b) / s.pitch.max(0.5 * r)).ceil() as usize).clamp(1, 256);
+        (0..=n)
+            .map(|k| s.sample(add(a, scale(sub(b, a), k as f64 / n as f64))))
+            .fold(f64::INFINITY, f64::min)
+            - r
+    }
+
+    /// The guarantees of [`Sdf::capsule_clearance_until`] for a scan `got` with `stop`
+    /// against the plain `want`: deeper than the stop stays deeper, a touch is exact, a
+    /// clear capsule positive.
+    fn assert_scan_decides_as(got: f64, want: f64, stop: f64, what: &str) {
+        if want <= stop {
+            assert!(got <= stop, "{what}: {got} vs {want}");
+        } else if want <= 0.0 {
+            assert_eq!(got, want, "{what}");
+        } else {
+            assert!(got > 0.0, "{what}: {got} vs {want}");
+        }
+    }
+
     /// The skipping capsule test gives exactly the least sample wherever a capsule
     /// touches or enters the field, and a positive value wherever every sample clears it.
     #[test]
     fn skipped_samples_never_change_a_touch() {
         let s = sphere();
-        let uniform = |a: V3, b: V3, r: f64| {
-            let n = ((dist(a, b) / s.pitch.max(0.5 * r)).ceil() as usize).clamp(1, 256);
-            (0..=n)
-                .map(|k| s.sample(add(a, scale(sub(b, a), k as f64 / n as f64))))
-                .fold(f64::INFINITY, f64::min)
-                - r
-        };
+        let uniform = |a: V3, b: V3, r: f64| every_sample(&s, a, b, r);
         let (mut touched, mut skipped) = (0, 0);
         for i in 0..400 {
             let t = i as f64 * 0.37;
@@ -998,13 +1014,7 @@ mod tests {
             // With an early stop: deeper than the stop stays deeper, the rest is exact.
             let stop = -0.05;
             let until = s.capsule_clearance_until(a, b, r, stop);
-            if slow <= stop {
-                assert!(until <= stop, "capsule {i}: {until} {slow}");
-            } else if slow <= 0.0 {
-                assert_eq!(until, slow, "capsule {i}");
-            } else {
-                assert!(until > 0.0, "capsule {i}: {until} {slow}");
-            }
+            assert_scan_decides_as(until, slow, stop, &format!("capsule {i}"));
             if slow <= 0.0 {
                 assert_eq!(fast, slow, "capsule {i}");
                 touched += 1;
@@ -1176,13 +1186,7 @@ mod tests {
         };
         for (i, s) in fields.iter().enumerate() {
             let size: V3 = std::array::from_fn(|k| (s.dims[k] - 1) as f64 * s.pitch);
-            let plain = |a: V3, b: V3, r: f64| {
-                let n = ((dist(a, b) / s.pitch.max(0.5 * r)).ceil() as usize).clamp(1, 256);
-                (0..=n)
-                    .map(|k| s.sample(add(a, scale(sub(b, a), k as f64 / n as f64))))
-                    .fold(f64::INFINITY, f64::min)
-                    - r
-            };
+            let plain = |a: V3, b: V3, r: f64| every_sample(s, a, b, r);
             let (mut touching, mut inside_grid) = (0, 0);
             for case in 0..3000 {
                 // 20 % of the capsules reach out of the grid.
@@ -1196,13 +1200,7 @@ mod tests {
                 inside_grid += (s.holds(a) && s.holds(b)) as usize;
                 for stop in [f64::NEG_INFINITY, -0.02 * size[0]] {
                     let got = s.capsule_clearance_until(a, b, r, stop);
-                    if want <= stop {
-                        assert!(got <= stop, "field {i} case {case}: {got} vs {want}");
-                    } else if want <= 0.0 {
-                        assert_eq!(got, want, "field {i} case {case}");
-                    } else {
-                        assert!(got > 0.0, "field {i} case {case}: {got} vs {want}");
-                    }
+                    assert_scan_decides_as(got, want, stop, &format!("field {i} case {case}"));
                 }
                 touching += (want <= 0.0) as usize;
             }
