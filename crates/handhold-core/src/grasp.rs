@@ -3578,8 +3578,8 @@ mod tests {
             let world = ctx.world_segments(d, &a);
             let (mut region_c, mut palm, mut others) =
                 (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-            for k in segs.0..segs.1 {
-                let (sg, r) = (&world[k], h.radii_m[d][k]);
+            for (k, sg) in world.iter().enumerate().take(segs.1).skip(segs.0) {
+                let r = h.radii_m[d][k];
                 region_c = region_c.min(clearance(sg, r, &ctx.region_caps, &all));
                 if d != THUMB && k > 0 {
                     palm = palm.min(clearance_to_caps(sg, r, &ctx.palm_caps, f64::INFINITY));
