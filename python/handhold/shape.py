@@ -174,6 +174,7 @@ class PlumberParams:
     max_edge_factor: float = 1.0
     split_bodies: bool = True
     short_tubes: bool = True
+    join_tubes: bool = True
 
     def __post_init__(self) -> None:
         # The core checks the fields it takes (the one validator, so a bad value reads the
@@ -185,6 +186,7 @@ class PlumberParams:
             ("max_edge_factor", self.max_edge_factor >= 0, ">= 0"),
             ("split_bodies", isinstance(self.split_bodies, bool), "True or False"),
             ("short_tubes", isinstance(self.short_tubes, bool), "True or False"),
+            ("join_tubes", isinstance(self.join_tubes, bool), "True or False"),
         ):
             value = getattr(self, name)
             if not ok or not math.isfinite(value):
@@ -1165,6 +1167,10 @@ def _build_analysis(
     raw: _Analysis,
 ) -> ShapeAnalysis:
     work: dict[str, Any] = dict(raw)
+    if params.join_tubes:
+        from handhold.tube_joins import join_tubes
+
+        work = join_tubes(mesh.vertices, mesh.faces, work)
     if params.short_tubes:
         work = _holes(mesh, _shafts(mesh, work, radii), radii)
     face_tube = np.asarray(work["face_tube"], dtype=np.int64)
