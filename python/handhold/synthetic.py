@@ -972,6 +972,95 @@ def short_hole_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> Syntheti
     return SyntheticShape("short_hole_block", vertices, faces, (tube,), 1, edge)
 
 
+#: :func:`winged_fuselage`: the fuselage's radius and length (cap centre to cap centre,
+#: along X), and the wing plate's half sizes (chord along X, thickness, span along Z).
+_FUSELAGE_RADIUS_M: Final = 0.015
+_FUSELAGE_LENGTH_M: Final = 0.3
+_WING_HALF_M: Final = (0.03, 0.003, 0.15)
+#: :func:`crossed_bars`: the two bars' radius and length (cap centre to cap centre).
+_BAR_RADIUS_M: Final = 0.012
+_BAR_LENGTH_M: Final = 0.24
+
+
+def _capsules_and_boxes(
+    name: str,
+    capsules: tuple[tuple[FloatArray, FloatArray, float], ...],
+    boxes: tuple[tuple[float, float, float], ...],
+    edge_length: float,
+) -> SyntheticShape:
+    """The union of capsules ``(start, end, radius)`` and origin-centred boxes (half
+    sizes); each capsule is a ``"protrusion"`` (face mask: nearest primitive surface),
+    its axis and length from cap centre to cap centre, as the snake's."""
+    import manifold3d
+
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    parts = []
+    surfaces: list[mh.Surface] = []
+    for start, end, radius in capsules:
+        dense = mh.resample(np.stack([start, end]), mh.DENSE_CURVE_SPACING_M)
+        builder = mh.Builder()
+        builder.add_rings(
+            mh.tube_rings(mh.Curve(dense), radius, spacing, ("hemi", "hemi")), closed=True
+        )
+        parts.append(mh.orient_outward(*builder.mesh()))
+        surfaces.append(mh.TubeSurface(np.stack([start, end]), radius))
+    for half in boxes:
+        parts.append(mh.from_manifold(manifold3d.Manifold.cube(tuple(2 * np.array(half)), True)))
+        surfaces.append(mh.BoxSurface(np.array(half, dtype=np.float64)))
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    tubes = tuple(
+        TrueTube(
+            "protrusion",
+            radius,
+            float(np.linalg.norm(end - start)),
+            _dense_axis(np.stack([start, end])),
+            label == k,
+        )
+        for k, (start, end, radius) in enumerate(capsules)
+    )
+    return SyntheticShape(name, vertices, faces, tubes, 0, edge)
+
+
+def winged_fuselage(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """An airplane's fuselage and wing: a capsule of radius 15 mm, 33 cm long along X
+    (30 cm between its cap centres), through the middle of a flat wing plate 6 cm (chord,
+    along X) by 6 mm by 30 cm (span, along Z).
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="winged_fuselage"``, genus 0; the fuselage as one ``"protrusion"`` tube
+        (face mask: nearest primitive surface), its axis the segment between the cap
+        centres. The sweep, from either end, stops where its loops run out onto the wing;
+        the fuselage is one tube through it all the same. The wing is flat: no tube.
+    """
+    half = _FUSELAGE_LENGTH_M / 2
+    capsule = (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _FUSELAGE_RADIUS_M)
+    return _capsules_and_boxes("winged_fuselage", (capsule,), (_WING_HALF_M,), edge_length)
+
+
+def crossed_bars(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """Two equal bars crossing at their middles at right angles (a plier's pivot seen
+    as a cross): capsules of radius 12 mm, 26.4 cm long, along X and along Z.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="crossed_bars"``, genus 0; the bars as two ``"protrusion"`` tubes (face
+        mask: nearest primitive surface). Each arm is a tube of its own: neither bar goes
+        through the crossing, since the other is as thick.
+    """
+    half = _BAR_LENGTH_M / 2
+    bars = (
+        (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _BAR_RADIUS_M),
+        (np.array([0.0, 0.0, -half]), np.array([0.0, 0.0, half]), _BAR_RADIUS_M),
+    )
+    return _capsules_and_boxes("crossed_bars", bars, (), edge_length)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "two_legged_ball": two_legged_ball,
@@ -979,5 +1068,7 @@ PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stepped_shaft": stepped_shaft,
     "flat_bar": flat_bar,
     "short_hole_block": short_hole_block,
+    "winged_fuselage": winged_fuselage,
+    "crossed_bars": crossed_bars,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

@@ -61,10 +61,7 @@ class JoinParams:
     max_gap_rest : float, default 1.0
         Two ends meeting through a body that is, besides the band between them, at most
         this times ``r**2`` (a few rings the sweep missed on a limb) are always joined.
-        Through a bigger body, a junction, only under the three rules below.
-    max_rest_area : float, default 30.0
-        A junction's area besides the band is at most this times ``r**2`` (the wing roots
-        of the PSB airplanes: 8-20; a chair's seat: 600 and more).
+        Through a bigger body, a junction, only under the two rules below.
     max_aspect : float, default 1.5
         Through a junction, both tubes' sections are at the median at most this many
         times as long as they are wide (a fuselage: 1.0-1.3; a bird's wings through its
@@ -82,7 +79,6 @@ class JoinParams:
     band_radius: float = 1.3
     axis_reach: float = 6.0
     max_gap_rest: float = 1.0
-    max_rest_area: float = 30.0
     max_aspect: float = 1.5
     min_thicker: float = 1.25
 
@@ -236,11 +232,10 @@ def _through_junction(
     A body that is no more than the band between the ends (a few rings the sweep missed)
     always is. Otherwise the two tubes must be round (median section aspect at most
     :attr:`JoinParams.max_aspect`: a bird's flat wings through its body are not a
-    fuselage), what is left of the body besides the band at most
-    :attr:`JoinParams.max_rest_area` times ``r**2`` (a chair's seat between a leg and a
-    post in line is a part of its own), and every other tube touching that rest thinner
-    than the two by :attr:`JoinParams.min_thicker` (two equal bars crossing, like a
-    plier's jaw and handle through the pivot, are parts of their own).
+    fuselage), and every other tube touching what is left of the body besides the band
+    thinner than the two by :attr:`JoinParams.min_thicker` (two equal bars crossing, like
+    a plier's jaw and handle through the pivot, or a chair's leg and the post in line
+    with it through the seat the other legs meet, are parts of their own).
     """
     r = 0.5 * (a.radius + b.radius)
     band = _band(mesh.centroids, body_faces, a, b, p.band_radius)
@@ -248,8 +243,6 @@ def _through_junction(
     rest_area = float(mesh.area[rest].sum())
     if rest_area <= p.max_gap_rest * r * r:
         return True
-    if rest_area > p.max_rest_area * r * r:
-        return False
     for t in (a.tube, b.tube):
         secs = raw["tubes"][t]["sections"]
         if float(np.median([_loop_aspect(s["points"]) for s in secs])) > p.max_aspect:
