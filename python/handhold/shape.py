@@ -160,6 +160,12 @@ class PlumberParams:
         ``split_bodies``, body parts that are short thick limbs protrusions with sections
         and radii. False leaves them as the sweep and the split give them.
         Python-only: it acts after the core.
+    join_tubes : bool, default True
+        Join two tubes the sweep broke one feature into (:mod:`handhold.tube_joins`): a
+        fuselage swept from nose and tail up to its wings, through the junction; a
+        tapering wing's tip tube and the tube a larger scale found for its root. False
+        leaves the sweep's tubes as they are. Python-only: it acts after the core,
+        before ``short_tubes`` and ``split_bodies``.
     """
 
     max_loop_factor: float = 1.3

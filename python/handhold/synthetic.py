@@ -1061,6 +1061,48 @@ def crossed_bars(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSha
     return _capsules_and_boxes("crossed_bars", bars, (), edge_length)
 
 
+#: :func:`tapered_horn`: radius at the tip and at the base, and the length along +Y.
+_HORN_RADII_M: Final = (0.004, 0.02)
+_HORN_LENGTH_M: Final = 0.24
+
+
+def tapered_horn(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A horn along +Y: a cone 24 cm long, from a round tip of radius 4 mm at y = 0 to a
+    flat base of radius 20 mm, like a tapering wing or a plier's handle.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="tapered_horn"``, genus 0; the whole horn as one ``"protrusion"`` (radius:
+        its mean, 12 mm; axis: the Y axis from the tip's centre to the base). The sweep
+        finds its thin end at a small scale until the horn outgrows that sphere, and the
+        next stretch again at a larger scale, as a second tube touching the first: they
+        are one tube.
+    """
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    r_tip, r_base = _HORN_RADII_M
+    ys = np.linspace(0.0, _HORN_LENGTH_M, 25)
+    prof = np.array(
+        [(0.0, -r_tip)]
+        + [(r_tip + (r_base - r_tip) * y / _HORN_LENGTH_M, y) for y in ys]
+        + [(0.0, _HORN_LENGTH_M)],
+        dtype=np.float64,
+    )
+    builder = mh.Builder()
+    builder.add_rings(mh.revolution_rings(prof, spacing), closed=True)
+    vertices, faces = mh.finish(*builder.mesh(), edge, [mh.RevolutionSurface(prof)])
+    axis = _dense_axis(np.array([[0.0, 0.0, 0.0], [0.0, _HORN_LENGTH_M, 0.0]]))
+    horn = TrueTube(
+        "protrusion",
+        0.5 * (r_tip + r_base),
+        _HORN_LENGTH_M,
+        axis,
+        np.ones(len(faces), dtype=np.bool_),
+    )
+    return SyntheticShape("tapered_horn", vertices, faces, (horn,), 0, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "two_legged_ball": two_legged_ball,
@@ -1070,5 +1112,6 @@ PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "short_hole_block": short_hole_block,
     "winged_fuselage": winged_fuselage,
     "crossed_bars": crossed_bars,
+    "tapered_horn": tapered_horn,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

@@ -12,11 +12,18 @@ person sees as one part:
   larger scale, as a second tube touching the first.
 
 Two tube ends are joined when they face each other on one line and are about as thick
-(:class:`JoinParams`), and meet directly or through a body within a few radii. The faces
-of the body inside the cylinder between them (the fuselage's skin under the wing roots)
-join the tube; what is left of that body splits into its connected pieces (the wing
-roots). The joined tube's sections are the two tubes' in order. Every threshold is ours,
-tuned on the Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
+(:class:`JoinParams`), and meet directly (one sweep ran into the other tube) or through a
+body within a few radii. A body that is more than the band between them is a junction:
+the tube goes through it only if it is round and thicker than every other tube there
+(wings on a fuselage), not when it is flat (a bird's wings through its body) or as thick
+as what crosses it (a plier's jaw and handle through the pivot). The faces of the body
+inside the cylinder between the two ends (the fuselage's skin under the wing roots) join
+the tube; what is left of that body splits into its connected pieces (the wing roots),
+which the body split (:mod:`handhold.constrictions`) then works on. The joined tube's
+sections are the two tubes' in order, and it keeps the two far ends' stops. Every
+threshold is ours, tuned on the Princeton Segmentation Benchmark subset
+(``bench/psb_eval.py``: airplanes 0.194 -> 0.149, no category worse) and the synthetic
+``winged_fuselage`` and ``crossed_bars``.
 """
 
 from __future__ import annotations
@@ -41,27 +48,30 @@ class JoinParams:
     Attributes
     ----------
     min_alignment : float, default 0.9
-        The two tubes' axes (principal direction of their section centres) must be within
-        ``acos`` of this of each other, each pointing at the other (25 degrees).
+        The two tubes' axes at their ends (see ``axis_reach``) are within ``acos`` of this
+        of each other, each pointing at the other (25 degrees).
     max_offset : float, default 1.0
-        Each end's centre lies within this times ``r`` of the other tube's axis line.
+        Each end's centre lies within this times ``r`` of the other tube's axis line (the
+        PSB fuselages: up to 0.6; an armadillo's forearm against its upper arm's axis:
+        1.0 and more, and people cut there).
     max_radius_ratio : float, default 1.7
         The two end sections' radii differ by at most this factor (a wing's tip tube and
         its root tube meet at 1.0-1.65).
     max_gap : float, default 4.0
         The ends are at most this times ``r`` apart along the axis (a fuselage's band
-        under the wing roots: 1.3-3.2; a chair's seat between a leg and a post in line is
-        not a tube's continuation but is about as short, see ``max_side``).
+        under the wing roots on the PSB airplanes: 1.3-3.2; an ant's legs facing each
+        other across its thorax: 9 and more).
     band_radius : float, default 1.3
         Body faces within this times ``r`` of the axis between the two ends join the tube.
     axis_reach : float, default 6.0
         A tube's axis at an end is the principal direction of its section centres within
         this times ``r`` of the end (at least three): a tube that bends away (a fuselage
         rising to its tail) is judged by its part next to the joint.
-    max_gap_rest : float, default 1.0
+    max_gap_rest : float, default 3.0
         Two ends meeting through a body that is, besides the band between them, at most
-        this times ``r**2`` (a few rings the sweep missed on a limb) are always joined.
-        Through a bigger body, a junction, only under the two rules below.
+        this times ``r**2`` (a few rings the sweep missed on a limb or a wing: 0-1.6) are
+        always joined. Through a bigger body, a junction (8 and more), only under the two
+        rules below.
     max_aspect : float, default 1.5
         Through a junction, both tubes' sections are at the median at most this many
         times as long as they are wide (a fuselage: 1.0-1.3; a bird's wings through its
@@ -78,7 +88,7 @@ class JoinParams:
     max_gap: float = 4.0
     band_radius: float = 1.3
     axis_reach: float = 6.0
-    max_gap_rest: float = 1.0
+    max_gap_rest: float = 3.0
     max_aspect: float = 1.5
     min_thicker: float = 1.25
 

@@ -77,6 +77,32 @@ def test_crossed_bars_stay_four_arms(level: int) -> None:
         assert shares[-1] <= 0.6 and shares[-2] >= 0.3  # two arms of about half each
 
 
+@pytest.mark.parametrize("level", [0, 1])
+def test_tapered_horn_tip_and_next_scale_are_one_tube(level: int) -> None:
+    """The horn's thin end, swept at a small scale until it outgrew the sphere, and the
+    stretch a larger scale found next to it are one tube: exactly the faces of the two
+    plain-sweep tubes (and the few rings between), from the tip's cap on, thickening."""
+    _, plain = _analysed("tapered_horn", level, join=False)
+    shape, a = _analysed("tapered_horn", level)
+    assert len(plain.tubes) == 2
+    assert sorted(e.stop for t in plain.tubes for e in t.ends) == ["cap", "tube", "wide", "wide"]
+    assert len(a.tubes) == 1
+    (t,) = a.tubes
+    both = np.union1d(plain.tubes[0].faces, plain.tubes[1].faces)
+    assert np.isin(both, t.faces).all()
+    # Besides them, exactly the small body the plain sweep left between the two.
+    extra = np.setdiff1d(t.faces, both)
+    assert any(np.array_equal(np.sort(b.faces), extra) for b in plain.bodies)
+    assert len(extra) < 0.1 * len(both)
+    assert t.ends[0].stop == "cap"
+    y = np.array([s.centre[1] for s in t.sections])
+    assert np.all(np.diff(y) > 0)  # from the tip (y = 0) towards the base
+    radii = [s.radius_m for s in t.sections]
+    assert radii[-1] > 1.5 * radii[0]
+    assert t.scale_index == max(p.scale_index for p in plain.tubes)
+    del shape
+
+
 def test_join_tubes_param_is_checked() -> None:
     with pytest.raises(
         ValueError, match=r"^PlumberParams\.join_tubes = 1 is out of range: expected True or False$"
