@@ -300,10 +300,10 @@ def join_tubes(
     from handhold.constrictions import _face_components
 
     p = params or JoinParams()
-    mesh = _MeshData(vertices, faces)
     pairs = _pairs(raw, p)
     if not pairs:
         return raw
+    mesh = _MeshData(vertices, faces)
     tubes = [dict(t) for t in raw["tubes"]]
     graph = [list(g) for g in raw["graph"]]
     face_tube = np.asarray(raw["face_tube"], dtype=np.int64).copy()
