@@ -25,12 +25,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _peers
 import _psb
 import handhold
-from handhold import _core, constrictions, part_tubes, refine, shape
+from handhold import _core, constrictions, part_tubes, refine, shape, tube_joins
 
 STAGES = (
     "load",
     "core topology",
     "core sweep",
+    "tube joins",
     "body split",
     "shafts",
     "holes",
@@ -73,6 +74,7 @@ class _TimedAnalyzer:
 def _install() -> None:
     shape._core.Analyzer = _TimedAnalyzer  # type: ignore[misc]
     constrictions.split_bodies = _timed("body split", constrictions.split_bodies)
+    tube_joins.join_tubes = _timed("tube joins", tube_joins.join_tubes)
     part_tubes.shaft_steps = _timed("shafts", part_tubes.shaft_steps)
     part_tubes.short_holes = _timed("holes", part_tubes.short_holes)
     part_tubes.genus = _timed("holes", part_tubes.genus)

@@ -977,6 +977,8 @@ def short_hole_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> Syntheti
 _FUSELAGE_RADIUS_M: Final = 0.015
 _FUSELAGE_LENGTH_M: Final = 0.3
 _WING_HALF_M: Final = (0.03, 0.003, 0.15)
+#: :func:`thick_thin_cross`: the thin bar's radius (the thick one is the fuselage's).
+_SPAR_RADIUS_M: Final = 0.007
 #: :func:`crossed_bars`: the two bars' radius and length (cap centre to cap centre).
 _BAR_RADIUS_M: Final = 0.012
 _BAR_LENGTH_M: Final = 0.24
@@ -1061,6 +1063,25 @@ def crossed_bars(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSha
     return _capsules_and_boxes("crossed_bars", bars, (), edge_length)
 
 
+def thick_thin_cross(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A thick bar crossed by a thin one at their middles (a fuselage and a round wing
+    spar): capsules of radius 15 mm along X and 7 mm along Z, 30 cm between cap centres.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="thick_thin_cross"``, genus 0; the thick bar then the thin one as
+        ``"protrusion"`` tubes (face mask: nearest primitive surface). The thick bar goes
+        through the crossing as one tube; the thin one is two, each ending on it.
+    """
+    half = _FUSELAGE_LENGTH_M / 2
+    bars = (
+        (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _FUSELAGE_RADIUS_M),
+        (np.array([0.0, 0.0, -half]), np.array([0.0, 0.0, half]), _SPAR_RADIUS_M),
+    )
+    return _capsules_and_boxes("thick_thin_cross", bars, (), edge_length)
+
+
 #: :func:`tapered_horn`: radius at the tip and at the base, and the length along +Y.
 _HORN_RADII_M: Final = (0.004, 0.02)
 _HORN_LENGTH_M: Final = 0.24
@@ -1112,6 +1133,7 @@ PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "short_hole_block": short_hole_block,
     "winged_fuselage": winged_fuselage,
     "crossed_bars": crossed_bars,
+    "thick_thin_cross": thick_thin_cross,
     "tapered_horn": tapered_horn,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""

@@ -18,12 +18,15 @@ the tube goes through it only if it is round and thicker than every other tube t
 (wings on a fuselage), not when it is flat (a bird's wings through its body) or as thick
 as what crosses it (a plier's jaw and handle through the pivot). The faces of the body
 inside the cylinder between the two ends (the fuselage's skin under the wing roots) join
-the tube; what is left of that body splits into its connected pieces (the wing roots),
-which the body split (:mod:`handhold.constrictions`) then works on. The joined tube's
+the tube, and one tube only goes through a junction (a thin bar crossing a thick one stays
+two tubes); what is left of that body splits into its connected pieces. A piece that
+touches one other tube only, at its end, is that tube's base (a wing's root, up to the
+fuselage) and joins it; the rest are bodies, which the body split
+(:mod:`handhold.constrictions`) then works on. The joined tube's
 sections are the two tubes' in order, and it keeps the two far ends' stops. Every
 threshold is ours, tuned on the Princeton Segmentation Benchmark subset
-(``bench/psb_eval.py``: airplanes 0.194 -> 0.149, no category worse) and the synthetic
-``winged_fuselage`` and ``crossed_bars``.
+(``bench/psb_eval.py``: airplanes 0.194 -> 0.139, no category worse) and the synthetic
+``winged_fuselage``, ``crossed_bars``, ``thick_thin_cross`` and ``tapered_horn``.
 """
 
 from __future__ import annotations
@@ -235,9 +238,10 @@ def _through_junction(
     a: _End,
     b: _End,
     p: JoinParams,
-) -> bool:
-    """Whether the body between two facing tube ends is the tubes' own continuation with
-    thinner parts branching off it (a fuselage under its wings), not a part of its own.
+) -> str | None:
+    """Whether the body between two facing tube ends is the tubes' own continuation:
+    ``"gap"`` (the band and next to nothing else), ``"junction"`` (with thinner parts
+    branching off it: a fuselage under its wings), or None (a part of its own).
 
     A body that is no more than the band between the ends (a few rings the sweep missed)
     always is. Otherwise the two tubes must be round (median section aspect at most
@@ -252,11 +256,11 @@ def _through_junction(
     rest = np.setdiff1d(body_faces, band)
     rest_area = float(mesh.area[rest].sum())
     if rest_area <= p.max_gap_rest * r * r:
-        return True
+        return "gap"
     for t in (a.tube, b.tube):
         secs = raw["tubes"][t]["sections"]
         if float(np.median([_loop_aspect(s["points"]) for s in secs])) > p.max_aspect:
-            return False
+            return None
     in_rest = np.zeros(len(face_tube), dtype=np.bool_)
     in_rest[rest] = True
     nb = np.r_[mesh.fb[in_rest[mesh.fa]], mesh.fa[in_rest[mesh.fb]]]
@@ -264,8 +268,8 @@ def _through_junction(
     for t in others:
         secs = raw["tubes"][t]["sections"]
         if p.min_thicker * float(np.median([float(s["radius"]) for s in secs])) > r:
-            return False
-    return True
+            return None
+    return "junction"
 
 
 def _oriented(t: dict[str, Any], joined_end: int, first: bool) -> tuple[list[Any], Any, Any]:
@@ -316,12 +320,16 @@ def join_tubes(
     }
     used: set[tuple[int, int]] = set()
     touched_bodies: set[int] = set()
+    through: dict[int, int] = {}  # junction body -> the tube through it
+    merged_into: dict[int, int] = {}  # joined tube -> the tube it joined
     for _, a, b, body in pairs:
         if (a.tube, a.end) in used or (b.tube, b.end) in used:
             continue
         (ta, ea), (tb, eb) = where[(a.tube, a.end)], where[(b.tube, b.end)]
         if ta == tb:  # already one tube: joining would close a loop
             continue
+        if body in touched_bodies:
+            continue  # one tube through a junction (a thin bar crossing a thick one)
         stops = (raw["tubes"][a.tube]["ends"][a.end][0], raw["tubes"][b.tube]["ends"][b.end][0])
         if body < 0 and "tube" not in stops:
             continue  # a limb on a trunk it branches from (a sweep stopped at a fork)
@@ -329,12 +337,16 @@ def join_tubes(
         # they enclose between them.
         band = np.flatnonzero(face_tube < 0)
         band = band[face_body[band] == body] if body >= 0 else band[face_body[band] >= 0]
-        if body >= 0 and not _through_junction(mesh, raw, face_tube, band, a, b, p):
+        kind = _through_junction(mesh, raw, face_tube, band, a, b, p) if body >= 0 else "gap"
+        if kind is None:
             continue
         band = _band(centroids, band, a, b, p.band_radius)
         used |= {(a.tube, a.end), (b.tube, b.end)}
         touched_bodies |= set(np.unique(face_body[band]).tolist())
         keep, gone = min(ta, tb), max(ta, tb)
+        if kind == "junction":
+            through[body] = keep
+        merged_into[gone] = keep
         first_t, first_e, second_t, second_e = (ta, ea, tb, eb) if keep == ta else (tb, eb, ta, ea)
         s1, end1, cap1 = _oriented(tubes[first_t], first_e, True)
         s2, end2, cap2 = _oriented(tubes[second_t], second_e, False)
@@ -413,7 +425,56 @@ def join_tubes(
         n_bodies=len(present),
     )
     out["graph"] = _regraph(faces, out, graph, face_body_before=face_body, remap=remap)
+    for j, k in through.items():
+        while k in merged_into:
+            k = merged_into[k]
+        pieces = np.unique(new_body[(face_body == j) & (new_body >= 0)])
+        _bases_to_branches(mesh, out, int(new_t[k]), [int(c) for c in pieces])
     return out
+
+
+def _bases_to_branches(mesh: _MeshData, out: dict[str, Any], trunk: int, pieces: list[int]) -> None:
+    """Every piece of a junction (what is left of it besides the band the trunk tube
+    goes through) that touches exactly one other tube, at an end of it, is that tube's
+    base (a wing's root, up to where it meets the fuselage): its faces join that tube,
+    whose end then touches the trunk. Empty bodies are renumbered away. In place."""
+    graph = out["graph"]
+    face_tube = out["face_tube"]
+    face_body = out["face_body"]
+    gone = []
+    for c in pieces:
+        fc = np.flatnonzero(face_body == c)
+        in_c = np.zeros(len(face_body), dtype=np.bool_)
+        in_c[fc] = True
+        nb = np.r_[mesh.fb[in_c[mesh.fa]], mesh.fa[in_c[mesh.fb]]]
+        branches = set(np.unique(face_tube[nb][face_tube[nb] >= 0]).tolist()) - {trunk}
+        if len(branches) != 1:
+            continue
+        (ti,) = branches
+        # Its end there: the one the graph has on this piece, else one that touches
+        # nothing (its last section's ring lay all on other tubes).
+        ends = [e for e in (0, 1) if tuple(graph[ti][e]) == ("body", c)]
+        ends = ends or [e for e in (0, 1) if graph[ti][e][0] == "nothing"]
+        if len(ends) != 1:
+            continue
+        e = ends[0]
+        face_tube[fc] = ti
+        face_body[fc] = -1
+        t = out["tubes"][ti]
+        out["tubes"][ti] = dict(t, faces=np.union1d(np.asarray(t["faces"]), fc).astype(np.uint32))
+        graph[ti][e] = ("tube", trunk)
+        gone.append(c)
+    if not gone:
+        return
+    n = int(out["n_bodies"])
+    keep = np.setdiff1d(np.arange(n), gone)
+    remap = np.full(n + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    out["face_body"] = np.where(face_body >= 0, remap[face_body], -1)
+    out["n_bodies"] = len(keep)
+    out["graph"] = [
+        [(k, int(remap[t]) if k == "body" and t >= 0 else t) for k, t in g] for g in graph
+    ]
 
 
 def _regraph(

@@ -78,6 +78,22 @@ def test_crossed_bars_stay_four_arms(level: int) -> None:
 
 
 @pytest.mark.parametrize("level", [0, 1])
+def test_thick_bar_goes_through_a_thin_one(level: int) -> None:
+    """A thick bar crossed by a thin one: the thick one is one tube through the
+    crossing, the thin one two tubes, each ending on the thick one (the junction is used
+    by one tube only)."""
+    shape, a = _analysed("thick_thin_cross", level)
+    thick, thin = shape.tubes
+    assert len(a.tubes) == 3
+    (trunk,) = [t for t in a.tubes if _share(t.faces, thick.face_mask) >= 0.9]
+    assert [e.stop for e in trunk.ends] == ["cap", "cap"]
+    arms = [t for t in a.tubes if t is not trunk]
+    for t in arms:
+        assert 0.4 <= _share(t.faces, thin.face_mask) <= 0.6
+        assert ("tube", trunk.id) in [(e.touches, e.touches_id) for e in t.ends]
+
+
+@pytest.mark.parametrize("level", [0, 1])
 def test_tapered_horn_tip_and_next_scale_are_one_tube(level: int) -> None:
     """The horn's thin end, swept at a small scale until it outgrew the sphere, and the
     stretch a larger scale found next to it are one tube: exactly the faces of the two
