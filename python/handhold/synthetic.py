@@ -342,6 +342,17 @@ def _dense_axis(curve_points: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------------------
 
 
+def _capsule(
+    start: FloatArray, end: FloatArray, radius: float, spacing: float, caps: tuple[str, str]
+) -> tuple[tuple[FloatArray, IndexArray], mh.Surface]:
+    """A tube of ``radius`` from ``start`` to ``end`` with the given end caps (see
+    :func:`handhold.meshing.tube_rings`), outward, and its primitive surface."""
+    dense = mh.resample(np.stack([start, end]), mh.DENSE_CURVE_SPACING_M)
+    builder = mh.Builder()
+    builder.add_rings(mh.tube_rings(mh.Curve(dense), radius, spacing, caps), closed=True)
+    return mh.orient_outward(*builder.mesh()), mh.TubeSurface(np.stack([start, end]), radius)
+
+
 def _ball_with_limbs(
     name: str,
     specs: tuple[tuple[float, float, tuple[float, float, float]], ...],
@@ -360,13 +371,9 @@ def _ball_with_limbs(
         d = mh.unit(direction)
         start = _PROTRUSION_BURY_FRACTION * body_r * d
         tip_centre = (body_r + length) * d
-        dense = mh.resample(np.stack([start, tip_centre]), mh.DENSE_CURVE_SPACING_M)
-        builder = mh.Builder()
-        builder.add_rings(
-            mh.tube_rings(mh.Curve(dense), radius, spacing, ("flat", "hemi")), closed=True
-        )
-        parts.append(mh.orient_outward(*builder.mesh()))
-        surfaces.append(mh.TubeSurface(np.stack([start, tip_centre]), radius))
+        part, surface = _capsule(start, tip_centre, radius, spacing, ("flat", "hemi"))
+        parts.append(part)
+        surfaces.append(surface)
         axes.append(_dense_axis(np.stack([body_r * d, tip_centre])))
     vertices, faces, seam = mh.union(parts)
     vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
@@ -1000,13 +1007,9 @@ def _capsules_and_boxes(
     parts = []
     surfaces: list[mh.Surface] = []
     for start, end, radius in capsules:
-        dense = mh.resample(np.stack([start, end]), mh.DENSE_CURVE_SPACING_M)
-        builder = mh.Builder()
-        builder.add_rings(
-            mh.tube_rings(mh.Curve(dense), radius, spacing, ("hemi", "hemi")), closed=True
-        )
-        parts.append(mh.orient_outward(*builder.mesh()))
-        surfaces.append(mh.TubeSurface(np.stack([start, end]), radius))
+        part, surface = _capsule(start, end, radius, spacing, ("hemi", "hemi"))
+        parts.append(part)
+        surfaces.append(surface)
     for half in boxes:
         parts.append(mh.from_manifold(manifold3d.Manifold.cube(tuple(2 * np.array(half)), True)))
         surfaces.append(mh.BoxSurface(np.array(half, dtype=np.float64)))
