@@ -272,9 +272,11 @@ def test_version_1_analyses_are_still_read(folder: Path, clean: ShapeAnalysis) -
 
 
 @pytest.mark.shared_data
-def test_the_horse_either_way_out_has_seven_protrusions(shared_data: Path, tmp_path: Path) -> None:
+def test_the_horse_either_way_out_has_five_protrusions(shared_data: Path, tmp_path: Path) -> None:
     """``horse.ply`` is stored inside out (negative volume): once every tube came out a
-    well. Read as it is, or flipped, it has the same seven protrusions."""
+    well. Read as it is, or flipped, it has the same five protrusions: four legs and the
+    neck (two legs' upper parts, found at larger scales, are one tube with their lower
+    parts: :mod:`handhold.tube_joins`; without the joins there were seven tubes)."""
     from handhold.shape import analyze
 
     horse = load_mesh(shared_data / "meshes" / "horse.ply")
@@ -286,7 +288,7 @@ def test_the_horse_either_way_out_has_seven_protrusions(shared_data: Path, tmp_p
         a = analyze(mesh)
         kinds.append([t.kind for t in a.tubes])
         assert any("inside out" in n for n in a.notes) == (mesh is horse)
-    assert kinds[0] == kinds[1] == ["protrusion"] * 7
+    assert kinds[0] == kinds[1] == ["protrusion"] * 5
 
 
 def test_a_tube_too_thick_for_the_hand_is_refused_at_once(
