@@ -160,6 +160,12 @@ class PlumberParams:
         ``split_bodies``, body parts that are short thick limbs protrusions with sections
         and radii. False leaves them as the sweep and the split give them.
         Python-only: it acts after the core.
+    join_tubes : bool, default True
+        Join two tubes the sweep broke one feature into (:mod:`handhold.tube_joins`): a
+        fuselage swept from nose and tail up to its wings, through the junction; a
+        tapering wing's tip tube and the tube a larger scale found for its root. False
+        leaves the sweep's tubes as they are. Python-only: it acts after the core,
+        before ``short_tubes`` and ``split_bodies``.
     """
 
     max_loop_factor: float = 1.3
@@ -174,6 +180,7 @@ class PlumberParams:
     max_edge_factor: float = 1.0
     split_bodies: bool = True
     short_tubes: bool = True
+    join_tubes: bool = True
 
     def __post_init__(self) -> None:
         # The core checks the fields it takes (the one validator, so a bad value reads the
@@ -185,6 +192,7 @@ class PlumberParams:
             ("max_edge_factor", self.max_edge_factor >= 0, ">= 0"),
             ("split_bodies", isinstance(self.split_bodies, bool), "True or False"),
             ("short_tubes", isinstance(self.short_tubes, bool), "True or False"),
+            ("join_tubes", isinstance(self.join_tubes, bool), "True or False"),
         ):
             value = getattr(self, name)
             if not ok or not math.isfinite(value):
@@ -1165,6 +1173,10 @@ def _build_analysis(
     raw: _Analysis,
 ) -> ShapeAnalysis:
     work: dict[str, Any] = dict(raw)
+    if params.join_tubes:
+        from handhold.tube_joins import join_tubes
+
+        work = join_tubes(mesh.vertices, mesh.faces, work)
     if params.short_tubes:
         work = _holes(mesh, _shafts(mesh, work, radii), radii)
     face_tube = np.asarray(work["face_tube"], dtype=np.int64)

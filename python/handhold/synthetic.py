@@ -342,6 +342,17 @@ def _dense_axis(curve_points: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------------------
 
 
+def _capsule(
+    start: FloatArray, end: FloatArray, radius: float, spacing: float, caps: tuple[str, str]
+) -> tuple[tuple[FloatArray, IndexArray], mh.Surface]:
+    """A tube of ``radius`` from ``start`` to ``end`` with the given end caps (see
+    :func:`handhold.meshing.tube_rings`), outward, and its primitive surface."""
+    dense = mh.resample(np.stack([start, end]), mh.DENSE_CURVE_SPACING_M)
+    builder = mh.Builder()
+    builder.add_rings(mh.tube_rings(mh.Curve(dense), radius, spacing, caps), closed=True)
+    return mh.orient_outward(*builder.mesh()), mh.TubeSurface(np.stack([start, end]), radius)
+
+
 def _ball_with_limbs(
     name: str,
     specs: tuple[tuple[float, float, tuple[float, float, float]], ...],
@@ -360,13 +371,9 @@ def _ball_with_limbs(
         d = mh.unit(direction)
         start = _PROTRUSION_BURY_FRACTION * body_r * d
         tip_centre = (body_r + length) * d
-        dense = mh.resample(np.stack([start, tip_centre]), mh.DENSE_CURVE_SPACING_M)
-        builder = mh.Builder()
-        builder.add_rings(
-            mh.tube_rings(mh.Curve(dense), radius, spacing, ("flat", "hemi")), closed=True
-        )
-        parts.append(mh.orient_outward(*builder.mesh()))
-        surfaces.append(mh.TubeSurface(np.stack([start, tip_centre]), radius))
+        part, surface = _capsule(start, tip_centre, radius, spacing, ("flat", "hemi"))
+        parts.append(part)
+        surfaces.append(surface)
         axes.append(_dense_axis(np.stack([body_r * d, tip_centre])))
     vertices, faces, seam = mh.union(parts)
     vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
@@ -972,6 +979,154 @@ def short_hole_block(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> Syntheti
     return SyntheticShape("short_hole_block", vertices, faces, (tube,), 1, edge)
 
 
+#: :func:`winged_fuselage`: the fuselage's radius and length (cap centre to cap centre,
+#: along X), and the wing plate's half sizes (chord along X, thickness, span along Z).
+_FUSELAGE_RADIUS_M: Final = 0.015
+_FUSELAGE_LENGTH_M: Final = 0.3
+_WING_HALF_M: Final = (0.03, 0.003, 0.15)
+#: :func:`thick_thin_cross`: the thin bar's radius (the thick one is the fuselage's).
+_SPAR_RADIUS_M: Final = 0.007
+#: :func:`crossed_bars`: the two bars' radius and length (cap centre to cap centre).
+_BAR_RADIUS_M: Final = 0.012
+_BAR_LENGTH_M: Final = 0.24
+
+
+def _capsules_and_boxes(
+    name: str,
+    capsules: tuple[tuple[FloatArray, FloatArray, float], ...],
+    boxes: tuple[tuple[float, float, float], ...],
+    edge_length: float,
+) -> SyntheticShape:
+    """The union of capsules ``(start, end, radius)`` and origin-centred boxes (half
+    sizes); each capsule is a ``"protrusion"`` (face mask: nearest primitive surface),
+    its axis and length from cap centre to cap centre, as the snake's."""
+    import manifold3d
+
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    parts = []
+    surfaces: list[mh.Surface] = []
+    for start, end, radius in capsules:
+        part, surface = _capsule(start, end, radius, spacing, ("hemi", "hemi"))
+        parts.append(part)
+        surfaces.append(surface)
+    for half in boxes:
+        parts.append(mh.from_manifold(manifold3d.Manifold.cube(tuple(2 * np.array(half)), True)))
+        surfaces.append(mh.BoxSurface(np.array(half, dtype=np.float64)))
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    tubes = tuple(
+        TrueTube(
+            "protrusion",
+            radius,
+            float(np.linalg.norm(end - start)),
+            _dense_axis(np.stack([start, end])),
+            label == k,
+        )
+        for k, (start, end, radius) in enumerate(capsules)
+    )
+    return SyntheticShape(name, vertices, faces, tubes, 0, edge)
+
+
+def winged_fuselage(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """An airplane's fuselage and wing: a capsule of radius 15 mm, 33 cm long along X
+    (30 cm between its cap centres), through the middle of a flat wing plate 6 cm (chord,
+    along X) by 6 mm by 30 cm (span, along Z).
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="winged_fuselage"``, genus 0; the fuselage as one ``"protrusion"`` tube
+        (face mask: nearest primitive surface), its axis the segment between the cap
+        centres. The sweep, from either end, stops where its loops run out onto the wing;
+        the fuselage is one tube through it all the same. The wing is flat: no tube.
+    """
+    half = _FUSELAGE_LENGTH_M / 2
+    capsule = (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _FUSELAGE_RADIUS_M)
+    return _capsules_and_boxes("winged_fuselage", (capsule,), (_WING_HALF_M,), edge_length)
+
+
+def crossed_bars(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """Two equal bars crossing at their middles at right angles (a plier's pivot seen
+    as a cross): capsules of radius 12 mm, 26.4 cm long, along X and along Z.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="crossed_bars"``, genus 0; the bars as two ``"protrusion"`` tubes (face
+        mask: nearest primitive surface). Each arm is a tube of its own: neither bar goes
+        through the crossing, since the other is as thick.
+    """
+    half = _BAR_LENGTH_M / 2
+    bars = (
+        (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _BAR_RADIUS_M),
+        (np.array([0.0, 0.0, -half]), np.array([0.0, 0.0, half]), _BAR_RADIUS_M),
+    )
+    return _capsules_and_boxes("crossed_bars", bars, (), edge_length)
+
+
+def thick_thin_cross(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A thick bar crossed by a thin one at their middles (a fuselage and a round wing
+    spar): capsules of radius 15 mm along X and 7 mm along Z, 30 cm between cap centres.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="thick_thin_cross"``, genus 0; the thick bar then the thin one as
+        ``"protrusion"`` tubes (face mask: nearest primitive surface). The thick bar goes
+        through the crossing as one tube; the thin one is two, each ending on it.
+    """
+    half = _FUSELAGE_LENGTH_M / 2
+    bars = (
+        (np.array([-half, 0.0, 0.0]), np.array([half, 0.0, 0.0]), _FUSELAGE_RADIUS_M),
+        (np.array([0.0, 0.0, -half]), np.array([0.0, 0.0, half]), _SPAR_RADIUS_M),
+    )
+    return _capsules_and_boxes("thick_thin_cross", bars, (), edge_length)
+
+
+#: :func:`tapered_horn`: radius at the tip and at the base, and the length along +Y.
+_HORN_RADII_M: Final = (0.004, 0.02)
+_HORN_LENGTH_M: Final = 0.24
+
+
+def tapered_horn(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A horn along +Y: a cone 24 cm long, from a round tip of radius 4 mm at y = 0 to a
+    flat base of radius 20 mm, like a tapering wing or a plier's handle.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="tapered_horn"``, genus 0; the whole horn as one ``"protrusion"`` (radius:
+        its mean, 12 mm; axis: the Y axis from the tip's centre to the base). The sweep
+        finds its thin end at a small scale until the horn outgrows that sphere, and the
+        next stretch again at a larger scale, as a second tube touching the first: they
+        are one tube.
+    """
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    r_tip, r_base = _HORN_RADII_M
+    ys = np.linspace(0.0, _HORN_LENGTH_M, 25)
+    prof = np.array(
+        [(0.0, -r_tip)]
+        + [(r_tip + (r_base - r_tip) * y / _HORN_LENGTH_M, y) for y in ys]
+        + [(0.0, _HORN_LENGTH_M)],
+        dtype=np.float64,
+    )
+    builder = mh.Builder()
+    builder.add_rings(mh.revolution_rings(prof, spacing), closed=True)
+    vertices, faces = mh.finish(*builder.mesh(), edge, [mh.RevolutionSurface(prof)])
+    axis = _dense_axis(np.array([[0.0, 0.0, 0.0], [0.0, _HORN_LENGTH_M, 0.0]]))
+    horn = TrueTube(
+        "protrusion",
+        0.5 * (r_tip + r_base),
+        _HORN_LENGTH_M,
+        axis,
+        np.ones(len(faces), dtype=np.bool_),
+    )
+    return SyntheticShape("tapered_horn", vertices, faces, (horn,), 0, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "two_legged_ball": two_legged_ball,
@@ -979,5 +1134,9 @@ PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stepped_shaft": stepped_shaft,
     "flat_bar": flat_bar,
     "short_hole_block": short_hole_block,
+    "winged_fuselage": winged_fuselage,
+    "crossed_bars": crossed_bars,
+    "thick_thin_cross": thick_thin_cross,
+    "tapered_horn": tapered_horn,
 }
 """Shapes whose truth is a segmentation (issue 15); same signature as :data:`SHAPES`."""
