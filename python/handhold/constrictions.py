@@ -34,6 +34,19 @@ them, or the part is the whole merge-tree branch, bounded by the branch border),
 ball round the tip grows along the limb and spreads once it reaches the body; the limb is
 cut at the most concave band before that, its own closed loop where it joins the body.
 
+After those rounds the core is split once more along the AGD of the *whole* mesh, tubes
+included, at necks and deep folds (:attr:`BodySplitParams.whole_agd`): a head whose ears
+and snout are tubes is a tip of the whole animal, not of its body.
+
+Tubes are cut too (:func:`limb_segments`, called by the analysis for every protrusion):
+the girth of a limb, walking from its rim on the body to its tip, is the area per unit
+geodesic distance from the rim; an arm narrows at the elbow and the wrist and widens into
+the hand. A level is a cut when it is much narrower than the widest levels on both sides
+(:attr:`LimbSplitParams.max_neck_ratio`) or the limb widens from it into a much wider tip
+(:attr:`LimbSplitParams.max_blob_ratio`), and it lies at a concave fold
+(:attr:`LimbSplitParams.min_crease`): a tentacle's smooth taper, a finger and a plier's
+handle stay whole.
+
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
 Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
@@ -41,7 +54,7 @@ Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -51,7 +64,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 if TYPE_CHECKING:
     from handhold import _core
 
-__all__ = ["BodySplitParams", "split_bodies"]
+__all__ = ["BodySplitParams", "LimbSplitParams", "limb_segments", "split_bodies"]
 
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
@@ -132,6 +145,18 @@ class BodySplitParams:
         round a leg's neighbour and the belly between them, a geodesic ball from the
         foot only round its own leg. False keeps the level set's cut (the earlier
         rule).
+    whole_agd : bool, default True
+        After the rounds above, split the core once more along the AGD of the whole
+        mesh (tubes included): a head whose ears and snout are tubes is a tip of the
+        whole animal though not of its body, whose own AGD peaks at the tubes' rims
+        (PSB armadillo 284: head and shell come off, 0.143 to 0.105; 281: the head,
+        0.113 to 0.095). Skipped on a mesh with no tubes (the AGDs are the same).
+    whole_min_crease : float, default 4.0
+        In that round a cut that is no neck must lie at a fold this deep (as
+        :attr:`min_crease`): armadillo 281's head comes off at 7.8 and a piece of 284's
+        at 4.8, where a bend of the whole shape's AGD would cut the octopi's, the
+        hands' and the vases' bodies at 0.2-2.1, a human's at 2.5-3.0 and a cow's
+        flank (fourleg 381, 0.279 to 0.312) at 3.1.
     """
 
     enabled: bool = True
@@ -151,6 +176,8 @@ class BodySplitParams:
     depth: int = 3
     min_faces: int = 200
     join_cut: bool = True
+    whole_agd: bool = True
+    whole_min_crease: float = 4.0
 
     def __post_init__(self) -> None:
         checks = {
@@ -170,15 +197,22 @@ class BodySplitParams:
             "depth": self.depth >= 0,
             "min_faces": self.min_faces >= 1,
             "join_cut": isinstance(self.join_cut, bool),
+            "whole_min_crease": self.whole_min_crease >= 0,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ValueError(
-                    f"BodySplitParams.{name} = {getattr(self, name)!r} is out of range"
-                )
+        _check_ranges(self, checks)
 
 
 IndexArray = npt.NDArray[np.int64]
+
+
+def _check_ranges(params: object, checks: dict[str, bool]) -> None:
+    """Raise for the first field of ``params`` whose check failed, naming it and its
+    value."""
+    for name, ok in checks.items():
+        if not ok:
+            raise ValueError(
+                f"{type(params).__name__}.{name} = {getattr(params, name)!r} is out of range"
+            )
 
 
 def _graph(vertices: FloatArray, faces: IndexArray) -> tuple[IntArray, IndexArray, csr_matrix]:
@@ -340,6 +374,7 @@ def _split_once(
     p: BodySplitParams,
     rim: npt.NDArray[np.bool_] | None = None,
     solid: IndexArray | None = None,
+    whole_agd: FloatArray | None = None,
 ) -> list[IntArray]:
     """Split one connected face set; returns per-part arrays of local face indices
     (the core first), or a single part. ``rim`` (per mesh vertex): the cuts of earlier
@@ -358,7 +393,7 @@ def _split_once(
     if total <= 0:
         return whole
     scale = float(np.sqrt(total))
-    f = _agd(g, n, p.n_sources)
+    f = _agd(g, n, p.n_sources) if whole_agd is None else whole_agd[verts]
     label, persistent = _branches(f, g.indptr, g.indices, p.min_persistence * scale)
     edge_len = float(np.mean(g.data)) if g.nnz else scale
     bin_w = 1.5 * edge_len
@@ -889,6 +924,8 @@ def split_bodies(
             n_out += 1
             continue
         pieces = _split_piece(vertices, faces, fb, p, np.zeros(len(vertices), np.bool_), 0)
+        if (face_body < 0).any():  # no tubes: the whole mesh's AGD is the bodies'
+            pieces = _split_whole(vertices, faces, pieces, p)
         # A core may fall apart into several pieces once parts are cut off; slivers
         # along a cut (under min_area of the body) join a neighbouring piece.
         final: list[IntArray] = []
@@ -936,6 +973,43 @@ def _split_piece(
     return out
 
 
+def _split_whole(
+    vertices: FloatArray, faces: IndexArray, pieces: list[IntArray], p: BodySplitParams
+) -> list[IntArray]:
+    """One more round on the core of a body (its first piece), with the whole mesh's
+    AGD (:func:`_whole_agd`), cutting at necks only: a head whose ears and snout are
+    tubes is a tip of the whole shape, though not of its body. The core's own core stays
+    first. The earlier cuts are no rims here: the whole shape's tips are not on them."""
+    agd = _whole_agd(vertices, faces, p)
+    if agd is None:
+        return pieces
+    core = pieces[0]
+    strict = replace(p, min_crease=max(p.min_crease, p.whole_min_crease))
+    return [core[r] for r in _split_once(vertices, faces[core], strict, None, faces, agd)] + pieces[
+        1:
+    ]
+
+
+#: The whole mesh's AGD of the last :func:`_whole_agd` call: (vertices, faces, agd).
+_WHOLE_AGD_CACHE: list[tuple[FloatArray, IndexArray, FloatArray]] = []
+
+
+def _whole_agd(vertices: FloatArray, faces: IndexArray, p: BodySplitParams) -> FloatArray | None:
+    """Per mesh vertex, the AGD over the whole mesh, tubes included
+    (:attr:`BodySplitParams.whole_agd`; None when off): a head is far from the middle
+    of the animal even when its ears and snout are tubes, whose rims would be the
+    tips of the body's own AGD. Computed once per mesh."""
+    if not p.whole_agd or len(faces) == 0:
+        return None
+    if _WHOLE_AGD_CACHE and _WHOLE_AGD_CACHE[0][0] is vertices and _WHOLE_AGD_CACHE[0][1] is faces:
+        return _WHOLE_AGD_CACHE[0][2]
+    verts, _, g, *_ = _split_geometry(vertices, faces)  # the core's graph: faster
+    out = np.zeros(len(vertices), dtype=np.float64)
+    out[verts] = _agd(g, len(verts), p.n_sources)
+    _WHOLE_AGD_CACHE[:] = [(vertices, faces, out)]
+    return out
+
+
 def _absorb_slivers(faces: IndexArray, fb: IntArray, local: IntArray) -> None:
     """Give every face of ``fb`` still labelled -1 in ``local`` the label of a labelled
     neighbour (across an edge), growing inwards until none is left (in place)."""
@@ -958,3 +1032,248 @@ def _links(faces: IndexArray, face_part: IntArray) -> list[tuple[int, int]]:
     ok = (a >= 0) & (b >= 0) & (a != b)
     pairs = {(int(min(x, y)), int(max(x, y))) for x, y in zip(a[ok], b[ok], strict=True)}
     return sorted(pairs)
+
+
+@dataclass(frozen=True)
+class LimbSplitParams:
+    """Thresholds of the limb split (:func:`limb_segments`): a long protrusion cut into
+    segments where it narrows (an arm at the elbow and the wrist, a leg at the knee).
+
+    Along the tube, the perimeter of the level sets of the geodesic distance from its
+    base (its rim on the body) is its cross-section's girth; a segment boundary is a
+    level much narrower than the widest level both towards the base and towards the tip
+    (a wrist between a forearm and a hand). Lengths are in units of the tube's mean
+    section radius.
+
+    Attributes
+    ----------
+    enabled : bool, default True
+        False keeps every tube whole.
+    max_neck_ratio : float, default 0.9
+        A level is a cut when its girth is under this times the smaller of the widest
+        girths before it (towards the base) and after it (towards the tip), within the
+        segment being split. A finger's knuckle or a tentacle's sucker narrows far less;
+        a taper (a tentacle, a horn) has no wider level after it at all.
+    min_segment : float, default 1.0
+        Every segment is at least this long (radii) along the tube.
+    bin_width : float, default 0.25
+        Width of the girth profile's bins (radii; at least half a mean edge length).
+    smooth : float, default 0.25
+        The girth profile is smoothed with a Gaussian of this many radii (at least 1.5
+        mean edge lengths): a joint is a feature at the scale of the limb's radius.
+    max_blob_ratio : float, default 0.6
+        A level is also a cut when the limb widens from it (by :attr:`min_rise` within
+        a radius) into a tip whose widest girth is over ``1 / max_blob_ratio`` times its
+        own: a hand beyond a wrist as thin as the forearm.
+    min_rise : float, default 1.15
+        See :attr:`max_blob_ratio`.
+    min_length : float, default 4.0
+        Tubes shorter than this (radii) are not split.
+    min_faces : int, default 300
+        Tubes with fewer faces are not split (their girth profile is too coarse).
+    min_crease : float, default 0.8
+        A neck is a joint only at a concave fold: the concave turning of the surface
+        (dihedral angle times edge length) within half a radius of it, per unit of its
+        girth, at least this (radians). An armadillo's elbow, wrist and knee are at
+        1.2-2.7, the narrowings along the PSB octopi's smooth tentacles at 0-0.6.
+        0 turns it off.
+    """
+
+    enabled: bool = True
+    max_neck_ratio: float = 0.9
+    min_segment: float = 1.0
+    bin_width: float = 0.25
+    min_length: float = 4.0
+    min_faces: int = 300
+    min_crease: float = 0.8
+    smooth: float = 0.25
+    max_blob_ratio: float = 0.6
+    min_rise: float = 1.15
+
+    def __post_init__(self) -> None:
+        checks = {
+            "min_crease": self.min_crease >= 0,
+            "smooth": self.smooth >= 0,
+            "max_blob_ratio": 0 <= self.max_blob_ratio <= 1,
+            "min_rise": self.min_rise >= 1,
+            "max_neck_ratio": 0 <= self.max_neck_ratio <= 1,
+            "min_segment": self.min_segment > 0,
+            "bin_width": self.bin_width > 0,
+            "min_length": self.min_length >= 0,
+            "min_faces": self.min_faces >= 1,
+        }
+        _check_ranges(self, checks)
+
+
+def limb_profile(
+    vertices: FloatArray,
+    faces: IndexArray,
+    base: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """The girth profile of a tube's faces from its base.
+
+    ``faces`` (m, 3) are the tube's faces (mesh vertex ids), ``base`` a point near the
+    rim the profile starts from (the centre of the tube's section at that end). Returns
+    per face its geodesic distance from the rim (the border loop of the faces nearest
+    ``base``: the mean over its vertices, along the edge graph), the faces' areas, and
+    the rim's vertices' positions; None when the faces have no border (a closed surface
+    has no base)."""
+    from scipy.sparse.csgraph import connected_components, dijkstra
+
+    verts, local = np.unique(faces, return_inverse=True)
+    lf = local.reshape(-1, 3)
+    n = len(verts)
+    e = np.sort(np.stack([lf[:, [0, 1]], lf[:, [1, 2]], lf[:, [2, 0]]], axis=1).reshape(-1, 2))
+    key, count = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
+    uniq = np.stack([key // n, key % n], axis=1)
+    border = uniq[count == 1]
+    if len(border) == 0:
+        return None
+    # Each edge once, at its length (a face set's edge graph, :func:`_graph`, sums the
+    # two faces' copies of an inner edge).
+    w = np.maximum(
+        np.linalg.norm(vertices[verts[uniq[:, 0]]] - vertices[verts[uniq[:, 1]]], axis=1), 1e-300
+    )
+    g = csr_matrix(
+        coo_matrix(
+            (np.r_[w, w], (np.r_[uniq[:, 0], uniq[:, 1]], np.r_[uniq[:, 1], uniq[:, 0]])),
+            shape=(n, n),
+        )
+    )
+    bg = coo_matrix((np.ones(len(border)), (border[:, 0], border[:, 1])), shape=(n, n))
+    _, lab = connected_components(bg, directed=False)
+    on = np.unique(border)
+    pts = vertices[verts[on]]
+    loops = lab[on]
+    mean_d = np.bincount(loops, weights=np.linalg.norm(pts - base, axis=1)) / np.maximum(
+        np.bincount(loops), 1
+    )
+    present = np.unique(loops)
+    rim_loop = present[np.argmin(mean_d[present])]
+    src = on[loops == rim_loop]
+    dist = dijkstra(g, indices=src, min_only=True)
+    # Faces cut off from the rim (a tube's faces need not be one piece) sit at its end.
+    finite = np.isfinite(dist)
+    dist[~finite] = float(dist[finite].max()) if finite.any() else 0.0
+    tri = vertices[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return dist[lf].mean(axis=1), area, vertices[verts[src]]
+
+
+def limb_cut_levels(
+    s: FloatArray,
+    area: FloatArray,
+    radius: float,
+    edge: float,
+    p: LimbSplitParams,
+    turn: tuple[FloatArray, FloatArray] | None = None,
+) -> list[float]:
+    """The distances from the base where a limb is cut (sorted), from its faces'
+    distances ``s`` and areas: the girth (area per unit distance, in bins of
+    :attr:`LimbSplitParams.bin_width` radii, smoothed over three) is split at its
+    deepest neck (:attr:`LimbSplitParams.max_neck_ratio`) that lies at a fold, then
+    each side again. ``turn``: the distance and the concave turning (dihedral angle
+    times edge length) of every pair of faces across an edge; a neck is a fold when the
+    turning within half a radius of it, per unit of its girth, is at least
+    :attr:`LimbSplitParams.min_crease` (None: every neck is)."""
+    width = max(p.bin_width * radius, 0.5 * edge)
+    length = float(s.max()) if len(s) else 0.0
+    if not (radius > 0) or length < p.min_length * radius:
+        return []
+    n_bins = max(3, int(np.ceil(length / width)))
+    hist, edges = np.histogram(s, bins=n_bins, range=(0.0, n_bins * width), weights=area)
+    # Smoothed at the scale of a joint (a Gaussian of p.smooth radii, at least 1.5 edge
+    # lengths): a face's area falls in one bin while its level spans several, and the
+    # rings of a mesh alias with the bins, which is noise, not girth.
+    sigma = max(p.smooth * radius, 1.5 * edge) / width
+    half = int(np.ceil(3 * sigma))
+    kern = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma) ** 2)
+    norm = np.convolve(np.ones(n_bins), kern, mode="same")
+    girth = np.convolve(hist / width, kern, mode="same") / norm
+    centre = 0.5 * (edges[:-1] + edges[1:])
+    seg = p.min_segment * radius
+    rise = max(1, round(radius / width))
+    fold = np.zeros(n_bins)
+    if turn is not None:
+        bins = np.clip(np.searchsorted(edges, turn[0], side="right") - 1, 0, n_bins - 1)
+        fold = np.bincount(bins, weights=turn[1], minlength=n_bins).astype(np.float64)
+    cuts: list[float] = []
+
+    def split(lo: int, hi: int) -> None:
+        # bins lo..hi-1; a cut at bin k leaves [lo, k) and [k, hi)
+        ks = [k for k in range(lo, hi) if min(centre[k] - edges[lo], edges[hi] - centre[k]) >= seg]
+        if not ks:
+            return
+        part = girth[lo:hi]
+        before = np.maximum.accumulate(part)
+        after = np.maximum.accumulate(part[::-1])[::-1]
+        idx = np.asarray(ks) - lo
+        g = part[idx]
+        # A neck: narrower than the widest level on both sides (an elbow, a waist).
+        neck = g / np.maximum(np.minimum(before[idx], after[idx]), 1e-300) / p.max_neck_ratio
+        # A blob: the limb widens from here into a tip much wider than it (a hand
+        # beyond a wrist as thin as the forearm).
+        ahead = part[np.minimum(idx + rise, len(part) - 1)]
+        blob = np.where(
+            ahead >= p.min_rise * g, g / np.maximum(after[idx], 1e-300) / p.max_blob_ratio, np.inf
+        )
+        score = np.minimum(neck, blob)
+        if turn is not None:
+            level, amount = turn
+            for j in np.flatnonzero(score < 1):
+                near = np.abs(level - centre[ks[j]]) <= 0.5 * radius
+                if float(amount[near].sum()) < p.min_crease * girth[ks[j]]:
+                    score[j] = np.inf  # a smooth narrowing (a tentacle's): no joint
+        best = int(np.argmin(score))
+        if score[best] >= 1:
+            return
+        k = int(ks[best])
+        if turn is not None:
+            # At the crease itself: the most concave bin within a radius (the girth's
+            # turn only brackets it), keeping both sides long enough.
+            near = [j for j in ks if abs(j - k) <= rise]
+            k = max(near, key=lambda j: float(fold[j]))
+        cuts.append(float(centre[k]))
+        split(lo, k)
+        split(k, hi)
+
+    split(0, n_bins)
+    return sorted(cuts)
+
+
+def limb_segments(
+    vertices: FloatArray,
+    faces: IndexArray,
+    tube_faces: IntArray,
+    base: FloatArray,
+    radius: float,
+    p: LimbSplitParams | None = None,
+) -> list[IntArray]:
+    """A tube's faces cut into segments where it narrows (:class:`LimbSplitParams`).
+
+    ``tube_faces`` index ``faces``; ``base`` is the centre of the tube's section at the
+    end it is attached by, ``radius`` its mean section radius. Returns the segments as
+    arrays of entries of ``tube_faces`` (sorted), from the base to the tip; one segment
+    (all of them) when the tube does not narrow. A face goes to the segment its mean
+    distance from the rim falls in."""
+    p = p or LimbSplitParams()
+    tube_faces = np.asarray(tube_faces, dtype=np.int64)
+    whole = [np.sort(tube_faces)]
+    if not p.enabled or len(tube_faces) < p.min_faces:
+        return whole
+    sub = faces[tube_faces]
+    prof = limb_profile(vertices, sub, np.asarray(base, dtype=np.float64))
+    if prof is None:
+        return whole
+    s, area, _ = prof
+    edge = float(np.mean(np.linalg.norm(vertices[sub[:, 0]] - vertices[sub[:, 1]], axis=1)))
+    # Without the fold test every neck is a candidate: no cut then, none with it (the
+    # folds are measured only for a limb that narrows somewhere).
+    cuts = limb_cut_levels(s, area, radius, edge, p)
+    if cuts and p.min_crease > 0:
+        _, _, _, pa, pb, _, pair_turn = _split_geometry(vertices, sub)
+        cuts = limb_cut_levels(s, area, radius, edge, p, (0.5 * (s[pa] + s[pb]), pair_turn))
+    if not cuts:
+        return whole
+    which = np.searchsorted(np.asarray(cuts), s, side="right")
+    return [np.sort(tube_faces[which == k]) for k in range(len(cuts) + 1)]

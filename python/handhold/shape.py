@@ -166,6 +166,12 @@ class PlumberParams:
         tapering wing's tip tube and the tube a larger scale found for its root. False
         leaves the sweep's tubes as they are. Python-only: it acts after the core,
         before ``short_tubes`` and ``split_bodies``.
+    split_limbs : bool, default True
+        Cut every long protrusion into segments where it clearly narrows (an arm at the
+        elbow and the wrist, a leg at the knee): :func:`handhold.constrictions.
+        limb_segments`. Each segment is a protrusion of its own, linked to the next one
+        (a ``tube`` end); the tip's segment keeps the cap. False keeps every tube whole.
+        Python-only: it acts after the core.
     """
 
     max_loop_factor: float = 1.3
@@ -181,6 +187,7 @@ class PlumberParams:
     split_bodies: bool = True
     short_tubes: bool = True
     join_tubes: bool = True
+    split_limbs: bool = True
 
     def __post_init__(self) -> None:
         # The core checks the fields it takes (the one validator, so a bad value reads the
@@ -193,6 +200,7 @@ class PlumberParams:
             ("split_bodies", isinstance(self.split_bodies, bool), "True or False"),
             ("short_tubes", isinstance(self.short_tubes, bool), "True or False"),
             ("join_tubes", isinstance(self.join_tubes, bool), "True or False"),
+            ("split_limbs", isinstance(self.split_limbs, bool), "True or False"),
         ):
             value = getattr(self, name)
             if not ok or not math.isfinite(value):
@@ -1194,7 +1202,6 @@ def _build_analysis(
             face_tube, face_body, n_bodies, graph, links, stubs = _stubs(
                 mesh, face_tube, face_body, n_bodies, graph, links, is_cap
             )
-    labels = np.where(face_tube >= 0, face_tube, n_tubes + len(stubs) + face_body).astype(np.int64)
     part = np.where(face_tube >= 0, np.where(is_cap > 0, 2, 1), 0).astype(np.uint8)
     tubes = []
     for ti, t in enumerate(work["tubes"]):
@@ -1238,6 +1245,10 @@ def _build_analysis(
     for k, st in enumerate(stubs):
         tubes.append(_stub_tube(n_tubes + k, st, graph[n_tubes + k], radii))
     n_tubes += len(stubs)
+    if params.split_limbs:
+        tubes, graph, face_tube = _segment_limbs(mesh, tubes, graph, face_tube)
+        n_tubes = len(tubes)
+    labels = np.where(face_tube >= 0, face_tube, n_tubes + face_body).astype(np.int64)
     bodies = tuple(
         Body(j, np.flatnonzero(face_body == j).astype(np.int64)) for j in range(n_bodies)
     )
@@ -1551,6 +1562,119 @@ def _stub_tube(tube_id: int, st: dict[str, Any], ends: list[Any], radii: tuple[f
         faces=np.sort(st["faces"]).astype(np.int64),
         caps=(Cap(tube_id, 1, np.sort(st["cap_faces"]).astype(np.int64)),),
         convexity=float(st["convexity"]),
+    )
+
+
+def _segment_limbs(
+    mesh: Mesh, tubes: list[Tube], graph: list[Any], face_tube: npt.NDArray[np.int64]
+) -> tuple[list[Tube], list[Any], npt.NDArray[np.int64]]:
+    """Every protrusion cut into segments where it narrows
+    (:func:`handhold.constrictions.limb_segments`, from the end it is attached by). The
+    segment at end 0 keeps the tube's id, the others are new tubes after the last one;
+    consecutive segments touch (``tube`` ends) and share a section on their cut (the
+    loop of the vertices both have), each section goes to the segment of the face
+    nearest its centre, a cap to the segment that holds it, and an end of another tube
+    that touched the tube moves to the segment nearest its last section."""
+    from scipy.spatial import cKDTree
+
+    from handhold.constrictions import limb_segments
+
+    out = list(tubes)
+    graph = [list(e) for e in graph]
+    face_tube = face_tube.copy()
+    moved: dict[int, list[tuple[int, npt.NDArray[np.int64]]]] = {}
+    for t in tubes:
+        if t.kind != "protrusion" or len(t.sections) < 2:
+            continue
+        stops = [e.stop for e in t.ends]
+        if stops[0] == "cap" and stops[1] == "cap":
+            continue
+        e0 = 1 if stops[0] == "cap" else 0
+        base = t.sections[0 if e0 == 0 else -1].centre
+        segs = limb_segments(mesh.vertices, mesh.faces, t.faces, base, t.average_radius_m)
+        segs = [q for q in segs if len(q)]
+        if len(segs) < 2:
+            continue
+        if e0 == 1:
+            segs = segs[::-1]
+        ids = [t.id, *range(len(out), len(out) + len(segs) - 1)]
+        which = np.full(len(mesh.faces), -1, dtype=np.int64)
+        for k, q in enumerate(segs):
+            which[q] = k
+        tree = cKDTree(mesh.vertices[mesh.faces[t.faces]].mean(axis=1))
+        _, near = tree.query(np.array([s_.centre for s_ in t.sections]))
+        sec_seg = which[t.faces[near]]
+        cut_secs = [_cut_section(mesh, segs[k], segs[k + 1]) for k in range(len(segs) - 1)]
+        pieces: list[Tube] = []
+        for k, q in enumerate(segs):
+            secs = [c for c in cut_secs[k - 1 : k] if c is not None]
+            secs += [s_ for s_, w in zip(t.sections, sec_seg, strict=True) if w == k]
+            secs += [c for c in cut_secs[k : k + 1] if c is not None]
+            centres = np.array([c.centre for c in secs], dtype=np.float64).reshape(-1, 3)
+            axes = _tangents(centres)
+            secs = [replace(c, index=si, axis=axes[si]) for si, c in enumerate(secs)]
+            end0 = t.ends[0] if k == 0 else TubeEnd("tube", "tube", ids[k - 1])
+            end1 = t.ends[1] if k == len(segs) - 1 else TubeEnd("tube", "tube", ids[k + 1])
+            caps = tuple(
+                Cap(ids[k], c.end, np.intersect1d(c.faces, q))
+                for c in t.caps
+                if (c.end == 0 and k == 0) or (c.end == 1 and k == len(segs) - 1)
+            )
+            pieces.append(
+                replace(t, id=ids[k], sections=tuple(secs), ends=(end0, end1), faces=q, caps=caps)
+            )
+            face_tube[q] = ids[k]
+        for k, piece in enumerate(pieces):
+            if k == 0:
+                out[t.id] = piece
+                continue
+            out.append(piece)
+            graph.append([(e.touches, e.touches_id) for e in piece.ends])
+        graph[t.id] = [(e.touches, e.touches_id) for e in pieces[0].ends]
+        moved[t.id] = [(ids[k], q) for k, q in enumerate(segs)]
+    if not moved:
+        return out, graph, face_tube
+    centroids = mesh.vertices[mesh.faces].mean(axis=1)
+    # Ends of other tubes that touched a split tube: to the segment nearest them.
+    for u, tube in enumerate(out):
+        ends = list(tube.ends)
+        for e, end in enumerate(ends):
+            if end.touches != "tube" or end.touches_id not in moved:
+                continue
+            if any(u == i for i, _ in moved[end.touches_id]):
+                continue
+            sec = tube.sections[0 if e == 0 else -1].centre
+            best = min(
+                moved[end.touches_id],
+                key=lambda iq: float(np.min(np.linalg.norm(centroids[iq[1]] - sec, axis=1))),
+            )[0]
+            ends[e] = replace(end, touches_id=best)
+            graph[u][e] = ("tube", best)
+        out[u] = replace(tube, ends=(ends[0], ends[1]))
+    return out, graph, face_tube
+
+
+def _cut_section(mesh: Mesh, a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> Section | None:
+    """The section on the cut between two segments of a tube: the vertices both hold,
+    in order round their centre (in the plane of their two main axes); None when they
+    share fewer than three."""
+    shared = np.intersect1d(np.unique(mesh.faces[a]), np.unique(mesh.faces[b]))
+    if len(shared) < 3:
+        return None
+    pts = mesh.vertices[shared]
+    centre = pts.mean(axis=0)
+    _, vec = np.linalg.eigh(np.cov((pts - centre).T))
+    u, v = vec[:, 2], vec[:, 1]
+    angle = np.arctan2((pts - centre) @ v, (pts - centre) @ u)
+    pts = pts[np.argsort(angle)]
+    perimeter = float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum())
+    return Section(
+        index=0,
+        centre=centre,
+        radius_m=float(np.linalg.norm(pts - centre, axis=1).mean()),
+        perimeter_m=perimeter,
+        axis=vec[:, 0],
+        points=pts,
     )
 
 

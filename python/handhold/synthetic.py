@@ -1127,8 +1127,59 @@ def tapered_horn(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSha
     return SyntheticShape("tapered_horn", vertices, faces, (horn,), 0, edge)
 
 
+#: The arm of :func:`arm_with_hand`: radius (m), length from the ball's surface to the
+#: hand's centre (m), and the hand ball's radius (m).
+_ARM_R_M: Final = 0.008
+_ARM_LENGTH_M: Final = 0.09
+_HAND_R_M: Final = 0.016
+
+
+def arm_with_hand(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A ball of radius 5 cm with a long arm (radius 8 mm) that ends in a hand: a ball of
+    radius 16 mm centred 9 cm from the ball's surface, twice as wide as the wrist.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="arm_with_hand"``, genus 0; two ``"protrusion"`` tubes: the forearm (the
+        cylinder's faces, nearest primitive surface) and the hand (the hand ball's). The
+        right split cuts the limb at the wrist, where the cylinder meets the hand ball
+        (``_ARM_LENGTH_M - sqrt(_HAND_R_M**2 - _ARM_R_M**2)`` from the ball's surface).
+    """
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    body_r = _PROTRUSION_BODY_RADIUS_M
+    origin = np.zeros(3)
+    d = mh.unit((1.0, -0.2, 0.1))
+    start = _PROTRUSION_BURY_FRACTION * body_r * d
+    hand = (body_r + _ARM_LENGTH_M) * d
+    arm, arm_surface = _capsule(start, hand, _ARM_R_M, spacing, ("flat", "hemi"))
+    parts = [
+        mh.geodesic_sphere(origin, body_r, spacing),
+        arm,
+        mh.geodesic_sphere(hand, _HAND_R_M, spacing),
+    ]
+    surfaces: list[mh.Surface] = [
+        mh.SphereSurface(origin, body_r),
+        arm_surface,
+        mh.SphereSurface(hand, _HAND_R_M),
+    ]
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    wrist = body_r + _ARM_LENGTH_M - float(np.sqrt(_HAND_R_M**2 - _ARM_R_M**2))
+    arm_axis = _dense_axis(np.stack([body_r * d, wrist * d]))
+    hand_axis = _dense_axis(np.stack([wrist * d, hand]))
+    tubes = (
+        TrueTube("protrusion", _ARM_R_M, mh.polyline_length(arm_axis), arm_axis, label == 1),
+        TrueTube("protrusion", _HAND_R_M, mh.polyline_length(hand_axis), hand_axis, label == 2),
+    )
+    return SyntheticShape("arm_with_hand", vertices, faces, tubes, 0, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
+    "arm_with_hand": arm_with_hand,
     "two_legged_ball": two_legged_ball,
     "plate_on_legs": plate_on_legs,
     "stepped_shaft": stepped_shaft,

@@ -276,8 +276,9 @@ def test_the_horse_either_way_out_has_five_protrusions(shared_data: Path, tmp_pa
     """``horse.ply`` is stored inside out (negative volume): once every tube came out a
     well. Read as it is, or flipped, it has the same five protrusions: four legs and the
     neck (two legs' upper parts, found at larger scales, are one tube with their lower
-    parts: :mod:`handhold.tube_joins`; without the joins there were seven tubes)."""
-    from handhold.shape import analyze
+    parts: :mod:`handhold.tube_joins`; without the joins there were seven tubes), its
+    legs whole (the limb split would cut them at the knees, the same either way out)."""
+    from handhold.shape import PlumberParams, analyze
 
     horse = load_mesh(shared_data / "meshes" / "horse.ply")
     assert check_mesh(horse).is_inverted
@@ -285,7 +286,7 @@ def test_the_horse_either_way_out_has_five_protrusions(shared_data: Path, tmp_pa
     assert not check_mesh(flipped).is_inverted
     kinds = []
     for mesh in (horse, flipped):
-        a = analyze(mesh)
+        a = analyze(mesh, params=PlumberParams(split_limbs=False))
         kinds.append([t.kind for t in a.tubes])
         assert any("inside out" in n for n in a.notes) == (mesh is horse)
     assert kinds[0] == kinds[1] == ["protrusion"] * 5
