@@ -146,11 +146,12 @@ class BodySplitParams:
         foot only round its own leg. False keeps the level set's cut (the earlier
         rule).
     whole_agd : bool, default True
-        After the rounds above, split the core once more along the AGD of the whole
-        mesh (tubes included): a head whose ears and snout are tubes is a tip of the
-        whole animal though not of its body, whose own AGD peaks at the tubes' rims
-        (PSB armadillo 284: head and shell come off, 0.143 to 0.105; 281: the head,
-        0.113 to 0.095). Skipped on a mesh with no tubes (the AGDs are the same).
+        After the rounds above, split the core of the biggest body once more along the
+        AGD of the whole mesh (tubes included): a head whose ears and snout are tubes
+        is a tip of the whole animal though not of its body, whose own AGD peaks at the
+        tubes' rims (PSB armadillo 284: head and shell come off, 0.141 to 0.104; 281:
+        the head, 0.106 to 0.091). Skipped on a mesh with no tubes (the AGDs are the
+        same).
     whole_min_crease : float, default 4.0
         In that round a cut that is no neck must lie at a fold this deep (as
         :attr:`min_crease`): armadillo 281's head comes off at 7.8 and a piece of 284's
@@ -917,6 +918,10 @@ def split_bodies(
     faces = np.asarray(faces, dtype=np.int64)
     out = np.full(len(faces), -1, dtype=np.int64)
     n_out = 0
+    sizes = np.bincount(face_body[face_body >= 0], minlength=n_bodies)
+    # The whole shape's round: on the biggest body (the torso a head sits on), when there
+    # are tubes (without, the whole mesh's AGD is the bodies').
+    torso = int(np.argmax(sizes)) if n_bodies > 0 and (face_body < 0).any() else -1
     for j in range(n_bodies):
         fb = np.flatnonzero(face_body == j)
         if not p.enabled or len(fb) == 0:
@@ -924,7 +929,7 @@ def split_bodies(
             n_out += 1
             continue
         pieces = _split_piece(vertices, faces, fb, p, np.zeros(len(vertices), np.bool_), 0)
-        if (face_body < 0).any():  # no tubes: the whole mesh's AGD is the bodies'
+        if j == torso:
             pieces = _split_whole(vertices, faces, pieces, p)
         # A core may fall apart into several pieces once parts are cut off; slivers
         # along a cut (under min_area of the body) join a neighbouring piece.
@@ -980,10 +985,12 @@ def _split_whole(
     AGD (:func:`_whole_agd`), cutting at necks only: a head whose ears and snout are
     tubes is a tip of the whole shape, though not of its body. The core's own core stays
     first. The earlier cuts are no rims here: the whole shape's tips are not on them."""
+    core = pieces[0]
+    if len(core) < p.min_faces:
+        return pieces  # no core to split (a shaft all steps, a bearing all tubes)
     agd = _whole_agd(vertices, faces, p)
     if agd is None:
         return pieces
-    core = pieces[0]
     strict = replace(p, min_crease=max(p.min_crease, p.whole_min_crease))
     return [core[r] for r in _split_once(vertices, faces[core], strict, None, faces, agd)] + pieces[
         1:
