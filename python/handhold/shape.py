@@ -1573,8 +1573,9 @@ def _segment_limbs(
     segment at end 0 keeps the tube's id, the others are new tubes after the last one;
     consecutive segments touch (``tube`` ends) and share a section on their cut (the
     loop of the vertices both have), each section goes to the segment of the face
-    nearest its centre, a cap to the segment that holds it, and an end of another tube
-    that touched the tube moves to the segment nearest its last section."""
+    nearest its centre (none within the cut loop's radius of a cut), a cap to the
+    segment that holds it, and an end of another tube that touched the tube moves to
+    the segment nearest its last section."""
     from scipy.spatial import cKDTree
 
     from handhold.constrictions import limb_segments
@@ -1608,7 +1609,11 @@ def _segment_limbs(
         pieces: list[Tube] = []
         for k, q in enumerate(segs):
             secs = [c for c in cut_secs[k - 1 : k] if c is not None]
-            secs += [s_ for s_, w in zip(t.sections, sec_seg, strict=True) if w == k]
+            secs += [
+                s_
+                for s_, w in zip(t.sections, sec_seg, strict=True)
+                if w == k and not any(_at_cut(s_, c) for c in cut_secs if c is not None)
+            ]
             secs += [c for c in cut_secs[k : k + 1] if c is not None]
             centres = np.array([c.centre for c in secs], dtype=np.float64).reshape(-1, 3)
             axes = _tangents(centres)
@@ -1652,6 +1657,12 @@ def _segment_limbs(
             graph[u][e] = ("tube", best)
         out[u] = replace(tube, ends=(ends[0], ends[1]))
     return out, graph, face_tube
+
+
+def _at_cut(section: Section, cut: Section) -> bool:
+    """Does a tube's section lie at a cut (its centre within the cut loop's radius of the
+    cut's centre)? The cut's own section stands there instead."""
+    return bool(np.linalg.norm(section.centre - cut.centre) < cut.radius_m)
 
 
 def _cut_section(mesh: Mesh, a: npt.NDArray[np.int64], b: npt.NDArray[np.int64]) -> Section | None:

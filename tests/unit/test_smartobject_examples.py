@@ -23,7 +23,8 @@ NAMES = ("mug", "wheel", "door_handle", "teapot")
     ("make", "kinds"),
     [
         (shapes.wheel, ["handle"] * 6),  # three spokes and three rim arcs
-        (shapes.door_handle, ["protrusion"]),  # the neck and the lever, one bent tube
+        # The lever and the neck, cut at the corner where they meet (the limb split).
+        (shapes.door_handle, ["protrusion", "protrusion"]),
         (shapes.teapot, ["handle", "protrusion"]),  # the handle and the spout
     ],
     ids=["wheel", "door_handle", "teapot"],
