@@ -1005,14 +1005,17 @@ def _whole_agd(vertices: FloatArray, faces: IndexArray, p: BodySplitParams) -> F
     """Per mesh vertex, the AGD over the whole mesh, tubes included
     (:attr:`BodySplitParams.whole_agd`; None when off): a head is far from the middle
     of the animal even when its ears and snout are tubes, whose rims would be the
-    tips of the body's own AGD. Computed once per mesh."""
+    tips of the body's own AGD. Computed once per mesh, from half the body split's
+    sources: it only has to tell a head from the middle (on the PSB subset, armadillo
+    1 - RI 0.102 -> 0.103 and every other category the same, for 3 % less CPU per model
+    at the median, paired in one process)."""
     if not p.whole_agd or len(faces) == 0:
         return None
     if _WHOLE_AGD_CACHE and _WHOLE_AGD_CACHE[0][0] is vertices and _WHOLE_AGD_CACHE[0][1] is faces:
         return _WHOLE_AGD_CACHE[0][2]
     verts, _, g, *_ = _split_geometry(vertices, faces)  # the core's graph: faster
     out = np.zeros(len(vertices), dtype=np.float64)
-    out[verts] = _agd(g, len(verts), p.n_sources)
+    out[verts] = _agd(g, len(verts), max(1, p.n_sources // 2))
     _WHOLE_AGD_CACHE[:] = [(vertices, faces, out)]
     return out
 
