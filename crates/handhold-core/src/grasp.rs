@@ -410,6 +410,16 @@ pub struct SearchSettings {
     /// was rested (MCP + IP 17°).
     pub free_thumb_min_curl_rad: f64,
     pub free_thumb_curled_rad: f64,
+    /// A free thumb's rest ([`Ctx::free_thumb`]) ends at the first cell of its grid
+    /// (nearest mid-range first) whose pad rests on the region, curled at least
+    /// `free_thumb_min_curl_rad`; `false` takes the grid's best score. Reason: such a
+    /// thumb is what [`thumb_rests_well`] asks for; on the 340 grasps of
+    /// `bench/grasp_speed.py` and `bench/grasp_realism.py` the thumbs are the full grid's
+    /// to the bit either way, and on the synthetic hooks of
+    /// `the_bounded_free_thumb_rests_where_the_full_grid_does` it saves a fifth of the
+    /// rest's clearance evaluations (89 → 72 per rest; the full grid took 111 and 15
+    /// region clearances).
+    pub free_thumb_first_good: bool,
     /// With a non-zero seed, the returned grasp is drawn among those scoring within this
     /// of the best.
     pub pick_margin: f64,
@@ -467,6 +477,7 @@ impl Default for SearchSettings {
             good_score: 0.68,
             free_thumb_min_curl_rad: 30f64.to_radians(),
             free_thumb_curled_rad: 90f64.to_radians(),
+            free_thumb_first_good: true,
             pick_margin: 0.05,
             region_surface_band: 1.0,
             region_surface_max_pitch_m: 0.001,
@@ -1624,20 +1635,31 @@ impl Ctx<'_> {
     /// something or reaches its limits. The posture kept scores best on: pad on the region
     /// (over the handle's top) 1, resting on anything 0.5, plus its MCP + IP curl (0–1),
     /// less half the CMC's strain (mean distance from mid-range over half-range, 0–1) — so
-    /// a curled thumb near its rest posture, not one splayed to a limit. A straight thumb
-    /// inside a finger or the object first curls out of it; a CMC whose metacarpal is
-    /// inside something is skipped (`None` when all are).
+    /// a curled thumb near its rest posture, not one splayed to a limit; ties to the first
+    /// in grid order. A straight thumb inside a finger or the object first curls out of
+    /// it; a CMC whose metacarpal is inside something is skipped (`None` when all are).
+    ///
+    /// Branch and bound, to the bit the full grid's answer (the cells nearest mid-range
+    /// first): a cell's score is at most that of its closing's farthest possible rest,
+    /// on the region only if the region clearance can fall to 0 before it (it falls at
+    /// most as fast as the phalanges move). A closing is given up at a coarse step once
+    /// that bound is below the best found; one stopped within a step is bisected (the
+    /// costly part) only while its bound may beat the best. Reason: the rest was about
+    /// 30 % of a hook grasp's CPU (1.3 rests per grasp, 15 closings each), and most of
+    /// the grid's cells come nowhere near the best. With
+    /// [`SearchSettings::free_thumb_first_good`] it also ends at the first cell (in that
+    /// order) whose pad is on the region, curled `free_thumb_min_curl_rad`.
     fn free_thumb(&self) -> Option<[f64; N_ANGLES]> {
         let h = self.hand;
         let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
         let ratio = h.dip_pip_ratio;
-        // 5 abductions × 3 flexions: the thumb's rest needs no finer choice, and it is
-        // the most costly step of a hook's last pose.
-        let (n, m) = (4, 2);
-        let value = |a: &[f64; N_ANGLES], rests: bool| {
-            let on_region = self.region_clearance(THUMB, a, (1, 3), &self.all, 0.0) <= 0.0;
-            let curl = (a[2] + a[3]) / (hi[2] + hi[3]).max(1e-9);
-            let strain = (0..2)
+        let coupled = |a: &mut [f64; N_ANGLES], x: f64| {
+            a[2] = x;
+            a[3] = (ratio * x).clamp(lo[3], hi[3]);
+        };
+        let curl = |a: &[f64; N_ANGLES]| (a[2] + a[3]) / (hi[2] + hi[3]).max(1e-9);
+        let strain = |a: &[f64; N_ANGLES]| {
+            (0..2)
                 .map(|k| {
                     let half = 0.5 * (hi[k] - lo[k]);
                     if half > 0.0 {
@@ -1647,43 +1669,198 @@ impl Ctx<'_> {
                     }
                 })
                 .sum::<f64>()
-                / 2.0;
-            f64::from(u8::from(on_region)) + 0.5 * f64::from(u8::from(rests)) + curl - 0.5 * strain
+                / 2.0
         };
-        let mut best: Option<(f64, [f64; N_ANGLES])> = None;
-        let mut consider = |a: [f64; N_ANGLES], v: f64| {
-            if best.is_none_or(|b| v > b.0) {
-                best = Some((v, a));
+        let value = |a: &[f64; N_ANGLES], rests: bool, region: f64| {
+            f64::from(u8::from(region <= 0.0)) + 0.5 * f64::from(u8::from(rests)) + curl(a)
+                - 0.5 * strain(a)
+        };
+        // How fast (m per rad of MCP) any point of the phalanges moves as MCP and IP close
+        // together: a bound on how fast their clearance to the region changes.
+        let l = h.lengths_m[THUMB];
+        let speed = l[1] + l[2] + l[2] * ratio.abs();
+        // A region clearance above the floor may be a bound above it ([`least_clearance`]):
+        // the true one is at least the smaller of the two.
+        let region_floor = self.region_floor();
+        let at_least = |r: f64| r.min(region_floor);
+        // 5 abductions × 3 flexions: the thumb's rest needs no finer choice.
+        let (n, m) = (4, 2);
+        // (score, grid index, posture) of the cells known exactly; the best wins.
+        let mut best: Option<(f64, usize, [f64; N_ANGLES])> = None;
+        let better = |b: &Option<(f64, usize, [f64; N_ANGLES])>, v: f64, idx: usize| {
+            b.is_none_or(|b| v > b.0 || (v == b.0 && idx < b.1))
+        };
+        // The most a cell at `a`'s CMC can score when its rest is in `x`: as curled as at
+        // its far end, and on the region only if its clearance there may reach 0 (it is
+        // at least `region_low` in `x`).
+        let bound = |a: &[f64; N_ANGLES], x: (f64, f64), region_low: f64| {
+            let mut far = *a;
+            coupled(&mut far, x.0);
+            let ip = far[3];
+            coupled(&mut far, x.1);
+            far[3] = far[3].max(ip);
+            value(&far, true, if region_low > 1e-12 { 1.0 } else { 0.0 })
+        };
+        let cell = |idx: usize| {
+            let (i, j) = (idx / (m + 1), idx % (m + 1));
+            let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64;
+            let flex = lo[1] + (hi[1] - lo[1]) * j as f64 / m as f64;
+            [abd, flex, lo[2].max(0.0), lo[3].max(0.0)]
+        };
+        // The cells nearest mid-range first (they may score most), so that a good best is
+        // known early.
+        let mut order: Vec<usize> = (0..(n + 1) * (m + 1)).collect();
+        order.sort_by(|&p, &q| {
+            strain(&cell(p))
+                .total_cmp(&strain(&cell(q)))
+                .then(p.cmp(&q))
+        });
+        // (bound, grid index, posture, bracket) of the cells stopped within a step that
+        // could not beat the best when they were met.
+        let mut open = Vec::new();
+        let st = self.settings;
+        // Whether the best is on the region.
+        let mut best_on = false;
+        for idx in order {
+            let good = best.is_some_and(|(_, _, a)| {
+                let curl = a[2] + a[3];
+                best_on && curl >= st.free_thumb_min_curl_rad
+            });
+            if st.free_thumb_first_good && good {
+                break;
             }
-        };
-        for i in 0..=n {
-            for j in 0..=m {
-                let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64;
-                let flex = lo[1] + (hi[1] - lo[1]) * j as f64 / m as f64;
-                let mut a = [abd, flex, lo[2].max(0.0), lo[3].max(0.0)];
-                if self.is_inside(&self.around(THUMB, &a, (0, 1), &self.all)) {
-                    continue;
+            let mut a = cell(idx);
+            if self.is_inside(&self.around(THUMB, &a, (0, 1), &self.all)) {
+                continue;
+            }
+            let from2 = a[2];
+            let floor = best.map_or(f64::NEG_INFINITY, |b| b.0);
+            let cmc = a;
+            // Given up once, free at `x` with region clearance `r`, the rest of the closing
+            // cannot beat the best: no farther than `hi` and the clearance falling at most
+            // `speed` per radian.
+            let give_up =
+                |x: f64, r: f64| bound(&cmc, (x, hi[2]), at_least(r) - speed * (hi[2] - x)) < floor;
+            match self.free_thumb_coarse(&mut a, (from2, hi[2]), coupled, give_up) {
+                None => {}
+                Some(Coarse::Ends { rests, region }) => {
+                    let v = value(&a, rests, region);
+                    if better(&best, v, idx) {
+                        best = Some((v, idx, a));
+                        best_on = region <= 0.0;
+                    }
                 }
-                let coupled = |a: &mut [f64; N_ANGLES], x: f64| {
-                    a[2] = x;
-                    a[3] = (ratio * x).clamp(lo[3], hi[3]);
-                };
-                let from2 = a[2];
-                // A straight thumb across the index finger or the cup curls out of it.
-                if let Ok(rests) = self.sweep(
-                    THUMB,
-                    &mut a,
-                    (from2, hi[2]),
-                    (1, 3),
-                    &self.all,
-                    Exit::Any,
-                    coupled,
-                ) {
-                    consider(a, value(&a, rests));
+                Some(Coarse::Within(br)) => {
+                    let (r0, r1) = (at_least(br.region.0), at_least(br.region.1));
+                    let low = 0.5 * (r0 + r1 - speed * (br.x.1 - br.x.0));
+                    let b = bound(&a, br.x, low);
+                    if b < floor {
+                        open.push((b, idx, a, br));
+                        continue;
+                    }
+                    let region = self.free_thumb_bisect(&mut a, br.x, coupled);
+                    let v = value(&a, true, region);
+                    if better(&best, v, idx) {
+                        best = Some((v, idx, a));
+                        best_on = region <= 0.0;
+                    }
                 }
             }
         }
-        best.map(|b| b.1)
+        open.sort_by(|p, q| q.0.total_cmp(&p.0).then(p.1.cmp(&q.1)));
+        for (b, idx, mut a, br) in open {
+            if best.is_some_and(|best| b < best.0) {
+                break;
+            }
+            let region = self.free_thumb_bisect(&mut a, br.x, coupled);
+            let v = value(&a, true, region);
+            if better(&best, v, idx) {
+                best = Some((v, idx, a));
+            }
+        }
+        best.map(|b| b.2)
+    }
+
+    /// The coarse steps of a free thumb's closing (MCP and IP, `set(a, x)`, segments 1–2):
+    /// [`Ctx::sweep`] with [`Exit::Any`] up to its first step onto something, with the
+    /// region clearances it met. `None`: it does not get out of what it starts in, or
+    /// `give_up(x, region clearance)` at a free step.
+    fn free_thumb_coarse(
+        &self,
+        a: &mut [f64; N_ANGLES],
+        (lo, hi): (f64, f64),
+        set: impl Fn(&mut [f64; N_ANGLES], f64),
+        give_up: impl Fn(f64, f64) -> bool,
+    ) -> Option<Coarse> {
+        // As `sweep`, the object is sampled at a step only when nothing else touches:
+        // each step compares `least()` with 0 alone.
+        let step = |x: f64, a: &mut [f64; N_ANGLES]| {
+            set(a, x);
+            self.around_above(THUMB, a, (1, 3), &self.all, 0.0)
+        };
+        let steps = self.settings.sweep_steps.max(1);
+        set(a, lo);
+        let c0 = self.around(THUMB, a, (1, 3), &self.all);
+        let mut start = (lo, c0.region);
+        if self.is_inside(&c0) {
+            start = (1..=steps).find_map(|i| {
+                let x = lo + (hi - lo) * i as f64 / steps as f64;
+                let c = step(x, a);
+                (c.least() > 0.0).then_some((x, c.region))
+            })?;
+        } else if c0.least() <= 0.0 {
+            return Some(Coarse::Ends {
+                rests: true,
+                region: c0.region,
+            });
+        }
+        let mut prev = start;
+        for i in 1..=steps {
+            if give_up(prev.0, prev.1) {
+                return None;
+            }
+            let x = start.0 + (hi - start.0) * i as f64 / steps as f64;
+            let c = step(x, a);
+            if c.least() <= 0.0 {
+                return Some(Coarse::Within(Bracket {
+                    x: (prev.0, x),
+                    region: (prev.1, c.region),
+                }));
+            }
+            prev = (x, c.region);
+        }
+        Some(Coarse::Ends {
+            rests: false,
+            region: prev.1,
+        })
+    }
+
+    /// The rest of a free thumb's closing stopped within `x`: [`Ctx::sweep`]'s bisection
+    /// into the touch band (or just outside it). The region clearance there.
+    fn free_thumb_bisect(
+        &self,
+        a: &mut [f64; N_ANGLES],
+        x: (f64, f64),
+        set: impl Fn(&mut [f64; N_ANGLES], f64),
+    ) -> f64 {
+        let eval = |x: f64, a: &mut [f64; N_ANGLES]| {
+            set(a, x);
+            self.around(THUMB, a, (1, 3), &self.all)
+        };
+        let (mut lo, mut hi) = x;
+        for _ in 0..self.settings.bisections {
+            let m = 0.5 * (lo + hi);
+            let c = eval(m, a);
+            let least = c.least();
+            if least > 0.0 {
+                lo = m;
+            } else if least <= -self.tol {
+                hi = m;
+            } else {
+                return c.region;
+            }
+        }
+        eval(lo, a).region
     }
 
     /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
@@ -1920,6 +2097,20 @@ impl Ctx<'_> {
         }
         best.1
     }
+}
+
+/// A free thumb's closing after its coarse steps ([`Ctx::free_thumb_coarse`]).
+enum Coarse {
+    /// Its end: resting (or at its limits when not `rests`), with the region clearance.
+    Ends { rests: bool, region: f64 },
+    /// Stopped within a step, to bisect.
+    Within(Bracket),
+}
+
+/// A coarse step of MCP `x` (free, onto something) and the region clearances at both ends.
+struct Bracket {
+    x: (f64, f64),
+    region: (f64, f64),
 }
 
 /// Bisections of a free finger's curl (see [`Ctx::curl_free`]).
@@ -3588,6 +3779,123 @@ mod tests {
         assert_eq!((gives_up.postures_tried, gives_up.accepted), (5, 3));
         // Without giving up, hooks alone wait 2 × candidates samples for a power grasp.
         assert_eq!((waits.postures_tried, waits.accepted), (12, 6));
+    }
+
+    /// The free thumb's rest as the full grid finds it: every cell closed to its end by
+    /// [`Ctx::sweep`], the best score (ties to the first cell) kept.
+    fn free_thumb_full_grid(ctx: &Ctx<'_>) -> Option<[f64; N_ANGLES]> {
+        let h = ctx.hand;
+        let (lo, hi) = (h.lower_rad[THUMB], h.upper_rad[THUMB]);
+        let ratio = h.dip_pip_ratio;
+        let mut best: Option<(f64, [f64; N_ANGLES])> = None;
+        for i in 0..=4 {
+            for j in 0..=2 {
+                let abd = lo[0] + (hi[0] - lo[0]) * i as f64 / 4.0;
+                let flex = lo[1] + (hi[1] - lo[1]) * j as f64 / 2.0;
+                let mut a = [abd, flex, lo[2].max(0.0), lo[3].max(0.0)];
+                if ctx.is_inside(&ctx.around(THUMB, &a, (0, 1), &ctx.all)) {
+                    continue;
+                }
+                let coupled = |a: &mut [f64; N_ANGLES], x: f64| {
+                    a[2] = x;
+                    a[3] = (ratio * x).clamp(lo[3], hi[3]);
+                };
+                let from2 = a[2];
+                let Ok(rests) = ctx.sweep(
+                    THUMB,
+                    &mut a,
+                    (from2, hi[2]),
+                    (1, 3),
+                    &ctx.all,
+                    Exit::Any,
+                    coupled,
+                ) else {
+                    continue;
+                };
+                let on = ctx.region_clearance(THUMB, &a, (1, 3), &ctx.all, 0.0) <= 0.0;
+                let strain = (0..2)
+                    .map(|k| (a[k] - 0.5 * (hi[k] + lo[k])).abs() / (0.5 * (hi[k] - lo[k])))
+                    .sum::<f64>()
+                    / 2.0;
+                let v = f64::from(u8::from(on))
+                    + 0.5 * f64::from(u8::from(rests))
+                    + (a[2] + a[3]) / (hi[2] + hi[3])
+                    - 0.5 * strain;
+                if best.is_none_or(|b| v > b.0) {
+                    best = Some((v, a));
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+
+    /// The branch-and-bound free thumb returns the full grid's rest to the bit, on hooks
+    /// of bars and synthetic mugs (with their fields) of several sizes, on the poses the
+    /// search returns and on poses round them.
+    #[test]
+    fn the_bounded_free_thumb_rests_where_the_full_grid_does() {
+        let h = hand();
+        let s = SearchSettings {
+            sweep_steps: SearchSettings::default().free_thumb_sweep_steps,
+            free_thumb_first_good: false,
+            ..SearchSettings::default()
+        };
+        let first_good = SearchSettings {
+            free_thumb_first_good: true,
+            ..s
+        };
+        let p = GraspParams {
+            grasp_type: GraspType::Hook,
+            ..GraspParams::default()
+        };
+        let mut cases: Vec<(Vec<RegionCapsule>, Option<Sdf>)> = [0.008, 0.012, 0.02]
+            .into_iter()
+            .map(|r| (bar(r), Some(bar_field(r))))
+            .collect();
+        cases.push((bar(0.015), None));
+        for (ring, r) in [(0.03, 0.006), (0.035, 0.009)] {
+            let (field, region) = mug_field(ring, r);
+            cases.push((region, Some(field)));
+        }
+        let (mut compared, mut some) = (0, 0);
+        for (region, field) in &cases {
+            for seed in 0..3 {
+                let ps = GraspParams { seed, ..p.clone() };
+                let o = grasp(&h, region, field.as_ref(), &ps, &SearchSettings::default())
+                    .expect("valid");
+                if !o.success {
+                    continue;
+                }
+                for shift in [0.0, 0.05, -0.1] {
+                    let mut w = o.wrist_params;
+                    w[0] += shift;
+                    let (mut ctx, _) =
+                        place_hand(&h, region, field.as_ref(), &ps, &s, GraspType::Hook, &w);
+                    for d in 1..N_DIGITS {
+                        ctx.close(d, &o.angles[d]);
+                    }
+                    let want = free_thumb_full_grid(&ctx);
+                    assert_eq!(ctx.free_thumb(), want, "seed {seed}, wrist {w:?}");
+                    // Ended at the first good cell, it rests well whenever the grid's
+                    // best does (else it went through the whole grid).
+                    ctx.settings = &first_good;
+                    let well = |t: Option<[f64; N_ANGLES]>| {
+                        t.is_some_and(|a| {
+                            ctx.region_clearance(THUMB, &a, (1, 3), &ctx.all, 0.0) <= 0.0
+                                && a[2] + a[3] >= s.free_thumb_min_curl_rad
+                        })
+                    };
+                    let first = ctx.free_thumb();
+                    assert!(well(first) || (!well(want) && first == want), "{first:?}");
+                    compared += 1;
+                    some += usize::from(want.is_some());
+                }
+            }
+        }
+        assert!(
+            compared >= 30 && some >= 30,
+            "{compared} poses, {some} rests"
+        );
     }
 
     #[test]
