@@ -811,11 +811,18 @@ def component_volumes(
     rows = np.concatenate([faces[:, 0], faces[:, 1]])
     cols = np.concatenate([faces[:, 1], faces[:, 2]])
     graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
-    _, label = connected_components(graph, directed=False)
-    face_component = np.unique(label[faces[:, 0]], return_inverse=True)[1].astype(np.int64)
+    n_comp, label = connected_components(graph, directed=False)
+    # The faces' components numbered 0.. in order (unused vertices' labels dropped):
+    # np.unique's inverse, without sorting every face.
+    first = label[faces[:, 0]]
+    present = np.zeros(n_comp, dtype=bool)
+    present[first] = True
+    face_component = (np.cumsum(present) - 1)[first].astype(np.int64)
     a, b, c = (vertices[faces[:, k]] for k in range(3))
-    # Relative to the centre, so a far-off object loses no precision.
-    centre = vertices[np.unique(faces)].mean(axis=0)
+    # Relative to the centre of the used vertices, so a far-off object loses no precision.
+    used = np.zeros(n, dtype=bool)
+    used[faces.ravel()] = True
+    centre = vertices[used].mean(axis=0)
     tet = np.einsum("ij,ij->i", a - centre, np.cross(b - centre, c - centre)) / 6.0
     volume = np.asarray(np.bincount(face_component, weights=tet), dtype=np.float64)
     return face_component, volume
