@@ -757,20 +757,35 @@ def _prefer_join(
 
 def _border_loop_lengths(faces: IndexArray, points: FloatArray) -> list[float]:
     """Length of every loop of border edges (edges of one face only) of a face set."""
-    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
     n = int(faces.max()) + 1 if len(faces) else 0
-    key, cnt = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
-    border = key[cnt == 1]
+    edges, count, nodes, loop = border_loops(faces, n)
+    border = edges[count == 1]
     if len(border) == 0:
         return []
+    a, b = border[:, 0], border[:, 1]
+    length = np.linalg.norm(points[a] - points[b], axis=1)
+    return [float(x) for x in np.bincount(loop[np.searchsorted(nodes, a)], weights=length)]
+
+
+def border_loops(faces: IndexArray, n: int) -> tuple[IndexArray, IntArray, IntArray, IntArray]:
+    """The edges of a face set (vertex ids below ``n``), each once with its vertices in
+    order (k, 2), and how many of the faces hold each; then the vertices on the border
+    (the edges of one face only), sorted, and the border loop each lies on (0, 1, ... in
+    order of the loops' least vertex)."""
     from scipy.sparse.csgraph import connected_components
 
-    a, b = border // n, border % n
-    adj = coo_matrix((np.ones(len(border)), (a, b)), shape=(n, n))
-    _, lab = connected_components(adj, directed=False)
-    length = np.linalg.norm(points[a] - points[b], axis=1)
-    _, loop = np.unique(lab[a], return_inverse=True)
-    return [float(x) for x in np.bincount(loop, weights=length)]
+    e = np.sort(np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    key, count = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
+    edges = np.stack([key // n, key % n], axis=1)
+    border = edges[count == 1]
+    nodes, inv = np.unique(border.ravel(), return_inverse=True)
+    if len(nodes) == 0:
+        return edges, count, nodes, np.zeros(0, dtype=np.int64)
+    k = len(border)
+    ends = inv.reshape(k, 2)
+    adj = coo_matrix((np.ones(k), (ends[:, 0], ends[:, 1])), shape=(len(nodes), len(nodes)))
+    _, loop = connected_components(adj, directed=False)
+    return edges, count, nodes, loop.astype(np.int64)
 
 
 def _loop_length(
@@ -1128,16 +1143,13 @@ def limb_profile(
     ``base``: the mean over its vertices, along the edge graph), the faces' areas, and
     the rim's vertices' positions; None when the faces have no border (a closed surface
     has no base)."""
-    from scipy.sparse.csgraph import connected_components, dijkstra
+    from scipy.sparse.csgraph import dijkstra
 
     verts, local = np.unique(faces, return_inverse=True)
     lf = local.reshape(-1, 3)
     n = len(verts)
-    e = np.sort(np.stack([lf[:, [0, 1]], lf[:, [1, 2]], lf[:, [2, 0]]], axis=1).reshape(-1, 2))
-    key, count = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
-    uniq = np.stack([key // n, key % n], axis=1)
-    border = uniq[count == 1]
-    if len(border) == 0:
+    uniq, _, on, loops = border_loops(lf, n)
+    if len(on) == 0:
         return None
     # Each edge once, at its length (a face set's edge graph, :func:`_graph`, sums the
     # two faces' copies of an inner edge).
@@ -1150,11 +1162,7 @@ def limb_profile(
             shape=(n, n),
         )
     )
-    bg = coo_matrix((np.ones(len(border)), (border[:, 0], border[:, 1])), shape=(n, n))
-    _, lab = connected_components(bg, directed=False)
-    on = np.unique(border)
     pts = vertices[verts[on]]
-    loops = lab[on]
     mean_d = np.bincount(loops, weights=np.linalg.norm(pts - base, axis=1)) / np.maximum(
         np.bincount(loops), 1
     )

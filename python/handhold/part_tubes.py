@@ -642,20 +642,10 @@ def genus(faces: IntArray, n_vertices: int) -> int:
 
 def _boundary_loops(faces: IntArray, sel: IntArray, n_vertices: int) -> list[IntArray]:
     """Vertex sets of the boundary loops of the faces ``sel``."""
-    e = np.sort(
-        np.stack([faces[sel], np.roll(faces[sel], -1, axis=1)], axis=2).reshape(-1, 2), axis=1
-    )
-    key = e[:, 0] * n_vertices + e[:, 1]
-    u, c = np.unique(key, return_counts=True)
-    b = u[c == 1]
-    if len(b) == 0:
-        return []
-    a, bb = b // n_vertices, b % n_vertices
-    nodes, inv = np.unique(np.r_[a, bb], return_inverse=True)
-    m = len(b)
-    g = coo_matrix((np.ones(m), (inv[:m], inv[m:])), shape=(len(nodes), len(nodes)))
-    n, lab = connected_components(g, directed=False)
-    return [nodes[lab == k] for k in range(n)]
+    from handhold.constrictions import border_loops
+
+    _, _, nodes, loop = border_loops(faces[sel], n_vertices)
+    return [nodes[loop == k] for k in range(int(loop.max()) + 1 if len(loop) else 0)]
 
 
 def short_holes(
