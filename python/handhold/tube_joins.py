@@ -222,12 +222,11 @@ class _MeshData:
 
 
 def _loop_aspect(points: Any) -> float:
-    """How many times as long as wide a loop is: the square root of the ratio of its
-    points' two largest principal moments (the core's ``loop_aspect``)."""
-    q = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    q = q - q.mean(axis=0)
-    w = np.sort(np.linalg.eigvalsh(q.T @ q / max(len(q), 1)))[::-1]
-    return float(np.sqrt(w[0] / w[1])) if w[1] > 0 else float("inf")
+    """:func:`handhold.part_tubes.loop_aspect` of a section's points as the raw analysis
+    holds them (nested lists or an array)."""
+    from handhold.part_tubes import loop_aspect
+
+    return loop_aspect(np.asarray(points, dtype=np.float64).reshape(-1, 3))
 
 
 def _through_junction(
