@@ -505,6 +505,17 @@ def _core_params(
     return core
 
 
+#: The columns of :attr:`GraspBatch.score`, in order.
+SCORE_TERMS: tuple[str, ...] = ("total", "winding", "contacts", "thumb", "joints", "wrist")
+#: The columns of :attr:`GraspBatch.wrist_params`, in order.
+WRIST_PARAMS: tuple[str, ...] = ("position", "roll_rad", "tilt_rad", "spread_rad", "depth")
+
+
+def _reason(code: str, digit: int) -> str:
+    """The failure reason of core code ``code`` for digit ``digit`` (-1: none)."""
+    return _REASONS[code].format(digit=DIGITS[digit] if digit >= 0 else "")
+
+
 def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
     wrist = np.eye(4)
     wrist[:3, :3] = np.asarray(raw["wrist_rotation"])
@@ -524,8 +535,7 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
     )
     reason = None
     if raw["failure"] is not None and not raw["success"]:
-        code, digit = raw["failure"]
-        reason = _REASONS[code].format(digit=DIGITS[digit] if digit >= 0 else "")
+        reason = _reason(*raw["failure"])
     w = raw["wrist_params"]
     digits = {
         name: DigitRealism(bool(p), bool(t), float(wd), float(c))
@@ -541,13 +551,7 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
         seconds=seconds,
         reason=reason,
         wrap_rad=float(raw["wrap"]),
-        wrist_params={
-            "position": w[0],
-            "roll_rad": w[1],
-            "tilt_rad": w[2],
-            "spread_rad": w[3],
-            "depth": w[4],
-        },
+        wrist_params=dict(zip(WRIST_PARAMS, w, strict=True)),
         grasp_type=str(raw["grasp_type"]),
         digits=digits,
         thumb_opposition_rad=float(raw["thumb_opposition"]),
@@ -623,12 +627,6 @@ class GraspRequest:
     hand: HandModel
     params: GraspParams = field(default_factory=lambda: GraspParams())
     obstacle: ObjectSdf | None = None
-
-
-#: The columns of :attr:`GraspBatch.score`, in order.
-SCORE_TERMS: tuple[str, ...] = ("total", "winding", "contacts", "thumb", "joints", "wrist")
-#: The columns of :attr:`GraspBatch.wrist_params`, in order.
-WRIST_PARAMS: tuple[str, ...] = ("position", "roll_rad", "tilt_rad", "spread_rad", "depth")
 
 
 class GraspBatch(Sequence[GraspResult]):
@@ -733,7 +731,7 @@ class GraspBatch(Sequence[GraspResult]):
         if code < 0 or self.success[i]:
             return None
         digit = int(self._failure_digit[i])
-        return _REASONS[self._failure_names[code]].format(digit=DIGITS[digit] if digit >= 0 else "")
+        return _reason(self._failure_names[code], digit)
 
     def _result(self, i: int) -> GraspResult:
         a, b = int(self.segment_offsets[i]), int(self.segment_offsets[i + 1])
