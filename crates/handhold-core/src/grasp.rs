@@ -1415,20 +1415,7 @@ impl Ctx<'_> {
         for i in 1..=steps {
             let x = start + (hi - start) * i as f64 / steps as f64;
             if touch(x, angles) {
-                let (mut a, mut b) = (prev, x);
-                for _ in 0..self.settings.bisections {
-                    let m = 0.5 * (a + b);
-                    let c = eval(m, angles).least();
-                    if c > 0.0 {
-                        a = m;
-                    } else if c <= -self.tol {
-                        b = m;
-                    } else {
-                        return Ok(true);
-                    }
-                }
-                // The band is thinner than the bisection resolution: rest just outside.
-                eval(a, angles);
+                self.rest_within(d, angles, (prev, x), segs, which, &set);
                 return Ok(true);
             }
             prev = x;
@@ -1835,17 +1822,34 @@ impl Ctx<'_> {
         })
     }
 
-    /// The rest of a free thumb's closing stopped within `x`: [`Ctx::sweep`]'s bisection
-    /// into the touch band (or just outside it). The region clearance there.
+    /// The rest of a free thumb's closing stopped within `x`: [`Ctx::rest_within`] of
+    /// its MCP and IP (segments 1–2). The region clearance there.
     fn free_thumb_bisect(
         &self,
         a: &mut [f64; N_ANGLES],
         x: (f64, f64),
         set: impl Fn(&mut [f64; N_ANGLES], f64),
     ) -> f64 {
+        self.rest_within(THUMB, a, x, (1, 3), &self.all, &set)
+            .region
+    }
+
+    /// Bisect a closing that is free at `x.0` and touches at `x.1` (`set(a, x)` writes
+    /// it) into the touch band of segments `segs`: the clearances where it rests there,
+    /// or just outside it when the band is thinner than the bisection resolution (the
+    /// angles are left at that rest).
+    fn rest_within(
+        &self,
+        d: usize,
+        a: &mut [f64; N_ANGLES],
+        x: (f64, f64),
+        segs: (usize, usize),
+        which: &[usize],
+        set: &impl Fn(&mut [f64; N_ANGLES], f64),
+    ) -> Around {
         let eval = |x: f64, a: &mut [f64; N_ANGLES]| {
             set(a, x);
-            self.around(THUMB, a, (1, 3), &self.all)
+            self.around(d, a, segs, which)
         };
         let (mut lo, mut hi) = x;
         for _ in 0..self.settings.bisections {
@@ -1857,10 +1861,10 @@ impl Ctx<'_> {
             } else if least <= -self.tol {
                 hi = m;
             } else {
-                return c.region;
+                return c;
             }
         }
-        eval(lo, a).region
+        eval(lo, a)
     }
 
     /// Close the thumb round the tube: CMC flexion (then abduction, across the tube) until
