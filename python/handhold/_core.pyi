@@ -26,12 +26,15 @@ __all__ = [
     "face_normals",
     "face_pairs",
     "genus",
+    "graph_distances",
     "grasp",
     "grasp_many",
     "hand_segments",
+    "limb_profile",
     "merge_tree",
     "neighbour_kinds",
     "parse_floats",
+    "piece_at",
     "plane_loops",
     "plumber_defaults",
     "segment_distance",
@@ -240,6 +243,24 @@ def split_long_edges(
     max_rounds: int,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
 def parse_floats(text: str) -> npt.NDArray[np.float64] | None: ...
+def graph_distances(
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    weights: npt.NDArray[np.float64],
+    sources: npt.NDArray[np.int64],
+) -> npt.NDArray[np.float64]: ...
+def piece_at(
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    local_faces: npt.NDArray[np.int64],
+    mask: npt.NDArray[np.bool_],
+    start: int,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]: ...
+def limb_profile(
+    vertices: npt.NDArray[np.float64],
+    faces: npt.NDArray[np.int64],
+    base: tuple[float, float, float],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]] | None: ...
 def split_geometry(
     vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
 ) -> tuple[

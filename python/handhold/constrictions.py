@@ -283,10 +283,9 @@ def _branches(
 
 
 def _cut_level(
-    lf: IntArray,
+    ff: FloatArray,
+    sel: npt.NDArray[np.bool_],
     area: FloatArray,
-    f: FloatArray,
-    in_branch: npt.NDArray[np.bool_],
     t_top: float,
     t_low: float,
     bin_w: float,
@@ -294,7 +293,8 @@ def _cut_level(
     crease: tuple[FloatArray, FloatArray] | None = None,
 ) -> list[tuple[float, float, bool]]:
     """The AGD levels where a part that peaks at ``t_top`` may end, and the perimeter
-    there, best first; none when the branch never narrows into a part.
+    there, best first; none when the branch never narrows into a part. ``ff`` is every
+    face's mean AGD, ``sel`` the faces of the region below the tip (all its vertices in).
 
     The perimeter of the level sets, walking down from the tip, bends upwards at a
     junction (a plateau along a limb, then a steep rise onto the body) and at a neck (a
@@ -310,8 +310,6 @@ def _cut_level(
         return []
     n_bins = int(min(200, max(12, span / bin_w)))
     edges = np.linspace(t_low, t_top, n_bins + 1)
-    ff = f[lf].mean(axis=1)
-    sel = in_branch[lf].all(axis=1)
     hist, _ = np.histogram(ff[sel], bins=edges, weights=area[sel])
     width = edges[1] - edges[0]
     per = np.convolve(hist / width, np.ones(3) / 3, mode="same")
@@ -425,11 +423,12 @@ def _split_once(
             # junction is often just there), in the superlevel component of its tip.
             t_low = max(fmin, dies - (f[m] - dies))
             region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
-        pair_in = region[lf[pa]].all(axis=1) & region[lf[pb]].all(axis=1)
+        face_in = region[lf].all(axis=1)
+        pair_in = face_in[pa] & face_in[pb]
         crease = (pair_level[pair_in], pair_concave[pair_in])
         turn = (pair_level[pair_in], pair_turn[pair_in])
         # The crease's cut first, the bend's if the crease's is no limb's cut.
-        cuts = _cut_level(lf, area, f, region, float(f[m]), t_low, bin_w, p, crease)
+        cuts = _cut_level(ffc, face_in, area, float(f[m]), t_low, bin_w, p, crease)
         piece = None
         for cut in cuts:
             # Above where a sibling limb joins first, where the level set says if that
@@ -576,7 +575,6 @@ def _part_at(
     a hollow, too small or too big, or a surface facing inwards; with ``from_rim`` (the
     tip on an earlier cut: the part is a band), also a band shorter than
     :attr:`BodySplitParams.min_band_length` radii of its own cut loop."""
-    n = len(verts)
     t_cut, perimeter, is_neck = cut
     if f[m] - t_cut < p.min_extent * perimeter / (2 * np.pi):
         return None
@@ -589,18 +587,15 @@ def _part_at(
         if float(amount[near].sum()) / max(perimeter, 1e-300) < p.min_crease:
             return None
     cand = in_branch & (f >= t_cut) & (part_of == 0)
-    # The connected piece that holds the tip.
-    piece = _component(g, cand, m)
-    # Its cut: the piece's vertices with a neighbour outside it.
-    outside = np.bincount(g.indices[np.repeat(~piece, np.diff(g.indptr))], minlength=n)
-    ring = piece & (outside > 0)
+    # The connected piece that holds the tip, its cut (the piece's vertices with a
+    # neighbour outside it) and its faces (two vertices in it or more).
+    piece, ring, fsel = _piece_at(g, lf, cand, m)
     loop = vertices[verts[ring]]
     round_, facing = _cut_shape(loop, vertices[verts[m]])
     if round_ < p.min_roundness or facing < p.min_facing:
         return None  # a flat cut, or one along the surface: a plate's end, not a limb
     if solid is not None and not _inside(vertices, solid, loop.mean(axis=0)):
         return None  # a cut round a hollow (a cup's wall), not across a limb
-    fsel = piece[lf].sum(axis=1) >= 2
     a = float(area[fsel].sum())
     if a < p.min_area * total or a > p.max_area * total:
         return None
@@ -668,10 +663,8 @@ def _cut_at_join(
     of its own (:data:`_REST_RADII`: a head, of which the tip is an ear; the next round
     cuts the ear).
     """
-    from scipy.sparse.csgraph import dijkstra
-
     pa, pb, pair_turn = pairs
-    d = dijkstra(g, indices=m)
+    d = _distances(g, m)
     others = [float(d[b]) for b in persistent if b != m]
     reach = min([_JOIN_REACH[0] * x for x in others] + [_JOIN_REACH[1] * float(d[piece].max())])
     if not (np.isfinite(reach) and reach > 4 * bin_w):
@@ -681,7 +674,8 @@ def _cut_at_join(
     width = edges[1] - edges[0]
     mid = 0.5 * (edges[:-1] + edges[1:])
     fd = d[lf].mean(axis=1)
-    sel = (d <= reach)[lf].all(axis=1)
+    ball: npt.NDArray[np.bool_] = np.asarray(d <= reach, dtype=np.bool_)
+    sel = np.asarray(ball[lf].all(axis=1), dtype=np.bool_)
     hist, _ = np.histogram(fd[sel], bins=edges, weights=area[sel])
     per = np.convolve(hist / width, np.ones(3) / 3, mode="same")
     w = 3
@@ -721,7 +715,7 @@ def _cut_at_join(
         area,
         tri,
         total,
-        d <= reach,
+        ball,
         np.zeros_like(part_of),
         vertices,
         verts,
@@ -878,6 +872,36 @@ def _component(g: csr_matrix, mask: npt.NDArray[np.bool_], start: int) -> npt.ND
         np.asarray(g.indices, dtype=np.int64),
         np.ascontiguousarray(mask, dtype=np.bool_),
         int(start),
+    )
+
+
+def _piece_at(
+    g: csr_matrix, lf: IntArray, mask: npt.NDArray[np.bool_], start: int
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """The vertices of ``mask`` reachable from ``start`` through it (:func:`_component`),
+    those of them with a neighbour outside (the piece's cut), and the faces of ``lf``
+    with two or more vertices in it (in the core, ``body_split::piece_at``)."""
+    from handhold import _core
+
+    return _core.piece_at(
+        np.asarray(g.indptr, dtype=np.int64),
+        np.asarray(g.indices, dtype=np.int64),
+        np.ascontiguousarray(lf, dtype=np.int64),
+        np.ascontiguousarray(mask, dtype=np.bool_),
+        int(start),
+    )
+
+
+def _distances(g: csr_matrix, source: int) -> FloatArray:
+    """Geodesic distance along the graph's edges from ``source`` (``inf`` where
+    unreachable; in the core, ``body_split::distances``: scipy's ``dijkstra``'s numbers)."""
+    from handhold import _core
+
+    return _core.graph_distances(
+        np.asarray(g.indptr, dtype=np.int64),
+        np.asarray(g.indices, dtype=np.int64),
+        np.ascontiguousarray(g.data, dtype=np.float64),
+        np.array([source], dtype=np.int64),
     )
 
 
@@ -1142,40 +1166,19 @@ def limb_profile(
     per face its geodesic distance from the rim (the border loop of the faces nearest
     ``base``: the mean over its vertices, along the edge graph), the faces' areas, and
     the rim's vertices' positions; None when the faces have no border (a closed surface
-    has no base)."""
-    from scipy.sparse.csgraph import dijkstra
+    has no base). In the core (``body_split::limb_profile``: the same numbers as the
+    numpy/scipy code it replaced, ``tests/unit/test_part_kernels.py``)."""
+    from handhold import _core
 
-    verts, local = np.unique(faces, return_inverse=True)
-    lf = local.reshape(-1, 3)
-    n = len(verts)
-    uniq, _, on, loops = border_loops(lf, n)
-    if len(on) == 0:
+    got = _core.limb_profile(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3),
+        (float(base[0]), float(base[1]), float(base[2])),
+    )
+    if got is None:
         return None
-    # Each edge once, at its length (a face set's edge graph, :func:`_graph`, sums the
-    # two faces' copies of an inner edge).
-    w = np.maximum(
-        np.linalg.norm(vertices[verts[uniq[:, 0]]] - vertices[verts[uniq[:, 1]]], axis=1), 1e-300
-    )
-    g = csr_matrix(
-        coo_matrix(
-            (np.r_[w, w], (np.r_[uniq[:, 0], uniq[:, 1]], np.r_[uniq[:, 1], uniq[:, 0]])),
-            shape=(n, n),
-        )
-    )
-    pts = vertices[verts[on]]
-    mean_d = np.bincount(loops, weights=np.linalg.norm(pts - base, axis=1)) / np.maximum(
-        np.bincount(loops), 1
-    )
-    present = np.unique(loops)
-    rim_loop = present[np.argmin(mean_d[present])]
-    src = on[loops == rim_loop]
-    dist = dijkstra(g, indices=src, min_only=True)
-    # Faces cut off from the rim (a tube's faces need not be one piece) sit at its end.
-    finite = np.isfinite(dist)
-    dist[~finite] = float(dist[finite].max()) if finite.any() else 0.0
-    tri = vertices[faces]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    return dist[lf].mean(axis=1), area, vertices[verts[src]]
+    s, area, rim = got
+    return s, area, vertices[rim]
 
 
 def limb_cut_levels(

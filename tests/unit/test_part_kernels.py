@@ -18,11 +18,15 @@ from handhold import _core, load_mesh, synthetic
 from handhold.constrictions import (
     _agd,
     _component,
+    _distances,
     _face_components,
     _face_pairs,
     _graph,
     _inside,
+    _piece_at,
     _split_geometry,
+    border_loops,
+    limb_profile,
 )
 from handhold.mesh import Mesh
 from handhold.part_tubes import PlaneLoop, _face_normals, _plane_loops, genus, loop_aspect
@@ -312,6 +316,54 @@ def _split_geometry_ref(
     return verts, lf, g, pa, pb, pair_concave, pair_turn
 
 
+def _piece_at_ref(
+    g: csr_matrix, lf: IntArray, mask: npt.NDArray[np.bool_], start: int
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """The piece of ``mask`` holding ``start``, its ring and its faces (``_part_at``)."""
+    n = g.shape[0]
+    piece = _component_ref(g, mask, start)
+    outside = np.bincount(g.indices[np.repeat(~piece, np.diff(g.indptr))], minlength=n)
+    return piece, piece & (outside > 0), piece[lf].sum(axis=1) >= 2
+
+
+def _distances_ref(g: csr_matrix, source: int) -> FloatArray:
+    return np.asarray(dijkstra(g, indices=source), dtype=np.float64)
+
+
+def limb_profile_ref(
+    vertices: FloatArray, faces: IndexArray, base: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """A tube's girth profile from its base (``constrictions.limb_profile``)."""
+    verts, local = np.unique(faces, return_inverse=True)
+    lf = local.reshape(-1, 3)
+    n = len(verts)
+    uniq, _, on, loops = border_loops(lf, n)
+    if len(on) == 0:
+        return None
+    w = np.maximum(
+        np.linalg.norm(vertices[verts[uniq[:, 0]]] - vertices[verts[uniq[:, 1]]], axis=1), 1e-300
+    )
+    g = csr_matrix(
+        coo_matrix(
+            (np.r_[w, w], (np.r_[uniq[:, 0], uniq[:, 1]], np.r_[uniq[:, 1], uniq[:, 0]])),
+            shape=(n, n),
+        )
+    )
+    pts = vertices[verts[on]]
+    mean_d = np.bincount(loops, weights=np.linalg.norm(pts - base, axis=1)) / np.maximum(
+        np.bincount(loops), 1
+    )
+    present = np.unique(loops)
+    rim_loop = present[np.argmin(mean_d[present])]
+    src = on[loops == rim_loop]
+    dist = dijkstra(g, indices=src, min_only=True)
+    finite = np.isfinite(dist)
+    dist[~finite] = float(dist[finite].max()) if finite.any() else 0.0
+    tri = vertices[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return dist[lf].mean(axis=1), area, vertices[verts[src]]
+
+
 SHAPES = ("stubby_body", "stepped_shaft", "short_hole_block", "flat_bar")
 PSB = (21, 161, 341)
 
@@ -464,6 +516,47 @@ def test_split_geometry(shared_data: Path) -> None:
         _split_geometry(np.zeros((3, 3)), np.array([[0, 1, 5]]))
 
 
+def test_piece_at_and_distances(shared_data: Path) -> None:
+    """The body split's candidate piece (vertices, ring, faces) and its ball round a tip,
+    bit for bit, on superlevel sets of the AGD of whole meshes and of face sets with a
+    rim; a start outside the mask gives an empty piece."""
+    for name, m in _meshes(shared_data):
+        for sel in (m.faces, m.faces[: len(m.faces) // 2]):
+            _, lf, g, *_ = _split_geometry(m.vertices, sel)
+            f = _agd(g, g.shape[0], 4)
+            top = int(np.argmax(f))
+            for q in (0.3, 0.6, 0.9):
+                mask = f >= np.quantile(f, q)
+                got = _piece_at(g, lf, mask, top)
+                want = _piece_at_ref(g, lf, mask, top)
+                for k in range(3):
+                    assert np.array_equal(got[k], want[k]), (name, q, k)
+                assert got[1].any() and got[2].any(), (name, q)
+            out = _piece_at(g, lf, f >= np.median(f), int(np.argmin(f)))
+            assert not any(a.any() for a in out), name
+            for src in (top, 0):
+                assert np.array_equal(_distances(g, src), _distances_ref(g, src)), name
+    with pytest.raises(ValueError, match="sources"):
+        _distances(g, g.shape[0])
+
+
+def test_limb_profile(shared_data: Path) -> None:
+    """A tube's girth profile, bit for bit, from either end of face sets with a rim (a
+    half, a third of the faces: several pieces and loops); None on a closed surface."""
+    seen = 0
+    for name, m in _meshes(shared_data):
+        assert limb_profile(m.vertices, m.faces, m.vertices[0]) is None, name
+        for sel in (m.faces[: len(m.faces) // 2], m.faces[::3]):
+            for base in (m.vertices.min(axis=0), m.vertices.max(axis=0)):
+                got = limb_profile(m.vertices, sel, base)
+                want = limb_profile_ref(m.vertices, sel, base)
+                assert got is not None and want is not None, name
+                for k in range(3):
+                    assert np.array_equal(got[k], want[k]), (name, k)
+                seen += 1
+    assert seen == 4 * len(_meshes(shared_data))
+
+
 def test_inside_reuses_the_hierarchy() -> None:
     m = _synthetic("stubby_body", 0)
     c = m.vertices.mean(axis=0)
@@ -499,6 +592,9 @@ def test_psb_labels_as_with_the_numpy_passes(
         (constrictions, "_agd", _agd_ref),
         (constrictions, "_component", _component_ref),
         (constrictions, "_inside", _ref_inside),
+        (constrictions, "_piece_at", _piece_at_ref),
+        (constrictions, "_distances", _distances_ref),
+        (constrictions, "limb_profile", limb_profile_ref),
         (part_tubes, "_plane_loops", _plane_loops_ref),
         (part_tubes, "genus", genus_ref),
         (part_tubes, "_face_normals", _face_normals_ref),

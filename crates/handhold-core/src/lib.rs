@@ -12,8 +12,10 @@
 //! - [`kinematics`]: forward kinematics of many skeletons at once (the humans' bodies).
 //! - [`merge_tree`]: the merge tree of a function's superlevel sets (body splitting).
 //! - [`parts`]: kernels of the passes after the sweep (face adjacency and components,
-//!   genus, plane sections, long-edge refinement).
+//!   genus, plane sections, long-edge refinement); [`body_split`]: the body split's
+//!   candidate parts, its balls round a tip and a tube's girth profile.
 
+pub mod body_split;
 pub mod bubble;
 pub mod bvh;
 pub mod capsule;

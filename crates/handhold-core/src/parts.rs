@@ -14,7 +14,7 @@ use crate::geom::{sub, V3};
 
 /// The face's three vertex ids, checked against `n_vertices`.
 #[inline]
-fn face(faces: &[i64], f: usize, n_vertices: usize) -> Result<[usize; 3]> {
+pub(crate) fn face(faces: &[i64], f: usize, n_vertices: usize) -> Result<[usize; 3]> {
     let mut out = [0usize; 3];
     for k in 0..3 {
         let x = faces[3 * f + k];
@@ -31,7 +31,7 @@ fn face(faces: &[i64], f: usize, n_vertices: usize) -> Result<[usize; 3]> {
 
 /// Point `i` of a flat (n, 3) array.
 #[inline]
-fn v3(a: &[f64], i: usize) -> V3 {
+pub(crate) fn v3(a: &[f64], i: usize) -> V3 {
     [a[3 * i], a[3 * i + 1], a[3 * i + 2]]
 }
 
@@ -336,7 +336,11 @@ pub fn genus(faces: &[i64], n_vertices: usize) -> Result<i64> {
 
 /// A CSR graph (`indptr`, `indices`, `weights`) checked: one more pointer than nodes,
 /// non-decreasing, every neighbour a node.
-fn csr(indptr: &[i64], indices: &[i64], weights: &[f64]) -> Result<(Vec<usize>, Vec<usize>)> {
+pub(crate) fn csr(
+    indptr: &[i64],
+    indices: &[i64],
+    weights: &[f64],
+) -> Result<(Vec<usize>, Vec<usize>)> {
     let bad = |value: f64| CoreError::BadParameter {
         name: "graph",
         value,
@@ -510,7 +514,7 @@ pub fn pairwise_sum(a: &[f64]) -> f64 {
 
 /// `np.linalg.norm` of a 3-vector: `sqrt((x² + y²) + z²)`.
 #[inline]
-fn norm3(a: V3) -> f64 {
+pub(crate) fn norm3(a: V3) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 

@@ -12,6 +12,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+mod body_split;
 mod capsule;
 mod field;
 mod grasp;
@@ -375,6 +376,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     field::register(m)?;
     ik::register(m)?;
     parts::register(m)?;
+    body_split::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

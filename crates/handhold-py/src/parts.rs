@@ -11,7 +11,10 @@ use pyo3::types::PyTuple;
 use crate::err;
 
 /// A (n, 3) array as a flat contiguous slice, or a clear error naming it.
-fn flat3<'a, T: numpy::Element>(a: &'a PyReadonlyArray2<'_, T>, name: &str) -> PyResult<&'a [T]> {
+pub(crate) fn flat3<'a, T: numpy::Element>(
+    a: &'a PyReadonlyArray2<'_, T>,
+    name: &str,
+) -> PyResult<&'a [T]> {
     if a.as_array().ncols() != 3 {
         return Err(PyValueError::new_err(format!(
             "{name} must have shape (n, 3), got (n, {})",
@@ -22,7 +25,7 @@ fn flat3<'a, T: numpy::Element>(a: &'a PyReadonlyArray2<'_, T>, name: &str) -> P
         .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))
 }
 
-fn ids(a: &[i64], name: &str) -> PyResult<Vec<usize>> {
+pub(crate) fn ids(a: &[i64], name: &str) -> PyResult<Vec<usize>> {
     a.iter()
         .map(|&x| {
             usize::try_from(x)
@@ -31,7 +34,7 @@ fn ids(a: &[i64], name: &str) -> PyResult<Vec<usize>> {
         .collect()
 }
 
-fn i64_array<'py>(py: Python<'py>, v: &[usize]) -> Bound<'py, PyAny> {
+pub(crate) fn i64_array<'py>(py: Python<'py>, v: &[usize]) -> Bound<'py, PyAny> {
     PyArray1::from_vec(py, v.iter().map(|&x| x as i64).collect()).into_any()
 }
 

@@ -1,0 +1,391 @@
+//! Kernels of the body split's loops (`handhold.constrictions`): the walks and masks that
+//! `_split_once`, `_part_at` and `_cut_at_join` repeat for every candidate part, and a
+//! tube's girth profile (`limb_profile`).
+//!
+//! As in [`crate::parts`], each kernel computes exactly what its numpy/scipy reference
+//! did (the same sums in the same order), so every decision the Python code takes on the
+//! results is unchanged; the references are kept in `tests/unit/test_part_kernels.py`.
+
+use crate::error::{CoreError, Result};
+use crate::geom::{sub, V3};
+use crate::parts::{component, csr, face, norm3, v3};
+
+/// Shortest path lengths from the nearest of `sources` (Dijkstra; `f64::INFINITY` where
+/// unreachable), as scipy's `dijkstra(g, indices=sources, min_only=True)`. With positive
+/// weights the distances are the unique fixed point `d[v] = min(d[u] + w(u, v))`, so
+/// they are scipy's numbers whatever the order of equal keys.
+fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    #[derive(PartialEq)]
+    struct Key(f64);
+    impl Eq for Key {}
+    impl PartialOrd for Key {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Key {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&o.0)
+        }
+    }
+    let mut dist = vec![f64::INFINITY; ip.len() - 1];
+    let mut heap = BinaryHeap::new();
+    for &s in sources {
+        dist[s] = 0.0;
+        heap.push(Reverse((Key(0.0), s)));
+    }
+    while let Some(Reverse((Key(d), u))) = heap.pop() {
+        if d > dist[u] {
+            continue;
+        }
+        for k in ip[u]..ip[u + 1] {
+            let (v, nd) = (ix[k], d + w[k]);
+            if nd < dist[v] {
+                dist[v] = nd;
+                heap.push(Reverse((Key(nd), v)));
+            }
+        }
+    }
+    dist
+}
+
+/// Geodesic distances along a CSR graph's edges from the nearest of `sources`
+/// (`_cut_at_join`'s ball round a tip; scipy's `dijkstra`, the same numbers).
+pub fn distances(
+    indptr: &[i64],
+    indices: &[i64],
+    weights: &[f64],
+    sources: &[usize],
+) -> Result<Vec<f64>> {
+    let (ip, ix) = csr(indptr, indices, weights)?;
+    let n = ip.len() - 1;
+    if let Some(&s) = sources.iter().find(|&&s| s >= n) {
+        return Err(CoreError::BadParameter {
+            name: "sources",
+            value: s as f64,
+            expected: "node ids of the graph",
+        });
+    }
+    Ok(dijkstra(&ip, &ix, weights, sources))
+}
+
+/// A candidate part of the body split (`_part_at`): its vertices, the ones on its cut
+/// (with a neighbour outside it), and its faces (two or more vertices in it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piece {
+    pub vertices: Vec<bool>,
+    pub ring: Vec<bool>,
+    pub faces: Vec<bool>,
+}
+
+/// The piece of `mask` that holds `start` (through the graph's edges), its ring and its
+/// faces among `local_faces` (flat triples of node ids): `_part_at`'s component, its
+/// `bincount` of outside neighbours and its two-vertex vote, in one pass.
+pub fn piece_at(
+    indptr: &[i64],
+    indices: &[i64],
+    local_faces: &[i64],
+    mask: &[bool],
+    start: usize,
+) -> Result<Piece> {
+    let piece = component(indptr, indices, mask, start)?;
+    let n = piece.len();
+    let mut ring = vec![false; n];
+    for (u, r) in ring.iter_mut().enumerate() {
+        // csr() has checked the pointers and indices (in `component`).
+        let (a, b) = (indptr[u] as usize, indptr[u + 1] as usize);
+        *r = piece[u] && indices[a..b].iter().any(|&v| !piece[v as usize]);
+    }
+    let m = local_faces.len() / 3;
+    let mut faces = Vec::with_capacity(m);
+    for f in 0..m {
+        let t = face(local_faces, f, n)?;
+        faces.push(t.iter().filter(|&&v| piece[v]).count() >= 2);
+    }
+    Ok(Piece {
+        vertices: piece,
+        ring,
+        faces,
+    })
+}
+
+/// A tube's girth profile (`constrictions.limb_profile`): per face the mean of its
+/// vertices' geodesic distances from the rim, the faces' areas, and the rim's vertices
+/// (global ids, ascending).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimbProfile {
+    pub distance: Vec<f64>,
+    pub area: Vec<f64>,
+    pub rim: Vec<usize>,
+}
+
+/// [`LimbProfile`] of a face set (global vertex ids into `vertices`) from `base`: the rim
+/// is the border loop whose vertices are nearest `base` on average (the first such loop,
+/// loops numbered by their least vertex), the distances are along the set's edges (each
+/// once, at its length, at least 1e-300) from the nearest rim vertex, and faces cut off
+/// from the rim take the largest finite distance (0 if none). None when the set has no
+/// border. Every number is the numpy/scipy reference's.
+pub fn limb_profile(vertices: &[f64], faces: &[i64], base: V3) -> Result<Option<LimbProfile>> {
+    let nv = vertices.len() / 3;
+    let m = faces.len() / 3;
+    let mut fs = Vec::with_capacity(m);
+    let mut local = vec![usize::MAX; nv];
+    for f in 0..m {
+        let t = face(faces, f, nv)?;
+        for &v in &t {
+            local[v] = 0;
+        }
+        fs.push(t);
+    }
+    let mut verts = Vec::new();
+    for (v, l) in local.iter_mut().enumerate() {
+        if *l == 0 {
+            *l = verts.len();
+            verts.push(v);
+        }
+    }
+    let n = verts.len();
+    let lf: Vec<[usize; 3]> = fs.iter().map(|t| t.map(|v| local[v])).collect();
+    // Every corner's edge (lower, higher), sorted; runs of equal ones are one edge.
+    let mut e: Vec<(usize, usize)> = lf
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    e.sort_unstable();
+    let mut uniq: Vec<(usize, usize, usize)> = Vec::new(); // (a, b, count)
+    for &(a, b) in &e {
+        match uniq.last_mut() {
+            Some(u) if u.0 == a && u.1 == b => u.2 += 1,
+            _ => uniq.push((a, b, 1)),
+        }
+    }
+    // The border's vertices (ascending) and their loops (union-find, numbered in order
+    // of each loop's least vertex, as scipy's connected_components).
+    let mut on_border = vec![false; n];
+    for &(a, b, c) in &uniq {
+        if c == 1 {
+            on_border[a] = true;
+            on_border[b] = true;
+        }
+    }
+    let on: Vec<usize> = (0..n).filter(|&v| on_border[v]).collect();
+    if on.is_empty() {
+        return Ok(None);
+    }
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for &(a, b, c) in &uniq {
+        if c == 1 {
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let mut loop_of_root = vec![usize::MAX; n];
+    let mut n_loops = 0;
+    let mut loops = Vec::with_capacity(on.len());
+    for &v in &on {
+        let r = find(&mut parent, v);
+        if loop_of_root[r] == usize::MAX {
+            loop_of_root[r] = n_loops;
+            n_loops += 1;
+        }
+        loops.push(loop_of_root[r]);
+    }
+    // The loops' mean distance from `base` (np.bincount: summed in vertex order).
+    let (mut tot, mut cnt) = (vec![0.0f64; n_loops], vec![0usize; n_loops]);
+    for (&v, &l) in on.iter().zip(&loops) {
+        tot[l] += norm3(sub(v3(vertices, verts[v]), base));
+        cnt[l] += 1;
+    }
+    let mut rim_loop = 0;
+    let mut best = f64::INFINITY;
+    for l in 0..n_loops {
+        let mean = tot[l] / cnt[l].max(1) as f64;
+        if mean < best || (l == 0 && mean.is_nan()) {
+            best = mean;
+            rim_loop = l;
+        }
+    }
+    let src: Vec<usize> = on
+        .iter()
+        .zip(&loops)
+        .filter(|&(_, &l)| l == rim_loop)
+        .map(|(&v, _)| v)
+        .collect();
+    // The edge graph, each edge once both ways.
+    let mut deg = vec![0usize; n + 1];
+    for &(a, b, _) in &uniq {
+        deg[a + 1] += 1;
+        deg[b + 1] += 1;
+    }
+    for i in 0..n {
+        deg[i + 1] += deg[i];
+    }
+    let mut at = deg.clone();
+    let mut ix = vec![0usize; deg[n]];
+    let mut w = vec![0.0f64; deg[n]];
+    for &(a, b, _) in &uniq {
+        let len = norm3(sub(v3(vertices, verts[a]), v3(vertices, verts[b]))).max(1e-300);
+        ix[at[a]] = b;
+        w[at[a]] = len;
+        at[a] += 1;
+        ix[at[b]] = a;
+        w[at[b]] = len;
+        at[b] += 1;
+    }
+    let mut dist = dijkstra(&deg, &ix, &w, &src);
+    let far = dist
+        .iter()
+        .copied()
+        .filter(|d| d.is_finite())
+        .fold(None, |acc: Option<f64>, d| {
+            Some(acc.map_or(d, |a| a.max(d)))
+        })
+        .unwrap_or(0.0);
+    for d in &mut dist {
+        if !d.is_finite() {
+            *d = far;
+        }
+    }
+    let distance = lf
+        .iter()
+        .map(|t| (dist[t[0]] + dist[t[1]] + dist[t[2]]) / 3.0)
+        .collect();
+    let area = fs
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| v3(vertices, i));
+            let (u, w) = (sub(b, a), sub(c, a));
+            let x = [
+                u[1] * w[2] - u[2] * w[1],
+                u[2] * w[0] - u[0] * w[2],
+                u[0] * w[1] - u[1] * w[0],
+            ];
+            0.5 * norm3(x)
+        })
+        .collect();
+    Ok(Some(LimbProfile {
+        distance,
+        area,
+        rim: src.iter().map(|&v| verts[v]).collect(),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An open tube of `rings` rings of `k` vertices (unit radius, rings `h` apart along
+    /// z), its faces, as flat arrays.
+    fn tube(k: usize, rings: usize, h: f64) -> (Vec<f64>, Vec<i64>) {
+        let mut v = Vec::new();
+        for r in 0..rings {
+            for j in 0..k {
+                let a = std::f64::consts::TAU * j as f64 / k as f64;
+                v.extend([a.cos(), a.sin(), r as f64 * h]);
+            }
+        }
+        let mut f = Vec::new();
+        for r in 0..rings - 1 {
+            for j in 0..k {
+                let (a, b) = ((r * k + j) as i64, (r * k + (j + 1) % k) as i64);
+                let (c, d) = (a + k as i64, b + k as i64);
+                f.extend([a, b, d, a, d, c]);
+            }
+        }
+        (v, f)
+    }
+
+    #[test]
+    fn limb_profile_of_a_tube_counts_rings_from_the_base() {
+        let (k, rings, h) = (12, 6, 0.5);
+        let (v, f) = tube(k, rings, h);
+        // From the far end: the rim is the last ring, distances count down.
+        let p = limb_profile(&v, &f, [0.0, 0.0, 10.0]).unwrap().unwrap();
+        assert_eq!(p.rim, ((rings - 1) * k..rings * k).collect::<Vec<_>>());
+        let p = limb_profile(&v, &f, [0.0, 0.0, -1.0]).unwrap().unwrap();
+        assert_eq!(p.rim, (0..k).collect::<Vec<_>>());
+        // A face of band r has two vertices on one ring and one on the next: its mean
+        // distance is (r + 1/3) h or (r + 2/3) h (the rings are h apart along the axis,
+        // the shortest path runs straight up the tube's edges).
+        for (i, &s) in p.distance.iter().enumerate() {
+            let r = (i / (2 * k)) as f64;
+            let frac = if i % 2 == 0 { 1.0 / 3.0 } else { 2.0 / 3.0 };
+            assert!((s - (r + frac) * h).abs() < 1e-12, "face {i}: {s}");
+        }
+        // The faces tile the tube's polygonal surface: side 2 sin(pi/k), height h.
+        let total: f64 = p.area.iter().sum();
+        let side = 2.0 * (std::f64::consts::PI / k as f64).sin();
+        assert!((total - side * h * (rings - 1) as f64 * k as f64).abs() < 1e-12);
+    }
+
+    #[test]
+    fn limb_profile_of_a_closed_surface_is_none_and_bad_ids_are_refused() {
+        // A tetrahedron has no border.
+        let v = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let f = [0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2];
+        assert_eq!(limb_profile(&v, &f, [0.0; 3]).unwrap(), None);
+        let e = limb_profile(&v, &[0, 1, 7], [0.0; 3]).unwrap_err();
+        assert!(e.to_string().contains("face 0 refers to vertex 7"), "{e}");
+    }
+
+    #[test]
+    fn piece_at_on_a_path_and_a_fan() {
+        // A strip of triangles over vertices 0..6: (0,1,2), (1,2,3), (2,3,4), (3,4,5).
+        let lf = [0, 1, 2, 1, 2, 3, 2, 3, 4, 3, 4, 5];
+        let mut adj = vec![Vec::new(); 6];
+        for t in lf.chunks(3) {
+            for k in 0..3 {
+                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                if !adj[a].contains(&b) {
+                    adj[a].push(b);
+                    adj[b].push(a);
+                }
+            }
+        }
+        let mut indptr = vec![0i64];
+        let mut indices = Vec::new();
+        for a in &mut adj {
+            a.sort_unstable();
+            indices.extend(a.iter().map(|&x| x as i64));
+            indptr.push(indices.len() as i64);
+        }
+        let mask = [true, true, true, false, true, true];
+        let p = piece_at(&indptr, &indices, &lf, &mask, 0).unwrap();
+        // 4 and 5 are in the mask but reached only through 3 (out) or 2 (in: 2-4 edge).
+        assert_eq!(p.vertices, [true, true, true, false, true, true]);
+        assert_eq!(p.ring, [false, true, true, false, true, true]);
+        assert_eq!(p.faces, [true, true, true, true]);
+        let p = piece_at(&indptr, &indices, &lf, &mask, 3).unwrap();
+        assert!(!p.vertices.iter().any(|&x| x) && !p.faces.iter().any(|&x| x));
+        let mask = [true, true, false, false, false, false];
+        let p = piece_at(&indptr, &indices, &lf, &mask, 1).unwrap();
+        assert_eq!(p.ring, [true, true, false, false, false, false]);
+        assert_eq!(p.faces, [true, false, false, false]);
+    }
+
+    #[test]
+    fn distances_from_several_sources() {
+        // A path 0 - 1 - 2 - 3 with edges 1, 2, 4, and an isolated node 4.
+        let indptr = [0, 1, 3, 5, 6, 6];
+        let indices = [1, 0, 2, 1, 3, 2];
+        let w = [1.0, 1.0, 2.0, 2.0, 4.0, 4.0];
+        let d = distances(&indptr, &indices, &w, &[0]).unwrap();
+        assert_eq!(d[..4], [0.0, 1.0, 3.0, 7.0]);
+        assert!(d[4].is_infinite());
+        let d = distances(&indptr, &indices, &w, &[0, 3]).unwrap();
+        assert_eq!(d[..4], [0.0, 1.0, 3.0, 0.0]);
+        let e = distances(&indptr, &indices, &w, &[5]).unwrap_err();
+        assert!(e.to_string().contains("sources"), "{e}");
+    }
+}
