@@ -15,8 +15,11 @@ __all__ = [
     "InsideTest",
     "Sdf",
     "__version__",
+    "absorb_slivers",
     "agd",
     "body_matrices",
+    "border_loop_lengths",
+    "branch_region",
     "check_plumber_param",
     "classify_touch",
     "clear_arms",
@@ -25,6 +28,7 @@ __all__ = [
     "face_components",
     "face_normals",
     "face_pairs",
+    "faces_within",
     "genus",
     "graph_distances",
     "grasp",
@@ -261,6 +265,29 @@ def limb_profile(
     faces: npt.NDArray[np.int64],
     base: tuple[float, float, float],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int64]] | None: ...
+def faces_within(
+    local_faces: npt.NDArray[np.int64], mask: npt.NDArray[np.bool_]
+) -> npt.NDArray[np.bool_]: ...
+def branch_region(
+    indptr: npt.NDArray[np.int64],
+    indices: npt.NDArray[np.int64],
+    local_faces: npt.NDArray[np.int64],
+    pa: npt.NDArray[np.int64],
+    pb: npt.NDArray[np.int64],
+    f: npt.NDArray[np.float64],
+    label: npt.NDArray[np.int64],
+    m: int,
+    below: tuple[float, float] | None = None,
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]: ...
+def border_loop_lengths(
+    faces: npt.NDArray[np.int64], points: npt.NDArray[np.float64]
+) -> list[float]: ...
+def absorb_slivers(
+    pa: npt.NDArray[np.int64],
+    pb: npt.NDArray[np.int64],
+    labels: npt.NDArray[np.int64],
+    rounds: int,
+) -> npt.NDArray[np.int64]: ...
 def split_geometry(
     vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
 ) -> tuple[

@@ -384,8 +384,12 @@ def _split_once(
     whole = [np.arange(len(faces), dtype=np.int64)]
     if len(faces) < p.min_faces:
         return whole
+    from handhold import _core
+
     verts, lf, g, pa, pb, pair_concave, pair_turn = _split_geometry(vertices, faces)
     n = len(verts)
+    indptr = np.asarray(g.indptr, dtype=np.int64)
+    indices = np.asarray(g.indices, dtype=np.int64)
     tri = vertices[faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     total = float(area.sum())
@@ -416,15 +420,16 @@ def _split_once(
         from_rim = bool(near_rim[m])
         if from_rim and p.min_band_length <= 0:
             continue
-        in_branch = label == m
-        region, t_low = in_branch, fmin
+        t_low, below = fmin, None
         if np.isfinite(dies):
             # Look below the level where the branch meets an older one too (a stub's
             # junction is often just there), in the superlevel component of its tip.
             t_low = max(fmin, dies - (f[m] - dies))
-            region = in_branch | (_component(g, f >= t_low, m) & (f < dies))
-        face_in = region[lf].all(axis=1)
-        pair_in = face_in[pa] & face_in[pb]
+            below = (t_low, float(dies))
+        # The branch, and the faces and face pairs of the region (in the core).
+        in_branch, face_in, pair_in = _core.branch_region(
+            indptr, indices, lf, pa, pb, f, label, int(m), below
+        )
         crease = (pair_level[pair_in], pair_concave[pair_in])
         turn = (pair_level[pair_in], pair_turn[pair_in])
         # The crease's cut first, the bend's if the crease's is no limb's cut.
@@ -534,7 +539,7 @@ def _above_siblings(
         return cut
     free = (f >= t_cut) & (part_of == 0)
     reach = _component(g, free, m)
-    own = (reach & (label == m))[lf].all(axis=1)
+    own = _faces_within(lf, reach & (label == m))
     least = p.min_sibling * float(area[own].sum())
     depth = float(f[m]) - t_cut
     levels = [
@@ -546,7 +551,7 @@ def _above_siblings(
         return cut
     level = float(max(levels))
     # Two ends of a dumbbell are no limbs: a body must be left below where they join.
-    below = ((f < level) & (part_of == 0))[lf].all(axis=1)
+    below = _faces_within(lf, (f < level) & (part_of == 0))
     if float(area[below].sum()) < _CORE_BELOW * float(area[own].sum()):
         return cut
     return (level, perimeter, False)
@@ -750,15 +755,14 @@ def _prefer_join(
 
 
 def _border_loop_lengths(faces: IndexArray, points: FloatArray) -> list[float]:
-    """Length of every loop of border edges (edges of one face only) of a face set."""
-    n = int(faces.max()) + 1 if len(faces) else 0
-    edges, count, nodes, loop = border_loops(faces, n)
-    border = edges[count == 1]
-    if len(border) == 0:
-        return []
-    a, b = border[:, 0], border[:, 1]
-    length = np.linalg.norm(points[a] - points[b], axis=1)
-    return [float(x) for x in np.bincount(loop[np.searchsorted(nodes, a)], weights=length)]
+    """Length of every loop of border edges (edges of one face only) of a face set (in
+    the core, ``body_split::border_loop_lengths``; the loops as :func:`border_loops`)."""
+    from handhold import _core
+
+    return _core.border_loop_lengths(
+        np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3),
+        np.ascontiguousarray(points, dtype=np.float64),
+    )
 
 
 def border_loops(faces: IndexArray, n: int) -> tuple[IndexArray, IntArray, IntArray, IntArray]:
@@ -889,6 +893,16 @@ def _piece_at(
         np.ascontiguousarray(lf, dtype=np.int64),
         np.ascontiguousarray(mask, dtype=np.bool_),
         int(start),
+    )
+
+
+def _faces_within(lf: IntArray, mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """The faces of ``lf`` with all three vertices in ``mask`` (``mask[lf].all(axis=1)``,
+    in the core)."""
+    from handhold import _core
+
+    return _core.faces_within(
+        np.ascontiguousarray(lf, dtype=np.int64), np.ascontiguousarray(mask, dtype=np.bool_)
     )
 
 
@@ -1061,15 +1075,14 @@ def _whole_agd(vertices: FloatArray, faces: IndexArray, p: BodySplitParams) -> F
 
 def _absorb_slivers(faces: IndexArray, fb: IntArray, local: IntArray) -> None:
     """Give every face of ``fb`` still labelled -1 in ``local`` the label of a labelled
-    neighbour (across an edge), growing inwards until none is left (in place)."""
+    neighbour (across an edge), growing inwards until none is left (in place; the
+    rounds in the core, ``body_split::absorb_slivers``: one neighbour's label per face
+    and round, the last pair listed)."""
+    from handhold import _core
+
     a, b = _face_pairs(faces[fb])
     pa, pb = fb[np.r_[a, b]], fb[np.r_[b, a]]
-    for _ in range(len(fb)):
-        give = (local[pa] < 0) & (local[pb] >= 0)
-        if not give.any():
-            return
-        # One neighbour's label per face that still has none (the last one listed).
-        local[pa[give]] = local[pb[give]]
+    local[:] = _core.absorb_slivers(pa, pb, local, len(fb))
 
 
 def _links(faces: IndexArray, face_part: IntArray) -> list[tuple[int, int]]:

@@ -51,6 +51,189 @@ fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64
     dist
 }
 
+/// The edges of a face set (local vertex ids below `n`), each once as (lower, higher,
+/// number of faces holding it), sorted; the vertices on its border (edges of one face
+/// only), ascending, and the border loop of each (numbered in order of each loop's least
+/// vertex, as scipy's `connected_components`): `constrictions.border_loops`.
+struct Border {
+    edges: Vec<(usize, usize, usize)>,
+    on: Vec<usize>,
+    loops: Vec<usize>,
+}
+
+fn border(lf: &[[usize; 3]], n: usize) -> Border {
+    let mut e: Vec<(usize, usize)> = lf
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    e.sort_unstable();
+    let mut edges: Vec<(usize, usize, usize)> = Vec::new();
+    for &(a, b) in &e {
+        match edges.last_mut() {
+            Some(u) if u.0 == a && u.1 == b => u.2 += 1,
+            _ => edges.push((a, b, 1)),
+        }
+    }
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let mut on_border = vec![false; n];
+    for &(a, b, c) in &edges {
+        if c == 1 {
+            on_border[a] = true;
+            on_border[b] = true;
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let on: Vec<usize> = (0..n).filter(|&v| on_border[v]).collect();
+    let mut loop_of_root = vec![usize::MAX; n];
+    let mut n_loops = 0;
+    let mut loops = Vec::with_capacity(on.len());
+    for &v in &on {
+        let r = find(&mut parent, v);
+        if loop_of_root[r] == usize::MAX {
+            loop_of_root[r] = n_loops;
+            n_loops += 1;
+        }
+        loops.push(loop_of_root[r]);
+    }
+    Border { edges, on, loops }
+}
+
+/// Checked local faces: triples of ids below `n`.
+fn checked_faces(faces: &[i64], n: usize) -> Result<Vec<[usize; 3]>> {
+    (0..faces.len() / 3).map(|f| face(faces, f, n)).collect()
+}
+
+/// The length of every border loop of a face set (`constrictions._border_loop_lengths`;
+/// `faces` in ids of `points`, loops as [`border`] numbers them): each loop's border edges
+/// summed in edge order, as `np.bincount`.
+pub fn border_loop_lengths(faces: &[i64], points: &[f64]) -> Result<Vec<f64>> {
+    let n = points.len() / 3;
+    let lf = checked_faces(faces, n)?;
+    let b = border(&lf, n);
+    let n_loops = b.loops.iter().max().map_or(0, |&l| l + 1);
+    let mut loop_of = vec![usize::MAX; n];
+    for (&v, &l) in b.on.iter().zip(&b.loops) {
+        loop_of[v] = l;
+    }
+    let mut out = vec![0.0; n_loops];
+    for &(a, c, k) in &b.edges {
+        if k == 1 {
+            out[loop_of[a]] += norm3(sub(v3(points, a), v3(points, c)));
+        }
+    }
+    Ok(out)
+}
+
+/// The faces of `local_faces` with all three vertices in `mask` (`mask[lf].all(axis=1)`).
+pub fn faces_within(local_faces: &[i64], mask: &[bool]) -> Result<Vec<bool>> {
+    Ok(checked_faces(local_faces, mask.len())?
+        .iter()
+        .map(|t| t.iter().all(|&v| mask[v]))
+        .collect())
+}
+
+/// Where `_split_once` looks for the part of the branch of maximum `m`: the branch's
+/// vertices (`label == m`), and the faces and face pairs (`pa`, `pb`) of its region, all
+/// of whose vertices are in the branch or, with `below = Some((t_low, dies))`, in the
+/// piece of `f >= t_low` that holds `m` at levels under `dies` (below where the branch
+/// meets an older one).
+pub struct BranchRegion {
+    pub in_branch: Vec<bool>,
+    pub faces: Vec<bool>,
+    pub pairs: Vec<bool>,
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn branch_region(
+    indptr: &[i64],
+    indices: &[i64],
+    local_faces: &[i64],
+    pa: &[usize],
+    pb: &[usize],
+    f: &[f64],
+    label: &[i64],
+    m: usize,
+    below: Option<(f64, f64)>,
+) -> Result<BranchRegion> {
+    let n = f.len();
+    if label.len() != n {
+        return Err(CoreError::BadParameter {
+            name: "label",
+            value: label.len() as f64,
+            expected: "one label per node",
+        });
+    }
+    let in_branch: Vec<bool> = label.iter().map(|&l| l == m as i64).collect();
+    let mut region = in_branch.clone();
+    if let Some((t_low, dies)) = below {
+        let high: Vec<bool> = f.iter().map(|&x| x >= t_low).collect();
+        let piece = component(indptr, indices, &high, m)?;
+        for ((r, &p), &x) in region.iter_mut().zip(&piece).zip(f) {
+            *r |= p && x < dies;
+        }
+    }
+    let faces = faces_within(local_faces, &region)?;
+    let mut pairs = Vec::with_capacity(pa.len());
+    for (&a, &b) in pa.iter().zip(pb) {
+        let ok = faces
+            .get(a)
+            .zip(faces.get(b))
+            .ok_or(CoreError::BadParameter {
+                name: "face pairs",
+                value: a.max(b) as f64,
+                expected: "face ids of local_faces",
+            })?;
+        pairs.push(*ok.0 && *ok.1);
+    }
+    Ok(BranchRegion {
+        in_branch,
+        faces,
+        pairs,
+    })
+}
+
+/// `constrictions._absorb_slivers`: every face still labelled -1 takes the label of a
+/// labelled neighbour across an edge (`pa[i]` from `pb[i]`, both ways listed), growing
+/// inwards round by round until none changes or `rounds` are done; within a round the
+/// labels are read before any is written and the last pair listed wins (numpy's
+/// `local[pa[give]] = local[pb[give]]`).
+pub fn absorb_slivers(pa: &[usize], pb: &[usize], labels: &mut [i64], rounds: usize) -> Result<()> {
+    if let Some(&x) = pa.iter().chain(pb).find(|&&x| x >= labels.len()) {
+        return Err(CoreError::BadParameter {
+            name: "face pairs",
+            value: x as f64,
+            expected: "face ids of the labels",
+        });
+    }
+    let mut give = Vec::new();
+    for _ in 0..rounds {
+        give.clear();
+        give.extend(
+            pa.iter()
+                .zip(pb)
+                .filter(|&(&a, &b)| labels[a] < 0 && labels[b] >= 0)
+                .map(|(&a, &b)| (a, labels[b])),
+        );
+        if give.is_empty() {
+            break;
+        }
+        for &(a, l) in &give {
+            labels[a] = l;
+        }
+    }
+    Ok(())
+}
+
 /// Geodesic distances along a CSR graph's edges from the nearest of `sources`
 /// (`_cut_at_join`'s ball round a tip; scipy's `dijkstra`, the same numbers).
 pub fn distances(
@@ -148,59 +331,15 @@ pub fn limb_profile(vertices: &[f64], faces: &[i64], base: V3) -> Result<Option<
     }
     let n = verts.len();
     let lf: Vec<[usize; 3]> = fs.iter().map(|t| t.map(|v| local[v])).collect();
-    // Every corner's edge (lower, higher), sorted; runs of equal ones are one edge.
-    let mut e: Vec<(usize, usize)> = lf
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
-        .collect();
-    e.sort_unstable();
-    let mut uniq: Vec<(usize, usize, usize)> = Vec::new(); // (a, b, count)
-    for &(a, b) in &e {
-        match uniq.last_mut() {
-            Some(u) if u.0 == a && u.1 == b => u.2 += 1,
-            _ => uniq.push((a, b, 1)),
-        }
-    }
-    // The border's vertices (ascending) and their loops (union-find, numbered in order
-    // of each loop's least vertex, as scipy's connected_components).
-    let mut on_border = vec![false; n];
-    for &(a, b, c) in &uniq {
-        if c == 1 {
-            on_border[a] = true;
-            on_border[b] = true;
-        }
-    }
-    let on: Vec<usize> = (0..n).filter(|&v| on_border[v]).collect();
+    let Border {
+        edges: uniq,
+        on,
+        loops,
+    } = border(&lf, n);
     if on.is_empty() {
         return Ok(None);
     }
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut [usize], mut x: usize) -> usize {
-        while p[x] != x {
-            p[x] = p[p[x]];
-            x = p[x];
-        }
-        x
-    }
-    for &(a, b, c) in &uniq {
-        if c == 1 {
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-            if ra != rb {
-                parent[ra.max(rb)] = ra.min(rb);
-            }
-        }
-    }
-    let mut loop_of_root = vec![usize::MAX; n];
-    let mut n_loops = 0;
-    let mut loops = Vec::with_capacity(on.len());
-    for &v in &on {
-        let r = find(&mut parent, v);
-        if loop_of_root[r] == usize::MAX {
-            loop_of_root[r] = n_loops;
-            n_loops += 1;
-        }
-        loops.push(loop_of_root[r]);
-    }
+    let n_loops = loops.iter().max().map_or(0, |&l| l + 1);
     // The loops' mean distance from `base` (np.bincount: summed in vertex order).
     let (mut tot, mut cnt) = (vec![0.0f64; n_loops], vec![0usize; n_loops]);
     for (&v, &l) in on.iter().zip(&loops) {
@@ -387,5 +526,63 @@ mod tests {
         assert_eq!(d[..4], [0.0, 1.0, 3.0, 0.0]);
         let e = distances(&indptr, &indices, &w, &[5]).unwrap_err();
         assert!(e.to_string().contains("sources"), "{e}");
+    }
+    #[test]
+    fn border_loop_lengths_of_a_tube_are_its_two_rims() {
+        let (k, rings) = (10, 4);
+        let (v, f) = tube(k, rings, 0.3);
+        let got = border_loop_lengths(&f, &v).unwrap();
+        let rim = 2.0 * k as f64 * (std::f64::consts::PI / k as f64).sin();
+        assert_eq!(got.len(), 2);
+        for x in got {
+            assert!((x - rim).abs() < 1e-12, "{x}");
+        }
+        let closed = [0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2];
+        assert!(border_loop_lengths(&closed, &[0.0; 12]).unwrap().is_empty());
+        assert!(border_loop_lengths(&[0, 1, 4], &[0.0; 12]).is_err());
+    }
+
+    #[test]
+    fn branch_region_and_faces_within_on_a_strip() {
+        // The strip of `piece_at_on_a_path_and_a_fan`, f rising along it, two branches.
+        let lf = [0, 1, 2, 1, 2, 3, 2, 3, 4, 3, 4, 5];
+        let indptr = [0, 2, 5, 9, 13, 16, 18];
+        let indices = [1, 2, 0, 2, 3, 0, 1, 3, 4, 1, 2, 4, 5, 2, 3, 5, 3, 4];
+        let (pa, pb) = (vec![0, 1, 2], vec![1, 2, 3]);
+        let f = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let label = [2, 2, 2, 5, 5, 5];
+        assert_eq!(
+            faces_within(&lf, &[true, true, true, true, false, false]).unwrap(),
+            [true, true, false, false]
+        );
+        let r = branch_region(&indptr, &indices, &lf, &pa, &pb, &f, &label, 5, None).unwrap();
+        assert_eq!(r.in_branch, [false, false, false, true, true, true]);
+        assert_eq!(r.faces, [false, false, false, true]);
+        assert_eq!(r.pairs, [false, false, false]);
+        // Below where it dies (3.0), down to 1.5: vertex 2 joins the region.
+        let below = Some((1.5, 3.0));
+        let r = branch_region(&indptr, &indices, &lf, &pa, &pb, &f, &label, 5, below).unwrap();
+        assert_eq!(r.faces, [false, false, true, true]);
+        assert_eq!(r.pairs, [false, false, true]);
+        assert!(branch_region(&indptr, &indices, &lf, &pa, &pb, &f, &label[..5], 5, None).is_err());
+    }
+
+    #[test]
+    fn absorb_slivers_grows_labels_inwards_last_pair_winning() {
+        // A row of faces 0 - 1 - 2 - 3 - 4 (pairs both ways), labelled at the ends.
+        let pa = [0, 1, 2, 3, 1, 2, 3, 4];
+        let pb = [1, 2, 3, 4, 0, 1, 2, 3];
+        let mut l = [7, -1, -1, -1, 9];
+        absorb_slivers(&pa, &pb, &mut l, 5).unwrap();
+        assert_eq!(l, [7, 7, 7, 9, 9]);
+        // Face 2 is reached by both in the same round: the pair listed last (from 1)
+        // wins over the first (from 3).
+        let mut l = [7, 7, -1, 9, 9];
+        absorb_slivers(&pa, &pb, &mut l, 5).unwrap();
+        assert_eq!(l, [7, 7, 7, 9, 9]);
+        let mut l = [7, -1, -1, -1, 9];
+        absorb_slivers(&pa, &pb, &mut l, 1).unwrap();
+        assert_eq!(l, [7, 7, -1, 9, 9]);
+        assert!(absorb_slivers(&[5], &[0], &mut l, 1).is_err());
     }
 }

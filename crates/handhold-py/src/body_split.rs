@@ -78,9 +78,91 @@ fn limb_profile<'py>(
     )?))
 }
 
+/// The faces with all three vertices in `mask` (`constrictions._faces_within`).
+#[pyfunction]
+fn faces_within<'py>(
+    py: Python<'py>,
+    local_faces: PyReadonlyArray2<'_, i64>,
+    mask: PyReadonlyArray1<'_, bool>,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let (lf, m) = (flat3(&local_faces, "local_faces")?, mask.as_slice()?);
+    let out = py.detach(|| body_split::faces_within(lf, m)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, out))
+}
+
+/// The branch of maximum `m`, its region's faces and face pairs
+/// (`constrictions._branch_region`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (indptr, indices, local_faces, pa, pb, f, label, m, below=None))]
+fn branch_region<'py>(
+    py: Python<'py>,
+    indptr: PyReadonlyArray1<'_, i64>,
+    indices: PyReadonlyArray1<'_, i64>,
+    local_faces: PyReadonlyArray2<'_, i64>,
+    pa: PyReadonlyArray1<'_, i64>,
+    pb: PyReadonlyArray1<'_, i64>,
+    f: PyReadonlyArray1<'_, f64>,
+    label: PyReadonlyArray1<'_, i64>,
+    m: usize,
+    below: Option<(f64, f64)>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let (ip, ix, lf) = (
+        indptr.as_slice()?,
+        indices.as_slice()?,
+        flat3(&local_faces, "local_faces")?,
+    );
+    let (a, b) = (ids(pa.as_slice()?, "pa")?, ids(pb.as_slice()?, "pb")?);
+    let (fv, lab) = (f.as_slice()?, label.as_slice()?);
+    let r = py
+        .detach(|| body_split::branch_region(ip, ix, lf, &a, &b, fv, lab, m, below))
+        .map_err(err)?;
+    PyTuple::new(
+        py,
+        [
+            PyArray1::from_vec(py, r.in_branch),
+            PyArray1::from_vec(py, r.faces),
+            PyArray1::from_vec(py, r.pairs),
+        ],
+    )
+}
+
+/// The length of every border loop of a face set (`constrictions._border_loop_lengths`).
+#[pyfunction]
+fn border_loop_lengths(
+    py: Python<'_>,
+    faces: PyReadonlyArray2<'_, i64>,
+    points: PyReadonlyArray2<'_, f64>,
+) -> PyResult<Vec<f64>> {
+    let (f, p) = (flat3(&faces, "faces")?, flat3(&points, "points")?);
+    py.detach(|| body_split::border_loop_lengths(f, p))
+        .map_err(err)
+}
+
+/// Labels grown into the unlabelled (-1) faces across the face pairs
+/// (`constrictions._absorb_slivers`).
+#[pyfunction]
+fn absorb_slivers<'py>(
+    py: Python<'py>,
+    pa: PyReadonlyArray1<'_, i64>,
+    pb: PyReadonlyArray1<'_, i64>,
+    labels: PyReadonlyArray1<'_, i64>,
+    rounds: usize,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let (a, b) = (ids(pa.as_slice()?, "pa")?, ids(pb.as_slice()?, "pb")?);
+    let mut l = labels.as_slice()?.to_vec();
+    py.detach(|| body_split::absorb_slivers(&a, &b, &mut l, rounds))
+        .map_err(err)?;
+    Ok(PyArray1::from_vec(py, l))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(graph_distances, m)?)?;
     m.add_function(wrap_pyfunction!(piece_at, m)?)?;
     m.add_function(wrap_pyfunction!(limb_profile, m)?)?;
+    m.add_function(wrap_pyfunction!(faces_within, m)?)?;
+    m.add_function(wrap_pyfunction!(branch_region, m)?)?;
+    m.add_function(wrap_pyfunction!(border_loop_lengths, m)?)?;
+    m.add_function(wrap_pyfunction!(absorb_slivers, m)?)?;
     Ok(())
 }
