@@ -24,8 +24,10 @@ __all__ = [
     "classify_touch",
     "clear_arms",
     "component",
+    "convexity",
     "distance_matrix",
     "face_components",
+    "face_means",
     "face_normals",
     "face_pairs",
     "faces_within",
@@ -288,6 +290,15 @@ def absorb_slivers(
     labels: npt.NDArray[np.int64],
     rounds: int,
 ) -> npt.NDArray[np.int64]: ...
+def face_means(
+    local_faces: npt.NDArray[np.int64], values: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]: ...
+def convexity(
+    vertices: npt.NDArray[np.float64],
+    faces: npt.NDArray[np.int64],
+    area: npt.NDArray[np.float64],
+    sel: npt.NDArray[np.bool_],
+) -> float: ...
 def split_geometry(
     vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]
 ) -> tuple[

@@ -402,7 +402,7 @@ def _split_once(
     bin_w = 1.5 * edge_len
     # The concavity of every pair of faces across an edge and its turning came with the
     # graph (:func:`_split_geometry`); both at the pair's level.
-    ffc = f[lf].mean(axis=1)
+    ffc = _face_means(lf, f)
     pair_level = 0.5 * (ffc[pa] + ffc[pb])
     # The area of every branch (a face belongs to its first vertex's).
     branch_area = np.asarray(
@@ -450,7 +450,7 @@ def _split_once(
                     g,
                     lf,
                     area,
-                    tri,
+                    faces,
                     total,
                     in_branch,
                     part_of,
@@ -471,7 +471,7 @@ def _split_once(
                         g,
                         lf,
                         area,
-                        tri,
+                        faces,
                         total,
                         part_of,
                         vertices,
@@ -565,7 +565,7 @@ def _part_at(
     g: csr_matrix,
     lf: IntArray,
     area: FloatArray,
-    tri: FloatArray,
+    faces: IndexArray,
     total: float,
     in_branch: npt.NDArray[np.bool_],
     part_of: IntArray,
@@ -604,7 +604,7 @@ def _part_at(
     a = float(area[fsel].sum())
     if a < p.min_area * total or a > p.max_area * total:
         return None
-    if _convexity(tri[fsel], area[fsel]) < p.min_convexity:
+    if _convexity(vertices, faces, area, fsel) < p.min_convexity:
         return None  # its surface faces inwards: a cup's inside, not a limb
     if from_rim:
         length = _loop_length(f, lf, vertices[verts], piece, t_cut)
@@ -638,7 +638,7 @@ def _cut_at_join(
     g: csr_matrix,
     lf: IntArray,
     area: FloatArray,
-    tri: FloatArray,
+    faces: IndexArray,
     total: float,
     part_of: IntArray,
     vertices: FloatArray,
@@ -678,7 +678,7 @@ def _cut_at_join(
     edges = np.linspace(0.0, reach, n_bins + 1)
     width = edges[1] - edges[0]
     mid = 0.5 * (edges[:-1] + edges[1:])
-    fd = d[lf].mean(axis=1)
+    fd = _face_means(lf, d)
     ball: npt.NDArray[np.bool_] = np.asarray(d <= reach, dtype=np.bool_)
     sel = np.asarray(ball[lf].all(axis=1), dtype=np.bool_)
     hist, _ = np.histogram(fd[sel], bins=edges, weights=area[sel])
@@ -718,7 +718,7 @@ def _cut_at_join(
         g,
         lf,
         area,
-        tri,
+        faces,
         total,
         ball,
         np.zeros_like(part_of),
@@ -834,16 +834,21 @@ def _inside(vertices: FloatArray, faces: IndexArray, point: FloatArray) -> bool:
     return bool(d[0] < 0)
 
 
-def _convexity(tri: FloatArray, area: FloatArray) -> float:
-    """Area-weighted mean cosine between each face's normal and the direction from the
-    piece's centre to the face: near 1 for a limb or a head, below 0 where the surface
-    faces inwards (the inside of a cup)."""
-    c = tri.mean(axis=1)
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    d = c - np.average(c, axis=0, weights=area)
-    dn = np.linalg.norm(d, axis=1) * np.linalg.norm(n, axis=1)
-    cos = np.einsum("ij,ij->i", n, d) / np.maximum(dn, 1e-300)
-    return float(np.average(cos, weights=area)) if area.sum() > 0 else 0.0
+def _convexity(
+    vertices: FloatArray, faces: IndexArray, area: FloatArray, sel: npt.NDArray[np.bool_]
+) -> float:
+    """Area-weighted mean cosine between the normal of each face of ``sel`` (of
+    ``faces``, areas ``area``) and the direction from those faces' centre to the face:
+    near 1 for a limb or a head, below 0 where the surface faces inwards (the inside of
+    a cup). In the core (``body_split::convexity``: the numpy code's numbers)."""
+    from handhold import _core
+
+    return _core.convexity(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64),
+        np.ascontiguousarray(area, dtype=np.float64),
+        np.ascontiguousarray(sel, dtype=np.bool_),
+    )
 
 
 def _cut_shape(points: FloatArray, tip: FloatArray) -> tuple[float, float]:
@@ -893,6 +898,16 @@ def _piece_at(
         np.ascontiguousarray(lf, dtype=np.int64),
         np.ascontiguousarray(mask, dtype=np.bool_),
         int(start),
+    )
+
+
+def _face_means(lf: IntArray, values: FloatArray) -> FloatArray:
+    """Every face's mean of a per-vertex value (``values[lf].mean(axis=1)``, in the
+    core)."""
+    from handhold import _core
+
+    return _core.face_means(
+        np.ascontiguousarray(lf, dtype=np.int64), np.ascontiguousarray(values, dtype=np.float64)
     )
 
 

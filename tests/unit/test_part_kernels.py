@@ -16,11 +16,16 @@ import numpy.typing as npt
 import pytest
 from handhold import _core, load_mesh, synthetic
 from handhold.constrictions import (
+    _absorb_slivers,
     _agd,
+    _border_loop_lengths,
     _component,
+    _convexity,
     _distances,
     _face_components,
+    _face_means,
     _face_pairs,
+    _faces_within,
     _graph,
     _inside,
     _piece_at,
@@ -326,6 +331,43 @@ def _piece_at_ref(
     return piece, piece & (outside > 0), piece[lf].sum(axis=1) >= 2
 
 
+def _convexity_ref(
+    vertices: FloatArray, faces: IndexArray, area: FloatArray, sel: npt.NDArray[np.bool_]
+) -> float:
+    """Area-weighted mean cosine between the faces' normals and their directions from
+    the faces' centre (``constrictions._convexity``)."""
+    tri, area = vertices[faces[sel]], area[sel]
+    c = tri.mean(axis=1)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    d = c - np.average(c, axis=0, weights=area)
+    dn = np.linalg.norm(d, axis=1) * np.linalg.norm(n, axis=1)
+    cos = np.einsum("ij,ij->i", n, d) / np.maximum(dn, 1e-300)
+    return float(np.average(cos, weights=area)) if area.sum() > 0 else 0.0
+
+
+def _border_loop_lengths_ref(faces: IndexArray, points: FloatArray) -> list[float]:
+    """Length of every loop of border edges of a face set."""
+    n = int(faces.max()) + 1 if len(faces) else 0
+    edges, count, nodes, loop = border_loops(faces, n)
+    border = edges[count == 1]
+    if len(border) == 0:
+        return []
+    a, b = border[:, 0], border[:, 1]
+    length = np.linalg.norm(points[a] - points[b], axis=1)
+    return [float(x) for x in np.bincount(loop[np.searchsorted(nodes, a)], weights=length)]
+
+
+def _absorb_slivers_ref(faces: IndexArray, fb: IntArray, local: IntArray) -> None:
+    """Labels grown into the unlabelled faces of ``fb`` (in place)."""
+    a, b = _face_pairs_ref(faces[fb])
+    pa, pb = fb[np.r_[a, b]], fb[np.r_[b, a]]
+    for _ in range(len(fb)):
+        give = (local[pa] < 0) & (local[pb] >= 0)
+        if not give.any():
+            return
+        local[pa[give]] = local[pb[give]]
+
+
 def _distances_ref(g: csr_matrix, source: int) -> FloatArray:
     return np.asarray(dijkstra(g, indices=source), dtype=np.float64)
 
@@ -540,6 +582,40 @@ def test_piece_at_and_distances(shared_data: Path) -> None:
         _distances(g, g.shape[0])
 
 
+def test_face_masks_convexity_loops_and_slivers(shared_data: Path) -> None:
+    """Faces within a mask, faces' means, the convexity of a face set, its border loops'
+    lengths and the sliver rounds, bit for bit against numpy on the AGD's superlevel
+    sets of whole meshes and of face sets with a rim."""
+    for name, m in _meshes(shared_data):
+        for sel in (m.faces, m.faces[: len(m.faces) // 2]):
+            verts, lf, g, *_ = _split_geometry(m.vertices, sel)
+            f = _agd(g, g.shape[0], 4)
+            assert np.array_equal(_face_means(lf, f), f[lf].mean(axis=1)), name
+            tri = m.vertices[sel]
+            area = 0.5 * np.linalg.norm(
+                np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1
+            )
+            for q in (0.0, 0.5, 0.9):
+                mask = f >= np.quantile(f, q)
+                within = _faces_within(lf, mask)
+                assert np.array_equal(within, mask[lf].all(axis=1)), (name, q)
+                got = _convexity(m.vertices, sel, area, within)
+                assert got == _convexity_ref(m.vertices, sel, area, within), (name, q)
+                points = m.vertices[verts]
+                assert _border_loop_lengths(lf[within], points) == _border_loop_lengths_ref(
+                    lf[within], points
+                ), (name, q)
+            none = np.zeros(len(sel), dtype=np.bool_)
+            assert _convexity(m.vertices, sel, area, none) == 0.0
+            # Labels on a tenth of the faces, grown into the rest.
+            fb = np.arange(len(m.faces), dtype=np.int64)
+            local = np.where(np.arange(len(fb)) % 10 == 0, np.arange(len(fb)) // 10, -1)
+            want = local.copy()
+            _absorb_slivers(m.faces, fb, local)
+            _absorb_slivers_ref(m.faces, fb, want)
+            assert np.array_equal(local, want) and (local >= 0).all(), name
+
+
 def test_limb_profile(shared_data: Path) -> None:
     """A tube's girth profile, bit for bit, from either end of face sets with a rim (a
     half, a third of the faces: several pieces and loops); None on a closed surface."""
@@ -595,6 +671,9 @@ def test_psb_labels_as_with_the_numpy_passes(
         (constrictions, "_piece_at", _piece_at_ref),
         (constrictions, "_distances", _distances_ref),
         (constrictions, "limb_profile", limb_profile_ref),
+        (constrictions, "_convexity", _convexity_ref),
+        (constrictions, "_border_loop_lengths", _border_loop_lengths_ref),
+        (constrictions, "_absorb_slivers", _absorb_slivers_ref),
         (part_tubes, "_plane_loops", _plane_loops_ref),
         (part_tubes, "genus", genus_ref),
         (part_tubes, "_face_normals", _face_normals_ref),

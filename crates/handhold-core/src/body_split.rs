@@ -8,7 +8,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::geom::{sub, V3};
-use crate::parts::{component, csr, face, norm3, v3};
+use crate::parts::{csr, face, norm3, v3};
 
 /// Shortest path lengths from the nearest of `sources` (Dijkstra; `f64::INFINITY` where
 /// unreachable), as scipy's `dijkstra(g, indices=sources, min_only=True)`. With positive
@@ -49,6 +49,46 @@ fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64
         }
     }
     dist
+}
+
+/// The nodes of `mask` reachable from `start` through `mask` over a CSR graph (none when
+/// `start` is not in it), as `parts::component`, but checking only the rows it walks
+/// (the body split asks this of one graph hundreds of times).
+fn walk(indptr: &[i64], indices: &[i64], mask: &[bool], start: usize) -> Result<Vec<bool>> {
+    let n = mask.len();
+    let bad = |value: f64| CoreError::BadParameter {
+        name: "graph",
+        value,
+        expected: "a CSR graph of one node per mask flag, and a start node",
+    };
+    if indptr.len() != n + 1 || start >= n {
+        return Err(bad(start as f64));
+    }
+    let mut out = vec![false; n];
+    if !mask[start] {
+        return Ok(out);
+    }
+    out[start] = true;
+    let mut stack = vec![start];
+    while let Some(u) = stack.pop() {
+        let (a, b) = (indptr[u], indptr[u + 1]);
+        let row = usize::try_from(a)
+            .ok()
+            .zip(usize::try_from(b).ok())
+            .and_then(|(a, b)| indices.get(a..b))
+            .ok_or(bad(a as f64))?;
+        for &v in row {
+            let v = usize::try_from(v)
+                .ok()
+                .filter(|&v| v < n)
+                .ok_or(bad(v as f64))?;
+            if mask[v] && !out[v] {
+                out[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The edges of a face set (local vertex ids below `n`), each once as (lower, higher,
@@ -177,7 +217,7 @@ pub fn branch_region(
     let mut region = in_branch.clone();
     if let Some((t_low, dies)) = below {
         let high: Vec<bool> = f.iter().map(|&x| x >= t_low).collect();
-        let piece = component(indptr, indices, &high, m)?;
+        let piece = walk(indptr, indices, &high, m)?;
         for ((r, &p), &x) in region.iter_mut().zip(&piece).zip(f) {
             *r |= p && x < dies;
         }
@@ -234,6 +274,68 @@ pub fn absorb_slivers(pa: &[usize], pb: &[usize], labels: &mut [i64], rounds: us
     Ok(())
 }
 
+/// Every face's mean of a per-node value (`values[lf].mean(axis=1)`: `(a + b + c) / 3`).
+pub fn face_means(local_faces: &[i64], values: &[f64]) -> Result<Vec<f64>> {
+    Ok(checked_faces(local_faces, values.len())?
+        .iter()
+        .map(|t| (values[t[0]] + values[t[1]] + values[t[2]]) / 3.0)
+        .collect())
+}
+
+/// `constrictions._convexity` of the faces `sel` of a face set (global vertex ids into
+/// `vertices`, areas `area`): the area-weighted mean cosine between each face's normal
+/// and the direction from the faces' area-weighted centre to the face's centre, in
+/// numpy's order (the centre's sums row by row, the weights' and the mean's pairwise);
+/// 0 when the faces have no area.
+pub fn convexity(vertices: &[f64], faces: &[i64], area: &[f64], sel: &[bool]) -> Result<f64> {
+    use crate::parts::pairwise_sum;
+    let nv = vertices.len() / 3;
+    let m = faces.len() / 3;
+    if area.len() != m || sel.len() != m {
+        return Err(CoreError::BadParameter {
+            name: "convexity",
+            value: area.len().min(sel.len()) as f64,
+            expected: "one area and one flag per face",
+        });
+    }
+    let (mut ctr, mut nrm, mut w) = (Vec::new(), Vec::new(), Vec::new());
+    for f in (0..m).filter(|&f| sel[f]) {
+        let [a, b, c] = face(faces, f, nv)?.map(|i| v3(vertices, i));
+        ctr.push([0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0));
+        let (u, v) = (sub(b, a), sub(c, a));
+        nrm.push([
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ]);
+        w.push(area[f]);
+    }
+    let total = pairwise_sum(&w);
+    let mut acc = [0.0f64; 3];
+    for (c, &x) in ctr.iter().zip(&w) {
+        for k in 0..3 {
+            acc[k] += c[k] * x;
+        }
+    }
+    let mid = acc.map(|x| x / total);
+    let dot = |p: V3, q: V3| (p[0] * q[0] + p[2] * q[2]) + p[1] * q[1];
+    let weighted: Vec<f64> = ctr
+        .iter()
+        .zip(&nrm)
+        .zip(&w)
+        .map(|((&c, &n), &x)| {
+            let d = sub(c, mid);
+            let dn = norm3(d) * norm3(n);
+            dot(n, d) / dn.max(1e-300) * x
+        })
+        .collect();
+    Ok(if total > 0.0 {
+        pairwise_sum(&weighted) / total
+    } else {
+        0.0
+    })
+}
+
 /// Geodesic distances along a CSR graph's edges from the nearest of `sources`
 /// (`_cut_at_join`'s ball round a tip; scipy's `dijkstra`, the same numbers).
 pub fn distances(
@@ -273,13 +375,15 @@ pub fn piece_at(
     mask: &[bool],
     start: usize,
 ) -> Result<Piece> {
-    let piece = component(indptr, indices, mask, start)?;
+    let piece = walk(indptr, indices, mask, start)?;
     let n = piece.len();
     let mut ring = vec![false; n];
     for (u, r) in ring.iter_mut().enumerate() {
-        // csr() has checked the pointers and indices (in `component`).
-        let (a, b) = (indptr[u] as usize, indptr[u + 1] as usize);
-        *r = piece[u] && indices[a..b].iter().any(|&v| !piece[v as usize]);
+        // `walk` has checked the rows of the piece's nodes.
+        if piece[u] {
+            let (a, b) = (indptr[u] as usize, indptr[u + 1] as usize);
+            *r = indices[a..b].iter().any(|&v| !piece[v as usize]);
+        }
     }
     let m = local_faces.len() / 3;
     let mut faces = Vec::with_capacity(m);

@@ -156,6 +156,32 @@ fn absorb_slivers<'py>(
     Ok(PyArray1::from_vec(py, l))
 }
 
+/// Every face's mean of a per-node value (`constrictions._face_means`).
+#[pyfunction]
+fn face_means<'py>(
+    py: Python<'py>,
+    local_faces: PyReadonlyArray2<'_, i64>,
+    values: PyReadonlyArray1<'_, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (lf, v) = (flat3(&local_faces, "local_faces")?, values.as_slice()?);
+    let out = py.detach(|| body_split::face_means(lf, v)).map_err(err)?;
+    Ok(PyArray1::from_vec(py, out))
+}
+
+/// How much the faces `sel` face outwards from their centre (`constrictions._convexity`).
+#[pyfunction]
+fn convexity(
+    py: Python<'_>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+    area: PyReadonlyArray1<'_, f64>,
+    sel: PyReadonlyArray1<'_, bool>,
+) -> PyResult<f64> {
+    let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
+    let (a, s) = (area.as_slice()?, sel.as_slice()?);
+    py.detach(|| body_split::convexity(v, f, a, s)).map_err(err)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(graph_distances, m)?)?;
     m.add_function(wrap_pyfunction!(piece_at, m)?)?;
@@ -164,5 +190,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(branch_region, m)?)?;
     m.add_function(wrap_pyfunction!(border_loop_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(absorb_slivers, m)?)?;
+    m.add_function(wrap_pyfunction!(face_means, m)?)?;
+    m.add_function(wrap_pyfunction!(convexity, m)?)?;
     Ok(())
 }
