@@ -430,8 +430,9 @@ def _split_once(
         in_branch, face_in, pair_in = _core.branch_region(
             indptr, indices, lf, pa, pb, f, label, int(m), below
         )
-        crease = (pair_level[pair_in], pair_concave[pair_in])
-        turn = (pair_level[pair_in], pair_turn[pair_in])
+        level_in = pair_level[pair_in]
+        crease = (level_in, pair_concave[pair_in])
+        turn = (level_in, pair_turn[pair_in])
         # The crease's cut first, the bend's if the crease's is no limb's cut.
         cuts = _cut_level(ffc, face_in, area, float(f[m]), t_low, bin_w, p, crease)
         piece = None
@@ -486,11 +487,9 @@ def _split_once(
                 break
     if n_parts == 0:
         return whole
-    vote = part_of[lf]
-    # A face goes to a part when two of its vertices are in it; else the core.
-    face_part = np.zeros(len(faces), dtype=np.int64)
-    for k in range(1, n_parts + 1):
-        face_part[(vote == k).sum(axis=1) >= 2] = k
+    a, b, c = part_of[lf].T
+    # A face goes to a part when two of its vertices are in it; else the core (0).
+    face_part = np.where((a == b) | (a == c), a, np.where(b == c, b, 0))
     return [np.flatnonzero(face_part == k) for k in range(n_parts + 1)]
 
 
@@ -1038,7 +1037,9 @@ def _split_piece(
     # The rims of the new cuts: the vertices two pieces share.
     count = np.zeros(len(vertices), dtype=np.int64)
     for q in subs:
-        count[np.unique(faces[q])] += 1
+        seen = np.zeros(len(vertices), dtype=np.bool_)
+        seen[faces[q]] = True
+        count += seen
     rim = rim | (count > 1)
     out: list[IntArray] = []
     for q in subs:
