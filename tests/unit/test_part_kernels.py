@@ -616,6 +616,36 @@ def test_face_masks_convexity_loops_and_slivers(shared_data: Path) -> None:
             assert np.array_equal(local, want) and (local >= 0).all(), name
 
 
+def test_branch_region(shared_data: Path) -> None:
+    """The body split's branch region (the branch, and below where it dies the piece of
+    the superlevel set that holds its tip), its faces and face pairs, as the numpy code
+    had them, for every persistent maximum of the AGD's merge tree."""
+    from handhold.constrictions import _branches
+
+    n_below = 0
+    for name, m in _meshes(shared_data):
+        _, lf, g, pa, pb, *_ = _split_geometry(m.vertices, m.faces)
+        ip, ix = g.indptr.astype(np.int64), g.indices.astype(np.int64)
+        f = _agd(g, g.shape[0], 6)
+        label, persistent = _branches(f, g.indptr, g.indices, 0.02 * float(np.ptp(f)))
+        for top, dies in persistent.items():
+            in_branch = label == top
+            region, below = in_branch, None
+            if np.isfinite(dies):
+                t_low = max(float(f.min()), dies - (f[top] - dies))
+                region = in_branch | (_component_ref(g, f >= t_low, top) & (f < dies))
+                below = (t_low, float(dies))
+                n_below += 1
+            got = _core.branch_region(ip, ix, lf, pa, pb, f, label, top, below)
+            face_in = region[lf].all(axis=1)
+            want = (in_branch, face_in, region[lf[pa]].all(axis=1) & region[lf[pb]].all(axis=1))
+            for k in range(3):
+                assert np.array_equal(got[k], want[k]), (name, top, k)
+    assert n_below > 0
+    with pytest.raises(ValueError, match=r"label = \d+ is out of range: one label per node"):
+        _core.branch_region(ip, ix, lf, pa, pb, f, label[:-1], 0)
+
+
 def test_limb_profile(shared_data: Path) -> None:
     """A tube's girth profile, bit for bit, from either end of face sets with a rim (a
     half, a third of the faces: several pieces and loops); None on a closed surface."""

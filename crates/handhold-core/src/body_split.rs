@@ -12,9 +12,10 @@ use crate::parts::{csr, face, norm3, v3};
 
 /// Shortest path lengths from the nearest of `sources` (Dijkstra; `f64::INFINITY` where
 /// unreachable), as scipy's `dijkstra(g, indices=sources, min_only=True)`. With positive
-/// weights the distances are the unique fixed point `d[v] = min(d[u] + w(u, v))`, so
-/// they are scipy's numbers whatever the order of equal keys.
-fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64> {
+/// weights the distances are the unique fixed point `d[v] = min(d[u] + w(u, v))` (every
+/// distance the least left-to-right floating-point sum along a path), so they are
+/// scipy's numbers whatever the order of equal keys. Also the AGD's (`parts::agd`).
+pub(crate) fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64> {
     use std::cmp::Reverse;
     use std::collections::BinaryHeap;
     #[derive(PartialEq)]
@@ -52,9 +53,14 @@ fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], sources: &[usize]) -> Vec<f64
 }
 
 /// The nodes of `mask` reachable from `start` through `mask` over a CSR graph (none when
-/// `start` is not in it), as `parts::component`, but checking only the rows it walks
-/// (the body split asks this of one graph hundreds of times).
-fn walk(indptr: &[i64], indices: &[i64], mask: &[bool], start: usize) -> Result<Vec<bool>> {
+/// `start` is not in it), checking only the rows it walks (the body split asks this of
+/// one graph hundreds of times): `parts::component`.
+pub(crate) fn walk(
+    indptr: &[i64],
+    indices: &[i64],
+    mask: &[bool],
+    start: usize,
+) -> Result<Vec<bool>> {
     let n = mask.len();
     let bad = |value: f64| CoreError::BadParameter {
         name: "graph",

@@ -9,6 +9,7 @@
 //! Faces come as flat `i64` triples straight from numpy (no copy); an index out of range
 //! is refused with the face and the index named.
 
+use crate::body_split::dijkstra;
 use crate::error::{CoreError, Result};
 use crate::geom::{sub, V3};
 
@@ -369,44 +370,6 @@ pub(crate) fn csr(
     Ok((ip, ix))
 }
 
-/// Shortest path lengths from `source` (Dijkstra; `f64::INFINITY` where unreachable).
-/// Every distance is the least left-to-right floating-point sum along a path, so it is
-/// the same number scipy's `dijkstra` gives, whatever the order of equal keys.
-fn dijkstra(ip: &[usize], ix: &[usize], w: &[f64], source: usize) -> Vec<f64> {
-    use std::cmp::Reverse;
-    use std::collections::BinaryHeap;
-    #[derive(PartialEq)]
-    struct Key(f64);
-    impl Eq for Key {}
-    impl PartialOrd for Key {
-        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-            Some(self.cmp(o))
-        }
-    }
-    impl Ord for Key {
-        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-            self.0.total_cmp(&o.0)
-        }
-    }
-    let mut dist = vec![f64::INFINITY; ip.len() - 1];
-    let mut heap = BinaryHeap::new();
-    dist[source] = 0.0;
-    heap.push(Reverse((Key(0.0), source)));
-    while let Some(Reverse((Key(d), u))) = heap.pop() {
-        if d > dist[u] {
-            continue;
-        }
-        for k in ip[u]..ip[u + 1] {
-            let (v, nd) = (ix[k], d + w[k]);
-            if nd < dist[v] {
-                dist[v] = nd;
-                heap.push(Reverse((Key(nd), v)));
-            }
-        }
-    }
-    dist
-}
-
 /// `constrictions._agd`: the mean geodesic distance (along the graph's edges) to
 /// `n_sources` farthest-point samples, the first at node 0; unreachable nodes add 0.
 pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -> Result<Vec<f64>> {
@@ -415,7 +378,7 @@ pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -
     if n == 0 {
         return Ok(Vec::new());
     }
-    let mut d = dijkstra(&ip, &ix, weights, 0);
+    let mut d = dijkstra(&ip, &ix, weights, &[0]);
     let mut acc = vec![0.0; n];
     let mut nearest = d.clone();
     let mut n_src = 1;
@@ -437,7 +400,7 @@ pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -
             break;
         }
         n_src += 1;
-        d = dijkstra(&ip, &ix, weights, nxt);
+        d = dijkstra(&ip, &ix, weights, &[nxt]);
         for (m, &x) in nearest.iter_mut().zip(&d) {
             *m = m.min(x);
         }
@@ -446,38 +409,15 @@ pub fn agd(indptr: &[i64], indices: &[i64], weights: &[f64], n_sources: usize) -
 }
 
 /// `constrictions._component`: the nodes of `mask` reachable from `start` through
-/// `mask` (none when `start` is not in it).
+/// `mask` (none when `start` is not in it); the graph's rows are checked as they are
+/// walked ([`crate::body_split::walk`]).
 pub fn component(
     indptr: &[i64],
     indices: &[i64],
     mask: &[bool],
     start: usize,
 ) -> Result<Vec<bool>> {
-    let w = vec![0.0; indices.len()];
-    let (ip, ix) = csr(indptr, indices, &w)?;
-    let n = ip.len() - 1;
-    let mut out = vec![false; n];
-    if mask.len() != n || start >= n {
-        return Err(CoreError::BadParameter {
-            name: "component",
-            value: start as f64,
-            expected: "a mask of one flag per node and a start node",
-        });
-    }
-    if !mask[start] {
-        return Ok(out);
-    }
-    out[start] = true;
-    let mut stack = vec![start];
-    while let Some(u) = stack.pop() {
-        for &v in &ix[ip[u]..ip[u + 1]] {
-            if mask[v] && !out[v] {
-                out[v] = true;
-                stack.push(v);
-            }
-        }
-    }
-    Ok(out)
+    crate::body_split::walk(indptr, indices, mask, start)
 }
 
 /// numpy's pairwise summation of a contiguous `f64` array (`np.sum`), bit for bit.
