@@ -8,7 +8,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::geom::{sub, V3};
-use crate::parts::{csr, face, norm3, v3};
+use crate::parts::{csr, face, local_ids, norm3, v3};
 
 /// Shortest path lengths from the nearest of `sources` (Dijkstra; `f64::INFINITY` where
 /// unreachable), as scipy's `dijkstra(g, indices=sources, min_only=True)`. With positive
@@ -421,24 +421,7 @@ pub struct LimbProfile {
 /// from the rim take the largest finite distance (0 if none). None when the set has no
 /// border. Every number is the numpy/scipy reference's.
 pub fn limb_profile(vertices: &[f64], faces: &[i64], base: V3) -> Result<Option<LimbProfile>> {
-    let nv = vertices.len() / 3;
-    let m = faces.len() / 3;
-    let mut fs = Vec::with_capacity(m);
-    let mut local = vec![usize::MAX; nv];
-    for f in 0..m {
-        let t = face(faces, f, nv)?;
-        for &v in &t {
-            local[v] = 0;
-        }
-        fs.push(t);
-    }
-    let mut verts = Vec::new();
-    for (v, l) in local.iter_mut().enumerate() {
-        if *l == 0 {
-            *l = verts.len();
-            verts.push(v);
-        }
-    }
+    let (fs, verts, local) = local_ids(faces, vertices.len() / 3)?;
     let n = verts.len();
     let lf: Vec<[usize; 3]> = fs.iter().map(|t| t.map(|v| local[v])).collect();
     let Border {

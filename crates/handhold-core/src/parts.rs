@@ -30,6 +30,32 @@ pub(crate) fn face(faces: &[i64], f: usize, n_vertices: usize) -> Result<[usize;
     Ok(out)
 }
 
+/// A face set's faces (checked against `n_vertices`), the vertices it uses (ascending,
+/// as `np.unique`), and per mesh vertex its index among them (`usize::MAX` if unused).
+pub(crate) type LocalIds = (Vec<[usize; 3]>, Vec<usize>, Vec<usize>);
+
+/// [`LocalIds`] of `faces` (flat triples) on a mesh of `n_vertices` vertices.
+pub(crate) fn local_ids(faces: &[i64], n_vertices: usize) -> Result<LocalIds> {
+    let m = faces.len() / 3;
+    let mut local = vec![usize::MAX; n_vertices];
+    let mut fs = Vec::with_capacity(m);
+    for f in 0..m {
+        let t = face(faces, f, n_vertices)?;
+        for &v in &t {
+            local[v] = 0;
+        }
+        fs.push(t);
+    }
+    let mut verts = Vec::new();
+    for (v, l) in local.iter_mut().enumerate() {
+        if *l == 0 {
+            *l = verts.len();
+            verts.push(v);
+        }
+    }
+    Ok((fs, verts, local))
+}
+
 /// Point `i` of a flat (n, 3) array.
 #[inline]
 pub(crate) fn v3(a: &[f64], i: usize) -> V3 {
@@ -160,24 +186,8 @@ pub struct SplitGeometry {
 /// sum of three products: the first and third, then the second), so every number is
 /// the same bits as the numpy reference's.
 pub fn split_geometry(vertices: &[f64], faces: &[i64]) -> Result<SplitGeometry> {
-    let nv = vertices.len() / 3;
     let m = faces.len() / 3;
-    let mut local = vec![usize::MAX; nv];
-    let mut fs = Vec::with_capacity(m);
-    for f in 0..m {
-        let t = face(faces, f, nv)?;
-        for &v in &t {
-            local[v] = 0;
-        }
-        fs.push(t);
-    }
-    let mut verts = Vec::new();
-    for (v, l) in local.iter_mut().enumerate() {
-        if *l == 0 {
-            *l = verts.len();
-            verts.push(v);
-        }
-    }
+    let (fs, verts, local) = local_ids(faces, vertices.len() / 3)?;
     let n = verts.len();
     let lf: Vec<usize> = fs.iter().flat_map(|t| t.map(|v| local[v])).collect();
     // The corners' edges both ways, bucketed by row; each row sorted by column and
