@@ -50,6 +50,11 @@ handle stay whole.
 The parts are bodies like any other; :func:`split_bodies` also returns which parts touch,
 the links of the shape graph between bodies. Every threshold is ours, tuned on the
 Princeton Segmentation Benchmark subset (``bench/psb_eval.py``).
+
+The walks and masks repeated for every candidate part (a branch's region, a candidate's
+piece, ring and faces, its convexity, the ball round a tip, a tube's girth profile) run in
+the core (``crates/handhold-core/src/body_split.rs``), with the same numbers as the numpy
+code they replaced; the level-set histograms and the cut's shape stay in numpy.
 """
 
 from __future__ import annotations
