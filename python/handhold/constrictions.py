@@ -158,6 +158,18 @@ class BodySplitParams:
         at 4.8, where a bend of the whole shape's AGD would cut the octopi's, the
         hands' and the vases' bodies at 0.2-2.1, a human's at 2.5-3.0 and a cow's
         flank (fourleg 381, 0.279 to 0.312) at 3.1.
+    whole_n_sources : int, default 16
+        Farthest-point sources of the whole mesh's AGD. With few sources the AGD leans
+        towards them and the round's cuts come and go: on the PSB armadillos 6 sources
+        lost 281's head (0.091 -> 0.106) and 8 cut 284's torso in bands (0.139), while
+        16, 24 and 32 give 0.099-0.100 on the category. About 2 ms of CPU per source
+        on a 25k-vertex mesh.
+    whole_resplit : bool, default True
+        Split every part the whole-shape round cuts off once more, by one round of its
+        own AGD with the thresholds above: armadillo 284's head and back shell come
+        off that round as one part, then the head comes off the shell (armadillo
+        1 - RI 0.0993 -> 0.0968; no other PSB model has a whole-shape cut). False keeps
+        the parts whole (the earlier rule).
     """
 
     enabled: bool = True
@@ -179,6 +191,8 @@ class BodySplitParams:
     join_cut: bool = True
     whole_agd: bool = True
     whole_min_crease: float = 4.0
+    whole_n_sources: int = 16
+    whole_resplit: bool = True
 
     def __post_init__(self) -> None:
         checks = {
@@ -199,6 +213,8 @@ class BodySplitParams:
             "min_faces": self.min_faces >= 1,
             "join_cut": isinstance(self.join_cut, bool),
             "whole_min_crease": self.whole_min_crease >= 0,
+            "whole_n_sources": self.whole_n_sources >= 1,
+            "whole_resplit": isinstance(self.whole_resplit, bool),
         }
         _check_ranges(self, checks)
 
@@ -998,8 +1014,10 @@ def _split_whole(
 ) -> list[IntArray]:
     """One more round on the core of a body (its first piece), with the whole mesh's
     AGD (:func:`_whole_agd`), cutting at necks only: a head whose ears and snout are
-    tubes is a tip of the whole shape, though not of its body. The core's own core stays
-    first. The earlier cuts are no rims here: the whole shape's tips are not on them."""
+    tubes is a tip of the whole shape, though not of its body. Every part that round
+    cuts off is then split by one round of its own AGD (:func:`_split_once`, the body
+    split's thresholds). The core's own core stays first. The earlier cuts are no rims
+    here: the whole shape's tips are not on them."""
     core = pieces[0]
     if len(core) < p.min_faces:
         return pieces  # no core to split (a shaft all steps, a bearing all tubes)
@@ -1007,9 +1025,16 @@ def _split_whole(
     if agd is None:
         return pieces
     strict = replace(p, min_crease=max(p.min_crease, p.whole_min_crease))
-    return [core[r] for r in _split_once(vertices, faces[core], strict, None, faces, agd)] + pieces[
-        1:
+    got = [core[r] for r in _split_once(vertices, faces[core], strict, None, faces, agd)]
+    if not p.whole_resplit:
+        return got + pieces[1:]
+    # Each part it cut off is split once more on its own AGD, like any part of a round
+    # (the head and shell of an armadillo come off as one part; then the head).
+    rim = np.zeros(len(vertices), dtype=np.bool_)
+    parts = [
+        q for part in got[1:] for q in _split_piece(vertices, faces, part, p, rim, p.depth - 1)
     ]
+    return got[:1] + parts + pieces[1:]
 
 
 #: The whole mesh's AGD of the last :func:`_whole_agd` call: (vertices, faces, agd).
@@ -1020,17 +1045,15 @@ def _whole_agd(vertices: FloatArray, faces: IndexArray, p: BodySplitParams) -> F
     """Per mesh vertex, the AGD over the whole mesh, tubes included
     (:attr:`BodySplitParams.whole_agd`; None when off): a head is far from the middle
     of the animal even when its ears and snout are tubes, whose rims would be the
-    tips of the body's own AGD. Computed once per mesh, from half the body split's
-    sources: it only has to tell a head from the middle (on the PSB subset, armadillo
-    1 - RI 0.102 -> 0.103 and every other category the same, for 3 % less CPU per model
-    at the median, paired in one process)."""
+    tips of the body's own AGD. Computed once per mesh, from
+    :attr:`BodySplitParams.whole_n_sources` sources."""
     if not p.whole_agd or len(faces) == 0:
         return None
     if _WHOLE_AGD_CACHE and _WHOLE_AGD_CACHE[0][0] is vertices and _WHOLE_AGD_CACHE[0][1] is faces:
         return _WHOLE_AGD_CACHE[0][2]
     verts, _, g, *_ = _split_geometry(vertices, faces)  # the core's graph: faster
     out = np.zeros(len(vertices), dtype=np.float64)
-    out[verts] = _agd(g, len(verts), max(1, p.n_sources // 2))
+    out[verts] = _agd(g, len(verts), p.whole_n_sources)
     _WHOLE_AGD_CACHE[:] = [(vertices, faces, out)]
     return out
 
@@ -1074,11 +1097,15 @@ class LimbSplitParams:
     ----------
     enabled : bool, default True
         False keeps every tube whole.
-    max_neck_ratio : float, default 0.9
+    max_neck_ratio : float, default 0.95
         A level is a cut when its girth is under this times the smaller of the widest
         girths before it (towards the base) and after it (towards the tip), within the
-        segment being split. A finger's knuckle or a tentacle's sucker narrows far less;
-        a taper (a tentacle, a horn) has no wider level after it at all.
+        segment being split. A taper (a tentacle, a horn) has no wider level after it
+        at all; the fold test (:attr:`min_crease`) keeps a finger's knuckle or a
+        tentacle's sucker whole. A joint's groove is narrow: smoothed over a quarter
+        radius the girth dips only 5-10 % there (the synthetic ``jointed_limb``, PSB
+        armadillo knees and elbows), so 0.9 missed it (armadillo 1 - RI 0.0968 ->
+        0.0959, every other PSB category the same).
     min_segment : float, default 1.0
         Every segment is at least this long (radii) along the tube.
     bin_width : float, default 0.25
@@ -1092,8 +1119,11 @@ class LimbSplitParams:
         own: a hand beyond a wrist as thin as the forearm.
     min_rise : float, default 1.15
         See :attr:`max_blob_ratio`.
-    min_length : float, default 4.0
-        Tubes shorter than this (radii) are not split.
+    min_length : float, default 3.0
+        Tubes shorter than this (radii) are not split. A forearm with its hand, whose
+        mean radius is near the hand's, is 3.5-3.9 radii long (PSB armadillo 284's
+        arms, cut at the wrist by humans): 4.0 kept them whole (armadillo 284's 1 - RI
+        0.102 -> 0.100).
     min_faces : int, default 300
         Tubes with fewer faces are not split (their girth profile is too coarse).
     min_crease : float, default 0.8
@@ -1105,10 +1135,10 @@ class LimbSplitParams:
     """
 
     enabled: bool = True
-    max_neck_ratio: float = 0.9
+    max_neck_ratio: float = 0.95
     min_segment: float = 1.0
     bin_width: float = 0.25
-    min_length: float = 4.0
+    min_length: float = 3.0
     min_faces: int = 300
     min_crease: float = 0.8
     smooth: float = 0.25

@@ -1134,9 +1134,12 @@ _ARM_LENGTH_M: Final = 0.09
 _HAND_R_M: Final = 0.016
 
 
-def arm_with_hand(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+def arm_with_hand(
+    *, edge_length: float = LEVEL_EDGE_LENGTH_M[0], arm_length_m: float = _ARM_LENGTH_M
+) -> SyntheticShape:
     """A ball of radius 5 cm with a long arm (radius 8 mm) that ends in a hand: a ball of
-    radius 16 mm centred 9 cm from the ball's surface, twice as wide as the wrist.
+    radius 16 mm centred ``arm_length_m`` (default 9 cm) from the ball's surface, twice as
+    wide as the wrist.
 
     Returns
     -------
@@ -1144,15 +1147,19 @@ def arm_with_hand(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSh
         ``name="arm_with_hand"``, genus 0; two ``"protrusion"`` tubes: the forearm (the
         cylinder's faces, nearest primitive surface) and the hand (the hand ball's). The
         right split cuts the limb at the wrist, where the cylinder meets the hand ball
-        (``_ARM_LENGTH_M - sqrt(_HAND_R_M**2 - _ARM_R_M**2)`` from the ball's surface).
+        (``arm_length_m - sqrt(_HAND_R_M**2 - _ARM_R_M**2)`` from the ball's surface).
     """
     edge = _check_edge_length(edge_length)
+    if not (2 * _HAND_R_M <= arm_length_m <= 1.0):
+        raise ValueError(
+            f"arm_with_hand: arm_length_m = {arm_length_m!r} must be in [{2 * _HAND_R_M}, 1]"
+        )
     spacing = edge * mh.SPACING_SAFETY
     body_r = _PROTRUSION_BODY_RADIUS_M
     origin = np.zeros(3)
     d = mh.unit((1.0, -0.2, 0.1))
     start = _PROTRUSION_BURY_FRACTION * body_r * d
-    hand = (body_r + _ARM_LENGTH_M) * d
+    hand = (body_r + arm_length_m) * d
     arm, arm_surface = _capsule(start, hand, _ARM_R_M, spacing, ("flat", "hemi"))
     parts = [
         mh.geodesic_sphere(origin, body_r, spacing),
@@ -1167,7 +1174,7 @@ def arm_with_hand(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSh
     vertices, faces, seam = mh.union(parts)
     vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
     label = mh.face_labels(vertices, faces, surfaces)
-    wrist = body_r + _ARM_LENGTH_M - float(np.sqrt(_HAND_R_M**2 - _ARM_R_M**2))
+    wrist = body_r + arm_length_m - float(np.sqrt(_HAND_R_M**2 - _ARM_R_M**2))
     arm_axis = _dense_axis(np.stack([body_r * d, wrist * d]))
     hand_axis = _dense_axis(np.stack([wrist * d, hand]))
     tubes = (
@@ -1177,9 +1184,62 @@ def arm_with_hand(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticSh
     return SyntheticShape("arm_with_hand", vertices, faces, tubes, 0, edge)
 
 
+#: The limb of :func:`jointed_limb`: radius (m), each segment's length from its joint
+#: end's cap centre (m), and the gap between the two segments' cap centres at the joint
+#: (in radii): the segments' hemispherical ends overlap into a groove of radius
+#: ``sqrt(1 - 0.6**2) = 0.8`` radii, a sharp fold only 0.1 radii wide.
+_JOINT_R_M: Final = 0.008
+_JOINT_SEGMENT_M: Final = 0.05
+_JOINT_GAP_RADII: Final = 1.2
+
+
+def jointed_limb(*, edge_length: float = LEVEL_EDGE_LENGTH_M[0]) -> SyntheticShape:
+    """A ball of radius 5 cm with a limb of two equal capsules (radius 8 mm, 5 cm each)
+    end to end, their round ends overlapping in a narrow groove: a knee or an elbow.
+    The groove is deep (0.8 radii) but narrow, so the girth smoothed over a quarter
+    radius dips only 5-10 %.
+
+    Returns
+    -------
+    SyntheticShape
+        ``name="jointed_limb"``, genus 0; two ``"protrusion"`` tubes: the upper segment
+        (from the ball to the joint, nearest primitive surface) and the lower one. The
+        right split cuts the limb at the groove, ``_JOINT_SEGMENT_M + _JOINT_GAP_RADII *
+        _JOINT_R_M / 2`` from the ball's surface along the limb.
+    """
+    edge = _check_edge_length(edge_length)
+    spacing = edge * mh.SPACING_SAFETY
+    body_r = _PROTRUSION_BODY_RADIUS_M
+    d = mh.unit((1.0, -0.2, 0.1))
+    start = _PROTRUSION_BURY_FRACTION * body_r * d
+    knee_a = (body_r + _JOINT_SEGMENT_M) * d
+    knee_b = knee_a + _JOINT_GAP_RADII * _JOINT_R_M * d
+    tip = knee_b + _JOINT_SEGMENT_M * d
+    upper, upper_surface = _capsule(start, knee_a, _JOINT_R_M, spacing, ("flat", "hemi"))
+    lower, lower_surface = _capsule(knee_b, tip, _JOINT_R_M, spacing, ("hemi", "hemi"))
+    parts = [mh.geodesic_sphere(np.zeros(3), body_r, spacing), upper, lower]
+    surfaces: list[mh.Surface] = [
+        mh.SphereSurface(np.zeros(3), body_r),
+        upper_surface,
+        lower_surface,
+    ]
+    vertices, faces, seam = mh.union(parts)
+    vertices, faces = mh.finish(vertices, faces, edge, surfaces, seam)
+    label = mh.face_labels(vertices, faces, surfaces)
+    joint = 0.5 * (knee_a + knee_b)
+    upper_axis = _dense_axis(np.stack([body_r * d, joint]))
+    lower_axis = _dense_axis(np.stack([joint, tip]))
+    tubes = (
+        TrueTube("protrusion", _JOINT_R_M, mh.polyline_length(upper_axis), upper_axis, label == 1),
+        TrueTube("protrusion", _JOINT_R_M, mh.polyline_length(lower_axis), lower_axis, label == 2),
+    )
+    return SyntheticShape("jointed_limb", vertices, faces, tubes, 0, edge)
+
+
 PART_SHAPES: Final[dict[str, ShapeFunction]] = {
     "stubby_body": stubby_body,
     "arm_with_hand": arm_with_hand,
+    "jointed_limb": jointed_limb,
     "two_legged_ball": two_legged_ball,
     "plate_on_legs": plate_on_legs,
     "stepped_shaft": stepped_shaft,

@@ -256,6 +256,7 @@ def test_split_disabled_keeps_bodies() -> None:
         ({"depth": -1}, "BodySplitParams.depth = -1 is out of range"),
         ({"min_sibling": -0.5}, "BodySplitParams.min_sibling = -0.5 is out of range"),
         ({"join_cut": 1}, "BodySplitParams.join_cut = 1 is out of range"),
+        ({"whole_n_sources": 0}, "BodySplitParams.whole_n_sources = 0 is out of range"),
     ],
 )
 def test_bad_split_params(kwargs: dict[str, float], message: str) -> None:

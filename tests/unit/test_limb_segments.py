@@ -39,6 +39,64 @@ def test_arm_is_cut_at_the_wrist(level: int) -> None:
 
 
 @pytest.mark.parametrize("level", LEVELS)
+def test_a_short_forearm_is_cut_at_the_wrist(level: int) -> None:
+    """A forearm only 3.2 cm long before the hand (``arm_length_m`` = the hand's
+    diameter), measured in radii of the hand (16 mm, as a forearm-and-hand tube's mean
+    radius is near its hand's): under 4 radii long, at least
+    :attr:`LimbSplitParams.min_length` (3), so it is cut in two within one forearm radius
+    of the wrist; with ``min_length=4`` (the earlier default) it stays whole."""
+    shape = synthetic.arm_with_hand(
+        edge_length=synthetic.edge_length_for_level(level), arm_length_m=0.032
+    )
+    arm, hand = (t.face_mask for t in shape.tubes)
+    faces = np.flatnonzero(arm | hand)
+    base, r = shape.tubes[0].axis[0], shape.tubes[1].radius_m
+    segs = limb_segments(shape.vertices, shape.faces, faces, base, r)
+    assert len(segs) == 2
+    assert arm[segs[0]].sum() >= 0.9 * arm.sum()
+    assert hand[segs[1]].sum() >= 0.9 * hand.sum()
+    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
+    axis = shape.tubes[0].axis
+    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
+    at = float(np.mean((shape.vertices[shared] - axis[0]) @ d))
+    wrist = shape.tubes[0].length_m
+    assert abs(at - wrist) <= shape.tubes[0].radius_m, (
+        f"cut {at * 1e3:.1f} mm, wrist {wrist * 1e3:.1f}"
+    )
+    longer = LimbSplitParams(min_length=4.0)
+    assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, longer)) == 1
+
+
+def test_arm_length_is_checked() -> None:
+    with pytest.raises(ValueError, match=r"arm_with_hand: arm_length_m = 0\.01 must be in"):
+        synthetic.arm_with_hand(arm_length_m=0.01)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_a_narrow_joint_is_cut(level: int) -> None:
+    """Two equal capsules end to end, their round ends overlapping in a groove 0.1 radii
+    wide (``jointed_limb``: a knee): the smoothed girth dips only 5-10 % there, which
+    :attr:`LimbSplitParams.max_neck_ratio` (0.95) takes for a neck at the groove's fold,
+    so the limb is cut in two within a tenth of a radius of the groove, each capsule's
+    faces on their own side; at 0.9 (the earlier default) it stays whole."""
+    shape = synthetic.jointed_limb(edge_length=synthetic.edge_length_for_level(level))
+    upper, lower = (t.face_mask for t in shape.tubes)
+    faces = np.flatnonzero(upper | lower)
+    axis = shape.tubes[0].axis
+    base, r = axis[0], shape.tubes[0].radius_m
+    segs = limb_segments(shape.vertices, shape.faces, faces, base, r)
+    assert len(segs) == 2
+    assert upper[segs[0]].mean() >= 0.95 and lower[segs[1]].mean() >= 0.95
+    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
+    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
+    at = float(np.mean((shape.vertices[shared] - base) @ d))
+    joint = shape.tubes[0].length_m
+    assert abs(at - joint) <= 0.1 * r, f"cut {at * 1e3:.2f} mm, joint {joint * 1e3:.2f}"
+    old = LimbSplitParams(max_neck_ratio=0.9)
+    assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, old)) == 1
+
+
+@pytest.mark.parametrize("level", LEVELS)
 def test_uniform_limbs_are_not_cut(level: int) -> None:
     """The three cylindrical protrusions of ``protrusions`` (radii 6-12 mm, 4-8 radii
     long) stay whole: one segment each, and three tubes in the analysis."""
