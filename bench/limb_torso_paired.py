@@ -38,12 +38,14 @@ EARLIER_BODY: dict[str, Any] = {"whole_n_sources": 6, "whole_resplit": False}
 def _run(mesh: handhold.Mesh, earlier: bool) -> tuple[np.ndarray, float, float]:
     """Face labels, CPU and wall seconds of one analysis, with the earlier defaults or not
     (the split functions read the parameter classes' defaults, so the classes are
-    swapped for the call)."""
+    swapped for the call; the cached whole-mesh AGD is dropped first)."""
     names = vars(constrictions)
     limb, body = names["LimbSplitParams"], names["BodySplitParams"]
     if earlier:
         names["LimbSplitParams"] = functools.partial(limb, **EARLIER_LIMB)
         names["BodySplitParams"] = functools.partial(body, **EARLIER_BODY)
+    # The whole mesh's AGD is cached per mesh; its source count is one of the changes.
+    constrictions._WHOLE_AGD_CACHE.clear()
     try:
         c0, t0 = time.process_time(), time.perf_counter()
         labels = handhold.analyze(mesh).face_labels
