@@ -168,8 +168,8 @@ class BodySplitParams:
         Split every part the whole-shape round cuts off once more, by one round of its
         own AGD with the thresholds above: armadillo 284's head and back shell come
         off that round as one part, then the head comes off the shell (armadillo
-        1 - RI 0.0993 -> 0.0968; no other PSB model has a whole-shape cut). False keeps
-        the parts whole (the earlier rule).
+        1 - RI 0.0993 -> 0.0968; human 2 0.1174 -> 0.1179, every other PSB model
+        unchanged). False keeps the parts whole (the earlier rule).
     """
 
     enabled: bool = True
@@ -1103,9 +1103,10 @@ class LimbSplitParams:
         segment being split. A taper (a tentacle, a horn) has no wider level after it
         at all; the fold test (:attr:`min_crease`) keeps a finger's knuckle or a
         tentacle's sucker whole. A joint's groove is narrow: smoothed over a quarter
-        radius the girth dips only 5-10 % there (the synthetic ``jointed_limb``, PSB
-        armadillo knees and elbows), so 0.9 missed it (armadillo 1 - RI 0.0968 ->
-        0.0959, every other PSB category the same).
+        radius the girth dips only 5-10 % there (the synthetic ``jointed_limb``), so
+        0.9 missed such joints (armadillo 1 - RI 0.0968 ->
+        0.0959; humans 1 and 3, vase 362 and fourleg 382 move by under 0.0003, every
+        other PSB model is unchanged).
     min_segment : float, default 1.0
         Every segment is at least this long (radii) along the tube.
     bin_width : float, default 0.25

@@ -15,6 +15,15 @@ from handhold.constrictions import LimbSplitParams, limb_segments
 LEVELS = (0, 1)
 
 
+def _cut_along(shape: synthetic.SyntheticShape, segs: list[np.ndarray]) -> float:
+    """Where the cut between the first two segments lies: the mean of the vertices both
+    hold, along the first true tube's axis from its start (m)."""
+    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
+    axis = shape.tubes[0].axis
+    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
+    return float(np.mean((shape.vertices[shared] - axis[0]) @ d))
+
+
 @pytest.mark.parametrize("level", LEVELS)
 def test_arm_is_cut_at_the_wrist(level: int) -> None:
     """The forearm (radius 8 mm) and the hand (a ball twice as wide) as one tube: it is
@@ -29,12 +38,7 @@ def test_arm_is_cut_at_the_wrist(level: int) -> None:
     assert np.array_equal(np.sort(np.concatenate(segs)), faces)
     assert arm[segs[0]].sum() >= 0.9 * arm.sum()
     assert hand[segs[1]].sum() >= 0.97 * hand.sum()
-    # The cut: the vertices both segments hold, along the arm's axis.
-    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
-    axis = shape.tubes[0].axis
-    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
-    at = float(np.mean((shape.vertices[shared] - axis[0]) @ d))
-    wrist = shape.tubes[0].length_m
+    at, wrist = _cut_along(shape, segs), shape.tubes[0].length_m
     assert abs(at - wrist) <= r, f"cut {at * 1e3:.1f} mm along the arm, wrist {wrist * 1e3:.1f}"
 
 
@@ -55,14 +59,9 @@ def test_a_short_forearm_is_cut_at_the_wrist(level: int) -> None:
     assert len(segs) == 2
     assert arm[segs[0]].sum() >= 0.9 * arm.sum()
     assert hand[segs[1]].sum() >= 0.9 * hand.sum()
-    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
-    axis = shape.tubes[0].axis
-    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
-    at = float(np.mean((shape.vertices[shared] - axis[0]) @ d))
-    wrist = shape.tubes[0].length_m
-    assert abs(at - wrist) <= shape.tubes[0].radius_m, (
-        f"cut {at * 1e3:.1f} mm, wrist {wrist * 1e3:.1f}"
-    )
+    at, wrist = _cut_along(shape, segs), shape.tubes[0].length_m
+    arm_r = shape.tubes[0].radius_m
+    assert abs(at - wrist) <= arm_r, f"cut {at * 1e3:.1f} mm, wrist {wrist * 1e3:.1f}"
     longer = LimbSplitParams(min_length=4.0)
     assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, longer)) == 1
 
@@ -82,15 +81,11 @@ def test_a_narrow_joint_is_cut(level: int) -> None:
     shape = synthetic.jointed_limb(edge_length=synthetic.edge_length_for_level(level))
     upper, lower = (t.face_mask for t in shape.tubes)
     faces = np.flatnonzero(upper | lower)
-    axis = shape.tubes[0].axis
-    base, r = axis[0], shape.tubes[0].radius_m
+    base, r = shape.tubes[0].axis[0], shape.tubes[0].radius_m
     segs = limb_segments(shape.vertices, shape.faces, faces, base, r)
     assert len(segs) == 2
     assert upper[segs[0]].mean() >= 0.95 and lower[segs[1]].mean() >= 0.95
-    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
-    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
-    at = float(np.mean((shape.vertices[shared] - base) @ d))
-    joint = shape.tubes[0].length_m
+    at, joint = _cut_along(shape, segs), shape.tubes[0].length_m
     assert abs(at - joint) <= 0.1 * r, f"cut {at * 1e3:.2f} mm, joint {joint * 1e3:.2f}"
     old = LimbSplitParams(max_neck_ratio=0.9)
     assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, old)) == 1
