@@ -15,6 +15,15 @@ from handhold.constrictions import LimbSplitParams, limb_segments
 LEVELS = (0, 1)
 
 
+def _cut_along(shape: synthetic.SyntheticShape, segs: list[np.ndarray]) -> float:
+    """Where the cut between the first two segments lies: the mean of the vertices both
+    hold, along the first true tube's axis from its start (m)."""
+    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
+    axis = shape.tubes[0].axis
+    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
+    return float(np.mean((shape.vertices[shared] - axis[0]) @ d))
+
+
 @pytest.mark.parametrize("level", LEVELS)
 def test_arm_is_cut_at_the_wrist(level: int) -> None:
     """The forearm (radius 8 mm) and the hand (a ball twice as wide) as one tube: it is
@@ -29,13 +38,57 @@ def test_arm_is_cut_at_the_wrist(level: int) -> None:
     assert np.array_equal(np.sort(np.concatenate(segs)), faces)
     assert arm[segs[0]].sum() >= 0.9 * arm.sum()
     assert hand[segs[1]].sum() >= 0.97 * hand.sum()
-    # The cut: the vertices both segments hold, along the arm's axis.
-    shared = np.intersect1d(np.unique(shape.faces[segs[0]]), np.unique(shape.faces[segs[1]]))
-    axis = shape.tubes[0].axis
-    d = (axis[-1] - axis[0]) / np.linalg.norm(axis[-1] - axis[0])
-    at = float(np.mean((shape.vertices[shared] - axis[0]) @ d))
-    wrist = shape.tubes[0].length_m
+    at, wrist = _cut_along(shape, segs), shape.tubes[0].length_m
     assert abs(at - wrist) <= r, f"cut {at * 1e3:.1f} mm along the arm, wrist {wrist * 1e3:.1f}"
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_a_short_forearm_is_cut_at_the_wrist(level: int) -> None:
+    """A forearm only 3.2 cm long before the hand (``arm_length_m`` = the hand's
+    diameter), measured in radii of the hand (16 mm, as a forearm-and-hand tube's mean
+    radius is near its hand's): under 4 radii long, at least
+    :attr:`LimbSplitParams.min_length` (3), so it is cut in two within one forearm radius
+    of the wrist; with ``min_length=4`` (the earlier default) it stays whole."""
+    shape = synthetic.arm_with_hand(
+        edge_length=synthetic.edge_length_for_level(level), arm_length_m=0.032
+    )
+    arm, hand = (t.face_mask for t in shape.tubes)
+    faces = np.flatnonzero(arm | hand)
+    base, r = shape.tubes[0].axis[0], shape.tubes[1].radius_m
+    segs = limb_segments(shape.vertices, shape.faces, faces, base, r)
+    assert len(segs) == 2
+    assert arm[segs[0]].sum() >= 0.9 * arm.sum()
+    assert hand[segs[1]].sum() >= 0.9 * hand.sum()
+    at, wrist = _cut_along(shape, segs), shape.tubes[0].length_m
+    arm_r = shape.tubes[0].radius_m
+    assert abs(at - wrist) <= arm_r, f"cut {at * 1e3:.1f} mm, wrist {wrist * 1e3:.1f}"
+    longer = LimbSplitParams(min_length=4.0)
+    assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, longer)) == 1
+
+
+def test_arm_length_is_checked() -> None:
+    with pytest.raises(ValueError, match=r"arm_with_hand: arm_length_m = 0\.01 must be in"):
+        synthetic.arm_with_hand(arm_length_m=0.01)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_a_narrow_joint_is_cut(level: int) -> None:
+    """Two equal capsules end to end, their round ends overlapping in a groove 0.1 radii
+    wide (``jointed_limb``: a knee): the smoothed girth dips only 5-10 % there, which
+    :attr:`LimbSplitParams.max_neck_ratio` (0.95) takes for a neck at the groove's fold,
+    so the limb is cut in two within a tenth of a radius of the groove, each capsule's
+    faces on their own side; at 0.9 (the earlier default) it stays whole."""
+    shape = synthetic.jointed_limb(edge_length=synthetic.edge_length_for_level(level))
+    upper, lower = (t.face_mask for t in shape.tubes)
+    faces = np.flatnonzero(upper | lower)
+    base, r = shape.tubes[0].axis[0], shape.tubes[0].radius_m
+    segs = limb_segments(shape.vertices, shape.faces, faces, base, r)
+    assert len(segs) == 2
+    assert upper[segs[0]].mean() >= 0.95 and lower[segs[1]].mean() >= 0.95
+    at, joint = _cut_along(shape, segs), shape.tubes[0].length_m
+    assert abs(at - joint) <= 0.1 * r, f"cut {at * 1e3:.2f} mm, joint {joint * 1e3:.2f}"
+    old = LimbSplitParams(max_neck_ratio=0.9)
+    assert len(limb_segments(shape.vertices, shape.faces, faces, base, r, old)) == 1
 
 
 @pytest.mark.parametrize("level", LEVELS)
