@@ -286,10 +286,16 @@ def load_mesh(
             f"{tuple(float(x) for x in vertices[first])}; "
             "the file is corrupt or in a wrong unit: fix those vertices or rescale the mesh"
         )
-    merged = trimesh.Trimesh(vertices, faces, process=False)
-    merged.merge_vertices(merge_tex=True, merge_norm=True)
-    v = to_object_space(np.asarray(merged.vertices), unit=unit, up=up)
-    return Mesh(v, np.asarray(merged.faces), p, unit, up)
+    # trimesh's merge_vertices (coordinates equal to tol.merge), in the core without
+    # its sort: the same vertices kept, in the same order (tests/unit/test_part_kernels.py).
+    from handhold import _core
+
+    digits = trimesh.util.decimal_to_digits(trimesh.tol.merge)
+    keep, faces = _core.merge_vertices(
+        np.ascontiguousarray(vertices, dtype=np.float64), faces, digits
+    )
+    v = to_object_space(np.asarray(vertices, dtype=np.float64)[keep], unit=unit, up=up)
+    return Mesh(v, faces, p, unit, up)
 
 
 def _plain_off(p: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None:
@@ -804,14 +810,11 @@ def component_volumes(
     face_component : (m,) int64
     volume : (c,) float64
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from handhold import _core
 
     n = len(vertices)
-    rows = np.concatenate([faces[:, 0], faces[:, 1]])
-    cols = np.concatenate([faces[:, 1], faces[:, 2]])
-    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
-    n_comp, label = connected_components(graph, directed=False)
+    # scipy's connected_components of the faces' edges, numbered as scipy numbers them.
+    label, n_comp = _core.vertex_components(np.ascontiguousarray(faces, dtype=np.int64), n)
     # The faces' components numbered 0.. in order (unused vertices' labels dropped):
     # np.unique's inverse, without sorting every face.
     first = label[faces[:, 0]]

@@ -486,8 +486,6 @@ def _steps_of(
     normals: FloatArray,
     p: StepParams,
 ) -> list[dict[str, Any]] | None:
-    vids = np.unique(faces[fids])
-    pts = vertices[vids]
     # The axis: principal axis of the surface, area-weighted (a mesh's vertices are
     # denser where its edges were split, which would tilt a vertex fit).
     tri = vertices[faces[fids]]
@@ -499,7 +497,8 @@ def _steps_of(
     rel = fc - centre
     _, vec = np.linalg.eigh((area[:, None, None] * rel[:, :, None] * rel[:, None, :]).sum(0))
     axis = vec[:, 2]
-    depth = (pts - centre) @ axis
+    # Over the corners: each vertex of the part once or more, the same extremes.
+    depth = (tri.reshape(-1, 3) - centre) @ axis
     lo, hi = float(depth.min()), float(depth.max())
     if not hi > lo:
         return None

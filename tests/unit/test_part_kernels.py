@@ -755,3 +755,62 @@ def test_other_off_files_go_to_trimesh(tmp_path: Path, text: str) -> None:
     p = tmp_path / "m.off"
     p.write_text(text)
     assert _plain_off(p) is None
+
+
+def _merge_ref(v: FloatArray, f: IndexArray) -> tuple[FloatArray, IndexArray]:
+    """trimesh's merge_vertices, as load_mesh called it before the kernel."""
+    import trimesh
+
+    m = trimesh.Trimesh(v, f, process=False)
+    m.merge_vertices(merge_tex=True, merge_norm=True)
+    return np.asarray(m.vertices), np.asarray(m.faces)
+
+
+def _merge(v: FloatArray, f: IndexArray) -> tuple[FloatArray, IndexArray]:
+    import trimesh
+
+    keep, faces = _core.merge_vertices(v, f, trimesh.util.decimal_to_digits(trimesh.tol.merge))
+    return v[keep], faces
+
+
+def test_merge_vertices_as_trimesh(shared_data: Path) -> None:
+    rng = np.random.default_rng(3)
+    for name, m in _meshes(shared_data):
+        v, f = m.vertices, m.faces
+        # Split every vertex in two copies (one moved by far less than 1e-8, one by 2e-8,
+        # which rounds apart), shuffle them and add unused vertices.
+        n = len(v)
+        copies = np.concatenate([v, v + 2e-10, v + 2e-8, rng.normal(size=(5, 3))])
+        pick = rng.integers(0, 3, size=f.shape) * n + f
+        order = rng.permutation(len(copies))
+        where = np.empty_like(order)
+        where[order] = np.arange(len(order))
+        vv, ff = np.ascontiguousarray(copies[order]), where[pick].astype(np.int64)
+        got, want = _merge(vv, ff), _merge_ref(vv, ff)
+        assert len(got[0]) < len(vv) - 5, name  # the near copies were merged
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), name
+        got, want = _merge(v, f), _merge_ref(v, f)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), name
+    # Half-way keys round to even, as numpy's round: 0.5e-8 and 1.5e-8 stay apart, 2.5e-8
+    # goes with 2e-8.
+    v = np.array([[0.5e-8, 0, 0], [1.5e-8, 0, 0], [2.5e-8, 0, 0], [2e-8, 0, 0]])
+    f = np.array([[0, 1, 2], [1, 2, 3]], dtype=np.int64)
+    got, want = _merge(v, f), _merge_ref(v, f)
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    with pytest.raises(ValueError, match="vertex"):
+        _core.merge_vertices(v, np.array([[0, 1, 4]], dtype=np.int64), 8)
+
+
+def test_vertex_components_as_scipy(shared_data: Path) -> None:
+    from scipy.sparse.csgraph import connected_components
+
+    for name, m in _meshes(shared_data):
+        n = len(m.vertices) + 3  # three vertices of no face: one component each
+        shuffled = m.faces[np.random.default_rng(1).permutation(len(m.faces))]
+        for f in (m.faces, m.faces[::3], shuffled):
+            rows = np.concatenate([f[:, 0], f[:, 1]])
+            cols = np.concatenate([f[:, 1], f[:, 2]])
+            g = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+            want_n, want = connected_components(g, directed=False)
+            got, got_n = _core.vertex_components(np.ascontiguousarray(f), n)
+            assert got_n == want_n and np.array_equal(got, want), name

@@ -324,6 +324,65 @@ pub fn face_components(faces: &[i64]) -> Result<(Vec<usize>, usize)> {
     Ok((label, n))
 }
 
+/// trimesh's `merge_vertices` (as `mesh.load_mesh` calls it: no UVs or normals), without
+/// its sort: the vertices used by a face, keyed by their coordinates times `10^digits`
+/// rounded half to even (numpy's `round`) as integers, grouped by key in the order of
+/// each key's first vertex. Returns the first vertex of every group (ascending: the
+/// vertices kept) and the faces renumbered to the groups, flat.
+pub fn merge_vertices(vertices: &[f64], faces: &[i64], digits: i32) -> Result<(Vec<usize>, Vec<i64>)> {
+    let nv = vertices.len() / 3;
+    let m = faces.len() / 3;
+    let mut referenced = vec![false; nv];
+    for f in 0..m {
+        for v in face(faces, f, nv)? {
+            referenced[v] = true;
+        }
+    }
+    let scale = 10f64.powi(digits);
+    let mut group: std::collections::HashMap<[i64; 3], usize> =
+        std::collections::HashMap::with_capacity(nv);
+    let mut inverse = vec![0i64; nv];
+    let mut keep = Vec::with_capacity(nv);
+    for v in (0..nv).filter(|&v| referenced[v]) {
+        let key = [0, 1, 2].map(|k| (vertices[3 * v + k] * scale).round_ties_even() as i64);
+        let next = keep.len();
+        let g = *group.entry(key).or_insert(next);
+        if g == next {
+            keep.push(v);
+        }
+        inverse[v] = g as i64;
+    }
+    let new_faces = faces.iter().map(|&x| inverse[x as usize]).collect();
+    Ok((keep, new_faces))
+}
+
+/// Per vertex its connected component through the faces' edges, numbered in order of
+/// each component's lowest vertex (as scipy's `connected_components` numbers them, a
+/// vertex of no face a component of its own), and the number of components.
+pub fn vertex_components(faces: &[i64], n_vertices: usize) -> Result<(Vec<usize>, usize)> {
+    let mut parent: Vec<usize> = (0..n_vertices).collect();
+    for f in 0..faces.len() / 3 {
+        let t = face(faces, f, n_vertices)?;
+        for (a, b) in [(t[0], t[1]), (t[1], t[2])] {
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let mut label = vec![usize::MAX; n_vertices];
+    let mut n = 0;
+    for v in 0..n_vertices {
+        let r = find(&mut parent, v);
+        if label[r] == usize::MAX {
+            label[r] = n;
+            n += 1;
+        }
+        label[v] = label[r];
+    }
+    Ok((label, n))
+}
+
 /// Total genus of a closed mesh (sum over its connected parts), as
 /// `part_tubes.genus`: `max(0, (2 c - chi) // 2)` with chi over the used vertices.
 pub fn genus(faces: &[i64], n_vertices: usize) -> Result<i64> {

@@ -116,6 +116,36 @@ fn face_components<'py>(
     Ok((i64_array(py, &lab), n))
 }
 
+/// trimesh's `merge_vertices` without its sort (`mesh.load_mesh`): the vertices kept
+/// (ascending) and the faces renumbered, (m, 3).
+#[pyfunction]
+fn merge_vertices<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+    digits: i32,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
+    let (keep, nf) = py.detach(|| parts::merge_vertices(v, f, digits)).map_err(err)?;
+    let m = nf.len() / 3;
+    Ok((
+        i64_array(py, &keep),
+        PyArray1::from_vec(py, nf).reshape([m, 3])?.into_any(),
+    ))
+}
+
+/// Per vertex its component through the faces' edges (scipy's numbering), and their number.
+#[pyfunction]
+fn vertex_components<'py>(
+    py: Python<'py>,
+    faces: PyReadonlyArray2<'_, i64>,
+    n_vertices: usize,
+) -> PyResult<(Bound<'py, PyAny>, usize)> {
+    let f = flat3(&faces, "faces")?;
+    let (lab, n) = py.detach(|| parts::vertex_components(f, n_vertices)).map_err(err)?;
+    Ok((i64_array(py, &lab), n))
+}
+
 /// Total genus of a closed mesh (`part_tubes.genus`).
 #[pyfunction]
 fn genus(py: Python<'_>, faces: PyReadonlyArray2<'_, i64>, n_vertices: usize) -> PyResult<i64> {
@@ -281,6 +311,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(face_normals, m)?)?;
     m.add_function(wrap_pyfunction!(face_components, m)?)?;
     m.add_function(wrap_pyfunction!(genus, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_vertices, m)?)?;
+    m.add_function(wrap_pyfunction!(vertex_components, m)?)?;
     m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
     m.add_function(wrap_pyfunction!(split_long_edges, m)?)?;
     m.add_function(wrap_pyfunction!(split_geometry, m)?)?;
