@@ -38,6 +38,7 @@ __all__ = [
     "hand_segments",
     "limb_profile",
     "merge_tree",
+    "merge_vertices",
     "neighbour_kinds",
     "parse_floats",
     "piece_at",
@@ -51,6 +52,7 @@ __all__ = [
     "split_geometry",
     "split_long_edges",
     "stop_rules",
+    "vertex_components",
 ]
 
 class _MeshReport(TypedDict):
