@@ -413,16 +413,35 @@ impl Mesh {
 /// `(key, half-edge)`. `build` pairs twins and `check` counts defects from this one
 /// grouping, so they agree on what an edge is.
 fn for_each_edge(faces: &[[u32; 3]], mut visit: impl FnMut((u32, u32), &[(u64, u32)])) {
-    let mut keyed: Vec<(u64, u32)> = (0..(faces.len() * 3) as u32)
-        .map(|h| {
-            let (a, b) = endpoints(faces, h);
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            (((lo as u64) << 32) | hi as u64, h)
-        })
-        .collect();
-    keyed.sort_unstable();
-    for run in keyed.chunk_by(|x, y| x.0 == y.0) {
-        visit(((run[0].0 >> 32) as u32, run[0].0 as u32), run);
+    // A counting sort by the lower vertex, then each vertex's few edges sorted: the
+    // order of one sort of every (key, half-edge), without sorting them all at once.
+    let nh = (faces.len() * 3) as u32;
+    let lo_of = |h: u32| {
+        let (a, b) = endpoints(faces, h);
+        a.min(b) as usize
+    };
+    let nv = faces.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+    let mut start = vec![0usize; nv + 1];
+    for h in 0..nh {
+        start[lo_of(h) + 1] += 1;
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut at = start.clone();
+    let mut keyed = vec![(0u64, 0u32); nh as usize];
+    for h in 0..nh {
+        let (a, b) = endpoints(faces, h);
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        keyed[at[lo as usize]] = (((lo as u64) << 32) | hi as u64, h);
+        at[lo as usize] += 1;
+    }
+    for w in start.windows(2) {
+        let bucket = &mut keyed[w[0]..w[1]];
+        bucket.sort_unstable();
+        for run in bucket.chunk_by(|x, y| x.0 == y.0) {
+            visit(((run[0].0 >> 32) as u32, run[0].0 as u32), run);
+        }
     }
 }
 
