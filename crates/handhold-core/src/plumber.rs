@@ -383,6 +383,9 @@ pub struct Plumber {
     scratch: Scratch,
     /// The mesh renumbered for locality, built at the first [`Plumber::classify`].
     local: std::sync::OnceLock<LocalMesh>,
+    /// Scratches of the copy, kept between the chunks and scales of `classify` (a new
+    /// one is O(mesh) to allocate and zero; a used one is as good: see `Scratch`).
+    pool: std::sync::Mutex<Vec<Scratch>>,
 }
 
 impl Plumber {
@@ -401,6 +404,7 @@ impl Plumber {
             dropped: Vec::new(),
             scratch,
             local: std::sync::OnceLock::new(),
+            pool: std::sync::Mutex::new(Vec::new()),
         })
     }
 
@@ -453,13 +457,19 @@ impl Plumber {
             .map(|&v| local.new_vertex[v as usize])
             .collect();
         order.sort_unstable();
-        // One scratch per chunk (not per rayon job): a scratch is O(mesh) to zero.
+        // One scratch per chunk (not per rayon job), from the pool: a new one is O(mesh).
         let chunk = (samples.len() / (4 * rayon::current_num_threads().max(1))).max(64);
         let by_new: Vec<VertexBubble> = order
             .par_chunks(chunk)
             .flat_map_iter(|part| {
-                let mut s = Scratch::new(lm);
-                part.iter()
+                let mut s = self
+                    .pool
+                    .lock()
+                    .ok()
+                    .and_then(|mut p| p.pop())
+                    .unwrap_or_else(|| Scratch::new(lm));
+                let out = part
+                    .iter()
                     .map(|&v| {
                         let stop = |l: &Loop, k: usize| {
                             seeds_only && (k > 2 || !l.closed || l.length > max_loop)
@@ -491,7 +501,11 @@ impl Plumber {
                             Err(_) => VertexBubble::default(),
                         }
                     })
-                    .collect::<Vec<_>>()
+                    .collect::<Vec<_>>();
+                if let Ok(mut p) = self.pool.lock() {
+                    p.push(s);
+                }
+                out
             })
             .collect();
         let mut rank = vec![0u32; lm.n_vertices()];
