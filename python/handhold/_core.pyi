@@ -37,6 +37,7 @@ __all__ = [
     "grasp_many",
     "hand_segments",
     "limb_profile",
+    "longest_edge",
     "merge_tree",
     "merge_vertices",
     "neighbour_kinds",
@@ -231,6 +232,7 @@ def face_normals(
 ) -> npt.NDArray[np.float64]: ...
 def face_components(faces: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.int64], int]: ...
 def genus(faces: npt.NDArray[np.int64], n_vertices: int) -> int: ...
+def longest_edge(vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64]) -> float: ...
 def merge_vertices(
     vertices: npt.NDArray[np.float64], faces: npt.NDArray[np.int64], digits: int
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]: ...
@@ -320,6 +322,7 @@ def split_geometry(
     npt.NDArray[np.float64],
     npt.NDArray[np.float64],
 ]: ...
+
 @final
 class InsideTest:
     """A closed mesh's bounding-volume hierarchy, built once for repeated queries."""
@@ -340,7 +343,6 @@ def distance_matrix(
 def classify_touch(
     d: npt.NDArray[np.float64], radius_sum: float | npt.NDArray[np.float64], tolerance: float
 ) -> npt.NDArray[np.int8]: ...
-
 def solve_arms(
     upper_m: npt.NDArray[np.float64],
     lower_m: npt.NDArray[np.float64],

@@ -1087,10 +1087,10 @@ class Analyzer:
         max_edge = params.max_edge_factor * min(scales)
         if max_edge > 0:
             v, f = mesh.vertices, mesh.faces
-            # The longest edge: the root of the largest squared length (the root is
-            # monotone), summed as np.linalg.norm sums, without its (m, 3, 3) arrays.
-            sq = [((d := v[f[:, k]] - v[f[:, (k + 1) % 3]]) * d).sum(axis=1) for k in range(3)]
-            longest = float(np.sqrt(max(float(x.max()) for x in sq)))
+            # np.linalg.norm(v[f] - v[np.roll(f, -1, axis=1)], axis=2).max(), in the core.
+            longest = _core.longest_edge(
+                np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(f, dtype=np.int64)
+            )
             if longest > max_edge:
                 from handhold.refine import split_long_edges
 

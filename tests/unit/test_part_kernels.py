@@ -814,3 +814,15 @@ def test_vertex_components_as_scipy(shared_data: Path) -> None:
             want_n, want = connected_components(g, directed=False)
             got, got_n = _core.vertex_components(np.ascontiguousarray(f), n)
             assert got_n == want_n and np.array_equal(got, want), name
+
+
+def test_longest_edge_as_numpy(shared_data: Path) -> None:
+    for name, m in _meshes(shared_data):
+        v, f = m.vertices, m.faces
+        want = float(np.linalg.norm(v[f] - v[np.roll(f, -1, axis=1)], axis=2).max())
+        assert _core.longest_edge(v, f) == want, name  # bit for bit
+        sub = np.ascontiguousarray(f[::7])
+        want = float(np.linalg.norm(v[sub] - v[np.roll(sub, -1, axis=1)], axis=2).max())
+        assert _core.longest_edge(v, sub) == want, name
+    with pytest.raises(ValueError, match="vertex"):
+        _core.longest_edge(np.zeros((2, 3)), np.array([[0, 1, 2]], dtype=np.int64))

@@ -115,7 +115,11 @@ fn sorted_edges(faces: &[i64]) -> Result<Vec<(usize, usize, usize)>> {
 /// sorted by their (lower, higher) vertex ids, ties by position (face, then corner); each
 /// run of equal edges gives its consecutive pairs.
 pub fn face_pairs(faces: &[i64]) -> Result<(Vec<usize>, Vec<usize>)> {
-    let e = sorted_edges(faces)?;
+    Ok(pairs_of(&sorted_edges(faces)?))
+}
+
+/// [`face_pairs`] from the [`sorted_edges`].
+fn pairs_of(e: &[(usize, usize, usize)]) -> (Vec<usize>, Vec<usize>) {
     let (mut pa, mut pb) = (
         Vec::with_capacity(e.len() / 2),
         Vec::with_capacity(e.len() / 2),
@@ -126,7 +130,7 @@ pub fn face_pairs(faces: &[i64]) -> Result<(Vec<usize>, Vec<usize>)> {
             pb.push(w[1].2);
         }
     }
-    Ok((pa, pb))
+    (pa, pb)
 }
 
 /// Unit normal of every face (zero for a degenerate one), as `part_tubes._face_normals`:
@@ -302,10 +306,14 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
 /// numbered in order of each component's first face (as scipy's `connected_components`),
 /// and the number of components.
 pub fn face_components(faces: &[i64]) -> Result<(Vec<usize>, usize)> {
-    let m = faces.len() / 3;
     let (pa, pb) = face_pairs(faces)?;
+    Ok(components_of(faces.len() / 3, &pa, &pb))
+}
+
+/// [`face_components`] of `m` faces from their [`face_pairs`].
+fn components_of(m: usize, pa: &[usize], pb: &[usize]) -> (Vec<usize>, usize) {
     let mut parent: Vec<usize> = (0..m).collect();
-    for (&a, &b) in pa.iter().zip(&pb) {
+    for (&a, &b) in pa.iter().zip(pb) {
         let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
         if ra != rb {
             parent[ra.max(rb)] = ra.min(rb);
@@ -321,7 +329,23 @@ pub fn face_components(faces: &[i64]) -> Result<(Vec<usize>, usize)> {
         }
         label[f] = label[r];
     }
-    Ok((label, n))
+    (label, n)
+}
+
+/// The length of the longest edge of `faces` (0 for none), as numpy's
+/// `np.linalg.norm(v[f] - v[np.roll(f, -1, axis=1)], axis=2).max()`: the root of the
+/// largest squared length, each summed in numpy's order (the root is monotone).
+pub fn longest_edge(vertices: &[f64], faces: &[i64]) -> Result<f64> {
+    let nv = vertices.len() / 3;
+    let mut most = 0.0f64;
+    for f in 0..faces.len() / 3 {
+        let t = face(faces, f, nv)?;
+        for k in 0..3 {
+            let d = sub(v3(vertices, t[k]), v3(vertices, t[(k + 1) % 3]));
+            most = most.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        }
+    }
+    Ok(most.sqrt())
 }
 
 /// trimesh's `merge_vertices` (as `mesh.load_mesh` calls it: no UVs or normals), without
@@ -398,7 +422,8 @@ pub fn genus(faces: &[i64], n_vertices: usize) -> Result<i64> {
         .windows(2)
         .filter(|w| (w[0].0, w[0].1) != (w[1].0, w[1].1))
         .count();
-    let (_, c) = face_components(faces)?;
+    let (pa, pb) = pairs_of(&e);
+    let (_, c) = components_of(m, &pa, &pb);
     let n_used = used.iter().filter(|&&u| u).count() as i64;
     let chi = n_used - if e.is_empty() { 0 } else { n_edges as i64 } + m as i64;
     Ok(((2 * c as i64 - chi).div_euclid(2)).max(0))

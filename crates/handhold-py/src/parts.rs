@@ -116,6 +116,17 @@ fn face_components<'py>(
     Ok((i64_array(py, &lab), n))
 }
 
+/// The longest edge's length (`Analyzer.run`'s refinement test).
+#[pyfunction]
+fn longest_edge(
+    py: Python<'_>,
+    vertices: PyReadonlyArray2<'_, f64>,
+    faces: PyReadonlyArray2<'_, i64>,
+) -> PyResult<f64> {
+    let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
+    py.detach(|| parts::longest_edge(v, f)).map_err(err)
+}
+
 /// trimesh's `merge_vertices` without its sort (`mesh.load_mesh`): the vertices kept
 /// (ascending) and the faces renumbered, (m, 3).
 #[pyfunction]
@@ -311,6 +322,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(face_normals, m)?)?;
     m.add_function(wrap_pyfunction!(face_components, m)?)?;
     m.add_function(wrap_pyfunction!(genus, m)?)?;
+    m.add_function(wrap_pyfunction!(longest_edge, m)?)?;
     m.add_function(wrap_pyfunction!(merge_vertices, m)?)?;
     m.add_function(wrap_pyfunction!(vertex_components, m)?)?;
     m.add_function(wrap_pyfunction!(plane_loops, m)?)?;
