@@ -878,21 +878,40 @@ pub fn split_long_edges(
     }
     let mut parent: Vec<usize> = (0..f.len()).collect();
     for _ in 0..max_rounds {
-        // Edges sorted by (lower, higher) vertex: numpy's unique of lo * n + hi.
-        let mut all: Vec<(i64, i64)> = Vec::with_capacity(3 * f.len());
+        // Edges sorted by (lower, higher) vertex: numpy's unique of lo * n + hi, and
+        // each corner's edge; by a counting sort on the lower vertex, then each
+        // vertex's few corners sorted by the higher one.
+        let mut count = vec![0usize; v.len() + 1];
         for t in &f {
             for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                all.push((a.min(b), a.max(b)));
+                count[t[k].min(t[(k + 1) % 3]) as usize + 1] += 1;
             }
         }
-        let mut edges = all.clone();
-        edges.sort_unstable();
-        edges.dedup();
-        let eid: Vec<usize> = all
-            .iter()
-            .map(|e| edges.binary_search(e).unwrap_or(0))
-            .collect();
+        for i in 0..v.len() {
+            count[i + 1] += count[i];
+        }
+        let mut at = count.clone();
+        let mut slot = vec![(0i64, 0usize); 3 * f.len()];
+        for (fi, t) in f.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let lo = a.min(b) as usize;
+                slot[at[lo]] = (a.max(b), 3 * fi + k);
+                at[lo] += 1;
+            }
+        }
+        let mut edges: Vec<(i64, i64)> = Vec::with_capacity(3 * f.len() / 2 + 1);
+        let mut eid = vec![0usize; 3 * f.len()];
+        for (lo, w) in count.windows(2).enumerate() {
+            let bucket = &mut slot[w[0]..w[1]];
+            bucket.sort_unstable();
+            for run in bucket.chunk_by(|x, y| x.0 == y.0) {
+                for &(_, corner) in run {
+                    eid[corner] = edges.len();
+                }
+                edges.push((lo as i64, run[0].0));
+            }
+        }
         let pieces: Vec<usize> = edges
             .iter()
             .map(|&(a, b)| {
