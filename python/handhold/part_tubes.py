@@ -497,16 +497,15 @@ def _steps_of(
     rel = fc - centre
     _, vec = np.linalg.eigh((area[:, None, None] * rel[:, :, None] * rel[:, None, :]).sum(0))
     axis = vec[:, 2]
-    # Over the corners: each vertex of the part once or more, the same extremes.
-    depth = (tri.reshape(-1, 3) - centre) @ axis
-    lo, hi = float(depth.min()), float(depth.max())
+    # The extremes of the depth over the part's vertices: its faces' depth ranges.
+    cut = _Slicer(vertices, faces, fids, centre, axis, normals)
+    lo, hi = float(cut.lo.min()), float(cut.hi.max())
     if not hi > lo:
         return None
 
     def at(k: int, n: int) -> float:
         return lo + (hi - lo) * (k + 0.5) / n
 
-    cut = _Slicer(vertices, faces, fids, centre, axis, normals)
     for k in range(1, p.n_probe - 1):
         if _shaft_slice(cut, centre, axis, at(k, p.n_probe), p) is None:
             return None

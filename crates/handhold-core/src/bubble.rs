@@ -139,22 +139,29 @@ impl LocalMesh {
         for (k, &(_, v)) in order.iter().enumerate() {
             new_vertex[v as usize] = k as u32;
         }
-        let mut faces: Vec<(u32, u32)> = mesh
+        // Faces by their lowest new vertex, ties by index: a counting sort (stable).
+        let low: Vec<u32> = mesh
             .faces
             .iter()
-            .enumerate()
-            .map(|(f, t)| {
-                (
-                    t.map(|v| new_vertex[v as usize])
-                        .into_iter()
-                        .min()
-                        .unwrap_or(0),
-                    f as u32,
-                )
+            .map(|t| {
+                t.map(|v| new_vertex[v as usize])
+                    .into_iter()
+                    .min()
+                    .unwrap_or(0)
             })
             .collect();
-        faces.sort_unstable();
-        let old_face: Vec<u32> = faces.into_iter().map(|(_, f)| f).collect();
+        let mut at = vec![0u32; mesh.n_vertices() + 1];
+        for &l in &low {
+            at[l as usize + 1] += 1;
+        }
+        for v in 0..mesh.n_vertices() {
+            at[v + 1] += at[v];
+        }
+        let mut old_face = vec![0u32; low.len()];
+        for (f, &l) in low.iter().enumerate() {
+            old_face[at[l as usize] as usize] = f as u32;
+            at[l as usize] += 1;
+        }
         LocalMesh {
             mesh: mesh.permuted(&new_vertex, &old_face),
             new_vertex,
