@@ -13,7 +13,10 @@ model N times per build (the minimum is kept; the outputs are compared once).
 
 Run: ``.venv/bin/python bench/plumber_paired.py REFERENCE_DIR [--ids 1,2] [--rounds 2]
 [--diff-dir D]``; with ``--diff-dir`` both JSON forms of every model that differs are
-written there. Exits 1 when any model's outputs differ.
+written there; with ``--cgal-cache F`` (``psb_eval.py``'s cache of CGAL SDF's CPU seconds
+per model) also each build's median CPU speed-up against CGAL, as ``psb_eval.py`` counts
+it (CPU seconds of reading and analysing; the median over models of CGAL's / ours). Exits 1
+when any model's outputs differ.
 """
 
 from __future__ import annotations
@@ -89,6 +92,7 @@ def main() -> int:
     ap.add_argument("--ids", help="comma-separated PSB ids (default: all in the subset)")
     ap.add_argument("--rounds", type=int, default=1, help="timings per model and build (min kept)")
     ap.add_argument("--diff-dir", type=Path, help="write both JSON forms of differing models here")
+    ap.add_argument("--cgal-cache", type=Path, help="psb_eval.py's JSON cache of CGAL's times")
     args = ap.parse_args()
     if not (args.reference / "handhold" / "__init__.py").is_file():
         print(f"error: {args.reference} holds no handhold package", file=sys.stderr)
@@ -140,6 +144,17 @@ def main() -> int:
     )
     print(f"outputs: {len(ids) - len(differ)} of {len(ids)} models identical", end="")
     print(f"; differ: {', '.join(map(str, differ))}" if differ else "")
+    if args.cgal_cache:
+        cache = json.loads(args.cgal_cache.read_text())
+        cgal = {int(k.split(":")[0]): float(v["cpu"]) for k, v in cache.items()}
+        have = [(cgal[m], r, n) for m, (r, n) in zip(ids, rows, strict=True) if m in cgal]
+        if have:
+            up_r = statistics.median(c / r for c, r, _ in have)
+            up_n = statistics.median(c / n for c, _, n in have)
+            print(
+                f"median CPU speed-up against CGAL SDF ({len(have)} models, CGAL from "
+                f"{args.cgal_cache}): reference {up_r:.1f}x, new {up_n:.1f}x"
+            )
     return 1 if differ else 0
 
 

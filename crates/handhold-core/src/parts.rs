@@ -310,7 +310,8 @@ pub fn face_components(faces: &[i64]) -> Result<(Vec<usize>, usize)> {
     Ok(components_of(faces.len() / 3, &pa, &pb))
 }
 
-/// [`face_components`] of `m` faces from their [`face_pairs`].
+/// Components of `m` nodes joined by the pairs `(pa[i], pb[i])`, numbered in order of
+/// each one's lowest node ([`face_components`] of `m` faces from their [`face_pairs`]).
 fn components_of(m: usize, pa: &[usize], pb: &[usize]) -> (Vec<usize>, usize) {
     let mut parent: Vec<usize> = (0..m).collect();
     for (&a, &b) in pa.iter().zip(pb) {
@@ -384,27 +385,14 @@ pub fn merge_vertices(vertices: &[f64], faces: &[i64], digits: i32) -> Result<(V
 /// each component's lowest vertex (as scipy's `connected_components` numbers them, a
 /// vertex of no face a component of its own), and the number of components.
 pub fn vertex_components(faces: &[i64], n_vertices: usize) -> Result<(Vec<usize>, usize)> {
-    let mut parent: Vec<usize> = (0..n_vertices).collect();
-    for f in 0..faces.len() / 3 {
+    let m = faces.len() / 3;
+    let (mut pa, mut pb) = (Vec::with_capacity(2 * m), Vec::with_capacity(2 * m));
+    for f in 0..m {
         let t = face(faces, f, n_vertices)?;
-        for (a, b) in [(t[0], t[1]), (t[1], t[2])] {
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-            if ra != rb {
-                parent[ra.max(rb)] = ra.min(rb);
-            }
-        }
+        pa.extend([t[0], t[1]]);
+        pb.extend([t[1], t[2]]);
     }
-    let mut label = vec![usize::MAX; n_vertices];
-    let mut n = 0;
-    for v in 0..n_vertices {
-        let r = find(&mut parent, v);
-        if label[r] == usize::MAX {
-            label[r] = n;
-            n += 1;
-        }
-        label[v] = label[r];
-    }
-    Ok((label, n))
+    Ok(components_of(n_vertices, &pa, &pb))
 }
 
 /// Total genus of a closed mesh (sum over its connected parts), as
