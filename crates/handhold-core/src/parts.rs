@@ -354,7 +354,11 @@ pub fn longest_edge(vertices: &[f64], faces: &[i64]) -> Result<f64> {
 /// rounded half to even (numpy's `round`) as integers, grouped by key in the order of
 /// each key's first vertex. Returns the first vertex of every group (ascending: the
 /// vertices kept) and the faces renumbered to the groups, flat.
-pub fn merge_vertices(vertices: &[f64], faces: &[i64], digits: i32) -> Result<(Vec<usize>, Vec<i64>)> {
+pub fn merge_vertices(
+    vertices: &[f64],
+    faces: &[i64],
+    digits: i32,
+) -> Result<(Vec<usize>, Vec<i64>)> {
     let nv = vertices.len() / 3;
     let m = faces.len() / 3;
     let mut referenced = vec![false; nv];

@@ -137,7 +137,9 @@ fn merge_vertices<'py>(
     digits: i32,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let (v, f) = (flat3(&vertices, "vertices")?, flat3(&faces, "faces")?);
-    let (keep, nf) = py.detach(|| parts::merge_vertices(v, f, digits)).map_err(err)?;
+    let (keep, nf) = py
+        .detach(|| parts::merge_vertices(v, f, digits))
+        .map_err(err)?;
     let m = nf.len() / 3;
     Ok((
         i64_array(py, &keep),
@@ -153,7 +155,9 @@ fn vertex_components<'py>(
     n_vertices: usize,
 ) -> PyResult<(Bound<'py, PyAny>, usize)> {
     let f = flat3(&faces, "faces")?;
-    let (lab, n) = py.detach(|| parts::vertex_components(f, n_vertices)).map_err(err)?;
+    let (lab, n) = py
+        .detach(|| parts::vertex_components(f, n_vertices))
+        .map_err(err)?;
     Ok((i64_array(py, &lab), n))
 }
 
