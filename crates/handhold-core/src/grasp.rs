@@ -303,15 +303,6 @@ pub struct SearchSettings {
     /// tube is stepped over. (8 steps are 40 % faster but miss pinch thumbs and some
     /// handle openings.)
     pub sweep_steps: usize,
-    /// A sweep takes the fewest coarse steps, up to `sweep_steps`, that move no point of
-    /// the phalanges it tests more than this (m) a step (a bound: each joint turning by
-    /// `Δ` moves a point by at most `Δ` times the phalanges' length between them).
-    /// Reason: the sweeps of long levers (the PIP with the DIP coupled, a large hand's
-    /// MCP) keep their `sweep_steps`; a sweep of a short lever moves its phalanges less
-    /// and needs fewer steps to stay as far from stepping over a tube: the distal pad
-    /// alone 5–6 steps instead of 12, a small hand's MCP 9–11. (8 mm lost the bar goal:
-    /// the p5-female little finger wound 0.65 of its ceiling round the 10 mm bar.)
-    pub sweep_step_m: f64,
     /// Bisection halvings after the coarse step. Reason: 2⁻¹⁶ of a 9° step is 2e-6 rad,
     /// far below any touch band; bisection stops as soon as the band is reached.
     pub bisections: usize,
@@ -465,7 +456,6 @@ impl Default for SearchSettings {
     fn default() -> Self {
         SearchSettings {
             sweep_steps: 12,
-            sweep_step_m: 0.006,
             bisections: 16,
             min_wrap_rad: PI,
             side_thumb_max_angle_rad: 35f64.to_radians(),
@@ -1394,7 +1384,7 @@ impl Ctx<'_> {
             set(a, x);
             self.touches(d, a, segs, which)
         };
-        let steps = self.sweep_steps(d, angles, (lo, hi), segs, &set);
+        let steps = self.settings.sweep_steps.max(1);
         let c0 = eval(lo, angles);
         if c0.region <= -self.tol && exit != Exit::Any {
             return Err(Failure::StartsInside(d));
@@ -1431,66 +1421,6 @@ impl Ctx<'_> {
             prev = x;
         }
         Ok(false)
-    }
-
-    /// The coarse steps of a sweep of digit `d`'s segments `segs` from `lo` to `hi`
-    /// (`set(a, x)` writes it, from `angles`): the fewest, up to
-    /// [`SearchSettings::sweep_steps`], that move no point of those segments more than
-    /// [`SearchSettings::sweep_step_m`] a step (see [`Ctx::moved_at_most`]).
-    fn sweep_steps(
-        &self,
-        d: usize,
-        angles: &[f64; N_ANGLES],
-        (lo, hi): (f64, f64),
-        segs: (usize, usize),
-        set: &impl Fn(&mut [f64; N_ANGLES], f64),
-    ) -> usize {
-        let most = self.settings.sweep_steps.max(1);
-        let (mut a, mut b) = (*angles, *angles);
-        let fits = |n: usize, a: &mut [f64; N_ANGLES], b: &mut [f64; N_ANGLES]| {
-            set(a, lo);
-            (1..=n).all(|i| {
-                set(b, lo + (hi - lo) * i as f64 / n as f64);
-                let ok = self.moved_at_most(d, a, b, segs) <= self.settings.sweep_step_m;
-                *a = *b;
-                ok
-            })
-        };
-        // No fewer than the whole sweep's move over the step (the steps' moves add up to
-        // at least it).
-        set(&mut a, lo);
-        set(&mut b, hi);
-        let least = (self.moved_at_most(d, &a, &b, segs) / self.settings.sweep_step_m).ceil();
-        let first = if least.is_finite() {
-            (least as usize).max(1)
-        } else {
-            most
-        };
-        (first..most)
-            .find(|&n| fits(n, &mut a, &mut b))
-            .unwrap_or(most)
-    }
-
-    /// A bound on how far any point of digit `d`'s segments `segs` moves from angles `a`
-    /// to `b`: joints 0 and 1 turn about the digit's base, 2 about the end of phalanx 0,
-    /// 3 about the end of phalanx 1, and a joint turning by `Δ` moves a point by at most
-    /// `Δ` times its distance from the joint, at most the phalanges' length between them.
-    fn moved_at_most(
-        &self,
-        d: usize,
-        a: &[f64; N_ANGLES],
-        b: &[f64; N_ANGLES],
-        segs: (usize, usize),
-    ) -> f64 {
-        let l = self.hand.lengths_m[d];
-        let end = segs.1.min(3);
-        (0..N_ANGLES)
-            .map(|j| {
-                let from = j.saturating_sub(1);
-                let lever: f64 = l[from.min(end)..end].iter().sum();
-                (b[j] - a[j]).abs() * lever
-            })
-            .sum()
     }
 
     /// After a proximal joint stopped, the straight phalanges beyond it may already be in
@@ -3572,83 +3502,6 @@ mod tests {
     ) -> (Ctx<'a>, [[f64; N_ANGLES]; N_DIGITS]) {
         let w = [0.5, 0.0, 0.0, 0.1, 0.9];
         place_hand(h, region, None, p, s, GraspType::Hook, &w)
-    }
-
-    #[test]
-    fn a_sweep_takes_the_fewest_steps_that_move_no_phalanx_point_past_the_step() {
-        let (h, bar, p, s) = (
-            hand(),
-            bar(0.012),
-            GraspParams::default(),
-            SearchSettings::default(),
-        );
-        let (ctx, open) = hook_pose(&h, &bar, &p, &s);
-        let mut st = 7u64;
-        let mut u = || (splitmix(&mut st) >> 11) as f64 / (1u64 << 53) as f64;
-        // The sweeps of the closing: one joint over segments from it out, and the PIP
-        // with the DIP coupled (clamped).
-        let kinds: [(usize, (usize, usize)); 5] = [
-            (1, (0, 1)),
-            (1, (0, 3)),
-            (2, (1, 3)),
-            (3, (2, 3)),
-            (0, (0, 2)),
-        ];
-        let (mut fewer, mut cases) = (0, 0);
-        for _ in 0..400 {
-            let d = (u() * N_DIGITS as f64) as usize % N_DIGITS;
-            let (j, segs) = kinds[(u() * kinds.len() as f64) as usize % kinds.len()];
-            let (lo, hi) = (h.lower_rad[d][j], h.upper_rad[d][j]);
-            let from = lo + (hi - lo) * u();
-            let mut a = open[d];
-            for (k, x) in a.iter_mut().enumerate().skip(1) {
-                *x = h.lower_rad[d][k] + (h.upper_rad[d][k] - h.lower_rad[d][k]) * u();
-            }
-            let (ratio, lo3, hi3) = (h.dip_pip_ratio, h.lower_rad[d][3], h.upper_rad[d][3]);
-            let set = move |a: &mut [f64; N_ANGLES], x: f64| {
-                a[j] = x;
-                if j == 2 {
-                    a[3] = (ratio * x).clamp(lo3, hi3);
-                }
-            };
-            let n = ctx.sweep_steps(d, &a, (from, hi), segs, &set);
-            assert!((1..=s.sweep_steps).contains(&n));
-            let at = |i: usize, n: usize| {
-                let mut b = a;
-                set(&mut b, from + (hi - from) * i as f64 / n as f64);
-                b
-            };
-            // The bound holds the true move of every point (the ends bound a segment's).
-            let most_moved = |n: usize| {
-                (1..=n)
-                    .map(|i| {
-                        let (w0, w1) = (
-                            ctx.world_segments(d, &at(i - 1, n)),
-                            ctx.world_segments(d, &at(i, n)),
-                        );
-                        let truly = (segs.0..segs.1)
-                            .flat_map(|k| [dist(w0[k][0], w1[k][0]), dist(w0[k][1], w1[k][1])])
-                            .fold(0.0, f64::max);
-                        let bound = ctx.moved_at_most(d, &at(i - 1, n), &at(i, n), segs);
-                        assert!(truly <= bound + 1e-12, "{truly} > {bound}");
-                        bound
-                    })
-                    .fold(0.0, f64::max)
-            };
-            cases += 1;
-            if n < s.sweep_steps {
-                fewer += 1;
-                assert!(most_moved(n) <= s.sweep_step_m);
-            }
-            if n > 1 {
-                assert!(
-                    most_moved(n - 1) > s.sweep_step_m,
-                    "{n} steps are not the fewest"
-                );
-            }
-        }
-        // Short levers take fewer steps than the most.
-        assert!(fewer > cases / 4, "{fewer} of {cases}");
     }
 
     #[test]
