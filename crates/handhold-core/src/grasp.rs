@@ -371,6 +371,23 @@ pub struct SearchSettings {
     /// failing sample was an eighth of the search's time (`bench/README.md`, grasp
     /// figures).
     pub preferred_patience: usize,
+    /// `auto`: once the preferred type (power) has failed on `preferred_patience`
+    /// samples with nothing accepted yet, it *waits*: the next samples try the fallback
+    /// (hook) alone, until one is accepted (the preferred type is then given up, as
+    /// after a sample on which it failed beside an accepted hook) or half the search's
+    /// budget is spent (then both types are tried again, so an object that only a power
+    /// grasp fits still gets one). Reason: on the mug handles of `bench/grasp_speed.py`
+    /// a power pose was tried beside every hook until the first hook was accepted, 2.6
+    /// per grasp (1.4 of them failing only after every finger had closed: a fifth of
+    /// the search's clearance evaluations), and a power grasp was returned in 1 of 240
+    /// grasps, on the first sample. Waiting tries 6.8 wrist poses per grasp instead of
+    /// 8.4 and 15 % fewer instructions, with 476 of the 480 grasps of right and left
+    /// hands the same to the bit (the 4 others: seeded orders that fell back to the
+    /// centre-first order; `bench/README.md`, grasp figures). The cost: a power grasp
+    /// found only on a later sample before the first hook (a roll or position the
+    /// centre sample blocked) is returned as that hook. `false`: the preferred type is
+    /// tried beside the fallback on every sample until given up.
+    pub preferred_waits: bool,
     /// Coarse steps of the sweeps of a hook's free thumb ([`Ctx::free_thumb`], once on
     /// the returned pose). Reason: its 15 closings were a fifth of a hook grasp's time;
     /// a sixth of the thumb MCP's 70° (the IP coupled) moves the largest preset thumb's
@@ -471,6 +488,7 @@ impl Default for SearchSettings {
             candidates: 3,
             patience: 24,
             preferred_patience: 1,
+            preferred_waits: true,
             free_thumb_sweep_steps: 6,
             defer_hook_thumb: true,
             excellent_score: 0.9,
@@ -2855,6 +2873,7 @@ fn search(
         tried: 0,
         first: None,
         missed: 0,
+        preferred_failed: 0,
     };
     // Auto tries power and hook poses side by side and keeps the power grasps when there
     // are any: a power grasp where the palm and fingers fit round the tube, else a hook.
@@ -3058,6 +3077,8 @@ struct Run {
     first: Option<GraspOutcome>,
     /// Samples on which the preferred type failed while a fallback was accepted.
     missed: usize,
+    /// Samples on which the preferred type was tried and failed.
+    preferred_failed: usize,
 }
 
 impl Run {
@@ -3076,6 +3097,9 @@ impl Run {
         limit: usize,
     ) {
         let budget = self.tried + limit;
+        // The preferred type waits (see `SearchSettings::preferred_waits`) at most while
+        // the first half of this budget is tried.
+        let wait_until = self.tried + limit / 2;
         let gather = norm(p.toward) > 0.0;
         // Samples on which the preferred type (auto: power) failed while a fallback
         // (hook) was accepted; at `preferred_patience` the preferred type is given up.
@@ -3083,9 +3107,16 @@ impl Run {
             let mut u = sample(k, p.seed, n);
             u[1] = roll_fraction(u[1], gather);
             let given_up = types.len() > 1 && self.missed >= s.preferred_patience;
+            // Failed on its first samples, with no fallback accepted yet: the preferred
+            // type waits while the fallback is looked for.
+            let waiting = s.preferred_waits
+                && types.len() > 1
+                && self.accepted.is_empty()
+                && self.preferred_failed >= s.preferred_patience
+                && self.tried < wait_until;
             let mut preferred_ok = false;
             for (i, &(kind, depth)) in types.iter().enumerate() {
-                if i == 0 && given_up {
+                if i == 0 && (given_up || waiting) {
                     continue;
                 }
                 let dims = [p.position, p.roll_rad, p.tilt_rad, p.spread_rad, depth];
@@ -3135,6 +3166,9 @@ impl Run {
                     }
                     Err(boxed) => {
                         let (f, o) = *boxed;
+                        if i == 0 {
+                            self.preferred_failed += 1;
+                        }
                         match self.tally.iter_mut().find(|e| e.0 == f) {
                             Some(e) => e.1 += 1,
                             None => self.tally.push((f, 1)),
@@ -4019,7 +4053,8 @@ mod tests {
 
     /// The first good pose ([`SearchSettings::good_score`]) with power given up after one
     /// sample, against the search without early stops (good score off, power given up
-    /// after two samples as before), on synthetic mug handles, five seeds each: a
+    /// after two samples and tried beside every hook as before), on synthetic mug
+    /// handles, five seeds each: a
     /// success wherever the full search succeeds, with enough fingers round; its score
     /// is below the full search's best by at most the documented bound (the hook's
     /// largest possible score, 0.925, less `good_score`) and by 0.03 on average; and
@@ -4031,6 +4066,7 @@ mod tests {
         let full = SearchSettings {
             good_score: f64::INFINITY,
             preferred_patience: 2,
+            preferred_waits: false,
             ..early
         };
         let (mut losses, mut tried) = (Vec::new(), [0usize; 2]);
@@ -4058,6 +4094,51 @@ mod tests {
         let mean = losses.iter().sum::<f64>() / losses.len() as f64;
         assert!(mean <= 0.03, "mean loss {mean}: {losses:?}");
         assert!(tried[0] < tried[1], "{tried:?}");
+    }
+
+    /// The waiting power ([`SearchSettings::preferred_waits`]) on synthetic mug handles,
+    /// five seeds each, against power tried beside every hook: the same grasps to the
+    /// bit but for at most one of the 15, the documented cost (there a seeded order's
+    /// power grasp came on a later sample than the centre, before the first hook: the
+    /// waiting search returns that hook, with enough fingers round), never more poses,
+    /// fewer in all; and on a free bar the power grasp is still the one returned.
+    #[test]
+    fn a_waiting_power_grasp_changes_little_and_tries_fewer_poses() {
+        let h = hand();
+        let waits = SearchSettings::default();
+        let beside = SearchSettings {
+            preferred_waits: false,
+            ..waits
+        };
+        let (mut tried, mut changed) = ([0usize; 2], 0);
+        for (ring, r) in [(0.035, 0.005), (0.04, 0.008), (0.045, 0.012)] {
+            let (field, region) = mug_field(ring, r);
+            let mid = scale(add(region[3].a, region[4].b), 0.5);
+            for seed in 0..5 {
+                let p = GraspParams {
+                    seed,
+                    toward: sub([0.0, 0.0, 0.05], mid),
+                    ..GraspParams::default()
+                };
+                let run = |s: &SearchSettings| grasp(&h, &region, Some(&field), &p, s).unwrap();
+                let (w, b) = (run(&waits), run(&beside));
+                let case = format!("ring {ring} r {r} seed {seed}");
+                assert!(w.success && b.success, "{case}: {:?} {:?}", w.failure, b.failure);
+                if (w.angles, w.wrist_params) != (b.angles, b.wrist_params) {
+                    changed += 1;
+                    assert_eq!((b.grasp_type, w.grasp_type), (GraspType::Power, GraspType::Hook));
+                    assert!(full_wrap(&w, &p, &waits), "{case}");
+                }
+                assert!(w.postures_tried <= b.postures_tried, "{case}");
+                tried[0] += w.postures_tried;
+                tried[1] += b.postures_tried;
+            }
+        }
+        assert!(changed <= 1, "{changed} of 15 grasps changed");
+        assert!(tried[0] < tried[1], "{tried:?}");
+        let (field, region) = (bar_field(0.012), bar(0.012));
+        let o = grasp(&h, &region, Some(&field), &GraspParams::default(), &waits).unwrap();
+        assert!(o.success && o.grasp_type == GraspType::Power, "{:?}", o.failure);
     }
 
     #[test]
