@@ -15,7 +15,8 @@ inside test), which must be at most the touch tolerance plus 1 mm. Then ``grasp_
 of every request on 1 thread and on all cores: grasps per second (wall) and per
 CPU-second, the scaling, and whether the results equal the one-by-one results (every
 field of every result; the batch's arrays are compared with no Python object made in
-the timed call, then each ``GraspResult`` is made from them, timed apart).
+the timed call, then each ``GraspResult`` is made from them, timed apart after a
+``gc.collect()``).
 
 Run: ``.venv/bin/python bench/grasp_speed.py [--seeds 20]``.
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import os
 import sys
 import time
@@ -187,6 +189,10 @@ def main() -> int:
         # The arrays against the one-by-one results, then every field of every result
         # made from them (their making timed apart: it is not part of the batch).
         same = same and np.array_equal(batch.angles, [r.posture.angles for r in one_by_one])
+        # Collected first: Python's full cyclic collection, due after the earlier loops'
+        # garbage, landed in whichever making came first (266 us CPU per result on one
+        # thread, 71 on two, the conversion itself the same).
+        gc.collect()
         c0 = time.process_time()
         made = list(batch)
         make_s = (time.process_time() - c0) / len(made)

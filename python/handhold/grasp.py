@@ -332,6 +332,32 @@ class SegmentState:
     on_region: bool = False
 
 
+def _segment_state(
+    name: str,
+    state: Literal["outside", "touching", "inside"],
+    clearance_m: float,
+    start: tuple[float, float, float],
+    end: tuple[float, float, float],
+    radius_m: float,
+    on_region: bool,
+) -> SegmentState:
+    """A :class:`SegmentState` equal to ``SegmentState(name, state, ...)``, made without
+    the frozen dataclass's ``__init__``, which sets each field through
+    ``object.__setattr__``: a result's 21 capsules were most of the time it takes to
+    make a :class:`GraspResult` (1.6 against 6.6 us each under load)."""
+    s = object.__new__(SegmentState)
+    s.__dict__.update(
+        name=name,
+        state=state,
+        clearance_m=clearance_m,
+        start=start,
+        end=end,
+        radius_m=radius_m,
+        on_region=on_region,
+    )
+    return s
+
+
 @dataclass(frozen=True)
 class DigitRealism:
     """Realism measures of one digit of a grasp.
@@ -522,15 +548,7 @@ def _result(raw: dict[str, Any], seconds: float) -> GraspResult:
     wrist[:3, 3] = np.asarray(raw["wrist_origin"])
     # The core gives floats, bools and (x, y, z) tuples already: no conversion.
     segments = tuple(
-        SegmentState(
-            name=capsule_name(d, k),
-            state=state,
-            clearance_m=c,
-            start=a,
-            end=b,
-            radius_m=r,
-            on_region=on,
-        )
+        _segment_state(capsule_name(d, k), state, c, a, b, r, on)
         for d, k, state, on, c, a, b, r in raw["segments"]
     )
     reason = None
@@ -737,15 +755,7 @@ class GraspBatch(Sequence[GraspResult]):
         a, b = int(self.segment_offsets[i]), int(self.segment_offsets[i + 1])
         digit, index = self.segment_digit[a:b].tolist(), self.segment_index[a:b].tolist()
         segments = tuple(
-            SegmentState(
-                name=capsule_name(d, k),
-                state=state,
-                clearance_m=c,
-                start=tuple(p),
-                end=tuple(q),
-                radius_m=r,
-                on_region=on,
-            )
+            _segment_state(capsule_name(d, k), state, c, tuple(p), tuple(q), r, on)
             for d, k, state, c, p, q, r, on in zip(
                 digit,
                 index,

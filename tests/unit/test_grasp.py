@@ -626,3 +626,17 @@ def test_a_refused_batch_request_is_named_by_its_index() -> None:
     bad = GraspRequest(region, HandModel.preset("p50-male"))
     with pytest.raises(ValueError, match="grasp request 1: "):
         grasp_many([good, bad])
+
+
+def test_segment_states_made_without_init_equal_the_dataclass() -> None:
+    """The results' capsules are made without the frozen dataclass's __init__ (for
+    speed): they must be the same objects in every way a user can see."""
+    from handhold.grasp import SegmentState, _segment_state
+
+    fields = ("index.distal", "touching", -0.0005, (0.0, 1.0, 2.0), (3.0, 4.0, 5.0), 0.008, True)
+    fast, slow = _segment_state(*fields), SegmentState(*fields)
+    assert fast == slow and hash(fast) == hash(slow) and repr(fast) == repr(slow)
+    assert dataclasses.astuple(fast) == fields
+    assert fast != SegmentState(*fields[:-1], on_region=False)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.state = "inside"  # type: ignore[misc]

@@ -4123,10 +4123,18 @@ mod tests {
                 let run = |s: &SearchSettings| grasp(&h, &region, Some(&field), &p, s).unwrap();
                 let (w, b) = (run(&waits), run(&beside));
                 let case = format!("ring {ring} r {r} seed {seed}");
-                assert!(w.success && b.success, "{case}: {:?} {:?}", w.failure, b.failure);
+                assert!(
+                    w.success && b.success,
+                    "{case}: {:?} {:?}",
+                    w.failure,
+                    b.failure
+                );
                 if (w.angles, w.wrist_params) != (b.angles, b.wrist_params) {
                     changed += 1;
-                    assert_eq!((b.grasp_type, w.grasp_type), (GraspType::Power, GraspType::Hook));
+                    assert_eq!(
+                        (b.grasp_type, w.grasp_type),
+                        (GraspType::Power, GraspType::Hook)
+                    );
                     assert!(full_wrap(&w, &p, &waits), "{case}");
                 }
                 assert!(w.postures_tried <= b.postures_tried, "{case}");
@@ -4138,7 +4146,11 @@ mod tests {
         assert!(tried[0] < tried[1], "{tried:?}");
         let (field, region) = (bar_field(0.012), bar(0.012));
         let o = grasp(&h, &region, Some(&field), &GraspParams::default(), &waits).unwrap();
-        assert!(o.success && o.grasp_type == GraspType::Power, "{:?}", o.failure);
+        assert!(
+            o.success && o.grasp_type == GraspType::Power,
+            "{:?}",
+            o.failure
+        );
     }
 
     #[test]
