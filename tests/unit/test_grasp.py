@@ -494,11 +494,15 @@ def test_every_hand_puts_two_fingers_round_the_mug_handle_at_every_seed(mug, pre
     region = _handle(analysis)
     sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
     hand = HandModel.preset(preset)
+    wrists = set()
     for seed in range(5):
         r = grasp(region, hand, GraspParams(seed=seed), obstacle=sdf)
         assert r.success and r.grasp_type == "hook", (seed, r.reason)
         assert len(_round_handle(r)) >= 2, (seed, {d: r.digits[d] for d in FINGERS})
         assert all(s.state != "inside" for s in r.segments)
+        wrists.add(tuple(round(v, 9) for v in r.wrist_params.values()))
+    # The seeds still give different grasps: their orders reach different good hooks.
+    assert len(wrists) >= 4, wrists
 
 
 @pytest.mark.parametrize(("cup", "preset"), [(21, "p95-male"), (23, "p50-male")])
