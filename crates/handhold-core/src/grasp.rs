@@ -382,8 +382,9 @@ pub struct SearchSettings {
     /// the search's clearance evaluations), and a power grasp was returned in 1 of 240
     /// grasps, on the first sample. Waiting tries 6.8 wrist poses per grasp instead of
     /// 8.4 and 15 % fewer instructions, with 476 of the 480 grasps of right and left
-    /// hands the same to the bit (the 4 others: seeded orders that fell back to the
-    /// centre-first order; `bench/README.md`, grasp figures). The cost: a power grasp
+    /// hands the same to the bit (the 4 others: seeded searches that ran 28–61 poses
+    /// without a good hook, ending elsewhere in their budget: scores −0.085 to +0.006;
+    /// `bench/README.md`, grasp figures). The cost: a power grasp
     /// found only on a later sample before the first hook (a roll or position the
     /// centre sample blocked) is returned as that hook. `false`: the preferred type is
     /// tried beside the fallback on every sample until given up.
