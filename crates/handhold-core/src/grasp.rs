@@ -4052,25 +4052,15 @@ mod tests {
         (field, region)
     }
 
-    /// The first good pose ([`SearchSettings::good_score`]) with power given up after one
-    /// sample, against the search without early stops (good score off, power given up
-    /// after two samples and tried beside every hook as before), on synthetic mug
-    /// handles, five seeds each: a
-    /// success wherever the full search succeeds, with enough fingers round; its score
-    /// is below the full search's best by at most the documented bound (the hook's
-    /// largest possible score, 0.925, less `good_score`) and by 0.03 on average; and
-    /// fewer poses are tried.
-    #[test]
-    fn early_stop_loses_little_score_on_synthetic_handles() {
+    /// The synthetic mug handles of `mug_field` (three sizes), five seeds each, with the
+    /// object direction: each case's name, its parameters and its searches with
+    /// settings `a` and `b`.
+    fn on_synthetic_mugs(
+        a: &SearchSettings,
+        b: &SearchSettings,
+    ) -> Vec<(String, GraspParams, GraspOutcome, GraspOutcome)> {
         let h = hand();
-        let early = SearchSettings::default();
-        let full = SearchSettings {
-            good_score: f64::INFINITY,
-            preferred_patience: 2,
-            preferred_waits: false,
-            ..early
-        };
-        let (mut losses, mut tried) = (Vec::new(), [0usize; 2]);
+        let mut out = Vec::new();
         for (ring, r) in [(0.035, 0.005), (0.04, 0.008), (0.045, 0.012)] {
             let (field, region) = mug_field(ring, r);
             let mid = scale(add(region[3].a, region[4].b), 0.5);
@@ -4081,16 +4071,40 @@ mod tests {
                     ..GraspParams::default()
                 };
                 let run = |s: &SearchSettings| grasp(&h, &region, Some(&field), &p, s).unwrap();
-                let (e, f) = (run(&early), run(&full));
-                tried[0] += e.postures_tried;
-                tried[1] += f.postures_tried;
-                assert!(f.success, "ring {ring} r {r} seed {seed}: {:?}", f.failure);
-                assert!(e.success && full_wrap(&e, &p, &early), "{:?}", e.failure);
-                let loss = f.score.total - e.score.total;
-                let bound = 0.925 - early.good_score;
-                assert!(loss <= bound, "ring {ring} r {r} seed {seed}: lost {loss}");
-                losses.push(loss);
+                let (x, y) = (run(a), run(b));
+                out.push((format!("ring {ring} r {r} seed {seed}"), p, x, y));
             }
+        }
+        out
+    }
+
+    /// The first good pose ([`SearchSettings::good_score`]) with power given up after one
+    /// sample, against the search without early stops (good score off, power given up
+    /// after two samples and tried beside every hook as before), on synthetic mug
+    /// handles, five seeds each: a
+    /// success wherever the full search succeeds, with enough fingers round; its score
+    /// is below the full search's best by at most the documented bound (the hook's
+    /// largest possible score, 0.925, less `good_score`) and by 0.03 on average; and
+    /// fewer poses are tried.
+    #[test]
+    fn early_stop_loses_little_score_on_synthetic_handles() {
+        let early = SearchSettings::default();
+        let full = SearchSettings {
+            good_score: f64::INFINITY,
+            preferred_patience: 2,
+            preferred_waits: false,
+            ..early
+        };
+        let (mut losses, mut tried) = (Vec::new(), [0usize; 2]);
+        for (case, p, e, f) in on_synthetic_mugs(&early, &full) {
+            tried[0] += e.postures_tried;
+            tried[1] += f.postures_tried;
+            assert!(f.success, "{case}: {:?}", f.failure);
+            assert!(e.success && full_wrap(&e, &p, &early), "{:?}", e.failure);
+            let loss = f.score.total - e.score.total;
+            let bound = 0.925 - early.good_score;
+            assert!(loss <= bound, "{case}: lost {loss}");
+            losses.push(loss);
         }
         let mean = losses.iter().sum::<f64>() / losses.len() as f64;
         assert!(mean <= 0.03, "mean loss {mean}: {losses:?}");
@@ -4112,36 +4126,24 @@ mod tests {
             ..waits
         };
         let (mut tried, mut changed) = ([0usize; 2], 0);
-        for (ring, r) in [(0.035, 0.005), (0.04, 0.008), (0.045, 0.012)] {
-            let (field, region) = mug_field(ring, r);
-            let mid = scale(add(region[3].a, region[4].b), 0.5);
-            for seed in 0..5 {
-                let p = GraspParams {
-                    seed,
-                    toward: sub([0.0, 0.0, 0.05], mid),
-                    ..GraspParams::default()
-                };
-                let run = |s: &SearchSettings| grasp(&h, &region, Some(&field), &p, s).unwrap();
-                let (w, b) = (run(&waits), run(&beside));
-                let case = format!("ring {ring} r {r} seed {seed}");
-                assert!(
-                    w.success && b.success,
-                    "{case}: {:?} {:?}",
-                    w.failure,
-                    b.failure
+        for (case, p, w, b) in on_synthetic_mugs(&waits, &beside) {
+            assert!(
+                w.success && b.success,
+                "{case}: {:?} {:?}",
+                w.failure,
+                b.failure
+            );
+            if (w.angles, w.wrist_params) != (b.angles, b.wrist_params) {
+                changed += 1;
+                assert_eq!(
+                    (b.grasp_type, w.grasp_type),
+                    (GraspType::Power, GraspType::Hook)
                 );
-                if (w.angles, w.wrist_params) != (b.angles, b.wrist_params) {
-                    changed += 1;
-                    assert_eq!(
-                        (b.grasp_type, w.grasp_type),
-                        (GraspType::Power, GraspType::Hook)
-                    );
-                    assert!(full_wrap(&w, &p, &waits), "{case}");
-                }
-                assert!(w.postures_tried <= b.postures_tried, "{case}");
-                tried[0] += w.postures_tried;
-                tried[1] += b.postures_tried;
+                assert!(full_wrap(&w, &p, &waits), "{case}");
             }
+            assert!(w.postures_tried <= b.postures_tried, "{case}");
+            tried[0] += w.postures_tried;
+            tried[1] += b.postures_tried;
         }
         assert!(changed <= 1, "{changed} of 15 grasps changed");
         assert!(tried[0] < tried[1], "{tried:?}");
