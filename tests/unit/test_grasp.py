@@ -494,11 +494,15 @@ def test_every_hand_puts_two_fingers_round_the_mug_handle_at_every_seed(mug, pre
     region = _handle(analysis)
     sdf = ObjectSdf.from_mesh(shape.vertices, shape.faces)
     hand = HandModel.preset(preset)
+    wrists = set()
     for seed in range(5):
         r = grasp(region, hand, GraspParams(seed=seed), obstacle=sdf)
         assert r.success and r.grasp_type == "hook", (seed, r.reason)
         assert len(_round_handle(r)) >= 2, (seed, {d: r.digits[d] for d in FINGERS})
         assert all(s.state != "inside" for s in r.segments)
+        wrists.add(tuple(round(v, 9) for v in r.wrist_params.values()))
+    # The seeds still give different grasps: their orders reach different good hooks.
+    assert len(wrists) >= 4, wrists
 
 
 @pytest.mark.parametrize(("cup", "preset"), [(21, "p95-male"), (23, "p50-male")])
@@ -626,3 +630,17 @@ def test_a_refused_batch_request_is_named_by_its_index() -> None:
     bad = GraspRequest(region, HandModel.preset("p50-male"))
     with pytest.raises(ValueError, match="grasp request 1: "):
         grasp_many([good, bad])
+
+
+def test_segment_states_made_without_init_equal_the_dataclass() -> None:
+    """The results' capsules are made without the frozen dataclass's __init__ (for
+    speed): they must be the same objects in every way a user can see."""
+    from handhold.grasp import SegmentState, _segment_state
+
+    fields = ("index.distal", "touching", -0.0005, (0.0, 1.0, 2.0), (3.0, 4.0, 5.0), 0.008, True)
+    fast, slow = _segment_state(*fields), SegmentState(*fields)
+    assert fast == slow and hash(fast) == hash(slow) and repr(fast) == repr(slow)
+    assert dataclasses.astuple(fast) == fields
+    assert fast != SegmentState(*fields[:-1], on_region=False)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.state = "inside"  # type: ignore[misc]
