@@ -7,7 +7,7 @@
 //! results is unchanged; the references are kept in `tests/unit/test_part_kernels.py`.
 
 use crate::error::{CoreError, Result};
-use crate::geom::{sub, V3};
+use crate::geom::{cross, sub, V3};
 use crate::parts::{csr, face, local_ids, norm3, v3};
 
 /// Shortest path lengths from the nearest of `sources` (Dijkstra; `f64::INFINITY` where
@@ -497,12 +497,7 @@ pub fn limb_profile(vertices: &[f64], faces: &[i64], base: V3) -> Result<Option<
         .iter()
         .map(|t| {
             let [a, b, c] = t.map(|i| v3(vertices, i));
-            let (u, w) = (sub(b, a), sub(c, a));
-            let x = [
-                u[1] * w[2] - u[2] * w[1],
-                u[2] * w[0] - u[0] * w[2],
-                u[0] * w[1] - u[1] * w[0],
-            ];
+            let x = cross(sub(b, a), sub(c, a));
             0.5 * norm3(x)
         })
         .collect();

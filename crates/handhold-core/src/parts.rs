@@ -11,7 +11,7 @@
 
 use crate::body_split::dijkstra;
 use crate::error::{CoreError, Result};
-use crate::geom::{sub, V3};
+use crate::geom::{cross, sub, V3};
 
 /// The face's three vertex ids, checked against `n_vertices`.
 #[inline]
@@ -142,12 +142,7 @@ pub fn face_normals(vertices: &[f64], faces: &[i64]) -> Result<Vec<f64>> {
     let mut out = Vec::with_capacity(3 * m);
     for f in 0..m {
         let [a, b, c] = face(faces, f, nv)?.map(|i| v3(vertices, i));
-        let (u, w) = (sub(b, a), sub(c, a));
-        let n = [
-            u[1] * w[2] - u[2] * w[1],
-            u[2] * w[0] - u[0] * w[2],
-            u[0] * w[1] - u[1] * w[0],
-        ];
+        let n = cross(sub(b, a), sub(c, a));
         let l = norm3(n);
         if l > 0.0 {
             out.extend([n[0] / l, n[1] / l, n[2] / l]);
@@ -248,12 +243,7 @@ pub fn split_geometry(vertices: &[f64], faces: &[i64]) -> Result<SplitGeometry> 
     let (mut nrm, mut ctr) = (Vec::with_capacity(m), Vec::with_capacity(m));
     for t in &fs {
         let [a, b, c] = t.map(|i| v3(vertices, i));
-        let (u, w) = (sub(b, a), sub(c, a));
-        let x = [
-            u[1] * w[2] - u[2] * w[1],
-            u[2] * w[0] - u[0] * w[2],
-            u[0] * w[1] - u[1] * w[0],
-        ];
+        let x = cross(sub(b, a), sub(c, a));
         let l = norm3(x).max(1e-300);
         nrm.push([x[0] / l, x[1] / l, x[2] / l]);
         ctr.push([0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0));
