@@ -1618,6 +1618,13 @@ def _segment_limbs(
                 if w == k and not any(_at_cut(s_, c) for c in cut_secs if c is not None)
             ]
             secs += [c for c in cut_secs[k : k + 1] if c is not None]
+            if len(secs) == 1:
+                # Only its cut: a second section halfway to its far end, so that no
+                # segment is a tube of one section and length 0.
+                mid = _mid_section(mesh, q, secs[0])
+                if mid is not None:
+                    after = k > 0 and secs[0] is cut_secs[k - 1]
+                    secs = [secs[0], mid] if after else [mid, secs[0]]
             centres = np.array([c.centre for c in secs], dtype=np.float64).reshape(-1, 3)
             axes = _tangents(centres)
             secs = [replace(c, index=si, axis=axes[si]) for si, c in enumerate(secs)]
@@ -1688,6 +1695,41 @@ def _cut_section(mesh: Mesh, a: npt.NDArray[np.int64], b: npt.NDArray[np.int64])
         radius_m=float(np.linalg.norm(pts - centre, axis=1).mean()),
         perimeter_m=perimeter,
         axis=vec[:, 0],
+        points=pts,
+    )
+
+
+def _mid_section(mesh: Mesh, faces: npt.NDArray[np.int64], cut: Section) -> Section | None:
+    """The section of a segment (``faces``) halfway from its cut to its farthest point
+    along the cut's normal: where its edges cross that plane, in order round their
+    centre; None when fewer than three edges cross it."""
+    tri = mesh.vertices[mesh.faces[faces]]
+    n = cut.axis / np.linalg.norm(cut.axis)
+    d = (tri - cut.centre) @ n
+    if d.mean() < 0:
+        n, d = -n, -d
+    level = 0.5 * float(d.max())
+    crossings = []
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        a, b = d[:, i] - level, d[:, j] - level
+        hit = a * b < 0
+        t = (a[hit] / (a[hit] - b[hit]))[:, None]
+        crossings.append(tri[hit, i] + t * (tri[hit, j] - tri[hit, i]))
+    # Each edge is crossed from both of its faces.
+    pts = np.unique(np.round(np.concatenate(crossings), 12), axis=0)
+    if len(pts) < 3:
+        return None
+    centre = pts.mean(axis=0)
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    pts = pts[np.argsort(np.arctan2((pts - centre) @ v, (pts - centre) @ u))]
+    return Section(
+        index=0,
+        centre=centre,
+        radius_m=float(np.linalg.norm(pts - centre, axis=1).mean()),
+        perimeter_m=float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()),
+        axis=n,
         points=pts,
     )
 

@@ -208,3 +208,22 @@ def test_whole_shape_round_cuts_the_armadillos_shell(
         big = [s for s in a if np.mean(h == s) >= 0.05]
         hits += any(a[s] >= 0.5 and b[s] <= 0.4 for s in big)
     assert hits >= len(humans) / 2, f"{hits} of {len(humans)} humans"
+
+
+#: PSB models where a limb's end segment held only its cut's section before
+#: ``shape._mid_section`` (a tube of one section and length 0).
+ONE_SECTION_MODELS = (2, 163, 281, 282, 283, 284, 361, 362, 382, 384)
+
+
+def test_no_segment_is_a_tube_of_one_section(shared_data: Path) -> None:
+    """A segment between a cut and the limb's end gets a second section halfway to its far
+    end: on the PSB models whose limb segments had only their cut's section, every tube
+    has at least two sections and a length of at least a tenth of its radius."""
+    for i in ONE_SECTION_MODELS:
+        path = shared_data / "psb" / "off" / f"{i}.off"
+        if not path.exists():
+            pytest.skip(f"{path} missing")
+        a = analyze(load_mesh(path))
+        for t in a.tubes:
+            assert len(t.sections) >= 2, f"PSB {i} tube {t.id}: {len(t.sections)} section"
+            assert t.length_m >= 0.1 * t.average_radius_m, f"PSB {i} tube {t.id}: {t.length_m}"
