@@ -1618,18 +1618,18 @@ def _segment_limbs(
                 if w == k and not any(_at_cut(s_, c) for c in cut_secs if c is not None)
             ]
             secs += [c for c in cut_secs[k : k + 1] if c is not None]
+            end0 = t.ends[0] if k == 0 else TubeEnd("tube", "tube", ids[k - 1])
+            end1 = t.ends[1] if k == len(segs) - 1 else TubeEnd("tube", "tube", ids[k + 1])
             if len(secs) == 1:
-                # Only its cut: a second section halfway to its far end, so that no
-                # segment is a tube of one section and length 0.
-                mid = _mid_section(mesh, q, secs[0])
-                if mid is not None:
-                    after = k > 0 and secs[0] is cut_secs[k - 1]
-                    secs = [secs[0], mid] if after else [mid, secs[0]]
+                # Only its cut: a second section at its far end, so that no segment is a
+                # tube of one section and length 0.
+                after = k > 0 and secs[0] is cut_secs[k - 1]
+                far = _far_section(mesh, q, t.faces, secs[0], (end1 if after else end0).stop)
+                if far is not None:
+                    secs = [secs[0], far] if after else [far, secs[0]]
             centres = np.array([c.centre for c in secs], dtype=np.float64).reshape(-1, 3)
             axes = _tangents(centres)
             secs = [replace(c, index=si, axis=axes[si]) for si, c in enumerate(secs)]
-            end0 = t.ends[0] if k == 0 else TubeEnd("tube", "tube", ids[k - 1])
-            end1 = t.ends[1] if k == len(segs) - 1 else TubeEnd("tube", "tube", ids[k + 1])
             caps = tuple(
                 Cap(ids[k], c.end, np.intersect1d(c.faces, q))
                 for c in t.caps
@@ -1699,38 +1699,46 @@ def _cut_section(mesh: Mesh, a: npt.NDArray[np.int64], b: npt.NDArray[np.int64])
     )
 
 
-def _mid_section(mesh: Mesh, faces: npt.NDArray[np.int64], cut: Section) -> Section | None:
-    """The section of a segment (``faces``) halfway from its cut to its farthest point
-    along the cut's normal: where its edges cross that plane, in order round their
-    centre; None when fewer than three edges cross it."""
-    tri = mesh.vertices[mesh.faces[faces]]
+def _far_section(
+    mesh: Mesh,
+    faces: npt.NDArray[np.int64],
+    tube_faces: npt.NDArray[np.int64],
+    cut: Section,
+    stop: str,
+) -> Section | None:
+    """A segment's (``faces``) section at the end away from its ``cut``, whose end stops
+    at ``stop``. At a tip (``cap``): the loop where the plane halfway from the cut to the
+    segment's farthest point along the cut's normal cuts it
+    (:func:`handhold.part_tubes.plane_loops`), nearest the cut's axis. Elsewhere the
+    segment meets the rest of the mesh there, often obliquely (a shoulder on the body,
+    where no plane across the limb closes a loop): the loop of the vertices it shares
+    with the faces outside its tube (:func:`_cut_section`). None when there is none."""
+    if stop != "cap":
+        outside = np.ones(len(mesh.faces), dtype=np.bool_)
+        outside[tube_faces] = False
+        return _cut_section(mesh, faces, np.flatnonzero(outside))
+    from handhold.part_tubes import plane_loops
+
     n = cut.axis / np.linalg.norm(cut.axis)
-    d = (tri - cut.centre) @ n
+    d = (mesh.vertices[mesh.faces[faces]] - cut.centre) @ n
     if d.mean() < 0:
         n, d = -n, -d
-    level = 0.5 * float(d.max())
-    crossings = []
-    for i, j in ((0, 1), (1, 2), (2, 0)):
-        a, b = d[:, i] - level, d[:, j] - level
-        hit = a * b < 0
-        t = (a[hit] / (a[hit] - b[hit]))[:, None]
-        crossings.append(tri[hit, i] + t * (tri[hit, j] - tri[hit, i]))
-    # Each edge is crossed from both of its faces.
-    pts = np.unique(np.round(np.concatenate(crossings), 12), axis=0)
-    if len(pts) < 3:
+    origin = cut.centre + 0.5 * float(d.max()) * n
+    normals = _core.face_normals(
+        np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+        np.ascontiguousarray(mesh.faces, dtype=np.int64),
+    )
+    loops, closed = plane_loops(mesh.vertices, mesh.faces, faces, origin, n, normals)
+    if not loops or not closed:
         return None
-    centre = pts.mean(axis=0)
-    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)
-    pts = pts[np.argsort(np.arctan2((pts - centre) @ v, (pts - centre) @ u))]
+    lp = min(loops, key=lambda lp: float(np.linalg.norm(np.cross(lp.centre - origin, n))))
     return Section(
         index=0,
-        centre=centre,
-        radius_m=float(np.linalg.norm(pts - centre, axis=1).mean()),
-        perimeter_m=float(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()),
+        centre=lp.centre,
+        radius_m=lp.radius,
+        perimeter_m=lp.perimeter,
         axis=n,
-        points=pts,
+        points=lp.points,
     )
 
 

@@ -211,14 +211,15 @@ def test_whole_shape_round_cuts_the_armadillos_shell(
 
 
 #: PSB models where a limb's end segment held only its cut's section before
-#: ``shape._mid_section`` (a tube of one section and length 0).
+#: ``shape._far_section`` (a tube of one section and length 0).
 ONE_SECTION_MODELS = (2, 163, 281, 282, 283, 284, 361, 362, 382, 384)
 
 
 def test_no_segment_is_a_tube_of_one_section(shared_data: Path) -> None:
-    """A segment between a cut and the limb's end gets a second section halfway to its far
-    end: on the PSB models whose limb segments had only their cut's section, every tube
-    has at least two sections and a length of at least a tenth of its radius."""
+    """A segment between a cut and the limb's end gets a second section at its far end (a
+    plane section halfway to a tip, its border loop where it meets the body): on the PSB
+    models whose limb segments had only their cut's section, every tube has at least two
+    sections and a length of at least a tenth of its radius."""
     for i in ONE_SECTION_MODELS:
         path = shared_data / "psb" / "off" / f"{i}.off"
         if not path.exists():
